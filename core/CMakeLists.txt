@@ -2,6 +2,7 @@
 # never on gRPC, protobuf or spdlog.
 set(DEFORM_CORE_SOURCES
   common/status.cpp
+  common/kernel_isa.cpp
   mesh/mesh.cpp
   mesh/components.cpp
   mesh/primitives.cpp

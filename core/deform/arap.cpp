@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "deform/arap_elements.h"
+#include "deform/arap_kernels.h"
 #include "deform/constraint_split.h"
 #include "deform/rotation_fit.h"
 #include "laplacian/adjacency.h"
@@ -68,6 +69,7 @@ struct SurfaceData {
   // (the normalization).
   LargeVector<double> rest;
   double rest_total = 0;
+  int face_count() const { return static_cast<int>(F.size() / 3); }
   Components components;  // in FILE ids: of the graph whose Laplacian is factorized
 
   std::size_t memory_bytes() const {
@@ -218,6 +220,17 @@ Result<std::shared_ptr<SurfaceData>> precompute(const TriangleMesh& file_mesh,
   return d;
 }
 
+arap_kernels::FaceTables face_tables(const SurfaceData& d) {
+  arap_kernels::FaceTables t;
+  t.F = d.F.data();
+  t.corner = d.corner.data();
+  t.inv_area = d.inv_area.data();
+  t.inc_ptr = d.inc_ptr.data();
+  t.inc = d.inc.data();
+  t.rest = d.rest.data();
+  return t;
+}
+
 // ---------------------------------------------------------------------------------------------
 
 class ArapState final : public detail::ArapTimedState {
@@ -233,6 +246,8 @@ class ArapState final : public detail::ArapTimedState {
   CholeskyWorkspace workspace;
   std::unique_ptr<WorkerPool> pool;
   std::vector<double> partial;  // per block energy
+  // spokes_and_rims: per face, its covariance (local step) or rotated corner vectors (rhs)
+  LargeVector<double> face;
 
   WorkerPool* threads(int requested) {
     const int t = WorkerPool::resolve(requested);
@@ -241,17 +256,6 @@ class ArapState final : public detail::ArapTimedState {
     return pool.get();
   }
 };
-
-template <class Fn>
-void parallel_blocks(WorkerPool* pool, int count, Fn&& fn) {
-  const int blocks = (count + kBlock - 1) / kBlock;
-  auto task = [&](int b) { fn(b, b * kBlock, std::min(count, (b + 1) * kBlock)); };
-  if (pool) {
-    pool->run(blocks, task);
-  } else {
-    for (int b = 0; b < blocks; ++b) task(b);
-  }
-}
 
 class ArapDeformer final : public Deformer {
  public:
@@ -278,6 +282,8 @@ class ArapDeformer final : public Deformer {
     s->B.resize(static_cast<Eigen::Index>(split_.unconstrained.size()), 3);
     s->T.resize(static_cast<Eigen::Index>(split_.constrained.size()), 3);
     s->partial.assign((n + kBlock - 1) / kBlock, 0.0);
+    s->face.resize(static_cast<std::size_t>(arap_kernels::kFaceStride) *
+                   static_cast<std::size_t>(data_->face_count()));
     s->workspace = solver_.make_workspace();
     return s;
   }
@@ -309,46 +315,21 @@ double ArapDeformer::local_step(ArapState& st, WorkerPool* pool) const {
   const double* x = st.x.data();
   double* R = st.R.data();
   if (d.energy == ArapEnergy::SpokesAndRims) {
-    const int* F = d.F.data();
-    const double* corner = d.corner.data();
-    const double* inv_area = d.inv_area.data();
-    const int* inc = d.inc.data();
-    const int* inc_ptr = d.inc_ptr.data();
-    parallel_blocks(pool, d.n, [&](int b, int begin, int end) {
-      double e = 0;
-      for (int i = begin; i < end; ++i) {
-        double S[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
-        double q = 0;
-        for (int p = inc_ptr[i]; p < inc_ptr[i + 1]; ++p) {
-          const int f = inc[p] / 3;
-          const double* x0 = x + 3 * F[3 * f];
-          const double* x1 = x + 3 * F[3 * f + 1];
-          const double* x2 = x + 3 * F[3 * f + 2];
-          const double* v = corner + 6 * f;
-          const double d1[3] = {x1[0] - x0[0], x1[1] - x0[1], x1[2] - x0[2]};
-          const double d2[3] = {x2[0] - x0[0], x2[1] - x0[1], x2[2] - x0[2]};
-          double c2 = 0;
-          for (int r = 0; r < 3; ++r) {
-            for (int s = 0; s < 3; ++s) {
-              const double c = d1[r] * v[s] + d2[r] * v[3 + s];
-              S[3 * r + s] += c;
-              c2 += c * c;
-            }
-          }
-          // sum_k w_k |d_k|^2 = ||C_f||^2 / area (C_f = area * J P_f, see arap.h).
-          q += c2 * inv_area[f];
-        }
-        const double t = refit_rotation(S, R + 9 * i);
-        e += q + d.rest[static_cast<std::size_t>(i)] - 2.0 * t;
-      }
-      st.partial[static_cast<std::size_t>(b)] = e;
+    const arap_kernels::FaceTables t = face_tables(d);
+    double* face = st.face.data();
+    parallel_blocks(pool, d.face_count(), kBlock, [&](int, int begin, int end) {
+      arap_kernels::face_covariances(t, x, begin, end, face);
+    });
+    parallel_blocks(pool, d.n, kBlock, [&](int b, int begin, int end) {
+      st.partial[static_cast<std::size_t>(b)] =
+          arap_kernels::vertex_rotations(t, face, begin, end, R);
     });
   } else {
     const int* off = d.adjacency.offsets.data();
     const int* nbr = d.adjacency.neighbors.data();
     const double* w = d.w.data();
     const double* P = d.P.data();
-    parallel_blocks(pool, d.n, [&](int b, int begin, int end) {
+    parallel_blocks(pool, d.n, kBlock, [&](int b, int begin, int end) {
       double e = 0;
       for (int i = begin; i < end; ++i) {
         double S[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
@@ -386,44 +367,23 @@ Status ArapDeformer::global_step(ArapState& st, WorkerPool* pool) const {
   const int* uv = split_.unconstrained.data();
   auto t0 = Clock::now();
   if (d.energy == ArapEnergy::SpokesAndRims) {
-    const int* F = d.F.data();
-    const double* corner = d.corner.data();
-    const int* inc = d.inc.data();
-    const int* inc_ptr = d.inc_ptr.data();
-    parallel_blocks(pool, nu, [&](int, int begin, int end) {
-      for (int r = begin; r < end; ++r) {
-        const int j = uv[r];
-        double b0 = 0, b1 = 0, b2 = 0;
-        for (int p = inc_ptr[j]; p < inc_ptr[j + 1]; ++p) {
-          const int f = inc[p] / 3, c = inc[p] - 3 * (inc[p] / 3);
-          const double* Ra = R + 9 * F[3 * f];
-          const double* Rb = R + 9 * F[3 * f + 1];
-          const double* Rc = R + 9 * F[3 * f + 2];
-          const double* v1 = corner + 6 * f;
-          double v[3];
-          if (c == 0) {
-            v[0] = -(v1[0] + v1[3]), v[1] = -(v1[1] + v1[4]), v[2] = -(v1[2] + v1[5]);
-          } else {
-            const double* vc = v1 + 3 * (c - 1);
-            v[0] = vc[0], v[1] = vc[1], v[2] = vc[2];
-          }
-          double Rs[9];
-          for (int k = 0; k < 9; ++k) Rs[k] = Ra[k] + Rb[k] + Rc[k];
-          b0 += Rs[0] * v[0] + Rs[1] * v[1] + Rs[2] * v[2];
-          b1 += Rs[3] * v[0] + Rs[4] * v[1] + Rs[5] * v[2];
-          b2 += Rs[6] * v[0] + Rs[7] * v[1] + Rs[8] * v[2];
-        }
-        B(r, 0) = b0 * (1.0 / 3.0);
-        B(r, 1) = b1 * (1.0 / 3.0);
-        B(r, 2) = b2 * (1.0 / 3.0);
-      }
+    const arap_kernels::FaceTables t = face_tables(d);
+    double* face = st.face.data();
+    parallel_blocks(pool, d.face_count(), kBlock, [&](int, int begin, int end) {
+      arap_kernels::face_rotated_corners(t, R, begin, end, face);
+    });
+    double* b0 = B.data();
+    double* b1 = b0 + B.rows();
+    double* b2 = b1 + B.rows();
+    parallel_blocks(pool, nu, kBlock, [&](int, int begin, int end) {
+      arap_kernels::vertex_rhs(t, face, uv, begin, end, b0, b1, b2);
     });
   } else {
     const int* off = d.adjacency.offsets.data();
     const int* nbr = d.adjacency.neighbors.data();
     const double* w = d.w.data();
     const double* P = d.P.data();
-    parallel_blocks(pool, nu, [&](int, int begin, int end) {
+    parallel_blocks(pool, nu, kBlock, [&](int, int begin, int end) {
       for (int r = begin; r < end; ++r) {
         const int j = uv[r];
         const double* Rj = R + 9 * j;

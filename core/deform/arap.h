@@ -48,7 +48,16 @@
 // incidence) or per-edge tables (spokes: clamped weights) are contiguous arrays on huge pages.
 // The fill-reducing order (AMD of the mesh graph) is computed once per Model and restricted to
 // the unconstrained vertices at each factorize(). Memory: ~220 B/vertex of tables (spokes and
-// rims), the factor (~260-510 B/vertex for 43k-692k vertices), ~150 B/vertex per SolveState.
+// rims), the factor (~260-510 B/vertex for 43k-692k vertices), ~310 B/vertex per SolveState
+// (spokes and rims: 150 + the per-face scratch below).
+//
+// Kernels (spokes and rims, arap_kernels.h): each step first computes what a face contributes
+// (its covariance and rest-normalized energy; its rotated corner vectors), once per face into a
+// per-state scratch, then sums that per vertex, instead of recomputing it for each of the face's
+// three corners; rotations are fitted four vertices at a time (rotation_detail::refit4). These
+// loops and the triangular solves are compiled for the baseline and for AVX2 + FMA and picked at
+// run time (common/kernel_isa.h). Measured on armadillo-wave (43k vertices, 1 thread): 14.2 ->
+// 6.8 ms per iteration (bench/README.md).
 #pragma once
 
 #include <memory>

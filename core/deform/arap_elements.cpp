@@ -205,17 +205,6 @@ class ElementState final : public detail::ArapTimedState {
   }
 };
 
-template <class Fn>
-void parallel_blocks(WorkerPool* pool, int count, Fn&& fn) {
-  const int blocks = (count + kBlock - 1) / kBlock;
-  auto task = [&](int b) { fn(b, b * kBlock, std::min(count, (b + 1) * kBlock)); };
-  if (pool) {
-    pool->run(blocks, task);
-  } else {
-    for (int b = 0; b < blocks; ++b) task(b);
-  }
-}
-
 template <int K>
 class ElementDeformer final : public Deformer {
  public:
@@ -335,7 +324,7 @@ class ElementDeformer final : public Deformer {
     const ElementData<K>& d = *data_;
     const double* x = st.x.data();
     double* R = st.R.data();
-    parallel_blocks(pool, d.ne, [&](int b, int begin, int end) {
+    parallel_blocks(pool, d.ne, kBlock, [&](int b, int begin, int end) {
       double energy = 0;
       for (int e = begin; e < end; ++e) {
         const int* ev = d.E.data() + static_cast<std::size_t>(K) * static_cast<std::size_t>(e);
@@ -370,7 +359,7 @@ class ElementDeformer final : public Deformer {
     Eigen::MatrixX3d& B = st.B;
     const int nu = static_cast<int>(split_.unconstrained.size());
     auto t0 = Clock::now();
-    parallel_blocks(pool, nu, [&](int, int begin, int end) {
+    parallel_blocks(pool, nu, kBlock, [&](int, int begin, int end) {
       for (int r = begin; r < end; ++r) {
         const int j = split_.unconstrained[static_cast<std::size_t>(r)];
         double b0 = 0, b1 = 0, b2 = 0;

@@ -12,6 +12,7 @@ list(APPEND DEFORM_CORE_SOURCES
   linalg/worker_pool.cpp
   deform/constraint_split.cpp
   deform/arap.cpp
+  deform/arap_kernels.cpp
   deform/arap_elements.cpp
   deform/laplacian_editing.cpp
   deform/lse.cpp

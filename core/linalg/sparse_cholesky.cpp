@@ -7,11 +7,13 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <mutex>
 #include <new>
 #include <string>
 #include <vector>
 
+#include "common/kernel_isa.h"
 #include "linalg/huge_pages.h"
 #include "linalg/worker_pool.h"
 
@@ -220,136 +222,215 @@ TreeSplit split_tree(const SupernodalView& L, bool by_flops = false) {
   return t;
 }
 
+// Rows of the right-hand side are 4 doubles (x, y, z, padding), one 256-bit vector: each
+// entry of the factor costs one vector multiply-add for the three right-hand sides (AVX2 + FMA),
+// or two 128-bit ones (baseline SSE2).
+constexpr int kRhsStride = 4;
+typedef double Row4 __attribute__((vector_size(32)));
+// Row4 never crosses a call (everything using it is inlined), so its ABI does not matter.
+#pragma GCC diagnostic ignored "-Wpsabi"
+
+DEFORM_ALWAYS_INLINE Row4 load_row(const double* p) {
+  Row4 r;
+  std::memcpy(&r, p, sizeof r);
+  return r;
+}
+DEFORM_ALWAYS_INLINE void store_row(double* p, Row4 r) { std::memcpy(p, &r, sizeof r); }
+
 // Scatters -value into row r of y, or into the thread's top buffer when r is a top column.
 struct Scatter {
   double* y;
   const int* top_slot = nullptr;  // null: everything goes to y
   double* top = nullptr;
-  inline double* row(int r) const {
+  DEFORM_ALWAYS_INLINE double* row(int r) const {
     if (top_slot) {
       const int k = top_slot[r];
-      if (k >= 0) return top + 3 * k;
+      if (k >= 0) return top + kRhsStride * k;
     }
-    return y + 3 * r;
+    return y + kRhsStride * r;
   }
 };
 
 // Forward substitution of supernode sn (L y = b restricted to its columns, then its updates to
-// the rows below). z: 3 maxesize scratch.
-inline void forward_supernode(const SupernodalView& L, int sn, double* y, const Scatter& out,
-                              double* z) {
+// the rows below). z: kRhsStride maxesize scratch.
+DEFORM_ALWAYS_INLINE void forward_supernode(const SupernodalView& L, int sn, double* y,
+                                            const Scatter& out, double* z) {
   const double* inv = L.inv_diag;
   const int k1 = L.super[sn], nscol = L.super[sn + 1] - k1;
   const int nsrow = L.pi[sn + 1] - L.pi[sn], m = nsrow - nscol;
   const int* rows = L.rows + L.pi[sn] + nscol;  // the off-diagonal rows
   const double* Xs = L.x + L.px[sn];
-  double* ys = y + 3 * k1;
+  double* ys = y + kRhsStride * k1;
   for (int j = 0; j < nscol; ++j) {
     const double* col = Xs + static_cast<std::size_t>(j) * nsrow;
-    const double y0 = ys[3 * j] * inv[k1 + j], y1 = ys[3 * j + 1] * inv[k1 + j],
-                 y2 = ys[3 * j + 2] * inv[k1 + j];
-    ys[3 * j] = y0, ys[3 * j + 1] = y1, ys[3 * j + 2] = y2;
-    for (int i = j + 1; i < nscol; ++i) {
-      const double l = col[i];
-      ys[3 * i] -= l * y0, ys[3 * i + 1] -= l * y1, ys[3 * i + 2] -= l * y2;
-    }
+    const Row4 yj = load_row(ys + kRhsStride * j) * inv[k1 + j];
+    store_row(ys + kRhsStride * j, yj);
+    for (int i = j + 1; i < nscol; ++i)
+      store_row(ys + kRhsStride * i, load_row(ys + kRhsStride * i) - col[i] * yj);
   }
   if (nscol == 1) {
     const double* col = Xs + 1;
-    const double y0 = ys[0], y1 = ys[1], y2 = ys[2];
+    const Row4 yj = load_row(ys);
     for (int i = 0; i < m; ++i) {
       double* yr = out.row(rows[i]);
-      const double l = col[i];
-      yr[0] -= l * y0, yr[1] -= l * y1, yr[2] -= l * y2;
+      store_row(yr, load_row(yr) - col[i] * yj);
     }
     return;
   }
-  std::fill(z, z + 3 * m, 0.0);
+  std::fill(z, z + kRhsStride * m, 0.0);
   for (int j = 0; j < nscol; ++j) {
     const double* col = Xs + static_cast<std::size_t>(j) * nsrow + nscol;
-    const double y0 = ys[3 * j], y1 = ys[3 * j + 1], y2 = ys[3 * j + 2];
-    for (int i = 0; i < m; ++i) {
-      const double l = col[i];
-      z[3 * i] += l * y0, z[3 * i + 1] += l * y1, z[3 * i + 2] += l * y2;
-    }
+    const Row4 yj = load_row(ys + kRhsStride * j);
+    for (int i = 0; i < m; ++i)
+      store_row(z + kRhsStride * i, load_row(z + kRhsStride * i) + col[i] * yj);
   }
   for (int i = 0; i < m; ++i) {
     double* yr = out.row(rows[i]);
-    yr[0] -= z[3 * i], yr[1] -= z[3 * i + 1], yr[2] -= z[3 * i + 2];
+    store_row(yr, load_row(yr) - load_row(z + kRhsStride * i));
   }
 }
 
 // Backward substitution of supernode sn (L^T x = y restricted to its columns).
-inline void backward_supernode(const SupernodalView& L, int sn, double* y, double* z) {
+DEFORM_ALWAYS_INLINE void backward_supernode(const SupernodalView& L, int sn, double* y,
+                                             double* z) {
   const double* inv = L.inv_diag;
   const int k1 = L.super[sn], nscol = L.super[sn + 1] - k1;
   const int nsrow = L.pi[sn + 1] - L.pi[sn], m = nsrow - nscol;
   const int* rows = L.rows + L.pi[sn] + nscol;
   const double* Xs = L.x + L.px[sn];
-  double* ys = y + 3 * k1;
+  double* ys = y + kRhsStride * k1;
   if (nscol == 1) {
     const double* col = Xs + 1;
-    double t0 = ys[0], t1 = ys[1], t2 = ys[2];
-    for (int i = 0; i < m; ++i) {
-      const double* yr = y + 3 * rows[i];
-      const double l = col[i];
-      t0 -= l * yr[0], t1 -= l * yr[1], t2 -= l * yr[2];
-    }
-    ys[0] = t0 * inv[k1], ys[1] = t1 * inv[k1], ys[2] = t2 * inv[k1];
+    Row4 t = load_row(ys);
+    for (int i = 0; i < m; ++i) t -= col[i] * load_row(y + kRhsStride * rows[i]);
+    store_row(ys, t * inv[k1]);
     return;
   }
-  for (int i = 0; i < m; ++i) {
-    const double* yr = y + 3 * rows[i];
-    z[3 * i] = yr[0], z[3 * i + 1] = yr[1], z[3 * i + 2] = yr[2];
-  }
+  for (int i = 0; i < m; ++i)
+    store_row(z + kRhsStride * i, load_row(y + kRhsStride * rows[i]));
   for (int j = nscol - 1; j >= 0; --j) {
     const double* col = Xs + static_cast<std::size_t>(j) * nsrow;
-    double t0 = ys[3 * j], t1 = ys[3 * j + 1], t2 = ys[3 * j + 2];
-    for (int i = j + 1; i < nscol; ++i) {
-      const double l = col[i];
-      t0 -= l * ys[3 * i], t1 -= l * ys[3 * i + 1], t2 -= l * ys[3 * i + 2];
-    }
+    Row4 t = load_row(ys + kRhsStride * j);
+    for (int i = j + 1; i < nscol; ++i) t -= col[i] * load_row(ys + kRhsStride * i);
     const double* cz = col + nscol;
-    for (int i = 0; i < m; ++i) {
-      const double l = cz[i];
-      t0 -= l * z[3 * i], t1 -= l * z[3 * i + 1], t2 -= l * z[3 * i + 2];
-    }
-    ys[3 * j] = t0 * inv[k1 + j], ys[3 * j + 1] = t1 * inv[k1 + j],
-           ys[3 * j + 2] = t2 * inv[k1 + j];
+    for (int i = 0; i < m; ++i) t -= cz[i] * load_row(z + kRhsStride * i);
+    store_row(ys + kRhsStride * j, t * inv[k1 + j]);
   }
 }
 
-// Scratch of one solve: y (3n), two z buffers (3 maxesize each), two top buffers.
+// Scratch of one solve: y (kRhsStride n), two z buffers (kRhsStride maxesize each), two top
+// buffers.
 struct SolveScratch {
   double* y;
   double* z[2];
   double* top[2];
 };
 
+// The sweeps of one part of the tree (Part::All without a split), compiled for each kernel ISA.
+enum class Part { All, A, B, Top };
+
+DEFORM_ALWAYS_INLINE void forward_sweep_body(const SupernodalView& L, const TreeSplit& split,
+                                             Part part, double* y, double* top, double* z) {
+  const Scatter direct{y};
+  switch (part) {
+    case Part::All:
+      for (int sn = 0; sn < L.nsuper; ++sn) forward_supernode(L, sn, y, direct, z);
+      break;
+    case Part::A:
+    case Part::B: {
+      // (No lambda here: it would not be compiled for the caller's target.)
+      const Scatter buffered{y, split.top_slot.data(), top};
+      const bool a = part == Part::A;
+      for (int sn = a ? split.a_begin : 0; sn <= (a ? split.a_end : L.nsuper - 1); ++sn) {
+        if (!a && split.part[static_cast<std::size_t>(sn)] != 0) continue;
+        forward_supernode(L, sn, y,
+                          split.touches_top[static_cast<std::size_t>(sn)] ? buffered : direct, z);
+      }
+      break;
+    }
+    case Part::Top:
+      for (int p : split.top) forward_supernode(L, p, y, direct, z);
+      break;
+  }
+}
+
+DEFORM_ALWAYS_INLINE void backward_sweep_body(const SupernodalView& L, const TreeSplit& split,
+                                              Part part, double* y, double* z) {
+  switch (part) {
+    case Part::All:
+      for (int sn = L.nsuper - 1; sn >= 0; --sn) backward_supernode(L, sn, y, z);
+      break;
+    case Part::A:
+      for (int sn = split.a_end; sn >= split.a_begin; --sn) backward_supernode(L, sn, y, z);
+      break;
+    case Part::B:
+      for (int sn = L.nsuper - 1; sn >= 0; --sn)
+        if (split.part[static_cast<std::size_t>(sn)] == 0) backward_supernode(L, sn, y, z);
+      break;
+    case Part::Top:
+      for (auto it = split.top.rbegin(); it != split.top.rend(); ++it)
+        backward_supernode(L, *it, y, z);
+      break;
+  }
+}
+
+void forward_sweep_generic(const SupernodalView& L, const TreeSplit& split, Part part, double* y,
+                           double* top, double* z) {
+  forward_sweep_body(L, split, part, y, top, z);
+}
+void backward_sweep_generic(const SupernodalView& L, const TreeSplit& split, Part part,
+                            double* y, double* z) {
+  backward_sweep_body(L, split, part, y, z);
+}
+#if DEFORM_HAVE_AVX2_KERNELS
+DEFORM_TARGET_AVX2 void forward_sweep_avx2(const SupernodalView& L, const TreeSplit& split,
+                                           Part part, double* y, double* top, double* z) {
+  forward_sweep_body(L, split, part, y, top, z);
+}
+DEFORM_TARGET_AVX2 void backward_sweep_avx2(const SupernodalView& L, const TreeSplit& split,
+                                            Part part, double* y, double* z) {
+  backward_sweep_body(L, split, part, y, z);
+}
+#else
+#define forward_sweep_avx2 forward_sweep_generic
+#define backward_sweep_avx2 backward_sweep_generic
+#endif
+
+void forward_sweep(const SupernodalView& L, const TreeSplit& split, Part part, double* y,
+                   double* top, double* z) {
+  (kernel_isa() == KernelIsa::Avx2Fma ? forward_sweep_avx2 : forward_sweep_generic)(L, split, part,
+                                                                                    y, top, z);
+}
+void backward_sweep(const SupernodalView& L, const TreeSplit& split, Part part, double* y,
+                    double* z) {
+  (kernel_isa() == KernelIsa::Avx2Fma ? backward_sweep_avx2 : backward_sweep_generic)(L, split,
+                                                                                      part, y, z);
+}
+
 // Forward and backward substitution with three right-hand sides at once: one sweep over the
-// factor per direction, the right-hand side row-major (x, y, z of a row together), no BLAS call
-// per supernode (CHOLMOD's cholmod_solve2 makes two BLAS calls per supernode, whose overhead
-// dominates on the small supernodes of surface meshes). The off-diagonal rows of a supernode
-// with several columns are gathered once into z (forward: accumulated there, then scattered
-// once) instead of once per column. With a valid split, parts A and B run concurrently when the
-// pool has >= 2 threads, one after the other otherwise: the same arithmetic either way, so the
-// result does not depend on the thread count.
+// factor per direction, the right-hand side row-major (x, y, z of a row together, padded to
+// kRhsStride), no BLAS call per supernode (CHOLMOD's cholmod_solve2 makes two BLAS calls per
+// supernode, whose overhead dominates on the small supernodes of surface meshes). The
+// off-diagonal rows of a supernode with several columns are gathered once into z (forward:
+// accumulated there, then scattered once) instead of once per column. With a valid split, parts
+// A and B run concurrently when the pool has >= 2 threads, one after the other otherwise: the
+// same arithmetic either way, so the result does not depend on the thread count.
 void supernodal_solve(const SupernodalView& L, const TreeSplit& split, const Eigen::MatrixX3d& B,
                       Eigen::MatrixX3d& X, const SolveScratch& w, WorkerPool* pool) {
   const int n = L.n;
   double* y = w.y;
   for (int k = 0; k < n; ++k) {
     const int i = L.perm[k];
-    y[3 * k] = B(i, 0), y[3 * k + 1] = B(i, 1), y[3 * k + 2] = B(i, 2);
+    double* yk = y + kRhsStride * k;
+    yk[0] = B(i, 0), yk[1] = B(i, 1), yk[2] = B(i, 2), yk[3] = 0;
   }
   if (!split.valid) {
-    const Scatter direct{y};
-    for (int sn = 0; sn < L.nsuper; ++sn) forward_supernode(L, sn, y, direct, w.z[0]);
-    for (int sn = L.nsuper - 1; sn >= 0; --sn) backward_supernode(L, sn, y, w.z[0]);
+    forward_sweep(L, split, Part::All, y, nullptr, w.z[0]);
+    backward_sweep(L, split, Part::All, y, w.z[0]);
   } else {
     const int tc = split.top_columns;
-    std::fill(w.top[0], w.top[0] + 3 * tc, 0.0);
-    std::fill(w.top[1], w.top[1] + 3 * tc, 0.0);
+    std::fill(w.top[0], w.top[0] + kRhsStride * tc, 0.0);
+    std::fill(w.top[1], w.top[1] + kRhsStride * tc, 0.0);
     auto run2 = [pool](auto&& fn) {
       if (pool && pool->threads() >= 2) {
         pool->run(2, fn);
@@ -359,45 +440,26 @@ void supernodal_solve(const SupernodalView& L, const TreeSplit& split, const Eig
       }
     };
     run2([&](int part) {
-      const Scatter direct{y};
-      const Scatter buffered{y, split.top_slot.data(), w.top[part]};
-      if (part == 0) {
-        for (int sn = split.a_begin; sn <= split.a_end; ++sn)
-          forward_supernode(L, sn, y,
-                            split.touches_top[static_cast<std::size_t>(sn)] ? buffered : direct,
-                            w.z[0]);
-      } else {
-        for (int sn = 0; sn < L.nsuper; ++sn) {
-          if (split.part[static_cast<std::size_t>(sn)] != 0) continue;
-          forward_supernode(L, sn, y,
-                            split.touches_top[static_cast<std::size_t>(sn)] ? buffered : direct,
-                            w.z[1]);
-        }
-      }
+      forward_sweep(L, split, part == 0 ? Part::A : Part::B, y, w.top[part], w.z[part]);
     });
     for (int p : split.top) {
       for (int j = L.super[p]; j < L.super[p + 1]; ++j) {
         const int k = split.top_slot[static_cast<std::size_t>(j)];
-        for (int c = 0; c < 3; ++c) y[3 * j + c] += w.top[0][3 * k + c] + w.top[1][3 * k + c];
+        for (int c = 0; c < 3; ++c)
+          y[kRhsStride * j + c] += w.top[0][kRhsStride * k + c] + w.top[1][kRhsStride * k + c];
       }
     }
-    const Scatter direct{y};
-    for (int p : split.top) forward_supernode(L, p, y, direct, w.z[0]);
-    for (auto it = split.top.rbegin(); it != split.top.rend(); ++it)
-      backward_supernode(L, *it, y, w.z[0]);
+    forward_sweep(L, split, Part::Top, y, nullptr, w.z[0]);
+    backward_sweep(L, split, Part::Top, y, w.z[0]);
     run2([&](int part) {
-      if (part == 0) {
-        for (int sn = split.a_end; sn >= split.a_begin; --sn) backward_supernode(L, sn, y, w.z[0]);
-      } else {
-        for (int sn = L.nsuper - 1; sn >= 0; --sn)
-          if (split.part[static_cast<std::size_t>(sn)] == 0) backward_supernode(L, sn, y, w.z[1]);
-      }
+      backward_sweep(L, split, part == 0 ? Part::A : Part::B, y, w.z[part]);
     });
   }
   if (X.rows() != n) X.resize(n, 3);
   for (int k = 0; k < n; ++k) {
     const int i = L.perm[k];
-    X(i, 0) = y[3 * k], X(i, 1) = y[3 * k + 1], X(i, 2) = y[3 * k + 2];
+    const double* yk = y + kRhsStride * k;
+    X(i, 0) = yk[0], X(i, 1) = yk[1], X(i, 2) = yk[2];
   }
 }
 
@@ -442,15 +504,15 @@ Result<CholeskyOrdering> parse_cholesky_ordering(std::string_view name) {
 // Workspace
 
 struct CholeskyWorkspace::Impl {
-  LargeVector<double> y;       // the permuted right-hand side, row-major n x 3
-  std::vector<double> z[2];    // per part: the off-diagonal rows of one supernode, maxesize x 3
+  LargeVector<double> y;       // the permuted right-hand side, row-major n x kRhsStride
+  std::vector<double> z[2];    // per part: the off-diagonal rows of one supernode
   std::vector<double> top[2];  // per part: forward updates of the top columns, row-major
 
   SolveScratch scratch(int n, int maxesize, int top_columns) {
-    y.resize(3 * static_cast<std::size_t>(n));  // no-ops after the first solve
+    y.resize(kRhsStride * static_cast<std::size_t>(n));  // no-ops after the first solve
     for (int k = 0; k < 2; ++k) {
-      z[k].resize(3 * static_cast<std::size_t>(maxesize) + 3);
-      top[k].resize(3 * static_cast<std::size_t>(top_columns) + 3);
+      z[k].resize(kRhsStride * (static_cast<std::size_t>(maxesize) + 1));
+      top[k].resize(kRhsStride * (static_cast<std::size_t>(top_columns) + 1));
     }
     return {y.data(), {z[0].data(), z[1].data()}, {top[0].data(), top[1].data()}};
   }

@@ -57,4 +57,24 @@ class WorkerPool {
   bool stop_ = false;
 };
 
+/// Below this many blocks parallel_blocks() stays on the calling thread: waking a worker (a
+/// futex wake-up, ~50 us on a loaded machine) costs more than such a loop (ARAP on knight, 502
+/// vertices: 0.25 ms per iteration with two threads against 0.06 ms with one).
+constexpr int kMinParallelBlocks = 4;
+
+/// Calls fn(b, begin, end) for the blocks b of `block` consecutive items of [0, count), on the
+/// pool (when there is one and at least kMinParallelBlocks blocks) or on the calling thread.
+/// The blocks do not depend on the thread count, so per-block partial results combined in block
+/// order give the same result with any pool.
+template <class Fn>
+void parallel_blocks(WorkerPool* pool, int count, int block, Fn&& fn) {
+  const int blocks = (count + block - 1) / block;
+  auto task = [&](int b) { fn(b, b * block, b * block + block < count ? b * block + block : count); };
+  if (pool && blocks >= kMinParallelBlocks) {
+    pool->run(blocks, task);
+  } else {
+    for (int b = 0; b < blocks; ++b) task(b);
+  }
+}
+
 }  // namespace deform

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <random>
 
+#include "common/kernel_isa.h"
 #include "core/numerics/deform_test_util.h"
 #include "deform/rotation_fit.h"
 #include "laplacian/cotan_laplacian.h"
@@ -203,6 +204,34 @@ TEST(Arap, ResultsDoNotDependOnTheThreadCount) {
     EXPECT_EQ(X[1], X[0]) << energy;
     EXPECT_EQ(X[2], X[0]) << energy;
     EXPECT_EQ(E[1], E[0]) << energy;
+  }
+}
+
+// The AVX2 + FMA kernels (local step, right-hand side, triangular solves) and the baseline ones
+// compute the same iteration up to rounding.
+TEST(Arap, KernelInstructionSetsAgree) {
+  const KernelIsa detected = kernel_isa();
+  if (detected != KernelIsa::Avx2Fma) GTEST_SKIP() << "this CPU runs the baseline kernels only";
+  const TriangleMesh m = icosphere(4);
+  const std::vector<int> c = spread_constraints(m, 9, 4);
+  Eigen::MatrixX3d targets = rows(m.V, c);
+  for (Eigen::Index k = 0; k < targets.rows(); ++k)
+    if (targets(k, 2) > 0.3) targets.row(k) += Eigen::RowVector3d(0.4, 0.1, 0.2);
+  for (const char* energy : kEnergies) {
+    Eigen::MatrixX3d X[2];
+    std::vector<double> E[2];
+    for (int k = 0; k < 2; ++k) {
+      set_kernel_isa(k == 0 ? KernelIsa::Generic : KernelIsa::Avx2Fma);
+      Rig r = make_rig("arap", m, {{"energy", energy}}, c);
+      X[k] = m.V;
+      auto rep = run(r, targets, X[k], 15, 0, 2);
+      ASSERT_TRUE(rep.is_ok());
+      E[k] = rep->energies;
+    }
+    set_kernel_isa(detected);
+    EXPECT_LT(max_row_distance(X[0], X[1]), 1e-10) << energy;
+    ASSERT_EQ(E[0].size(), E[1].size());
+    for (std::size_t k = 0; k < E[0].size(); ++k) EXPECT_NEAR(E[0][k], E[1][k], 1e-11) << energy;
   }
 }
 

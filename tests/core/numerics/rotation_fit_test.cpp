@@ -1,5 +1,7 @@
 #include "deform/rotation_fit.h"
 
+#include "deform/rotation_fit_inline.h"
+
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -135,6 +137,75 @@ TEST(RotationFit, RankDeficientPlanarOneRings) {
   EXPECT_NEAR(R.cwiseProduct(S).sum(), a.norm() * b.norm(), 1e-12);
   // Zero: identity.
   EXPECT_EQ(fit_rotation(Eigen::Matrix3d::Zero()), Eigen::Matrix3d::Identity());
+}
+
+// The four-lane fit of the ARAP local step against four scalar refits: every kind of matrix the
+// scalar path handles (general, reflections, planar rank 2, rank 1 and zero, which take the SVD
+// or identity fallbacks) mixed within one group, cold and warm starts.
+TEST(RotationFit, FourLaneFitMatchesTheScalarOne) {
+  std::mt19937 rng{7};
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::uniform_int_distribution<int> kind(0, 5);
+  int fallbacks = 0;
+  double worst_r = 0, worst_t = 0, worst_rank1 = 0;
+  for (int t = 0; t < 20000; ++t) {
+    double S[36], R4[36], R1[36], t4[4], t1[4];
+    int kinds[4];
+    for (int l = 0; l < 4; ++l) {
+      Eigen::Matrix3d M;
+      const int k = kinds[l] = kind(rng);
+      if (k <= 1) {
+        M = random_matrix(rng) * std::pow(10.0, 6 * u(rng));  // any scale
+      } else if (k == 2) {
+        M = random_matrix(rng);
+        if (M.determinant() > 0) M.col(0) = -M.col(0);
+      } else if (k == 3) {
+        Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+        for (int e = 0; e < 6; ++e) {
+          const Eigen::Vector3d v(u(rng), u(rng), 0.0);
+          C += v * v.transpose();
+        }
+        M = random_rotation(rng) * C;
+      } else if (k == 4) {
+        M = Eigen::Vector3d(u(rng), u(rng), u(rng)) * Eigen::RowVector3d(u(rng), u(rng), u(rng));
+        ++fallbacks;
+      } else {
+        M = Eigen::Matrix3d::Zero();
+        ++fallbacks;
+      }
+      Eigen::Map<RowMatrix3>{S + 9 * l} = M;
+      // Warm start: a random rotation, or one close to the optimum (as in a converging ARAP).
+      const Eigen::Matrix3d start =
+          t % 2 == 0 ? random_rotation(rng)
+                     : Eigen::Matrix3d(fit_rotation_svd(M) *
+                                       Eigen::AngleAxisd(1e-3 * u(rng), Eigen::Vector3d::UnitZ()));
+      Eigen::Map<RowMatrix3>{R4 + 9 * l} = start;
+    }
+    std::copy(R4, R4 + 36, R1);
+    rotation_detail::refit4(S, R4, t4);
+    for (int l = 0; l < 4; ++l) t1[l] = refit_rotation(S + 9 * l, R1 + 9 * l);
+    for (int l = 0; l < 4; ++l) {
+      const Eigen::Matrix3d a = Eigen::Map<const RowMatrix3>{R4 + 9 * l};
+      const Eigen::Matrix3d b = Eigen::Map<const RowMatrix3>{R1 + 9 * l};
+      const double scale = Eigen::Map<const RowMatrix3>{S + 9 * l}.norm();
+      expect_rotation(a, "lane " + std::to_string(l) + " of group " + std::to_string(t));
+      const double dt = std::abs(t4[l] - t1[l]) / std::max(scale, 1e-300);
+      if (kinds[l] == 4) {
+        // Rank 1: every rotation about one axis is optimal, so the two may pick different ones;
+        // both must attain the optimum (Newton converges only linearly on the double root).
+        worst_rank1 = std::max(worst_rank1, dt);
+        EXPECT_NEAR(t4[l], Eigen::Map<const RowMatrix3>{S + 9 * l}.jacobiSvd().singularValues()[0],
+                    1e-12 * scale);
+        continue;
+      }
+      worst_r = std::max(worst_r, (a - b).norm());
+      worst_t = std::max(worst_t, dt);
+    }
+  }
+  EXPECT_GT(fallbacks, 1000);
+  EXPECT_LT(worst_r, 1e-12);
+  EXPECT_LT(worst_t, 1e-14);
+  EXPECT_LT(worst_rank1, 1e-12);
 }
 
 }  // namespace

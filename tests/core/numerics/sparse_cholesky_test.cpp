@@ -5,6 +5,7 @@
 #include <random>
 #include <thread>
 
+#include "common/kernel_isa.h"
 #include "laplacian/cotan_laplacian.h"
 #include "linalg/worker_pool.h"
 #include "mesh/primitives.h"
@@ -60,6 +61,30 @@ TEST(SparseCholesky, SolvesThreeRightHandSidesWithEveryBackendAndOrdering) {
         EXPECT_LT((Y - X).norm(), 1e-14 * X.norm());
       }
     }
+  }
+}
+
+TEST(SparseCholesky, KernelInstructionSetsAgree) {
+  const KernelIsa detected = kernel_isa();
+  if (detected != KernelIsa::Avx2Fma) GTEST_SKIP() << "this CPU runs the baseline kernels only";
+  const Eigen::SparseMatrix<double> A = spd_matrix();
+  std::mt19937 rng{3};
+  std::normal_distribution<double> g;
+  Eigen::MatrixX3d B(A.rows(), 3);
+  for (Eigen::Index k = 0; k < B.size(); ++k) B.data()[k] = g(rng);
+  for (CholeskyBackend backend : {CholeskyBackend::Supernodal, CholeskyBackend::Cholmod}) {
+    auto f = SparseCholesky::factorize(A, {backend});
+    ASSERT_TRUE(f.is_ok()) << f.status().to_string();
+    CholeskyWorkspace ws = f->make_workspace();
+    Eigen::MatrixX3d X[2];
+    for (int k = 0; k < 2; ++k) {
+      set_kernel_isa(k == 0 ? KernelIsa::Generic : KernelIsa::Avx2Fma);
+      ASSERT_TRUE(f->solve(B, X[k], ws).is_ok());
+      EXPECT_LT((A * X[k] - B).norm() / B.norm(), 1e-13) << cholesky_backend_name(backend);
+    }
+    set_kernel_isa(detected);
+    EXPECT_LT((X[0] - X[1]).norm(), 1e-12 * X[0].norm()) << cholesky_backend_name(backend);
+    EXPECT_NE(X[0], X[1]) << "both runs used the same kernels";
   }
 }
 

@@ -1,0 +1,42 @@
+// The per-face and per-vertex loops of the spokes-and-rims ARAP iteration (arap.cpp), compiled
+// for the baseline and for AVX2 + FMA and dispatched by kernel_isa() (common/kernel_isa.h).
+//
+// Both steps go through a per-face scratch of kFaceStride doubles, so that what a face
+// contributes is computed once instead of once per corner (three times):
+//   local step   face_covariances: C_f = (x1 - x0) v1^T + (x2 - x0) v2^T (row-major, 9) and
+//                ||C_f||^2 / area (1); vertex_rotations: S_i = sum of C_f over the faces around
+//                i, the warm-started rotation fit, and the vertex's energy term.
+//   rhs          face_rotated_corners: (R_a + R_b + R_c) v_c for the three corners c (3 x 3);
+//                vertex_rhs: b_i = 1/3 sum of that over the corners of i.
+// Ids are internal (arap.cpp); F, corner and inv_area are SurfaceData's tables; inc holds
+// 3 face + corner per incidence, inc_ptr the offsets per vertex.
+#pragma once
+
+namespace deform::arap_kernels {
+
+constexpr int kFaceStride = 10;
+
+struct FaceTables {
+  const int* F = nullptr;
+  const double* corner = nullptr;
+  const double* inv_area = nullptr;
+  const int* inc_ptr = nullptr;
+  const int* inc = nullptr;
+  const double* rest = nullptr;  // per vertex: the rest part of its energy
+};
+
+/// Faces [begin, end): writes out[kFaceStride f ..].
+void face_covariances(const FaceTables& t, const double* x, int begin, int end, double* out);
+
+/// Vertices [begin, end): fits R (9 per vertex, warm: R holds the previous rotations) to the sums
+/// of the faces' covariances in `face`; returns the sum of the vertices' energy terms.
+double vertex_rotations(const FaceTables& t, const double* face, int begin, int end, double* R);
+
+/// Faces [begin, end): writes out[kFaceStride f .. + 9).
+void face_rotated_corners(const FaceTables& t, const double* R, int begin, int end, double* out);
+
+/// Right-hand side rows [begin, end) of the unconstrained vertices uv: B0[r], B1[r], B2[r].
+void vertex_rhs(const FaceTables& t, const double* face, const int* uv, int begin, int end,
+                double* B0, double* B1, double* B2);
+
+}  // namespace deform::arap_kernels

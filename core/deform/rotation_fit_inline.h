@@ -1,0 +1,350 @@
+// The bodies of rotation_fit.h's fits as always-inline functions, so that kernels compiled for
+// several instruction sets (arap_kernels.cpp) get them inlined and compiled for their own target.
+// Only the rare SVD fallback stays out of line. Include from .cpp files only.
+#pragma once
+
+#include <bit>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+
+#include "common/kernel_isa.h"
+#include "deform/rotation_fit.h"
+
+// The vector types below never cross a call (everything using them is inlined), so GCC's notes
+// on their calling convention are moot; GCC reports them at the end of the including file, hence
+// no push/pop.
+#pragma GCC diagnostic ignored "-Wpsabi"
+
+namespace deform::rotation_detail {
+
+/// JacobiSVD fallback of the fit (rotation_fit.cpp), row-major arrays.
+void svd_rotation(const double S[9], double R[9]);
+
+// 3x3 determinant of rows (a, b, c) picked from a symmetric 4x4 matrix.
+template <class T>
+DEFORM_ALWAYS_INLINE T det3(T a00, T a01, T a02, T a10, T a11, T a12, T a20, T a21, T a22) {
+  return a00 * (a11 * a22 - a12 * a21) - a01 * (a10 * a22 - a12 * a20) +
+         a02 * (a10 * a21 - a11 * a20);
+}
+
+// Relative size below which the adjugate column is too inaccurate to give the eigenvector:
+// the largest diagonal cofactor of N - lambda I is mu * q_i^2 with mu the product of the three
+// other eigenvalue gaps, and an absolute error of order eps * lambda^3.
+constexpr double kMinRelativeCofactor = 1e-9;
+
+
+// The fit, with an optional lower bound `lower` <= lambda_max (in units of S; <= 0 when none).
+DEFORM_ALWAYS_INLINE RotationFitPath fit(const double S[9], double R[9], double lower) {
+  // Horn's M = sum source target^T = S^T (source = rest edge, target = deformed edge):
+  // M(a, b) = S(b, a).
+  const double Sxx = S[0], Sxy = S[3], Sxz = S[6];
+  const double Syx = S[1], Syy = S[4], Syz = S[7];
+  const double Szx = S[2], Szy = S[5], Szz = S[8];
+
+  const double norm2 = Sxx * Sxx + Sxy * Sxy + Sxz * Sxz + Syx * Syx + Syy * Syy + Syz * Syz +
+                       Szx * Szx + Szy * Szy + Szz * Szz;
+  if (!(norm2 > 0) || !std::isfinite(norm2)) {
+    for (int k = 0; k < 9; ++k) R[k] = (k % 4 == 0) ? 1.0 : 0.0;
+    return RotationFitPath::Zero;
+  }
+  // Scale by a power of two (exact, and no sqrt/division on the critical path) to a Frobenius
+  // norm^2 ns2 in [1, 4): keeps the quartic's coefficients O(1) for any unit of S.
+  // Exponent from the bits (normal numbers; frexp otherwise): norm2 = m 2^e with m in [1, 2).
+  const std::uint64_t bits = std::bit_cast<std::uint64_t>(norm2);
+  int e = static_cast<int>((bits >> 52) & 0x7ff) - 1023;
+  if (e == -1023) {
+    std::frexp(norm2, &e);
+    --e;
+  }
+  const int half = e >= 0 ? e / 2 : -((1 - e) / 2);  // floor(e / 2)
+  const double s = half > -1000 && half < 1000 ? std::bit_cast<double>(static_cast<std::uint64_t>(1023 - half) << 52)
+                                               : std::ldexp(1.0, -half);
+  const double ns2 = norm2 * s * s;  // exact: s is a power of two; ns2 in [1, 4)
+  const double xx = Sxx * s, xy = Sxy * s, xz = Sxz * s;
+  const double yx = Syx * s, yy = Syy * s, yz = Syz * s;
+  const double zx = Szx * s, zy = Szy * s, zz = Szz * s;
+
+  // N (Horn 1987, eq. 28), symmetric, trace 0.
+  const double n00 = xx + yy + zz, n01 = yz - zy, n02 = zx - xz, n03 = xy - yx;
+  const double n11 = xx - yy - zz, n12 = xy + yx, n13 = zx + xz;
+  const double n22 = -xx + yy - zz, n23 = yz + zy;
+  const double n33 = -xx - yy + zz;
+
+  // Characteristic polynomial P(l) = l^4 + c2 l^2 + c1 l + c0 with c2 = -2 ||M||^2,
+  // c1 = -8 det M, c0 = det N.
+  const double detM =
+      xx * (yy * zz - yz * zy) - xy * (yx * zz - yz * zx) + xz * (yx * zy - yy * zx);
+  const double c2 = -2.0 * ns2;
+  const double c1 = -8.0 * detM;
+  // det N by 2x2 minors of rows (0,1) and (2,3).
+  const double a0 = n00 * n11 - n01 * n01, a1 = n00 * n12 - n02 * n01, a2 = n00 * n13 - n03 * n01;
+  const double a3 = n01 * n12 - n02 * n11, a4 = n01 * n13 - n03 * n11, a5 = n02 * n13 - n03 * n12;
+  const double b0 = n02 * n13 - n12 * n03, b1 = n02 * n23 - n22 * n03, b2 = n02 * n33 - n23 * n03;
+  const double b3 = n12 * n23 - n22 * n13, b4 = n12 * n33 - n23 * n13, b5 = n22 * n33 - n23 * n23;
+  const double c0 = a0 * b5 - a1 * b4 + a2 * b3 + a3 * b2 - a4 * b1 + a5 * b0;
+
+  // Newton from lambda_0 = sqrt(3 ns2) >= sigma_1 + sigma_2 + sigma_3 >= lambda_max. All roots
+  // are real (N is symmetric), so Newton from above the largest root decreases monotonically to
+  // it. A warm lower bound t (the objective of the previous rotation) gives a much closer start:
+  // P'' = 12 l^2 - 4 ns2 > 0 for l^2 > ns2 / 3, so when t^2 > ns2 / 3, P(t) < 0 and P'(t) > 0,
+  // P is convex on [t, inf) with its only root there being lambda_max, and one Newton step from t
+  // lands at or above lambda_max; the iteration then continues from above.
+  const double t = lower * s;
+  double l;
+  if (t > 0 && t * t > 0.34 * ns2 && t * t < 3.0 * ns2) {
+    const double t2 = t * t;
+    const double p = (t2 + c2) * t2 + c1 * t + c0;
+    const double dp = 4.0 * t2 * t + 2.0 * c2 * t + c1;
+    l = p < 0 && dp > 0 ? t - p / dp : std::sqrt(3.0 * ns2);
+  } else {
+    l = std::sqrt(3.0 * ns2);
+  }
+  bool converged = false;
+  for (int it = 0; it < 60; ++it) {
+    const double l2 = l * l;
+    const double p = (l2 + c2) * l2 + c1 * l + c0;
+    const double dp = 4.0 * l2 * l + 2.0 * c2 * l + c1;
+    if (!(dp > 0)) break;  // a (near) double root at the top: ill-conditioned
+    const double step = p / dp;
+    l -= step;
+    // Quadratic convergence: once a step is below 1e-8 the error left is ~1e-16.
+    if (std::abs(step) <= 1e-8 * l) {
+      converged = true;
+      break;
+    }
+  }
+  if (!converged || !(l > 0)) {
+    svd_rotation(S, R);
+    return RotationFitPath::Svd;
+  }
+
+  // Adjugate of A = N - l I: pick the column whose diagonal cofactor is largest.
+  const double m00 = n00 - l, m11 = n11 - l, m22 = n22 - l, m33 = n33 - l;
+  const double d0 = det3(m11, n12, n13, n12, m22, n23, n13, n23, m33);
+  const double d1 = det3(m00, n02, n03, n02, m22, n23, n03, n23, m33);
+  const double d2 = det3(m00, n01, n03, n01, m11, n13, n03, n13, m33);
+  const double d3 = det3(m00, n01, n02, n01, m11, n12, n02, n12, m22);
+  int k = 0;
+  double best = std::abs(d0);
+  if (std::abs(d1) > best) best = std::abs(d1), k = 1;
+  if (std::abs(d2) > best) best = std::abs(d2), k = 2;
+  if (std::abs(d3) > best) best = std::abs(d3), k = 3;
+  if (!(best > kMinRelativeCofactor * l * l * l)) {
+    svd_rotation(S, R);
+    return RotationFitPath::Svd;
+  }
+  // Column k of adj(A): q_i = (-1)^(i+k) * minor(k, i), the minor without row k and column i
+  // (A symmetric). Written out per k (generated) so that everything stays in registers.
+  double q0, q1, q2, q3;
+  switch (k) {
+    case 0:
+      q0 = d0;
+      q1 = -det3(n01, n12, n13, n02, m22, n23, n03, n23, m33);
+      q2 = det3(n01, m11, n13, n02, n12, n23, n03, n13, m33);
+      q3 = -det3(n01, m11, n12, n02, n12, m22, n03, n13, n23);
+      break;
+    case 1:
+      q0 = -det3(n01, n02, n03, n12, m22, n23, n13, n23, m33);
+      q1 = d1;
+      q2 = -det3(m00, n01, n03, n02, n12, n23, n03, n13, m33);
+      q3 = det3(m00, n01, n02, n02, n12, m22, n03, n13, n23);
+      break;
+    case 2:
+      q0 = det3(n01, n02, n03, m11, n12, n13, n13, n23, m33);
+      q1 = -det3(m00, n02, n03, n01, n12, n13, n03, n23, m33);
+      q2 = d2;
+      q3 = -det3(m00, n01, n02, n01, m11, n12, n03, n13, n23);
+      break;
+    default:
+      q0 = -det3(n01, n02, n03, m11, n12, n13, n12, m22, n23);
+      q1 = det3(m00, n02, n03, n01, n12, n13, n02, m22, n23);
+      q2 = -det3(m00, n01, n03, n01, m11, n13, n02, n12, n23);
+      q3 = d3;
+      break;
+  }
+  // Rotation of the quaternion (q0; q1, q2, q3) without normalizing it first: the entries are
+  // quadratic forms in q divided by |q|^2 (no square root).
+  const double ww = q0 * q0, xq = q1 * q1, yq = q2 * q2, zq = q3 * q3;
+  const double inv = 1.0 / (ww + xq + yq + zq);
+  const double inv2 = 2.0 * inv;
+  const double wx = q0 * q1, wy = q0 * q2, wz = q0 * q3;
+  const double xy2 = q1 * q2, xz2 = q1 * q3, yz2 = q2 * q3;
+  R[0] = (ww + xq - yq - zq) * inv;
+  R[1] = (xy2 - wz) * inv2;
+  R[2] = (xz2 + wy) * inv2;
+  R[3] = (xy2 + wz) * inv2;
+  R[4] = (ww - xq + yq - zq) * inv;
+  R[5] = (yz2 - wx) * inv2;
+  R[6] = (xz2 - wy) * inv2;
+  R[7] = (yz2 + wx) * inv2;
+  R[8] = (ww - xq - yq + zq) * inv;
+  return RotationFitPath::Quaternion;
+}
+
+DEFORM_ALWAYS_INLINE double trace_product(const double R[9], const double S[9]) {
+  double t = 0;
+  for (int k = 0; k < 9; ++k) t += R[k] * S[k];
+  return t;
+}
+
+// refit_rotation() of rotation_fit.h.
+DEFORM_ALWAYS_INLINE double refit(const double S[9], double R[9]) {
+  const double previous = trace_product(R, S);
+  double Q[9];
+  fit(S, Q, previous);
+  const double fitted = trace_product(Q, S);
+  // The objective is stationary at the optimum: rotations 1e-8 apart differ by ~1e-16 in it, the
+  // rounding error of the traces. A tie within that rounding goes to the fit (the accurate
+  // optimum); R is kept only when it is better by more, i.e. when the fit went wrong.
+  double norm2 = 0;
+  for (int k = 0; k < 9; ++k) norm2 += S[k] * S[k];
+  if (!(fitted >= previous - 1e-14 * std::sqrt(norm2))) return previous;
+  for (int k = 0; k < 9; ++k) R[k] = Q[k];
+  return fitted;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Four fits at once (the ARAP local step's lanes): the same algorithm as fit() + refit() on
+// vectors of four doubles (GCC/Clang vector extensions: one AVX2 register, or two SSE2 ones).
+// Lanes the vector path cannot finish (S zero, non-finite or subnormal; Newton not converged; a
+// small cofactor, i.e. the SVD cases) are redone by the scalar refit().
+
+typedef double D4 __attribute__((vector_size(32)));
+typedef long long L4 __attribute__((vector_size(32)));
+typedef unsigned long long U4 __attribute__((vector_size(32)));
+
+DEFORM_ALWAYS_INLINE bool any4(L4 m) { return (m[0] | m[1] | m[2] | m[3]) != 0; }
+DEFORM_ALWAYS_INLINE D4 abs4(D4 x) { return x < 0 ? -x : x; }
+DEFORM_ALWAYS_INLINE D4 sqrt4(D4 x) {
+  D4 r;
+  for (int l = 0; l < 4; ++l) r[l] = std::sqrt(x[l]);
+  return r;
+}
+
+/// refit() of the four rotations R[9 l .. 9 l + 9) against S[9 l ..), l = 0..3 (row-major);
+/// t[l] = the objective tr(R^T S) of the returned rotation. Same results as four refit() calls
+/// up to rounding.
+DEFORM_ALWAYS_INLINE void refit4(const double* S, double* R, double* t) {
+  D4 s[9], r[9];
+  for (int k = 0; k < 9; ++k) {
+    for (int l = 0; l < 4; ++l) s[k][l] = S[9 * l + k], r[k][l] = R[9 * l + k];
+  }
+  // The sums in fit()'s and refit()'s orders (same rounding as the scalar path).
+  D4 previous = r[0] * s[0], norm2_refit = s[0] * s[0];
+  for (int k = 1; k < 9; ++k) previous += r[k] * s[k], norm2_refit += s[k] * s[k];
+  const D4 norm2 = s[0] * s[0] + s[3] * s[3] + s[6] * s[6] + s[1] * s[1] + s[4] * s[4] +
+                   s[7] * s[7] + s[2] * s[2] + s[5] * s[5] + s[8] * s[8];
+
+  // Exact power-of-two scale to ns2 in [1, 4), as in fit(); zero, subnormal, infinite and NaN
+  // norms go to the scalar path.
+  U4 bits;
+  std::memcpy(&bits, &norm2, sizeof bits);
+  const U4 biased = (bits >> 52) & 0x7ff;
+  L4 fail = (biased == 0) | (biased == 0x7ff);
+  U4 scale_bits = (1535 - ((biased + 1) >> 1)) << 52;  // 2^-floor(e / 2)
+  scale_bits = fail ? U4{1023ull << 52, 1023ull << 52, 1023ull << 52, 1023ull << 52} : scale_bits;
+  D4 sc;
+  std::memcpy(&sc, &scale_bits, sizeof sc);
+  const D4 ns2 = norm2 * sc * sc;
+  const D4 xx = s[0] * sc, xy = s[3] * sc, xz = s[6] * sc;
+  const D4 yx = s[1] * sc, yy = s[4] * sc, yz = s[7] * sc;
+  const D4 zx = s[2] * sc, zy = s[5] * sc, zz = s[8] * sc;
+
+  const D4 n00 = xx + yy + zz, n01 = yz - zy, n02 = zx - xz, n03 = xy - yx;
+  const D4 n11 = xx - yy - zz, n12 = xy + yx, n13 = zx + xz;
+  const D4 n22 = -xx + yy - zz, n23 = yz + zy;
+  const D4 n33 = -xx - yy + zz;
+  const D4 detM = xx * (yy * zz - yz * zy) - xy * (yx * zz - yz * zx) + xz * (yx * zy - yy * zx);
+  const D4 c2 = -2.0 * ns2;
+  const D4 c1 = -8.0 * detM;
+  const D4 a0 = n00 * n11 - n01 * n01, a1 = n00 * n12 - n02 * n01, a2 = n00 * n13 - n03 * n01;
+  const D4 a3 = n01 * n12 - n02 * n11, a4 = n01 * n13 - n03 * n11, a5 = n02 * n13 - n03 * n12;
+  const D4 b0 = n02 * n13 - n12 * n03, b1 = n02 * n23 - n22 * n03, b2 = n02 * n33 - n23 * n03;
+  const D4 b3 = n12 * n23 - n22 * n13, b4 = n12 * n33 - n23 * n13, b5 = n22 * n33 - n23 * n23;
+  const D4 c0 = a0 * b5 - a1 * b4 + a2 * b3 + a3 * b2 - a4 * b1 + a5 * b0;
+
+  // Start: one Newton step from the warm bound where fit() takes it, else sqrt(3 ns2).
+  const D4 tw = previous * sc, tw2 = tw * tw;
+  const D4 pw = (tw2 + c2) * tw2 + c1 * tw + c0;
+  const D4 dpw = 4.0 * tw2 * tw + 2.0 * c2 * tw + c1;
+  const L4 warm = (tw > 0) & (tw2 > 0.34 * ns2) & (tw2 < 3.0 * ns2) & (pw < 0) & (dpw > 0);
+  D4 l = warm ? tw - pw / dpw : sqrt4(3.0 * ns2);
+  L4 active = ~fail, converged = L4{0, 0, 0, 0};
+  for (int it = 0; it < 60 && any4(active); ++it) {
+    const D4 l2 = l * l;
+    const D4 p = (l2 + c2) * l2 + c1 * l + c0;
+    const D4 dp = 4.0 * l2 * l + 2.0 * c2 * l + c1;
+    active &= (dp > 0);  // a (near) double root at the top: the scalar path decides
+    const D4 step = p / dp;
+    l = active ? l - step : l;
+    const L4 done = active & (abs4(step) <= 1e-8 * l);
+    converged |= done;
+    active &= ~done;
+  }
+  fail |= ~converged | ~(l > 0);
+
+  const D4 m00 = n00 - l, m11 = n11 - l, m22 = n22 - l, m33 = n33 - l;
+  const D4 d0 = det3(m11, n12, n13, n12, m22, n23, n13, n23, m33);
+  const D4 d1 = det3(m00, n02, n03, n02, m22, n23, n03, n23, m33);
+  const D4 d2 = det3(m00, n01, n03, n01, m11, n13, n03, n13, m33);
+  const D4 d3 = det3(m00, n01, n02, n01, m11, n12, n02, n12, m22);
+  D4 best = abs4(d0);
+  const L4 k1 = abs4(d1) > best;
+  best = k1 ? abs4(d1) : best;
+  const L4 k2 = abs4(d2) > best;
+  best = k2 ? abs4(d2) : best;
+  const L4 k3 = abs4(d3) > best;
+  best = k3 ? abs4(d3) : best;
+  fail |= ~(best > kMinRelativeCofactor * l * l * l);
+  // The adjugate column of every choice, blended (as fit()'s switch).
+  const D4 q0_0 = d0, q1_0 = -det3(n01, n12, n13, n02, m22, n23, n03, n23, m33),
+           q2_0 = det3(n01, m11, n13, n02, n12, n23, n03, n13, m33),
+           q3_0 = -det3(n01, m11, n12, n02, n12, m22, n03, n13, n23);
+  const D4 q0_1 = -det3(n01, n02, n03, n12, m22, n23, n13, n23, m33), q1_1 = d1,
+           q2_1 = -det3(m00, n01, n03, n02, n12, n23, n03, n13, m33),
+           q3_1 = det3(m00, n01, n02, n02, n12, m22, n03, n13, n23);
+  const D4 q0_2 = det3(n01, n02, n03, m11, n12, n13, n13, n23, m33),
+           q1_2 = -det3(m00, n02, n03, n01, n12, n13, n03, n23, m33), q2_2 = d2,
+           q3_2 = -det3(m00, n01, n02, n01, m11, n12, n03, n13, n23);
+  const D4 q0_3 = -det3(n01, n02, n03, m11, n12, n13, n12, m22, n23),
+           q1_3 = det3(m00, n02, n03, n01, n12, n13, n02, m22, n23),
+           q2_3 = -det3(m00, n01, n03, n01, m11, n13, n02, n12, n23), q3_3 = d3;
+  const D4 q0 = k3 ? q0_3 : (k2 ? q0_2 : (k1 ? q0_1 : q0_0));
+  const D4 q1 = k3 ? q1_3 : (k2 ? q1_2 : (k1 ? q1_1 : q1_0));
+  const D4 q2 = k3 ? q2_3 : (k2 ? q2_2 : (k1 ? q2_1 : q2_0));
+  const D4 q3 = k3 ? q3_3 : (k2 ? q3_2 : (k1 ? q3_1 : q3_0));
+
+  const D4 ww = q0 * q0, xq = q1 * q1, yq = q2 * q2, zq = q3 * q3;
+  const D4 inv = 1.0 / (ww + xq + yq + zq);
+  const D4 inv2 = 2.0 * inv;
+  const D4 wx = q0 * q1, wy = q0 * q2, wz = q0 * q3;
+  const D4 xy2 = q1 * q2, xz2 = q1 * q3, yz2 = q2 * q3;
+  D4 Q[9];
+  Q[0] = (ww + xq - yq - zq) * inv;
+  Q[1] = (xy2 - wz) * inv2;
+  Q[2] = (xz2 + wy) * inv2;
+  Q[3] = (xy2 + wz) * inv2;
+  Q[4] = (ww - xq + yq - zq) * inv;
+  Q[5] = (yz2 - wx) * inv2;
+  Q[6] = (xz2 - wy) * inv2;
+  Q[7] = (yz2 + wx) * inv2;
+  Q[8] = (ww - xq - yq + zq) * inv;
+  D4 fitted = Q[0] * s[0];
+  for (int k = 1; k < 9; ++k) fitted += Q[k] * s[k];
+  // refit(): keep the previous rotation only when it is better beyond rounding.
+  const L4 keep = ~(fitted >= previous - 1e-14 * sqrt4(norm2_refit));
+  for (int lane = 0; lane < 4; ++lane) {
+    if (fail[lane]) {
+      t[lane] = refit(S + 9 * lane, R + 9 * lane);
+    } else if (keep[lane]) {
+      t[lane] = previous[lane];
+    } else {
+      for (int k = 0; k < 9; ++k) R[9 * lane + k] = Q[k][lane];
+      t[lane] = fitted[lane];
+    }
+  }
+}
+
+
+}  // namespace deform::rotation_detail
