@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "io/frame_codec.h"
+#include "linalg/worker_pool.h"
 
 #include "grpc/health/v1/health.grpc.pb.h"
 
@@ -247,6 +248,7 @@ grpc::Status EditClient::open(DeformClient& client, const v1::Attach& attach, st
   e->stream_ = client.stub().Edit(&e->context_);
   v1::EditRequest request;
   *request.mutable_attach() = attach;
+  request.mutable_attach()->set_accept_parts(true);  // apply() decodes payload_parts
   if (resume && resume->frame_id > 0) {
     request.mutable_attach()->set_resume_frame_id(resume->frame_id);
     request.mutable_attach()->set_resume_checksum(state_checksum(resume->state));
@@ -327,6 +329,12 @@ bool EditClient::read(ReceivedFrame* out) {
   return true;
 }
 
+std::size_t payload_bytes(const v1::Frame& frame) {
+  std::size_t n = frame.payload().size();
+  for (const std::string& p : frame.payload_parts()) n += p.size();
+  return n;
+}
+
 bool EditClient::apply(const v1::Frame& frame) {
   const int n = static_cast<int>(attached_.vertex_count());
   if (static_cast<int>(frame.vertex_count()) != n) return false;
@@ -350,18 +358,33 @@ bool EditClient::apply(const v1::Frame& frame) {
           static_cast<std::int32_t>(std::nearbyint((f[static_cast<std::size_t>(i)] - grid_.origin[i % 3]) * inv));
     }
   } else {
+    // One payload, or parts decoded concurrently (Frame.payload_parts).
+    std::vector<std::string_view> parts;
+    if (frame.payload_parts_size() > 0) {
+      for (const std::string& p : frame.payload_parts()) parts.emplace_back(p);
+    } else if (!frame.payload().empty()) {
+      parts.emplace_back(frame.payload());
+    }
+    WorkerPool* pool = nullptr;
+    if (parts.size() > 1) {
+      const int threads = std::min(static_cast<int>(parts.size()), WorkerPool::resolve(0));
+      if (!codec_pool_ && threads > 1) codec_pool_ = std::make_unique<WorkerPool>(threads);
+      pool = codec_pool_.get();
+    }
     switch (frame.kind()) {
       case v1::Frame::KIND_KEYFRAME:
-        if (!decode_draco_points(frame.payload(), n, state_).is_ok()) return false;
+        if (parts.empty() || !decode_draco_points_parts(parts, n, state_, pool).is_ok()) return false;
         break;
       case v1::Frame::KIND_DELTA_DENSE: {
-        if (!decode_draco_points(frame.payload(), n, scratch_values_).is_ok()) return false;
+        if (parts.empty() || !decode_draco_points_parts(parts, n, scratch_values_, pool).is_ok())
+          return false;
         for (std::size_t i = 0; i < state_.size(); ++i) state_[i] += scratch_values_[i];
         break;
       }
       case v1::Frame::KIND_DELTA_SPARSE: {
-        if (frame.payload().empty()) break;  // nothing changed
-        if (!decode_draco_sparse(frame.payload(), n, scratch_ids_, scratch_values_).is_ok()) return false;
+        if (parts.empty()) break;  // nothing changed
+        if (!decode_draco_sparse_parts(parts, n, scratch_ids_, scratch_values_, pool).is_ok())
+          return false;
         for (std::size_t k = 0; k < scratch_ids_.size(); ++k) {
           const std::size_t v = static_cast<std::size_t>(scratch_ids_[k]);
           for (std::size_t c = 0; c < 3; ++c) state_[3 * v + c] += scratch_values_[3 * k + c];

@@ -15,6 +15,7 @@
 
 #include "deform/v1/deform.grpc.pb.h"
 #include "mesh/mesh.h"
+#include "linalg/worker_pool.h"
 #include "stream/quantization.h"
 
 namespace deform::client {
@@ -101,6 +102,9 @@ struct ResumePoint {
   GridState state;
 };
 
+/// Bytes of a frame's payload (the single buffer or all parts).
+std::size_t payload_bytes(const v1::Frame& frame);
+
 /// One Edit stream. Reads and writes may happen on two different threads (one reader; writers
 /// are serialized). Every applied frame is acknowledged (which returns flow-control credit to
 /// the server), with the checksum of the state the client computed.
@@ -157,6 +161,7 @@ class EditClient {
   QuantizationGrid grid_;
   GridState state_;
   std::vector<std::int32_t> scratch_ids_, scratch_values_;
+  std::unique_ptr<deform::WorkerPool> codec_pool_;  // decodes frame parts concurrently; made when needed
   bool writes_done_ = false;
 };
 

@@ -193,7 +193,7 @@ int run_demo(const Common& common, const std::string& method, const std::vector<
       if (!edit->read(&f)) return fail(edit->finish());
     } while (f.frame.sequence() < u.sequence());
     latency.push_back(std::chrono::duration<double, std::milli>(f.decoded - sent).count());
-    bytes += static_cast<double>(f.frame.payload().size());
+    bytes += static_cast<double>(client::payload_bytes(f.frame));
     energy = f.frame.stats().energy();
   }
   const Eigen::MatrixX3d X = edit->positions();

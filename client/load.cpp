@@ -78,7 +78,7 @@ class Worker {
     if (!f.checksum_ok) ++shared_.checksum_failures;
     if (!measured) return;
     ++shared_.frames;
-    shared_.bytes += f.frame.payload().size();
+    shared_.bytes += payload_bytes(f.frame);
     if (answers) {
       const double ms = std::chrono::duration<double, std::milli>(f.decoded - sent).count();
       ++shared_.answered;

@@ -29,10 +29,12 @@ FrameRecord record_of(const ReceivedFrame& f, int frame_index, Clock::time_point
   r.frame = frame_index;
   r.sequence = f.frame.sequence();
   r.latency_ms = ms_between(sent, f.decoded);
-  r.bytes = f.frame.payload().size();
+  r.bytes = payload_bytes(f.frame);
   r.kind = kind_name(f.frame.kind());
   r.solve_ms = f.frame.stats().solve_ms();
   r.encode_ms = f.frame.stats().encode_ms();
+  r.local_ms = f.frame.stats().local_ms();
+  r.global_ms = f.frame.stats().global_ms();
   r.queue_ms = f.frame.stats().queue_ms();
   r.decode_ms = ms_between(f.received, f.decoded);
   r.iterations = static_cast<int>(f.frame.stats().iterations());
@@ -119,7 +121,7 @@ grpc::Status replay(DeformClient& client, const Scenario& scenario, const Replay
   ReceivedFrame f;
   auto account = [&](const ReceivedFrame& fr) {
     ++result->frames_received;
-    result->bytes_received += fr.frame.payload().size();
+    result->bytes_received += payload_bytes(fr.frame);
   };
 
   if (options.fps <= 0) {
@@ -202,6 +204,8 @@ nlohmann::json replay_report(const Scenario& scenario, const ReplayOptions& opti
                       {"bytes", r.bytes},
                       {"kind", r.kind},
                       {"solve_ms", r.solve_ms},
+                      {"local_ms", r.local_ms},
+                      {"global_ms", r.global_ms},
                       {"encode_ms", r.encode_ms},
                       {"queue_ms", r.queue_ms},
                       {"decode_ms", r.decode_ms},

@@ -32,6 +32,7 @@ struct FrameRecord {
   std::size_t bytes = 0;      ///< payload bytes
   std::string kind;           ///< keyframe, delta_dense, delta_sparse
   double solve_ms = 0, encode_ms = 0, queue_ms = 0;  ///< the server's figures
+  double local_ms = 0, global_ms = 0;  ///< of solve_ms: rotation fits, linear solves
   double decode_ms = 0;       ///< frame received -> decoded and checked, in this client
   int iterations = 0;
   double energy = 0;

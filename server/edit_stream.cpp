@@ -2,6 +2,8 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
+
 #include "server/convert.h"
 #include "server/status_map.h"
 
@@ -12,15 +14,45 @@ double ms_between(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double, std::milli>(b - a).count();
 }
 
+// Sets the frame's Draco payload: one buffer, or parts.
+void set_payload(v1::Frame* frame, std::vector<std::string> parts) {
+  if (parts.size() == 1) {
+    frame->set_payload(std::move(parts[0]));
+    return;
+  }
+  for (std::string& p : parts) frame->add_payload_parts(std::move(p));
+}
+
+std::size_t total_size(const std::vector<std::string>& parts) {
+  std::size_t n = 0;
+  for (const auto& p : parts) n += p.size();
+  return n;
+}
+
 }  // namespace
+
+int EditStream::parts_for(std::size_t count) const {
+  if (!accept_parts_ || options_.frame_part_vertices <= 0) return 1;
+  const int most = options_.frame_max_parts > 0 ? options_.frame_max_parts
+                                                : WorkerPool::resolve(0);
+  const std::size_t parts = count / static_cast<std::size_t>(options_.frame_part_vertices);
+  return static_cast<int>(std::clamp<std::size_t>(parts, 1, static_cast<std::size_t>(most)));
+}
+
+WorkerPool* EditStream::codec_pool(int parts) {
+  if (parts <= 1) return nullptr;
+  if (!codec_pool_) codec_pool_ = std::make_unique<WorkerPool>(std::min(parts, WorkerPool::resolve(0)));
+  return codec_pool_->threads() > 1 ? codec_pool_.get() : nullptr;
+}
 
 EditStream::EditStream(EditReactor* reactor, DeformationService& service)
     : service_(service), options_(service.options().stream), reactor_(reactor) {}
 
-bool EditStream::bind(std::shared_ptr<Session> session, v1::Codec codec, std::uint64_t resume_frame_id,
-                      std::uint64_t resume_checksum) {
+bool EditStream::bind(std::shared_ptr<Session> session, v1::Codec codec, bool accept_parts,
+                      std::uint64_t resume_frame_id, std::uint64_t resume_checksum) {
   session_ = std::move(session);
   codec_ = codec == v1::CODEC_UNSPECIFIED ? v1::CODEC_DRACO : codec;
+  accept_parts_ = accept_parts;
   if (resume_frame_id == 0) return false;
   const AckedFrame acked = session_->acked();
   if (acked.frame_id != resume_frame_id || acked.checksum != resume_checksum || !acked.q) return false;
@@ -52,17 +84,22 @@ Status EditStream::check_lag_locked(Clock::time_point now) const {
 
 void EditStream::publish(std::shared_ptr<const SolvedState> state) {
   Status lagging;
+  bool drain_here = false;
   {
     std::lock_guard lock(mu_);
     if (finishing_) return;
     pending_ = std::move(state);
     lagging = check_lag_locked(Clock::now());
-    if (lagging.is_ok()) maybe_drain_locked();
+    if (lagging.is_ok()) drain_here = maybe_drain_locked(/*here=*/true);
   }
   if (!lagging.is_ok()) {
     service_.metrics().count_stream_cutoff();
     finish(lagging);
+    return;
   }
+  // On the publishing (solver) thread: the frame is encoded and written before that thread goes
+  // on (with the deferred rotation fit), instead of competing with it from another thread.
+  if (drain_here) drain();
 }
 
 bool EditStream::backlogged() {
@@ -97,14 +134,16 @@ void EditStream::on_lag_timer() {
   }
 }
 
-void EditStream::maybe_drain_locked() {
-  if (finishing_ || writing_ || !pending_) return;
+bool EditStream::maybe_drain_locked(bool here) {
+  if (finishing_ || writing_ || !pending_) return false;
   if (static_cast<int>(unacked_.size()) >= options_.credit_window) {
     arm_lag_check_locked();
-    return;
+    return false;
   }
   writing_ = true;
+  if (here) return true;
   service_.solver_pool().submit([self = shared_from_this()] { self->drain(); });
+  return false;
 }
 
 void EditStream::drain() {
@@ -143,13 +182,15 @@ void EditStream::drain() {
     return;
   }
   const v1::Frame& f = message.frame();
+  std::size_t payload_bytes = f.payload().size();
+  for (const std::string& part : f.payload_parts()) payload_bytes += part.size();
   service_.metrics().observe_encode(kind == v1::Frame::KIND_KEYFRAME     ? "keyframe"
                                     : kind == v1::Frame::KIND_DELTA_DENSE ? "delta_dense"
                                                                           : "delta_sparse",
-                                    f.stats().encode_ms() / 1000.0, f.payload().size());
+                                    f.stats().encode_ms() / 1000.0, payload_bytes);
   unacked_.push_back(Sent{f.frame_id(), std::make_shared<const GridState>(state->q), f.checksum(), Clock::now(),
                           state->update_received, !state->refinement && state->sequence > 0});
-  counters_.bytes += f.payload().size();
+  counters_.bytes += payload_bytes;
   (kind == v1::Frame::KIND_KEYFRAME ? counters_.keyframes
                                     : kind == v1::Frame::KIND_DELTA_DENSE ? counters_.dense : counters_.sparse)++;
   out_ = std::move(message);
@@ -180,18 +221,20 @@ Status EditStream::encode(const SolvedState& state, const Bases& bases, v1::Edit
     *kind = v1::Frame::KIND_KEYFRAME;
   } else if (!bases.base) {
     DracoFrameOptions o;
+    const int parts = parts_for(static_cast<std::size_t>(n));
+    WorkerPool* pool = codec_pool(parts);
     if (predict_difference_ < 0) {
       // First keyframe: pick the Draco predictor that suits this mesh's vertex order.
       o.predict_difference = true;
-      DEFORM_ASSIGN_OR_RETURN(std::string with, encode_draco_points(state.q.data(), n, o));
+      DEFORM_ASSIGN_OR_RETURN(auto with, encode_draco_points_parts(state.q.data(), n, parts, o, pool));
       o.predict_difference = false;
-      DEFORM_ASSIGN_OR_RETURN(std::string without, encode_draco_points(state.q.data(), n, o));
-      predict_difference_ = with.size() <= without.size() ? 1 : 0;
-      frame->set_payload(predict_difference_ ? std::move(with) : std::move(without));
+      DEFORM_ASSIGN_OR_RETURN(auto without, encode_draco_points_parts(state.q.data(), n, parts, o, pool));
+      predict_difference_ = total_size(with) <= total_size(without) ? 1 : 0;
+      set_payload(frame, predict_difference_ ? std::move(with) : std::move(without));
     } else {
       o.predict_difference = predict_difference_ == 1;
-      DEFORM_ASSIGN_OR_RETURN(std::string payload, encode_draco_points(state.q.data(), n, o));
-      frame->set_payload(std::move(payload));
+      DEFORM_ASSIGN_OR_RETURN(auto payload, encode_draco_points_parts(state.q.data(), n, parts, o, pool));
+      set_payload(frame, std::move(payload));
     }
     *kind = v1::Frame::KIND_KEYFRAME;
   } else {
@@ -217,29 +260,41 @@ Status EditStream::encode(const SolvedState& state, const Bases& bases, v1::Edit
     } else {
       for (std::size_t k = 0; k < dense.size(); ++k) dense[k] = state.q[k] - b[k];
     }
-    std::vector<std::int32_t> ids, values;
+    std::size_t changed = 0;
     for (int i = 0; i < n; ++i) {
       const std::size_t k = 3 * static_cast<std::size_t>(i);
-      if (dense[k] | dense[k + 1] | dense[k + 2]) {
-        ids.push_back(i);
-        values.insert(values.end(), {dense[k], dense[k + 1], dense[k + 2]});
+      changed += (dense[k] | dense[k + 1] | dense[k + 2]) != 0;
+    }
+    // The sparse coding only when it can win (at most half the vertices changed).
+    std::vector<std::int32_t> ids, values;
+    if (changed > 0 && 2 * changed <= static_cast<std::size_t>(n) + 1) {
+      ids.reserve(changed);
+      values.reserve(3 * changed);
+      for (int i = 0; i < n; ++i) {
+        const std::size_t k = 3 * static_cast<std::size_t>(i);
+        if (dense[k] | dense[k + 1] | dense[k + 2]) {
+          ids.push_back(i);
+          values.insert(values.end(), {dense[k], dense[k + 1], dense[k + 2]});
+        }
       }
     }
     DracoFrameOptions o;
     o.predict_difference = predict_difference_ == 1;
-    std::string best;
+    std::vector<std::string> best;
     *kind = v1::Frame::KIND_DELTA_SPARSE;
     if (!ids.empty() && 2 * ids.size() <= static_cast<std::size_t>(n) + 1) {
-      DEFORM_ASSIGN_OR_RETURN(best, encode_draco_sparse(ids, values, o));
+      const int parts = parts_for(ids.size());
+      DEFORM_ASSIGN_OR_RETURN(best, encode_draco_sparse_parts(ids, values, parts, o, codec_pool(parts)));
     }
-    if (5 * ids.size() >= static_cast<std::size_t>(n)) {
-      DEFORM_ASSIGN_OR_RETURN(std::string d, encode_draco_points(dense.data(), n, o));
-      if (best.empty() || d.size() < best.size()) {
+    if (5 * changed >= static_cast<std::size_t>(n)) {
+      const int parts = parts_for(static_cast<std::size_t>(n));
+      DEFORM_ASSIGN_OR_RETURN(auto d, encode_draco_points_parts(dense.data(), n, parts, o, codec_pool(parts)));
+      if (best.empty() || total_size(d) < total_size(best)) {
         best = std::move(d);
         *kind = v1::Frame::KIND_DELTA_DENSE;
       }
     }
-    frame->set_payload(std::move(best));  // empty: nothing changed
+    if (!best.empty()) set_payload(frame, std::move(best));  // none: nothing changed
     frame->set_base_frame_id(bases.base_id);
   }
   frame->set_kind(*kind);
@@ -429,7 +484,8 @@ Status EditReactor::handle_attach(const v1::Attach& attach) {
     return invalid_argument("attach.codec " + std::to_string(codec) + " is not supported");
   }
   if (attach.iterations() > 100000) return invalid_argument("attach.iterations is too large (at most 100000)");
-  const bool resumed = stream_->bind(session, codec, attach.resume_frame_id(), attach.resume_checksum());
+  const bool resumed = stream_->bind(session, codec, attach.accept_parts(), attach.resume_frame_id(),
+                                     attach.resume_checksum());
 
   v1::EditResponse hello;
   v1::Attached* a = hello.mutable_attached();

@@ -23,6 +23,7 @@
 
 #include "deform/v1/deform.grpc.pb.h"
 #include "io/frame_codec.h"
+#include "linalg/worker_pool.h"
 #include "server/options.h"
 #include "server/service.h"
 #include "server/session.h"
@@ -53,7 +54,8 @@ class EditStream : public std::enable_shared_from_this<EditStream> {
   // --- used by the reactor ---
   /// Binds the stream to a session; with a resume point that matches the session's newest
   /// acknowledged frame, the first frame may be a delta. Returns whether it resumed.
-  bool bind(std::shared_ptr<Session> session, v1::Codec codec, std::uint64_t resume_frame_id,
+  bool bind(std::shared_ptr<Session> session, v1::Codec codec, bool accept_parts,
+            std::uint64_t resume_frame_id,
             std::uint64_t resume_checksum);
   /// Writes the `attached` message; must precede any frame.
   void write_first(v1::EditResponse message);
@@ -79,8 +81,9 @@ class EditStream : public std::enable_shared_from_this<EditStream> {
   // Applies an ack; returns the frame to record as the session's resume point (q empty if
   // none). Holds mu_.
   AckedFrame ack_locked(std::uint64_t frame_id, std::uint64_t checksum);
-  // Starts a drain on the pool if a state waits and the flow allows. Holds mu_.
-  void maybe_drain_locked();
+  // Starts a drain on the pool if a state waits and the flow allows, or, with `here`, returns
+  // true for the caller to run drain() itself once it has released mu_. Holds mu_.
+  bool maybe_drain_locked(bool here = false);
   // Schedules a lag check for when the oldest unacknowledged frame gets too old. Holds mu_.
   void arm_lag_check_locked();
   void on_lag_timer();
@@ -97,6 +100,13 @@ class EditStream : public std::enable_shared_from_this<EditStream> {
   const StreamOptions options_;
   std::shared_ptr<Session> session_;  // set once by bind(), before any publish
   v1::Codec codec_ = v1::CODEC_DRACO;
+  bool accept_parts_ = false;
+  // Parts for `count` points or entries (1 = a single payload).
+  int parts_for(std::size_t count) const;
+  // Codes the parts of one frame concurrently; made on the first split frame. Used by one
+  // drain at a time (drains are serialized by writing_).
+  std::unique_ptr<WorkerPool> codec_pool_;
+  WorkerPool* codec_pool(int parts);
 
   std::mutex mu_;
   EditReactor* reactor_;  // null once the reactor is done

@@ -62,6 +62,14 @@ int main(int argc, char** argv) {
                  "iterative methods: keep refining once no update came for this long")
       ->capture_default_str()
       ->check(CLI::Range(0, 60'000));
+  app.add_option("--frame-part-vertices", options.stream.frame_part_vertices,
+                 "split Draco frames into parts of this many vertices, coded in parallel (0 = never)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 1 << 30));
+  app.add_option("--frame-max-parts", options.stream.frame_max_parts,
+                 "most parts per frame (0 = one per hardware thread)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 64));
   app.add_option("--shutdown-grace", grace_s, "seconds open calls get to finish on SIGINT/SIGTERM")
       ->capture_default_str();
   options.metrics_address = "127.0.0.1:9464";

@@ -36,6 +36,11 @@ struct StreamOptions {
   int refine_chunk_iterations = 8;
   /// Refinement iterations per target set, at most (then the solve is left as it is).
   int refine_max_iterations = 2000;
+  /// Draco frames for clients that accept parts (Attach.accept_parts) are split into one part
+  /// per this many vertices (or changed entries), at most frame_max_parts (0 = one per hardware
+  /// thread), coded concurrently; 0 never splits.
+  int frame_part_vertices = 16384;
+  int frame_max_parts = 0;
 };
 
 struct SecurityOptions {

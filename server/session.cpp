@@ -314,7 +314,7 @@ void Session::solve_task() {
     }
     if (options.defer_last_local_step && solved_generation_ != 0) {
       ++g_running_solves;
-      (void)binding->deformer->finish_deferred(*solve_state_, solver_threads_hint());
+      (void)binding->deformer->finish_deferred(*solve_state_, 1);
       --g_running_solves;
     }
   }

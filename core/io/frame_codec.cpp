@@ -6,6 +6,9 @@
 #include <draco/point_cloud/point_cloud.h>
 
 #include <cstring>
+#include <new>
+
+#include "linalg/worker_pool.h"
 
 namespace deform {
 namespace {
@@ -55,6 +58,15 @@ Status copy_int_attribute(const draco::PointAttribute* att, int components, int 
                      std::to_string(components));
   }
   out.resize(static_cast<std::size_t>(components) * static_cast<std::size_t>(count));
+  if (count == 0) return Status::ok();
+  // What our encoder makes: one int32 value per point, in point order, packed: copy it whole.
+  if (att->is_mapping_identity() && att->size() == static_cast<std::size_t>(count) &&
+      att->byte_stride() == static_cast<std::int64_t>(sizeof(std::int32_t)) * components &&
+      att->byte_offset() == 0) {
+    std::memcpy(out.data(), att->GetAddress(draco::AttributeValueIndex(0)),
+                sizeof(std::int32_t) * out.size());
+    return Status::ok();
+  }
   for (int i = 0; i < count; ++i) {
     const draco::AttributeValueIndex v = att->mapped_index(draco::PointIndex(static_cast<std::uint32_t>(i)));
     if (!att->ConvertValue<std::int32_t>(v, static_cast<std::int8_t>(components),
@@ -113,6 +125,123 @@ Status decode_draco_sparse(std::string_view bytes, int vertex_count, std::vector
     id += gap;
     if (id >= vertex_count) return data_loss("sparse frame id " + std::to_string(id) + " is out of range");
     ids[static_cast<std::size_t>(i)] = static_cast<std::int32_t>(id);
+  }
+  return Status::ok();
+}
+
+namespace {
+
+std::size_t range_begin(int k, int count, int parts) {
+  return static_cast<std::size_t>(static_cast<std::int64_t>(k) * count / parts);
+}
+
+// Runs fn(k) for k in [0, parts) on the pool (or serially) and returns the first error.
+template <class Fn>
+Status run_parts(int parts, WorkerPool* pool, Fn&& fn) {
+  std::vector<Status> status(static_cast<std::size_t>(parts));
+  auto task = [&](int k) {
+    try {
+      status[static_cast<std::size_t>(k)] = fn(k);
+    } catch (const std::bad_alloc&) {
+      status[static_cast<std::size_t>(k)] = resource_exhausted("out of memory in the frame codec");
+    }
+  };
+  if (pool && parts > 1) {
+    pool->run(parts, task);
+  } else {
+    for (int k = 0; k < parts; ++k) task(k);
+  }
+  for (Status& s : status)
+    if (!s.is_ok()) return s;
+  return Status::ok();
+}
+
+}  // namespace
+
+Result<std::vector<std::string>> encode_draco_points_parts(const std::int32_t* xyz, int count,
+                                                           int parts,
+                                                           const DracoFrameOptions& options,
+                                                           WorkerPool* pool) {
+  if (parts < 1) return internal_error("frame parts must be >= 1");
+  std::vector<std::string> out(static_cast<std::size_t>(parts));
+  DEFORM_RETURN_IF_ERROR(run_parts(parts, pool, [&](int k) -> Status {
+    const std::size_t b = range_begin(k, count, parts), e = range_begin(k + 1, count, parts);
+    DEFORM_ASSIGN_OR_RETURN(out[static_cast<std::size_t>(k)],
+                            encode_draco_points(xyz + 3 * b, static_cast<int>(e - b), options));
+    return Status::ok();
+  }));
+  return out;
+}
+
+Status decode_draco_points_parts(const std::vector<std::string_view>& parts, int expected_count,
+                                 std::vector<std::int32_t>& out, WorkerPool* pool) {
+  if (parts.size() == 1) return decode_draco_points(parts[0], expected_count, out);
+  const int np = static_cast<int>(parts.size());
+  std::vector<std::vector<std::int32_t>> decoded(parts.size());
+  DEFORM_RETURN_IF_ERROR(run_parts(np, pool, [&](int k) -> Status {
+    const Status s = decode_draco_points(parts[static_cast<std::size_t>(k)], -1,
+                                         decoded[static_cast<std::size_t>(k)]);
+    return s.is_ok() ? s : s.with_context("frame part " + std::to_string(k));
+  }));
+  std::size_t total = 0;
+  for (const auto& d : decoded) total += d.size();
+  if (expected_count >= 0 && total != 3 * static_cast<std::size_t>(expected_count)) {
+    return data_loss("draco frame parts hold " + std::to_string(total / 3) + " points, expected " +
+                     std::to_string(expected_count));
+  }
+  out.resize(total);
+  std::size_t at = 0;
+  for (const auto& d : decoded) {
+    std::copy(d.begin(), d.end(), out.begin() + static_cast<std::ptrdiff_t>(at));
+    at += d.size();
+  }
+  return Status::ok();
+}
+
+Result<std::vector<std::string>> encode_draco_sparse_parts(const std::vector<std::int32_t>& ids,
+                                                           const std::vector<std::int32_t>& xyz,
+                                                           int parts,
+                                                           const DracoFrameOptions& options,
+                                                           WorkerPool* pool) {
+  if (parts < 1) return internal_error("frame parts must be >= 1");
+  if (xyz.size() != 3 * ids.size()) return internal_error("sparse frame: 3 values per id expected");
+  if (parts == 1) {
+    DEFORM_ASSIGN_OR_RETURN(std::string one, encode_draco_sparse(ids, xyz, options));
+    return std::vector<std::string>{std::move(one)};
+  }
+  const int count = static_cast<int>(ids.size());
+  std::vector<std::string> out(static_cast<std::size_t>(parts));
+  DEFORM_RETURN_IF_ERROR(run_parts(parts, pool, [&](int k) -> Status {
+    const std::size_t b = range_begin(k, count, parts), e = range_begin(k + 1, count, parts);
+    const std::vector<std::int32_t> part_ids(ids.begin() + static_cast<std::ptrdiff_t>(b),
+                                             ids.begin() + static_cast<std::ptrdiff_t>(e));
+    const std::vector<std::int32_t> part_xyz(xyz.begin() + static_cast<std::ptrdiff_t>(3 * b),
+                                             xyz.begin() + static_cast<std::ptrdiff_t>(3 * e));
+    DEFORM_ASSIGN_OR_RETURN(out[static_cast<std::size_t>(k)],
+                            encode_draco_sparse(part_ids, part_xyz, options));
+    return Status::ok();
+  }));
+  return out;
+}
+
+Status decode_draco_sparse_parts(const std::vector<std::string_view>& parts, int vertex_count,
+                                 std::vector<std::int32_t>& ids, std::vector<std::int32_t>& xyz,
+                                 WorkerPool* pool) {
+  if (parts.size() == 1) return decode_draco_sparse(parts[0], vertex_count, ids, xyz);
+  const int np = static_cast<int>(parts.size());
+  std::vector<std::vector<std::int32_t>> pid(parts.size()), pxyz(parts.size());
+  DEFORM_RETURN_IF_ERROR(run_parts(np, pool, [&](int k) -> Status {
+    const std::size_t u = static_cast<std::size_t>(k);
+    const Status s = decode_draco_sparse(parts[u], vertex_count, pid[u], pxyz[u]);
+    return s.is_ok() ? s : s.with_context("frame part " + std::to_string(k));
+  }));
+  ids.clear();
+  xyz.clear();
+  for (std::size_t k = 0; k < parts.size(); ++k) {
+    if (!pid[k].empty() && !ids.empty() && pid[k].front() <= ids.back())
+      return data_loss("sparse frame ids are not increasing at part " + std::to_string(k));
+    ids.insert(ids.end(), pid[k].begin(), pid[k].end());
+    xyz.insert(xyz.end(), pxyz[k].begin(), pxyz[k].end());
   }
   return Status::ok();
 }

@@ -13,6 +13,8 @@
 
 namespace deform {
 
+class WorkerPool;
+
 struct DracoFrameOptions {
   /// Predict each point from the previous one (Draco's difference predictor). Pays off when
   /// neighbouring ids are near in space; `false` codes the values directly.
@@ -39,6 +41,32 @@ Result<std::string> encode_draco_sparse(const std::vector<std::int32_t>& ids,
 /// not increasing or not below `vertex_count`.
 Status decode_draco_sparse(std::string_view bytes, int vertex_count, std::vector<std::int32_t>& ids,
                            std::vector<std::int32_t>& xyz);
+
+// Parts: a large frame is coded as several Draco point clouds, each a consecutive range of the
+// points (dense) or of the entries (sparse), encoded and decoded concurrently; decoded and
+// concatenated in order they give the single-buffer result. Range k of `parts` over `count`
+// items is [k count / parts, (k + 1) count / parts).
+
+/// encode_draco_points() in `parts` (>= 1) ranges, on `pool` when given (else serially).
+Result<std::vector<std::string>> encode_draco_points_parts(const std::int32_t* xyz, int count,
+                                                           int parts,
+                                                           const DracoFrameOptions& options,
+                                                           WorkerPool* pool);
+/// Decodes parts made by encode_draco_points_parts (one part = decode_draco_points). Errors:
+/// DataLoss naming the part, also when the parts' points do not add up to expected_count.
+Status decode_draco_points_parts(const std::vector<std::string_view>& parts, int expected_count,
+                                 std::vector<std::int32_t>& out, WorkerPool* pool);
+/// encode_draco_sparse() in `parts` (>= 1) ranges of the entries.
+Result<std::vector<std::string>> encode_draco_sparse_parts(const std::vector<std::int32_t>& ids,
+                                                           const std::vector<std::int32_t>& xyz,
+                                                           int parts,
+                                                           const DracoFrameOptions& options,
+                                                           WorkerPool* pool);
+/// Decodes parts made by encode_draco_sparse_parts. Errors: as decode_draco_sparse, and ids
+/// that do not increase across parts.
+Status decode_draco_sparse_parts(const std::vector<std::string_view>& parts, int vertex_count,
+                                 std::vector<std::int32_t>& ids, std::vector<std::int32_t>& xyz,
+                                 WorkerPool* pool);
 
 /// The Draco library version this build links ("1.5.5").
 const char* draco_version();

@@ -5,11 +5,13 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <numbers>
+#include <map>
 #include <thread>
 
 #include "client/client.h"
 #include "deform/groups.h"
 #include "deform/methods.h"
+#include "io/frame_codec.h"
 #include "mesh/primitives.h"
 #include "server/server.h"
 
@@ -29,6 +31,7 @@ class StreamingTest : public ::testing::Test {
     o.solver_threads = 2;
     o.stream.max_lag_ms = 400;
     o.stream.refine_delay_ms = 20;
+    configure(o);
     auto s = server::DeformServer::start(o);
     ASSERT_TRUE(s.is_ok()) << s.status().to_string();
     server_ = std::move(s).value();
@@ -36,6 +39,7 @@ class StreamingTest : public ::testing::Test {
     c.address = server_->address();
     client_ = std::make_unique<DeformClient>(c);
   }
+  virtual void configure(server::ServerOptions&) {}
   void TearDown() override {
     client_.reset();
     server_->shutdown(std::chrono::milliseconds(200));
@@ -153,6 +157,63 @@ TEST_F(StreamingTest, TwoThousandFramesStayExactAndMatchAnInProcessSolve) {
   std::size_t differing = 0;
   for (std::size_t i = 0; i < expected.size(); ++i) differing += std::abs(expected[i] - received[i]) > 1;
   EXPECT_EQ(differing, 0u) << "coordinates more than one grid step from the in-process solve";
+}
+
+// Frames split into parts (Frame.payload_parts), coded and decoded concurrently: every kind of
+// frame stays exact, and the parts hold consecutive ranges.
+class StreamingPartsTest : public StreamingTest {
+ protected:
+  void configure(server::ServerOptions& o) override {
+    o.stream.frame_part_vertices = 40;  // the 320-vertex bar: 8 -> at most 3 parts
+    o.stream.frame_max_parts = 3;
+  }
+};
+
+TEST_F(StreamingPartsTest, FramesInPartsStayExact) {
+  const std::string id = create("arap");
+  auto edit = attach(id, 1);
+  std::map<v1::Frame::Kind, int> kinds, parted;
+  const int total = 300;
+  for (int k = 1; k <= total; ++k) {
+    // A drag, with pauses (sparse deltas while the refinement settles) every 50 frames.
+    if (k % 50 == 0) std::this_thread::sleep_for(std::chrono::milliseconds(60));
+    ASSERT_TRUE(edit->send(update(static_cast<std::uint64_t>(k), drag(k, total))));
+    ReceivedFrame f;
+    do {
+      ASSERT_TRUE(edit->read(&f));
+      ASSERT_TRUE(f.checksum_ok) << "frame " << f.frame.frame_id() << " kind " << f.frame.kind();
+      ++kinds[f.frame.kind()];
+      if (f.frame.payload_parts_size() > 0) {
+        EXPECT_TRUE(f.frame.payload().empty());
+        EXPECT_LE(f.frame.payload_parts_size(), 3);
+        ++parted[f.frame.kind()];
+      }
+    } while (f.frame.sequence() < static_cast<std::uint64_t>(k));
+  }
+  EXPECT_GT(parted[v1::Frame::KIND_KEYFRAME], 0);
+  EXPECT_GT(parted[v1::Frame::KIND_DELTA_DENSE] + parted[v1::Frame::KIND_DELTA_SPARSE], total / 2);
+  ASSERT_TRUE(edit->finish().ok());
+}
+
+TEST_F(StreamingPartsTest, ClientsThatDoNotAcceptPartsGetOnePayload) {
+  const std::string id = create("arap");
+  // A raw Edit stream without accept_parts (EditClient always accepts them).
+  grpc::ClientContext ctx;
+  auto stream = client_->stub().Edit(&ctx);
+  v1::EditRequest attach;
+  attach.mutable_attach()->set_session_id(id);
+  ASSERT_TRUE(stream->Write(attach));
+  v1::EditResponse r;
+  ASSERT_TRUE(stream->Read(&r));
+  ASSERT_TRUE(r.has_attached());
+  ASSERT_TRUE(stream->Read(&r));
+  ASSERT_TRUE(r.has_frame());
+  EXPECT_EQ(r.frame().kind(), v1::Frame::KIND_KEYFRAME);
+  EXPECT_EQ(r.frame().payload_parts_size(), 0);
+  std::vector<std::int32_t> q;
+  EXPECT_TRUE(decode_draco_points(r.frame().payload(), mesh_.vertex_count(), q).is_ok());
+  EXPECT_EQ(state_checksum(q), r.frame().checksum());
+  ctx.TryCancel();
 }
 
 TEST_F(StreamingTest, ChecksumMismatchIsRepairedByAKeyframe) {

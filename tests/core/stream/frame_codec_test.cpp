@@ -4,6 +4,7 @@
 
 #include <random>
 
+#include "linalg/worker_pool.h"
 #include "mesh/primitives.h"
 #include "stream/quantization.h"
 
@@ -74,6 +75,48 @@ TEST(DracoFrames, SparseRoundTripsAndRejectsGarbage) {
   EXPECT_EQ(xyz2, xyz);
   EXPECT_EQ(decode_draco_sparse(*bytes, 500, ids2, xyz2).code(), ErrorCode::DataLoss);
   EXPECT_EQ(decode_draco_points("not a draco buffer", -1, xyz2).code(), ErrorCode::DataLoss);
+}
+
+TEST(DracoFrames, PartsRoundTripOnAPoolAndSerially) {
+  std::mt19937 rng{2};
+  std::vector<std::int32_t> xyz(3 * 5003);
+  for (auto& v : xyz) v = static_cast<std::int32_t>(rng() % 2000) - 1000;
+  WorkerPool pool(2);
+  for (WorkerPool* p : {static_cast<WorkerPool*>(nullptr), &pool}) {
+    for (int parts : {1, 2, 3, 7}) {
+      auto enc = encode_draco_points_parts(xyz.data(), 5003, parts, {}, p);
+      ASSERT_TRUE(enc.is_ok()) << enc.status().to_string();
+      ASSERT_EQ(static_cast<int>(enc->size()), parts);
+      std::vector<std::string_view> views(enc->begin(), enc->end());
+      std::vector<std::int32_t> back;
+      ASSERT_TRUE(decode_draco_points_parts(views, 5003, back, p).is_ok());
+      EXPECT_EQ(back, xyz) << parts << " parts";
+      EXPECT_EQ(decode_draco_points_parts(views, 5002, back, p).code(), ErrorCode::DataLoss);
+      if (parts > 1) {
+        views[1] = "garbage";
+        const Status s = decode_draco_points_parts(views, 5003, back, p);
+        EXPECT_EQ(s.code(), ErrorCode::DataLoss);
+        EXPECT_NE(s.message().find("part 1"), std::string::npos) << s.to_string();
+      }
+    }
+  }
+  // Sparse: ids split across parts; parts whose ids do not increase across them are refused.
+  std::vector<std::int32_t> ids, values;
+  for (int i = 0; i < 5003; i += 3) ids.push_back(i), values.insert(values.end(), {i % 7, -1, 2});
+  for (int parts : {1, 2, 5}) {
+    auto enc = encode_draco_sparse_parts(ids, values, parts, {}, &pool);
+    ASSERT_TRUE(enc.is_ok());
+    std::vector<std::string_view> views(enc->begin(), enc->end());
+    std::vector<std::int32_t> ids2, values2;
+    ASSERT_TRUE(decode_draco_sparse_parts(views, 5003, ids2, values2, &pool).is_ok());
+    EXPECT_EQ(ids2, ids);
+    EXPECT_EQ(values2, values);
+    if (parts > 1) {
+      std::swap(views[0], views[1]);
+      EXPECT_EQ(decode_draco_sparse_parts(views, 5003, ids2, values2, &pool).code(),
+                ErrorCode::DataLoss);
+    }
+  }
 }
 
 }  // namespace
