@@ -12,7 +12,8 @@
 // solve with identity rotations), tolerance 0 (exactly `iterations` iterations; CGAL then skips
 // its energy evaluation, ours still computes the energy in every local step).
 //
-// Benchmarks (Iterations(1) each: one measured run of each solver):
+// Benchmarks (Iterations(1) each: the fastest of 3 runs of each solver, interleaved, below 300k
+// vertices; one run above):
 //   BM_PeerArap/<scenario>/iterations:<k>   times of both, and their ratio:
 //     cgal_preprocess_ms            Surface_mesh_deformation::preprocess() (weights, assembly,
 //                                   SparseLU factorization), wall
@@ -172,14 +173,23 @@ void BM_PeerArap(benchmark::State& state, const char* name) {
   const int k = static_cast<int>(state.range(0));
   CgalRun cgal;
   OursRun ours, ours2;
+  // This VM's timings wander by +-20% between runs: each solver runs `reps` times, interleaved,
+  // and the fastest run of each counts (the same rule for both).
+  const int reps = s->mesh.vertex_count() < 300'000 ? 3 : 1;
   for (auto _ : state) {
-    cgal = run_cgal(*s, k);
-    if (!cgal.error.empty()) return state.SkipWithError(cgal.error.c_str());
-    ours = run_ours(*s, k, 1);
-    if (!ours.error.empty()) return state.SkipWithError(ours.error.c_str());
-    ours2 = run_ours(*s, k, 2);
-    if (!ours2.error.empty()) return state.SkipWithError(ours2.error.c_str());
+    for (int rep = 0; rep < reps; ++rep) {
+      CgalRun c = run_cgal(*s, k);
+      if (!c.error.empty()) return state.SkipWithError(c.error.c_str());
+      if (rep == 0 || c.deform_ms < cgal.deform_ms) cgal = std::move(c);
+      OursRun o = run_ours(*s, k, 1);
+      if (!o.error.empty()) return state.SkipWithError(o.error.c_str());
+      if (rep == 0 || o.solve_ms < ours.solve_ms) ours = std::move(o);
+      OursRun o2 = run_ours(*s, k, 2);
+      if (!o2.error.empty()) return state.SkipWithError(o2.error.c_str());
+      if (rep == 0 || o2.solve_ms < ours2.solve_ms) ours2 = std::move(o2);
+    }
   }
+  state.counters["repetitions"] = reps;
   const double cgal_it = cgal.deform_ms / k, ours_it = ours.solve_ms / k;
   state.counters["cgal_preprocess_ms"] = cgal.preprocess_ms;
   state.counters["cgal_ms_per_iteration"] = cgal_it;

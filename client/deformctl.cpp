@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 #include <numbers>
 #include <sstream>
+#include <malloc.h>
 #include <unistd.h>
 
 #include "client/client.h"
@@ -487,6 +488,12 @@ int run_metrics(const Common& common, bool raw) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Every decoded frame allocates a few buffers of up to the mesh's size (Draco's attribute
+  // buffers, ours). With glibc's defaults such blocks are mmapped or trimmed back to the system
+  // and their pages faulted in again for every frame (~5 ms per MB on this VM); keep them in the
+  // heap instead (armadillo-wave closed loop: p50 -0.6 ms).
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, 128 << 20);
   CLI::App app{"deformctl: client of the deformd mesh deformation server"};
   app.require_subcommand(1);
   Common common;

@@ -25,3 +25,7 @@ target_include_directories(deform_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(deform_core
   PUBLIC Eigen3::Eigen
   PRIVATE deform_warnings draco::draco CHOLMOD::CHOLMOD LAPACK::LAPACK BLAS::BLAS Threads::Threads)
+
+# The multi-ISA kernels (common/kernel_isa.h): square roots without errno handling, so that the
+# four-lane ones become one vector instruction (nothing here reads errno).
+set_source_files_properties(deform/arap_kernels.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)

@@ -60,7 +60,7 @@ struct SurfaceData {
   LargeVector<double> half_cot;
   LargeVector<int> inc_ptr, inc;
 
-  // spokes: the one-ring graph with clamped weights, and the rest positions (row-major).
+  // spokes: the one-ring graph with clamped weights. Both: the rest positions (row-major).
   VertexAdjacency adjacency;
   LargeVector<double> w;
   LargeVector<double> P;
@@ -142,6 +142,9 @@ Result<std::shared_ptr<SurfaceData>> precompute(const TriangleMesh& file_mesh,
             file_mesh.F(key[static_cast<std::size_t>(f)].second, k))];
   }
   DEFORM_ASSIGN_OR_RETURN(const Eigen::MatrixX3d C, cotangent_half_weights(mesh.V, mesh.F));
+  d->P.resize(3 * n);
+  for (std::size_t v = 0; v < n; ++v)
+    for (int k = 0; k < 3; ++k) d->P[3 * v + k] = mesh.V(static_cast<Eigen::Index>(v), k);
   const Eigen::Index nf = mesh.F.rows();
   d->rest.assign(n, 0.0);
 
@@ -188,9 +191,6 @@ Result<std::shared_ptr<SurfaceData>> precompute(const TriangleMesh& file_mesh,
     const std::vector<double> w = edge_weights_from_corners(d->adjacency, mesh.F, C);
     d->w.assign(w.begin(), w.end());
     for (double& x : d->w) x = std::max(x, 0.0);
-    d->P.resize(3 * n);
-    for (std::size_t v = 0; v < n; ++v)
-      for (int k = 0; k < 3; ++k) d->P[3 * v + k] = mesh.V(static_cast<Eigen::Index>(v), k);
     // Components of the positive-weight graph, in file ids: edges as (i, j, j) "triangles".
     std::vector<int> edges;
     for (int i = 0; i < d->n; ++i) {
@@ -279,8 +279,10 @@ class ArapDeformer final : public Deformer {
     const std::size_t n = static_cast<std::size_t>(data_->n);
     s->R.assign(9 * n, 0.0);
     s->x.assign(3 * n, 0.0);
-    s->B.resize(static_cast<Eigen::Index>(split_.unconstrained.size()), 3);
-    s->T.resize(static_cast<Eigen::Index>(split_.constrained.size()), 3);
+    // Everything a solve touches is allocated and touched here (first-touch page faults cost
+    // ~5 ms per MB on this VM: ~10 ms at 43k vertices if left to the first solve).
+    s->B.setZero(static_cast<Eigen::Index>(split_.unconstrained.size()), 3);
+    s->T.setZero(static_cast<Eigen::Index>(split_.constrained.size()), 3);
     s->partial.assign((n + kBlock - 1) / kBlock, 0.0);
     s->face.resize(static_cast<std::size_t>(arap_kernels::kFaceStride) *
                    static_cast<std::size_t>(data_->face_count()));
@@ -449,13 +451,21 @@ Result<SolveReport> ArapDeformer::solve(const Eigen::MatrixX3d& targets, Eigen::
   auto t0 = Clock::now();
   if (!st->has_rotations) {
     if (!X.allFinite()) return invalid_argument("the initial positions X are not finite");
+    bool at_rest = true;
     for (int i = 0; i < d.n; ++i) {
       const Eigen::Index v = d.order[static_cast<std::size_t>(i)];
-      for (int k = 0; k < 3; ++k) st->x[3 * static_cast<std::size_t>(i) + k] = X(v, k);
+      for (int k = 0; k < 3; ++k) {
+        const std::size_t j = 3 * static_cast<std::size_t>(i) + k;
+        st->x[j] = X(v, k);
+        at_rest &= st->x[j] == d.P[j];
+      }
       double* Ri = st->R.data() + 9 * static_cast<std::size_t>(i);
       for (int k = 0; k < 9; ++k) Ri[k] = (k % 4 == 0) ? 1.0 : 0.0;
     }
-    previous = local_step(*st, pool);
+    // Starting exactly at the rest pose (every new session's first solve): the identity is an
+    // optimal rotation of every vertex (each S_i = sum w e e^T is symmetric PSD) and the energy
+    // is 0, so the local step is skipped (as CGAL's and libigl's first iteration do).
+    previous = at_rest ? 0.0 : local_step(*st, pool);
     st->last_energy = previous;
     have_previous = true;
     st->has_rotations = true;

@@ -226,8 +226,8 @@ class ElementDeformer final : public Deformer {
     s->owner = this;
     s->R.resize(9 * static_cast<std::size_t>(data_->ne));
     s->x.resize(3 * static_cast<std::size_t>(data_->n));
-    s->B.resize(static_cast<Eigen::Index>(split_.unconstrained.size()), 3);
-    s->T.resize(static_cast<Eigen::Index>(split_.constrained.size()), 3);
+    s->B.setZero(static_cast<Eigen::Index>(split_.unconstrained.size()), 3);  // touched now
+    s->T.setZero(static_cast<Eigen::Index>(split_.constrained.size()), 3);
     s->partial.assign(static_cast<std::size_t>((data_->ne + kBlock - 1) / kBlock), 0.0);
     s->workspace = solver_.make_workspace();
     return s;

@@ -67,7 +67,7 @@ class EditingDeformer final : public Deformer {
   std::unique_ptr<SolveState> make_state() const override {
     auto s = std::make_unique<EditingState>();
     s->owner = this;
-    s->B.resize(solver_.rows(), 3);
+    s->B.setZero(solver_.rows(), 3);  // touched now, not in the first solve
     s->residual.resize(data_->n, 3);
     s->workspace = solver_.make_workspace();
     return s;

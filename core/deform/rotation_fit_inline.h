@@ -269,7 +269,8 @@ DEFORM_ALWAYS_INLINE void refit4(const double* S, double* R, double* t) {
   const D4 pw = (tw2 + c2) * tw2 + c1 * tw + c0;
   const D4 dpw = 4.0 * tw2 * tw + 2.0 * c2 * tw + c1;
   const L4 warm = (tw > 0) & (tw2 > 0.34 * ns2) & (tw2 < 3.0 * ns2) & (pw < 0) & (dpw > 0);
-  D4 l = warm ? tw - pw / dpw : sqrt4(3.0 * ns2);
+  const bool all_warm = (warm[0] & warm[1] & warm[2] & warm[3]) != 0;  // the common case
+  D4 l = all_warm ? tw - pw / dpw : (warm ? tw - pw / dpw : sqrt4(3.0 * ns2));
   L4 active = ~fail, converged = L4{0, 0, 0, 0};
   for (int it = 0; it < 60 && any4(active); ++it) {
     const D4 l2 = l * l;

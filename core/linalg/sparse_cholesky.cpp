@@ -535,6 +535,8 @@ std::size_t CholeskyWorkspace::memory_bytes() const {
 
 struct SparseCholesky::Impl {
   virtual ~Impl() = default;
+  // Sizes (and so touches) the workspace's buffers, so that no solve faults pages in.
+  virtual void prepare(CholeskyWorkspace::Impl& ws) const = 0;
   virtual Status solve(const Eigen::MatrixX3d& B, Eigen::MatrixX3d& X, CholeskyWorkspace::Impl& ws,
                        WorkerPool* pool) const = 0;
   CholeskyStats stats;
@@ -645,6 +647,9 @@ class CholmodFactor final : public SparseCholesky::Impl {
     return std::unique_ptr<SparseCholesky::Impl>(std::move(f));
   }
 
+  void prepare(CholeskyWorkspace::Impl& ws) const override {
+    (void)ws.scratch(view_.n, view_.maxesize, split_.top_columns);
+  }
   Status solve(const Eigen::MatrixX3d& B, Eigen::MatrixX3d& X, CholeskyWorkspace::Impl& ws,
                WorkerPool* pool) const override {
     supernodal_solve(view_, split_, B, X, ws.scratch(view_.n, view_.maxesize, split_.top_columns),
@@ -731,6 +736,9 @@ class SupernodalFactor final : public SparseCholesky::Impl {
     return std::unique_ptr<SparseCholesky::Impl>(std::move(f));
   }
 
+  void prepare(CholeskyWorkspace::Impl& ws) const override {
+    (void)ws.scratch(view_.n, view_.maxesize, split_.top_columns);
+  }
   Status solve(const Eigen::MatrixX3d& B, Eigen::MatrixX3d& X, CholeskyWorkspace::Impl& ws,
                WorkerPool* pool) const override {
     supernodal_solve(view_, split_, B, X, ws.scratch(view_.n, view_.maxesize, split_.top_columns),
@@ -1021,6 +1029,9 @@ class EigenFactor final : public SparseCholesky::Impl {
     return std::unique_ptr<SparseCholesky::Impl>(std::move(f));
   }
 
+  void prepare(CholeskyWorkspace::Impl& ws) const override {
+    ws.y.resize(3 * static_cast<std::size_t>(ldlt_.matrixL().rows()));
+  }
   Status solve(const Eigen::MatrixX3d& B, Eigen::MatrixX3d& X, CholeskyWorkspace::Impl& ws,
                WorkerPool*) const override {
     const auto& L = ldlt_.matrixL().nestedExpression();
@@ -1095,7 +1106,9 @@ const CholeskyStats& SparseCholesky::stats() const {
   return impl_->stats;
 }
 CholeskyWorkspace SparseCholesky::make_workspace() const {
-  return CholeskyWorkspace();
+  CholeskyWorkspace ws;
+  impl_->prepare(*ws.impl_);
+  return ws;
 }
 
 Result<SparseCholesky> SparseCholesky::factorize(const Eigen::SparseMatrix<double>& A,
