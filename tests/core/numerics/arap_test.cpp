@@ -221,7 +221,9 @@ TEST(Arap, KernelInstructionSetsAgree) {
     Eigen::MatrixX3d X[2];
     std::vector<double> E[2];
     for (int k = 0; k < 2; ++k) {
-      set_kernel_isa(k == 0 ? KernelIsa::Generic : KernelIsa::Avx2Fma);
+      const KernelIsa isa = k == 0 ? KernelIsa::Generic : KernelIsa::Avx2Fma;
+      set_kernel_isa(isa);
+      ASSERT_EQ(kernel_isa(), isa);
       Rig r = make_rig("arap", m, {{"energy", energy}}, c);
       X[k] = m.V;
       auto rep = run(r, targets, X[k], 15, 0, 2);

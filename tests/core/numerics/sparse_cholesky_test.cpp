@@ -78,13 +78,14 @@ TEST(SparseCholesky, KernelInstructionSetsAgree) {
     CholeskyWorkspace ws = f->make_workspace();
     Eigen::MatrixX3d X[2];
     for (int k = 0; k < 2; ++k) {
-      set_kernel_isa(k == 0 ? KernelIsa::Generic : KernelIsa::Avx2Fma);
+      const KernelIsa isa = k == 0 ? KernelIsa::Generic : KernelIsa::Avx2Fma;
+      set_kernel_isa(isa);
+      ASSERT_EQ(kernel_isa(), isa);
       ASSERT_TRUE(f->solve(B, X[k], ws).is_ok());
       EXPECT_LT((A * X[k] - B).norm() / B.norm(), 1e-13) << cholesky_backend_name(backend);
     }
     set_kernel_isa(detected);
     EXPECT_LT((X[0] - X[1]).norm(), 1e-12 * X[0].norm()) << cholesky_backend_name(backend);
-    EXPECT_NE(X[0], X[1]) << "both runs used the same kernels";
   }
 }
 
