@@ -52,12 +52,12 @@ struct SurfaceData {
   // spokes_and_rims: per face f, its vertices F[3f..3f+3), corner vectors v1, v2 of corners 1
   // and 2 (corner[6f..6f+6)), with v_a = sum over the edges ab of f of w^f_ab (p_a - p_b), so
   // that the face's covariance is C_f = sum_a x_a v_a^T = (x_1 - x_0) v1^T + (x_2 - x_0) v2^T
-  // (the v_a sum to 0); 1/area; and the half cotangents (for the Laplacian). Incidence: the
-  // faces around vertex i as 3 f + corner, inc[inc_ptr[i] .. inc_ptr[i+1]).
+  // (the v_a sum to 0); and 1/area. Incidence: the faces around vertex i as 3 f + corner,
+  // inc[inc_ptr[i] .. inc_ptr[i+1]). (The half cotangents of the Laplacian are recomputed from P
+  // at each factorize(), which is rare, rather than kept.)
   LargeVector<int> F;
   LargeVector<double> corner;
   LargeVector<double> inv_area;
-  LargeVector<double> half_cot;
   LargeVector<int> inc_ptr, inc;
 
   // spokes: the one-ring graph with clamped weights. Both: the rest positions (row-major).
@@ -75,7 +75,7 @@ struct SurfaceData {
   std::size_t memory_bytes() const {
     auto bytes = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
     return sizeof(*this) + bytes(order) + bytes(rank) + bytes(elimination) + bytes(F) +
-           bytes(corner) + bytes(inv_area) + bytes(half_cot) + bytes(inc_ptr) + bytes(inc) +
+           bytes(corner) + bytes(inv_area) + bytes(inc_ptr) + bytes(inc) +
            bytes(adjacency.offsets) + bytes(adjacency.neighbors) + bytes(w) + bytes(P) +
            bytes(rest) + bytes(components.label);
   }
@@ -152,14 +152,12 @@ Result<std::shared_ptr<SurfaceData>> precompute(const TriangleMesh& file_mesh,
     d->F.resize(3 * static_cast<std::size_t>(nf));
     d->corner.resize(6 * static_cast<std::size_t>(nf));
     d->inv_area.resize(static_cast<std::size_t>(nf));
-    d->half_cot.resize(3 * static_cast<std::size_t>(nf));
     d->inc_ptr.assign(n + 1, 0);
     for (Eigen::Index f = 0; f < nf; ++f) {
       const std::size_t fs = static_cast<std::size_t>(f);
       Eigen::Vector3d p[3];
       for (int k = 0; k < 3; ++k) {
         d->F[3 * fs + k] = mesh.F(f, k);
-        d->half_cot[3 * fs + k] = C(f, k);
         p[k] = mesh.V.row(mesh.F(f, k));
         ++d->inc_ptr[static_cast<std::size_t>(mesh.F(f, k)) + 1];
       }
@@ -558,7 +556,21 @@ struct System {
   CscView view() const { return {static_cast<int>(p.size()) - 1, p.data(), i.data(), x.data()}; }
 };
 
-System build_system(const SurfaceData& d, const ConstraintSplit& split) {
+// The half cotangents of every face's corners (spokes and rims), from the rest positions in
+// internal order: the same values precompute() derived the tables from.
+Result<Eigen::MatrixX3d> face_half_cotangents(const SurfaceData& d) {
+  const Eigen::Index nf = d.face_count();
+  Eigen::MatrixX3d V(d.n, 3);
+  for (int v = 0; v < d.n; ++v)
+    for (int k = 0; k < 3; ++k) V(v, k) = d.P[3 * static_cast<std::size_t>(v) + k];
+  Eigen::MatrixX3i F(nf, 3);
+  for (Eigen::Index f = 0; f < nf; ++f)
+    for (int k = 0; k < 3; ++k) F(f, k) = d.F[3 * static_cast<std::size_t>(f) + k];
+  return cotangent_half_weights(V, F);
+}
+
+System build_system(const SurfaceData& d, const ConstraintSplit& split,
+                    const Eigen::MatrixX3d& half_cot) {
   const int nu = static_cast<int>(split.unconstrained.size());
   std::vector<std::pair<int, double>> nbr;  // (neighbour, weight) of one vertex, merged
   auto neighbours = [&](int v) {
@@ -570,10 +582,8 @@ System build_system(const SurfaceData& d, const ConstraintSplit& split) {
                   c = d.inc[static_cast<std::size_t>(q)] % 3;
         const int a = (c + 1) % 3, b = (c + 2) % 3;
         // Edge (v, corner a) is opposite corner b, and (v, corner b) opposite corner a.
-        nbr.emplace_back(d.F[static_cast<std::size_t>(3 * f + a)],
-                         d.half_cot[static_cast<std::size_t>(3 * f + b)]);
-        nbr.emplace_back(d.F[static_cast<std::size_t>(3 * f + b)],
-                         d.half_cot[static_cast<std::size_t>(3 * f + a)]);
+        nbr.emplace_back(d.F[static_cast<std::size_t>(3 * f + a)], half_cot(f, b));
+        nbr.emplace_back(d.F[static_cast<std::size_t>(3 * f + b)], half_cot(f, a));
       }
       std::sort(nbr.begin(), nbr.end(),
                 [](const auto& x, const auto& y) { return x.first < y.first; });
@@ -661,7 +671,12 @@ class ArapModel final : public Model {
     for (std::size_t j = 0; j < internal.size(); ++j)
       ids[j] = internal[j].first, target_row[j] = internal[j].second;
     ConstraintSplit split = split_constraints(d.n, ids);
-    System system = build_system(d, split);
+    Eigen::MatrixX3d half_cot;
+    if (d.energy == ArapEnergy::SpokesAndRims) {
+      DEFORM_ASSIGN_OR_RETURN(half_cot, face_half_cotangents(d));
+    }
+    System system = build_system(d, split, half_cot);
+    half_cot = Eigen::MatrixX3d();
     // The mesh's elimination order restricted to the unconstrained vertices.
     std::vector<int> order;
     if (!d.elimination.empty()) {
