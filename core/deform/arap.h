@@ -47,7 +47,7 @@
 // per-face tables (spokes and rims: corner vectors, 1/area, half cotangents, the vertex-face
 // incidence) or per-edge tables (spokes: clamped weights) are contiguous arrays on huge pages.
 // The fill-reducing order (AMD of the mesh graph) is computed once per Model and restricted to
-// the unconstrained vertices at each factorize(). Memory: ~220 B/vertex of tables (spokes and
+// the unconstrained vertices at each factorize(). Memory: ~200 B/vertex of tables (spokes and
 // rims), the factor (~260-510 B/vertex for 43k-692k vertices), ~310 B/vertex per SolveState
 // (spokes and rims: 150 + the per-face scratch below).
 //
