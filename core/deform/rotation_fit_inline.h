@@ -34,6 +34,59 @@ DEFORM_ALWAYS_INLINE T det3(T a00, T a01, T a02, T a10, T a11, T a12, T a20, T a
 constexpr double kMinRelativeCofactor = 1e-9;
 
 
+// Horn's symmetric, traceless 4x4 N (Horn 1987, eq. 28) of M = S^T (scaled: ns2 = ||M||^2) and
+// the coefficients of its characteristic polynomial P(l) = l^4 + c2 l^2 + c1 l + c0: c2 =
+// -2 ||M||^2, c1 = -8 det M, c0 = det N. T = double or a vector of doubles.
+template <class T>
+struct HornQuartic {
+  T n00, n01, n02, n03, n11, n12, n13, n22, n23, n33;
+  T c0, c1, c2;
+};
+
+template <class T>
+DEFORM_ALWAYS_INLINE HornQuartic<T> horn_quartic(T xx, T xy, T xz, T yx, T yy, T yz, T zx, T zy,
+                                                 T zz, T ns2) {
+  HornQuartic<T> h;
+  h.n00 = xx + yy + zz, h.n01 = yz - zy, h.n02 = zx - xz, h.n03 = xy - yx;
+  h.n11 = xx - yy - zz, h.n12 = xy + yx, h.n13 = zx + xz;
+  h.n22 = -xx + yy - zz, h.n23 = yz + zy;
+  h.n33 = -xx - yy + zz;
+  const T detM = xx * (yy * zz - yz * zy) - xy * (yx * zz - yz * zx) + xz * (yx * zy - yy * zx);
+  h.c2 = -2.0 * ns2;
+  h.c1 = -8.0 * detM;
+  // det N by 2x2 minors of rows (0,1) and (2,3).
+  const T a0 = h.n00 * h.n11 - h.n01 * h.n01, a1 = h.n00 * h.n12 - h.n02 * h.n01,
+          a2 = h.n00 * h.n13 - h.n03 * h.n01;
+  const T a3 = h.n01 * h.n12 - h.n02 * h.n11, a4 = h.n01 * h.n13 - h.n03 * h.n11,
+          a5 = h.n02 * h.n13 - h.n03 * h.n12;
+  const T b0 = h.n02 * h.n13 - h.n12 * h.n03, b1 = h.n02 * h.n23 - h.n22 * h.n03,
+          b2 = h.n02 * h.n33 - h.n23 * h.n03;
+  const T b3 = h.n12 * h.n23 - h.n22 * h.n13, b4 = h.n12 * h.n33 - h.n23 * h.n13,
+          b5 = h.n22 * h.n33 - h.n23 * h.n23;
+  h.c0 = a0 * b5 - a1 * b4 + a2 * b3 + a3 * b2 - a4 * b1 + a5 * b0;
+  return h;
+}
+
+// The rotation (row-major) of the quaternion (q0; q1, q2, q3) without normalizing it first: the
+// entries are quadratic forms in q divided by |q|^2 (no square root).
+template <class T>
+DEFORM_ALWAYS_INLINE void quaternion_rotation(T q0, T q1, T q2, T q3, T* R) {
+  const T ww = q0 * q0, xq = q1 * q1, yq = q2 * q2, zq = q3 * q3;
+  const T inv = 1.0 / (ww + xq + yq + zq);
+  const T inv2 = 2.0 * inv;
+  const T wx = q0 * q1, wy = q0 * q2, wz = q0 * q3;
+  const T xy2 = q1 * q2, xz2 = q1 * q3, yz2 = q2 * q3;
+  R[0] = (ww + xq - yq - zq) * inv;
+  R[1] = (xy2 - wz) * inv2;
+  R[2] = (xz2 + wy) * inv2;
+  R[3] = (xy2 + wz) * inv2;
+  R[4] = (ww - xq + yq - zq) * inv;
+  R[5] = (yz2 - wx) * inv2;
+  R[6] = (xz2 - wy) * inv2;
+  R[7] = (yz2 + wx) * inv2;
+  R[8] = (ww - xq - yq + zq) * inv;
+}
+
 // The fit, with an optional lower bound `lower` <= lambda_max (in units of S; <= 0 when none).
 DEFORM_ALWAYS_INLINE RotationFitPath fit(const double S[9], double R[9], double lower) {
   // Horn's M = sum source target^T = S^T (source = rest edge, target = deformed edge):
@@ -65,24 +118,9 @@ DEFORM_ALWAYS_INLINE RotationFitPath fit(const double S[9], double R[9], double 
   const double yx = Syx * s, yy = Syy * s, yz = Syz * s;
   const double zx = Szx * s, zy = Szy * s, zz = Szz * s;
 
-  // N (Horn 1987, eq. 28), symmetric, trace 0.
-  const double n00 = xx + yy + zz, n01 = yz - zy, n02 = zx - xz, n03 = xy - yx;
-  const double n11 = xx - yy - zz, n12 = xy + yx, n13 = zx + xz;
-  const double n22 = -xx + yy - zz, n23 = yz + zy;
-  const double n33 = -xx - yy + zz;
-
-  // Characteristic polynomial P(l) = l^4 + c2 l^2 + c1 l + c0 with c2 = -2 ||M||^2,
-  // c1 = -8 det M, c0 = det N.
-  const double detM =
-      xx * (yy * zz - yz * zy) - xy * (yx * zz - yz * zx) + xz * (yx * zy - yy * zx);
-  const double c2 = -2.0 * ns2;
-  const double c1 = -8.0 * detM;
-  // det N by 2x2 minors of rows (0,1) and (2,3).
-  const double a0 = n00 * n11 - n01 * n01, a1 = n00 * n12 - n02 * n01, a2 = n00 * n13 - n03 * n01;
-  const double a3 = n01 * n12 - n02 * n11, a4 = n01 * n13 - n03 * n11, a5 = n02 * n13 - n03 * n12;
-  const double b0 = n02 * n13 - n12 * n03, b1 = n02 * n23 - n22 * n03, b2 = n02 * n33 - n23 * n03;
-  const double b3 = n12 * n23 - n22 * n13, b4 = n12 * n33 - n23 * n13, b5 = n22 * n33 - n23 * n23;
-  const double c0 = a0 * b5 - a1 * b4 + a2 * b3 + a3 * b2 - a4 * b1 + a5 * b0;
+  // N (Horn 1987, eq. 28) and its characteristic polynomial.
+  const auto [n00, n01, n02, n03, n11, n12, n13, n22, n23, n33, c0, c1, c2] =
+      horn_quartic(xx, xy, xz, yx, yy, yz, zx, zy, zz, ns2);
 
   // Newton from lambda_0 = sqrt(3 ns2) >= sigma_1 + sigma_2 + sigma_3 >= lambda_max. All roots
   // are real (N is symmetric), so Newton from above the largest root decreases monotonically to
@@ -163,22 +201,7 @@ DEFORM_ALWAYS_INLINE RotationFitPath fit(const double S[9], double R[9], double 
       q3 = d3;
       break;
   }
-  // Rotation of the quaternion (q0; q1, q2, q3) without normalizing it first: the entries are
-  // quadratic forms in q divided by |q|^2 (no square root).
-  const double ww = q0 * q0, xq = q1 * q1, yq = q2 * q2, zq = q3 * q3;
-  const double inv = 1.0 / (ww + xq + yq + zq);
-  const double inv2 = 2.0 * inv;
-  const double wx = q0 * q1, wy = q0 * q2, wz = q0 * q3;
-  const double xy2 = q1 * q2, xz2 = q1 * q3, yz2 = q2 * q3;
-  R[0] = (ww + xq - yq - zq) * inv;
-  R[1] = (xy2 - wz) * inv2;
-  R[2] = (xz2 + wy) * inv2;
-  R[3] = (xy2 + wz) * inv2;
-  R[4] = (ww - xq + yq - zq) * inv;
-  R[5] = (yz2 - wx) * inv2;
-  R[6] = (xz2 - wy) * inv2;
-  R[7] = (yz2 + wx) * inv2;
-  R[8] = (ww - xq - yq + zq) * inv;
+  quaternion_rotation(q0, q1, q2, q3, R);
   return RotationFitPath::Quaternion;
 }
 
@@ -251,18 +274,8 @@ DEFORM_ALWAYS_INLINE void refit4(const double* S, double* R, double* t) {
   const D4 yx = s[1] * sc, yy = s[4] * sc, yz = s[7] * sc;
   const D4 zx = s[2] * sc, zy = s[5] * sc, zz = s[8] * sc;
 
-  const D4 n00 = xx + yy + zz, n01 = yz - zy, n02 = zx - xz, n03 = xy - yx;
-  const D4 n11 = xx - yy - zz, n12 = xy + yx, n13 = zx + xz;
-  const D4 n22 = -xx + yy - zz, n23 = yz + zy;
-  const D4 n33 = -xx - yy + zz;
-  const D4 detM = xx * (yy * zz - yz * zy) - xy * (yx * zz - yz * zx) + xz * (yx * zy - yy * zx);
-  const D4 c2 = -2.0 * ns2;
-  const D4 c1 = -8.0 * detM;
-  const D4 a0 = n00 * n11 - n01 * n01, a1 = n00 * n12 - n02 * n01, a2 = n00 * n13 - n03 * n01;
-  const D4 a3 = n01 * n12 - n02 * n11, a4 = n01 * n13 - n03 * n11, a5 = n02 * n13 - n03 * n12;
-  const D4 b0 = n02 * n13 - n12 * n03, b1 = n02 * n23 - n22 * n03, b2 = n02 * n33 - n23 * n03;
-  const D4 b3 = n12 * n23 - n22 * n13, b4 = n12 * n33 - n23 * n13, b5 = n22 * n33 - n23 * n23;
-  const D4 c0 = a0 * b5 - a1 * b4 + a2 * b3 + a3 * b2 - a4 * b1 + a5 * b0;
+  const auto [n00, n01, n02, n03, n11, n12, n13, n22, n23, n33, c0, c1, c2] =
+      horn_quartic(xx, xy, xz, yx, yy, yz, zx, zy, zz, ns2);
 
   // Start: one Newton step from the warm bound where fit() takes it, else sqrt(3 ns2).
   const D4 tw = previous * sc, tw2 = tw * tw;
@@ -316,21 +329,8 @@ DEFORM_ALWAYS_INLINE void refit4(const double* S, double* R, double* t) {
   const D4 q2 = k3 ? q2_3 : (k2 ? q2_2 : (k1 ? q2_1 : q2_0));
   const D4 q3 = k3 ? q3_3 : (k2 ? q3_2 : (k1 ? q3_1 : q3_0));
 
-  const D4 ww = q0 * q0, xq = q1 * q1, yq = q2 * q2, zq = q3 * q3;
-  const D4 inv = 1.0 / (ww + xq + yq + zq);
-  const D4 inv2 = 2.0 * inv;
-  const D4 wx = q0 * q1, wy = q0 * q2, wz = q0 * q3;
-  const D4 xy2 = q1 * q2, xz2 = q1 * q3, yz2 = q2 * q3;
   D4 Q[9];
-  Q[0] = (ww + xq - yq - zq) * inv;
-  Q[1] = (xy2 - wz) * inv2;
-  Q[2] = (xz2 + wy) * inv2;
-  Q[3] = (xy2 + wz) * inv2;
-  Q[4] = (ww - xq + yq - zq) * inv;
-  Q[5] = (yz2 - wx) * inv2;
-  Q[6] = (xz2 - wy) * inv2;
-  Q[7] = (yz2 + wx) * inv2;
-  Q[8] = (ww - xq - yq + zq) * inv;
+  quaternion_rotation(q0, q1, q2, q3, Q);
   D4 fitted = Q[0] * s[0];
   for (int k = 1; k < 9; ++k) fitted += Q[k] * s[k];
   // refit(): keep the previous rotation only when it is better beyond rounding.
