@@ -1,5 +1,5 @@
-// Core benchmarks: rotation fits, the sparse solver backends, and ARAP / Laplacian editing / LSE
-// on the recorded scenarios of ../shared (skipped when absent). Counters:
+// Core benchmarks: rotation fits, the sparse solver backends, ARAP / Laplacian editing / LSE and
+// the frame codec on the recorded scenarios of ../shared (skipped when absent). Counters:
 //   *_ms          milliseconds per call (local step, right-hand side, back-substitution)
 //   bytes_per_vertex  peak RSS growth of the benchmark (VmHWM after - RSS before) per vertex
 //   memory_bytes_per_vertex  what Model + Deformer + state report via memory_bytes()
@@ -15,9 +15,11 @@
 #include "deform/arap.h"
 #include "deform/methods.h"
 #include "deform/rotation_fit.h"
+#include "io/frame_codec.h"
 #include "laplacian/cotan_laplacian.h"
 #include "linalg/sparse_cholesky.h"
 #include "linalg/worker_pool.h"
+#include "stream/quantization.h"
 
 namespace deform::bench {
 namespace {
@@ -299,6 +301,65 @@ void BM_Lse(benchmark::State& state, const char* name) {
   state.counters["vertices"] = n;
 }
 
+// ---------------------------------------------------------------------------------------------
+// Frame codec: a keyframe and a dense delta of a real frame (one ARAP iteration from rest to the
+// mid-scenario targets, on the default grid), coded in `parts` parts on a 2-thread pool (1 part:
+// the single-buffer coder the server uses for small meshes).
+
+void BM_FrameCodec(benchmark::State& state, const char* name, int parts) {
+  const LoadedScenario* s = scenario(name);
+  if (!s) return state.SkipWithError("shared scenario not available");
+  auto model = prepare_model("arap", Mesh{s->mesh}, {});
+  if (!model.is_ok()) return state.SkipWithError(model.status().to_string().c_str());
+  auto d = (*model)->factorize(s->groups->constrained());
+  if (!d.is_ok()) return state.SkipWithError(d.status().to_string().c_str());
+  auto st = (*d)->make_state();
+  Eigen::MatrixX3d X = s->mesh.V;
+  SolveOptions o;
+  o.max_iterations = 1;
+  if (!(*d)->solve(s->mid_targets, X, o, *st).is_ok()) return state.SkipWithError("solve failed");
+  auto grid = QuantizationGrid::for_bounds(bounding_box(s->mesh.V), kDefaultQuantization);
+  GridState rest, moved;
+  grid->quantize(s->mesh.V, rest);
+  grid->quantize(X, moved);
+  GridState delta(moved.size());
+  for (std::size_t k = 0; k < delta.size(); ++k) delta[k] = moved[k] - rest[k];
+  const int n = s->mesh.vertex_count();
+  WorkerPool pool(2);
+  double enc_key = 0, dec_key = 0, enc_delta = 0, dec_delta = 0;
+  std::size_t key_bytes = 0, delta_bytes = 0;
+  int runs = 0;
+  std::vector<std::int32_t> back;
+  for (auto _ : state) {
+    for (int which = 0; which < 2; ++which) {
+      const GridState& q = which == 0 ? moved : delta;
+      auto t0 = std::chrono::steady_clock::now();
+      auto enc = encode_draco_points_parts(q.data(), n, parts, {}, &pool);
+      auto t1 = std::chrono::steady_clock::now();
+      if (!enc.is_ok()) return state.SkipWithError(enc.status().to_string().c_str());
+      const std::vector<std::string_view> views(enc->begin(), enc->end());
+      if (!decode_draco_points_parts(views, n, back, &pool).is_ok() || back != q)
+        return state.SkipWithError("the frame does not decode to itself");
+      auto t2 = std::chrono::steady_clock::now();
+      std::size_t bytes = 0;
+      for (const auto& part : *enc) bytes += part.size();
+      const double e = std::chrono::duration<double, std::milli>(t1 - t0).count();
+      const double dd = std::chrono::duration<double, std::milli>(t2 - t1).count();
+      (which == 0 ? enc_key : enc_delta) += e;
+      (which == 0 ? dec_key : dec_delta) += dd;
+      (which == 0 ? key_bytes : delta_bytes) = bytes;
+    }
+    ++runs;
+  }
+  state.counters["keyframe_encode_ms"] = enc_key / runs;
+  state.counters["keyframe_decode_ms"] = dec_key / runs;
+  state.counters["keyframe_bits_per_vertex"] = 8.0 * static_cast<double>(key_bytes) / n;
+  state.counters["delta_encode_ms"] = enc_delta / runs;
+  state.counters["delta_decode_ms"] = dec_delta / runs;
+  state.counters["delta_bits_per_vertex"] = 8.0 * static_cast<double>(delta_bytes) / n;
+  state.counters["vertices"] = n;
+}
+
 void register_all() {
   for (const char* name : kScenarios) {
     const std::string n(name);
@@ -311,6 +372,13 @@ void register_all() {
           BM_ArapIteration, name, threads)
           ->Unit(benchmark::kMillisecond)
           ->MinTime(1.0);
+    }
+    for (int parts : {1, 2}) {
+      benchmark::RegisterBenchmark(
+          ("BM_FrameCodec/" + n + "/parts:" + std::to_string(parts)).c_str(), BM_FrameCodec, name,
+          parts)
+          ->Unit(benchmark::kMillisecond)
+          ->Iterations(n.find("692k") != std::string::npos ? 3 : 20);
     }
     benchmark::RegisterBenchmark(("BM_LaplacianEditing/" + n).c_str(), BM_LaplacianEditing, name)
         ->Unit(benchmark::kMillisecond)
