@@ -276,8 +276,9 @@ void Session::solve_task() {
   options.max_iterations = iterations;
   ++g_running_solves;
   options.threads = solver_threads_hint();
-  // The rotation fit of the result runs after the frame is handed to the stream (below), while
-  // it is encoded and travels: off the update-to-frame path, same positions (deformer.h).
+  // The rotation fit of the result runs after the frame is handed to the stream and encoded
+  // (below), while it travels and the client decodes it: off the update-to-frame path, same
+  // positions (deformer.h).
   options.defer_last_local_step = binding->deformer->iterative();
   Result<SolveReport> report = binding->deformer->solve(targets, X_, options, *solve_state_);
   --g_running_solves;
@@ -314,6 +315,8 @@ void Session::solve_task() {
     }
     if (options.defer_last_local_step && solved_generation_ != 0) {
       ++g_running_solves;
+      // On this thread only: the client decoding the frame just written wants the other core
+      // (armadillo-wave closed loop, measured on 2026-12-13: p50 10.9-11.1 ms against 11.6-11.9).
       (void)binding->deformer->finish_deferred(*solve_state_, 1);
       --g_running_solves;
     }

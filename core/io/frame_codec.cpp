@@ -97,18 +97,27 @@ Status decode_draco_points(std::string_view bytes, int expected_count, std::vect
                             "position", out);
 }
 
-Result<std::string> encode_draco_sparse(const std::vector<std::int32_t>& ids,
-                                        const std::vector<std::int32_t>& xyz,
+namespace {
+
+// encode_draco_sparse() of the n entries at ids / xyz (3 per id).
+Result<std::string> encode_sparse_range(const std::int32_t* ids, const std::int32_t* xyz, int n,
                                         const DracoFrameOptions& options) {
-  const int n = static_cast<int>(ids.size());
-  if (xyz.size() != 3 * ids.size()) return internal_error("sparse frame: 3 values per id expected");
-  std::vector<std::int32_t> gaps(ids.size());
-  for (int i = 0; i < n; ++i) gaps[static_cast<std::size_t>(i)] = ids[static_cast<std::size_t>(i)] - (i ? ids[static_cast<std::size_t>(i - 1)] : 0);
+  std::vector<std::int32_t> gaps(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) gaps[static_cast<std::size_t>(i)] = ids[i] - (i ? ids[i - 1] : 0);
   draco::PointCloud pc;
   pc.set_num_points(static_cast<std::uint32_t>(n));
   const int gid = add_int_attribute(pc, draco::GeometryAttribute::GENERIC, 1, gaps.data(), n);
-  const int pid = add_int_attribute(pc, draco::GeometryAttribute::POSITION, 3, xyz.data(), n);
+  const int pid = add_int_attribute(pc, draco::GeometryAttribute::POSITION, 3, xyz, n);
   return encode(pc, {{gid, false}, {pid, options.predict_difference}}, options.speed);
+}
+
+}  // namespace
+
+Result<std::string> encode_draco_sparse(const std::vector<std::int32_t>& ids,
+                                        const std::vector<std::int32_t>& xyz,
+                                        const DracoFrameOptions& options) {
+  if (xyz.size() != 3 * ids.size()) return internal_error("sparse frame: 3 values per id expected");
+  return encode_sparse_range(ids.data(), xyz.data(), static_cast<int>(ids.size()), options);
 }
 
 Status decode_draco_sparse(std::string_view bytes, int vertex_count, std::vector<std::int32_t>& ids,
@@ -205,20 +214,13 @@ Result<std::vector<std::string>> encode_draco_sparse_parts(const std::vector<std
                                                            WorkerPool* pool) {
   if (parts < 1) return internal_error("frame parts must be >= 1");
   if (xyz.size() != 3 * ids.size()) return internal_error("sparse frame: 3 values per id expected");
-  if (parts == 1) {
-    DEFORM_ASSIGN_OR_RETURN(std::string one, encode_draco_sparse(ids, xyz, options));
-    return std::vector<std::string>{std::move(one)};
-  }
   const int count = static_cast<int>(ids.size());
   std::vector<std::string> out(static_cast<std::size_t>(parts));
   DEFORM_RETURN_IF_ERROR(run_parts(parts, pool, [&](int k) -> Status {
     const std::size_t b = range_begin(k, count, parts), e = range_begin(k + 1, count, parts);
-    const std::vector<std::int32_t> part_ids(ids.begin() + static_cast<std::ptrdiff_t>(b),
-                                             ids.begin() + static_cast<std::ptrdiff_t>(e));
-    const std::vector<std::int32_t> part_xyz(xyz.begin() + static_cast<std::ptrdiff_t>(3 * b),
-                                             xyz.begin() + static_cast<std::ptrdiff_t>(3 * e));
     DEFORM_ASSIGN_OR_RETURN(out[static_cast<std::size_t>(k)],
-                            encode_draco_sparse(part_ids, part_xyz, options));
+                            encode_sparse_range(ids.data() + b, xyz.data() + 3 * b,
+                                                static_cast<int>(e - b), options));
     return Status::ok();
   }));
   return out;
