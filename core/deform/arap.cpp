@@ -52,7 +52,7 @@ struct SurfaceData {
   // spokes_and_rims: per face f, its vertices F[3f..3f+3), corner vectors v1, v2 of corners 1
   // and 2 (corner[6f..6f+6)), with v_a = sum over the edges ab of f of w^f_ab (p_a - p_b), so
   // that the face's covariance is C_f = sum_a x_a v_a^T = (x_1 - x_0) v1^T + (x_2 - x_0) v2^T
-  // (the v_a sum to 0); and 1/area. Incidence: the faces around vertex i as 3 f + corner,
+  // (the v_a sum to 0); and 1/area. Incidence: the faces around vertex i as 4 f + corner,
   // inc[inc_ptr[i] .. inc_ptr[i+1]). (The half cotangents of the Laplacian are recomputed from P
   // at each factorize(), which is rare, rather than kept.)
   LargeVector<int> F;
@@ -84,6 +84,10 @@ struct SurfaceData {
 Result<std::shared_ptr<SurfaceData>> precompute(const TriangleMesh& file_mesh,
                                                 const ArapOptions& options) {
   DEFORM_RETURN_IF_ERROR(check_triangles(file_mesh.V, file_mesh.F));
+  // The incidence table codes 4 face + corner in an int.
+  if (file_mesh.F.rows() >= (Eigen::Index{1} << 29))
+    return invalid_argument("ARAP takes at most 2^29 - 1 faces, the mesh has " +
+                            std::to_string(file_mesh.F.rows()));
   auto d = std::make_shared<SurfaceData>();
   d->energy = options.energy;
   d->options = options;
@@ -182,7 +186,7 @@ Result<std::shared_ptr<SurfaceData>> precompute(const TriangleMesh& file_mesh,
     for (Eigen::Index f = 0; f < nf; ++f)
       for (int k = 0; k < 3; ++k)
         d->inc[static_cast<std::size_t>(fill[static_cast<std::size_t>(mesh.F(f, k))]++)] =
-            static_cast<int>(3 * f + k);
+            static_cast<int>(4 * f + k);
     d->components = connected_components(d->n, file_mesh.F);
   } else {
     d->adjacency = vertex_adjacency(d->n, mesh.F);
@@ -234,13 +238,15 @@ arap_kernels::FaceTables face_tables(const SurfaceData& d) {
 class ArapState final : public detail::ArapTimedState {
  public:
   const void* owner = nullptr;
-  LargeVector<double> R;  // 9 per internal vertex, row-major
+  // 9 per internal vertex: R^T row-major for spokes_and_rims (its kernels fit S_i^T, see
+  // arap_kernels.h), R row-major for spokes. One padding entry.
+  LargeVector<double> R;
   bool has_rotations = false;
   bool deferred = false;  // the local step of x is pending (SolveOptions::defer_last_local_step)
   double last_energy = 0;  // raw energy of the newest local step
-  LargeVector<double> x;  // 3 per internal vertex, row-major working positions
-  Eigen::MatrixX3d B;     // #unconstrained x 3: right-hand side, then solution
-  Eigen::MatrixX3d T;     // #constrained x 3: the targets in internal constrained order
+  LargeVector<double> x;   // 3 per internal vertex, row-major working positions; one padding
+  Eigen::MatrixX3d B;      // #unconstrained x 3: right-hand side, then solution
+  Eigen::MatrixX3d T;      // #constrained x 3: the targets in internal constrained order
   CholeskyWorkspace workspace;
   std::unique_ptr<WorkerPool> pool;
   std::vector<double> partial;  // per block energy
@@ -275,8 +281,8 @@ class ArapDeformer final : public Deformer {
     auto s = std::make_unique<ArapState>();
     s->owner = this;
     const std::size_t n = static_cast<std::size_t>(data_->n);
-    s->R.assign(9 * n, 0.0);
-    s->x.assign(3 * n, 0.0);
+    s->R.assign(9 * n + 1, 0.0);  // + 1: the kernels read rows of three as four
+    s->x.assign(3 * n + 1, 0.0);
     // Everything a solve touches is allocated and touched here (first-touch page faults cost
     // ~5 ms per MB on this VM: ~10 ms at 43k vertices if left to the first solve).
     s->B.setZero(static_cast<Eigen::Index>(split_.unconstrained.size()), 3);
@@ -578,8 +584,8 @@ System build_system(const SurfaceData& d, const ConstraintSplit& split,
     if (d.energy == ArapEnergy::SpokesAndRims) {
       for (int q = d.inc_ptr[static_cast<std::size_t>(v)];
            q < d.inc_ptr[static_cast<std::size_t>(v) + 1]; ++q) {
-        const int f = d.inc[static_cast<std::size_t>(q)] / 3,
-                  c = d.inc[static_cast<std::size_t>(q)] % 3;
+        const int f = d.inc[static_cast<std::size_t>(q)] >> 2,
+                  c = d.inc[static_cast<std::size_t>(q)] & 3;
         const int a = (c + 1) % 3, b = (c + 2) % 3;
         // Edge (v, corner a) is opposite corner b, and (v, corner b) opposite corner a.
         nbr.emplace_back(d.F[static_cast<std::size_t>(3 * f + a)], half_cot(f, b));

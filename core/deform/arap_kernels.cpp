@@ -1,41 +1,56 @@
 #include "deform/arap_kernels.h"
 
+#include <cstring>
+
 #include "common/kernel_isa.h"
 #include "deform/rotation_fit_inline.h"
 
 namespace deform::arap_kernels {
 namespace {
 
-DEFORM_ALWAYS_INLINE void covariances_body(const FaceTables& t, const double* x, int begin,
-                                           int end, double* out) {
+using rotation_detail::D4;
+
+// Four consecutive doubles, unaligned. Rows of three are read and written as four: the fourth
+// lane is junk that no result depends on (reads stay inside the padded arrays, see arap_kernels.h;
+// writes are overwritten by the next row, or land on the face's own last slot).
+DEFORM_ALWAYS_INLINE D4 load4(const double* p) {
+  D4 v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+DEFORM_ALWAYS_INLINE void store4(double* p, D4 v) {
+  std::memcpy(p, &v, sizeof v);
+}
+
+// Column s of C_f = d1 v1[s] + d2 v2[s]: C_f^T row-major, three rows of four (lane 3 junk).
+DEFORM_ALWAYS_INLINE void covariances_body(const FaceTables& t, const double* x, int begin, int end,
+                                           double* out) {
   const int* F = t.F;
   for (int f = begin; f < end; ++f) {
-    const double* x0 = x + 3 * F[3 * f];
-    const double* x1 = x + 3 * F[3 * f + 1];
-    const double* x2 = x + 3 * F[3 * f + 2];
+    const D4 x0 = load4(x + 3 * F[3 * f]);
+    const D4 d1 = load4(x + 3 * F[3 * f + 1]) - x0;
+    const D4 d2 = load4(x + 3 * F[3 * f + 2]) - x0;
     const double* v = t.corner + 6 * f;
-    const double d1[3] = {x1[0] - x0[0], x1[1] - x0[1], x1[2] - x0[2]};
-    const double d2[3] = {x2[0] - x0[0], x2[1] - x0[1], x2[2] - x0[2]};
+    const D4 c0 = d1 * v[0] + d2 * v[3];
+    const D4 c1 = d1 * v[1] + d2 * v[4];
+    const D4 c2 = d1 * v[2] + d2 * v[5];
     double* o = out + kFaceStride * f;
-    double c2 = 0;
-    for (int r = 0; r < 3; ++r) {
-      for (int s = 0; s < 3; ++s) {
-        const double c = d1[r] * v[s] + d2[r] * v[3 + s];
-        o[3 * r + s] = c;
-        c2 += c * c;
-      }
-    }
+    store4(o, c0);
+    store4(o + 3, c1);
+    store4(o + 6, c2);
     // sum_k w_k |d_k|^2 = ||C_f||^2 / area (C_f = area * J P_f, see arap.h).
-    o[9] = c2 * t.inv_area[f];
+    const D4 sq = c0 * c0 + c1 * c1 + c2 * c2;
+    o[9] = (sq[0] + sq[1] + sq[2]) * t.inv_area[f];
   }
 }
 
+// S_i^T (as the faces hold C_f^T) and the energy terms q of the faces around i.
 DEFORM_ALWAYS_INLINE void sum_faces(const FaceTables& t, const double* face, int i, double* S,
                                     double& q) {
   for (int k = 0; k < 9; ++k) S[k] = 0;
   q = 0;
   for (int p = t.inc_ptr[i]; p < t.inc_ptr[i + 1]; ++p) {
-    const double* c = face + kFaceStride * (t.inc[p] / 3);
+    const double* c = face + kFaceStride * (t.inc[p] >> 2);
     for (int k = 0; k < 9; ++k) S[k] += c[k];
     q += c[9];
   }
@@ -43,6 +58,7 @@ DEFORM_ALWAYS_INLINE void sum_faces(const FaceTables& t, const double* face, int
 
 // Groups of four vertices through the four-lane fit; the rest (< 4, at the end of the range)
 // one by one. Ranges start at multiples of 4 (kBlock), so the grouping is fixed by the mesh.
+// The fit of S^T is R^T (tr(R^T S) = tr(R S^T)): R holds the transposed rotations.
 DEFORM_ALWAYS_INLINE double rotations_body(const FaceTables& t, const double* face, int begin,
                                            int end, double* R) {
   double e = 0;
@@ -62,6 +78,7 @@ DEFORM_ALWAYS_INLINE double rotations_body(const FaceTables& t, const double* fa
   return e;
 }
 
+// (R_a + R_b + R_c) v = sum_s v[s] (row s of the sum of the R^T).
 DEFORM_ALWAYS_INLINE void rotated_corners_body(const FaceTables& t, const double* R, int begin,
                                                int end, double* out) {
   const int* F = t.F;
@@ -69,18 +86,17 @@ DEFORM_ALWAYS_INLINE void rotated_corners_body(const FaceTables& t, const double
     const double* Ra = R + 9 * F[3 * f];
     const double* Rb = R + 9 * F[3 * f + 1];
     const double* Rc = R + 9 * F[3 * f + 2];
-    double Rs[9];
-    for (int k = 0; k < 9; ++k) Rs[k] = Ra[k] + Rb[k] + Rc[k];
+    const D4 r0 = load4(Ra) + load4(Rb) + load4(Rc);
+    const D4 r1 = load4(Ra + 3) + load4(Rb + 3) + load4(Rc + 3);
+    const D4 r2 = load4(Ra + 6) + load4(Rb + 6) + load4(Rc + 6);
     const double* v1 = t.corner + 6 * f;
     const double* v2 = v1 + 3;
+    const D4 w1 = r0 * v1[0] + r1 * v1[1] + r2 * v1[2];
+    const D4 w2 = r0 * v2[0] + r1 * v2[1] + r2 * v2[2];
     double* o = out + kFaceStride * f;
-    for (int r = 0; r < 3; ++r) {
-      const double w1 = Rs[3 * r] * v1[0] + Rs[3 * r + 1] * v1[1] + Rs[3 * r + 2] * v1[2];
-      const double w2 = Rs[3 * r] * v2[0] + Rs[3 * r + 1] * v2[1] + Rs[3 * r + 2] * v2[2];
-      o[r] = -(w1 + w2);  // corner 0: v0 = -(v1 + v2)
-      o[3 + r] = w1;
-      o[6 + r] = w2;
-    }
+    store4(o, -(w1 + w2));  // corner 0: v0 = -(v1 + v2)
+    store4(o + 3, w1);
+    store4(o + 6, w2);
   }
 }
 
@@ -88,15 +104,14 @@ DEFORM_ALWAYS_INLINE void rhs_body(const FaceTables& t, const double* face, cons
                                    int begin, int end, double* B0, double* B1, double* B2) {
   for (int r = begin; r < end; ++r) {
     const int j = uv[r];
-    double b0 = 0, b1 = 0, b2 = 0;
+    D4 b = {0, 0, 0, 0};
     for (int p = t.inc_ptr[j]; p < t.inc_ptr[j + 1]; ++p) {
-      const int f = t.inc[p] / 3, c = t.inc[p] - 3 * f;
-      const double* w = face + kFaceStride * f + 3 * c;
-      b0 += w[0], b1 += w[1], b2 += w[2];
+      const int code = t.inc[p];
+      b += load4(face + kFaceStride * (code >> 2) + 3 * (code & 3));
     }
-    B0[r] = b0 * (1.0 / 3.0);
-    B1[r] = b1 * (1.0 / 3.0);
-    B2[r] = b2 * (1.0 / 3.0);
+    B0[r] = b[0] * (1.0 / 3.0);
+    B1[r] = b[1] * (1.0 / 3.0);
+    B2[r] = b[2] * (1.0 / 3.0);
   }
 }
 

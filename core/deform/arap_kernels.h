@@ -3,13 +3,17 @@
 //
 // Both steps go through a per-face scratch of kFaceStride doubles, so that what a face
 // contributes is computed once instead of once per corner (three times):
-//   local step   face_covariances: C_f = (x1 - x0) v1^T + (x2 - x0) v2^T (row-major, 9) and
-//                ||C_f||^2 / area (1); vertex_rotations: S_i = sum of C_f over the faces around
-//                i, the warm-started rotation fit, and the vertex's energy term.
+//   local step   face_covariances: C_f = (x1 - x0) v1^T + (x2 - x0) v2^T (as C_f^T row-major,
+//                9) and ||C_f||^2 / area (1); vertex_rotations: S_i^T = sum of C_f^T over the
+//                faces around i, the warm-started rotation fit (of S_i^T: R_i^T), and the
+//                vertex's energy term.
 //   rhs          face_rotated_corners: (R_a + R_b + R_c) v_c for the three corners c (3 x 3);
 //                vertex_rhs: b_i = 1/3 sum of that over the corners of i.
+// Transposed storage keeps the columns of C_f and of R_i contiguous, so that the face passes
+// work on rows of three as vectors of four; they read one double past a vertex's x (3) and R
+// (9): both arrays carry one padding entry.
 // Ids are internal (arap.cpp); F, corner and inv_area are SurfaceData's tables; inc holds
-// 3 face + corner per incidence, inc_ptr the offsets per vertex.
+// 4 face + corner per incidence, inc_ptr the offsets per vertex.
 #pragma once
 
 namespace deform::arap_kernels {
@@ -28,11 +32,11 @@ struct FaceTables {
 /// Faces [begin, end): writes out[kFaceStride f ..].
 void face_covariances(const FaceTables& t, const double* x, int begin, int end, double* out);
 
-/// Vertices [begin, end): fits R (9 per vertex, warm: R holds the previous rotations) to the sums
+/// Vertices [begin, end): fits R^T (9 per vertex, warm: R holds the previous ones) to the sums
 /// of the faces' covariances in `face`; returns the sum of the vertices' energy terms.
 double vertex_rotations(const FaceTables& t, const double* face, int begin, int end, double* R);
 
-/// Faces [begin, end): writes out[kFaceStride f .. + 9).
+/// Faces [begin, end): writes out[kFaceStride f .. + 10) (the last entry is junk).
 void face_rotated_corners(const FaceTables& t, const double* R, int begin, int end, double* out);
 
 /// Right-hand side rows [begin, end) of the unconstrained vertices uv: B0[r], B1[r], B2[r].

@@ -21,18 +21,41 @@ namespace deform::rotation_detail {
 /// JacobiSVD fallback of the fit (rotation_fit.cpp), row-major arrays.
 void svd_rotation(const double S[9], double R[9]);
 
-// 3x3 determinant of rows (a, b, c) picked from a symmetric 4x4 matrix.
-template <class T>
-DEFORM_ALWAYS_INLINE T det3(T a00, T a01, T a02, T a10, T a11, T a12, T a20, T a21, T a22) {
-  return a00 * (a11 * a22 - a12 * a21) - a01 * (a10 * a22 - a12 * a20) +
-         a02 * (a10 * a21 - a11 * a20);
-}
-
 // Relative size below which the adjugate column is too inaccurate to give the eigenvector:
 // the largest diagonal cofactor of N - lambda I is mu * q_i^2 with mu the product of the three
 // other eigenvalue gaps, and an absolute error of order eps * lambda^3.
 constexpr double kMinRelativeCofactor = 1e-9;
 
+// The adjugate of a symmetric 4x4 matrix A (upper triangle aij): symmetric too, so ten entries,
+// from the twelve 2x2 minors of rows (0, 1) and (2, 3) (Laplace expansion by complementary
+// minors) instead of sixteen 3x3 determinants. Column k of adj(A) is (a0k, a1k, a2k, a3k), and
+// the diagonal entries are the diagonal cofactors.
+template <class T>
+struct SymmetricAdjugate4 {
+  T a00, a01, a02, a03, a11, a12, a13, a22, a23, a33;
+};
+
+template <class T>
+DEFORM_ALWAYS_INLINE SymmetricAdjugate4<T> symmetric_adjugate(T a00, T a01, T a02, T a03, T a11,
+                                                              T a12, T a13, T a22, T a23, T a33) {
+  // Minors of rows (0, 1): s_ij = columns (i, j); of rows (2, 3): r_ij.
+  const T s01 = a00 * a11 - a01 * a01, s02 = a00 * a12 - a02 * a01, s03 = a00 * a13 - a03 * a01;
+  const T s12 = a01 * a12 - a02 * a11, s13 = a01 * a13 - a03 * a11, s23 = a02 * a13 - a03 * a12;
+  const T r01 = a02 * a13 - a12 * a03, r02 = a02 * a23 - a22 * a03, r03 = a02 * a33 - a23 * a03;
+  const T r12 = a12 * a23 - a22 * a13, r13 = a12 * a33 - a23 * a13, r23 = a22 * a33 - a23 * a23;
+  SymmetricAdjugate4<T> j;
+  j.a00 = a11 * r23 - a12 * r13 + a13 * r12;
+  j.a11 = a00 * r23 - a02 * r03 + a03 * r02;
+  j.a22 = a03 * s13 - a13 * s03 + a33 * s01;
+  j.a33 = a02 * s12 - a12 * s02 + a22 * s01;
+  j.a01 = -a01 * r23 + a02 * r13 - a03 * r12;
+  j.a02 = a01 * r13 - a11 * r03 + a13 * r01;
+  j.a03 = -a01 * r12 + a11 * r02 - a12 * r01;
+  j.a12 = -a03 * s23 + a23 * s03 - a33 * s02;
+  j.a13 = a02 * s23 - a22 * s03 + a23 * s02;
+  j.a23 = -a02 * s13 + a12 * s03 - a23 * s01;
+  return j;
+}
 
 // Horn's symmetric, traceless 4x4 N (Horn 1987, eq. 28) of M = S^T (scaled: ns2 = ||M||^2) and
 // the coefficients of its characteristic polynomial P(l) = l^4 + c2 l^2 + c1 l + c0: c2 =
@@ -125,21 +148,29 @@ DEFORM_ALWAYS_INLINE RotationFitPath fit(const double S[9], double R[9], double 
   // Newton from lambda_0 = sqrt(3 ns2) >= sigma_1 + sigma_2 + sigma_3 >= lambda_max. All roots
   // are real (N is symmetric), so Newton from above the largest root decreases monotonically to
   // it. A warm lower bound t (the objective of the previous rotation) gives a much closer start:
-  // P'' = 12 l^2 - 4 ns2 > 0 for l^2 > ns2 / 3, so when t^2 > ns2 / 3, P(t) < 0 and P'(t) > 0,
-  // P is convex on [t, inf) with its only root there being lambda_max, and one Newton step from t
-  // lands at or above lambda_max; the iteration then continues from above.
+  // P'' = 12 l^2 - 4 ns2 > 0 for l^2 > ns2 / 3, so when t^2 > ns2 / 3 and P'(t) > 0, P is convex
+  // and increasing on [t, inf). If P(t) < 0, its only root there is lambda_max and one Newton
+  // step from t lands at or above it; if P(t) >= 0, t is at or above lambda_max already (t is
+  // the objective of a rotation, at most lambda_max: t = lambda_max up to rounding, the case of a
+  // converged iteration). Either way the iteration continues from above. That first step counts
+  // as a Newton step for the convergence test below (its error is also quadratic in its
+  // length), so a start within ~1e-8 needs no further step.
   const double t = lower * s;
-  double l;
+  double l = 0;
+  bool warm = false, converged = false;
   if (t > 0 && t * t > 0.34 * ns2 && t * t < 3.0 * ns2) {
     const double t2 = t * t;
     const double p = (t2 + c2) * t2 + c1 * t + c0;
     const double dp = 4.0 * t2 * t + 2.0 * c2 * t + c1;
-    l = p < 0 && dp > 0 ? t - p / dp : std::sqrt(3.0 * ns2);
-  } else {
-    l = std::sqrt(3.0 * ns2);
+    if (dp > 0) {
+      const double step = p / dp;
+      l = t - step;
+      warm = true;
+      converged = std::abs(step) <= 1e-8 * l;
+    }
   }
-  bool converged = false;
-  for (int it = 0; it < 60; ++it) {
+  if (!warm) l = std::sqrt(3.0 * ns2);
+  for (int it = 0; it < 60 && !converged; ++it) {
     const double l2 = l * l;
     const double p = (l2 + c2) * l2 + c1 * l + c0;
     const double dp = 4.0 * l2 * l + 2.0 * c2 * l + c1;
@@ -158,48 +189,24 @@ DEFORM_ALWAYS_INLINE RotationFitPath fit(const double S[9], double R[9], double 
   }
 
   // Adjugate of A = N - l I: pick the column whose diagonal cofactor is largest.
-  const double m00 = n00 - l, m11 = n11 - l, m22 = n22 - l, m33 = n33 - l;
-  const double d0 = det3(m11, n12, n13, n12, m22, n23, n13, n23, m33);
-  const double d1 = det3(m00, n02, n03, n02, m22, n23, n03, n23, m33);
-  const double d2 = det3(m00, n01, n03, n01, m11, n13, n03, n13, m33);
-  const double d3 = det3(m00, n01, n02, n01, m11, n12, n02, n12, m22);
+  const auto j =
+      symmetric_adjugate(n00 - l, n01, n02, n03, n11 - l, n12, n13, n22 - l, n23, n33 - l);
   int k = 0;
-  double best = std::abs(d0);
-  if (std::abs(d1) > best) best = std::abs(d1), k = 1;
-  if (std::abs(d2) > best) best = std::abs(d2), k = 2;
-  if (std::abs(d3) > best) best = std::abs(d3), k = 3;
+  double best = std::abs(j.a00);
+  if (std::abs(j.a11) > best) best = std::abs(j.a11), k = 1;
+  if (std::abs(j.a22) > best) best = std::abs(j.a22), k = 2;
+  if (std::abs(j.a33) > best) best = std::abs(j.a33), k = 3;
   if (!(best > kMinRelativeCofactor * l * l * l)) {
     svd_rotation(S, R);
     return RotationFitPath::Svd;
   }
-  // Column k of adj(A): q_i = (-1)^(i+k) * minor(k, i), the minor without row k and column i
-  // (A symmetric). Written out per k (generated) so that everything stays in registers.
+  // Column k of adj(A).
   double q0, q1, q2, q3;
   switch (k) {
-    case 0:
-      q0 = d0;
-      q1 = -det3(n01, n12, n13, n02, m22, n23, n03, n23, m33);
-      q2 = det3(n01, m11, n13, n02, n12, n23, n03, n13, m33);
-      q3 = -det3(n01, m11, n12, n02, n12, m22, n03, n13, n23);
-      break;
-    case 1:
-      q0 = -det3(n01, n02, n03, n12, m22, n23, n13, n23, m33);
-      q1 = d1;
-      q2 = -det3(m00, n01, n03, n02, n12, n23, n03, n13, m33);
-      q3 = det3(m00, n01, n02, n02, n12, m22, n03, n13, n23);
-      break;
-    case 2:
-      q0 = det3(n01, n02, n03, m11, n12, n13, n13, n23, m33);
-      q1 = -det3(m00, n02, n03, n01, n12, n13, n03, n23, m33);
-      q2 = d2;
-      q3 = -det3(m00, n01, n02, n01, m11, n12, n03, n13, n23);
-      break;
-    default:
-      q0 = -det3(n01, n02, n03, m11, n12, n13, n12, m22, n23);
-      q1 = det3(m00, n02, n03, n01, n12, n13, n02, m22, n23);
-      q2 = -det3(m00, n01, n03, n01, m11, n13, n02, n12, n23);
-      q3 = d3;
-      break;
+    case 0: q0 = j.a00, q1 = j.a01, q2 = j.a02, q3 = j.a03; break;
+    case 1: q0 = j.a01, q1 = j.a11, q2 = j.a12, q3 = j.a13; break;
+    case 2: q0 = j.a02, q1 = j.a12, q2 = j.a22, q3 = j.a23; break;
+    default: q0 = j.a03, q1 = j.a13, q2 = j.a23, q3 = j.a33; break;
   }
   quaternion_rotation(q0, q1, q2, q3, R);
   return RotationFitPath::Quaternion;
@@ -281,10 +288,12 @@ DEFORM_ALWAYS_INLINE void refit4(const double* S, double* R, double* t) {
   const D4 tw = previous * sc, tw2 = tw * tw;
   const D4 pw = (tw2 + c2) * tw2 + c1 * tw + c0;
   const D4 dpw = 4.0 * tw2 * tw + 2.0 * c2 * tw + c1;
-  const L4 warm = (tw > 0) & (tw2 > 0.34 * ns2) & (tw2 < 3.0 * ns2) & (pw < 0) & (dpw > 0);
+  const L4 warm = (tw > 0) & (tw2 > 0.34 * ns2) & (tw2 < 3.0 * ns2) & (dpw > 0);
   const bool all_warm = (warm[0] & warm[1] & warm[2] & warm[3]) != 0;  // the common case
-  D4 l = all_warm ? tw - pw / dpw : (warm ? tw - pw / dpw : sqrt4(3.0 * ns2));
-  L4 active = ~fail, converged = L4{0, 0, 0, 0};
+  const D4 wstep = pw / dpw;
+  D4 l = all_warm ? tw - wstep : (warm ? tw - wstep : sqrt4(3.0 * ns2));
+  L4 converged = warm & ~fail & (abs4(wstep) <= 1e-8 * l);
+  L4 active = ~fail & ~converged;
   for (int it = 0; it < 60 && any4(active); ++it) {
     const D4 l2 = l * l;
     const D4 p = (l2 + c2) * l2 + c1 * l + c0;
@@ -298,36 +307,21 @@ DEFORM_ALWAYS_INLINE void refit4(const double* S, double* R, double* t) {
   }
   fail |= ~converged | ~(l > 0);
 
-  const D4 m00 = n00 - l, m11 = n11 - l, m22 = n22 - l, m33 = n33 - l;
-  const D4 d0 = det3(m11, n12, n13, n12, m22, n23, n13, n23, m33);
-  const D4 d1 = det3(m00, n02, n03, n02, m22, n23, n03, n23, m33);
-  const D4 d2 = det3(m00, n01, n03, n01, m11, n13, n03, n13, m33);
-  const D4 d3 = det3(m00, n01, n02, n01, m11, n12, n02, n12, m22);
-  D4 best = abs4(d0);
-  const L4 k1 = abs4(d1) > best;
-  best = k1 ? abs4(d1) : best;
-  const L4 k2 = abs4(d2) > best;
-  best = k2 ? abs4(d2) : best;
-  const L4 k3 = abs4(d3) > best;
-  best = k3 ? abs4(d3) : best;
+  const auto j =
+      symmetric_adjugate(n00 - l, n01, n02, n03, n11 - l, n12, n13, n22 - l, n23, n33 - l);
+  D4 best = abs4(j.a00);
+  const L4 k1 = abs4(j.a11) > best;
+  best = k1 ? abs4(j.a11) : best;
+  const L4 k2 = abs4(j.a22) > best;
+  best = k2 ? abs4(j.a22) : best;
+  const L4 k3 = abs4(j.a33) > best;
+  best = k3 ? abs4(j.a33) : best;
   fail |= ~(best > kMinRelativeCofactor * l * l * l);
-  // The adjugate column of every choice, blended (as fit()'s switch).
-  const D4 q0_0 = d0, q1_0 = -det3(n01, n12, n13, n02, m22, n23, n03, n23, m33),
-           q2_0 = det3(n01, m11, n13, n02, n12, n23, n03, n13, m33),
-           q3_0 = -det3(n01, m11, n12, n02, n12, m22, n03, n13, n23);
-  const D4 q0_1 = -det3(n01, n02, n03, n12, m22, n23, n13, n23, m33), q1_1 = d1,
-           q2_1 = -det3(m00, n01, n03, n02, n12, n23, n03, n13, m33),
-           q3_1 = det3(m00, n01, n02, n02, n12, m22, n03, n13, n23);
-  const D4 q0_2 = det3(n01, n02, n03, m11, n12, n13, n13, n23, m33),
-           q1_2 = -det3(m00, n02, n03, n01, n12, n13, n03, n23, m33), q2_2 = d2,
-           q3_2 = -det3(m00, n01, n02, n01, m11, n12, n03, n13, n23);
-  const D4 q0_3 = -det3(n01, n02, n03, m11, n12, n13, n12, m22, n23),
-           q1_3 = det3(m00, n02, n03, n01, n12, n13, n02, m22, n23),
-           q2_3 = -det3(m00, n01, n03, n01, m11, n13, n02, n12, n23), q3_3 = d3;
-  const D4 q0 = k3 ? q0_3 : (k2 ? q0_2 : (k1 ? q0_1 : q0_0));
-  const D4 q1 = k3 ? q1_3 : (k2 ? q1_2 : (k1 ? q1_1 : q1_0));
-  const D4 q2 = k3 ? q2_3 : (k2 ? q2_2 : (k1 ? q2_1 : q2_0));
-  const D4 q3 = k3 ? q3_3 : (k2 ? q3_2 : (k1 ? q3_1 : q3_0));
+  // The chosen adjugate column per lane (as fit()'s switch).
+  const D4 q0 = k3 ? j.a03 : (k2 ? j.a02 : (k1 ? j.a01 : j.a00));
+  const D4 q1 = k3 ? j.a13 : (k2 ? j.a12 : (k1 ? j.a11 : j.a01));
+  const D4 q2 = k3 ? j.a23 : (k2 ? j.a22 : (k1 ? j.a12 : j.a02));
+  const D4 q3 = k3 ? j.a33 : (k2 ? j.a23 : (k1 ? j.a13 : j.a03));
 
   D4 Q[9];
   quaternion_rotation(q0, q1, q2, q3, Q);

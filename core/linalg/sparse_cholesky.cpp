@@ -139,13 +139,17 @@ struct TreeSplit {
   }
 };
 
+// Factors with fewer stored entries are not split: their solve takes microseconds, less than
+// handing half of it to another thread and buffering the top rows (~20% of a 500-row solve).
+constexpr std::ptrdiff_t kMinSplitEntries = 1 << 15;
+
 // Chooses the split that minimizes max(work(A), work(B)) + work(top), work = stored entries (the
 // solves) or multiply-adds (the factorization); invalid when that saves less than 15% over
-// serial work or the tree is not postordered.
+// serial work, the tree is not postordered or the factor is small (kMinSplitEntries).
 TreeSplit split_tree(const SupernodalView& L, bool by_flops = false) {
   TreeSplit t;
   const int ns = L.nsuper;
-  if (ns < 4) return t;
+  if (ns < 4 || L.px[ns] < kMinSplitEntries) return t;
   std::vector<int> super_of(static_cast<std::size_t>(L.n));
   for (int s = 0; s < ns; ++s)
     for (int j = L.super[s]; j < L.super[s + 1]; ++j) super_of[static_cast<std::size_t>(j)] = s;
@@ -299,22 +303,34 @@ DEFORM_ALWAYS_INLINE void backward_supernode(const SupernodalView& L, int sn, do
   const int* rows = L.rows + L.pi[sn] + nscol;
   const double* Xs = L.x + L.px[sn];
   double* ys = y + kRhsStride * k1;
+  // The dot products run in two accumulators (even and odd entries): one chain of dependent
+  // multiply-adds would wait on each one's latency.
   if (nscol == 1) {
     const double* col = Xs + 1;
-    Row4 t = load_row(ys);
-    for (int i = 0; i < m; ++i) t -= col[i] * load_row(y + kRhsStride * rows[i]);
-    store_row(ys, t * inv[k1]);
+    Row4 t0 = load_row(ys), t1 = Row4{0, 0, 0, 0};
+    int i = 0;
+    for (; i + 2 <= m; i += 2) {
+      t0 -= col[i] * load_row(y + kRhsStride * rows[i]);
+      t1 -= col[i + 1] * load_row(y + kRhsStride * rows[i + 1]);
+    }
+    if (i < m) t0 -= col[i] * load_row(y + kRhsStride * rows[i]);
+    store_row(ys, (t0 + t1) * inv[k1]);
     return;
   }
   for (int i = 0; i < m; ++i)
     store_row(z + kRhsStride * i, load_row(y + kRhsStride * rows[i]));
   for (int j = nscol - 1; j >= 0; --j) {
     const double* col = Xs + static_cast<std::size_t>(j) * nsrow;
-    Row4 t = load_row(ys + kRhsStride * j);
-    for (int i = j + 1; i < nscol; ++i) t -= col[i] * load_row(ys + kRhsStride * i);
+    Row4 t0 = load_row(ys + kRhsStride * j), t1 = Row4{0, 0, 0, 0};
+    for (int i = j + 1; i < nscol; ++i) t0 -= col[i] * load_row(ys + kRhsStride * i);
     const double* cz = col + nscol;
-    for (int i = 0; i < m; ++i) t -= cz[i] * load_row(z + kRhsStride * i);
-    store_row(ys + kRhsStride * j, t * inv[k1 + j]);
+    int i = 0;
+    for (; i + 2 <= m; i += 2) {
+      t0 -= cz[i] * load_row(z + kRhsStride * i);
+      t1 -= cz[i + 1] * load_row(z + kRhsStride * (i + 1));
+    }
+    if (i < m) t0 -= cz[i] * load_row(z + kRhsStride * i);
+    store_row(ys + kRhsStride * j, (t0 + t1) * inv[k1 + j]);
   }
 }
 

@@ -1,7 +1,5 @@
 #include "deform/rotation_fit.h"
 
-#include "deform/rotation_fit_inline.h"
-
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -9,6 +7,8 @@
 #include <Eigen/SVD>
 #include <cmath>
 #include <random>
+
+#include "deform/rotation_fit_inline.h"
 
 namespace deform {
 namespace {
@@ -206,6 +206,45 @@ TEST(RotationFit, FourLaneFitMatchesTheScalarOne) {
   EXPECT_LT(worst_r, 1e-12);
   EXPECT_LT(worst_t, 1e-14);
   EXPECT_LT(worst_rank1, 1e-12);
+}
+
+// A converged ARAP iteration warm-starts every fit at its optimum: the bound t then equals
+// lambda_max up to rounding, on either side (P(t) of either sign). Both fits must take the warm
+// path there and return the optimum, not fall back to the SVD or lose accuracy.
+TEST(RotationFit, WarmStartAtTheOptimumStaysExact) {
+  std::mt19937 rng{7};
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  double worst_r = 0, worst_t = 0;
+  int svd_paths = 0;
+  for (int t = 0; t < 20000; ++t) {
+    double S[36], R4[36], t4[4];
+    Eigen::Matrix3d best[4];
+    for (int l = 0; l < 4; ++l) {
+      const Eigen::Matrix3d M = random_matrix(rng) * std::pow(10.0, 4 * u(rng));
+      Eigen::Map<RowMatrix3>{S + 9 * l} = M;
+      best[l] = fit_rotation_svd(M);
+      // The optimum itself, or one rounding step of the bound off it.
+      Eigen::Map<RowMatrix3>{R4 + 9 * l} = best[l];
+      double r[9], lower = best[l].cwiseProduct(M).sum();
+      if (t % 3 == 1) lower = std::nextafter(lower, 2 * lower);
+      if (t % 3 == 2) lower = std::nextafter(lower, 0.0);
+      if (rotation_detail::fit(S + 9 * l, r, lower) == RotationFitPath::Svd) ++svd_paths;
+      worst_r =
+          std::max(worst_r, (Eigen::Matrix3d(Eigen::Map<const RowMatrix3>{r}) - best[l]).norm());
+    }
+    rotation_detail::refit4(S, R4, t4);
+    for (int l = 0; l < 4; ++l) {
+      const Eigen::Matrix3d M = Eigen::Map<const RowMatrix3>{S + 9 * l};
+      const Eigen::Matrix3d a = Eigen::Map<const RowMatrix3>{R4 + 9 * l};
+      expect_rotation(a, "lane " + std::to_string(l) + " of group " + std::to_string(t));
+      worst_r = std::max(worst_r, (a - best[l]).norm());
+      worst_t = std::max(worst_t, std::abs(t4[l] - best[l].cwiseProduct(M).sum()) / M.norm());
+    }
+  }
+  EXPECT_LT(svd_paths, 10);
+  // Random matrices have well separated singular values except rarely: a loose matrix bound.
+  EXPECT_LT(worst_r, 1e-8);
+  EXPECT_LT(worst_t, 1e-14);
 }
 
 }  // namespace
