@@ -20,7 +20,9 @@
 //     cgal_ms_per_iteration         deform(k, 0) / k, wall; cgal_cpu_ms_per_iteration: thread CPU
 //     ours_precompute_ms            prepare_model("arap") + factorize(groups), wall
 //     ours_ms_per_iteration         solve(k iterations, 1 thread) / k, wall (the solve includes
-//                                   its initial local step); ours_cpu_ms_per_iteration: CPU
+//                                   its initial local step); ours_cpu_ms_per_iteration: CPU;
+//                                   ours_local_ms / ours_global_ms_per_iteration: its local
+//                                   steps and its right-hand sides + triangular solves
 //     ours_2threads_ms_per_iteration  the same with SolveOptions::threads = 2, wall
 //     speedup                       cgal_ms_per_iteration / ours_ms_per_iteration (1 thread)
 //     speedup_cpu, speedup_2threads the CPU-time ratio, and CGAL against our 2-thread solve
@@ -138,7 +140,7 @@ CgalRun run_cgal(const LoadedScenario& s, int iterations) {
 }
 
 struct OursRun {
-  double precompute_ms = 0, solve_ms = 0, solve_cpu_ms = 0;
+  double precompute_ms = 0, solve_ms = 0, solve_cpu_ms = 0, local_ms = 0, global_ms = 0;
   Eigen::MatrixX3d X;
   std::string error;
 };
@@ -164,6 +166,8 @@ OursRun run_ours(const LoadedScenario& s, int iterations, int threads) {
   r.solve_cpu_ms = run.cpu_elapsed_ms();
   if (!rep.is_ok()) return r.error = rep.status().to_string(), r;
   if (rep->iterations != iterations) r.error = "our solve stopped early";
+  r.local_ms = rep->local_ms;
+  r.global_ms = rep->global_ms;
   return r;
 }
 
@@ -197,6 +201,8 @@ void BM_PeerArap(benchmark::State& state, const char* name) {
   state.counters["ours_precompute_ms"] = ours.precompute_ms;
   state.counters["ours_ms_per_iteration"] = ours_it;
   state.counters["ours_cpu_ms_per_iteration"] = ours.solve_cpu_ms / k;
+  state.counters["ours_local_ms_per_iteration"] = ours.local_ms / k;
+  state.counters["ours_global_ms_per_iteration"] = ours.global_ms / k;
   state.counters["ours_2threads_ms_per_iteration"] = ours2.solve_ms / k;
   state.counters["speedup"] = cgal_it / ours_it;
   state.counters["speedup_cpu"] = cgal.deform_cpu_ms / ours.solve_cpu_ms;
