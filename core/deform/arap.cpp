@@ -289,7 +289,8 @@ class ArapDeformer final : public Deformer {
     s->T.setZero(static_cast<Eigen::Index>(split_.constrained.size()), 3);
     s->partial.assign((n + kBlock - 1) / kBlock, 0.0);
     s->face.resize(static_cast<std::size_t>(arap_kernels::kFaceStride) *
-                   static_cast<std::size_t>(data_->face_count()));
+                       static_cast<std::size_t>(data_->face_count()) +
+                   arap_kernels::kFacePadding);
     s->workspace = solver_.make_workspace();
     return s;
   }

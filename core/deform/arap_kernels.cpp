@@ -1,7 +1,5 @@
 #include "deform/arap_kernels.h"
 
-#include <cstring>
-
 #include "common/kernel_isa.h"
 #include "deform/rotation_fit_inline.h"
 
@@ -10,17 +8,12 @@ namespace {
 
 using rotation_detail::D4;
 
-// Four consecutive doubles, unaligned. Rows of three are read and written as four: the fourth
-// lane is junk that no result depends on (reads stay inside the padded arrays, see arap_kernels.h;
-// writes are overwritten by the next row, or land on the face's own last slot).
-DEFORM_ALWAYS_INLINE D4 load4(const double* p) {
-  D4 v;
-  std::memcpy(&v, p, sizeof v);
-  return v;
-}
-DEFORM_ALWAYS_INLINE void store4(double* p, D4 v) {
-  std::memcpy(p, &v, sizeof v);
-}
+// Rows of three are read and written as four doubles (load4/store4): the fourth lane is junk
+// that no result depends on (reads stay inside the padded arrays, see arap_kernels.h; writes are
+// overwritten by the next row, or land on the face's own last slot).
+using rotation_detail::load4;
+using rotation_detail::store4;
+using rotation_detail::transpose4;
 
 // Column s of C_f = d1 v1[s] + d2 v2[s]: C_f^T row-major, three rows of four (lane 3 junk).
 DEFORM_ALWAYS_INLINE void covariances_body(const FaceTables& t, const double* x, int begin, int end,
@@ -64,9 +57,27 @@ DEFORM_ALWAYS_INLINE double rotations_body(const FaceTables& t, const double* fa
   double e = 0;
   int i = begin;
   for (; i + 4 <= end; i += 4) {
-    double S[36], q[4], tr[4];
-    for (int l = 0; l < 4; ++l) sum_faces(t, face, i + l, S + 9 * l, q[l]);
-    rotation_detail::refit4(S, R + 9 * i, tr);
+    // Each vertex's sums as three vectors (entries 0-3, 4-7, then 8 and q), transposed to the
+    // fit's lanes (entry k of the four vertices in one vector).
+    D4 a[4], b[4], c[4];
+    for (int l = 0; l < 4; ++l) {
+      a[l] = b[l] = c[l] = D4{0, 0, 0, 0};
+      for (int p = t.inc_ptr[i + l]; p < t.inc_ptr[i + l + 1]; ++p) {
+        const double* f = face + kFaceStride * (t.inc[p] >> 2);
+        a[l] += load4(f);
+        b[l] += load4(f + 4);
+        c[l] += load4(f + 8);
+      }
+    }
+    D4 s[9], q;
+    transpose4(a, s);
+    transpose4(b, s + 4);
+    D4 s8q[4];
+    transpose4(c, s8q);
+    s[8] = s8q[0];
+    q = s8q[1];
+    double tr[4];
+    rotation_detail::refit4(s, R + 9 * i, tr);
     for (int l = 0; l < 4; ++l) e += q[l] + t.rest[i + l] - 2.0 * tr[l];
   }
   for (; i < end; ++i) {

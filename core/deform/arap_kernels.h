@@ -11,7 +11,8 @@
 //                vertex_rhs: b_i = 1/3 sum of that over the corners of i.
 // Transposed storage keeps the columns of C_f and of R_i contiguous, so that the face passes
 // work on rows of three as vectors of four; they read one double past a vertex's x (3) and R
-// (9): both arrays carry one padding entry.
+// (9): both arrays carry one padding entry. The per-vertex sums read a face's ten doubles as
+// three vectors: the face scratch carries kFacePadding.
 // Ids are internal (arap.cpp); F, corner and inv_area are SurfaceData's tables; inc holds
 // 4 face + corner per incidence, inc_ptr the offsets per vertex.
 #pragma once
@@ -19,6 +20,7 @@
 namespace deform::arap_kernels {
 
 constexpr int kFaceStride = 10;
+constexpr int kFacePadding = 2;  // doubles after the last face: read (never used) as a vector
 
 struct FaceTables {
   const int* F = nullptr;

@@ -110,6 +110,14 @@ DEFORM_ALWAYS_INLINE void quaternion_rotation(T q0, T q1, T q2, T q3, T* R) {
   R[8] = (ww - xq - yq + zq) * inv;
 }
 
+// ||S||^2 of a row-major 3x3 (double) or of SoA lanes (vectors), in one summation order shared
+// by fit(), refit() and refit4() so that their results agree to the last bit where they can.
+template <class T>
+DEFORM_ALWAYS_INLINE T frobenius2(const T* S) {
+  return S[0] * S[0] + S[3] * S[3] + S[6] * S[6] + S[1] * S[1] + S[4] * S[4] + S[7] * S[7] +
+         S[2] * S[2] + S[5] * S[5] + S[8] * S[8];
+}
+
 // The fit, with an optional lower bound `lower` <= lambda_max (in units of S; <= 0 when none).
 DEFORM_ALWAYS_INLINE RotationFitPath fit(const double S[9], double R[9], double lower) {
   // Horn's M = sum source target^T = S^T (source = rest edge, target = deformed edge):
@@ -118,8 +126,7 @@ DEFORM_ALWAYS_INLINE RotationFitPath fit(const double S[9], double R[9], double 
   const double Syx = S[1], Syy = S[4], Syz = S[7];
   const double Szx = S[2], Szy = S[5], Szz = S[8];
 
-  const double norm2 = Sxx * Sxx + Sxy * Sxy + Sxz * Sxz + Syx * Syx + Syy * Syy + Syz * Syz +
-                       Szx * Szx + Szy * Szy + Szz * Szz;
+  const double norm2 = frobenius2(S);
   if (!(norm2 > 0) || !std::isfinite(norm2)) {
     for (int k = 0; k < 9; ++k) R[k] = (k % 4 == 0) ? 1.0 : 0.0;
     return RotationFitPath::Zero;
@@ -227,9 +234,7 @@ DEFORM_ALWAYS_INLINE double refit(const double S[9], double R[9]) {
   // The objective is stationary at the optimum: rotations 1e-8 apart differ by ~1e-16 in it, the
   // rounding error of the traces. A tie within that rounding goes to the fit (the accurate
   // optimum); R is kept only when it is better by more, i.e. when the fit went wrong.
-  double norm2 = 0;
-  for (int k = 0; k < 9; ++k) norm2 += S[k] * S[k];
-  if (!(fitted >= previous - 1e-14 * std::sqrt(norm2))) return previous;
+  if (!(fitted >= previous - 1e-14 * std::sqrt(frobenius2(S)))) return previous;
   for (int k = 0; k < 9; ++k) R[k] = Q[k];
   return fitted;
 }
@@ -244,6 +249,26 @@ typedef double D4 __attribute__((vector_size(32)));
 typedef long long L4 __attribute__((vector_size(32)));
 typedef unsigned long long U4 __attribute__((vector_size(32)));
 
+// Four consecutive doubles, unaligned.
+DEFORM_ALWAYS_INLINE D4 load4(const double* p) {
+  D4 v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+DEFORM_ALWAYS_INLINE void store4(double* p, D4 v) { std::memcpy(p, &v, sizeof v); }
+
+// out[k][l] = in[l][k] (a 4x4 transpose by shuffles).
+DEFORM_ALWAYS_INLINE void transpose4(const D4* in, D4* out) {
+  const D4 t0 = __builtin_shuffle(in[0], in[1], L4{0, 4, 2, 6});
+  const D4 t1 = __builtin_shuffle(in[0], in[1], L4{1, 5, 3, 7});
+  const D4 t2 = __builtin_shuffle(in[2], in[3], L4{0, 4, 2, 6});
+  const D4 t3 = __builtin_shuffle(in[2], in[3], L4{1, 5, 3, 7});
+  out[0] = __builtin_shuffle(t0, t2, L4{0, 1, 4, 5});
+  out[1] = __builtin_shuffle(t1, t3, L4{0, 1, 4, 5});
+  out[2] = __builtin_shuffle(t0, t2, L4{2, 3, 6, 7});
+  out[3] = __builtin_shuffle(t1, t3, L4{2, 3, 6, 7});
+}
+
 DEFORM_ALWAYS_INLINE bool any4(L4 m) { return (m[0] | m[1] | m[2] | m[3]) != 0; }
 DEFORM_ALWAYS_INLINE D4 abs4(D4 x) { return x < 0 ? -x : x; }
 DEFORM_ALWAYS_INLINE D4 sqrt4(D4 x) {
@@ -252,19 +277,18 @@ DEFORM_ALWAYS_INLINE D4 sqrt4(D4 x) {
   return r;
 }
 
-/// refit() of the four rotations R[9 l .. 9 l + 9) against S[9 l ..), l = 0..3 (row-major);
-/// t[l] = the objective tr(R^T S) of the returned rotation. Same results as four refit() calls
-/// up to rounding.
-DEFORM_ALWAYS_INLINE void refit4(const double* S, double* R, double* t) {
-  D4 s[9], r[9];
+/// refit() of the four rotations R[9 l .. 9 l + 9) (row-major) against the matrices whose entry
+/// k is s[k][l], l = 0..3; t[l] = the objective tr(R^T S) of the returned rotation. Same results
+/// as four refit() calls up to rounding.
+DEFORM_ALWAYS_INLINE void refit4(const D4* s, double* R, double* t) {
+  D4 r[9];
   for (int k = 0; k < 9; ++k) {
-    for (int l = 0; l < 4; ++l) s[k][l] = S[9 * l + k], r[k][l] = R[9 * l + k];
+    for (int l = 0; l < 4; ++l) r[k][l] = R[9 * l + k];
   }
   // The sums in fit()'s and refit()'s orders (same rounding as the scalar path).
-  D4 previous = r[0] * s[0], norm2_refit = s[0] * s[0];
-  for (int k = 1; k < 9; ++k) previous += r[k] * s[k], norm2_refit += s[k] * s[k];
-  const D4 norm2 = s[0] * s[0] + s[3] * s[3] + s[6] * s[6] + s[1] * s[1] + s[4] * s[4] +
-                   s[7] * s[7] + s[2] * s[2] + s[5] * s[5] + s[8] * s[8];
+  D4 previous = r[0] * s[0];
+  for (int k = 1; k < 9; ++k) previous += r[k] * s[k];
+  const D4 norm2 = frobenius2(s);
 
   // Exact power-of-two scale to ns2 in [1, 4), as in fit(); zero, subnormal, infinite and NaN
   // norms go to the scalar path.
@@ -328,10 +352,12 @@ DEFORM_ALWAYS_INLINE void refit4(const double* S, double* R, double* t) {
   D4 fitted = Q[0] * s[0];
   for (int k = 1; k < 9; ++k) fitted += Q[k] * s[k];
   // refit(): keep the previous rotation only when it is better beyond rounding.
-  const L4 keep = ~(fitted >= previous - 1e-14 * sqrt4(norm2_refit));
+  const L4 keep = ~(fitted >= previous - 1e-14 * sqrt4(norm2));
   for (int lane = 0; lane < 4; ++lane) {
     if (fail[lane]) {
-      t[lane] = refit(S + 9 * lane, R + 9 * lane);
+      double S[9];
+      for (int k = 0; k < 9; ++k) S[k] = s[k][lane];
+      t[lane] = refit(S, R + 9 * lane);
     } else if (keep[lane]) {
       t[lane] = previous[lane];
     } else {
@@ -339,6 +365,15 @@ DEFORM_ALWAYS_INLINE void refit4(const double* S, double* R, double* t) {
       t[lane] = fitted[lane];
     }
   }
+}
+
+/// refit4() of four row-major matrices S[9 l .. 9 l + 9).
+DEFORM_ALWAYS_INLINE void refit4(const double* S, double* R, double* t) {
+  D4 s[9];
+  for (int k = 0; k < 9; ++k) {
+    for (int l = 0; l < 4; ++l) s[k][l] = S[9 * l + k];
+  }
+  refit4(s, R, t);
 }
 
 
