@@ -423,6 +423,104 @@ void backward_sweep(const SupernodalView& L, const TreeSplit& split, Part part, 
                                                                                       part, y, z);
 }
 
+// Small factors (fewer than kMinSplitEntries stored entries) also keep the strictly lower part
+// of L flat, by rows and by columns: the forward substitution then runs as one dot product per
+// row (instead of read-modify-write updates of y, whose store-to-load chains and per-supernode
+// bookkeeping dominate a 500-row solve) and the backward one per column. Twice the factor's
+// entries, for factors of at most a few hundred kilobytes.
+struct FlatFactor {
+  bool valid = false;
+  std::vector<int> row_ptr, row_col;  // entry p of row i: column row_col[p], value row_val[p]
+  std::vector<double> row_val;
+  std::vector<int> col_ptr, col_row;  // entry p of column j: row col_row[p], value col_val[p]
+  std::vector<double> col_val;
+
+  std::size_t memory_bytes() const {
+    return (row_ptr.capacity() + row_col.capacity() + col_ptr.capacity() + col_row.capacity()) *
+               sizeof(int) +
+           (row_val.capacity() + col_val.capacity()) * sizeof(double);
+  }
+};
+
+FlatFactor flatten(const SupernodalView& L) {
+  FlatFactor f;
+  if (L.px[L.nsuper] >= kMinSplitEntries) return f;
+  const int n = L.n;
+  f.col_ptr.assign(static_cast<std::size_t>(n) + 1, 0);
+  f.row_ptr.assign(static_cast<std::size_t>(n) + 1, 0);
+  // Column j of supernode sn: rows pi[sn] + (j - k1) + 1 .. pi[sn + 1], values likewise.
+  auto each = [&L](auto&& fn) {
+    for (int sn = 0; sn < L.nsuper; ++sn) {
+      const int k1 = L.super[sn], nscol = L.super[sn + 1] - k1;
+      const int nsrow = L.pi[sn + 1] - L.pi[sn];
+      const int* rows = L.rows + L.pi[sn];
+      for (int j = 0; j < nscol; ++j) {
+        const double* col = L.x + L.px[sn] + static_cast<std::size_t>(j) * nsrow;
+        for (int i = j + 1; i < nsrow; ++i) fn(rows[i], k1 + j, col[i]);
+      }
+    }
+  };
+  each([&f](int i, int j, double) {
+    ++f.row_ptr[static_cast<std::size_t>(i) + 1];
+    ++f.col_ptr[static_cast<std::size_t>(j) + 1];
+  });
+  for (int k = 0; k < n; ++k) {
+    f.row_ptr[static_cast<std::size_t>(k) + 1] += f.row_ptr[static_cast<std::size_t>(k)];
+    f.col_ptr[static_cast<std::size_t>(k) + 1] += f.col_ptr[static_cast<std::size_t>(k)];
+  }
+  const std::size_t nnz = static_cast<std::size_t>(f.col_ptr[static_cast<std::size_t>(n)]);
+  f.row_col.resize(nnz), f.row_val.resize(nnz), f.col_row.resize(nnz), f.col_val.resize(nnz);
+  std::vector<int> rfill(f.row_ptr.begin(), f.row_ptr.end() - 1),
+      cfill(f.col_ptr.begin(), f.col_ptr.end() - 1);
+  each([&](int i, int j, double v) {
+    const std::size_t r = static_cast<std::size_t>(rfill[static_cast<std::size_t>(i)]++);
+    f.row_col[r] = j, f.row_val[r] = v;
+    const std::size_t c = static_cast<std::size_t>(cfill[static_cast<std::size_t>(j)]++);
+    f.col_row[c] = i, f.col_val[c] = v;
+  });
+  f.valid = true;
+  return f;
+}
+
+// y_i -= sum of the entries of (ptr, idx, val) row/column i times y at idx, in two accumulators
+// (even and odd entries), then y_i *= inv_i; rows in order `begin` -> `end` (step +-1).
+DEFORM_ALWAYS_INLINE void flat_sweep_body(const int* ptr, const int* idx, const double* val,
+                                          const double* inv, int begin, int end, int step,
+                                          double* y) {
+  for (int i = begin; i != end; i += step) {
+    Row4 t0 = load_row(y + kRhsStride * i), t1 = Row4{0, 0, 0, 0};
+    int p = ptr[i];
+    const int q = ptr[i + 1];
+    for (; p + 2 <= q; p += 2) {
+      t0 -= val[p] * load_row(y + kRhsStride * idx[p]);
+      t1 -= val[p + 1] * load_row(y + kRhsStride * idx[p + 1]);
+    }
+    if (p < q) t0 -= val[p] * load_row(y + kRhsStride * idx[p]);
+    store_row(y + kRhsStride * i, (t0 + t1) * inv[i]);
+  }
+}
+
+void flat_sweep_generic(const int* ptr, const int* idx, const double* val, const double* inv,
+                        int begin, int end, int step, double* y) {
+  flat_sweep_body(ptr, idx, val, inv, begin, end, step, y);
+}
+#if DEFORM_HAVE_AVX2_KERNELS
+DEFORM_TARGET_AVX2 void flat_sweep_avx2(const int* ptr, const int* idx, const double* val,
+                                        const double* inv, int begin, int end, int step,
+                                        double* y) {
+  flat_sweep_body(ptr, idx, val, inv, begin, end, step, y);
+}
+#else
+#define flat_sweep_avx2 flat_sweep_generic
+#endif
+
+// L y = b, then L^T x = y, on the permuted right-hand side rows y.
+void flat_solve(const FlatFactor& f, const double* inv, int n, double* y) {
+  auto sweep = kernel_isa() == KernelIsa::Avx2Fma ? flat_sweep_avx2 : flat_sweep_generic;
+  sweep(f.row_ptr.data(), f.row_col.data(), f.row_val.data(), inv, 0, n, 1, y);
+  sweep(f.col_ptr.data(), f.col_row.data(), f.col_val.data(), inv, n - 1, -1, -1, y);
+}
+
 // Forward and backward substitution with three right-hand sides at once: one sweep over the
 // factor per direction, the right-hand side row-major (x, y, z of a row together, padded to
 // kRhsStride), no BLAS call per supernode (CHOLMOD's cholmod_solve2 makes two BLAS calls per
@@ -431,8 +529,9 @@ void backward_sweep(const SupernodalView& L, const TreeSplit& split, Part part, 
 // accumulated there, then scattered once) instead of once per column. With a valid split, parts
 // A and B run concurrently when the pool has >= 2 threads, one after the other otherwise: the
 // same arithmetic either way, so the result does not depend on the thread count.
-void supernodal_solve(const SupernodalView& L, const TreeSplit& split, const Eigen::MatrixX3d& B,
-                      Eigen::MatrixX3d& X, const SolveScratch& w, WorkerPool* pool) {
+void supernodal_solve(const SupernodalView& L, const TreeSplit& split, const FlatFactor& flat,
+                      const Eigen::MatrixX3d& B, Eigen::MatrixX3d& X, const SolveScratch& w,
+                      WorkerPool* pool) {
   const int n = L.n;
   double* y = w.y;
   for (int k = 0; k < n; ++k) {
@@ -440,7 +539,9 @@ void supernodal_solve(const SupernodalView& L, const TreeSplit& split, const Eig
     double* yk = y + kRhsStride * k;
     yk[0] = B(i, 0), yk[1] = B(i, 1), yk[2] = B(i, 2), yk[3] = 0;
   }
-  if (!split.valid) {
+  if (flat.valid) {
+    flat_solve(flat, L.inv_diag, n, y);
+  } else if (!split.valid) {
     forward_sweep(L, split, Part::All, y, nullptr, w.z[0]);
     backward_sweep(L, split, Part::All, y, w.z[0]);
   } else {
@@ -650,6 +751,7 @@ class CholmodFactor final : public SparseCholesky::Impl {
                 f->inv_diag_.data(),
                 static_cast<int>(L.maxesize)};
     f->split_ = split_tree(f->view_);
+    f->flat_ = flatten(f->view_);
     CholeskyStats& s = f->stats;
     s.backend = CholeskyBackend::Cholmod;
     s.ordering = ordering_of(L);
@@ -658,7 +760,8 @@ class CholmodFactor final : public SparseCholesky::Impl {
     s.memory_bytes = sizeof(CholmodFactor) + sizeof(cholmod_factor) + L.xsize * sizeof(double) +
                      L.ssize * sizeof(int) + 3 * (L.nsuper + 1) * sizeof(int) +
                      2 * L.n * sizeof(int) + L.n * sizeof(double) +
-                     f->split_.memory_bytes();  // Perm, ColCount, inverse diagonal
+                     f->split_.memory_bytes() +  // Perm, ColCount, inverse diagonal
+                     f->flat_.memory_bytes();
     cholmod_free_work(&c);  // Flag, Head, Iwork, Xwork: only needed to factorize
     return std::unique_ptr<SparseCholesky::Impl>(std::move(f));
   }
@@ -668,8 +771,8 @@ class CholmodFactor final : public SparseCholesky::Impl {
   }
   Status solve(const Eigen::MatrixX3d& B, Eigen::MatrixX3d& X, CholeskyWorkspace::Impl& ws,
                WorkerPool* pool) const override {
-    supernodal_solve(view_, split_, B, X, ws.scratch(view_.n, view_.maxesize, split_.top_columns),
-                     pool);
+    supernodal_solve(view_, split_, flat_, B, X,
+                     ws.scratch(view_.n, view_.maxesize, split_.top_columns), pool);
     return Status::ok();
   }
 
@@ -680,6 +783,7 @@ class CholmodFactor final : public SparseCholesky::Impl {
   std::vector<double> inv_diag_;
   SupernodalView view_;
   TreeSplit split_;
+  FlatFactor flat_;
 };
 
 // Our left-looking supernodal numeric factorization on CHOLMOD's symbolic analysis (the
@@ -740,6 +844,7 @@ class SupernodalFactor final : public SparseCholesky::Impl {
                 f->inv_diag_.data(),
                 f->maxesize_};
     f->split_ = split_tree(f->view_);
+    f->flat_ = flatten(f->view_);
     CholeskyStats& s = f->stats;
     s.backend = CholeskyBackend::Supernodal;
     s.rows = n;
@@ -748,7 +853,8 @@ class SupernodalFactor final : public SparseCholesky::Impl {
                      (f->rows_.capacity() + f->super_.capacity() + f->pi_.capacity() +
                       f->px_.capacity() + f->perm_.capacity()) *
                          sizeof(int) +
-                     f->inv_diag_.capacity() * sizeof(double) + f->split_.memory_bytes();
+                     f->inv_diag_.capacity() * sizeof(double) + f->split_.memory_bytes() +
+                     f->flat_.memory_bytes();
     return std::unique_ptr<SparseCholesky::Impl>(std::move(f));
   }
 
@@ -757,8 +863,8 @@ class SupernodalFactor final : public SparseCholesky::Impl {
   }
   Status solve(const Eigen::MatrixX3d& B, Eigen::MatrixX3d& X, CholeskyWorkspace::Impl& ws,
                WorkerPool* pool) const override {
-    supernodal_solve(view_, split_, B, X, ws.scratch(view_.n, view_.maxesize, split_.top_columns),
-                     pool);
+    supernodal_solve(view_, split_, flat_, B, X,
+                     ws.scratch(view_.n, view_.maxesize, split_.top_columns), pool);
     return Status::ok();
   }
 
@@ -995,6 +1101,7 @@ class SupernodalFactor final : public SparseCholesky::Impl {
   LargeVector<double> x_, inv_diag_;
   SupernodalView view_;
   TreeSplit split_;
+  FlatFactor flat_;
 };
 
 class EigenFactor final : public SparseCholesky::Impl {

@@ -67,25 +67,29 @@ TEST(SparseCholesky, SolvesThreeRightHandSidesWithEveryBackendAndOrdering) {
 TEST(SparseCholesky, KernelInstructionSetsAgree) {
   const KernelIsa detected = kernel_isa();
   if (detected != KernelIsa::Avx2Fma) GTEST_SKIP() << "this CPU runs the baseline kernels only";
-  const Eigen::SparseMatrix<double> A = spd_matrix();
-  std::mt19937 rng{3};
-  std::normal_distribution<double> g;
-  Eigen::MatrixX3d B(A.rows(), 3);
-  for (Eigen::Index k = 0; k < B.size(); ++k) B.data()[k] = g(rng);
-  for (CholeskyBackend backend : {CholeskyBackend::Supernodal, CholeskyBackend::Cholmod}) {
-    auto f = SparseCholesky::factorize(A, {backend});
-    ASSERT_TRUE(f.is_ok()) << f.status().to_string();
-    CholeskyWorkspace ws = f->make_workspace();
-    Eigen::MatrixX3d X[2];
-    for (int k = 0; k < 2; ++k) {
-      const KernelIsa isa = k == 0 ? KernelIsa::Generic : KernelIsa::Avx2Fma;
-      set_kernel_isa(isa);
-      ASSERT_EQ(kernel_isa(), isa);
-      ASSERT_TRUE(f->solve(B, X[k], ws).is_ok());
-      EXPECT_LT((A * X[k] - B).norm() / B.norm(), 1e-13) << cholesky_backend_name(backend);
+  // Level 3 (642 rows): the flat solve of small factors; level 5 (10242 rows): the supernodal
+  // sweeps.
+  for (int level : {3, 5}) {
+    const Eigen::SparseMatrix<double> A = spd_matrix(level);
+    std::mt19937 rng{3};
+    std::normal_distribution<double> g;
+    Eigen::MatrixX3d B(A.rows(), 3);
+    for (Eigen::Index k = 0; k < B.size(); ++k) B.data()[k] = g(rng);
+    for (CholeskyBackend backend : {CholeskyBackend::Supernodal, CholeskyBackend::Cholmod}) {
+      auto f = SparseCholesky::factorize(A, {backend});
+      ASSERT_TRUE(f.is_ok()) << f.status().to_string();
+      CholeskyWorkspace ws = f->make_workspace();
+      Eigen::MatrixX3d X[2];
+      for (int k = 0; k < 2; ++k) {
+        const KernelIsa isa = k == 0 ? KernelIsa::Generic : KernelIsa::Avx2Fma;
+        set_kernel_isa(isa);
+        ASSERT_EQ(kernel_isa(), isa);
+        ASSERT_TRUE(f->solve(B, X[k], ws).is_ok());
+        EXPECT_LT((A * X[k] - B).norm() / B.norm(), 1e-13) << cholesky_backend_name(backend);
+      }
+      set_kernel_isa(detected);
+      EXPECT_LT((X[0] - X[1]).norm(), 1e-12 * X[0].norm()) << cholesky_backend_name(backend);
     }
-    set_kernel_isa(detected);
-    EXPECT_LT((X[0] - X[1]).norm(), 1e-12 * X[0].norm()) << cholesky_backend_name(backend);
   }
 }
 
