@@ -86,7 +86,7 @@ DEFORM_ALWAYS_INLINE HornQuartic<T> horn_quartic(T xx, T xy, T xz, T yx, T yy, T
           b2 = h.n02 * h.n33 - h.n23 * h.n03;
   const T b3 = h.n12 * h.n23 - h.n22 * h.n13, b4 = h.n12 * h.n33 - h.n23 * h.n13,
           b5 = h.n22 * h.n33 - h.n23 * h.n23;
-  h.c0 = a0 * b5 - a1 * b4 + a2 * b3 + a3 * b2 - a4 * b1 + a5 * b0;
+  h.c0 = (a0 * b5 - a1 * b4) + (a2 * b3 + a3 * b2) + (a5 * b0 - a4 * b1);
   return h;
 }
 
@@ -95,7 +95,7 @@ DEFORM_ALWAYS_INLINE HornQuartic<T> horn_quartic(T xx, T xy, T xz, T yx, T yy, T
 template <class T>
 DEFORM_ALWAYS_INLINE void quaternion_rotation(T q0, T q1, T q2, T q3, T* R) {
   const T ww = q0 * q0, xq = q1 * q1, yq = q2 * q2, zq = q3 * q3;
-  const T inv = 1.0 / (ww + xq + yq + zq);
+  const T inv = 1.0 / ((ww + xq) + (yq + zq));
   const T inv2 = 2.0 * inv;
   const T wx = q0 * q1, wy = q0 * q2, wz = q0 * q3;
   const T xy2 = q1 * q2, xz2 = q1 * q3, yz2 = q2 * q3;
@@ -110,12 +110,18 @@ DEFORM_ALWAYS_INLINE void quaternion_rotation(T q0, T q1, T q2, T q3, T* R) {
   R[8] = (ww - xq - yq + zq) * inv;
 }
 
-// ||S||^2 of a row-major 3x3 (double) or of SoA lanes (vectors), in one summation order shared
-// by fit(), refit() and refit4() so that their results agree to the last bit where they can.
+// sum_k a[k] b[k] of two 3x3 (row-major doubles, or SoA lanes: vectors), as a tree (depth 4
+// instead of a chain of 9 dependent multiply-adds: these sums are on the critical path of a
+// fit), in one order shared by fit(), refit() and refit4().
+template <class T>
+DEFORM_ALWAYS_INLINE T dot9(const T* a, const T* b) {
+  const T p0 = a[0] * b[0] + a[1] * b[1], p1 = a[2] * b[2] + a[3] * b[3];
+  const T p2 = a[4] * b[4] + a[5] * b[5], p3 = a[6] * b[6] + a[7] * b[7];
+  return ((p0 + p1) + (p2 + p3)) + a[8] * b[8];
+}
 template <class T>
 DEFORM_ALWAYS_INLINE T frobenius2(const T* S) {
-  return S[0] * S[0] + S[3] * S[3] + S[6] * S[6] + S[1] * S[1] + S[4] * S[4] + S[7] * S[7] +
-         S[2] * S[2] + S[5] * S[5] + S[8] * S[8];
+  return dot9(S, S);
 }
 
 // The fit, with an optional lower bound `lower` <= lambda_max (in units of S; <= 0 when none).
@@ -220,9 +226,7 @@ DEFORM_ALWAYS_INLINE RotationFitPath fit(const double S[9], double R[9], double 
 }
 
 DEFORM_ALWAYS_INLINE double trace_product(const double R[9], const double S[9]) {
-  double t = 0;
-  for (int k = 0; k < 9; ++k) t += R[k] * S[k];
-  return t;
+  return dot9(R, S);
 }
 
 // refit_rotation() of rotation_fit.h.
@@ -286,8 +290,7 @@ DEFORM_ALWAYS_INLINE void refit4(const D4* s, double* R, double* t) {
     for (int l = 0; l < 4; ++l) r[k][l] = R[9 * l + k];
   }
   // The sums in fit()'s and refit()'s orders (same rounding as the scalar path).
-  D4 previous = r[0] * s[0];
-  for (int k = 1; k < 9; ++k) previous += r[k] * s[k];
+  const D4 previous = dot9(r, s);
   const D4 norm2 = frobenius2(s);
 
   // Exact power-of-two scale to ns2 in [1, 4), as in fit(); zero, subnormal, infinite and NaN
@@ -349,8 +352,7 @@ DEFORM_ALWAYS_INLINE void refit4(const D4* s, double* R, double* t) {
 
   D4 Q[9];
   quaternion_rotation(q0, q1, q2, q3, Q);
-  D4 fitted = Q[0] * s[0];
-  for (int k = 1; k < 9; ++k) fitted += Q[k] * s[k];
+  const D4 fitted = dot9(Q, s);
   // refit(): keep the previous rotation only when it is better beyond rounding.
   const L4 keep = ~(fitted >= previous - 1e-14 * sqrt4(norm2));
   for (int lane = 0; lane < 4; ++lane) {
