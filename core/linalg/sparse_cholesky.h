@@ -10,7 +10,9 @@
 // All three solve with an own three-column kernel that sweeps the factor once per direction
 // (and, for the supernodal layouts, can split the elimination tree over two threads); the
 // supernodal one keeps each right-hand-side row in one 4-double vector, compiled for the
-// baseline and for AVX2 + FMA (common/kernel_isa.h).
+// baseline and for AVX2 + FMA (common/kernel_isa.h). Small supernodal factors (< 32k stored
+// entries, ~3000 mesh vertices) also keep their entries flat by rows and by columns and solve
+// by dot products: per-supernode bookkeeping dominates there (knight, 500 rows: 11 -> 6 us).
 // Auto = Supernodal and ordering Auto = AMD, from measurements on this project's meshes
 // (bench/README.md): e.g. armadillo-692k numeric factorization 0.41 s (CHOLMOD 2.8 s, Eigen
 // 4.8 s), 506 bytes per row (CHOLMOD 602, Eigen 622). METIS has a quarter less fill but takes
