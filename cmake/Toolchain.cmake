@@ -20,9 +20,11 @@ endif()
 # Warnings: applied per target through deform_warnings().
 add_library(deform_warnings INTERFACE)
 target_compile_options(deform_warnings INTERFACE -Wall -Wextra -Wpedantic -Wno-unused-parameter)
-# GCC 12 reports false maybe-uninitialized warnings inside Eigen storage held in std::variant.
+# GCC 12 reports false maybe-uninitialized warnings inside Eigen storage held in std::variant,
+# and notes on how GCC 4.5 passed 32-byte vectors for every always-inline kernel helper taking
+# one (they never cross a call; the pragmas in those files do not silence the notes).
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
-  target_compile_options(deform_warnings INTERFACE -Wno-maybe-uninitialized)
+  target_compile_options(deform_warnings INTERFACE -Wno-maybe-uninitialized -Wno-psabi)
 endif()
 if(DEFORM_WERROR)
   target_compile_options(deform_warnings INTERFACE -Werror)
