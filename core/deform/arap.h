@@ -56,10 +56,10 @@
 // per-state scratch, then sums that per vertex, instead of recomputing it for each of the face's
 // three corners; rotations are fitted four vertices at a time (rotation_detail::refit4); the
 // faces' covariances and the rotations are stored transposed (C_f^T, R^T), so that the face
-// passes run on rows of three as 4-double vectors (arap_kernels.h). These
-// loops and the triangular solves are compiled for the baseline and for AVX2 + FMA and picked at
-// run time (common/kernel_isa.h). Measured on armadillo-wave (43k vertices, 1 thread): 14.2 ->
-// 6.8 ms per iteration (bench/README.md).
+// passes run on rows of three as 4-double vectors (arap_kernels.h). These loops and the
+// triangular solves are compiled for the baseline and for AVX2 + FMA and picked at run time
+// (common/kernel_isa.h). Measured on armadillo-wave (43k vertices, 1 thread): 14.2 -> 5.9 ms
+// per iteration (bench/README.md).
 #pragma once
 
 #include <memory>
