@@ -248,17 +248,13 @@ class ArapState final : public detail::ArapTimedState {
   Eigen::MatrixX3d B;      // #unconstrained x 3: right-hand side, then solution
   Eigen::MatrixX3d T;      // #constrained x 3: the targets in internal constrained order
   CholeskyWorkspace workspace;
-  std::unique_ptr<WorkerPool> pool;
+  StatePool pool;
+  bool worthwhile = true;       // whether the mesh is large enough for the pool (StatePool)
   std::vector<double> partial;  // per block energy
   // spokes_and_rims: per face, its covariance (local step) or rotated corner vectors (rhs)
   LargeVector<double> face;
 
-  WorkerPool* threads(int requested) {
-    const int t = WorkerPool::resolve(requested);
-    if (t <= 1) return nullptr;
-    if (!pool || pool->threads() != t) pool = std::make_unique<WorkerPool>(t);
-    return pool.get();
-  }
+  WorkerPool* threads(int requested) { return pool.get(requested, worthwhile); }
 };
 
 class ArapDeformer final : public Deformer {
@@ -288,6 +284,8 @@ class ArapDeformer final : public Deformer {
     s->B.setZero(static_cast<Eigen::Index>(split_.unconstrained.size()), 3);
     s->T.setZero(static_cast<Eigen::Index>(split_.constrained.size()), 3);
     s->partial.assign((n + kBlock - 1) / kBlock, 0.0);
+    // The largest loop: over faces (spokes and rims) or vertices (spokes).
+    s->worthwhile = parallel_worthwhile(std::max(data_->n, data_->face_count()), kBlock);
     s->face.resize(static_cast<std::size_t>(arap_kernels::kFaceStride) *
                        static_cast<std::size_t>(data_->face_count()) +
                    arap_kernels::kFacePadding);

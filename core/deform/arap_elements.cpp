@@ -194,15 +194,11 @@ class ElementState final : public detail::ArapTimedState {
   LargeVector<double> x;  // 3 per internal vertex
   Eigen::MatrixX3d B, T;
   CholeskyWorkspace workspace;
-  std::unique_ptr<WorkerPool> pool;
+  StatePool pool;
+  bool worthwhile = true;  // whether the mesh is large enough for the pool (StatePool)
   std::vector<double> partial;
 
-  WorkerPool* threads(int requested) {
-    const int t = WorkerPool::resolve(requested);
-    if (t <= 1) return nullptr;
-    if (!pool || pool->threads() != t) pool = std::make_unique<WorkerPool>(t);
-    return pool.get();
-  }
+  WorkerPool* threads(int requested) { return pool.get(requested, worthwhile); }
 };
 
 template <int K>
@@ -229,6 +225,7 @@ class ElementDeformer final : public Deformer {
     s->B.setZero(static_cast<Eigen::Index>(split_.unconstrained.size()), 3);  // touched now
     s->T.setZero(static_cast<Eigen::Index>(split_.constrained.size()), 3);
     s->partial.assign(static_cast<std::size_t>((data_->ne + kBlock - 1) / kBlock), 0.0);
+    s->worthwhile = parallel_worthwhile(std::max(data_->ne, data_->n), kBlock);
     s->workspace = solver_.make_workspace();
     return s;
   }

@@ -295,14 +295,9 @@ class LseState final : public SolveState {
   const void* owner = nullptr;
   Eigen::MatrixX3d B;  // 3 #unconstrained x 3: the right-hand side in column 0, then solution
   CholeskyWorkspace workspace;
-  std::unique_ptr<WorkerPool> pool;
+  StatePool pool;  // for the two-way triangular solves
 
-  WorkerPool* threads(int requested) {
-    const int t = WorkerPool::resolve(requested);
-    if (t <= 1) return nullptr;
-    if (!pool || pool->threads() != t) pool = std::make_unique<WorkerPool>(t);
-    return pool.get();
-  }
+  WorkerPool* threads(int requested) { return pool.get(requested); }
 };
 
 class LseDeformer final : public Deformer {

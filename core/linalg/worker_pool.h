@@ -6,6 +6,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <memory>
 #include <thread>
 #include <type_traits>
 #include <vector>
@@ -61,6 +62,28 @@ class WorkerPool {
 /// futex wake-up, ~50 us on a loaded machine) costs more than such a loop (ARAP on knight, 502
 /// vertices: 0.25 ms per iteration with two threads against 0.06 ms with one).
 constexpr int kMinParallelBlocks = 4;
+
+/// Whether loops over at most `count` items in blocks of `block` can use a pool at all.
+inline bool parallel_worthwhile(int count, int block) {
+  return (count + block - 1) / block >= kMinParallelBlocks;
+}
+
+/// A solve state's pool: made on first use, remade when the thread count changes. With
+/// `worthwhile` false (a mesh whose loops all stay on the calling thread, parallel_blocks()) no
+/// thread is started at all: a worker per small session would cost its start (~50-100 us in
+/// the first solve) and its memory for nothing.
+class StatePool {
+ public:
+  WorkerPool* get(int requested, bool worthwhile = true) {
+    const int t = WorkerPool::resolve(requested);
+    if (t <= 1 || !worthwhile) return nullptr;
+    if (!pool_ || pool_->threads() != t) pool_ = std::make_unique<WorkerPool>(t);
+    return pool_.get();
+  }
+
+ private:
+  std::unique_ptr<WorkerPool> pool_;
+};
 
 /// Calls fn(b, begin, end) for the blocks b of `block` consecutive items of [0, count), on the
 /// pool (when there is one and at least kMinParallelBlocks blocks) or on the calling thread.

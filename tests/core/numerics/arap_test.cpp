@@ -4,6 +4,7 @@
 
 #include <Eigen/LU>
 #include <cmath>
+#include <filesystem>
 #include <random>
 
 #include "common/kernel_isa.h"
@@ -204,6 +205,27 @@ TEST(Arap, ResultsDoNotDependOnTheThreadCount) {
     EXPECT_EQ(X[1], X[0]) << energy;
     EXPECT_EQ(X[2], X[0]) << energy;
     EXPECT_EQ(E[1], E[0]) << energy;
+  }
+}
+
+// Threads of this process (Linux: /proc/self/task).
+int thread_count() {
+  int n = 0;
+  for ([[maybe_unused]] const auto& e : std::filesystem::directory_iterator("/proc/self/task")) ++n;
+  return n;
+}
+
+// A state asked for two threads starts its worker only when the mesh has loops long enough to
+// split (parallel_blocks); a small session runs on the caller alone.
+TEST(Arap, SmallMeshesStartNoWorkerThread) {
+  for (const int level : {2, 4}) {  // 162 vertices (320 faces), 2562 vertices (5120 faces)
+    const TriangleMesh m = icosphere(level);
+    const std::vector<int> c = spread_constraints(m, 5, 2);
+    Rig r = make_rig("arap", m, {{"threads", "1"}}, c);
+    Eigen::MatrixX3d X = m.V;
+    const int before = thread_count();
+    ASSERT_TRUE(run(r, rows(m.V, c), X, 2, 0, 2).is_ok());
+    EXPECT_EQ(thread_count() - before, level == 2 ? 0 : 1) << "icosphere(" << level << ")";
   }
 }
 
