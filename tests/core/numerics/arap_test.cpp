@@ -183,22 +183,31 @@ TEST(Arap, JitteredGridWithNegativeWeightsStaysMonotone) {
   }
 }
 
-TEST(Arap, ResultsDoNotDependOnTheThreadCount) {
-  const TriangleMesh m = icosphere(4);  // 2562 vertices: several parallel blocks
-  const std::vector<int> c = spread_constraints(m, 9, 4);
+// icosphere(4) (2562 vertices: several parallel blocks) with 9 handles, those above z = 0.3
+// moved: a bend that takes many iterations.
+struct BentSphere {
+  TriangleMesh m = icosphere(4);
+  std::vector<int> c = spread_constraints(m, 9, 4);
   Eigen::MatrixX3d targets = rows(m.V, c);
-  for (Eigen::Index k = 0; k < targets.rows(); ++k)
-    if (targets(k, 2) > 0.3) targets.row(k) += Eigen::RowVector3d(0.4, 0.1, 0.2);
+  BentSphere() {
+    for (Eigen::Index k = 0; k < targets.rows(); ++k)
+      if (targets(k, 2) > 0.3) targets.row(k) += Eigen::RowVector3d(0.4, 0.1, 0.2);
+  }
+};
+
+TEST(Arap, ResultsDoNotDependOnTheThreadCount) {
+  const BentSphere b;
   for (const char* energy : kEnergies) {
     Eigen::MatrixX3d X[3];
     std::vector<double> E[3];
     const int threads[3] = {1, 2, 3};
     for (int k = 0; k < 3; ++k) {
       // Precompute and factorization threads too ("threads" option): 1, 2, all.
-      Rig r = make_rig(
-          "arap", m, {{"energy", energy}, {"threads", std::to_string(k == 2 ? 0 : threads[k])}}, c);
-      X[k] = m.V;
-      auto rep = run(r, targets, X[k], 15, 0, threads[k]);
+      Rig r =
+          make_rig("arap", b.m,
+                   {{"energy", energy}, {"threads", std::to_string(k == 2 ? 0 : threads[k])}}, b.c);
+      X[k] = b.m.V;
+      auto rep = run(r, b.targets, X[k], 15, 0, threads[k]);
       ASSERT_TRUE(rep.is_ok());
       E[k] = rep->energies;
     }
@@ -234,11 +243,7 @@ TEST(Arap, SmallMeshesStartNoWorkerThread) {
 TEST(Arap, KernelInstructionSetsAgree) {
   const KernelIsa detected = kernel_isa();
   if (detected != KernelIsa::Avx2Fma) GTEST_SKIP() << "this CPU runs the baseline kernels only";
-  const TriangleMesh m = icosphere(4);
-  const std::vector<int> c = spread_constraints(m, 9, 4);
-  Eigen::MatrixX3d targets = rows(m.V, c);
-  for (Eigen::Index k = 0; k < targets.rows(); ++k)
-    if (targets(k, 2) > 0.3) targets.row(k) += Eigen::RowVector3d(0.4, 0.1, 0.2);
+  const BentSphere b;
   for (const char* energy : kEnergies) {
     Eigen::MatrixX3d X[2];
     std::vector<double> E[2];
@@ -246,9 +251,9 @@ TEST(Arap, KernelInstructionSetsAgree) {
       const KernelIsa isa = k == 0 ? KernelIsa::Generic : KernelIsa::Avx2Fma;
       set_kernel_isa(isa);
       ASSERT_EQ(kernel_isa(), isa);
-      Rig r = make_rig("arap", m, {{"energy", energy}}, c);
-      X[k] = m.V;
-      auto rep = run(r, targets, X[k], 15, 0, 2);
+      Rig r = make_rig("arap", b.m, {{"energy", energy}}, b.c);
+      X[k] = b.m.V;
+      auto rep = run(r, b.targets, X[k], 15, 0, 2);
       ASSERT_TRUE(rep.is_ok());
       E[k] = rep->energies;
     }
