@@ -497,10 +497,13 @@ Status EditReactor::handle_attach(const v1::Attach& attach) {
   a->set_last_sequence(session->stats().last_sequence);
   a->set_resumed(resumed);
   spdlog::debug("Edit attached session={} codec={} resumed={}", session->id(), v1::Codec_Name(a->codec()), resumed);
+  // The client may act on "attached" (e.g. attach a second stream) before attach() below runs:
+  // the ticket taken first keeps the streams' order.
+  const std::uint64_t ticket = session->attach_ticket();
   stream_->write_first(std::move(hello));
 
   DEFORM_ASSIGN_OR_RETURN(std::shared_ptr<EditStream> previous,
-                          session->attach(stream_, static_cast<int>(attach.iterations())));
+                          session->attach(stream_, static_cast<int>(attach.iterations()), ticket));
   if (previous) previous->finish(cancelled("another stream attached to session '" + session->id() + "'"));
   attached_ = true;
   return Status::ok();

@@ -100,13 +100,21 @@ std::vector<VertexGroup> Session::groups() const {
   return binding_ ? binding_->groups.groups() : std::vector<VertexGroup>{};
 }
 
-Result<std::shared_ptr<EditStream>> Session::attach(const std::shared_ptr<EditStream>& stream, int iterations) {
+std::uint64_t Session::attach_ticket() {
+  std::lock_guard lock(mu_);
+  return next_ticket_++;
+}
+
+Result<std::shared_ptr<EditStream>> Session::attach(const std::shared_ptr<EditStream>& stream, int iterations,
+                                                    std::uint64_t ticket) {
   touch();
   std::lock_guard lock(mu_);
   if (!ended_.is_ok()) return ended_;
   if (!binding_) return failed_precondition("session '" + id_ + "' has no groups; call SetGroups first");
+  if (stream_ && ticket < stream_ticket_) return stream;  // a newer stream got here first
   std::shared_ptr<EditStream> previous = std::move(stream_);
   stream_ = stream;
+  stream_ticket_ = ticket;
   iterations_ = iterations;
   dirty_ = true;  // the new stream starts with a frame of the current targets
   ++epoch_;

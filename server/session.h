@@ -122,9 +122,15 @@ class Session : public std::enable_shared_from_this<Session> {
   /// Names and roles of the groups (vertices included).
   std::vector<VertexGroup> groups() const;
 
-  /// Attaches an editor stream, replacing (and returning) the previous one. Errors:
-  /// FailedPrecondition when the session has no groups yet.
-  Result<std::shared_ptr<EditStream>> attach(const std::shared_ptr<EditStream>& stream, int iterations);
+  /// A ticket for attach(), taken before the stream tells its client it is attached: streams
+  /// attach in ticket order whatever order their attach() calls reach the session in.
+  std::uint64_t attach_ticket();
+  /// Attaches an editor stream, replacing (and returning) the previous one, to be closed by the
+  /// caller. A stream whose ticket is older than the attached stream's was superseded before it
+  /// got here: it is not attached and is returned itself. Errors: FailedPrecondition when the
+  /// session has no groups yet.
+  Result<std::shared_ptr<EditStream>> attach(const std::shared_ptr<EditStream>& stream, int iterations,
+                                             std::uint64_t ticket);
   /// Detaches `stream` if it is the attached one.
   void detach(const EditStream* stream);
   bool editing() const;
@@ -214,6 +220,8 @@ class Session : public std::enable_shared_from_this<Session> {
   std::int64_t pending_client_time_ns_ = 0;
   Clock::time_point pending_since_{};
   std::shared_ptr<EditStream> stream_;
+  std::uint64_t stream_ticket_ = 0;     ///< attach_ticket() of stream_
+  std::uint64_t next_ticket_ = 1;
   int iterations_ = 0;                  ///< per-frame iterations override of the attached stream
   SessionStats stats_;
   std::atomic<std::int64_t> last_touch_ns_{0};

@@ -460,23 +460,27 @@ TEST_F(ServiceTest, ClosingASessionEndsItsStream) {
   EXPECT_EQ(edit->finish().error_code(), grpc::StatusCode::NOT_FOUND);
 }
 
+// The stream attached second (its client told "attached" after the first's) wins, even when
+// the server registers the two in the other order: repeated, since that order is a race.
 TEST_F(ServiceTest, ASecondAttachReplacesTheFirst) {
   DeformClient c = client();
   const std::string id = create_bar(c);
   v1::Attach a;
   a.set_session_id(id);
-  std::unique_ptr<EditClient> first, second;
-  ASSERT_TRUE(EditClient::open(c, a, &first).ok());
-  ASSERT_TRUE(EditClient::open(c, a, &second).ok());
-  ReceivedFrame f;
-  while (first->read(&f)) {
+  for (int round = 0; round < 20; ++round) {
+    std::unique_ptr<EditClient> first, second;
+    ASSERT_TRUE(EditClient::open(c, a, &first).ok());
+    ASSERT_TRUE(EditClient::open(c, a, &second).ok());
+    ReceivedFrame f;
+    while (first->read(&f)) {
+    }
+    EXPECT_EQ(first->finish().error_code(), grpc::StatusCode::CANCELLED) << "round " << round;
+    ASSERT_TRUE(second->send(translate_top(static_cast<std::uint64_t>(round) + 1, 0.1 + 0.01 * round)));
+    do {
+      ASSERT_TRUE(second->read(&f)) << "round " << round;
+    } while (f.frame.sequence() < static_cast<std::uint64_t>(round) + 1);
+    EXPECT_TRUE(second->finish().ok());
   }
-  EXPECT_EQ(first->finish().error_code(), grpc::StatusCode::CANCELLED);
-  ASSERT_TRUE(second->send(translate_top(1, 0.1)));
-  do {
-    ASSERT_TRUE(second->read(&f));
-  } while (f.frame.sequence() < 1);
-  EXPECT_TRUE(second->finish().ok());
   EXPECT_TRUE(c.close_session(id).ok());
 }
 
