@@ -428,15 +428,25 @@ void backward_sweep(const SupernodalView& L, const TreeSplit& split, Part part, 
 // row (instead of read-modify-write updates of y, whose store-to-load chains and per-supernode
 // bookkeeping dominate a 500-row solve) and the backward one per column. Twice the factor's
 // entries, for factors of at most a few hundred kilobytes.
+//
+// A solve this small is bound by its chain of dependent rows (each row needs the one just
+// computed), so the tables are laid out for a short chain: the values are divided by the
+// diagonal entry of their row (forward) or column (backward), so that no multiplication follows
+// the sum; each row or column ends with its "critical" entry, the one on the row computed last
+// (the largest column of a row, the smallest row of a column), which is added after the others
+// are summed: one multiply-add between a row's input and its result. The other entries come in
+// pairs (two accumulators, no remainder loop): a row or column holds an odd count, padded at the
+// front by entries of value 0 at its own offset (a finite value); a row without entries holds one
+// such entry as its critical one. Indices are stored as offsets of their rows in the right-hand
+// side (kRhsStride * index), so the sweeps spend no instructions scaling them.
 struct FlatFactor {
   bool valid = false;
-  std::vector<int> row_ptr, row_col;  // entry p of row i: column row_col[p], value row_val[p]
-  std::vector<double> row_val;
-  std::vector<int> col_ptr, col_row;  // entry p of column j: row col_row[p], value col_val[p]
-  std::vector<double> col_val;
+  // Entries ptr[i] .. ptr[i + 1] of row i (forward) / column i (backward): offsets and values.
+  std::vector<int> row_ptr, row_off, col_ptr, col_off;
+  std::vector<double> row_val, col_val;
 
   std::size_t memory_bytes() const {
-    return (row_ptr.capacity() + row_col.capacity() + col_ptr.capacity() + col_row.capacity()) *
+    return (row_ptr.capacity() + row_off.capacity() + col_ptr.capacity() + col_off.capacity()) *
                sizeof(int) +
            (row_val.capacity() + col_val.capacity()) * sizeof(double);
   }
@@ -446,69 +456,74 @@ FlatFactor flatten(const SupernodalView& L) {
   FlatFactor f;
   if (L.px[L.nsuper] >= kMinSplitEntries) return f;
   const int n = L.n;
-  f.col_ptr.assign(static_cast<std::size_t>(n) + 1, 0);
-  f.row_ptr.assign(static_cast<std::size_t>(n) + 1, 0);
-  // Column j of supernode sn: rows pi[sn] + (j - k1) + 1 .. pi[sn + 1], values likewise.
-  auto each = [&L](auto&& fn) {
-    for (int sn = 0; sn < L.nsuper; ++sn) {
-      const int k1 = L.super[sn], nscol = L.super[sn + 1] - k1;
-      const int nsrow = L.pi[sn + 1] - L.pi[sn];
-      const int* rows = L.rows + L.pi[sn];
-      for (int j = 0; j < nscol; ++j) {
-        const double* col = L.x + L.px[sn] + static_cast<std::size_t>(j) * nsrow;
-        for (int i = j + 1; i < nsrow; ++i) fn(rows[i], k1 + j, col[i]);
+  // The entries of each row and column, in the order the supernodes hold them (rows of a column
+  // ascending, so columns of a row ascending too).
+  std::vector<std::vector<std::pair<int, double>>> rows(static_cast<std::size_t>(n)),
+      cols(static_cast<std::size_t>(n));
+  for (int sn = 0; sn < L.nsuper; ++sn) {
+    const int k1 = L.super[sn], nscol = L.super[sn + 1] - k1;
+    const int nsrow = L.pi[sn + 1] - L.pi[sn];
+    const int* r = L.rows + L.pi[sn];
+    for (int j = 0; j < nscol; ++j) {
+      const double* col = L.x + L.px[sn] + static_cast<std::size_t>(j) * nsrow;
+      for (int i = j + 1; i < nsrow; ++i) {
+        rows[static_cast<std::size_t>(r[i])].emplace_back(k1 + j, col[i]);
+        cols[static_cast<std::size_t>(k1 + j)].emplace_back(r[i], col[i]);
       }
     }
-  };
-  each([&f](int i, int j, double) {
-    ++f.row_ptr[static_cast<std::size_t>(i) + 1];
-    ++f.col_ptr[static_cast<std::size_t>(j) + 1];
-  });
-  for (int k = 0; k < n; ++k) {
-    f.row_ptr[static_cast<std::size_t>(k) + 1] += f.row_ptr[static_cast<std::size_t>(k)];
-    f.col_ptr[static_cast<std::size_t>(k) + 1] += f.col_ptr[static_cast<std::size_t>(k)];
   }
-  const std::size_t nnz = static_cast<std::size_t>(f.col_ptr[static_cast<std::size_t>(n)]);
-  f.row_col.resize(nnz), f.row_val.resize(nnz), f.col_row.resize(nnz), f.col_val.resize(nnz);
-  std::vector<int> rfill(f.row_ptr.begin(), f.row_ptr.end() - 1),
-      cfill(f.col_ptr.begin(), f.col_ptr.end() - 1);
-  each([&](int i, int j, double v) {
-    const std::size_t r = static_cast<std::size_t>(rfill[static_cast<std::size_t>(i)]++);
-    f.row_col[r] = j, f.row_val[r] = v;
-    const std::size_t c = static_cast<std::size_t>(cfill[static_cast<std::size_t>(j)]++);
-    f.col_row[c] = i, f.col_val[c] = v;
-  });
+  // Lays out line k (critical entry last) into ptr/off/val, values divided by the diagonal.
+  auto lay_out = [&L](int k, const std::vector<std::pair<int, double>>& e, bool critical_first,
+                      std::vector<int>& off, std::vector<double>& val) {
+    const int m = static_cast<int>(e.size());
+    const int rest = std::max(m - 1, 0);
+    for (int p = rest; p < (rest + 1) / 2 * 2; ++p) off.push_back(kRhsStride * k), val.push_back(0);
+    const double inv = L.inv_diag[k];
+    for (int p = 0; p < m; ++p) {
+      // Forward: entries ascending, the last is critical. Backward: the first is critical.
+      const auto& [j, v] = critical_first ? e[static_cast<std::size_t>(p + 1 < m ? p + 1 : 0)]
+                                          : e[static_cast<std::size_t>(p)];
+      off.push_back(kRhsStride * j), val.push_back(v * inv);
+    }
+    if (m == 0) off.push_back(kRhsStride * k), val.push_back(0);
+  };
+  f.row_ptr.assign(1, 0), f.col_ptr.assign(1, 0);
+  for (int k = 0; k < n; ++k) {
+    lay_out(k, rows[static_cast<std::size_t>(k)], false, f.row_off, f.row_val);
+    f.row_ptr.push_back(static_cast<int>(f.row_off.size()));
+    lay_out(k, cols[static_cast<std::size_t>(k)], true, f.col_off, f.col_val);
+    f.col_ptr.push_back(static_cast<int>(f.col_off.size()));
+  }
   f.valid = true;
   return f;
 }
 
-// y_i -= sum of the entries of (ptr, idx, val) row/column i times y at idx, in two accumulators
-// (even and odd entries), then y_i *= inv_i; rows in order `begin` -> `end` (step +-1).
-DEFORM_ALWAYS_INLINE void flat_sweep_body(const int* ptr, const int* idx, const double* val,
+// y_i = y_i inv_i - sum of the entries of (ptr, off, val) row/column i times the rows of y at
+// their offsets: the pairs in two accumulators, then the critical (last) entry; rows in order
+// `begin` -> `end` (step +-1).
+DEFORM_ALWAYS_INLINE void flat_sweep_body(const int* ptr, const int* off, const double* val,
                                           const double* inv, int begin, int end, int step,
                                           double* y) {
   for (int i = begin; i != end; i += step) {
-    Row4 t0 = load_row(y + kRhsStride * i), t1 = Row4{0, 0, 0, 0};
-    int p = ptr[i];
-    const int q = ptr[i + 1];
-    for (; p + 2 <= q; p += 2) {
-      t0 -= val[p] * load_row(y + kRhsStride * idx[p]);
-      t1 -= val[p + 1] * load_row(y + kRhsStride * idx[p + 1]);
+    Row4 t0 = load_row(y + kRhsStride * i) * inv[i], t1 = Row4{0, 0, 0, 0};
+    const int q = ptr[i + 1] - 1;
+    for (int p = ptr[i]; p < q; p += 2) {
+      t0 -= val[p] * load_row(y + off[p]);
+      t1 -= val[p + 1] * load_row(y + off[p + 1]);
     }
-    if (p < q) t0 -= val[p] * load_row(y + kRhsStride * idx[p]);
-    store_row(y + kRhsStride * i, (t0 + t1) * inv[i]);
+    store_row(y + kRhsStride * i, (t0 + t1) - val[q] * load_row(y + off[q]));
   }
 }
 
-void flat_sweep_generic(const int* ptr, const int* idx, const double* val, const double* inv,
+void flat_sweep_generic(const int* ptr, const int* off, const double* val, const double* inv,
                         int begin, int end, int step, double* y) {
-  flat_sweep_body(ptr, idx, val, inv, begin, end, step, y);
+  flat_sweep_body(ptr, off, val, inv, begin, end, step, y);
 }
 #if DEFORM_HAVE_AVX2_KERNELS
-DEFORM_TARGET_AVX2 void flat_sweep_avx2(const int* ptr, const int* idx, const double* val,
+DEFORM_TARGET_AVX2 void flat_sweep_avx2(const int* ptr, const int* off, const double* val,
                                         const double* inv, int begin, int end, int step,
                                         double* y) {
-  flat_sweep_body(ptr, idx, val, inv, begin, end, step, y);
+  flat_sweep_body(ptr, off, val, inv, begin, end, step, y);
 }
 #else
 #define flat_sweep_avx2 flat_sweep_generic
@@ -517,8 +532,8 @@ DEFORM_TARGET_AVX2 void flat_sweep_avx2(const int* ptr, const int* idx, const do
 // L y = b, then L^T x = y, on the permuted right-hand side rows y.
 void flat_solve(const FlatFactor& f, const double* inv, int n, double* y) {
   auto sweep = kernel_isa() == KernelIsa::Avx2Fma ? flat_sweep_avx2 : flat_sweep_generic;
-  sweep(f.row_ptr.data(), f.row_col.data(), f.row_val.data(), inv, 0, n, 1, y);
-  sweep(f.col_ptr.data(), f.col_row.data(), f.col_val.data(), inv, n - 1, -1, -1, y);
+  sweep(f.row_ptr.data(), f.row_off.data(), f.row_val.data(), inv, 0, n, 1, y);
+  sweep(f.col_ptr.data(), f.col_off.data(), f.col_val.data(), inv, n - 1, -1, -1, y);
 }
 
 // Forward and backward substitution with three right-hand sides at once: one sweep over the
