@@ -49,16 +49,22 @@ struct SurfaceData {
   std::vector<int> order, rank;
   std::vector<int> elimination;  // fill-reducing order of the internal vertex graph
 
-  // spokes_and_rims: per face f, its vertices F[3f..3f+3), corner vectors v1, v2 of corners 1
-  // and 2 (corner[6f..6f+6)), with v_a = sum over the edges ab of f of w^f_ab (p_a - p_b), so
-  // that the face's covariance is C_f = sum_a x_a v_a^T = (x_1 - x_0) v1^T + (x_2 - x_0) v2^T
-  // (the v_a sum to 0); and 1/area. Incidence: the faces around vertex i as 4 f + corner,
-  // inc[inc_ptr[i] .. inc_ptr[i+1]). (The half cotangents of the Laplacian are recomputed from P
-  // at each factorize(), which is rare, rather than kept.)
-  LargeVector<int> F;
+  // spokes_and_rims: per face f, its vertices as offsets Fx[3f..3f+3) = 3 * vertex, corner
+  // vectors v1, v2 of corners 1 and 2 (corner[6f..6f+6)), with v_a = sum over the edges ab of f
+  // of w^f_ab (p_a - p_b), so that the face's covariance is C_f = sum_a x_a v_a^T = (x_1 - x_0)
+  // v1^T + (x_2 - x_0) v2^T (the v_a sum to 0); and 1/area. Incidence: the faces around vertex i,
+  // entries inc_ptr[i] .. inc_ptr[i+1] of inc_face (kFaceStride * face) and inc_corner
+  // (kFaceStride * face + 3 * corner): offsets into the kernels' face scratch (arap_kernels.h).
+  // (The half cotangents of the Laplacian are recomputed from P at each factorize(), which is
+  // rare, rather than kept.)
+  LargeVector<int> Fx;
   LargeVector<double> corner;
   LargeVector<double> inv_area;
-  LargeVector<int> inc_ptr, inc;
+  LargeVector<int> inc_ptr, inc_face, inc_corner;
+  int vertex(std::size_t f, int k) const { return Fx[3 * f + static_cast<std::size_t>(k)] / 3; }
+  // The face and corner of incidence q.
+  int incident_face(std::size_t q) const { return inc_face[q] / arap_kernels::kFaceStride; }
+  int incident_corner(std::size_t q) const { return (inc_corner[q] - inc_face[q]) / 3; }
 
   // spokes: the one-ring graph with clamped weights. Both: the rest positions (row-major).
   VertexAdjacency adjacency;
@@ -69,13 +75,13 @@ struct SurfaceData {
   // (the normalization).
   LargeVector<double> rest;
   double rest_total = 0;
-  int face_count() const { return static_cast<int>(F.size() / 3); }
+  int face_count() const { return static_cast<int>(Fx.size() / 3); }
   Components components;  // in FILE ids: of the graph whose Laplacian is factorized
 
   std::size_t memory_bytes() const {
     auto bytes = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
-    return sizeof(*this) + bytes(order) + bytes(rank) + bytes(elimination) + bytes(F) +
-           bytes(corner) + bytes(inv_area) + bytes(inc_ptr) + bytes(inc) +
+    return sizeof(*this) + bytes(order) + bytes(rank) + bytes(elimination) + bytes(Fx) +
+           bytes(corner) + bytes(inv_area) + bytes(inc_ptr) + bytes(inc_face) + bytes(inc_corner) +
            bytes(adjacency.offsets) + bytes(adjacency.neighbors) + bytes(w) + bytes(P) +
            bytes(rest) + bytes(components.label);
   }
@@ -84,10 +90,10 @@ struct SurfaceData {
 Result<std::shared_ptr<SurfaceData>> precompute(const TriangleMesh& file_mesh,
                                                 const ArapOptions& options) {
   DEFORM_RETURN_IF_ERROR(check_triangles(file_mesh.V, file_mesh.F));
-  // The incidence table codes 4 face + corner in an int.
-  if (file_mesh.F.rows() >= (Eigen::Index{1} << 29))
-    return invalid_argument("ARAP takes at most 2^29 - 1 faces, the mesh has " +
-                            std::to_string(file_mesh.F.rows()));
+  // The incidence tables hold offsets into the face scratch as ints.
+  if (file_mesh.F.rows() > arap_kernels::kMaxFaces)
+    return invalid_argument("ARAP takes at most " + std::to_string(arap_kernels::kMaxFaces) +
+                            " faces, the mesh has " + std::to_string(file_mesh.F.rows()));
   auto d = std::make_shared<SurfaceData>();
   d->energy = options.energy;
   d->options = options;
@@ -153,7 +159,7 @@ Result<std::shared_ptr<SurfaceData>> precompute(const TriangleMesh& file_mesh,
   d->rest.assign(n, 0.0);
 
   if (options.energy == ArapEnergy::SpokesAndRims) {
-    d->F.resize(3 * static_cast<std::size_t>(nf));
+    d->Fx.resize(3 * static_cast<std::size_t>(nf));
     d->corner.resize(6 * static_cast<std::size_t>(nf));
     d->inv_area.resize(static_cast<std::size_t>(nf));
     d->inc_ptr.assign(n + 1, 0);
@@ -161,7 +167,7 @@ Result<std::shared_ptr<SurfaceData>> precompute(const TriangleMesh& file_mesh,
       const std::size_t fs = static_cast<std::size_t>(f);
       Eigen::Vector3d p[3];
       for (int k = 0; k < 3; ++k) {
-        d->F[3 * fs + k] = mesh.F(f, k);
+        d->Fx[3 * fs + k] = 3 * mesh.F(f, k);
         p[k] = mesh.V.row(mesh.F(f, k));
         ++d->inc_ptr[static_cast<std::size_t>(mesh.F(f, k)) + 1];
       }
@@ -181,12 +187,17 @@ Result<std::shared_ptr<SurfaceData>> precompute(const TriangleMesh& file_mesh,
       for (int k = 0; k < 3; ++k) d->rest[static_cast<std::size_t>(mesh.F(f, k))] += rest_f;
     }
     for (std::size_t v = 0; v < n; ++v) d->inc_ptr[v + 1] += d->inc_ptr[v];
-    d->inc.resize(static_cast<std::size_t>(d->inc_ptr[n]));
+    d->inc_face.resize(static_cast<std::size_t>(d->inc_ptr[n]));
+    d->inc_corner.resize(static_cast<std::size_t>(d->inc_ptr[n]));
     std::vector<int> fill(d->inc_ptr.begin(), d->inc_ptr.end() - 1);
-    for (Eigen::Index f = 0; f < nf; ++f)
-      for (int k = 0; k < 3; ++k)
-        d->inc[static_cast<std::size_t>(fill[static_cast<std::size_t>(mesh.F(f, k))]++)] =
-            static_cast<int>(4 * f + k);
+    for (Eigen::Index f = 0; f < nf; ++f) {
+      for (int k = 0; k < 3; ++k) {
+        const std::size_t q =
+            static_cast<std::size_t>(fill[static_cast<std::size_t>(mesh.F(f, k))]++);
+        d->inc_face[q] = static_cast<int>(arap_kernels::kFaceStride * f);
+        d->inc_corner[q] = d->inc_face[q] + 3 * k;
+      }
+    }
     d->components = connected_components(d->n, file_mesh.F);
   } else {
     d->adjacency = vertex_adjacency(d->n, mesh.F);
@@ -224,11 +235,12 @@ Result<std::shared_ptr<SurfaceData>> precompute(const TriangleMesh& file_mesh,
 
 arap_kernels::FaceTables face_tables(const SurfaceData& d) {
   arap_kernels::FaceTables t;
-  t.F = d.F.data();
+  t.Fx = d.Fx.data();
   t.corner = d.corner.data();
   t.inv_area = d.inv_area.data();
   t.inc_ptr = d.inc_ptr.data();
-  t.inc = d.inc.data();
+  t.inc_face = d.inc_face.data();
+  t.inc_corner = d.inc_corner.data();
   t.rest = d.rest.data();
   return t;
 }
@@ -570,7 +582,7 @@ Result<Eigen::MatrixX3d> face_half_cotangents(const SurfaceData& d) {
     for (int k = 0; k < 3; ++k) V(v, k) = d.P[3 * static_cast<std::size_t>(v) + k];
   Eigen::MatrixX3i F(nf, 3);
   for (Eigen::Index f = 0; f < nf; ++f)
-    for (int k = 0; k < 3; ++k) F(f, k) = d.F[3 * static_cast<std::size_t>(f) + k];
+    for (int k = 0; k < 3; ++k) F(f, k) = d.vertex(static_cast<std::size_t>(f), k);
   return cotangent_half_weights(V, F);
 }
 
@@ -583,12 +595,12 @@ System build_system(const SurfaceData& d, const ConstraintSplit& split,
     if (d.energy == ArapEnergy::SpokesAndRims) {
       for (int q = d.inc_ptr[static_cast<std::size_t>(v)];
            q < d.inc_ptr[static_cast<std::size_t>(v) + 1]; ++q) {
-        const int f = d.inc[static_cast<std::size_t>(q)] >> 2,
-                  c = d.inc[static_cast<std::size_t>(q)] & 3;
+        const int f = d.incident_face(static_cast<std::size_t>(q)),
+                  c = d.incident_corner(static_cast<std::size_t>(q));
         const int a = (c + 1) % 3, b = (c + 2) % 3;
         // Edge (v, corner a) is opposite corner b, and (v, corner b) opposite corner a.
-        nbr.emplace_back(d.F[static_cast<std::size_t>(3 * f + a)], half_cot(f, b));
-        nbr.emplace_back(d.F[static_cast<std::size_t>(3 * f + b)], half_cot(f, a));
+        nbr.emplace_back(d.vertex(static_cast<std::size_t>(f), a), half_cot(f, b));
+        nbr.emplace_back(d.vertex(static_cast<std::size_t>(f), b), half_cot(f, a));
       }
       std::sort(nbr.begin(), nbr.end(),
                 [](const auto& x, const auto& y) { return x.first < y.first; });

@@ -1,5 +1,7 @@
 #include "deform/arap_kernels.h"
 
+#include <cstddef>
+
 #include "common/kernel_isa.h"
 #include "deform/rotation_fit_inline.h"
 
@@ -18,11 +20,11 @@ using rotation_detail::transpose4;
 // Column s of C_f = d1 v1[s] + d2 v2[s]: C_f^T row-major, three rows of four (lane 3 junk).
 DEFORM_ALWAYS_INLINE void covariances_body(const FaceTables& t, const double* x, int begin, int end,
                                            double* out) {
-  const int* F = t.F;
+  const int* Fx = t.Fx;
   for (int f = begin; f < end; ++f) {
-    const D4 x0 = load4(x + 3 * F[3 * f]);
-    const D4 d1 = load4(x + 3 * F[3 * f + 1]) - x0;
-    const D4 d2 = load4(x + 3 * F[3 * f + 2]) - x0;
+    const D4 x0 = load4(x + Fx[3 * f]);
+    const D4 d1 = load4(x + Fx[3 * f + 1]) - x0;
+    const D4 d2 = load4(x + Fx[3 * f + 2]) - x0;
     const double* v = t.corner + 6 * f;
     const D4 c0 = d1 * v[0] + d2 * v[3];
     const D4 c1 = d1 * v[1] + d2 * v[4];
@@ -43,39 +45,62 @@ DEFORM_ALWAYS_INLINE void sum_faces(const FaceTables& t, const double* face, int
   for (int k = 0; k < 9; ++k) S[k] = 0;
   q = 0;
   for (int p = t.inc_ptr[i]; p < t.inc_ptr[i + 1]; ++p) {
-    const double* c = face + kFaceStride * (t.inc[p] >> 2);
+    const double* c = face + t.inc_face[p];
     for (int k = 0; k < 9; ++k) S[k] += c[k];
     q += c[9];
   }
 }
 
-// Groups of four vertices through the four-lane fit; the rest (< 4, at the end of the range)
-// one by one. Ranges start at multiples of 4 (kBlock), so the grouping is fixed by the mesh.
-// The fit of S^T is R^T (tr(R^T S) = tr(R S^T)): R holds the transposed rotations.
+// The sums S_i^T of vertices i .. i + 3 in the four-lane fit's layout (entry k of the four
+// vertices in s[k]) and their energy terms q: each vertex's sums as three vectors (entries 0-3,
+// 4-7, then 8 and q), transposed to the lanes.
+DEFORM_ALWAYS_INLINE void sum_faces4(const FaceTables& t, const double* face, int i, D4* s,
+                                     D4& q) {
+  D4 a[4], b[4], c[4];
+  for (int l = 0; l < 4; ++l) {
+    a[l] = b[l] = c[l] = D4{0, 0, 0, 0};
+    for (int p = t.inc_ptr[i + l]; p < t.inc_ptr[i + l + 1]; ++p) {
+      const double* f = face + t.inc_face[p];
+      a[l] += load4(f);
+      b[l] += load4(f + 4);
+      c[l] += load4(f + 8);
+    }
+  }
+  transpose4(a, s);
+  transpose4(b, s + 4);
+  D4 s8q[4];
+  transpose4(c, s8q);
+  s[8] = s8q[0];
+  q = s8q[1];
+}
+
+// Vertices in pairs of groups of four through the four-lane fit, the two groups' Newton
+// iterations run together (rotation_detail::fit4_newton); then one group of four, and the rest
+// (< 4, at the end of the range) one by one. Ranges start at multiples of 8 (kBlock), so the
+// grouping is fixed by the mesh. The fit of S^T is R^T (tr(R^T S) = tr(R S^T)): R holds the
+// transposed rotations.
 DEFORM_ALWAYS_INLINE double rotations_body(const FaceTables& t, const double* face, int begin,
                                            int end, double* R) {
+  using rotation_detail::Fit4;
   double e = 0;
   int i = begin;
-  for (; i + 4 <= end; i += 4) {
-    // Each vertex's sums as three vectors (entries 0-3, 4-7, then 8 and q), transposed to the
-    // fit's lanes (entry k of the four vertices in one vector).
-    D4 a[4], b[4], c[4];
-    for (int l = 0; l < 4; ++l) {
-      a[l] = b[l] = c[l] = D4{0, 0, 0, 0};
-      for (int p = t.inc_ptr[i + l]; p < t.inc_ptr[i + l + 1]; ++p) {
-        const double* f = face + kFaceStride * (t.inc[p] >> 2);
-        a[l] += load4(f);
-        b[l] += load4(f + 4);
-        c[l] += load4(f + 8);
-      }
+  for (; i + 8 <= end; i += 8) {
+    D4 s[2][9], q[2];
+    Fit4 f[2];
+    for (int g = 0; g < 2; ++g) {
+      sum_faces4(t, face, i + 4 * g, s[g], q[g]);
+      rotation_detail::fit4_start(s[g], R + 9 * (i + 4 * g), f[g]);
     }
+    rotation_detail::fit4_newton<2>(f);
+    for (int g = 0; g < 2; ++g) {
+      double tr[4];
+      rotation_detail::fit4_finish(s[g], f[g], R + 9 * (i + 4 * g), tr);
+      for (int l = 0; l < 4; ++l) e += q[g][l] + t.rest[i + 4 * g + l] - 2.0 * tr[l];
+    }
+  }
+  for (; i + 4 <= end; i += 4) {
     D4 s[9], q;
-    transpose4(a, s);
-    transpose4(b, s + 4);
-    D4 s8q[4];
-    transpose4(c, s8q);
-    s[8] = s8q[0];
-    q = s8q[1];
+    sum_faces4(t, face, i, s, q);
     double tr[4];
     rotation_detail::refit4(s, R + 9 * i, tr);
     for (int l = 0; l < 4; ++l) e += q[l] + t.rest[i + l] - 2.0 * tr[l];
@@ -92,11 +117,11 @@ DEFORM_ALWAYS_INLINE double rotations_body(const FaceTables& t, const double* fa
 // (R_a + R_b + R_c) v = sum_s v[s] (row s of the sum of the R^T).
 DEFORM_ALWAYS_INLINE void rotated_corners_body(const FaceTables& t, const double* R, int begin,
                                                int end, double* out) {
-  const int* F = t.F;
+  const int* Fx = t.Fx;
   for (int f = begin; f < end; ++f) {
-    const double* Ra = R + 9 * F[3 * f];
-    const double* Rb = R + 9 * F[3 * f + 1];
-    const double* Rc = R + 9 * F[3 * f + 2];
+    const double* Ra = R + 3 * static_cast<std::ptrdiff_t>(Fx[3 * f]);
+    const double* Rb = R + 3 * static_cast<std::ptrdiff_t>(Fx[3 * f + 1]);
+    const double* Rc = R + 3 * static_cast<std::ptrdiff_t>(Fx[3 * f + 2]);
     const D4 r0 = load4(Ra) + load4(Rb) + load4(Rc);
     const D4 r1 = load4(Ra + 3) + load4(Rb + 3) + load4(Rc + 3);
     const D4 r2 = load4(Ra + 6) + load4(Rb + 6) + load4(Rc + 6);
@@ -116,10 +141,7 @@ DEFORM_ALWAYS_INLINE void rhs_body(const FaceTables& t, const double* face, cons
   for (int r = begin; r < end; ++r) {
     const int j = uv[r];
     D4 b = {0, 0, 0, 0};
-    for (int p = t.inc_ptr[j]; p < t.inc_ptr[j + 1]; ++p) {
-      const int code = t.inc[p];
-      b += load4(face + kFaceStride * (code >> 2) + 3 * (code & 3));
-    }
+    for (int p = t.inc_ptr[j]; p < t.inc_ptr[j + 1]; ++p) b += load4(face + t.inc_corner[p]);
     B0[r] = b[0] * (1.0 / 3.0);
     B1[r] = b[1] * (1.0 / 3.0);
     B2[r] = b[2] * (1.0 / 3.0);

@@ -13,8 +13,12 @@
 // work on rows of three as vectors of four; they read one double past a vertex's x (3) and R
 // (9): both arrays carry one padding entry. The per-vertex sums read a face's ten doubles as
 // three vectors: the face scratch carries kFacePadding.
-// Ids are internal (arap.cpp); F, corner and inv_area are SurfaceData's tables; inc holds
-// 4 face + corner per incidence, inc_ptr the offsets per vertex.
+// Ids are internal (arap.cpp); Fx, corner and inv_area are SurfaceData's tables. The index
+// tables hold offsets rather than ids (the kernels' loops then spend no instructions decoding
+// them): Fx[3 f + k] = 3 * (vertex k of face f), the offset of its row in x (and a third of the
+// offset of its rotation in R); per incidence p (the faces around vertex i are
+// inc_ptr[i] .. inc_ptr[i + 1]), inc_face[p] = kFaceStride * f, the offset of the face's
+// scratch, and inc_corner[p] = inc_face[p] + 3 * corner, the offset of the vertex's row in it.
 #pragma once
 
 namespace deform::arap_kernels {
@@ -22,12 +26,16 @@ namespace deform::arap_kernels {
 constexpr int kFaceStride = 10;
 constexpr int kFacePadding = 2;  // doubles after the last face: read (never used) as a vector
 
+/// The largest face count whose scratch offsets (inc_corner) fit an int.
+constexpr long long kMaxFaces = (2147483647LL - 6) / kFaceStride;
+
 struct FaceTables {
-  const int* F = nullptr;
+  const int* Fx = nullptr;
   const double* corner = nullptr;
   const double* inv_area = nullptr;
   const int* inc_ptr = nullptr;
-  const int* inc = nullptr;
+  const int* inc_face = nullptr;
+  const int* inc_corner = nullptr;
   const double* rest = nullptr;  // per vertex: the rest part of its energy
 };
 
