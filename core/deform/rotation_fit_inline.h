@@ -229,16 +229,24 @@ DEFORM_ALWAYS_INLINE double trace_product(const double R[9], const double S[9]) 
   return dot9(R, S);
 }
 
+// Whether the previous rotation's objective beats the fit's by more than rounding: the
+// objective is stationary at the optimum, so rotations 1e-8 apart differ by ~1e-16 in it, the
+// rounding error of the traces. A tie within that rounding goes to the fit (the accurate
+// optimum); the previous rotation is kept only when it is better by more, i.e. when the fit went
+// wrong (a NaN fit included). previous - fitted > 1e-14 ||S||, compared squared (no square
+// root). refit4() has the same test on lanes.
+DEFORM_ALWAYS_INLINE bool better_beyond_rounding(double previous, double fitted, double norm2) {
+  const double d = previous - fitted;
+  return !(d <= 0.0 || d * d <= 1e-28 * norm2);
+}
+
 // refit_rotation() of rotation_fit.h.
 DEFORM_ALWAYS_INLINE double refit(const double S[9], double R[9]) {
   const double previous = trace_product(R, S);
   double Q[9];
   fit(S, Q, previous);
   const double fitted = trace_product(Q, S);
-  // The objective is stationary at the optimum: rotations 1e-8 apart differ by ~1e-16 in it, the
-  // rounding error of the traces. A tie within that rounding goes to the fit (the accurate
-  // optimum); R is kept only when it is better by more, i.e. when the fit went wrong.
-  if (!(fitted >= previous - 1e-14 * std::sqrt(frobenius2(S)))) return previous;
+  if (better_beyond_rounding(previous, fitted, frobenius2(S))) return previous;
   for (int k = 0; k < 9; ++k) R[k] = Q[k];
   return fitted;
 }
@@ -274,6 +282,11 @@ DEFORM_ALWAYS_INLINE void transpose4(const D4* in, D4* out) {
 }
 
 DEFORM_ALWAYS_INLINE bool any4(L4 m) { return (m[0] | m[1] | m[2] | m[3]) != 0; }
+// better_beyond_rounding() on four lanes: a lane mask.
+DEFORM_ALWAYS_INLINE L4 better_beyond_rounding(D4 previous, D4 fitted, D4 norm2) {
+  const D4 d = previous - fitted;
+  return ~((d <= 0.0) | (d * d <= 1e-28 * norm2));
+}
 DEFORM_ALWAYS_INLINE D4 abs4(D4 x) { return x < 0 ? -x : x; }
 DEFORM_ALWAYS_INLINE D4 sqrt4(D4 x) {
   D4 r;
@@ -281,61 +294,79 @@ DEFORM_ALWAYS_INLINE D4 sqrt4(D4 x) {
   return r;
 }
 
-/// refit() of the four rotations R[9 l .. 9 l + 9) (row-major) against the matrices whose entry
-/// k is s[k][l], l = 0..3; t[l] = the objective tr(R^T S) of the returned rotation. Same results
-/// as four refit() calls up to rounding.
-DEFORM_ALWAYS_INLINE void refit4(const D4* s, double* R, double* t) {
-  D4 r[9];
-  for (int k = 0; k < 9; ++k) {
-    for (int l = 0; l < 4; ++l) r[k][l] = R[9 * l + k];
-  }
+// refit4() in three stages, so that a caller can run the Newton iterations of several groups
+// of four together (their latency chains then overlap, and they share one loop-exit branch):
+// fit4_start(), fit4_newton() on one or more Fit4, fit4_finish().
+//
+// No scaling here: every quantity of the fit is a homogeneous polynomial in S (of degree 1 for
+// lambda and the bounds, up to 3 for the adjugate's entries, 6 for |q|^2), and fit() scales S by
+// an exact power of two only to keep them in range, which changes no rounding. So lanes whose
+// ||S||^2 lies within 2^+-kFit4ExponentRange take the same steps unscaled, and the others (zero,
+// tiny, huge, non-finite) go to the scalar path.
+constexpr int kFit4ExponentRange = 300;
+
+struct Fit4 {
+  D4 r[9];  // the previous rotations, entry k of lane l in r[k][l]
+  D4 previous, norm2, l;
+  HornQuartic<D4> h;
+  L4 fail, converged, active;
+};
+
+DEFORM_ALWAYS_INLINE void fit4_start(const D4* s, const double* R, Fit4& f) {
+  // Built whole (a lane-by-lane assignment merges into the register's old value).
+  for (int k = 0; k < 9; ++k) f.r[k] = D4{R[k], R[9 + k], R[18 + k], R[27 + k]};
   // The sums in fit()'s and refit()'s orders (same rounding as the scalar path).
-  const D4 previous = dot9(r, s);
-  const D4 norm2 = frobenius2(s);
-
-  // Exact power-of-two scale to ns2 in [1, 4), as in fit(); zero, subnormal, infinite and NaN
-  // norms go to the scalar path.
+  f.previous = dot9(f.r, s);
+  f.norm2 = frobenius2(s);
   U4 bits;
-  std::memcpy(&bits, &norm2, sizeof bits);
+  std::memcpy(&bits, &f.norm2, sizeof bits);
   const U4 biased = (bits >> 52) & 0x7ff;
-  L4 fail = (biased == 0) | (biased == 0x7ff);
-  U4 scale_bits = (1535 - ((biased + 1) >> 1)) << 52;  // 2^-floor(e / 2)
-  scale_bits = fail ? U4{1023ull << 52, 1023ull << 52, 1023ull << 52, 1023ull << 52} : scale_bits;
-  D4 sc;
-  std::memcpy(&sc, &scale_bits, sizeof sc);
-  const D4 ns2 = norm2 * sc * sc;
-  const D4 xx = s[0] * sc, xy = s[3] * sc, xz = s[6] * sc;
-  const D4 yx = s[1] * sc, yy = s[4] * sc, yz = s[7] * sc;
-  const D4 zx = s[2] * sc, zy = s[5] * sc, zz = s[8] * sc;
-
-  const auto [n00, n01, n02, n03, n11, n12, n13, n22, n23, n33, c0, c1, c2] =
-      horn_quartic(xx, xy, xz, yx, yy, yz, zx, zy, zz, ns2);
-
-  // Start: one Newton step from the warm bound where fit() takes it, else sqrt(3 ns2).
-  const D4 tw = previous * sc, tw2 = tw * tw;
-  const D4 pw = (tw2 + c2) * tw2 + c1 * tw + c0;
-  const D4 dpw = 4.0 * tw2 * tw + 2.0 * c2 * tw + c1;
-  const L4 warm = (tw > 0) & (tw2 > 0.34 * ns2) & (tw2 < 3.0 * ns2) & (dpw > 0);
+  f.fail = (biased < 1023 - kFit4ExponentRange) | (biased > 1023 + kFit4ExponentRange);
+  // M = S^T (see fit()): M(a, b) = s[3 b + a].
+  f.h = horn_quartic(s[0], s[3], s[6], s[1], s[4], s[7], s[2], s[5], s[8], f.norm2);
+  const HornQuartic<D4>& h = f.h;
+  // Start: one Newton step from the warm bound where fit() takes it, else sqrt(3 ||S||^2).
+  const D4 tw = f.previous, tw2 = tw * tw;
+  const D4 pw = (tw2 + h.c2) * tw2 + h.c1 * tw + h.c0;
+  const D4 dpw = 4.0 * tw2 * tw + 2.0 * h.c2 * tw + h.c1;
+  const L4 warm = (tw > 0) & (tw2 > 0.34 * f.norm2) & (tw2 < 3.0 * f.norm2) & (dpw > 0);
   const bool all_warm = (warm[0] & warm[1] & warm[2] & warm[3]) != 0;  // the common case
   const D4 wstep = pw / dpw;
-  D4 l = all_warm ? tw - wstep : (warm ? tw - wstep : sqrt4(3.0 * ns2));
-  L4 converged = warm & ~fail & (abs4(wstep) <= 1e-8 * l);
-  L4 active = ~fail & ~converged;
-  for (int it = 0; it < 60 && any4(active); ++it) {
-    const D4 l2 = l * l;
-    const D4 p = (l2 + c2) * l2 + c1 * l + c0;
-    const D4 dp = 4.0 * l2 * l + 2.0 * c2 * l + c1;
-    active &= (dp > 0);  // a (near) double root at the top: the scalar path decides
-    const D4 step = p / dp;
-    l = active ? l - step : l;
-    const L4 done = active & (abs4(step) <= 1e-8 * l);
-    converged |= done;
-    active &= ~done;
-  }
-  fail |= ~converged | ~(l > 0);
+  f.l = all_warm ? tw - wstep : (warm ? tw - wstep : sqrt4(3.0 * f.norm2));
+  f.converged = warm & ~f.fail & (abs4(wstep) <= 1e-8 * f.l);
+  f.active = ~f.fail & ~f.converged;
+}
 
-  const auto j =
-      symmetric_adjugate(n00 - l, n01, n02, n03, n11 - l, n12, n13, n22 - l, n23, n33 - l);
+// Newton's iterations on the quartics of fits f[0 .. count), until every lane has converged.
+template <int count>
+DEFORM_ALWAYS_INLINE void fit4_newton(Fit4* f) {
+  auto any_active = [f] {
+    L4 a = f[0].active;
+    for (int g = 1; g < count; ++g) a |= f[g].active;
+    return any4(a);
+  };
+  for (int it = 0; it < 60 && any_active(); ++it) {
+    for (int g = 0; g < count; ++g) {
+      const HornQuartic<D4>& h = f[g].h;
+      const D4 l = f[g].l, l2 = l * l;
+      const D4 p = (l2 + h.c2) * l2 + h.c1 * l + h.c0;
+      const D4 dp = 4.0 * l2 * l + 2.0 * h.c2 * l + h.c1;
+      L4 active = f[g].active & (dp > 0);  // a (near) double root at the top: scalar path
+      const D4 step = p / dp;
+      f[g].l = active ? l - step : l;
+      const L4 done = active & (abs4(step) <= 1e-8 * f[g].l);
+      f[g].converged |= done;
+      f[g].active = active & ~done;
+    }
+  }
+}
+
+DEFORM_ALWAYS_INLINE void fit4_finish(const D4* s, Fit4& f, double* R, double* t) {
+  const HornQuartic<D4>& h = f.h;
+  const D4 l = f.l;
+  L4 fail = f.fail | ~f.converged | ~(l > 0);
+  const auto j = symmetric_adjugate(h.n00 - l, h.n01, h.n02, h.n03, h.n11 - l, h.n12, h.n13,
+                                    h.n22 - l, h.n23, h.n33 - l);
   D4 best = abs4(j.a00);
   const L4 k1 = abs4(j.a11) > best;
   best = k1 ? abs4(j.a11) : best;
@@ -353,20 +384,39 @@ DEFORM_ALWAYS_INLINE void refit4(const D4* s, double* R, double* t) {
   D4 Q[9];
   quaternion_rotation(q0, q1, q2, q3, Q);
   const D4 fitted = dot9(Q, s);
-  // refit(): keep the previous rotation only when it is better beyond rounding.
-  const L4 keep = ~(fitted >= previous - 1e-14 * sqrt4(norm2));
-  for (int lane = 0; lane < 4; ++lane) {
-    if (fail[lane]) {
+  // refit(): keep the previous rotation only when it is better beyond rounding (as there).
+  const L4 keep = better_beyond_rounding(f.previous, fitted, f.norm2);
+  // Kept and failed lanes write their previous rotation back (the scalar refit of a failed lane
+  // starts from it); the rest their fit. Rows go back by two 4x4 transposes.
+  const L4 old = keep | fail;
+  for (int k = 0; k < 9; ++k) Q[k] = old ? f.r[k] : Q[k];
+  D4 lo[4], hi[4];
+  transpose4(Q, lo);
+  transpose4(Q + 4, hi);
+  for (int c = 0; c < 4; ++c) {
+    store4(R + 9 * c, lo[c]);
+    store4(R + 9 * c + 4, hi[c]);
+    R[9 * c + 8] = Q[8][c];
+  }
+  store4(t, keep ? f.previous : fitted);
+  if (any4(fail)) {
+    for (int lane = 0; lane < 4; ++lane) {
+      if (!fail[lane]) continue;
       double S[9];
       for (int k = 0; k < 9; ++k) S[k] = s[k][lane];
       t[lane] = refit(S, R + 9 * lane);
-    } else if (keep[lane]) {
-      t[lane] = previous[lane];
-    } else {
-      for (int k = 0; k < 9; ++k) R[9 * lane + k] = Q[k][lane];
-      t[lane] = fitted[lane];
     }
   }
+}
+
+/// refit() of the four rotations R[9 l .. 9 l + 9) (row-major) against the matrices whose entry
+/// k is s[k][l], l = 0..3; t[l] = the objective tr(R^T S) of the returned rotation. Same results
+/// as four refit() calls up to rounding.
+DEFORM_ALWAYS_INLINE void refit4(const D4* s, double* R, double* t) {
+  Fit4 f;
+  fit4_start(s, R, f);
+  fit4_newton<1>(&f);
+  fit4_finish(s, f, R, t);
 }
 
 /// refit4() of four row-major matrices S[9 l .. 9 l + 9).

@@ -141,11 +141,12 @@ TEST(RotationFit, RankDeficientPlanarOneRings) {
 
 // The four-lane fit of the ARAP local step against four scalar refits: every kind of matrix the
 // scalar path handles (general, reflections, planar rank 2, rank 1 and zero, which take the SVD
-// or identity fallbacks) mixed within one group, cold and warm starts.
+// or identity fallbacks; extreme scales, which the four-lane fit leaves to the scalar path, and
+// scales near that limit, which it fits unscaled) mixed within one group, cold and warm starts.
 TEST(RotationFit, FourLaneFitMatchesTheScalarOne) {
   std::mt19937 rng{7};
   std::uniform_real_distribution<double> u(-1, 1);
-  std::uniform_int_distribution<int> kind(0, 5);
+  std::uniform_int_distribution<int> kind(0, 6);
   int fallbacks = 0;
   double worst_r = 0, worst_t = 0, worst_rank1 = 0;
   for (int t = 0; t < 20000; ++t) {
@@ -156,6 +157,10 @@ TEST(RotationFit, FourLaneFitMatchesTheScalarOne) {
       const int k = kinds[l] = kind(rng);
       if (k <= 1) {
         M = random_matrix(rng) * std::pow(10.0, 6 * u(rng));  // any scale
+      } else if (k == 6) {
+        // |S| from 1e-150 to 1e150: the four-lane limit (||S||^2 = 2^+-300) is near 1e+-45.
+        M = random_matrix(rng) * std::pow(10.0, u(rng) > 0 ? 30 + 120 * (u(rng) + 1) / 2
+                                                           : -30 - 120 * (u(rng) + 1) / 2);
       } else if (k == 2) {
         M = random_matrix(rng);
         if (M.determinant() > 0) M.col(0) = -M.col(0);
