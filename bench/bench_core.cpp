@@ -224,6 +224,38 @@ void BM_ArapIteration(benchmark::State& state, const char* name, int threads) {
   state.counters["vertices"] = n;
 }
 
+// The peer benchmark's set-up (bench_cgal.cpp) on our side only: a fresh solve state, X at
+// the rest pose, `iterations` iterations to the mid-frame targets (the first fits start from the
+// identity, far from their optimum: more Newton steps than in BM_ArapIteration's converged
+// loop). Reported per iteration, with the split.
+void BM_ArapFromRest(benchmark::State& state, const char* name) {
+  const LoadedScenario* s = scenario(name);
+  if (!s) return state.SkipWithError("shared scenario not available");
+  auto model = prepare_model("arap", Mesh{s->mesh}, {{"energy", "spokes_and_rims"}});
+  auto d = (*model)->factorize(s->groups->constrained());
+  if (!d.is_ok()) return state.SkipWithError(d.status().to_string().c_str());
+  const int k = static_cast<int>(state.range(0));
+  SolveOptions o;
+  o.threads = 1;
+  o.tolerance = 0;
+  o.max_iterations = k;
+  double local = 0, global = 0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    auto st = (*d)->make_state();
+    Eigen::MatrixX3d X = s->mesh.V;
+    state.ResumeTiming();
+    auto rep = (*d)->solve(s->mid_targets, X, o, *st);
+    if (!rep.is_ok()) return state.SkipWithError(rep.status().to_string().c_str());
+    local += rep->local_ms;
+    global += rep->global_ms;
+  }
+  const double it = static_cast<double>(state.iterations()) * k;
+  state.counters["local_ms_per_iteration"] = local / it;
+  state.counters["global_ms_per_iteration"] = global / it;
+  state.counters["vertices"] = s->mesh.vertex_count();
+}
+
 void BM_LaplacianEditing(benchmark::State& state, const char* name) {
   const LoadedScenario* s = scenario(name);
   if (!s) return state.SkipWithError("shared scenario not available");
@@ -370,6 +402,13 @@ void register_all() {
       benchmark::RegisterBenchmark(
           ("BM_ArapIteration/" + n + "/threads:" + std::to_string(threads)).c_str(),
           BM_ArapIteration, name, threads)
+          ->Unit(benchmark::kMillisecond)
+          ->MinTime(1.0);
+    }
+    if (n.find("692k") == std::string::npos && n.find("173k") == std::string::npos) {
+      benchmark::RegisterBenchmark(("BM_ArapFromRest/" + n).c_str(), BM_ArapFromRest, name)
+          ->ArgName("iterations")
+          ->Arg(10)
           ->Unit(benchmark::kMillisecond)
           ->MinTime(1.0);
     }
