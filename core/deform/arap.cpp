@@ -61,6 +61,12 @@ struct SurfaceData {
   LargeVector<double> corner;
   LargeVector<double> inv_area;
   LargeVector<int> inc_ptr, inc_face, inc_corner;
+  // Faces are sorted by their smallest vertex, so the faces around vertex i all come before the
+  // first face whose smallest vertex is > i: block_faces[k] = the first face whose smallest
+  // vertex is >= k kBlock (one entry per vertex block, and the face count). A single-threaded
+  // iteration then runs face pass and vertex pass block by block, each block's vertices right
+  // after the faces they need (still in cache), instead of a whole pass over the faces first.
+  std::vector<int> block_faces;
   int vertex(std::size_t f, int k) const { return Fx[3 * f + static_cast<std::size_t>(k)] / 3; }
   // The face and corner of incidence q.
   int incident_face(std::size_t q) const { return inc_face[q] / arap_kernels::kFaceStride; }
@@ -82,6 +88,7 @@ struct SurfaceData {
     auto bytes = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
     return sizeof(*this) + bytes(order) + bytes(rank) + bytes(elimination) + bytes(Fx) +
            bytes(corner) + bytes(inv_area) + bytes(inc_ptr) + bytes(inc_face) + bytes(inc_corner) +
+           bytes(block_faces) +
            bytes(adjacency.offsets) + bytes(adjacency.neighbors) + bytes(w) + bytes(P) +
            bytes(rest) + bytes(components.label);
   }
@@ -198,6 +205,17 @@ Result<std::shared_ptr<SurfaceData>> precompute(const TriangleMesh& file_mesh,
         d->inc_corner[q] = d->inc_face[q] + 3 * k;
       }
     }
+    const int blocks = (d->n + kBlock - 1) / kBlock;
+    d->block_faces.assign(static_cast<std::size_t>(blocks) + 1, static_cast<int>(nf));
+    for (Eigen::Index f = nf - 1; f >= 0; --f) {
+      const int m = mesh.F.row(f).minCoeff();
+      d->block_faces[static_cast<std::size_t>(m / kBlock)] = static_cast<int>(f);
+    }
+    // A block whose vertices are the smallest of no face begins where the next one does.
+    for (int k = blocks - 1; k >= 0; --k) {
+      const std::size_t b = static_cast<std::size_t>(k);
+      d->block_faces[b] = std::min(d->block_faces[b], d->block_faces[b + 1]);
+    }
     d->components = connected_components(d->n, file_mesh.F);
   } else {
     d->adjacency = vertex_adjacency(d->n, mesh.F);
@@ -269,6 +287,15 @@ class ArapState final : public detail::ArapTimedState {
   WorkerPool* threads(int requested) { return pool.get(requested, worthwhile); }
 };
 
+std::vector<int> block_rows(int n, const std::vector<int>& unconstrained) {
+  std::vector<int> rows;
+  for (int b = 0; b < n; b += kBlock)
+    rows.push_back(static_cast<int>(
+        std::lower_bound(unconstrained.begin(), unconstrained.end(), b) - unconstrained.begin()));
+  rows.push_back(static_cast<int>(unconstrained.size()));
+  return rows;
+}
+
 class ArapDeformer final : public Deformer {
  public:
   ArapDeformer(std::shared_ptr<const SurfaceData> data, std::vector<int> constrained,
@@ -278,6 +305,7 @@ class ArapDeformer final : public Deformer {
         constrained_(std::move(constrained)),
         target_row_(std::move(target_row)),
         split_(std::move(split)),
+        block_rows_(block_rows(data_->n, split_.unconstrained)),
         coupling_(std::move(coupling)),
         solver_(std::move(solver)) {}
 
@@ -308,7 +336,8 @@ class ArapDeformer final : public Deformer {
   std::size_t memory_bytes() const override {
     return sizeof(*this) + data_->memory_bytes() + split_.memory_bytes() +
            coupling_.memory_bytes() + solver_.memory_bytes() +
-           (constrained_.capacity() + target_row_.capacity()) * sizeof(int);
+           (constrained_.capacity() + target_row_.capacity() + block_rows_.capacity()) *
+               sizeof(int);
   }
 
   Result<SolveReport> solve(const Eigen::MatrixX3d& targets, Eigen::MatrixX3d& X,
@@ -323,6 +352,9 @@ class ArapDeformer final : public Deformer {
   std::vector<int> constrained_;  // file ids, sorted: the rows of `targets`
   std::vector<int> target_row_;   // internal constrained slot -> row of `targets`
   ConstraintSplit split_;         // internal ids
+  // Per vertex block of kBlock (SurfaceData::block_faces): its first unconstrained row (the
+  // rows follow the vertices' order), and the row count.
+  std::vector<int> block_rows_;
   Coupling coupling_;
   SparseCholesky solver_;
 };
@@ -334,13 +366,22 @@ double ArapDeformer::local_step(ArapState& st, WorkerPool* pool) const {
   if (d.energy == ArapEnergy::SpokesAndRims) {
     const arap_kernels::FaceTables t = face_tables(d);
     double* face = st.face.data();
-    parallel_blocks(pool, d.face_count(), kBlock, [&](int, int begin, int end) {
-      arap_kernels::face_covariances(t, x, begin, end, face);
-    });
-    parallel_blocks(pool, d.n, kBlock, [&](int b, int begin, int end) {
-      st.partial[static_cast<std::size_t>(b)] =
-          arap_kernels::vertex_rotations(t, face, begin, end, R);
-    });
+    if (!pool) {
+      // Block by block (SurfaceData::block_faces): the same blocks, the same results.
+      for (int b = 0, k = 0; b < d.n; b += kBlock, ++k) {
+        const std::size_t kb = static_cast<std::size_t>(k);
+        arap_kernels::face_covariances(t, x, d.block_faces[kb], d.block_faces[kb + 1], face);
+        st.partial[kb] = arap_kernels::vertex_rotations(t, face, b, std::min(b + kBlock, d.n), R);
+      }
+    } else {
+      parallel_blocks(pool, d.face_count(), kBlock, [&](int, int begin, int end) {
+        arap_kernels::face_covariances(t, x, begin, end, face);
+      });
+      parallel_blocks(pool, d.n, kBlock, [&](int b, int begin, int end) {
+        st.partial[static_cast<std::size_t>(b)] =
+            arap_kernels::vertex_rotations(t, face, begin, end, R);
+      });
+    }
   } else {
     const int* off = d.adjacency.offsets.data();
     const int* nbr = d.adjacency.neighbors.data();
@@ -386,15 +427,23 @@ Status ArapDeformer::global_step(ArapState& st, WorkerPool* pool) const {
   if (d.energy == ArapEnergy::SpokesAndRims) {
     const arap_kernels::FaceTables t = face_tables(d);
     double* face = st.face.data();
-    parallel_blocks(pool, d.face_count(), kBlock, [&](int, int begin, int end) {
-      arap_kernels::face_rotated_corners(t, R, begin, end, face);
-    });
     double* b0 = B.data();
     double* b1 = b0 + B.rows();
     double* b2 = b1 + B.rows();
-    parallel_blocks(pool, nu, kBlock, [&](int, int begin, int end) {
-      arap_kernels::vertex_rhs(t, face, uv, begin, end, b0, b1, b2);
-    });
+    if (!pool) {
+      // Block by block, as the local step: the rows of a vertex block after its faces.
+      for (std::size_t k = 0; k + 1 < d.block_faces.size(); ++k) {
+        arap_kernels::face_rotated_corners(t, R, d.block_faces[k], d.block_faces[k + 1], face);
+        arap_kernels::vertex_rhs(t, face, uv, block_rows_[k], block_rows_[k + 1], b0, b1, b2);
+      }
+    } else {
+      parallel_blocks(pool, d.face_count(), kBlock, [&](int, int begin, int end) {
+        arap_kernels::face_rotated_corners(t, R, begin, end, face);
+      });
+      parallel_blocks(pool, nu, kBlock, [&](int, int begin, int end) {
+        arap_kernels::vertex_rhs(t, face, uv, begin, end, b0, b1, b2);
+      });
+    }
   } else {
     const int* off = d.adjacency.offsets.data();
     const int* nbr = d.adjacency.neighbors.data();
