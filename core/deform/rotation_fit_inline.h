@@ -337,15 +337,19 @@ DEFORM_ALWAYS_INLINE void fit4_start(const D4* s, const double* R, Fit4& f) {
   f.active = ~f.fail & ~f.converged;
 }
 
+// Whether a lane of fits f[0 .. count) is still iterating.
+template <int count>
+DEFORM_ALWAYS_INLINE bool any_active(const Fit4* f) {
+  L4 a = f[0].active;
+  for (int g = 1; g < count; ++g) a |= f[g].active;
+  return any4(a);
+}
+
 // Newton's iterations on the quartics of fits f[0 .. count), until every lane has converged.
+// (No lambdas here: they would not be compiled for the caller's target.)
 template <int count>
 DEFORM_ALWAYS_INLINE void fit4_newton(Fit4* f) {
-  auto any_active = [f] {
-    L4 a = f[0].active;
-    for (int g = 1; g < count; ++g) a |= f[g].active;
-    return any4(a);
-  };
-  for (int it = 0; it < 60 && any_active(); ++it) {
+  for (int it = 0; it < 60 && any_active<count>(f); ++it) {
     for (int g = 0; g < count; ++g) {
       const HornQuartic<D4>& h = f[g].h;
       const D4 l = f[g].l, l2 = l * l;
