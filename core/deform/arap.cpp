@@ -284,6 +284,11 @@ class ArapState final : public detail::ArapTimedState {
   // spokes_and_rims: per face, its covariance (local step) or rotated corner vectors (rhs)
   LargeVector<double> face;
 
+  // spokes_and_rims with a pool: the vertex blocks split into pool->threads() contiguous parts,
+  // part p = blocks part_begin[p] .. part_begin[p + 1], of which those before part_safe[p] have
+  // a vertex on a face that starts in an earlier part (Parts).
+  std::vector<int> part_begin, part_safe;
+
   WorkerPool* threads(int requested) { return pool.get(requested, worthwhile); }
 };
 
@@ -345,6 +350,7 @@ class ArapDeformer final : public Deformer {
 
  private:
   double local_step(ArapState& st, WorkerPool* pool) const;
+  const std::vector<int>& parts(ArapState& st, int count) const;
   Status global_step(ArapState& st, WorkerPool* pool) const;
   double finish_deferred(SolveState& state, int threads) const override;
 
@@ -358,6 +364,33 @@ class ArapDeformer final : public Deformer {
   Coupling coupling_;
   SparseCholesky solver_;
 };
+
+// The split of the vertex blocks into `count` contiguous parts for the pool's block-by-block
+// passes (made once per thread count). Vertex i needs the faces around it, whose smallest vertex
+// is <= i: within its own part, those come from its block or before; a face starting in an
+// earlier part is computed by that part, so the blocks holding a vertex of such a face (up to
+// part_safe) wait for the second run, after every part's faces.
+const std::vector<int>& ArapDeformer::parts(ArapState& st, int count) const {
+  if (st.part_begin.size() == static_cast<std::size_t>(count) + 1) return st.part_begin;
+  const SurfaceData& d = *data_;
+  const int blocks = static_cast<int>(d.block_faces.size()) - 1;
+  st.part_begin.resize(static_cast<std::size_t>(count) + 1);
+  for (int p = 0; p <= count; ++p)
+    st.part_begin[static_cast<std::size_t>(p)] =
+        static_cast<int>(static_cast<long long>(blocks) * p / count);
+  st.part_safe.assign(st.part_begin.begin(), st.part_begin.end() - 1);
+  for (int f = 0; f < d.face_count(); ++f) {
+    const std::size_t fs = static_cast<std::size_t>(f);
+    const int lo = std::min({d.vertex(fs, 0), d.vertex(fs, 1), d.vertex(fs, 2)}) / kBlock;
+    const int hi = std::max({d.vertex(fs, 0), d.vertex(fs, 1), d.vertex(fs, 2)}) / kBlock;
+    for (int p = 1; p < count; ++p) {
+      const std::size_t pp = static_cast<std::size_t>(p);
+      if (lo < st.part_begin[pp] && hi >= st.part_begin[pp])
+        st.part_safe[pp] = std::max(st.part_safe[pp], std::min(hi + 1, st.part_begin[pp + 1]));
+    }
+  }
+  return st.part_begin;
+}
 
 double ArapDeformer::local_step(ArapState& st, WorkerPool* pool) const {
   const SurfaceData& d = *data_;
@@ -374,12 +407,24 @@ double ArapDeformer::local_step(ArapState& st, WorkerPool* pool) const {
         st.partial[kb] = arap_kernels::vertex_rotations(t, face, b, std::min(b + kBlock, d.n), R);
       }
     } else {
-      parallel_blocks(pool, d.face_count(), kBlock, [&](int, int begin, int end) {
-        arap_kernels::face_covariances(t, x, begin, end, face);
+      // The same block by block on each part; a part's first blocks (whose vertices need faces
+      // of the part before) wait for the second run.
+      auto rotations = [&](std::size_t k) {
+        const int b = static_cast<int>(k) * kBlock;
+        st.partial[k] = arap_kernels::vertex_rotations(t, face, b, std::min(b + kBlock, d.n), R);
+      };
+      const std::vector<int>& part = parts(st, pool->threads());
+      pool->run(pool->threads(), [&](int p) {
+        const std::size_t pp = static_cast<std::size_t>(p);
+        for (int k = part[pp]; k < part[pp + 1]; ++k) {
+          const std::size_t kb = static_cast<std::size_t>(k);
+          arap_kernels::face_covariances(t, x, d.block_faces[kb], d.block_faces[kb + 1], face);
+          if (k >= st.part_safe[pp]) rotations(kb);
+        }
       });
-      parallel_blocks(pool, d.n, kBlock, [&](int b, int begin, int end) {
-        st.partial[static_cast<std::size_t>(b)] =
-            arap_kernels::vertex_rotations(t, face, begin, end, R);
+      pool->run(pool->threads(), [&](int p) {
+        const std::size_t pp = static_cast<std::size_t>(p);
+        for (int k = part[pp]; k < st.part_safe[pp]; ++k) rotations(static_cast<std::size_t>(k));
       });
     }
   } else {
@@ -437,11 +482,22 @@ Status ArapDeformer::global_step(ArapState& st, WorkerPool* pool) const {
         arap_kernels::vertex_rhs(t, face, uv, block_rows_[k], block_rows_[k + 1], b0, b1, b2);
       }
     } else {
-      parallel_blocks(pool, d.face_count(), kBlock, [&](int, int begin, int end) {
-        arap_kernels::face_rotated_corners(t, R, begin, end, face);
+      // As the local step: parts block by block, their first blocks' rows after the others.
+      auto rows = [&](std::size_t k) {
+        arap_kernels::vertex_rhs(t, face, uv, block_rows_[k], block_rows_[k + 1], b0, b1, b2);
+      };
+      const std::vector<int>& part = parts(st, pool->threads());
+      pool->run(pool->threads(), [&](int p) {
+        const std::size_t pp = static_cast<std::size_t>(p);
+        for (int k = part[pp]; k < part[pp + 1]; ++k) {
+          const std::size_t kb = static_cast<std::size_t>(k);
+          arap_kernels::face_rotated_corners(t, R, d.block_faces[kb], d.block_faces[kb + 1], face);
+          if (k >= st.part_safe[pp]) rows(kb);
+        }
       });
-      parallel_blocks(pool, nu, kBlock, [&](int, int begin, int end) {
-        arap_kernels::vertex_rhs(t, face, uv, begin, end, b0, b1, b2);
+      pool->run(pool->threads(), [&](int p) {
+        const std::size_t pp = static_cast<std::size_t>(p);
+        for (int k = part[pp]; k < st.part_safe[pp]; ++k) rows(static_cast<std::size_t>(k));
       });
     }
   } else {
