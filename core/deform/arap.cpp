@@ -286,7 +286,7 @@ class ArapState final : public detail::ArapTimedState {
 
   // spokes_and_rims with a pool: the vertex blocks split into pool->threads() contiguous parts,
   // part p = blocks part_begin[p] .. part_begin[p + 1], of which those before part_safe[p] have
-  // a vertex on a face that starts in an earlier part (Parts).
+  // a vertex on a face that starts in an earlier part (ArapDeformer::parts).
   std::vector<int> part_begin, part_safe;
 
   WorkerPool* threads(int requested) { return pool.get(requested, worthwhile); }

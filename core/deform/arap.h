@@ -43,7 +43,7 @@
 // right-hand side and the back-substitution; arap_timings() splits them.
 //
 // Layout: internally the vertices are renumbered in breadth-first order (neighbours close in
-// memory; the public order is kept at the interface) and faces sorted by their first vertex; the
+// memory; the public order is kept at the interface) and faces sorted by their smallest vertex; the
 // per-face tables (spokes and rims: corner vectors, 1/area, half cotangents, the vertex-face
 // incidence) or per-edge tables (spokes: clamped weights) are contiguous arrays on huge pages.
 // The fill-reducing order (AMD of the mesh graph) is computed once per Model and restricted to
@@ -54,12 +54,15 @@
 // Kernels (spokes and rims, arap_kernels.h): each step first computes what a face contributes
 // (its covariance and rest-normalized energy; its rotated corner vectors), once per face into a
 // per-state scratch, then sums that per vertex, instead of recomputing it for each of the face's
-// three corners; rotations are fitted four vertices at a time (rotation_detail::refit4); the
-// faces' covariances and the rotations are stored transposed (C_f^T, R^T), so that the face
-// passes run on rows of three as 4-double vectors (arap_kernels.h). These loops and the
-// triangular solves are compiled for the baseline and for AVX2 + FMA and picked at run time
-// (common/kernel_isa.h). Measured on armadillo-wave (43k vertices, 1 thread): 14.2 -> 5.9 ms
-// per iteration (bench/README.md).
+// three corners; rotations are fitted four vertices at a time, two groups of four together
+// (rotation_detail::fit4_*); the faces' covariances and the rotations are stored transposed
+// (C_f^T, R^T), so that the face passes run on rows of three as 4-double vectors
+// (arap_kernels.h). Each face pass and the vertex pass that reads it run block by block (faces
+// are sorted by their smallest vertex, so a block of vertices needs only the faces up to its
+// own), on each thread's contiguous part of the blocks. These loops and the triangular solves
+// are compiled for the baseline and for AVX2 + FMA and picked at run time (common/kernel_isa.h).
+// Measured on armadillo-wave (43k vertices, 1 thread): 14.2 -> 5.9 ms per iteration, 4.3-5.1 ms
+// with 2 threads; knight (502 vertices) 0.056 -> 0.024 ms (bench/README.md).
 #pragma once
 
 #include <memory>
