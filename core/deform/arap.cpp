@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
@@ -38,6 +39,43 @@ const std::string kMethodName = "arap";
 // Changes of the normalized energy below this are rounding noise (see the convergence test).
 constexpr double kEnergyFloor = 1e-14;
 
+// A fill-reducing order computed on a thread of its own: the model's tables and then the first
+// factorize()'s assembly proceed meanwhile, and that factorize() waits for it (AMD is ~0.7-1 s
+// of a 692k-vertex precompute, the critical path). get() is thread-safe and waits; the
+// destructor waits too. Meshes below kOrderThreadVertices are ordered in place (AMD takes
+// milliseconds there), so that a model never factorized (an idle session) holds no thread.
+constexpr int kOrderThreadVertices = 20'000;
+
+class PendingOrder {
+ public:
+  PendingOrder() = default;
+  PendingOrder(const PendingOrder&) = delete;
+  PendingOrder& operator=(const PendingOrder&) = delete;
+  ~PendingOrder() {
+    if (thread_.joinable()) thread_.join();
+  }
+
+  /// Runs fn() on a new thread (fn must not throw), or here when `here`.
+  template <class Fn>
+  void start(Fn fn, bool here) {
+    if (here) {
+      value_ = fn();
+    } else {
+      thread_ = std::thread([this, fn = std::move(fn)]() mutable { value_ = fn(); });
+    }
+  }
+  const Result<std::vector<int>>& get() const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (thread_.joinable()) thread_.join();
+    return value_;
+  }
+
+ private:
+  mutable std::mutex mutex_;
+  mutable std::thread thread_;
+  Result<std::vector<int>> value_ = std::vector<int>{};
+};
+
 // Everything that depends on the mesh only. Shared (immutably) by the Model and its Deformers.
 // Vertex ids in the tables are INTERNAL ids: a breadth-first order of the mesh graph (neighbours
 // close in memory); order[i] is the file id of internal vertex i, rank its inverse. Faces are
@@ -47,7 +85,8 @@ struct SurfaceData {
   int n = 0;
   ArapOptions options;
   std::vector<int> order, rank;
-  std::vector<int> elimination;  // fill-reducing order of the internal vertex graph
+  // Fill-reducing order of the vertex graph, in FILE ids (empty for the Eigen backend).
+  PendingOrder elimination;
 
   // spokes_and_rims: per face f, its vertices as offsets Fx[3f..3f+3) = 3 * vertex, corner
   // vectors v1, v2 of corners 1 and 2 (corner[6f..6f+6)), with v_a = sum over the edges ab of f
@@ -84,9 +123,13 @@ struct SurfaceData {
   int face_count() const { return static_cast<int>(Fx.size() / 3); }
   Components components;  // in FILE ids: of the graph whose Laplacian is factorized
 
+  // The order's size without waiting for it: one int per vertex.
+  std::size_t order_bytes() const {
+    return options.solver.backend == CholeskyBackend::Eigen ? 0 : n * sizeof(int);
+  }
   std::size_t memory_bytes() const {
     auto bytes = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
-    return sizeof(*this) + bytes(order) + bytes(rank) + bytes(elimination) + bytes(Fx) +
+    return sizeof(*this) + bytes(order) + bytes(rank) + order_bytes() + bytes(Fx) +
            bytes(corner) + bytes(inv_area) + bytes(inc_ptr) + bytes(inc_face) + bytes(inc_corner) +
            bytes(block_faces) +
            bytes(adjacency.offsets) + bytes(adjacency.neighbors) + bytes(w) + bytes(P) +
@@ -109,34 +152,22 @@ Result<std::shared_ptr<SurfaceData>> precompute(const TriangleMesh& file_mesh,
 
   // The file-order vertex graph: the locality order comes from it, and so does the
   // fill-reducing order, once per mesh (every factorization restricts it), computed on a second
-  // thread while this one builds the tables (AMD is ~0.5 s of a 692k-vertex precompute).
-  const VertexAdjacency file_graph = vertex_adjacency(d->n, file_mesh.F);
-  Result<std::vector<int>> elimination = std::vector<int>{};
-  std::thread orderer;
-  // Joins the ordering thread on every exit path.
-  struct Join {
-    std::thread& t;
-    ~Join() {
-      if (t.joinable()) t.join();
-    }
-  } join{orderer};
+  // thread (PendingOrder) while this one builds the tables.
+  auto file_graph = std::make_shared<const VertexAdjacency>(vertex_adjacency(d->n, file_mesh.F));
   if (options.solver.backend != CholeskyBackend::Eigen) {
-    auto compute = [&elimination, &file_graph, ordering = options.solver.ordering] {
-      try {
-        elimination = fill_reducing_order(file_graph, ordering);
-      } catch (const std::bad_alloc&) {
-        elimination = resource_exhausted("out of memory computing a fill-reducing order");
-      }
-    };
-    if (options.solver.threads == 1) {
-      compute();
-    } else {
-      orderer = std::thread(compute);
-    }
+    d->elimination.start(
+        [file_graph, ordering = options.solver.ordering]() -> Result<std::vector<int>> {
+          try {
+            return fill_reducing_order(*file_graph, ordering);
+          } catch (const std::bad_alloc&) {
+            return resource_exhausted("out of memory computing a fill-reducing order");
+          }
+        },
+        options.solver.threads == 1 || d->n < kOrderThreadVertices);
   }
 
   // Internal order and the mesh in it (faces sorted by their smallest internal vertex).
-  d->order = breadth_first_order(file_graph);
+  d->order = breadth_first_order(*file_graph);
   d->rank = inverse_permutation(d->order);
   TriangleMesh mesh;
   mesh.V.resize(d->n, 3);
@@ -244,10 +275,6 @@ Result<std::shared_ptr<SurfaceData>> precompute(const TriangleMesh& file_mesh,
     d->components = connected_components(d->n, E);
   }
   for (double r : d->rest) d->rest_total += r;
-  if (orderer.joinable()) orderer.join();
-  if (!elimination.is_ok()) return elimination.status();
-  d->elimination = std::move(elimination).value();
-  for (int& v : d->elimination) v = d->rank[static_cast<std::size_t>(v)];  // file -> internal ids
   return d;
 }
 
@@ -800,11 +827,13 @@ class ArapModel final : public Model {
     System system = build_system(d, split, half_cot);
     half_cot = Eigen::MatrixX3d();
     // The mesh's elimination order restricted to the unconstrained vertices.
+    const Result<std::vector<int>>& elimination = d.elimination.get();
+    if (!elimination.is_ok()) return elimination.status();
     std::vector<int> order;
-    if (!d.elimination.empty()) {
+    if (!elimination->empty()) {
       order.reserve(split.unconstrained.size());
-      for (int v : d.elimination) {
-        const int slot = split.slot[static_cast<std::size_t>(v)];
+      for (int v : *elimination) {  // file ids
+        const int slot = split.slot[static_cast<std::size_t>(d.rank[static_cast<std::size_t>(v)])];
         if (slot >= 0) order.push_back(slot);
       }
     }
