@@ -171,7 +171,7 @@ void BM_Cholesky(benchmark::State& state, const char* name, CholeskyBackend back
 void BM_ArapPrecompute(benchmark::State& state, const char* name) {
   const LoadedScenario* s = scenario(name);
   if (!s) return state.SkipWithError("shared scenario not available");
-  double model_ms = 0, factor_ms = 0;
+  double model_ms = 0, factor_ms = 0, first_ms = 0;
   int runs = 0;
   for (auto _ : state) {
     const auto t0 = std::chrono::steady_clock::now();
@@ -182,10 +182,13 @@ void BM_ArapPrecompute(benchmark::State& state, const char* name) {
     if (!d.is_ok()) return state.SkipWithError(d.status().to_string().c_str());
     model_ms += std::chrono::duration<double, std::milli>(t1 - t0).count();
     factor_ms += std::chrono::duration<double, std::milli>(t2 - t1).count();
+    // The first run allocates fresh memory (page faults); later ones reuse freed memory.
+    if (runs == 0) first_ms = std::chrono::duration<double, std::milli>(t2 - t0).count();
     ++runs;
   }
   state.counters["model_ms"] = model_ms / runs;
   state.counters["factorize_ms"] = factor_ms / runs;
+  state.counters["first_ms"] = first_ms;
   state.counters["vertices"] = s->mesh.vertex_count();
 }
 

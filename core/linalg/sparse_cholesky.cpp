@@ -1315,30 +1315,33 @@ Result<SparseCholesky> SparseCholesky::factorize(const CscView& A, const Cholesk
 // the normwise backward error ||A x - b||_inf / (||A||_inf ||x||_inf + ||b||_inf). A stable
 // Cholesky solve gives ~1e-16 times a small factor of n; a factor that is wrong (a breakdown
 // the pivots did not show, a bad ordering, memory corruption) gives O(1). Costs one solve and
-// two products with A, a few percent of the factorization.
+// two products with A, a few percent of the factorization. Two n x 3 arrays only (x0 is
+// recomputed where needed, the solve runs in place and A x - b = A (x - x0)): on a 692k-row
+// system each array is 17 MB of fresh memory, ~80 ms of page faults on the deployment VM.
 Status SparseCholesky::check_residual(const CscView& A) const {
   const int n = A.rows;
-  Eigen::MatrixX3d x0(n, 3), b = Eigen::MatrixX3d::Zero(n, 3);
-  for (int k = 0; k < n; ++k) {
-    x0(k, 0) = 1.0 + 0.125 * (k % 7);
-    x0(k, 1) = (k % 2 == 0) ? 1.0 : -1.0;
-    x0(k, 2) = 1.0 / (1.0 + (k % 13));
-  }
-  // The product with the symmetric A from its lower triangle (entries above the diagonal, if
-  // present, are ignored, as factorize() does).
-  auto multiply = [&](const Eigen::MatrixX3d& x, Eigen::MatrixX3d& y) {
+  auto x0 = [](int k, int c) {
+    return c == 0 ? 1.0 + 0.125 * (k % 7) : c == 1 ? ((k % 2 == 0) ? 1.0 : -1.0) : 1.0 / (1.0 + (k % 13));
+  };
+  // y = A x for the symmetric A from its lower triangle (entries above the diagonal, if present,
+  // are ignored, as factorize() does); x given entry-wise.
+  auto multiply = [&](auto&& x, Eigen::MatrixX3d& y) {
     y.setZero();
     for (int j = 0; j < n; ++j) {
       for (int p = A.col_start[j]; p < A.col_start[j + 1]; ++p) {
         const int i = A.row[p];
         if (i < j) continue;
         const double a = A.value[p];
-        y.row(i) += a * x.row(j);
-        if (i != j) y.row(j) += a * x.row(i);
+        for (int c = 0; c < 3; ++c) {
+          y(i, c) += a * x(j, c);
+          if (i != j) y(j, c) += a * x(i, c);
+        }
       }
     }
   };
+  Eigen::MatrixX3d b(n, 3), r(n, 3);
   multiply(x0, b);
+  const double b_norm = b.cwiseAbs().maxCoeff();
   double a_norm = 0;  // ||A||_inf = the largest absolute row sum
   {
     Eigen::VectorXd row_sum = Eigen::VectorXd::Zero(n);
@@ -1353,12 +1356,12 @@ Status SparseCholesky::check_residual(const CscView& A) const {
     a_norm = row_sum.maxCoeff();
   }
   CholeskyWorkspace ws = make_workspace();
-  Eigen::MatrixX3d x;
-  DEFORM_RETURN_IF_ERROR(solve(b, x, ws, nullptr));
-  Eigen::MatrixX3d r(n, 3);
-  multiply(x, r);
-  r -= b;
-  const double scale = a_norm * x.cwiseAbs().maxCoeff() + b.cwiseAbs().maxCoeff();
+  DEFORM_RETURN_IF_ERROR(solve(b, b, ws, nullptr));  // b is x now
+  const double x_norm = b.cwiseAbs().maxCoeff();
+  for (int k = 0; k < n; ++k)
+    for (int c = 0; c < 3; ++c) b(k, c) -= x0(k, c);
+  multiply(b, r);  // A (x - x0) = A x - b
+  const double scale = a_norm * x_norm + b_norm;
   const double error = r.cwiseAbs().maxCoeff() / (scale > 0 ? scale : 1.0);
   if (!std::isfinite(error) || error > 1e-9) {
     return numerical_failure("the factorization fails its residual check (backward error " +
