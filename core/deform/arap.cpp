@@ -378,6 +378,9 @@ class ArapDeformer final : public Deformer {
  private:
   double local_step(ArapState& st, WorkerPool* pool) const;
   const std::vector<int>& parts(ArapState& st, int count) const;
+  template <class FacePass, class VertexPass>
+  void blockwise(ArapState& st, WorkerPool* pool, FacePass&& faces,
+                 VertexPass&& vertices) const;
   Status global_step(ArapState& st, WorkerPool* pool) const;
   double finish_deferred(SolveState& state, int threads) const override;
 
@@ -419,6 +422,34 @@ const std::vector<int>& ArapDeformer::parts(ArapState& st, int count) const {
   return st.part_begin;
 }
 
+// faces(k) for the faces of vertex block k (SurfaceData::block_faces), then vertices(k) for the
+// block's vertices, block by block: a block's vertices need only faces up to its own, which are
+// still in cache. On the calling thread without a pool; on a pool, each thread takes a
+// contiguous part of the blocks, and the blocks whose vertices need faces of an earlier part
+// (parts()) wait for a second run. The same calls with the same data either way, so the same
+// results.
+template <class FacePass, class VertexPass>
+void ArapDeformer::blockwise(ArapState& st, WorkerPool* pool, FacePass&& faces,
+                             VertexPass&& vertices) const {
+  const std::size_t blocks = data_->block_faces.size() - 1;
+  if (!pool) {
+    for (std::size_t k = 0; k < blocks; ++k) faces(k), vertices(k);
+    return;
+  }
+  const std::vector<int>& part = parts(st, pool->threads());
+  pool->run(pool->threads(), [&](int p) {
+    const std::size_t pp = static_cast<std::size_t>(p);
+    for (int k = part[pp]; k < part[pp + 1]; ++k) {
+      faces(static_cast<std::size_t>(k));
+      if (k >= st.part_safe[pp]) vertices(static_cast<std::size_t>(k));
+    }
+  });
+  pool->run(pool->threads(), [&](int p) {
+    const std::size_t pp = static_cast<std::size_t>(p);
+    for (int k = part[pp]; k < st.part_safe[pp]; ++k) vertices(static_cast<std::size_t>(k));
+  });
+}
+
 double ArapDeformer::local_step(ArapState& st, WorkerPool* pool) const {
   const SurfaceData& d = *data_;
   const double* x = st.x.data();
@@ -426,34 +457,15 @@ double ArapDeformer::local_step(ArapState& st, WorkerPool* pool) const {
   if (d.energy == ArapEnergy::SpokesAndRims) {
     const arap_kernels::FaceTables t = face_tables(d);
     double* face = st.face.data();
-    if (!pool) {
-      // Block by block (SurfaceData::block_faces): the same blocks, the same results.
-      for (int b = 0, k = 0; b < d.n; b += kBlock, ++k) {
-        const std::size_t kb = static_cast<std::size_t>(k);
-        arap_kernels::face_covariances(t, x, d.block_faces[kb], d.block_faces[kb + 1], face);
-        st.partial[kb] = arap_kernels::vertex_rotations(t, face, b, std::min(b + kBlock, d.n), R);
-      }
-    } else {
-      // The same block by block on each part; a part's first blocks (whose vertices need faces
-      // of the part before) wait for the second run.
-      auto rotations = [&](std::size_t k) {
-        const int b = static_cast<int>(k) * kBlock;
-        st.partial[k] = arap_kernels::vertex_rotations(t, face, b, std::min(b + kBlock, d.n), R);
-      };
-      const std::vector<int>& part = parts(st, pool->threads());
-      pool->run(pool->threads(), [&](int p) {
-        const std::size_t pp = static_cast<std::size_t>(p);
-        for (int k = part[pp]; k < part[pp + 1]; ++k) {
-          const std::size_t kb = static_cast<std::size_t>(k);
-          arap_kernels::face_covariances(t, x, d.block_faces[kb], d.block_faces[kb + 1], face);
-          if (k >= st.part_safe[pp]) rotations(kb);
-        }
-      });
-      pool->run(pool->threads(), [&](int p) {
-        const std::size_t pp = static_cast<std::size_t>(p);
-        for (int k = part[pp]; k < st.part_safe[pp]; ++k) rotations(static_cast<std::size_t>(k));
-      });
-    }
+    blockwise(
+        st, pool,
+        [&](std::size_t k) {
+          arap_kernels::face_covariances(t, x, d.block_faces[k], d.block_faces[k + 1], face);
+        },
+        [&](std::size_t k) {
+          const int b = static_cast<int>(k) * kBlock;
+          st.partial[k] = arap_kernels::vertex_rotations(t, face, b, std::min(b + kBlock, d.n), R);
+        });
   } else {
     const int* off = d.adjacency.offsets.data();
     const int* nbr = d.adjacency.neighbors.data();
@@ -502,31 +514,15 @@ Status ArapDeformer::global_step(ArapState& st, WorkerPool* pool) const {
     double* b0 = B.data();
     double* b1 = b0 + B.rows();
     double* b2 = b1 + B.rows();
-    if (!pool) {
-      // Block by block, as the local step: the rows of a vertex block after its faces.
-      for (std::size_t k = 0; k + 1 < d.block_faces.size(); ++k) {
-        arap_kernels::face_rotated_corners(t, R, d.block_faces[k], d.block_faces[k + 1], face);
-        arap_kernels::vertex_rhs(t, face, uv, block_rows_[k], block_rows_[k + 1], b0, b1, b2);
-      }
-    } else {
-      // As the local step: parts block by block, their first blocks' rows after the others.
-      auto rows = [&](std::size_t k) {
-        arap_kernels::vertex_rhs(t, face, uv, block_rows_[k], block_rows_[k + 1], b0, b1, b2);
-      };
-      const std::vector<int>& part = parts(st, pool->threads());
-      pool->run(pool->threads(), [&](int p) {
-        const std::size_t pp = static_cast<std::size_t>(p);
-        for (int k = part[pp]; k < part[pp + 1]; ++k) {
-          const std::size_t kb = static_cast<std::size_t>(k);
-          arap_kernels::face_rotated_corners(t, R, d.block_faces[kb], d.block_faces[kb + 1], face);
-          if (k >= st.part_safe[pp]) rows(kb);
-        }
-      });
-      pool->run(pool->threads(), [&](int p) {
-        const std::size_t pp = static_cast<std::size_t>(p);
-        for (int k = part[pp]; k < st.part_safe[pp]; ++k) rows(static_cast<std::size_t>(k));
-      });
-    }
+    // The rows of a vertex block (the unconstrained ones among its vertices) after its faces.
+    blockwise(
+        st, pool,
+        [&](std::size_t k) {
+          arap_kernels::face_rotated_corners(t, R, d.block_faces[k], d.block_faces[k + 1], face);
+        },
+        [&](std::size_t k) {
+          arap_kernels::vertex_rhs(t, face, uv, block_rows_[k], block_rows_[k + 1], b0, b1, b2);
+        });
   } else {
     const int* off = d.adjacency.offsets.data();
     const int* nbr = d.adjacency.neighbors.data();
