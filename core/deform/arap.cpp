@@ -359,8 +359,7 @@ class ArapDeformer final : public Deformer {
     // The largest loop: over faces (spokes and rims) or vertices (spokes).
     s->worthwhile = parallel_worthwhile(std::max(data_->n, data_->face_count()), kBlock);
     s->face.resize(static_cast<std::size_t>(arap_kernels::kFaceStride) *
-                       static_cast<std::size_t>(data_->face_count()) +
-                   arap_kernels::kFacePadding);
+                   static_cast<std::size_t>(data_->face_count()));
     s->workspace = solver_.make_workspace();
     return s;
   }

@@ -63,7 +63,9 @@ DEFORM_ALWAYS_INLINE void sum_faces4(const FaceTables& t, const double* face, in
       const double* f = face + t.inc_face[p];
       a[l] += load4(f);
       b[l] += load4(f + 4);
-      c[l] += load4(f + 8);
+      // Entries 8 and 9 only: a four-wide read would reach into the next face, which another
+      // thread may be writing (ArapDeformer::blockwise).
+      c[l] += D4{f[8], f[9], 0, 0};
     }
   }
   transpose4(a, s);

@@ -11,8 +11,9 @@
 //                vertex_rhs: b_i = 1/3 sum of that over the corners of i.
 // Transposed storage keeps the columns of C_f and of R_i contiguous, so that the face passes
 // work on rows of three as vectors of four; they read one double past a vertex's x (3) and R
-// (9): both arrays carry one padding entry. The per-vertex sums read a face's ten doubles as
-// three vectors: the face scratch carries kFacePadding.
+// (9): both arrays carry one padding entry. Accesses to the face scratch stay inside the face's
+// ten doubles (the per-vertex sums read them as two vectors and a pair): with the passes run
+// block by block on several threads, the next face may be another thread's.
 // Ids are internal (arap.cpp); Fx, corner and inv_area are SurfaceData's tables. The index
 // tables hold offsets rather than ids (the kernels' loops then spend no instructions decoding
 // them): Fx[3 f + k] = 3 * (vertex k of face f), the offset of its row in x (and a third of the
@@ -24,7 +25,6 @@
 namespace deform::arap_kernels {
 
 constexpr int kFaceStride = 10;
-constexpr int kFacePadding = 2;  // doubles after the last face: read (never used) as a vector
 
 /// The largest face count whose scratch offsets (inc_corner) fit an int.
 constexpr long long kMaxFaces = (2147483647LL - 6) / kFaceStride;
