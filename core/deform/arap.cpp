@@ -423,15 +423,16 @@ const std::vector<int>& ArapDeformer::parts(ArapState& st, int count) const {
 
 // faces(k) for the faces of vertex block k (SurfaceData::block_faces), then vertices(k) for the
 // block's vertices, block by block: a block's vertices need only faces up to its own, which are
-// still in cache. On the calling thread without a pool; on a pool, each thread takes a
-// contiguous part of the blocks, and the blocks whose vertices need faces of an earlier part
-// (parts()) wait for a second run. The same calls with the same data either way, so the same
-// results.
+// still in cache. On the calling thread without a pool (or with fewer than kMinParallelBlocks
+// blocks); on a pool, each thread takes a contiguous part of the blocks, and the blocks whose
+// vertices need faces of an earlier part (parts()) wait for a second run. The same calls with
+// the same data either way, so the same results.
 template <class FacePass, class VertexPass>
 void ArapDeformer::blockwise(ArapState& st, WorkerPool* pool, FacePass&& faces,
                              VertexPass&& vertices) const {
   const std::size_t blocks = data_->block_faces.size() - 1;
-  if (!pool) {
+  // Too few blocks to split (parallel_blocks()'s rule): a worker's wake-up would cost more.
+  if (!pool || blocks < static_cast<std::size_t>(kMinParallelBlocks)) {
     for (std::size_t k = 0; k < blocks; ++k) faces(k), vertices(k);
     return;
   }
