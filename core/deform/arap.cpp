@@ -316,7 +316,9 @@ class ArapState final : public detail::ArapTimedState {
   // a vertex on a face that starts in an earlier part (ArapDeformer::parts).
   std::vector<int> part_begin, part_safe;
 
-  WorkerPool* threads(int requested) { return pool.get(requested, worthwhile); }
+  WorkerPool* threads(int requested, WorkerPool* lent = nullptr) {
+    return pool.get(requested, worthwhile, lent);
+  }
 };
 
 std::vector<int> block_rows(int n, const std::vector<int>& unconstrained) {
@@ -583,7 +585,7 @@ Result<SolveReport> ArapDeformer::solve(const Eigen::MatrixX3d& targets, Eigen::
     st->T.row(j) = targets.row(target_row_[static_cast<std::size_t>(j)]);
   const int iterations = options.max_iterations > 0 ? options.max_iterations : d.options.iterations;
   const double tolerance = options.tolerance >= 0 ? options.tolerance : d.options.tolerance;
-  WorkerPool* pool = st->threads(options.threads);
+  WorkerPool* pool = st->threads(options.threads, options.pool);
   st->timings = {};
 
   SolveReport report;

@@ -198,7 +198,9 @@ class ElementState final : public detail::ArapTimedState {
   bool worthwhile = true;  // whether the mesh is large enough for the pool (StatePool)
   std::vector<double> partial;
 
-  WorkerPool* threads(int requested) { return pool.get(requested, worthwhile); }
+  WorkerPool* threads(int requested, WorkerPool* lent = nullptr) {
+    return pool.get(requested, worthwhile, lent);
+  }
 };
 
 template <int K>
@@ -249,7 +251,7 @@ class ElementDeformer final : public Deformer {
     const int iterations =
         options.max_iterations > 0 ? options.max_iterations : d.options.iterations;
     const double tolerance = options.tolerance >= 0 ? options.tolerance : d.options.tolerance;
-    WorkerPool* pool = st->threads(options.threads);
+    WorkerPool* pool = st->threads(options.threads, options.pool);
     st->timings = {};
     SolveReport report;
     report.energies.reserve(static_cast<std::size_t>(std::min(iterations, 4096)));

@@ -22,6 +22,8 @@
 
 namespace deform {
 
+class WorkerPool;
+
 /// A method's options as key=value strings, from the wire or the command line.
 using MethodOptions = std::map<std::string, std::string>;
 
@@ -37,6 +39,10 @@ struct SolveOptions {
   /// the positions of the last completed iteration.
   std::function<bool()> should_stop;
   int threads = 0;  ///< 0 = all hardware threads
+  /// A pool lent by the caller for this solve's data-parallel loops, used instead of `threads`
+  /// (a server lends its one shared pool to whichever session solves, instead of every solve
+  /// state starting threads of its own). Null: the solve state's own pool of `threads`.
+  WorkerPool* pool = nullptr;
   /// Methods with a local step after each linear solve (surface ARAP): end the solve right
   /// after its last global step and leave that iteration's local step (the rotation fit of the
   /// result, which the next iteration needs) for Deformer::finish_deferred() or the next solve.

@@ -297,7 +297,9 @@ class LseState final : public SolveState {
   CholeskyWorkspace workspace;
   StatePool pool;  // for the two-way triangular solves
 
-  WorkerPool* threads(int requested) { return pool.get(requested); }
+  WorkerPool* threads(int requested, WorkerPool* lent = nullptr) {
+    return pool.get(requested, true, lent);
+  }
 };
 
 class LseDeformer final : public Deformer {
@@ -349,7 +351,7 @@ class LseDeformer final : public Deformer {
       for (int a = 0; a < 3; ++a) B(3 * r + a, 0) = b[a];
     }
     const auto t0 = Clock::now();
-    DEFORM_RETURN_IF_ERROR(solver_.solve(B, B, st->workspace, st->threads(options.threads)));
+    DEFORM_RETURN_IF_ERROR(solver_.solve(B, B, st->workspace, st->threads(options.threads, options.pool)));
     SolveReport report;
     report.global_ms = ms_since(t0);
     for (int r = 0; r < nu; ++r)

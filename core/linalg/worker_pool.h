@@ -68,13 +68,14 @@ inline bool parallel_worthwhile(int count, int block) {
   return (count + block - 1) / block >= kMinParallelBlocks;
 }
 
-/// A solve state's pool: made on first use, remade when the thread count changes. With
-/// `worthwhile` false (a mesh whose loops all stay on the calling thread, parallel_blocks()) no
-/// thread is started at all: a worker per small session would cost its start (~50-100 us in
-/// the first solve) and its memory for nothing.
+/// A solve state's pool: made on first use, remade when the thread count changes, unless the
+/// caller lends one (SolveOptions::pool). With `worthwhile` false (a mesh whose loops all stay
+/// on the calling thread, parallel_blocks()) no pool is used and no thread started: a worker
+/// per small session would cost its start (~50-100 us in the first solve) and its memory.
 class StatePool {
  public:
-  WorkerPool* get(int requested, bool worthwhile = true) {
+  WorkerPool* get(int requested, bool worthwhile = true, WorkerPool* lent = nullptr) {
+    if (lent) return worthwhile && lent->threads() > 1 ? lent : nullptr;
     const int t = WorkerPool::resolve(requested);
     if (t <= 1 || !worthwhile) return nullptr;
     if (!pool_ || pool_->threads() != t) pool_ = std::make_unique<WorkerPool>(t);
