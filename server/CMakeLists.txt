@@ -1,12 +1,15 @@
 # deform_server: sessions, streams and the gRPC service; deformd: the server binary.
 add_library(deform_server STATIC
   auth.cpp
+  call_boundary.cpp
   convert.cpp
   draco_sandbox.cpp
   edit_stream.cpp
   server.cpp
   service.cpp
   session.cpp
+  solve_stage.cpp
+  solver_threads.cpp
   status_map.cpp
   thread_pool.cpp
   timer.cpp

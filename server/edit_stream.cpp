@@ -4,8 +4,8 @@
 
 #include <algorithm>
 
+#include "server/call_boundary.h"
 #include "server/convert.h"
-#include "server/status_map.h"
 
 namespace deform::server {
 namespace {
@@ -368,12 +368,9 @@ void EditStream::finish(const Status& status) {
     pending_.reset();
     reactor = reactor_;
   }
-  if (!status.is_ok()) {
-    spdlog::warn("Edit session={} ended: {}", session_ ? session_->id() : "-", status.to_string());
-    service_.metrics().count_rejected(error_code_name(status.code()));
-  }
   // Outside the lock: Finish may run OnDone inline.
-  reactor->Finish(to_grpc_status(status));
+  reactor->Finish(finish_call(service_.metrics(), "Edit", status,
+                              session_ ? std::string_view(session_->id()) : std::string_view()));
 }
 
 bool EditStream::start_read(v1::EditRequest* request) {
@@ -432,12 +429,7 @@ void EditReactor::OnReadDone(bool ok) {
     stream_->finish(Status::ok());  // the client closed its side
     return;
   }
-  Status s;
-  try {
-    s = handle(request_);
-  } catch (const std::exception& e) {
-    s = internal_error(std::string("unexpected exception: ") + e.what());
-  }
+  const Status s = guarded([this] { return handle(request_); });
   if (!s.is_ok()) {
     stream_->finish(s);
     return;

@@ -1,7 +1,8 @@
 #include "server/request_validation.h"
 
-#include <chrono>
 #include <type_traits>
+
+#include "common/timing.h"
 
 #include "io/mesh_io.h"
 #include "mesh/components.h"
@@ -10,15 +11,11 @@
 #include "server/draco_sandbox.h"
 
 namespace deform::server {
-namespace {
-
-using Clock = std::chrono::steady_clock;
-
-double ms_since(Clock::time_point t) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+void set_arrays(const v1::MeshArrays& a, SessionSpec& spec) {
+  spec.positions = std::span<const double>(a.positions().data(), a.positions().size());
+  spec.triangles = std::span<const std::uint32_t>(a.triangles().data(), a.triangles().size());
+  spec.tetrahedra = std::span<const std::uint32_t>(a.tetrahedra().data(), a.tetrahedra().size());
 }
-
-}  // namespace
 
 Status check_create_header(v1::CreateSessionHeader& header, const LimitOptions& limits) {
   if (header.method().empty()) header.set_method("arap");

@@ -41,6 +41,9 @@ struct SessionSpec {
   std::vector<VertexGroup> groups;           ///< empty: none yet
 };
 
+/// Points the spec's raw arrays at a MeshArrays message (which must outlive the spec).
+void set_arrays(const v1::MeshArrays& arrays, SessionSpec& spec);
+
 /// CreateSession's checks of its header message, in order: an empty method becomes "arap"
 /// (written into `header`) and must exist; the format must be set; a declared total_bytes must
 /// not exceed max_upload_bytes. Errors: NotFound (method), InvalidArgument, ResourceExhausted.

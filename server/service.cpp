@@ -14,8 +14,9 @@
 #include "mesh/components.h"
 #include "mesh/mesh_arrays.h"
 #include "mesh/validate.h"
-#include "server/convert.h"
 #include "server/auth.h"
+#include "server/call_boundary.h"
+#include "server/convert.h"
 #include "server/draco_sandbox.h"
 #include "server/edit_stream.h"
 #include "server/snapshot.h"
@@ -25,37 +26,6 @@
 namespace deform::server {
 namespace {
 
-double ms_since(Clock::time_point t) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
-}
-
-// Every RPC ends here: a failure is logged once, with the RPC's name, counted, and mapped to gRPC.
-grpc::Status finish_status(Metrics& metrics, const char* rpc, const Status& status) {
-  if (!status.is_ok()) {
-    metrics.count_rejected(error_code_name(status.code()));
-    if (status.code() == ErrorCode::Internal || status.code() == ErrorCode::NumericalFailure) {
-      spdlog::error("{} failed: {}", rpc, status.to_string());
-    } else {
-      spdlog::info("{} failed: {}", rpc, status.to_string());
-    }
-  }
-  return to_grpc_status(status);
-}
-
-// Runs a handler body; nothing it throws escapes to gRPC (which would report UNKNOWN).
-template <class Fn>
-Status guarded(Fn&& fn) {
-  try {
-    return fn();
-  } catch (const std::bad_alloc&) {
-    return resource_exhausted("out of memory");
-  } catch (const std::exception& e) {
-    return internal_error(std::string("unexpected exception: ") + e.what());
-  } catch (...) {
-    return internal_error("unexpected exception");
-  }
-}
-
 using CallGuard = DeformationService::CallGuard;
 
 template <class Fn>
@@ -63,7 +33,7 @@ grpc::ServerUnaryReactor* finish_now(grpc::CallbackServerContext* context, Defor
                                      const char* rpc, Fn&& fn) {
   CallGuard guard = service.track_call();
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
-  reactor->Finish(finish_status(service.metrics(), rpc, guarded(std::forward<Fn>(fn))));
+  reactor->Finish(finish_call(service.metrics(), rpc, guarded(std::forward<Fn>(fn))));
   return reactor;
 }
 
@@ -75,7 +45,7 @@ grpc::ServerUnaryReactor* finish_later(grpc::CallbackServerContext* context, Def
   auto guard = std::make_shared<CallGuard>(service.track_call());
   Metrics* metrics = &service.metrics();
   pool.submit([reactor, rpc, fn = std::move(fn), guard, metrics]() mutable {
-    reactor->Finish(finish_status(*metrics, rpc, guarded(fn)));
+    reactor->Finish(finish_call(*metrics, rpc, guarded(fn)));
   });
   return reactor;
 }
@@ -141,7 +111,7 @@ class CreateSessionReactor final : public grpc::ServerReadReactor<v1::CreateSess
   void OnDone() override { delete this; }
 
  private:
-  void done(const Status& s) { Finish(finish_status(service_.metrics(), "CreateSession", s)); }
+  void done(const Status& s) { Finish(finish_call(service_.metrics(), "CreateSession", s)); }
 
   Status take(const v1::CreateSessionRequest& r) {
     // gRPC runs successive callbacks of a reactor one at a time but possibly on different
@@ -270,7 +240,8 @@ DeformationService::DeformationService(const ServerOptions& options, bool tokens
     : options_(options),
       tokens_required_(tokens_required),
       memory_budget_(options.limits.max_memory_bytes ? options.limits.max_memory_bytes : default_memory_budget()),
-      sessions_(options.limits.max_sessions, SessionContext{solver_pool_, timer_, metrics_, options.stream}),
+      sessions_(options.limits.max_sessions,
+                SessionContext{solver_pool_, solver_threads_, timer_, metrics_, options.stream}),
       solver_pool_(options.solver_threads ? options.solver_threads : std::max(1u, std::thread::hardware_concurrency()),
                    "solver"),
       heavy_pool_(std::max<std::size_t>(1, options.limits.max_concurrent_factorizations), "precompute"),
@@ -457,12 +428,7 @@ void DeformationService::restore_all() {
       s = guarded([&]() -> Status {
         SessionSpec spec;
         spec.format = v1::MESH_FORMAT_ARRAYS;
-        const v1::MeshArrays& a = l.mesh.mesh();
-        spec.positions = std::span<const double>(a.positions().data(), static_cast<std::size_t>(a.positions_size()));
-        spec.triangles =
-            std::span<const std::uint32_t>(a.triangles().data(), static_cast<std::size_t>(a.triangles_size()));
-        spec.tetrahedra =
-            std::span<const std::uint32_t>(a.tetrahedra().data(), static_cast<std::size_t>(a.tetrahedra_size()));
+        set_arrays(l.mesh.mesh(), spec);
         spec.method = l.mesh.method();
         spec.options = options_from_proto(l.mesh.options());
         spec.label = l.mesh.label();
@@ -549,33 +515,32 @@ grpc::ServerUnaryReactor* DeformationService::Deform(grpc::CallbackServerContext
   return finish_later(context, *this, heavy_pool_, "Deform", [this, context, request, response, slot = *slot]() -> Status {
     DEFORM_RETURN_IF_ERROR(caller(*context).status());
     DEFORM_RETURN_IF_ERROR(admit_new_work());
-    const v1::MeshArrays& a = request->arrays();
-    DEFORM_ASSIGN_OR_RETURN(
-        ParsedMesh parsed,
-        parse_mesh(request->format(), request->mesh(),
-                   std::span<const double>(a.positions().data(), static_cast<std::size_t>(a.positions_size())),
-                   std::span<const std::uint32_t>(a.triangles().data(), static_cast<std::size_t>(a.triangles_size())),
-                   std::span<const std::uint32_t>(a.tetrahedra().data(), static_cast<std::size_t>(a.tetrahedra_size())),
-                   options_.limits, request->strict()));
-    const std::string method = request->method().empty() ? "arap" : request->method();
-    DEFORM_ASSIGN_OR_RETURN(const MethodSpec* spec, find_method(method));
-    const MethodOptions options = effective_options(*spec, options_from_proto(request->options()));
-    auto start = Clock::now();
-    DEFORM_ASSIGN_OR_RETURN(std::unique_ptr<Model> model, prepare_model(spec->name, parsed.mesh, options));
-    const double precompute_ms = ms_since(start);
+    SessionSpec spec;
+    spec.format = request->format();
+    spec.bytes = request->mesh();
+    set_arrays(request->arrays(), spec);
+    spec.method = request->method();
+    spec.options = options_from_proto(request->options());
+    spec.strict = request->strict();
+    DEFORM_ASSIGN_OR_RETURN(PreparedSession prepared, prepare_session(spec, options_));
+    const ParsedMesh& parsed = prepared.parsed;
     DEFORM_ASSIGN_OR_RETURN(std::vector<VertexGroup> wire_groups, groups_from_proto(request->groups()));
     const Eigen::MatrixX3d& rest = positions(parsed.mesh);
     DEFORM_ASSIGN_OR_RETURN(GroupSet groups,
                             GroupSet::create(std::move(wire_groups), static_cast<int>(rest.rows()), parsed.unreferenced));
     Eigen::MatrixX3d targets = groups.rest_targets(rest);
     DEFORM_RETURN_IF_ERROR(apply_targets(request->targets(), groups, rest, targets));
-    start = Clock::now();
-    DEFORM_ASSIGN_OR_RETURN(std::unique_ptr<Deformer> deformer, model->factorize(groups.constrained()));
+    const auto start = Clock::now();
+    DEFORM_ASSIGN_OR_RETURN(std::unique_ptr<Deformer> deformer,
+                            prepared.model->factorize(groups.constrained()));
     const double factorize_ms = ms_since(start);
     Eigen::MatrixX3d X = rest;
     auto state = deformer->make_state();
     SolveOptions solve_options;
     solve_options.max_iterations = static_cast<int>(request->iterations());
+    SolverThreads::Lease cores = solver_threads_.acquire();
+    solve_options.threads = cores.threads();
+    solve_options.pool = cores.pool();
     DEFORM_ASSIGN_OR_RETURN(SolveReport report, deformer->solve(targets, X, solve_options, *state));
 
     response->mutable_positions()->Resize(static_cast<int>(3 * X.rows()), 0.0);
@@ -586,7 +551,7 @@ grpc::ServerUnaryReactor* DeformationService::Deform(grpc::CallbackServerContext
     v1::Timings* t = response->mutable_timings();
     t->set_parse_ms(parsed.parse_ms);
     t->set_validate_ms(parsed.validate_ms);
-    t->set_precompute_ms(precompute_ms);
+    t->set_precompute_ms(prepared.precompute_ms);
     t->set_factorize_ms(factorize_ms);
     if (request->output_format() != v1::MESH_FORMAT_UNSPECIFIED) {
       DEFORM_ASSIGN_OR_RETURN(MeshFormat f, mesh_format_from_proto(request->output_format(), "output_format"));

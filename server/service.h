@@ -104,6 +104,7 @@ class DeformationService final : public v1::Deformation::CallbackService {
   const ServerOptions& options() const { return options_; }
   ThreadPool& heavy_pool() { return heavy_pool_; }
   ThreadPool& solver_pool() { return solver_pool_; }
+  SolverThreads& solver_threads() { return solver_threads_; }
   Timer& timer() { return timer_; }
   Metrics& metrics() { return metrics_; }
 
@@ -119,6 +120,7 @@ class DeformationService final : public v1::Deformation::CallbackService {
   std::atomic<bool> restoring_{false};
   Timer timer_;
   Metrics metrics_;
+  SolverThreads solver_threads_;  ///< the cores lent to running solves (outlives the pools)
   std::unique_ptr<SnapshotStore> store_;
   SessionManager sessions_;
   ThreadPool solver_pool_;  ///< solves and frame encoding

@@ -1,6 +1,7 @@
 #include "server/session.h"
 
 #include <algorithm>
+#include <cassert>
 #include <random>
 #include <sstream>
 #include <iomanip>
@@ -10,21 +11,8 @@
 namespace deform::server {
 namespace {
 
-double ms_since(Clock::time_point t) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
-}
-
 std::int64_t now_ns() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count();
-}
-
-// Solves running right now, across sessions: each solve gets an equal share of the cores.
-std::atomic<int> g_running_solves{0};
-
-int solver_threads_hint() {
-  const int hw = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  const int running = std::max(1, g_running_solves.load());
-  return std::max(1, hw / running);
 }
 
 }  // namespace
@@ -46,6 +34,7 @@ Session::Session(std::string id, SessionInit init, const SessionContext& context
       implicit_fixed_(std::move(init.implicit_fixed)),
       bounds_(bounding_box(positions(rest_))),
       pool_(context.solver_pool),
+      threads_(context.solver_threads),
       timer_(context.timer),
       metrics_(context.metrics),
       stream_options_(context.stream) {
@@ -80,12 +69,12 @@ Result<GroupsResult> Session::set_groups(std::vector<VertexGroup> groups,
     binding->generation = next_generation_++;
     binding_ = std::move(binding);
     targets_ = std::move(targets);
-    snapshot_stale_ = true;
-    dirty_ = true;
+    ++edit_version_;
     ++epoch_;
     refined_iterations_ = 0;
-    pending_since_ = Clock::now();
-    if (stream_) schedule_locked();
+    pending_.since = Clock::now();
+    // Without a stream there is no one to solve for: the next attach solves.
+    if (stream_) transition_locked(SolveEvent::TargetsChanged);
   }
   return result;
 }
@@ -116,10 +105,9 @@ Result<std::shared_ptr<EditStream>> Session::attach(const std::shared_ptr<EditSt
   stream_ = stream;
   stream_ticket_ = ticket;
   iterations_ = iterations;
-  dirty_ = true;  // the new stream starts with a frame of the current targets
   ++epoch_;
-  pending_since_ = Clock::now();
-  schedule_locked();
+  pending_.since = Clock::now();
+  transition_locked(SolveEvent::TargetsChanged);  // the new stream starts with a frame of them
   return previous;
 }
 
@@ -146,8 +134,8 @@ void Session::end_stream(const Status& reason) {
 
 std::optional<EditingState> Session::editing_state(bool only_if_changed) {
   std::lock_guard lock(mu_);
-  const bool stale = snapshot_stale_;
-  snapshot_stale_ = false;
+  const bool stale = edit_version_ != snapshot_version_;
+  snapshot_version_ = edit_version_;
   if (only_if_changed && !stale) return std::nullopt;
   EditingState s;
   if (binding_) {
@@ -168,30 +156,36 @@ Status Session::restore(const Eigen::MatrixX3d& targets, std::uint64_t last_sequ
   if (!targets.allFinite()) return invalid_argument("the snapshot holds non-finite targets");
   targets_ = targets;
   stats_.last_sequence = last_sequence;
-  pending_sequence_ = last_sequence;
-  dirty_ = true;
+  pending_.sequence = last_sequence;
   ++epoch_;
+  if (stream_) transition_locked(SolveEvent::TargetsChanged);
   return Status::ok();
 }
 
 void Session::stream_ready() {
   std::lock_guard lock(mu_);
-  if ((dirty_ || refining_) && binding_) schedule_locked();
+  transition_locked(SolveEvent::StreamReady);
 }
 
 void Session::request_solve() {
   std::lock_guard lock(mu_);
   if (!binding_) return;
-  dirty_ = true;
   ++epoch_;
-  pending_since_ = Clock::now();
-  schedule_locked();
+  pending_.since = Clock::now();
+  transition_locked(SolveEvent::TargetsChanged);
 }
 
-void Session::schedule_locked() {
-  if (scheduled_) return;
-  scheduled_ = true;
-  pool_.submit([self = shared_from_this()] { self->solve_task(); });
+void Session::transition_locked(SolveEvent event) {
+  const std::optional<SolveTransition> t = next_stage(stage_, event);
+  assert(t && "a solve event that cannot happen in the session's stage");
+  if (!t) return;
+  stage_ = t->next;
+  if (t->queue_task) pool_.submit([self = shared_from_this()] { self->solve_task(); });
+}
+
+SolveStage Session::solve_stage() const {
+  std::lock_guard lock(mu_);
+  return stage_;
 }
 
 void Session::refine(std::uint64_t epoch) {
@@ -201,10 +195,9 @@ void Session::refine(std::uint64_t epoch) {
     return;
   }
   std::lock_guard lock(mu_);
-  if (epoch != epoch_ || dirty_ || scheduled_ || !binding_ || !stream_) return;
-  refining_ = true;
-  pending_since_ = Clock::now();
-  schedule_locked();
+  if (epoch != epoch_ || stage_ != SolveStage::Idle || !binding_ || !stream_) return;
+  pending_.since = Clock::now();
+  transition_locked(SolveEvent::RefineDue);
 }
 
 void Session::defer_refinement(std::uint64_t epoch) {
@@ -214,130 +207,136 @@ void Session::defer_refinement(std::uint64_t epoch) {
   });
 }
 
-void Session::solve_task() {
-  std::shared_ptr<const Binding> binding;
-  Eigen::MatrixX3d targets;
-  std::shared_ptr<EditStream> stream;
-  auto state = std::make_shared<SolvedState>();
-  int iterations = 0;
-  std::uint64_t epoch = 0;
-  Clock::time_point since;
+std::optional<Session::SolveJob> Session::take_job_locked() {
+  const bool refinement = stage_ == SolveStage::QueuedRefine;
+  if (stream_ && stream_->backlogged()) {
+    // The stream still holds an unsent state (its client is slow): solving now would only
+    // replace it. The stream calls stream_ready() when it has taken it.
+    transition_locked(SolveEvent::TaskHeld);
+    return std::nullopt;
+  }
+  transition_locked(SolveEvent::TaskStarted);
+  SolveJob job;
+  job.binding = binding_;
+  job.targets = targets_;
+  job.stream = stream_;
+  job.iterations =
+      refinement ? std::max(iterations_, stream_options_.refine_chunk_iterations) : iterations_;
+  job.epoch = epoch_;
+  job.state = std::make_shared<SolvedState>();
+  job.state->sequence = pending_.sequence;
+  job.state->client_time_ns = pending_.client_time_ns;
+  job.state->refinement = refinement;
+  job.state->update_received = pending_.since;
+  pending_.client_update = false;
+  return job;
+}
+
+Status Session::ensure_factorized(SolveJob& job) {
+  if (job.binding->deformer) return Status::ok();
+  // Released while idle: factorize again (on this solver thread; the first frame waits).
+  DEFORM_ASSIGN_OR_RETURN(std::unique_ptr<Deformer> deformer,
+                          model_->factorize(job.binding->groups.constrained()));
+  auto rebound = std::make_shared<Binding>();
+  rebound->groups = job.binding->groups;
+  rebound->deformer = std::move(deformer);
+  rebound->generation = job.binding->generation;
   {
     std::lock_guard lock(mu_);
-    const bool refinement = refining_ && !dirty_;
-    if ((!dirty_ && !refinement) || !binding_) {
-      refining_ = false;
-      scheduled_ = false;
-      return;
-    }
-    if (stream_ && stream_->backlogged()) {
-      // The stream still holds an unsent state (its client is slow): solving now would only
-      // replace it. The stream calls stream_ready() when it has taken it; dirty_ and
-      // refining_ stay as they are until then.
-      scheduled_ = false;
-      return;
-    }
-    refining_ = false;
-    binding = binding_;
-    targets = targets_;
-    stream = stream_;
-    iterations = refinement ? std::max(iterations_, stream_options_.refine_chunk_iterations) : iterations_;
-    state->sequence = pending_sequence_;
-    state->client_time_ns = pending_client_time_ns_;
-    state->refinement = refinement;
-    since = pending_since_;
-    epoch = epoch_;
-    dirty_ = false;
-    update_pending_ = false;
+    if (binding_ == job.binding) binding_ = rebound;
   }
-  if (!binding->deformer) {
-    // Released while idle: factorize again (on this solver thread; the first frame waits).
-    Result<std::unique_ptr<Deformer>> d = model_->factorize(binding->groups.constrained());
-    if (!d.is_ok()) {
-      if (stream) stream->finish(d.status().with_context("refactorizing"));
-      std::lock_guard lock(mu_);
-      scheduled_ = false;
-      return;
-    }
-    auto rebound = std::make_shared<Binding>();
-    rebound->groups = binding->groups;
-    rebound->deformer = std::move(d).value();
-    rebound->generation = binding->generation;
-    {
-      std::lock_guard lock(mu_);
-      if (binding_ == binding) binding_ = rebound;
-    }
-    binding = std::move(rebound);
-  }
-  state->queue_ms = ms_since(since);
-  state->update_received = since;
-  state->generation = binding->generation;
-  if (!state->refinement) metrics_.observe_queue(state->queue_ms / 1000.0);
-  bool keep_refining = false;
+  job.binding = std::move(rebound);
+  return Status::ok();
+}
 
-  if (binding->generation != solved_generation_) {
+bool Session::plan_refinement(const SolveJob& job, const SolveReport& report) {
+  const Deformer& deformer = *job.binding->deformer;
+  const bool more = deformer.iterative() && !report.converged &&
+                    report.stop_reason != StopReason::Cancelled && job.stream != nullptr;
+  bool refine_now = false;
+  {
+    std::lock_guard lock(mu_);
+    if (job.state->refinement) refined_iterations_ += report.iterations;
+    refine_now = more && job.epoch == epoch_ &&
+                 refined_iterations_ < stream_options_.refine_max_iterations;
+  }
+  if (refine_now && (!job.state->refinement || pool_.queued() > 0)) {
+    // The handles may have stopped: refine once no update came for a while. A refinement in
+    // progress also yields to other sessions' queued updates.
+    defer_refinement(job.epoch);
+    return false;
+  }
+  return refine_now;
+}
+
+bool Session::solve_and_publish(SolveJob& job) {
+  SolvedState& state = *job.state;
+  const Deformer& deformer = *job.binding->deformer;
+  state.queue_ms = ms_since(state.update_received);
+  state.generation = job.binding->generation;
+  if (!state.refinement) metrics_.observe_queue(state.queue_ms / 1000.0);
+
+  if (job.binding->generation != solved_generation_) {
     X_ = rest_positions();
-    solve_state_ = binding->deformer->make_state();
-    solved_generation_ = binding->generation;
+    solve_state_ = deformer.make_state();
+    solved_generation_ = job.binding->generation;
   }
   SolveOptions options;
-  options.max_iterations = iterations;
-  ++g_running_solves;
-  options.threads = solver_threads_hint();
+  options.max_iterations = job.iterations;
   // The rotation fit of the result runs after the frame is handed to the stream and encoded
   // (below), while it travels and the client decodes it: off the update-to-frame path, same
   // positions (deformer.h).
-  options.defer_last_local_step = binding->deformer->iterative();
-  Result<SolveReport> report = binding->deformer->solve(targets, X_, options, *solve_state_);
-  --g_running_solves;
-
+  options.defer_last_local_step = deformer.iterative();
+  Result<SolveReport> report = [&] {
+    SolverThreads::Lease cores = threads_.acquire();
+    options.threads = cores.threads();
+    options.pool = cores.pool();
+    return deformer.solve(job.targets, X_, options, *solve_state_);
+  }();
   if (!report.is_ok()) {
     // The solver state may hold garbage now: start the next solve from rest.
     solved_generation_ = 0;
-    if (stream) stream->finish(report.status().with_context("solve failed"));
-  } else {
-    state->report = std::move(report).value();
-    metrics_.observe_solve(state->report.total_ms / 1000.0, state->report.iterations);
-    const bool more = binding->deformer->iterative() && !state->report.converged &&
-                      state->report.stop_reason != StopReason::Cancelled && stream != nullptr;
-    {
-      std::lock_guard lock(mu_);
-      if (state->refinement) refined_iterations_ += state->report.iterations;
-      keep_refining = more && epoch == epoch_ && refined_iterations_ < stream_options_.refine_max_iterations;
-    }
-    if (keep_refining && (!state->refinement || pool_.queued() > 0)) {
-      // The handles may have stopped: refine once no update came for a while. A refinement
-      // in progress also yields to other sessions' queued updates.
-      keep_refining = false;
-      defer_refinement(epoch);
-    }
-    const int clamped = grid_.quantize(X_, state->q);
-    if (clamped > 0) {
-      solved_generation_ = 0;
-      if (stream) {
-        stream->finish(numerical_failure(std::to_string(clamped) +
-                                         " coordinates left the quantization grid (the solve diverged)"));
-      }
-    } else if (stream) {
-      stream->publish(std::move(state));
-    }
-    if (options.defer_last_local_step && solved_generation_ != 0) {
-      ++g_running_solves;
-      // On this thread only: the client decoding the frame just written wants the other core
-      // (armadillo-wave closed loop, measured on 2026-12-13: p50 10.9-11.1 ms against 11.6-11.9).
-      (void)binding->deformer->finish_deferred(*solve_state_, 1);
-      --g_running_solves;
-    }
+    if (job.stream) job.stream->finish(report.status().with_context("solve failed"));
+    return false;
   }
+  state.report = std::move(report).value();
+  metrics_.observe_solve(state.report.total_ms / 1000.0, state.report.iterations);
+  const bool refine_now = plan_refinement(job, state.report);
+  const int clamped = grid_.quantize(X_, state.q);
+  if (clamped > 0) {
+    solved_generation_ = 0;
+    if (job.stream) {
+      job.stream->finish(numerical_failure(
+          std::to_string(clamped) + " coordinates left the quantization grid (the solve diverged)"));
+    }
+  } else if (job.stream) {
+    job.stream->publish(std::move(job.state));
+  }
+  if (options.defer_last_local_step && solved_generation_ != 0) {
+    // On this thread only: the client decoding the frame just written wants the other core.
+    SolverThreads::Lease counted = threads_.acquire(/*single_thread=*/true);
+    (void)deformer.finish_deferred(*solve_state_, 1);
+  }
+  return refine_now;
+}
 
-  std::lock_guard lock(mu_);
-  scheduled_ = false;
-  if (dirty_) {
-    schedule_locked();
-  } else if (keep_refining && epoch == epoch_) {
-    refining_ = true;
-    schedule_locked();
+void Session::solve_task() {
+  std::optional<SolveJob> job;
+  {
+    std::lock_guard lock(mu_);
+    job = take_job_locked();
   }
+  if (!job) return;
+  if (Status s = ensure_factorized(*job); !s.is_ok()) {
+    if (job->stream) job->stream->finish(s.with_context("refactorizing"));
+    std::lock_guard lock(mu_);
+    transition_locked(SolveEvent::TaskFailed);
+    return;
+  }
+  const bool refine_now = solve_and_publish(*job);
+  std::lock_guard lock(mu_);
+  transition_locked(refine_now && job->epoch == epoch_ ? SolveEvent::TaskFinishedRefineNext
+                                                       : SolveEvent::TaskFinished);
 }
 
 SessionStats Session::stats() const {
@@ -368,7 +367,7 @@ AckedFrame Session::acked() const {
 
 std::size_t Session::release_factorization() {
   std::lock_guard lock(mu_);
-  if (!binding_ || !binding_->deformer || stream_ || scheduled_) return 0;
+  if (!binding_ || !binding_->deformer || stream_ || has_task(stage_)) return 0;
   const std::size_t freed = binding_->deformer->memory_bytes();
   auto released = std::make_shared<Binding>();
   released->groups = binding_->groups;

@@ -1,6 +1,8 @@
 // Sessions: a mesh with its precomputed method (Model), its groups and factorization
 // (Deformer), the newest handle targets and the solver state. Solves of one session are
-// serialized (at most one solve task scheduled or running); solver work runs on a shared pool.
+// serialized: at most one solve task is queued or running, as the session's SolveStage says
+// (solve_stage.h, where every transition is); solver work runs on the shared solver pool with
+// a share of the cores lent by SolverThreads.
 #pragma once
 
 #include <atomic>
@@ -14,18 +16,21 @@
 #include <unordered_map>
 #include <vector>
 
+#include "common/timing.h"
 #include "deform/deformer.h"
 #include "deform/groups.h"
 #include "mesh/mesh.h"
 #include "server/metrics.h"
 #include "server/options.h"
+#include "server/solve_stage.h"
+#include "server/solver_threads.h"
 #include "server/thread_pool.h"
 #include "server/timer.h"
 #include "stream/quantization.h"
 
 namespace deform::server {
 
-using Clock = std::chrono::steady_clock;
+using Clock = deform::Clock;
 
 class EditStream;
 
@@ -87,6 +92,7 @@ struct AckedFrame {
 /// What a Session needs from the server around it.
 struct SessionContext {
   ThreadPool& solver_pool;
+  SolverThreads& solver_threads;
   Timer& timer;
   Metrics& metrics;
   StreamOptions stream;
@@ -158,6 +164,8 @@ class Session : public std::enable_shared_from_this<Session> {
   /// refactorizes. Returns the bytes freed. No-op while a stream is attached.
   std::size_t release_factorization();
   bool factorized() const;
+  /// Where the session's solve scheduling is (tests and diagnostics).
+  SolveStage solve_stage() const;
 
   SessionStats stats() const;
   void count_frame_sent(bool refinement);
@@ -177,8 +185,31 @@ class Session : public std::enable_shared_from_this<Session> {
     std::uint64_t generation = 0;
   };
 
-  void schedule_locked();
+  // What one solve task works on, taken from the session under its lock.
+  struct SolveJob {
+    std::shared_ptr<const Binding> binding;
+    Eigen::MatrixX3d targets;
+    std::shared_ptr<EditStream> stream;
+    std::shared_ptr<SolvedState> state;
+    int iterations = 0;
+    std::uint64_t epoch = 0;
+  };
+
+  // Moves the solve stage (the one place it changes) and queues a solve task when told to.
+  // Holds mu_.
+  void transition_locked(SolveEvent event);
+  // The solve task: take the job, make sure it is factorized, solve, hand the result on.
   void solve_task();
+  // Takes the newest targets for a queued task, or holds it while the stream still has a
+  // frame to write (nullopt then). Holds mu_.
+  std::optional<SolveJob> take_job_locked();
+  // Refactorizes a binding whose factorization was released while idle.
+  Status ensure_factorized(SolveJob& job);
+  // Solves the job's targets into X_ and publishes the result; returns whether to refine
+  // again right away.
+  bool solve_and_publish(SolveJob& job);
+  // Arms the refinement timer or says to refine at once, after a solve that did not converge.
+  bool plan_refinement(const SolveJob& job, const SolveReport& report);
   // Called by the timer: starts a refinement solve if nothing changed since `epoch`.
   void refine(std::uint64_t epoch);
   // Re-arms the refinement timer for `epoch` (refine_delay_ms, at least 1 ms).
@@ -198,27 +229,32 @@ class Session : public std::enable_shared_from_this<Session> {
   const std::vector<int> implicit_fixed_;
   const BoundingBox bounds_;
   ThreadPool& pool_;
+  SolverThreads& threads_;
   Timer& timer_;
   Metrics& metrics_;
   const StreamOptions stream_options_;
 
+  // The targets not yet taken by a solve: what the next frame will answer.
+  struct Pending {
+    std::uint64_t sequence = 0;           ///< newest update sequence
+    std::int64_t client_time_ns = 0;      ///< its client time
+    Clock::time_point since{};            ///< when the newest change arrived (latency counts from it)
+    bool client_update = false;           ///< includes a client update (a newer one drops it)
+  };
+
   mutable std::mutex mu_;
+  SolveStage stage_ = SolveStage::Idle;
   std::shared_ptr<const Binding> binding_;
   std::uint64_t next_generation_ = 1;
   Eigen::MatrixX3d targets_;            ///< newest targets, binding_->groups order
-  bool dirty_ = false;                  ///< targets changed since the last solve started
-  bool update_pending_ = false;         ///< dirty_ because of a client update
-  bool scheduled_ = false;              ///< a solve task is queued or running
+  Pending pending_;
   Status ended_;                        ///< set by end_stream(): the session is closed or the server stops
-  bool refining_ = false;               ///< the scheduled solve is a refinement
   std::uint64_t epoch_ = 0;             ///< bumped whenever the targets or groups change
   int refined_iterations_ = 0;          ///< refinement iterations spent on the current targets
   std::uint64_t next_frame_id_ = 1;
   AckedFrame acked_;
-  bool snapshot_stale_ = false;         ///< editing state changed since editing_state(true)
-  std::uint64_t pending_sequence_ = 0;
-  std::int64_t pending_client_time_ns_ = 0;
-  Clock::time_point pending_since_{};
+  std::uint64_t edit_version_ = 0;      ///< bumped whenever the editing state changes
+  std::uint64_t snapshot_version_ = 0;  ///< edit_version_ at the last editing_state(true)
   std::shared_ptr<EditStream> stream_;
   std::uint64_t stream_ticket_ = 0;     ///< attach_ticket() of stream_
   std::uint64_t next_ticket_ = 1;
@@ -278,19 +314,18 @@ Status Session::post_update(std::uint64_t sequence, std::int64_t client_time_ns,
   Eigen::MatrixX3d next = targets_;
   DEFORM_RETURN_IF_ERROR(apply(binding_->groups, rest_positions(), next));
   targets_ = std::move(next);
-  snapshot_stale_ = true;
+  ++edit_version_;
   ++stats_.updates_received;
-  metrics_.count_update(update_pending_);
-  if (update_pending_) ++stats_.updates_dropped;  // the previous update was never solved
-  dirty_ = true;
-  update_pending_ = true;
+  metrics_.count_update(pending_.client_update);
+  if (pending_.client_update) ++stats_.updates_dropped;  // the previous update was never solved
+  pending_.client_update = true;
   ++epoch_;
   refined_iterations_ = 0;
-  if (sequence > pending_sequence_) pending_sequence_ = sequence;
+  if (sequence > pending_.sequence) pending_.sequence = sequence;
   if (sequence > stats_.last_sequence) stats_.last_sequence = sequence;
-  pending_client_time_ns_ = client_time_ns;
-  pending_since_ = Clock::now();
-  schedule_locked();
+  pending_.client_time_ns = client_time_ns;
+  pending_.since = Clock::now();
+  transition_locked(SolveEvent::TargetsChanged);
   return Status::ok();
 }
 
