@@ -1,6 +1,8 @@
 #include "server/convert.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <unordered_set>
 
 namespace deform::server {
@@ -68,8 +70,34 @@ void group_to_proto(const VertexGroup& group, bool with_vertices, v1::VertexGrou
   }
 }
 
+namespace {
+
+// The range check of apply_targets for the rows of group `g` (finite ones: checked before).
+Status check_target_range(int i, const v1::GroupTarget& t, const GroupSet& groups, int g,
+                          const BoundingBox& bounds, const Eigen::MatrixX3d& targets) {
+  const Eigen::RowVector3d center = (0.5 * (bounds.min + bounds.max)).transpose();
+  const double limit = kTargetRangeDiagonals * std::max(bounds.diagonal(), 1e-300);
+  const std::vector<int>& rows = groups.rows(g);
+  for (std::size_t r = 0; r < rows.size(); ++r) {
+    const double d = (targets.row(rows[r]) - center).norm();
+    if (!(d <= limit)) {
+      char buf[160];
+      std::snprintf(buf, sizeof buf,
+                    "): vertex %d would go %.3g from the mesh's centre, farther than %.0f bounding-box "
+                    "diagonals (%.3g)",
+                    groups.groups()[static_cast<std::size_t>(g)].vertices[r], d, kTargetRangeDiagonals,
+                    limit);
+      return invalid_argument("targets[" + std::to_string(i) + "] (group '" + t.group() + "'" + buf);
+    }
+  }
+  return Status::ok();
+}
+
+}  // namespace
+
 Status apply_targets(const google::protobuf::RepeatedPtrField<v1::GroupTarget>& wire, const GroupSet& groups,
-                     const Eigen::MatrixX3d& rest, Eigen::MatrixX3d& targets) {
+                     const Eigen::MatrixX3d& rest, const BoundingBox& rest_bounds,
+                     Eigen::MatrixX3d& targets) {
   std::unordered_set<int> seen;
   for (int i = 0; i < wire.size(); ++i) {
     const v1::GroupTarget& t = wire[i];
@@ -99,6 +127,7 @@ Status apply_targets(const google::protobuf::RepeatedPtrField<v1::GroupTarget>& 
                                     " to a non-finite position");
           }
         }
+        DEFORM_RETURN_IF_ERROR(check_target_range(i, t, groups, g, rest_bounds, targets));
         break;
       }
       case v1::GroupTarget::kPositions: {
@@ -113,6 +142,7 @@ Status apply_targets(const google::protobuf::RepeatedPtrField<v1::GroupTarget>& 
         for (std::size_t r = 0; r < n; ++r)
           for (int c = 0; c < 3; ++c) P(static_cast<Eigen::Index>(r), c) = xyz[static_cast<int>(3 * r) + c];
         DEFORM_RETURN_IF_ERROR(groups.set_positions(g, P, targets));
+        DEFORM_RETURN_IF_ERROR(check_target_range(i, t, groups, g, rest_bounds, targets));
         break;
       }
       default:

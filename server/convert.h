@@ -28,13 +28,20 @@ v1::MeshFormat mesh_format_to_proto(MeshFormat format);
 Result<std::vector<VertexGroup>> groups_from_proto(const google::protobuf::RepeatedPtrField<v1::VertexGroup>& groups);
 void group_to_proto(const VertexGroup& group, bool with_vertices, v1::VertexGroup* out);
 
+/// How far targets may go: kTargetRangeDiagonals diagonals of the rest bounding box from its
+/// centre. Far enough for any edit (a thousand times the mesh's size), near enough that the
+/// solve's sums and the frame grid's int32 coordinates stay finite and exact.
+constexpr double kTargetRangeDiagonals = 1000;
+
 /// Applies wire targets on top of `targets` (#constrained x 3, GroupSet order).
 /// Errors: NotFound for an unknown group; InvalidArgument for a fixed group, an affine matrix
 /// without 12 entries, positions whose count is not 3 x the group's size, non-finite values
-/// (given, or reached by the affine map), a target with neither affine nor positions, or a
-/// group named twice.
+/// (given, or reached by the affine map), a target farther than kTargetRangeDiagonals
+/// diagonals of `rest_bounds` from its centre, a target with neither affine nor positions, or
+/// a group named twice. Each message names the group.
 Status apply_targets(const google::protobuf::RepeatedPtrField<v1::GroupTarget>& wire, const GroupSet& groups,
-                     const Eigen::MatrixX3d& rest, Eigen::MatrixX3d& targets);
+                     const Eigen::MatrixX3d& rest, const BoundingBox& rest_bounds,
+                     Eigen::MatrixX3d& targets);
 
 MethodOptions options_from_proto(const google::protobuf::Map<std::string, std::string>& options);
 void options_to_proto(const MethodOptions& options, google::protobuf::Map<std::string, std::string>* out);

@@ -365,6 +365,7 @@ void EditStream::finish(const Status& status) {
     std::lock_guard lock(mu_);
     if (finishing_ || reactor_ == nullptr) return;
     finishing_ = true;
+    closed_.store(true);
     pending_.reset();
     reactor = reactor_;
   }
@@ -409,6 +410,7 @@ void EditStream::on_done() {
     std::lock_guard lock(mu_);
     reactor_ = nullptr;
     finishing_ = true;
+    closed_.store(true);
     pending_.reset();
   }
   if (session_) session_->detach(this);
@@ -447,10 +449,12 @@ Status EditReactor::handle(const v1::EditRequest& request) {
       return handle_attach(request.attach());
     case v1::EditRequest::kUpdate: {
       const v1::HandleUpdate& u = request.update();
+      const BoundingBox& bounds = stream_->session()->bounds();
       return stream_->session()->post_update(
           u.sequence(), u.client_time_ns(),
-          [&u](const GroupSet& groups, const Eigen::MatrixX3d& rest, Eigen::MatrixX3d& targets) {
-            return apply_targets(u.targets(), groups, rest, targets);
+          [&u, &bounds](const GroupSet& groups, const Eigen::MatrixX3d& rest,
+                        Eigen::MatrixX3d& targets) {
+            return apply_targets(u.targets(), groups, rest, bounds, targets);
           });
     }
     case v1::EditRequest::kAck:
@@ -475,7 +479,10 @@ Status EditReactor::handle_attach(const v1::Attach& attach) {
   if (codec != v1::CODEC_UNSPECIFIED && codec != v1::CODEC_DRACO && codec != v1::CODEC_RAW_FLOAT32) {
     return invalid_argument("attach.codec " + std::to_string(codec) + " is not supported");
   }
-  if (attach.iterations() > 100000) return invalid_argument("attach.iterations is too large (at most 100000)");
+  if (attach.iterations() > kMaxIterationsPerCall) {
+    return invalid_argument("attach.iterations is too large (at most " +
+                            std::to_string(kMaxIterationsPerCall) + ")");
+  }
   const bool resumed = stream_->bind(session, codec, attach.accept_parts(), attach.resume_frame_id(),
                                      attach.resume_checksum());
 

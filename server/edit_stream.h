@@ -50,6 +50,8 @@ class EditStream : public std::enable_shared_from_this<EditStream> {
   void finish(const Status& status);
   /// A solved state is waiting to be written: solving another one now would only replace it.
   bool backlogged();
+  /// The stream is ending or ended: a solve for it may stop. Lock-free (polled by solves).
+  bool closed() const { return closed_.load(std::memory_order_relaxed); }
 
   // --- used by the reactor ---
   /// Binds the stream to a session; with a resume point that matches the session's newest
@@ -111,6 +113,7 @@ class EditStream : public std::enable_shared_from_this<EditStream> {
   std::mutex mu_;
   EditReactor* reactor_;  // null once the reactor is done
   bool finishing_ = false;
+  std::atomic<bool> closed_{false};  // finishing_, readable without mu_
   bool writing_ = false;  // a write is in flight or a frame is being encoded for one
   std::shared_ptr<const SolvedState> pending_;
   v1::EditResponse out_;  // the message being written; untouched until OnWriteDone

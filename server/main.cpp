@@ -123,7 +123,7 @@ int main(int argc, char** argv) {
   int sig = 0;
   sigwait(&signals, &sig);
   spdlog::info("received {}, shutting down", sig == SIGINT ? "SIGINT" : "SIGTERM");
-  (*server)->shutdown(std::chrono::milliseconds(static_cast<long>(grace_s * 1000)));
+  const bool saved = (*server)->shutdown(std::chrono::milliseconds(static_cast<long>(grace_s * 1000)));
   (*server)->wait();
-  return 0;
+  return saved ? 0 : 1;  // a final snapshot that failed loses sessions: say so to the supervisor
 }

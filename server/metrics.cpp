@@ -206,6 +206,10 @@ struct Metrics::Impl {
   prometheus::Family<prometheus::Counter>& cutoff_family = prometheus::BuildCounter()
       .Name("deform_stream_cutoffs_total").Help("Streams closed because their client stopped reading").Register(*registry);
   prometheus::Counter& cutoffs = cutoff_family.Add({});
+  prometheus::Family<prometheus::Counter>& snapshot_failure_family = prometheus::BuildCounter()
+      .Name("deform_snapshot_failures_total").Help("Session snapshots (--data-dir) that could not be written")
+      .Register(*registry);
+  prometheus::Counter& snapshot_failures = snapshot_failure_family.Add({});
 
   std::mutex mu;  // Family::Add is thread-safe; this only guards the maps of labelled children
   std::map<std::string, Histogram*> encode_by_kind;
@@ -284,5 +288,6 @@ void Metrics::count_rejected(const char* code) {
 
 void Metrics::count_checksum_mismatch() { impl_->mismatches.Increment(); }
 void Metrics::count_stream_cutoff() { impl_->cutoffs.Increment(); }
+void Metrics::count_snapshot_failure() { impl_->snapshot_failures.Increment(); }
 
 }  // namespace deform::server

@@ -49,6 +49,7 @@ class Metrics {
   void count_checksum_mismatch();
   void count_stream_cutoff();
   void observe_factorize(double seconds);
+  void count_snapshot_failure();
 
  private:
   struct Impl;

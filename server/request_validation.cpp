@@ -86,11 +86,25 @@ Result<ParsedMesh> parse_mesh(v1::MeshFormat format, std::string_view bytes, std
   return out;
 }
 
+Status check_has_elements(const Mesh& mesh, const MethodSpec& method) {
+  const bool tets = std::holds_alternative<TetMesh>(mesh);
+  const Eigen::Index elements =
+      tets ? std::get<TetMesh>(mesh).T.rows() : std::get<TriangleMesh>(mesh).F.rows();
+  if (elements > 0) return Status::ok();
+  const char* needs = method.surface && method.volume ? "triangles or tetrahedra"
+                      : method.volume                 ? "tetrahedra"
+                                                      : "triangles";
+  return invalid_argument("the mesh has " + std::to_string(vertex_count(mesh)) + " vertices and no " +
+                          (tets ? "tetrahedra" : "faces") + "; method '" + method.name + "' needs " +
+                          needs);
+}
+
 Result<PreparedSession> prepare_session(const SessionSpec& spec, const ServerOptions& options) {
   PreparedSession out;
   DEFORM_ASSIGN_OR_RETURN(out.parsed, parse_mesh(spec.format, spec.bytes, spec.positions, spec.triangles,
                                                  spec.tetrahedra, options.limits, spec.strict));
   DEFORM_ASSIGN_OR_RETURN(out.method, find_method(spec.method.empty() ? "arap" : spec.method));
+  DEFORM_RETURN_IF_ERROR(check_has_elements(out.parsed.mesh, *out.method));
   out.options = effective_options(*out.method, spec.options);
   out.quantization = spec.quantization > 0 ? spec.quantization : options.quantization;
   DEFORM_ASSIGN_OR_RETURN(out.grid,

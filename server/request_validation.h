@@ -41,6 +41,9 @@ struct SessionSpec {
   std::vector<VertexGroup> groups;           ///< empty: none yet
 };
 
+/// The most iterations one call may ask for (Attach.iterations, DeformRequest.iterations).
+constexpr std::uint32_t kMaxIterationsPerCall = 100000;
+
 /// Points the spec's raw arrays at a MeshArrays message (which must outlive the spec).
 void set_arrays(const v1::MeshArrays& arrays, SessionSpec& spec);
 
@@ -79,7 +82,12 @@ struct PreparedSession {
   double precompute_ms = 0;
 };
 
-/// Errors: those of parse_mesh, find_method, QuantizationGrid::for_bounds and prepare_model.
+/// InvalidArgument when the mesh has no elements (vertices only, a point cloud) and `method`
+/// needs triangles or tetrahedra (every method today), saying so.
+Status check_has_elements(const Mesh& mesh, const MethodSpec& method);
+
+/// Errors: those of parse_mesh, find_method, check_has_elements,
+/// QuantizationGrid::for_bounds and prepare_model.
 Result<PreparedSession> prepare_session(const SessionSpec& spec, const ServerOptions& options);
 
 }  // namespace deform::server

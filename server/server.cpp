@@ -115,12 +115,12 @@ Result<std::unique_ptr<DeformServer>> DeformServer::start(const ServerOptions& o
   return s;
 }
 
-DeformServer::~DeformServer() { shutdown(std::chrono::milliseconds(0)); }
+DeformServer::~DeformServer() { (void)shutdown(std::chrono::milliseconds(0)); }
 
 std::string DeformServer::address() const { return host_ + ":" + std::to_string(port_); }
 
-void DeformServer::shutdown(std::chrono::milliseconds grace) {
-  if (shut_down_ || !server_) return;
+bool DeformServer::shutdown(std::chrono::milliseconds grace) {
+  if (shut_down_ || !server_) return true;
   shut_down_ = true;
   auto* health = server_->GetHealthCheckService();
   health->SetServingStatus(false);
@@ -140,9 +140,14 @@ void DeformServer::shutdown(std::chrono::milliseconds grace) {
     spdlog::warn("{} calls still in flight after the {} ms grace period; cancelling them", service_->inflight(),
                  grace.count());
   }
+  // Solves still running (a long one-shot Deform) end after their current iteration, so that
+  // their calls finish and Shutdown below returns.
+  service_->solver_threads().stop_all();
   server_->Shutdown(std::chrono::system_clock::now() + std::chrono::milliseconds(50));
-  service_->persist_all();
-  spdlog::info("deformd stopped");
+  const bool saved = service_->persist_all();
+  if (!saved) spdlog::error("deformd stopped, but a final snapshot could not be written");
+  else spdlog::info("deformd stopped");
+  return saved;
 }
 
 void DeformServer::wait() {

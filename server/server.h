@@ -32,7 +32,9 @@ class DeformServer {
 
   /// Graceful stop: health turns NOT_SERVING, new calls are refused, running calls get until
   /// `grace` to finish, then are cancelled. Idempotent.
-  void shutdown(std::chrono::milliseconds grace);
+  /// Returns false when a final snapshot (--data-dir) could not be written: the sessions
+  /// not saved are lost, and deformd exits non-zero.
+  bool shutdown(std::chrono::milliseconds grace);
   /// Blocks until the server has shut down.
   void wait();
 

@@ -108,7 +108,12 @@ class CreateSessionReactor final : public grpc::ServerReadReactor<v1::CreateSess
   }
 
   void OnCancel() override { cancelled_ = true; }
-  void OnDone() override { delete this; }
+  void OnDone() override {
+    // A session whose creator never got its id (cancelled, past its deadline, or cut off by the
+    // shutdown while the answer was on its way) must not exist.
+    if (!created_id_.empty() && context_->IsCancelled()) service_.discard_session(created_id_);
+    delete this;
+  }
 
  private:
   void done(const Status& s) { Finish(finish_call(service_.metrics(), "CreateSession", s)); }
@@ -181,8 +186,16 @@ class CreateSessionReactor final : public grpc::ServerReadReactor<v1::CreateSess
     std::string().swap(data_);
     std::vector<double>().swap(positions_);
     const std::shared_ptr<Session>& session = built.session;
-    service_.persist_mesh(*session);
-    if (!spec.groups.empty()) service_.persist_state(*session, false);
+    Status saved = service_.persist_mesh(*session);
+    if (saved.is_ok() && !spec.groups.empty()) saved = service_.persist_state(*session, false);
+    if (saved.is_ok() && cancelled_.load()) {
+      saved = deform::cancelled("CreateSession was cancelled by the client");
+    }
+    if (!saved.is_ok()) {
+      service_.discard_session(session->id());
+      return saved;
+    }
+    created_id_ = session->id();
 
     v1::Timings* t = response_->mutable_timings();
     t->set_factorize_ms(built.factorize_ms);
@@ -222,6 +235,7 @@ class CreateSessionReactor final : public grpc::ServerReadReactor<v1::CreateSess
   std::vector<std::uint32_t> tets_;
   Clock::time_point start_;
   double upload_ms_ = 0;
+  std::string created_id_;  // set once the session exists and its snapshot is written
 };
 
 }  // namespace
@@ -354,8 +368,26 @@ Result<BuiltSession> DeformationService::build_session(const SessionSpec& spec, 
   return out;
 }
 
-void DeformationService::persist_mesh(const Session& session) {
-  if (!store_) return;
+void DeformationService::discard_session(const std::string& id) {
+  if (sessions_.close(id).is_ok()) spdlog::info("session {} discarded: its creator was not told", id);
+  forget(id);
+}
+
+Status DeformationService::snapshot_failed(const std::string& session_id, const Status& s) {
+  spdlog::error("snapshot of session {} failed: {}", session_id, s.to_string());
+  metrics_.count_snapshot_failure();
+  ++snapshot_failures_;
+  {
+    std::lock_guard lock(snapshot_error_mu_);
+    last_snapshot_error_ = "session " + session_id + ": " + error_code_name(s.code());
+  }
+  // The client learns that it failed, not where the server keeps its files.
+  return unavailable("the server could not write session '" + session_id +
+                     "''s snapshot to its data directory (see the server's log)");
+}
+
+Status DeformationService::persist_mesh(const Session& session) {
+  if (!store_) return Status::ok();
   snap::SessionMesh m;
   m.set_session_id(session.id());
   m.set_label(session.label());
@@ -367,13 +399,13 @@ void DeformationService::persist_mesh(const Session& session) {
   m.set_owner(session.owner());
   m.set_created_unix_ms(session.created_unix_ms());
   const Status s = store_->write_mesh(m);
-  if (!s.is_ok()) spdlog::error("snapshot of session {} failed: {}", session.id(), s.to_string());
+  return s.is_ok() ? s : snapshot_failed(session.id(), s);
 }
 
-void DeformationService::persist_state(Session& session, bool only_if_changed) {
-  if (!store_) return;
+Status DeformationService::persist_state(Session& session, bool only_if_changed) {
+  if (!store_) return Status::ok();
   std::optional<EditingState> state = session.editing_state(only_if_changed);
-  if (!state) return;
+  if (!state) return Status::ok();
   snap::SessionState st;
   for (const VertexGroup& g : state->groups) group_to_proto(g, true, st.add_groups());
   st.mutable_targets()->Reserve(static_cast<int>(state->targets.size()));
@@ -384,22 +416,24 @@ void DeformationService::persist_state(Session& session, bool only_if_changed) {
       std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
           .count());
   const Status s = store_->write_state(session.id(), st);
-  if (!s.is_ok()) spdlog::error("snapshot of session {} failed: {}", session.id(), s.to_string());
+  return s.is_ok() ? s : snapshot_failed(session.id(), s);
 }
 
 void DeformationService::forget(const std::string& session_id) {
   if (store_) store_->remove(session_id);
 }
 
-void DeformationService::persist_all() {
-  if (!store_) return;
-  for (const auto& s : sessions_.list()) persist_state(*s, false);
+bool DeformationService::persist_all() {
+  if (!store_) return true;
+  bool ok = true;
+  for (const auto& s : sessions_.list()) ok = persist_state(*s, false).is_ok() && ok;
+  return ok;
 }
 
 void DeformationService::schedule_snapshots() {
   timer_.after(std::chrono::milliseconds(options_.snapshot_interval_ms), [this] {
     snapshot_pool_.submit([this] {
-      for (const auto& s : sessions_.list()) persist_state(*s, true);
+      for (const auto& s : sessions_.list()) (void)persist_state(*s, true);
       schedule_snapshots();
     });
   });
@@ -491,7 +525,7 @@ grpc::ServerUnaryReactor* DeformationService::SetGroups(grpc::CallbackServerCont
     DEFORM_ASSIGN_OR_RETURN(GroupsResult result, session->set_groups(std::move(groups), [this](std::size_t bytes) {
       return admit_memory(bytes, "the factorization");
     }));
-    persist_state(*session, false);
+    (void)persist_state(*session, false);  // a failure is logged, counted and in GetServerInfo
     response->set_constrained_vertex_count(static_cast<std::uint32_t>(result.constrained));
     response->set_free_vertex_count(static_cast<std::uint32_t>(result.free));
     response->set_factorize_ms(result.factorize_ms);
@@ -515,6 +549,10 @@ grpc::ServerUnaryReactor* DeformationService::Deform(grpc::CallbackServerContext
   return finish_later(context, *this, heavy_pool_, "Deform", [this, context, request, response, slot = *slot]() -> Status {
     DEFORM_RETURN_IF_ERROR(caller(*context).status());
     DEFORM_RETURN_IF_ERROR(admit_new_work());
+    if (request->iterations() > kMaxIterationsPerCall) {
+      return invalid_argument("iterations is too large (at most " +
+                              std::to_string(kMaxIterationsPerCall) + ")");
+    }
     SessionSpec spec;
     spec.format = request->format();
     spec.bytes = request->mesh();
@@ -529,7 +567,8 @@ grpc::ServerUnaryReactor* DeformationService::Deform(grpc::CallbackServerContext
     DEFORM_ASSIGN_OR_RETURN(GroupSet groups,
                             GroupSet::create(std::move(wire_groups), static_cast<int>(rest.rows()), parsed.unreferenced));
     Eigen::MatrixX3d targets = groups.rest_targets(rest);
-    DEFORM_RETURN_IF_ERROR(apply_targets(request->targets(), groups, rest, targets));
+    DEFORM_RETURN_IF_ERROR(
+        apply_targets(request->targets(), groups, rest, bounding_box(rest), targets));
     const auto start = Clock::now();
     DEFORM_ASSIGN_OR_RETURN(std::unique_ptr<Deformer> deformer,
                             prepared.model->factorize(groups.constrained()));
@@ -538,10 +577,21 @@ grpc::ServerUnaryReactor* DeformationService::Deform(grpc::CallbackServerContext
     auto state = deformer->make_state();
     SolveOptions solve_options;
     solve_options.max_iterations = static_cast<int>(request->iterations());
+    // The solve ends when the call does: cancelled by the client, past its deadline, or cut
+    // off by the server's shutdown.
+    solve_options.should_stop = [this, context] {
+      return solver_threads_.stopped() || context->IsCancelled() ||
+             std::chrono::system_clock::now() > context->deadline();
+    };
     SolverThreads::Lease cores = solver_threads_.acquire();
     solve_options.threads = cores.threads();
     solve_options.pool = cores.pool();
     DEFORM_ASSIGN_OR_RETURN(SolveReport report, deformer->solve(targets, X, solve_options, *state));
+    if (report.stop_reason == StopReason::Cancelled) {
+      if (solver_threads_.stopped()) return unavailable("the server is shutting down");
+      return deform::cancelled("Deform was cancelled or its deadline passed after " +
+                               std::to_string(report.iterations) + " iterations");
+    }
 
     response->mutable_positions()->Resize(static_cast<int>(3 * X.rows()), 0.0);
     double* out = response->mutable_positions()->mutable_data();
@@ -647,6 +697,11 @@ grpc::ServerUnaryReactor* DeformationService::GetServerInfo(grpc::CallbackServer
     response->set_solver_threads(static_cast<std::uint32_t>(solver_pool_.size()));
     response->set_max_vertices(options_.limits.max_vertices);
     response->set_metrics_port(static_cast<std::uint32_t>(metrics_.port()));
+    response->set_snapshot_failures(snapshot_failures_.load());
+    {
+      std::lock_guard lock(snapshot_error_mu_);
+      response->set_last_snapshot_error(last_snapshot_error_);
+    }
     return Status::ok();
   });
 }

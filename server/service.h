@@ -92,15 +92,18 @@ class DeformationService final : public v1::Deformation::CallbackService {
   /// `cancelled` is polled between the phases. Runs on the caller's thread.
   Result<BuiltSession> build_session(const SessionSpec& spec, const std::atomic<bool>* cancelled = nullptr);
 
-  /// Persistence (no-ops without --data-dir). Failures are logged, never fatal.
-  void persist_mesh(const Session& session);
-  void persist_state(Session& session, bool only_if_changed);
+  /// Persistence (no-ops without --data-dir). A failure is logged, counted (metrics,
+  /// GetServerInfo) and returned as Unavailable naming the session, not the file.
+  Status persist_mesh(const Session& session);
+  Status persist_state(Session& session, bool only_if_changed);
   void forget(const std::string& session_id);
+  /// Closes a session nobody was told about and removes its snapshot.
+  void discard_session(const std::string& id);
   /// Opens --data-dir and restores every session in it on the precompute pool, then calls
   /// `done` (the server turns SERVING). Errors: FailedPrecondition when the folder is unusable.
   Status restore_async(std::function<void()> done);
-  /// Snapshots every session's state (at shutdown).
-  void persist_all();
+  /// Snapshots every session's state (at shutdown); false when any snapshot failed.
+  bool persist_all();
   const ServerOptions& options() const { return options_; }
   ThreadPool& heavy_pool() { return heavy_pool_; }
   ThreadPool& solver_pool() { return solver_pool_; }
@@ -126,6 +129,11 @@ class DeformationService final : public v1::Deformation::CallbackService {
   ThreadPool solver_pool_;  ///< solves and frame encoding
   ThreadPool heavy_pool_;   ///< uploads' parsing and precomputation, factorizations, Deform
   ThreadPool snapshot_pool_;  ///< snapshot writes (fsync stays off the solver threads)
+
+  Status snapshot_failed(const std::string& session_id, const Status& s);
+  std::atomic<std::uint64_t> snapshot_failures_{0};
+  std::mutex snapshot_error_mu_;
+  std::string last_snapshot_error_;  ///< the newest failure: session and code
 
   void schedule_snapshots();
   void restore_all();

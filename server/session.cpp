@@ -68,6 +68,7 @@ Result<GroupsResult> Session::set_groups(std::vector<VertexGroup> groups,
     std::lock_guard lock(mu_);
     binding->generation = next_generation_++;
     binding_ = std::move(binding);
+    solved_targets_ = targets;
     targets_ = std::move(targets);
     ++edit_version_;
     ++epoch_;
@@ -155,6 +156,7 @@ Status Session::restore(const Eigen::MatrixX3d& targets, std::uint64_t last_sequ
   }
   if (!targets.allFinite()) return invalid_argument("the snapshot holds non-finite targets");
   targets_ = targets;
+  solved_targets_ = targets;
   stats_.last_sequence = last_sequence;
   pending_.sequence = last_sequence;
   ++epoch_;
@@ -249,6 +251,14 @@ Status Session::ensure_factorized(SolveJob& job) {
   return Status::ok();
 }
 
+void Session::forget_failed_targets(const SolveJob& job) {
+  std::lock_guard lock(mu_);
+  if (binding_->generation != job.binding->generation) return;
+  targets_ = solved_targets_;
+  ++edit_version_;
+  ++epoch_;
+}
+
 bool Session::plan_refinement(const SolveJob& job, const SolveReport& report) {
   const Deformer& deformer = *job.binding->deformer;
   const bool more = deformer.iterative() && !report.converged &&
@@ -287,6 +297,10 @@ bool Session::solve_and_publish(SolveJob& job) {
   // (below), while it travels and the client decodes it: off the update-to-frame path, same
   // positions (deformer.h).
   options.defer_last_local_step = deformer.iterative();
+  // A solve for a stream that ended, or while the server stops, ends after its iteration.
+  options.should_stop = [this, stream = job.stream.get()] {
+    return threads_.stopped() || (stream && stream->closed());
+  };
   Result<SolveReport> report = [&] {
     SolverThreads::Lease cores = threads_.acquire();
     options.threads = cores.threads();
@@ -296,6 +310,7 @@ bool Session::solve_and_publish(SolveJob& job) {
   if (!report.is_ok()) {
     // The solver state may hold garbage now: start the next solve from rest.
     solved_generation_ = 0;
+    forget_failed_targets(job);
     if (job.stream) job.stream->finish(report.status().with_context("solve failed"));
     return false;
   }
@@ -305,13 +320,16 @@ bool Session::solve_and_publish(SolveJob& job) {
   const int clamped = grid_.quantize(X_, state.q);
   if (clamped > 0) {
     solved_generation_ = 0;
+    forget_failed_targets(job);
     if (job.stream) {
       job.stream->finish(numerical_failure(
           std::to_string(clamped) + " coordinates left the quantization grid (the solve diverged)"));
     }
-  } else if (job.stream) {
-    job.stream->publish(std::move(job.state));
+  } else {
+    std::lock_guard lock(mu_);
+    if (binding_->generation == job.binding->generation) solved_targets_ = std::move(job.targets);
   }
+  if (clamped == 0 && job.stream) job.stream->publish(std::move(job.state));
   if (options.defer_last_local_step && solved_generation_ != 0) {
     // On this thread only: the client decoding the frame just written wants the other core.
     SolverThreads::Lease counted = threads_.acquire(/*single_thread=*/true);

@@ -144,7 +144,8 @@ class Session : public std::enable_shared_from_this<Session> {
   /// Edit racing a CloseSession or the shutdown); used when the session is closed.
   void end_stream(const Status& reason);
 
-  /// Applies an update (newest wins) and schedules a solve. `apply(groups, rest, targets)`
+  /// Applies an update (newest by arrival wins, whatever its sequence number; frames and
+  /// stats report the sequence of the update applied last) and schedules a solve. `apply(groups, rest, targets)`
   /// writes the update's targets into a copy of the current ones; its errors are returned
   /// (NotFound for an unknown group, InvalidArgument...) and change nothing.
   /// FailedPrecondition without groups.
@@ -208,6 +209,9 @@ class Session : public std::enable_shared_from_this<Session> {
   // Solves the job's targets into X_ and publishes the result; returns whether to refine
   // again right away.
   bool solve_and_publish(SolveJob& job);
+  // A solve of `job` failed: its targets go back to those of the last good solve (unless
+  // newer groups came meanwhile), so a bad target is neither kept nor snapshotted.
+  void forget_failed_targets(const SolveJob& job);
   // Arms the refinement timer or says to refine at once, after a solve that did not converge.
   bool plan_refinement(const SolveJob& job, const SolveReport& report);
   // Called by the timer: starts a refinement solve if nothing changed since `epoch`.
@@ -247,6 +251,7 @@ class Session : public std::enable_shared_from_this<Session> {
   std::shared_ptr<const Binding> binding_;
   std::uint64_t next_generation_ = 1;
   Eigen::MatrixX3d targets_;            ///< newest targets, binding_->groups order
+  Eigen::MatrixX3d solved_targets_;     ///< targets of the newest successful solve (or rest)
   Pending pending_;
   Status ended_;                        ///< set by end_stream(): the session is closed or the server stops
   std::uint64_t epoch_ = 0;             ///< bumped whenever the targets or groups change
@@ -321,8 +326,10 @@ Status Session::post_update(std::uint64_t sequence, std::int64_t client_time_ns,
   pending_.client_update = true;
   ++epoch_;
   refined_iterations_ = 0;
-  if (sequence > pending_.sequence) pending_.sequence = sequence;
-  if (sequence > stats_.last_sequence) stats_.last_sequence = sequence;
+  // Sequence numbers are the client's labels of its updates: the newest by arrival wins, and
+  // frames report its number whether it is higher or lower than the one before.
+  pending_.sequence = sequence;
+  stats_.last_sequence = sequence;
   pending_.client_time_ns = client_time_ns;
   pending_.since = Clock::now();
   transition_locked(SolveEvent::TargetsChanged);

@@ -7,6 +7,7 @@
 // pool of two threads, shared by every session, never rebuilt when the share changes.
 #pragma once
 
+#include <atomic>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -48,6 +49,10 @@ class SolverThreads {
   Lease acquire(bool single_thread = false);
   /// Solves running right now.
   int running() const;
+  /// From now on every solve's should_stop() answers true (the server is shutting down and its
+  /// grace period ran out): running solves end after their current iteration.
+  void stop_all() { stopped_.store(true); }
+  bool stopped() const { return stopped_.load(); }
   /// Worker pools made so far (in use or idle).
   int pools_made() const;
 
@@ -55,6 +60,7 @@ class SolverThreads {
   void release(std::unique_ptr<WorkerPool> pool);
 
   const int hardware_threads_;
+  std::atomic<bool> stopped_{false};
   mutable std::mutex mu_;
   int running_ = 0;
   int pools_made_ = 0;

@@ -236,7 +236,8 @@ void run(const RequestCase& c) {
   for (const v1::HandleUpdate& u : c.updates()) {
     if (!binding) return;  // FAILED_PRECONDITION: no groups
     Eigen::MatrixX3d next = binding->targets;
-    const Status s = server::apply_targets(u.targets(), binding->groups, rest, next);
+    const Status s =
+        server::apply_targets(u.targets(), binding->groups, rest, bounding_box(rest), next);
     if (!s.is_ok()) {
       check_refusal(s, "update");
       continue;

@@ -1,0 +1,341 @@
+// Requests that must not hold the server without bound or poison its state, each against a real
+// server on loopback: iteration caps, solves that end with their call, shutdown with a solve
+// running, targets out of range, the sequence rule, point clouds, cancelled uploads and
+// snapshots that cannot be written.
+#include <gtest/gtest.h>
+#include <sys/resource.h>
+
+#include <chrono>
+#include <csignal>
+#include <filesystem>
+#include <thread>
+
+#include "client/client.h"
+#include "mesh/primitives.h"
+#include "server/server.h"
+
+namespace deform {
+namespace {
+
+using client::DeformClient;
+using client::EditClient;
+using client::ReceivedFrame;
+namespace v1 = ::deform::v1;
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
+
+std::unique_ptr<server::DeformServer> start_server(server::ServerOptions o = {}) {
+  o.address = "127.0.0.1:0";
+  o.solver_threads = 2;
+  auto s = server::DeformServer::start(o);
+  EXPECT_TRUE(s.is_ok()) << s.status().to_string();
+  return s.is_ok() ? std::move(s).value() : nullptr;
+}
+
+DeformClient connect(const server::DeformServer& server, std::chrono::milliseconds timeout = std::chrono::milliseconds(30'000)) {
+  client::ConnectOptions c;
+  c.address = server.address();
+  c.timeout = timeout;
+  return DeformClient(c);
+}
+
+// A cylinder with its base ring fixed and its top ring a handle.
+std::vector<v1::VertexGroup> base_and_top(const TriangleMesh& m, double height) {
+  v1::VertexGroup base, top;
+  base.set_name("base");
+  base.set_role(v1::VertexGroup::ROLE_FIXED);
+  top.set_name("top");
+  top.set_role(v1::VertexGroup::ROLE_HANDLE);
+  for (int v = 0; v < m.vertex_count(); ++v) {
+    if (m.V(v, 2) < 0.05 * height) base.add_vertices(static_cast<std::uint32_t>(v));
+    if (m.V(v, 2) > 0.95 * height) top.add_vertices(static_cast<std::uint32_t>(v));
+  }
+  return {base, top};
+}
+
+v1::GroupTarget translate(const std::string& group, double dx) {
+  v1::GroupTarget t;
+  t.set_group(group);
+  const double m[12] = {1, 0, 0, dx, 0, 1, 0, 0, 0, 0, 1, 0};
+  for (double x : m) t.mutable_affine()->add_m(x);
+  return t;
+}
+
+// A one-shot ARAP Deform of a cylinder of about 13k vertices, asking for `iterations` with the
+// tolerance test off: 100000 iterations take minutes.
+v1::DeformRequest long_deform(std::uint32_t iterations) {
+  const TriangleMesh m = cylinder(64, 200, 0.2, 2.0);
+  v1::DeformRequest r;
+  r.set_format(v1::MESH_FORMAT_ARRAYS);
+  *r.mutable_arrays() = client::upload_from_mesh(m).arrays;
+  r.set_method("arap");
+  (*r.mutable_options())["tolerance"] = "0";
+  for (const auto& g : base_and_top(m, 2.0)) *r.add_groups() = g;
+  *r.add_targets() = translate("top", 0.5);
+  r.set_iterations(iterations);
+  return r;
+}
+
+v1::DeformRequest small_deform() {
+  const TriangleMesh m = cylinder(16, 20, 0.2, 2.0);
+  v1::DeformRequest r;
+  r.set_format(v1::MESH_FORMAT_ARRAYS);
+  *r.mutable_arrays() = client::upload_from_mesh(m).arrays;
+  for (const auto& g : base_and_top(m, 2.0)) *r.add_groups() = g;
+  *r.add_targets() = translate("top", 0.3);
+  return r;
+}
+
+std::string create_bar(DeformClient& c, grpc::Status* status = nullptr) {
+  const TriangleMesh m = cylinder(16, 20, 0.2, 2.0);
+  v1::CreateSessionHeader h;
+  h.set_method("arap");
+  for (const auto& g : base_and_top(m, 2.0)) *h.add_groups() = g;
+  v1::CreateSessionResponse r;
+  const grpc::Status s = c.create_session(client::upload_from_mesh(m), h, &r);
+  if (status) *status = s;
+  return r.session_id();
+}
+
+TEST(Hardening, DeformRefusesIterationsAboveTheCap) {
+  auto server = start_server();
+  ASSERT_TRUE(server);
+  DeformClient c = connect(*server);
+  v1::DeformRequest r = small_deform();
+  r.set_iterations(2147483647u);
+  v1::DeformResponse out;
+  const grpc::Status s = c.deform(r, &out);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << client::describe(s);
+  EXPECT_NE(s.error_message().find("100000"), std::string::npos) << s.error_message();
+}
+
+TEST(Hardening, ACancelledDeformReleasesItsSlot) {
+  server::ServerOptions o;
+  o.limits.max_concurrent_factorizations = 1;
+  auto server = start_server(o);
+  ASSERT_TRUE(server);
+  // Minutes of work behind a 1 s deadline.
+  DeformClient impatient = connect(*server, std::chrono::milliseconds(1000));
+  v1::DeformResponse out;
+  const grpc::Status s = impatient.deform(long_deform(100000), &out);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED) << client::describe(s);
+  // The only heavy-work slot comes back: the next one-shot call is served, not queued behind
+  // the abandoned solve.
+  const auto start = Clock::now();
+  DeformClient next = connect(*server, std::chrono::milliseconds(20'000));
+  const grpc::Status t = next.deform(small_deform(), &out);
+  EXPECT_TRUE(t.ok()) << client::describe(t);
+  const double released = seconds_since(start);
+  RecordProperty("slot_released_ms", std::to_string(static_cast<int>(released * 1000)));
+  std::printf("the next Deform was answered %.0f ms after the cancelled one's deadline\n",
+              released * 1000);
+  EXPECT_LT(released, 10.0);
+  EXPECT_EQ(server->service().solver_threads().running(), 0);
+}
+
+TEST(Hardening, ShutdownEndsARunningSolveWithinTheGrace) {
+  auto server = start_server();
+  ASSERT_TRUE(server);
+  grpc::Status deform_status;
+  std::thread call([&] {
+    DeformClient c = connect(*server, std::chrono::milliseconds(300'000));
+    v1::DeformResponse out;
+    deform_status = c.deform(long_deform(100000), &out);
+  });
+  // Wait until the solve runs (parse, precompute and factorization come first).
+  const auto wait_start = Clock::now();
+  while (server->service().solver_threads().running() == 0 && seconds_since(wait_start) < 30) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_EQ(server->service().solver_threads().running(), 1);
+  const auto start = Clock::now();
+  EXPECT_TRUE(server->shutdown(std::chrono::milliseconds(200)));
+  const double took = seconds_since(start);
+  call.join();
+  std::printf("shutdown with a solve running took %.0f ms (grace 200 ms)\n", took * 1000);
+  EXPECT_LT(took, 5.0);
+  EXPECT_FALSE(deform_status.ok());
+}
+
+// Reads frames until one reports `sequence` (at most `limit` frames).
+bool read_until_sequence(EditClient& e, std::uint64_t sequence, int limit = 200) {
+  ReceivedFrame f;
+  for (int i = 0; i < limit && e.read(&f); ++i) {
+    if (f.frame.sequence() == sequence) return true;
+  }
+  return false;
+}
+
+TEST(Hardening, TargetsFarOutsideTheMeshAreRefusedAndNotKept) {
+  auto server = start_server();
+  ASSERT_TRUE(server);
+  DeformClient c = connect(*server);
+  const std::string id = create_bar(c);
+  ASSERT_FALSE(id.empty());
+  for (double dx : {1e20, 1e200, 1e308}) {
+    v1::Attach a;
+    a.set_session_id(id);
+    std::unique_ptr<EditClient> e;
+    ASSERT_TRUE(EditClient::open(c, a, &e).ok());
+    v1::HandleUpdate u;
+    u.set_sequence(1);
+    *u.add_targets() = translate("top", dx);
+    e->send(u);
+    ReceivedFrame f;
+    while (e->read(&f)) {
+    }
+    const grpc::Status s = e->finish();
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << dx << ": " << client::describe(s);
+    EXPECT_NE(s.error_message().find("'top'"), std::string::npos) << s.error_message();
+  }
+  // Nothing bad was stored: a new stream solves and streams the rest pose.
+  v1::Attach a;
+  a.set_session_id(id);
+  std::unique_ptr<EditClient> e;
+  ASSERT_TRUE(EditClient::open(c, a, &e).ok());
+  ReceivedFrame f;
+  ASSERT_TRUE(e->read(&f));
+  const Eigen::MatrixX3d X = e->positions();
+  EXPECT_TRUE(X.allFinite());
+  EXPECT_LT(X.cwiseAbs().maxCoeff(), 3.0);
+  e->cancel();
+}
+
+TEST(Hardening, FramesReportTheSequenceOfTheUpdateAppliedLast) {
+  auto server = start_server();
+  ASSERT_TRUE(server);
+  DeformClient c = connect(*server);
+  const std::string id = create_bar(c);
+  v1::Attach a;
+  a.set_session_id(id);
+  std::unique_ptr<EditClient> e;
+  ASSERT_TRUE(EditClient::open(c, a, &e).ok());
+  for (std::uint64_t seq : {10u, 5u, 7u}) {
+    v1::HandleUpdate u;
+    u.set_sequence(seq);
+    *u.add_targets() = translate("top", 0.01 * static_cast<double>(seq));
+    ASSERT_TRUE(e->send(u));
+    EXPECT_TRUE(read_until_sequence(*e, seq)) << "no frame reported sequence " << seq;
+  }
+  v1::SessionInfo info;
+  ASSERT_TRUE(c.get_session(id, &info).ok());
+  EXPECT_EQ(info.last_sequence(), 7u);
+  e->cancel();
+}
+
+TEST(Hardening, APointCloudIsRefusedAtUploadForMethodsThatNeedFaces) {
+  auto server = start_server();
+  ASSERT_TRUE(server);
+  DeformClient c = connect(*server);
+  client::MeshUpload upload;
+  upload.format = v1::MESH_FORMAT_OBJ;
+  upload.bytes = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\n";
+  for (const char* method : {"arap", "laplacian", "lse"}) {
+    v1::CreateSessionHeader h;
+    h.set_method(method);
+    v1::CreateSessionResponse r;
+    const grpc::Status s = c.create_session(upload, h, &r);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << method << ": " << client::describe(s);
+    EXPECT_NE(s.error_message().find("no faces"), std::string::npos) << s.error_message();
+    EXPECT_NE(s.error_message().find(method), std::string::npos) << s.error_message();
+  }
+}
+
+TEST(Hardening, ACreateSessionWhoseClientGaveUpLeavesNoSession) {
+  auto server = start_server();
+  ASSERT_TRUE(server);
+  const TriangleMesh m = cylinder(64, 200, 0.2, 2.0);
+  const client::MeshUpload upload = client::upload_from_mesh(m);
+  v1::CreateSessionHeader h;
+  h.set_method("arap");
+  for (const auto& g : base_and_top(m, 2.0)) *h.add_groups() = g;
+  int refused = 0, created = 0;
+  // Deadlines around the time the upload, precompute and factorization take, so that some
+  // expire while the session is being built and some just as it is published.
+  for (int deadline_ms = 20; deadline_ms <= 400; deadline_ms += 40) {
+    DeformClient c = connect(*server, std::chrono::milliseconds(deadline_ms));
+    v1::CreateSessionResponse r;
+    if (c.create_session(upload, h, &r).ok()) {
+      ++created;
+    } else {
+      ++refused;
+    }
+  }
+  // Let every abandoned build finish, then count: only sessions whose creator got an id exist.
+  const auto start = Clock::now();
+  while (server->service().inflight() > 0 && seconds_since(start) < 30) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  EXPECT_EQ(static_cast<int>(server->service().sessions().size()), created)
+      << created << " created, " << refused << " refused";
+}
+
+// Writes of files larger than `bytes` fail (EFBIG) while this lives; SIGXFSZ is ignored so that
+// the write returns an error instead of killing the process.
+class FileSizeLimit {
+ public:
+  explicit FileSizeLimit(rlim_t bytes) {
+    getrlimit(RLIMIT_FSIZE, &saved_);
+    previous_ = std::signal(SIGXFSZ, SIG_IGN);
+    rlimit l = saved_;
+    l.rlim_cur = bytes;
+    setrlimit(RLIMIT_FSIZE, &l);
+  }
+  ~FileSizeLimit() {
+    setrlimit(RLIMIT_FSIZE, &saved_);
+    std::signal(SIGXFSZ, previous_);
+  }
+
+ private:
+  rlimit saved_{};
+  void (*previous_)(int) = nullptr;
+};
+
+TEST(Hardening, ASnapshotThatCannotBeWrittenIsAnErrorNotASilentLoss) {
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("deform-hardening-" + std::to_string(getpid()));
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  server::ServerOptions o;
+  o.data_dir = dir.string();
+  auto server = start_server(o);
+  ASSERT_TRUE(server);
+  // Restoring an empty folder takes a moment; wait for it.
+  DeformClient c = connect(*server);
+  bool serving = false;
+  for (int i = 0; i < 200 && !serving; ++i) {
+    (void)c.health("", &serving);
+    if (!serving) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_TRUE(serving);
+  {
+    FileSizeLimit full(64);  // smaller than any snapshot: as on a full disk
+    grpc::Status s;
+    create_bar(c, &s);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::UNAVAILABLE) << client::describe(s);
+    EXPECT_EQ(s.error_message().find(dir.string()), std::string::npos) << s.error_message();
+  }
+  EXPECT_EQ(server->service().sessions().size(), 0u);
+  v1::ServerInfo info;
+  ASSERT_TRUE(c.server_info(&info).ok());
+  EXPECT_GE(info.snapshot_failures(), 1u);
+  EXPECT_FALSE(info.last_snapshot_error().empty());
+
+  // A session saved while the disk had room, whose final snapshot at shutdown fails: the
+  // shutdown says so (deformd exits non-zero).
+  grpc::Status s;
+  ASSERT_FALSE(create_bar(c, &s).empty()) << client::describe(s);
+  {
+    FileSizeLimit full(64);
+    EXPECT_FALSE(server->shutdown(std::chrono::milliseconds(100)));
+  }
+  server.reset();
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace deform
