@@ -1,0 +1,288 @@
+#!/usr/bin/env python3
+"""Renders the benchmark tables of README.md and bench/README.md from bench/results/*.json.
+
+Each table sits between `<!-- bench:ID -->` and `<!-- /bench -->`; everything between the two
+markers is generated: the table (every row names its result file) and, under it, the context
+of each run used (date, machine, commit, command). Record runs with bench/run.sh.
+
+    scripts/render_bench.py          rewrite the tables in place
+    scripts/render_bench.py --check  exit 1 (and show a diff) when the docs differ from the results
+
+Google Benchmark files: figures are min / median over the repetitions of a benchmark
+(--benchmark_repetitions); "~" marks a median. Python 3 standard library only.
+"""
+import difflib
+import json
+import re
+import statistics
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+RESULTS = ROOT / "bench" / "results"
+DOCS = [ROOT / "README.md", ROOT / "bench" / "README.md"]
+BLOCK = re.compile(r"(<!-- bench:([\w-]+) -->\n)(.*?)(<!-- /bench -->)", re.S)
+
+
+def load(name):
+    path = RESULTS / f"{name}.json"
+    return json.loads(path.read_text()) if path.exists() else None
+
+
+def fmt(x):
+    if x is None:
+        return "—"
+    a = abs(x)
+    return f"{x:.0f}" if a >= 100 else f"{x:.1f}" if a >= 10 else f"{x:.2f}" if a >= 1 else f"{x:.3g}"
+
+
+class Runs:
+    """One Google Benchmark JSON file: per-repetition values by benchmark name."""
+
+    def __init__(self, name):
+        self.name, self.data = name, load(name)
+        self.reps = {}
+        for b in (self.data or {}).get("benchmarks", []):
+            if b.get("run_type") == "iteration" and "error_occurred" not in b:
+                self.reps.setdefault(b["run_name"], []).append(b)
+
+    def values(self, bench, key):
+        return [b[key] for b in self.reps.get(bench, []) if key in b]
+
+    def min(self, bench, key="real_time"):
+        v = self.values(bench, key)
+        return min(v) if v else None
+
+    def med(self, bench, key="real_time"):
+        v = self.values(bench, key)
+        return statistics.median(v) if v else None
+
+    def min_med(self, bench, key="real_time"):
+        return f"{fmt(self.min(bench, key))} / ~{fmt(self.med(bench, key))}"
+
+    def has(self, bench):
+        return bench in self.reps
+
+
+def context_line(name, ctx):
+    date = ctx.get("date", "?")
+    reps = ""
+    if "benchmarks" in (load(name) or {}):
+        n = {b.get("repetitions", 1) for b in load(name)["benchmarks"]}
+        reps = f", {max(n)} repetitions"
+    note = f"; {ctx['note']}" if ctx.get("note") else ""
+    load_avg = ctx.get("load_avg")
+    if isinstance(load_avg, list):
+        load_avg = " ".join(f"{x:.2f}" for x in load_avg)
+    return (f"- `{name}.json`: {date}, {ctx.get('machine', ctx.get('host_name', '?'))}, commit "
+            f"{ctx.get('commit', '?')}, load average {load_avg or '?'}{reps}{note}: "
+            f"`{ctx.get('command', '?')}`")
+
+
+def table(header, rows, sources):
+    """Markdown table + the run context of every source file used."""
+    used = [s for s in sources if load(s) is not None]
+    if not rows:
+        return "No saved results for this table (record them with bench/run.sh).\n"
+    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    out += ["| " + " | ".join(r) + " |" for r in rows]
+    out += ["", "Runs:"] + [context_line(s, load(s)["context"]) for s in used]
+    return "\n".join(out) + "\n"
+
+
+SCENARIOS = [("knight-dance", "knight", "core-knight"),
+             ("armadillo-wave", "armadillo 43k", "core-armadillo-43k"),
+             ("armadillo-173k-wave", "armadillo 173k", "core-armadillo-173k"),
+             ("armadillo-692k-wave", "armadillo 692k", "core-armadillo-692k")]
+
+
+def arap_iteration():
+    rows, sources = [], []
+    for scen, label, src in SCENARIOS:
+        r = Runs(src)
+        it = f"BM_ArapIteration/{scen}/threads:"
+        if not r.has(it + "1"):
+            continue
+        sources.append(src)
+        cells = [label, fmt(r.med(it + "1", "vertices"))]
+        for t in "12":
+            b = it + t
+            cells.append(f"{r.min_med(b)} ({fmt(r.med(b, 'local_ms'))} / {fmt(r.med(b, 'rhs_ms'))}"
+                         f" / {fmt(r.med(b, 'solve_ms'))})")
+        p = f"BM_ArapPrecompute/{scen}"
+        cells.append(f"{r.min_med(p)} ({fmt(r.med(p, 'model_ms'))} + {fmt(r.med(p, 'factorize_ms'))})"
+                     if r.has(p) else "—")
+        cells.append(fmt(r.med(it + "1", "bytes_per_vertex")))
+        cells.append(f"`{src}`")
+        rows.append(cells)
+    return table(["mesh", "vertices", "iteration ms, 1 thread (local / rhs / back-subst.)",
+                  "2 threads", "precompute ms (model + factorize)", "peak RSS growth B/vertex",
+                  "source"], rows, sources)
+
+
+def frame_codec():
+    rows, sources = [], []
+    for scen, label, src in SCENARIOS:
+        r = Runs(src)
+        b = f"BM_FrameCodec/{scen}/parts:"
+        if not r.has(b + "1"):
+            continue
+        sources.append(src)
+        cells = [label]
+        for kind in ("keyframe", "delta"):
+            for parts in "12":
+                cells.append(f"{fmt(r.med(b + parts, kind + '_encode_ms'))} / "
+                             f"{fmt(r.med(b + parts, kind + '_decode_ms'))}")
+            cells.append(fmt(r.med(b + "1", kind + "_bits_per_vertex")))
+        rows.append(cells + [f"`{src}`"])
+    return table(["mesh", "keyframe, 1 part", "keyframe, 2 parts", "keyframe bits/vertex",
+                  "delta, 1 part", "delta, 2 parts", "delta bits/vertex", "source"], rows, sources)
+
+
+def rotation_fit():
+    src, rows = "core-knight", []
+    r = Runs(src)
+    for b, what in [("BM_RotationFitCold", "cold (from the identity)"),
+                    ("BM_RotationFitWarm/10000", "warm, previous rotation 10 mrad off"),
+                    ("BM_RotationFitWarm/100", "warm, 100 urad off"),
+                    ("BM_RotationFitWarm/1", "warm, 1 urad off"),
+                    ("BM_RotationFitSvd", "Eigen JacobiSVD (reference)")]:
+        if r.has(b):
+            rows.append([f"`{b}`", what, r.min_med(b, "ns_per_fit"), f"`{src}`"])
+    return table(["benchmark", "what", "ns per fit", "source"], rows, [src] if rows else [])
+
+
+def cholesky_fair():
+    src, rows = "cholesky-fair", []
+    r = Runs(src)
+    for scen, label in [("armadillo-wave", "armadillo 43k"),
+                        ("armadillo-692k-wave", "armadillo 692k")]:
+        for blas, threads in [(1, 1), (2, 2), (1, 2)]:
+            tail = f"blas:{blas}/threads:{threads}"
+            ours = f"BM_CholeskyFair/{scen}/ours/relax:none/{tail}"
+            same = f"BM_CholeskyFair/{scen}/cholmod/relax:none/{tail}"
+            dflt = f"BM_CholeskyFair/{scen}/cholmod/relax:cholmod/{tail}"
+            for b, who in [(ours, "ours"), (same, "CHOLMOD, our amalgamation"),
+                           (dflt, "CHOLMOD, its default amalgamation")]:
+                if not r.has(b):
+                    continue
+                cells = [label, f"{blas} / {threads}", who]
+                for key in ("factorize_ms", "solve3_ms"):
+                    cells.append(r.min_med(b, key))
+                    ratio = (r.med(b, key) / r.med(ours, key)
+                             if b != ours and r.has(ours) else None)
+                    cells.append(f"{ratio:.2f}x" if ratio else "")
+                cells.append(fmt(r.med(b, "factor_nnz") / r.med(b, "rows")))
+                cells.append(f"`{b.split('/', 2)[2]}`")
+                rows.append(cells)
+    return table(["system", "BLAS / our threads", "solver", "numeric factorization ms",
+                  "vs ours (median)", "3-column solve ms", "vs ours (median)",
+                  "factor entries/row", "benchmark"], rows, [src] if rows else [])
+
+
+def peer():
+    src, rows = "peer", []
+    r = Runs(src)
+    for scen, label, _ in SCENARIOS:
+        b = f"BM_PeerArap/{scen}/iterations:10"
+        if not r.has(b):
+            continue
+        m = lambda k: fmt(r.med(b, k))
+        rows.append([label, m("cgal_ms_per_iteration"), m("ours_ms_per_iteration"),
+                     m("ours_2threads_ms_per_iteration"),
+                     f"{m('speedup')}x / {m('speedup_2threads')}x", f"{m('speedup_cold')}x",
+                     m("cgal_preprocess_ms"), m("ours_precompute_ms"),
+                     f"{r.med(b, 'rms_difference'):.1e}", f"`{src}`"])
+    return table(["scenario", "CGAL ms/iteration", "ours, 1 thread", "ours, 2 threads",
+                  "speedup 1 / 2 threads", "speedup, cold (1 thread)", "CGAL preprocess ms",
+                  "our precompute ms", "rms difference / diagonal", "source"], rows,
+                 [src] if rows else [])
+
+
+# Streaming (deformctl load / replay against a local deformd): result file, what, target.
+STREAMING = [
+    ("load-armadillo-wave", "armadillo-wave (43k), ARAP 1 iteration/frame, 1 session, closed loop",
+     ">= 60 frames/s, p50 <= 10 ms, p99 <= 25 ms"),
+    ("replay-armadillo-wave", "the same as a replay of its 60 frames", "<= 16 bits/vertex"),
+    ("load-armadillo-692k-wave", "armadillo-692k-wave, 1 iteration/frame, closed loop",
+     ">= 8 frames/s"),
+    ("load-knight-32-sessions", "32 sessions of knight-dance, open loop 30 updates/s each",
+     "p99 <= 50 ms"),
+]
+
+
+def streaming():
+    rows, sources = [], []
+    for src, what, target in STREAMING:
+        d = load(src)
+        if d is None:
+            continue
+        sources.append(src)
+        rep, lat = d["report"], d["report"]["latency_ms"]
+        res = f"p50 {fmt(lat['p50'])} ms, p99 {fmt(lat['p99'])} ms, {fmt(rep['bits_per_vertex'])} bits/vertex"
+        if "frames_per_s" in rep:
+            res = f"{fmt(rep['frames_per_s'])} frames/s, " + res
+            if rep.get("client_cpu_percent"):
+                res += f", client {fmt(rep['client_cpu_percent'])}% of a core"
+            if rep.get("errors"):
+                res += f", {rep['errors']} errors"
+        rows.append([what, res, target, f"`{src}`"])
+    return table(["what", "result", "target", "source"], rows, sources)
+
+
+def frame_stages():
+    """Where a replayed frame's time goes (medians of the per-frame fields of the report)."""
+    rows, sources = [], []
+    for src, label in [("replay-armadillo-wave", "armadillo 43k"),
+                       ("replay-armadillo-692k-wave", "armadillo 692k")]:
+        d = load(src)
+        if d is None:
+            continue
+        sources.append(src)
+        frames = d["report"]["frames"]
+        med = lambda k: fmt(statistics.median(f[k] for f in frames))
+        rows.append([label, str(len(frames)), med("latency_ms"), med("solve_ms"), med("encode_ms"),
+                     med("decode_ms"), med("queue_ms"), f"`{src}`"])
+    return table(["scenario", "frames", "latency", "solve (server)", "encode (server)",
+                  "decode (client)", "queue (server)", "source"], rows, sources)
+
+
+TABLES = {"arap-iteration": arap_iteration, "frame-codec": frame_codec,
+          "rotation-fit": rotation_fit, "cholesky-fair": cholesky_fair, "peer": peer,
+          "streaming": streaming, "frame-stages": frame_stages}
+
+
+def render(text):
+    def block(m):
+        if m.group(2) not in TABLES:
+            sys.exit(f"render_bench: unknown table '{m.group(2)}'")
+        return m.group(1) + TABLES[m.group(2)]() + m.group(4)
+    return BLOCK.sub(block, text)
+
+
+def main():
+    check = sys.argv[1:] == ["--check"]
+    if sys.argv[1:] not in ([], ["--check"]):
+        sys.exit(__doc__)
+    stale = False
+    for doc in DOCS:
+        old = doc.read_text()
+        new = render(old)
+        if new == old:
+            continue
+        if check:
+            stale = True
+            rel = str(doc.relative_to(ROOT))
+            sys.stdout.writelines(difflib.unified_diff(old.splitlines(True), new.splitlines(True),
+                                                       rel, rel + " (rendered)"))
+        else:
+            doc.write_text(new)
+            print(f"rendered {doc.relative_to(ROOT)}")
+    if stale:
+        print("render_bench: the docs differ from bench/results; run scripts/render_bench.py",
+              file=sys.stderr)
+    return 1 if stale else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
