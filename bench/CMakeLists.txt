@@ -5,10 +5,12 @@ if(NOT EXISTS "${deform_bench_shared}/scenarios" AND EXISTS "/work/shared/scenar
   set(deform_bench_shared "/work/shared")
 endif()
 
-add_executable(deform_bench_core bench_core.cpp)
+# bench_cholesky_fair.cpp calls CHOLMOD directly (BM_CholeskyFair).
+add_executable(deform_bench_core bench_core.cpp bench_cholesky_fair.cpp)
 target_include_directories(deform_bench_core PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(deform_bench_core PRIVATE DEFORM_SHARED_DIR="${deform_bench_shared}")
-target_link_libraries(deform_bench_core PRIVATE deform_core deform_scenario benchmark::benchmark deform_warnings)
+target_link_libraries(deform_bench_core PRIVATE deform_core deform_scenario benchmark::benchmark deform_warnings
+  CHOLMOD::CHOLMOD ${CMAKE_DL_LIBS})
 
 # Optional peer benchmark: CGAL's Surface_mesh_deformation against our ARAP in the same process
 # run (bench_cgal.cpp, bench/README.md). Built only when CGAL is installed (Debian:

@@ -21,6 +21,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "bench" / "results"
 DOCS = [ROOT / "README.md", ROOT / "bench" / "README.md"]
+# Run settings Google Benchmark appends to a name (Iterations(), Repetitions(), MinTime()).
+SUFFIX = re.compile(r"/(iterations|repeats|min_time):[\d.]+")
 BLOCK = re.compile(r"(<!-- bench:([\w-]+) -->\n)(.*?)(<!-- /bench -->)", re.S)
 
 
@@ -44,7 +46,7 @@ class Runs:
         self.reps = {}
         for b in (self.data or {}).get("benchmarks", []):
             if b.get("run_type") == "iteration" and "error_occurred" not in b:
-                self.reps.setdefault(b["run_name"], []).append(b)
+                self.reps.setdefault(SUFFIX.sub("", b["run_name"]), []).append(b)
 
     def values(self, bench, key):
         return [b[key] for b in self.reps.get(bench, []) if key in b]
@@ -158,25 +160,28 @@ def cholesky_fair():
     for scen, label in [("armadillo-wave", "armadillo 43k"),
                         ("armadillo-692k-wave", "armadillo 692k")]:
         for blas, threads in [(1, 1), (2, 2), (1, 2)]:
-            tail = f"blas:{blas}/threads:{threads}"
-            ours = f"BM_CholeskyFair/{scen}/ours/relax:none/{tail}"
-            same = f"BM_CholeskyFair/{scen}/cholmod/relax:none/{tail}"
-            dflt = f"BM_CholeskyFair/{scen}/cholmod/relax:cholmod/{tail}"
-            for b, who in [(ours, "ours"), (same, "CHOLMOD, our amalgamation"),
-                           (dflt, "CHOLMOD, its default amalgamation")]:
+            base = f"BM_CholeskyFair/{scen}/"
+            tail = f"/blas:{blas}/threads:{threads}"
+            for who, relax, mem in [("ours", "none", "huge"), ("cholmod", "none", "huge"),
+                                    ("ours", "cholmod", "huge"), ("cholmod", "cholmod", "huge"),
+                                    ("cholmod", "cholmod", "malloc")]:
+                b = f"{base}{who}/relax:{relax}/mem:{mem}{tail}"
                 if not r.has(b):
                     continue
-                cells = [label, f"{blas} / {threads}", who]
-                for key in ("factorize_ms", "solve3_ms"):
+                ours = f"{base}ours/relax:{relax}/mem:huge{tail}"  # the same layout
+                cells = [label, f"{blas} / {threads}", "ours" if who == "ours" else "CHOLMOD",
+                         "ours (none)" if relax == "none" else "CHOLMOD's", mem]
+                for key in ("factorize_ms", "solve3_ms", "solve3_cpu_ms"):
                     cells.append(r.min_med(b, key))
-                    ratio = (r.med(b, key) / r.med(ours, key)
-                             if b != ours and r.has(ours) else None)
-                    cells.append(f"{ratio:.2f}x" if ratio else "")
+                for key in ("factorize_ms", "solve3_ms"):
+                    ok = who != "ours" and r.has(ours)
+                    cells.append(f"{r.med(b, key) / r.med(ours, key):.2f}x" if ok else "")
                 cells.append(fmt(r.med(b, "factor_nnz") / r.med(b, "rows")))
                 cells.append(f"`{b.split('/', 2)[2]}`")
                 rows.append(cells)
-    return table(["system", "BLAS / our threads", "solver", "numeric factorization ms",
-                  "vs ours (median)", "3-column solve ms", "vs ours (median)",
+    return table(["system", "BLAS / our threads", "solver", "amalgamation", "memory",
+                  "numeric factorization ms", "3-column solve ms", "solve CPU ms",
+                  "CHOLMOD / ours, factorization", "CHOLMOD / ours, solve",
                   "factor entries/row", "benchmark"], rows, [src] if rows else [])
 
 
@@ -184,7 +189,7 @@ def peer():
     src, rows = "peer", []
     r = Runs(src)
     for scen, label, _ in SCENARIOS:
-        b = f"BM_PeerArap/{scen}/iterations:10"
+        b = f"BM_PeerArap/{scen}"
         if not r.has(b):
             continue
         m = lambda k: fmt(r.med(b, k))

@@ -814,12 +814,13 @@ class SupernodalFactor final : public SparseCholesky::Impl {
   static Result<std::unique_ptr<SparseCholesky::Impl>> create(const CscView& A,
                                                               CholeskyOrdering ordering,
                                                               const std::vector<int>* order,
-                                                              WorkerPool* pool) {
+                                                              WorkerPool* pool,
+                                                              bool cholmod_amalgamation) {
     auto f = std::make_unique<SupernodalFactor>();
     cholmod_common c;
     start_common(c);
     auto t0 = Clock::now();
-    auto symbolic = analyze(A, ordering, order, c, false);
+    auto symbolic = analyze(A, ordering, order, c, cholmod_amalgamation);
     if (!symbolic.is_ok()) {
       cholmod_finish(&c);
       return symbolic.status();
@@ -1297,7 +1298,8 @@ Result<SparseCholesky> SparseCholesky::factorize(const CscView& A, const Cholesk
           limit_blas_threads();  // also for one thread: the same dgemm results either way
           std::unique_ptr<WorkerPool> pool;
           if (WorkerPool::resolve(options.threads) >= 2) pool = std::make_unique<WorkerPool>(2);
-          return SupernodalFactor::create(A, ordering, order, pool.get());
+          return SupernodalFactor::create(A, ordering, order, pool.get(),
+                                          options.cholmod_amalgamation);
         }
       }
     }();

@@ -54,6 +54,9 @@ struct CholeskyOptions {
   /// depend on it (bit for bit). The first Supernodal factorization sets OpenBLAS to one thread
   /// (process-wide), so that BLAS does not oversubscribe the cores.
   int threads = 0;
+  /// Benchmarks only (bench/bench_cholesky_fair.cpp): the Supernodal backend on CHOLMOD's default
+  /// supernode amalgamation instead of ours (none), to compare both on the same layout.
+  bool cholmod_amalgamation = false;
 };
 
 /// What a factorization did (for reports and benchmarks).
