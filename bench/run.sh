@@ -23,8 +23,7 @@ commit=$(git rev-parse --short HEAD)
 if [[ -n $(git status --porcelain -- . ':!bench/results') ]]; then commit="$commit+dirty"; fi
 cpu=$(lscpu | sed -n 's/^Model name: *//p' | head -1)
 machine="$cpu, $(nproc) cores, $(. /etc/os-release && echo "$PRETTY_NAME"), $(uname -r)"
-command=$(printf '%q ' "$@")
-command=${command% }
+command=$(python3 -c 'import shlex, sys; print(shlex.join(sys.argv[1:]))' "$@")
 
 if [[ $(basename "$1") == deform_bench_* ]]; then
   "$@" --benchmark_out="$out" --benchmark_out_format=json \

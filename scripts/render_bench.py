@@ -39,14 +39,16 @@ def fmt(x):
 
 
 class Runs:
-    """One Google Benchmark JSON file: per-repetition values by benchmark name."""
+    """Google Benchmark JSON files: per-repetition values by benchmark name (merged over files)."""
 
-    def __init__(self, name):
-        self.name, self.data = name, load(name)
-        self.reps = {}
-        for b in (self.data or {}).get("benchmarks", []):
-            if b.get("run_type") == "iteration" and "error_occurred" not in b:
-                self.reps.setdefault(SUFFIX.sub("", b["run_name"]), []).append(b)
+    def __init__(self, *names):
+        self.reps, self.files = {}, {}
+        for name in names:
+            for b in (load(name) or {}).get("benchmarks", []):
+                if b.get("run_type") == "iteration" and "error_occurred" not in b:
+                    key = SUFFIX.sub("", b["run_name"])
+                    self.reps.setdefault(key, []).append(b)
+                    self.files.setdefault(key, []).count(name) or self.files[key].append(name)
 
     def values(self, bench, key):
         return [b[key] for b in self.reps.get(bench, []) if key in b]
@@ -65,13 +67,16 @@ class Runs:
     def has(self, bench):
         return bench in self.reps
 
+    def source(self, bench):
+        return ", ".join(f"`{f}`" for f in self.files.get(bench, []))
+
 
 def context_line(name, ctx):
     date = ctx.get("date", "?")
     reps = ""
     if "benchmarks" in (load(name) or {}):
-        n = {b.get("repetitions", 1) for b in load(name)["benchmarks"]}
-        reps = f", {max(n)} repetitions"
+        n = sorted({b.get("repetitions", 1) for b in load(name)["benchmarks"]})
+        reps = f", {n[0]}{'-' + str(n[-1]) if len(n) > 1 else ''} repetitions"
     note = f"; {ctx['note']}" if ctx.get("note") else ""
     load_avg = ctx.get("load_avg")
     if isinstance(load_avg, list):
@@ -154,9 +159,12 @@ def rotation_fit():
     return table(["benchmark", "what", "ns per fit", "source"], rows, [src] if rows else [])
 
 
+FAIR = ["cholesky-fair", "cholesky-fair-692k"]  # the second: more repetitions at 692k
+
+
 def cholesky_fair():
-    src, rows = "cholesky-fair", []
-    r = Runs(src)
+    rows, r = [], Runs(*FAIR)
+    ratio = lambda a, b: f"{a / b:.2f}x" if a and b else "?"
     for scen, label in [("armadillo-wave", "armadillo 43k"),
                         ("armadillo-692k-wave", "armadillo 692k")]:
         for blas, threads in [(1, 1), (2, 2), (1, 2)]:
@@ -170,19 +178,22 @@ def cholesky_fair():
                     continue
                 ours = f"{base}ours/relax:{relax}/mem:huge{tail}"  # the same layout
                 cells = [label, f"{blas} / {threads}", "ours" if who == "ours" else "CHOLMOD",
-                         "ours (none)" if relax == "none" else "CHOLMOD's", mem]
+                         "ours (none)" if relax == "none" else "CHOLMOD's", mem,
+                         str(len(r.values(b, "real_time")))]
                 for key in ("factorize_ms", "solve3_ms", "solve3_cpu_ms"):
                     cells.append(r.min_med(b, key))
-                for key in ("factorize_ms", "solve3_ms"):
+                for key in ("factorize_ms", "solve3_ms", "solve3_cpu_ms"):
                     ok = who != "ours" and r.has(ours)
-                    cells.append(f"{r.med(b, key) / r.med(ours, key):.2f}x" if ok else "")
+                    cells.append(f"{ratio(r.min(b, key), r.min(ours, key))} / "
+                                 f"~{ratio(r.med(b, key), r.med(ours, key))}" if ok else "")
                 cells.append(fmt(r.med(b, "factor_nnz") / r.med(b, "rows")))
-                cells.append(f"`{b.split('/', 2)[2]}`")
+                cells.append(f"`{b.split('/', 2)[2]}` in {r.source(b)}")
                 rows.append(cells)
-    return table(["system", "BLAS / our threads", "solver", "amalgamation", "memory",
+    return table(["system", "BLAS / our threads", "solver", "amalgamation", "memory", "runs",
                   "numeric factorization ms", "3-column solve ms", "solve CPU ms",
-                  "CHOLMOD / ours, factorization", "CHOLMOD / ours, solve",
-                  "factor entries/row", "benchmark"], rows, [src] if rows else [])
+                  "CHOLMOD / ours: factorization", "solve", "solve CPU",
+                  "factor entries/row", "benchmark, source"], rows,
+                 [f for f in FAIR if load(f)] if rows else [])
 
 
 def peer():
