@@ -75,8 +75,8 @@ def context_line(name, ctx):
     date = ctx.get("date", "?")
     reps = ""
     if "benchmarks" in (load(name) or {}):
-        n = sorted({b.get("repetitions", 1) for b in load(name)["benchmarks"]})
-        reps = f", {n[0]}{'-' + str(n[-1]) if len(n) > 1 else ''} repetitions"
+        n = sorted(set(map(len, Runs(name).reps.values())))
+        reps = f", {n[0]}{'-' + str(n[-1]) if len(n) > 1 else ''} repetition(s)"
     note = f"; {ctx['note']}" if ctx.get("note") else ""
     load_avg = ctx.get("load_avg")
     if isinstance(load_avg, list):
@@ -154,8 +154,10 @@ def rotation_fit():
                     ("BM_RotationFitWarm/100", "warm, 100 urad off"),
                     ("BM_RotationFitWarm/1", "warm, 1 urad off"),
                     ("BM_RotationFitSvd", "Eigen JacobiSVD (reference)")]:
-        if r.has(b):
-            rows.append([f"`{b}`", what, r.min_med(b, "ns_per_fit"), f"`{src}`"])
+        if r.has(b):  # the counter is a rate inverted: seconds per fit
+            ns = [1e9 * x for x in r.values(b, "ns_per_fit")]
+            rows.append([f"`{b}`", what, f"{fmt(min(ns))} / ~{fmt(statistics.median(ns))}",
+                         f"`{src}`"])
     return table(["benchmark", "what", "ns per fit", "source"], rows, [src] if rows else [])
 
 

@@ -2,9 +2,10 @@
 // sides (the three coordinates) together, as often as needed, from several threads at once.
 //
 // Backends (implementation behind a pimpl; nothing of CHOLMOD leaks into this header):
-//   Supernodal  CHOLMOD's symbolic analysis (ordering, elimination tree, relaxed supernodes) and
-//               our own left-looking supernodal numeric LL^T: plain loops for small blocks,
-//               BLAS/LAPACK (OpenBLAS) for large ones, the factor on huge pages.
+//   Supernodal  CHOLMOD's symbolic analysis (ordering, elimination tree, supernodes; no
+//               relaxed amalgamation) and our own left-looking supernodal numeric LL^T: plain
+//               loops for small blocks, BLAS/LAPACK (OpenBLAS) for large ones, the factor on
+//               huge pages.
 //   Cholmod     CHOLMOD's supernodal numeric factorization (cholmod_factorize) as it is.
 //   Eigen       Eigen's SimplicialLDLT (AMD ordering).
 // All three solve with an own three-column kernel that sweeps the factor once per direction
@@ -12,11 +13,48 @@
 // supernodal one keeps each right-hand-side row in one 4-double vector, compiled for the
 // baseline and for AVX2 + FMA (common/kernel_isa.h). Small supernodal factors (< 32k stored
 // entries, ~3000 mesh vertices) also keep their entries flat by rows and by columns and solve
-// by dot products: per-supernode bookkeeping dominates there (knight, 500 rows: 11 -> 6 us).
-// Auto = Supernodal and ordering Auto = AMD, from measurements on this project's meshes
-// (bench/README.md): e.g. armadillo-692k numeric factorization 0.41 s (CHOLMOD 2.8 s, Eigen
-// 4.8 s), 506 bytes per row (CHOLMOD 602, Eigen 622). METIS has a quarter less fill but takes
-// 3.4 s to order there against AMD's 0.9 s.
+// by dot products: per-supernode bookkeeping dominates there.
+// Auto = Supernodal, ordering Auto = AMD (METIS: less fill, much longer to compute).
+//
+// Why our own numeric factorization and solve rather than CHOLMOD's (decision, 2026-12-16):
+// BM_CholeskyFair (bench/bench_cholesky_fair.cpp; table and run context in bench/README.md,
+// data in bench/results/cholesky-fair.json and cholesky-fair-692k.json) runs both on the ARAP
+// system of armadillo 43k (34.3k free rows) and 692k (548.5k free rows) with the same AMD
+// permutation, the same supernode amalgamation (ours, or CHOLMOD's default via
+// CholeskyOptions::cholmod_amalgamation), the same OpenBLAS/OpenMP threads and the same
+// huge-page allocator. Commands (through bench/run.sh NAME -- ...):
+//   build-bench/bin/deform_bench_core --benchmark_filter=BM_CholeskyFair \
+//     --benchmark_enable_random_interleaving=true
+//   build-bench/bin/deform_bench_core \
+//     '--benchmark_filter=BM_CholeskyFair/armadillo-692k-wave/(ours|cholmod/relax:cholmod)' \
+//     --benchmark_enable_random_interleaving=true
+// (5 repetitions at 43k, 3 + 3 at 692k, on the 2-core VM shared with three other engineers'
+// builds: load average 6-8, so wall times stretch, up to ~2x the solve's CPU time; ratios are
+// CHOLMOD / ours, min / median over the repetitions, wall time unless said otherwise):
+//   numeric factorization, CHOLMOD's amalgamation for both (CHOLMOD at its best; with ours,
+//   no amalgamation, CHOLMOD is 6-27x slower: it makes BLAS calls per tiny supernode):
+//     43k   1 BLAS thread 6.7x / 6.0x, 2 BLAS + 2 own threads 2.4x / 2.9x
+//     692k  1 thread 2.4x / 3.1x,       2 + 2 threads 3.5x / 2.1x
+//   and ours as shipped (no amalgamation) against CHOLMOD's default, 1 thread: 43k 3.2x-4.1x /
+//   5.4x-5.5x (28 / 30 ms against 91-116 / 163-168; malloc or huge pages), 692k 3.3x / 3.1x
+//   (0.93 / 1.68 s against 3.07 / 5.24 s).
+//   3-column solve (cholmod_solve2 against our kernel), the same factor layout, equal threads:
+//     43k   1 thread 2.4x / 2.9x (CPU time 2.2x / 1.95x), 2 threads 3.3x / 2.6x
+//     692k  1 thread 0.94x / 1.11x (CPU time 1.54x / 1.42x), 2 threads 1.37x / 2.8x
+//   and ours as deformd runs it (our layout, 1 BLAS thread, its 2-thread tree split) against
+//   CHOLMOD's fastest configuration (1 thread; its 2-BLAS-thread solve is slower here):
+//   43k 2.4x / 1.9x (3.2 / 6.5 ms against 7.6 / 12.6), 692k 1.19x / 1.24x (145 / 189 ms against
+//   172 / 235).
+// Decision: keep the numeric factorization (>= 2x faster in every configuration at both sizes;
+// it is a large part of the precompute a user waits for when a session starts). Keep the solve kernel
+// at 43k-class meshes (>= 2x, ~3 ms of a per-frame budget). Not justified: the solve of large
+// factors, where this run shows no margin that matters on wall time (692k, one thread: 0.94x /
+// 1.11x on the same layout, 1.26x / 1.19x with ours on its own; as deformd runs it 1.19x /
+// 1.24x against CHOLMOD's best; >= 1.3x only against CHOLMOD with 2 BLAS threads, and in CPU
+// time, 1.4x-1.5x). Recommendation: re-run BM_CholeskyFair at 692k on a quiet machine; if the
+// wall ratio stays below 1.3x, switch the solve of large factors to cholmod_solve2 (our factor
+// has CHOLMOD's supernodal layout, so it can be wrapped as a cholmod_factor without copying)
+// rather than keep tuning this kernel for them.
 #pragma once
 
 #include <Eigen/Core>
