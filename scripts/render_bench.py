@@ -48,7 +48,8 @@ class Runs:
                 if b.get("run_type") == "iteration" and "error_occurred" not in b:
                     key = SUFFIX.sub("", b["run_name"])
                     self.reps.setdefault(key, []).append(b)
-                    self.files.setdefault(key, []).count(name) or self.files[key].append(name)
+                    if name not in self.files.setdefault(key, []):
+                        self.files[key].append(name)
 
     def values(self, bench, key):
         return [b[key] for b in self.reps.get(bench, []) if key in b]

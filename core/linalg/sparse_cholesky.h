@@ -23,10 +23,10 @@
 // permutation, the same supernode amalgamation (ours, or CHOLMOD's default via
 // CholeskyOptions::cholmod_amalgamation), the same OpenBLAS/OpenMP threads and the same
 // huge-page allocator. Commands (through bench/run.sh NAME -- ...):
-//   build-bench/bin/deform_bench_core --benchmark_filter=BM_CholeskyFair \
+//   build-bench/bin/deform_bench_core --benchmark_filter=BM_CholeskyFair
 //     --benchmark_enable_random_interleaving=true
-//   build-bench/bin/deform_bench_core \
-//     '--benchmark_filter=BM_CholeskyFair/armadillo-692k-wave/(ours|cholmod/relax:cholmod)' \
+//   build-bench/bin/deform_bench_core
+//     '--benchmark_filter=BM_CholeskyFair/armadillo-692k-wave/(ours|cholmod/relax:cholmod)'
 //     --benchmark_enable_random_interleaving=true
 // (5 repetitions at 43k, 3 + 3 at 692k, on the 2-core VM shared with three other engineers'
 // builds: load average 6-8, so wall times stretch, up to ~2x the solve's CPU time; ratios are
