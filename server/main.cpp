@@ -41,6 +41,12 @@ int main(int argc, char** argv) {
   app.add_option("--max-memory-bytes", options.limits.max_memory_bytes,
                  "memory all sessions may hold together (0 = 60% of RAM)")
       ->capture_default_str();
+  app.add_option("--max-uploads", options.limits.max_concurrent_uploads,
+                 "CreateSession uploads open at once (more are RESOURCE_EXHAUSTED)")
+      ->capture_default_str();
+  app.add_option("--upload-idle-s", options.limits.upload_idle_s,
+                 "an upload that sends nothing for this long is cancelled")
+      ->capture_default_str();
   app.add_option("--factorization-ttl-s", options.limits.factorization_ttl_s,
                  "an idle session frees its factorization after this long (rebuilt on the next edit)")
       ->capture_default_str();

@@ -21,6 +21,13 @@ struct LimitOptions {
   double factorization_ttl_s = 300;
   double session_ttl_s = 24 * 3600;
   std::size_t draco_memory_bytes = 2ull << 30;   ///< address space of the sandboxed Draco decoder
+  std::size_t max_concurrent_uploads = 16;       ///< CreateSession uploads open at once
+  /// An upload that sends nothing for this long is cancelled (the client sees CANCELLED).
+  double upload_idle_s = 30;
+  /// What a session's peak memory is estimated at, per vertex, before anything is built (the
+  /// benchmarks' peak RSS growth of an ARAP session is 580-930 B/vertex): a mesh whose
+  /// estimate does not fit the budget is refused before its precomputation starts.
+  std::size_t estimated_bytes_per_vertex = 1024;
 };
 
 struct StreamOptions {

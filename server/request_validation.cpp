@@ -99,12 +99,14 @@ Status check_has_elements(const Mesh& mesh, const MethodSpec& method) {
                           needs);
 }
 
-Result<PreparedSession> prepare_session(const SessionSpec& spec, const ServerOptions& options) {
+Result<PreparedSession> prepare_session(const SessionSpec& spec, const ServerOptions& options,
+                                        const std::function<Status(int)>& admit) {
   PreparedSession out;
   DEFORM_ASSIGN_OR_RETURN(out.parsed, parse_mesh(spec.format, spec.bytes, spec.positions, spec.triangles,
                                                  spec.tetrahedra, options.limits, spec.strict));
   DEFORM_ASSIGN_OR_RETURN(out.method, find_method(spec.method.empty() ? "arap" : spec.method));
   DEFORM_RETURN_IF_ERROR(check_has_elements(out.parsed.mesh, *out.method));
+  if (admit) DEFORM_RETURN_IF_ERROR(admit(vertex_count(out.parsed.mesh)));
   out.options = effective_options(*out.method, spec.options);
   out.quantization = spec.quantization > 0 ? spec.quantization : options.quantization;
   DEFORM_ASSIGN_OR_RETURN(out.grid,

@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <functional>
 #include <span>
 #include <string>
 #include <string_view>
@@ -88,6 +89,9 @@ Status check_has_elements(const Mesh& mesh, const MethodSpec& method);
 
 /// Errors: those of parse_mesh, find_method, check_has_elements,
 /// QuantizationGrid::for_bounds and prepare_model.
-Result<PreparedSession> prepare_session(const SessionSpec& spec, const ServerOptions& options);
+/// `admit(vertices)`, when given, is asked after parsing and before the precomputation (the
+/// memory budget); its error is returned.
+Result<PreparedSession> prepare_session(const SessionSpec& spec, const ServerOptions& options,
+                                        const std::function<Status(int)>& admit = nullptr);
 
 }  // namespace deform::server

@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <malloc.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -76,16 +77,72 @@ int tet_count(const Mesh& m) {
 
 // ---------------------------------------------------------------------------------------------
 
+// Cancels an upload that sends nothing for `idle`: checked on the service's timer, which must
+// not touch the reactor after it is done (ended() under the watch's lock).
+class UploadWatch : public std::enable_shared_from_this<UploadWatch> {
+ public:
+  UploadWatch(Timer& timer, grpc::CallbackServerContext* context, double idle_s)
+      : timer_(timer), context_(context), idle_(std::chrono::duration_cast<Clock::duration>(
+                                             std::chrono::duration<double>(idle_s))) {}
+  void start() {
+    touch();
+    arm();
+  }
+  void touch() { last_ns_.store(Clock::now().time_since_epoch().count()); }
+  void ended() {
+    std::lock_guard lock(mu_);
+    context_ = nullptr;
+  }
+
+ private:
+  void arm() {
+    timer_.after(idle_ / 4 + std::chrono::milliseconds(1), [weak = weak_from_this()] {
+      if (auto self = weak.lock()) self->check();
+    });
+  }
+  void check() {
+    std::lock_guard lock(mu_);
+    if (!context_) return;
+    const Clock::time_point last{Clock::duration(last_ns_.load())};
+    if (Clock::now() - last >= idle_) {
+      spdlog::info("CreateSession: upload idle for {:.1f} s, cancelled",
+                   std::chrono::duration<double>(idle_).count());
+      context_->TryCancel();
+      context_ = nullptr;
+      return;
+    }
+    arm();
+  }
+
+  Timer& timer_;
+  std::mutex mu_;
+  grpc::CallbackServerContext* context_;  // null once the upload ended
+  const Clock::duration idle_;
+  std::atomic<Clock::rep> last_ns_{0};
+};
+
 class CreateSessionReactor final : public grpc::ServerReadReactor<v1::CreateSessionRequest> {
  public:
   CreateSessionReactor(DeformationService& service, grpc::CallbackServerContext* context,
                        v1::CreateSessionResponse* response)
-      : service_(service), context_(context), guard_(service.track_call()), response_(response), start_(Clock::now()) {
+      : service_(service),
+        context_(context),
+        guard_(service.track_call()),
+        response_(response),
+        start_(Clock::now()),
+        watch_(std::make_shared<UploadWatch>(service.timer(), context,
+                                             service.options().limits.upload_idle_s)) {
+    watch_->start();
     StartRead(&request_);
+  }
+  ~CreateSessionReactor() override {
+    watch_->ended();
+    free_upload();
   }
 
   void OnReadDone(bool ok) override {
     if (!ok) {  // the upload is complete
+      watch_->ended();
       if (!have_header_) {
         done(invalid_argument("CreateSession: the stream ended without a header message"));
         return;
@@ -99,8 +156,10 @@ class CreateSessionReactor final : public grpc::ServerReadReactor<v1::CreateSess
       service_.heavy_pool().submit([this, slot = *slot] { done(guarded([this] { return build(); })); });
       return;
     }
+    watch_->touch();
     const Status s = guarded([this] { return take(request_); });
     if (!s.is_ok()) {
+      watch_->ended();
       done(s);
       return;
     }
@@ -116,7 +175,24 @@ class CreateSessionReactor final : public grpc::ServerReadReactor<v1::CreateSess
   }
 
  private:
-  void done(const Status& s) { Finish(finish_call(service_.metrics(), "CreateSession", s)); }
+  void done(const Status& s) {
+    if (!s.is_ok()) free_upload();
+    Finish(finish_call(service_.metrics(), "CreateSession", s));
+  }
+
+  // Frees the upload's buffers and gives their bytes back to the budget; after a large refused
+  // upload the allocator returns the memory to the system too.
+  void free_upload() {
+    std::lock_guard lock(upload_mu_);
+    const bool large = reserved_ > (std::size_t{16} << 20);
+    std::string().swap(data_);
+    std::vector<double>().swap(positions_);
+    std::vector<std::uint32_t>().swap(triangles_);
+    std::vector<std::uint32_t>().swap(tets_);
+    service_.release_upload_bytes(reserved_);
+    reserved_ = 0;
+    if (large) malloc_trim(0);
+  }
 
   Status take(const v1::CreateSessionRequest& r) {
     // gRPC runs successive callbacks of a reactor one at a time but possibly on different
@@ -132,7 +208,9 @@ class CreateSessionReactor final : public grpc::ServerReadReactor<v1::CreateSess
         have_header_ = true;
         header_ = r.header();
         DEFORM_RETURN_IF_ERROR(check_create_header(header_, limits));
-        return service_.sessions().admit();
+        DEFORM_RETURN_IF_ERROR(service_.sessions().admit());
+        DEFORM_ASSIGN_OR_RETURN(upload_slot_, service_.admit_upload());
+        return Status::ok();
       }
       case v1::CreateSessionRequest::kData:
         if (!have_header_) return invalid_argument("CreateSession: the first message must be the header");
@@ -141,6 +219,7 @@ class CreateSessionReactor final : public grpc::ServerReadReactor<v1::CreateSess
         }
         received_ += r.data().size();
         if (received_ > limits.max_upload_bytes) return upload_too_large();
+        DEFORM_RETURN_IF_ERROR(reserve(r.data().size()));
         data_.append(r.data());
         return Status::ok();
       case v1::CreateSessionRequest::kArrays: {
@@ -149,9 +228,11 @@ class CreateSessionReactor final : public grpc::ServerReadReactor<v1::CreateSess
           return invalid_argument("CreateSession: arrays chunks need header.format MESH_FORMAT_ARRAYS");
         }
         const v1::MeshArrays& a = r.arrays();
-        received_ += 8 * static_cast<std::size_t>(a.positions_size()) +
-                     4 * static_cast<std::size_t>(a.triangles_size() + a.tetrahedra_size());
+        const std::size_t bytes = 8 * static_cast<std::size_t>(a.positions_size()) +
+                                  4 * static_cast<std::size_t>(a.triangles_size() + a.tetrahedra_size());
+        received_ += bytes;
         if (received_ > limits.max_upload_bytes) return upload_too_large();
+        DEFORM_RETURN_IF_ERROR(reserve(bytes));
         positions_.insert(positions_.end(), a.positions().begin(), a.positions().end());
         triangles_.insert(triangles_.end(), a.triangles().begin(), a.triangles().end());
         tets_.insert(tets_.end(), a.tetrahedra().begin(), a.tetrahedra().end());
@@ -160,6 +241,13 @@ class CreateSessionReactor final : public grpc::ServerReadReactor<v1::CreateSess
       default:
         return invalid_argument("CreateSession: empty message (set header, data or arrays)");
     }
+  }
+
+  // Counts `bytes` more of this upload's buffers against the memory budget. Holds upload_mu_.
+  Status reserve(std::size_t bytes) {
+    DEFORM_RETURN_IF_ERROR(service_.reserve_upload_bytes(bytes));
+    reserved_ += bytes;
+    return Status::ok();
   }
 
   Status upload_too_large() const {
@@ -185,6 +273,10 @@ class CreateSessionReactor final : public grpc::ServerReadReactor<v1::CreateSess
     DEFORM_ASSIGN_OR_RETURN(BuiltSession built, service_.build_session(spec, &cancelled_));
     std::string().swap(data_);
     std::vector<double>().swap(positions_);
+    std::vector<std::uint32_t>().swap(triangles_);
+    std::vector<std::uint32_t>().swap(tets_);
+    service_.release_upload_bytes(reserved_);
+    reserved_ = 0;
     const std::shared_ptr<Session>& session = built.session;
     Status saved = service_.persist_mesh(*session);
     if (saved.is_ok() && !spec.groups.empty()) saved = service_.persist_state(*session, false);
@@ -236,6 +328,9 @@ class CreateSessionReactor final : public grpc::ServerReadReactor<v1::CreateSess
   Clock::time_point start_;
   double upload_ms_ = 0;
   std::string created_id_;  // set once the session exists and its snapshot is written
+  std::shared_ptr<UploadWatch> watch_;
+  std::shared_ptr<DeformationService::CallGuard> upload_slot_;  // counts this open upload
+  std::size_t reserved_ = 0;  // upload buffer bytes counted against the memory budget
 };
 
 }  // namespace
@@ -271,7 +366,7 @@ DeformationService::DeformationService(const ServerOptions& options, bool tokens
 }
 
 Status DeformationService::admit_memory(std::size_t extra, const char* what) const {
-  const std::size_t used = sessions_.memory_bytes();
+  const std::size_t used = sessions_.memory_bytes() + upload_bytes_.load();
   if (used + extra <= memory_budget_) return Status::ok();
   char buf[256];
   std::snprintf(buf, sizeof buf,
@@ -281,6 +376,28 @@ Status DeformationService::admit_memory(std::size_t extra, const char* what) con
                 static_cast<double>(memory_budget_) / (1 << 20));
   return resource_exhausted(buf);
 }
+
+Status DeformationService::admit_mesh(int vertices, const char* what) const {
+  return admit_memory(static_cast<std::size_t>(vertices) * options_.limits.estimated_bytes_per_vertex,
+                      what);
+}
+
+Result<std::shared_ptr<DeformationService::CallGuard>> DeformationService::admit_upload() {
+  const int limit = static_cast<int>(options_.limits.max_concurrent_uploads);
+  if (uploads_.load() >= limit) {
+    return resource_exhausted(std::to_string(uploads_.load()) + " uploads are open (at most " +
+                              std::to_string(limit) + "); retry later");
+  }
+  return std::make_shared<CallGuard>(&uploads_);
+}
+
+Status DeformationService::reserve_upload_bytes(std::size_t bytes) {
+  DEFORM_RETURN_IF_ERROR(admit_memory(bytes, "the upload"));
+  upload_bytes_ += bytes;
+  return Status::ok();
+}
+
+void DeformationService::release_upload_bytes(std::size_t bytes) { upload_bytes_ -= bytes; }
 
 Result<std::shared_ptr<DeformationService::CallGuard>> DeformationService::admit_heavy_work() {
   const int limit = static_cast<int>(options_.limits.max_concurrent_factorizations + options_.limits.max_queued_factorizations);
@@ -334,7 +451,11 @@ Result<BuiltSession> DeformationService::build_session(const SessionSpec& spec, 
   auto is_cancelled = [cancelled] { return cancelled && cancelled->load(); };
   if (is_cancelled()) return deform::cancelled("CreateSession was cancelled by the client");
   BuiltSession out;
-  DEFORM_ASSIGN_OR_RETURN(PreparedSession prepared, prepare_session(spec, options_));
+  // Restored sessions were admitted when they were created.
+  auto admit = [this, &spec](int vertices) {
+    return spec.id.empty() ? admit_mesh(vertices, "the new session") : Status::ok();
+  };
+  DEFORM_ASSIGN_OR_RETURN(PreparedSession prepared, prepare_session(spec, options_, admit));
   ParsedMesh& parsed = prepared.parsed;
   out.parse_ms = parsed.parse_ms;
   out.validate_ms = parsed.validate_ms;
@@ -517,10 +638,13 @@ Result<std::shared_ptr<Session>> DeformationService::owned_session(const grpc::C
 grpc::ServerUnaryReactor* DeformationService::SetGroups(grpc::CallbackServerContext* context,
                                                         const v1::SetGroupsRequest* request,
                                                         v1::SetGroupsResponse* response) {
+  // Identity and ownership first, admission second: a stranger's call takes no work slot.
+  Result<std::shared_ptr<Session>> owned = owned_session(*context, request->session_id());
+  if (!owned.is_ok()) return finish_now(context, *this, "SetGroups", [&] { return owned.status(); });
   auto slot = admit_heavy_work();
   if (!slot.is_ok()) return finish_now(context, *this, "SetGroups", [&] { return slot.status(); });
-  return finish_later(context, *this, heavy_pool_, "SetGroups", [this, context, request, response, slot = *slot]() -> Status {
-    DEFORM_ASSIGN_OR_RETURN(std::shared_ptr<Session> session, owned_session(*context, request->session_id()));
+  return finish_later(context, *this, heavy_pool_, "SetGroups",
+                      [this, request, response, session = *owned, slot = *slot]() -> Status {
     DEFORM_ASSIGN_OR_RETURN(std::vector<VertexGroup> groups, groups_from_proto(request->groups()));
     DEFORM_ASSIGN_OR_RETURN(GroupsResult result, session->set_groups(std::move(groups), [this](std::size_t bytes) {
       return admit_memory(bytes, "the factorization");
@@ -544,15 +668,21 @@ grpc::ServerBidiReactor<v1::EditRequest, v1::EditResponse>* DeformationService::
 grpc::ServerUnaryReactor* DeformationService::Deform(grpc::CallbackServerContext* context,
                                                      const v1::DeformRequest* request,
                                                      v1::DeformResponse* response) {
-  auto slot = admit_heavy_work();
-  if (!slot.is_ok()) return finish_now(context, *this, "Deform", [&] { return slot.status(); });
-  return finish_later(context, *this, heavy_pool_, "Deform", [this, context, request, response, slot = *slot]() -> Status {
+  // Identity and the request's own checks first, admission second: a stranger's call or a bad
+  // request takes no work slot.
+  const Status checked = guarded([&]() -> Status {
     DEFORM_RETURN_IF_ERROR(caller(*context).status());
     DEFORM_RETURN_IF_ERROR(admit_new_work());
     if (request->iterations() > kMaxIterationsPerCall) {
       return invalid_argument("iterations is too large (at most " +
                               std::to_string(kMaxIterationsPerCall) + ")");
     }
+    return Status::ok();
+  });
+  if (!checked.is_ok()) return finish_now(context, *this, "Deform", [&] { return checked; });
+  auto slot = admit_heavy_work();
+  if (!slot.is_ok()) return finish_now(context, *this, "Deform", [&] { return slot.status(); });
+  return finish_later(context, *this, heavy_pool_, "Deform", [this, context, request, response, slot = *slot]() -> Status {
     SessionSpec spec;
     spec.format = request->format();
     spec.bytes = request->mesh();
@@ -560,7 +690,9 @@ grpc::ServerUnaryReactor* DeformationService::Deform(grpc::CallbackServerContext
     spec.method = request->method();
     spec.options = options_from_proto(request->options());
     spec.strict = request->strict();
-    DEFORM_ASSIGN_OR_RETURN(PreparedSession prepared, prepare_session(spec, options_));
+    DEFORM_ASSIGN_OR_RETURN(
+        PreparedSession prepared,
+        prepare_session(spec, options_, [this](int v) { return admit_mesh(v, "the Deform call"); }));
     const ParsedMesh& parsed = prepared.parsed;
     DEFORM_ASSIGN_OR_RETURN(std::vector<VertexGroup> wire_groups, groups_from_proto(request->groups()));
     const Eigen::MatrixX3d& rest = positions(parsed.mesh);

@@ -76,8 +76,19 @@ class DeformationService final : public v1::Deformation::CallbackService {
   CallGuard track_call() { return CallGuard(&inflight_); }
   /// UNAVAILABLE while draining or restoring.
   Status admit_new_work() const;
-  /// RESOURCE_EXHAUSTED when `extra` more bytes would exceed the memory budget.
+  /// RESOURCE_EXHAUSTED when `extra` more bytes would exceed the memory budget (what the
+  /// sessions hold plus the buffers of uploads in progress).
   Status admit_memory(std::size_t extra, const char* what) const;
+  /// The budget check of a mesh about to be built: its estimated peak
+  /// (LimitOptions::estimated_bytes_per_vertex per vertex).
+  Status admit_mesh(int vertices, const char* what) const;
+  /// Reserves a place for an upload (--max-uploads); RESOURCE_EXHAUSTED when all are taken.
+  /// The guard gives it back.
+  Result<std::shared_ptr<CallGuard>> admit_upload();
+  /// Counts `bytes` more of upload buffers against the memory budget (RESOURCE_EXHAUSTED when
+  /// they do not fit); release_upload_bytes gives them back.
+  Status reserve_upload_bytes(std::size_t bytes);
+  void release_upload_bytes(std::size_t bytes);
   /// Reserves a place for a precomputation or factorization; RESOURCE_EXHAUSTED when too many
   /// run or wait already. The guard gives it back.
   Result<std::shared_ptr<CallGuard>> admit_heavy_work();
@@ -118,6 +129,8 @@ class DeformationService final : public v1::Deformation::CallbackService {
   const bool tokens_required_;
   const std::size_t memory_budget_;
   std::atomic<int> heavy_inflight_{0};
+  std::atomic<int> uploads_{0};
+  std::atomic<std::size_t> upload_bytes_{0};
   std::atomic<bool> draining_{false};
   std::atomic<int> inflight_{0};
   std::atomic<bool> restoring_{false};

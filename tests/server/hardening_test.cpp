@@ -337,5 +337,144 @@ TEST(Hardening, ASnapshotThatCannotBeWrittenIsAnErrorNotASilentLoss) {
   std::filesystem::remove_all(dir);
 }
 
+// Opens a CreateSession upload and sends its header; the caller keeps the stream open.
+struct OpenUpload {
+  grpc::ClientContext context;
+  v1::CreateSessionResponse response;
+  std::unique_ptr<grpc::ClientWriter<v1::CreateSessionRequest>> writer;
+
+  OpenUpload(DeformClient& c, v1::MeshFormat format = v1::MESH_FORMAT_OBJ) {
+    c.prepare(context, /*deadline=*/false);
+    writer = c.stub().CreateSession(&context, &response);
+    v1::CreateSessionRequest r;
+    r.mutable_header()->set_format(format);
+    r.mutable_header()->set_method("arap");
+    writer->Write(r);
+  }
+  grpc::Status finish() {
+    writer->WritesDone();
+    return writer->Finish();
+  }
+};
+
+TEST(Hardening, UploadsOpenAtOnceAreBounded) {
+  server::ServerOptions o;
+  o.limits.max_concurrent_uploads = 2;
+  auto server = start_server(o);
+  ASSERT_TRUE(server);
+  DeformClient c = connect(*server);
+  OpenUpload a(c), b(c);
+  // Both headers are taken before the third arrives.
+  const auto start = Clock::now();
+  while (server->service().inflight() < 2 && seconds_since(start) < 10) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  OpenUpload third(c);
+  const grpc::Status s = third.finish();
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << client::describe(s);
+  EXPECT_NE(s.error_message().find("uploads"), std::string::npos) << s.error_message();
+  a.context.TryCancel();
+  b.context.TryCancel();
+  (void)a.finish();
+  (void)b.finish();
+}
+
+TEST(Hardening, AnUploadThatSendsNothingIsCancelled) {
+  server::ServerOptions o;
+  o.limits.upload_idle_s = 0.3;
+  auto server = start_server(o);
+  ASSERT_TRUE(server);
+  DeformClient c = connect(*server);
+  const auto start = Clock::now();
+  OpenUpload stalled(c);
+  // The client sends nothing more; the server ends the call.
+  const grpc::Status s = stalled.writer->Finish();
+  const double took = seconds_since(start);
+  std::printf("a stalled upload was ended after %.0f ms (idle limit 300 ms)\n", took * 1000);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::CANCELLED) << client::describe(s);
+  EXPECT_LT(took, 5.0);
+  EXPECT_EQ(server->service().sessions().size(), 0u);
+}
+
+TEST(Hardening, UploadBuffersCountAgainstTheMemoryBudget) {
+  server::ServerOptions o;
+  o.limits.max_memory_bytes = 2u << 20;
+  auto server = start_server(o);
+  ASSERT_TRUE(server);
+  DeformClient c = connect(*server);
+  // About 205k vertices: 4.9 MB of positions, more than the whole budget.
+  const client::MeshUpload big = client::upload_from_mesh(cylinder(256, 800, 0.2, 2.0));
+  v1::CreateSessionHeader h;
+  h.set_method("arap");
+  v1::CreateSessionResponse r;
+  const grpc::Status s = c.create_session(big, h, &r, 256u << 10);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << client::describe(s);
+  EXPECT_NE(s.error_message().find("the upload"), std::string::npos) << s.error_message();
+}
+
+TEST(Hardening, AMeshWhoseEstimateDoesNotFitIsRefusedBeforeItIsBuilt) {
+  server::ServerOptions o;
+  o.limits.max_memory_bytes = 8u << 20;  // the 13k-vertex cylinder's estimate is ~13 MB
+  auto server = start_server(o);
+  ASSERT_TRUE(server);
+  DeformClient c = connect(*server);
+  v1::CreateSessionHeader h;
+  h.set_method("arap");
+  v1::CreateSessionResponse r;
+  const grpc::Status s =
+      c.create_session(client::upload_from_mesh(cylinder(64, 200, 0.2, 2.0)), h, &r);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << client::describe(s);
+  EXPECT_NE(s.error_message().find("the new session"), std::string::npos) << s.error_message();
+  v1::DeformResponse out;
+  const grpc::Status d = c.deform(long_deform(1), &out);
+  EXPECT_EQ(d.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << client::describe(d);
+  // A mesh that fits is served.
+  ASSERT_FALSE(create_bar(c).empty());
+}
+
+TEST(Hardening, StrangersTakeNoWorkSlot) {
+  const std::filesystem::path tokens =
+      std::filesystem::temp_directory_path() / ("deform-tokens-" + std::to_string(getpid()));
+  {
+    std::FILE* f = std::fopen(tokens.c_str(), "w");
+    ASSERT_NE(f, nullptr);
+    std::fputs("0123456789abcdef0123 alice\n", f);
+    std::fclose(f);
+  }
+  server::ServerOptions o;
+  o.security.tokens_file = tokens.string();
+  o.limits.max_concurrent_factorizations = 1;
+  o.limits.max_queued_factorizations = 0;  // one slot in all
+  auto server = start_server(o);
+  ASSERT_TRUE(server);
+  client::ConnectOptions alice_options;
+  alice_options.address = server->address();
+  alice_options.token = "0123456789abcdef0123";
+  alice_options.timeout = std::chrono::milliseconds(1500);
+  // Alice holds the only slot with a long solve; strangers are refused for who they are, not
+  // queued or turned away for lack of room.
+  std::thread hold([&] {
+    DeformClient alice(alice_options);
+    v1::DeformResponse out;
+    (void)alice.deform(long_deform(100000), &out);
+  });
+  const auto start = Clock::now();
+  while (server->service().solver_threads().running() == 0 && seconds_since(start) < 30) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  DeformClient stranger = connect(*server);
+  for (int i = 0; i < 5; ++i) {
+    v1::DeformResponse out;
+    const grpc::Status s = stranger.deform(small_deform(), &out);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::UNAUTHENTICATED) << client::describe(s);
+    v1::SetGroupsResponse g;
+    const grpc::Status t = stranger.set_groups("0123456789abcdef", {}, &g);
+    EXPECT_EQ(t.error_code(), grpc::StatusCode::UNAUTHENTICATED) << client::describe(t);
+  }
+  hold.join();
+  std::filesystem::remove(tokens);
+}
+
 }  // namespace
 }  // namespace deform
