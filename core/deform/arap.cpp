@@ -2,7 +2,6 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <limits>
 #include <mutex>
@@ -10,6 +9,7 @@
 #include <thread>
 #include <vector>
 
+#include "common/timing.h"
 #include "deform/arap_elements.h"
 #include "deform/arap_kernels.h"
 #include "deform/constraint_split.h"
@@ -24,11 +24,6 @@
 
 namespace deform {
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
 
 // Vertices per parallel task; also the granularity of the energy's partial sums, which are
 // added in block order so that results do not depend on the thread count.

@@ -2,12 +2,12 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "common/timing.h"
 #include "deform/constraint_split.h"
 #include "deform/rotation_fit.h"
 #include "laplacian/adjacency.h"
@@ -20,11 +20,6 @@
 
 namespace deform {
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
 
 constexpr int kBlock = 512;             // elements or vertices per parallel task / partial energy
 constexpr double kEnergyFloor = 1e-14;  // as in arap.cpp

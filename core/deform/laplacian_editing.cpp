@@ -1,10 +1,10 @@
 #include "deform/laplacian_editing.h"
 
-#include <chrono>
 #include <cmath>
 #include <string>
 #include <vector>
 
+#include "common/timing.h"
 #include "deform/constraint_split.h"
 #include "laplacian/adjacency.h"
 #include "laplacian/cotan_laplacian.h"
@@ -14,11 +14,6 @@
 
 namespace deform {
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
 
 const std::string kMethodName = "laplacian";
 

@@ -3,12 +3,12 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "common/timing.h"
 #include "deform/constraint_split.h"
 #include "laplacian/adjacency.h"
 #include "laplacian/cotan_laplacian.h"
@@ -21,11 +21,6 @@
 
 namespace deform {
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
 
 const std::string kMethodName = "lse";
 

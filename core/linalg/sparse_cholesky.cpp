@@ -5,7 +5,6 @@
 
 #include <Eigen/SparseCholesky>
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <mutex>
@@ -14,6 +13,7 @@
 #include <vector>
 
 #include "common/kernel_isa.h"
+#include "common/timing.h"
 #include "linalg/huge_pages.h"
 #include "linalg/worker_pool.h"
 
@@ -30,11 +30,6 @@ void dtrsm_(const char* side, const char* uplo, const char* ta, const char* diag
 
 namespace deform {
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
 
 // Auto = Supernodal at every size, from bench/ measurements on this project's meshes (2-core
 // EPYC VM, OpenBLAS 0.3.21, CHOLMOD 3.0.14; numbers in bench/README.md): its factorization is
