@@ -37,8 +37,8 @@ Result<Mesh> read_obj(std::string_view bytes, const ReadLimits& limits) {
     if (kw == "v") {
       const std::size_t vid = xyz.size() / 3;
       if (vid >= lim.max_vertices)
-        return resource_exhausted(at_line(ln) + too_many("vertices", vid + 1, lim.max_vertices,
-                                                          "max_vertices"));
+        return resource_exhausted(at_line(ln) +
+                                  too_many("vertices", vid + 1, lim.max_vertices, "max_vertices"));
       for (int k = 0; k < 3; ++k) {
         const std::string_view t = tok.next();
         if (t.empty())
@@ -46,12 +46,7 @@ Result<Mesh> read_obj(std::string_view bytes, const ReadLimits& limits) {
                                   std::to_string(k) + " coordinates, expected 3");
         NumberError err;
         const double v = parse_double(t, err);
-        if (err == NumberError::NotFinite)
-          return invalid_argument(at_line(ln) + "vertex " + std::to_string(vid) +
-                                  " has a non-finite coordinate " + quote(t));
-        if (err == NumberError::Syntax)
-          return invalid_argument(at_line(ln) + "vertex " + std::to_string(vid) +
-                                  ": coordinate " + quote(t) + " is not a number");
+        if (err != NumberError::None) return coordinate_error(ln, vid, err, t, "coordinate");
         xyz.push_back(v);
       }
       // A w coordinate or vertex colours may follow; they are ignored.
@@ -90,8 +85,9 @@ Result<Mesh> read_obj(std::string_view bytes, const ReadLimits& limits) {
         return invalid_argument(at_line(ln) + "face " + std::to_string(fid) + " has " +
                                 std::to_string(poly.size()) + " vertices, at least 3 needed");
       if (abc.size() / 3 + (poly.size() - 2) > lim.max_faces)
-        return resource_exhausted(at_line(ln) + too_many("triangles", abc.size() / 3 + poly.size() - 2,
-                                                          lim.max_faces, "max_faces"));
+        return resource_exhausted(at_line(ln) + too_many("triangles",
+                                                         abc.size() / 3 + poly.size() - 2,
+                                                         lim.max_faces, "max_faces"));
       for (std::size_t k = 1; k + 1 < poly.size(); ++k) {
         abc.push_back(poly[0]);
         abc.push_back(poly[k]);

@@ -22,11 +22,11 @@ bool type_from_name(std::string_view n, Type& t) {
     Type type;
   };
   static const Entry kTypes[] = {
-      {"char", Type::Int8},     {"int8", Type::Int8},       {"uchar", Type::Uint8},
-      {"uint8", Type::Uint8},   {"short", Type::Int16},     {"int16", Type::Int16},
-      {"ushort", Type::Uint16}, {"uint16", Type::Uint16},   {"int", Type::Int32},
-      {"int32", Type::Int32},   {"uint", Type::Uint32},     {"uint32", Type::Uint32},
-      {"float", Type::Float32}, {"float32", Type::Float32}, {"double", Type::Float64},
+      {"char", Type::Int8},       {"int8", Type::Int8},       {"uchar", Type::Uint8},
+      {"uint8", Type::Uint8},     {"short", Type::Int16},     {"int16", Type::Int16},
+      {"ushort", Type::Uint16},   {"uint16", Type::Uint16},   {"int", Type::Int32},
+      {"int32", Type::Int32},     {"uint", Type::Uint32},     {"uint32", Type::Uint32},
+      {"float", Type::Float32},   {"float32", Type::Float32}, {"double", Type::Float64},
       {"float64", Type::Float64},
   };
   for (const Entry& e : kTypes) {
@@ -52,7 +52,9 @@ std::size_t type_size(Type t) {
   return 1;
 }
 
-bool is_float(Type t) { return t == Type::Float32 || t == Type::Float64; }
+bool is_float(Type t) {
+  return t == Type::Float32 || t == Type::Float64;
+}
 
 enum class Role : std::uint8_t { Skip, X, Y, Z, Indices };
 
@@ -86,8 +88,8 @@ enum class Format { Ascii, BinaryLittle, BinaryBig };
 struct Header {
   Format format = Format::Ascii;
   std::vector<Element> elements;
-  std::size_t data_offset = 0;   // first byte after end_header's line
-  std::size_t data_line = 0;     // number of the first line after end_header
+  std::size_t data_offset = 0;  // first byte after end_header's line
+  std::size_t data_line = 0;    // number of the first line after end_header
 };
 
 Status parse_header(std::string_view bytes, const ReadLimits& limits, Header& h) {
@@ -142,8 +144,7 @@ Status parse_header(std::string_view bytes, const ReadLimits& limits, Header& h)
           return invalid_argument(at_line(ln) + "a second '" + e.name + "' element");
       h.elements.push_back(std::move(e));
     } else if (kw == "property") {
-      if (h.elements.empty())
-        return invalid_argument(at_line(ln) + "property before any element");
+      if (h.elements.empty()) return invalid_argument(at_line(ln) + "property before any element");
       Property p;
       std::string_view type = tok.next();
       if (type == "list") {
@@ -206,7 +207,8 @@ Status assign_roles(Header& h, const EffectiveLimits& lim, Element*& vertex, Ele
         return invalid_argument(at_line(e.line) + "face property " + found->name +
                                 " is not a list");
       if (is_float(found->type))
-        return unimplemented(at_line(e.line) + "face indices of a floating-point type are not "
+        return unimplemented(at_line(e.line) +
+                             "face indices of a floating-point type are not "
                              "supported");
       found->role = Role::Indices;
       if (e.count > lim.max_faces)
@@ -294,20 +296,6 @@ T load(const unsigned char* p, bool swap) {
   return v;
 }
 
-double load_as_double(const unsigned char* p, Type t, bool swap) {
-  switch (t) {
-    case Type::Int8: return static_cast<std::int8_t>(*p);
-    case Type::Uint8: return *p;
-    case Type::Int16: return load<std::int16_t>(p, swap);
-    case Type::Uint16: return load<std::uint16_t>(p, swap);
-    case Type::Int32: return load<std::int32_t>(p, swap);
-    case Type::Uint32: return load<std::uint32_t>(p, swap);
-    case Type::Float32: return load<float>(p, swap);
-    case Type::Float64: return load<double>(p, swap);
-  }
-  return 0.0;
-}
-
 /// Integer value of an integer-typed field (floating types are excluded by the header checks).
 std::int64_t load_as_int(const unsigned char* p, Type t, bool swap) {
   switch (t) {
@@ -323,7 +311,16 @@ std::int64_t load_as_int(const unsigned char* p, Type t, bool swap) {
   return -1;
 }
 
-std::string offset_str(std::size_t off) { return "byte offset " + std::to_string(off); }
+/// Value of a field of any type as a double (every integer type up to 32 bits is exact).
+double load_as_double(const unsigned char* p, Type t, bool swap) {
+  if (t == Type::Float32) return load<float>(p, swap);
+  if (t == Type::Float64) return load<double>(p, swap);
+  return static_cast<double>(load_as_int(p, t, swap));
+}
+
+std::string offset_str(std::size_t off) {
+  return "byte offset " + std::to_string(off);
+}
 
 class BinaryParser {
  public:
@@ -346,12 +343,11 @@ class BinaryParser {
         if (p.role == Role::Indices) min_rec += 3 * type_size(p.type);
     if (e.count > remaining / min_rec) {
       const std::uint64_t available = remaining / min_rec;
-      return invalid_argument("expected " + std::to_string(e.count) + " " + e.name +
-                              " records of " + (fixed ? "" : "at least ") +
-                              std::to_string(min_rec) + " bytes at " + offset_str(pos_) +
-                              ", file ends after " + (fixed ? "" : "at most ") +
-                              std::to_string(available) + " (" + std::to_string(remaining) +
-                              " bytes)");
+      return invalid_argument(
+          "expected " + std::to_string(e.count) + " " + e.name + " records of " +
+          (fixed ? "" : "at least ") + std::to_string(min_rec) + " bytes at " + offset_str(pos_) +
+          ", file ends after " + (fixed ? "" : "at most ") + std::to_string(available) + " (" +
+          std::to_string(remaining) + " bytes)");
     }
     // From here on e.count records of min_rec bytes exist: allocating e.count rows is backed.
     const Eigen::Index rows = static_cast<Eigen::Index>(e.count);
@@ -394,9 +390,8 @@ class BinaryParser {
           continue;
         }
         if (n < 3)
-          return invalid_argument("face " + std::to_string(i) + " at " +
-                                  offset_str(record_start) + " has " + std::to_string(n) +
-                                  " vertices, at least 3 needed");
+          return invalid_argument("face " + std::to_string(i) + " at " + offset_str(record_start) +
+                                  " has " + std::to_string(n) + " vertices, at least 3 needed");
         poly.clear();
         for (std::int64_t k = 0; k < n; ++k) {
           const std::int64_t idx = load_as_int(p_ + pos_, pr.type, swap_);
@@ -409,10 +404,9 @@ class BinaryParser {
           pos_ += isz;
         }
         if (sink.triangle_count() + static_cast<std::size_t>(n - 2) > sink.max_faces)
-          return resource_exhausted("face " + std::to_string(i) + " at " +
-                                    offset_str(record_start) + ": " +
-                                    too_many("triangles", sink.triangle_count() + n - 2,
-                                             sink.max_faces, "max_faces"));
+          return resource_exhausted(
+              "face " + std::to_string(i) + " at " + offset_str(record_start) + ": " +
+              too_many("triangles", sink.triangle_count() + n - 2, sink.max_faces, "max_faces"));
         if (is_face)
           for (std::size_t k = 1; k + 1 < poly.size(); ++k)
             sink.add_triangle(poly[0], poly[k], poly[k + 1]);
@@ -491,12 +485,7 @@ Status parse_ascii(std::string_view bytes, const Header& h, const ReadLimits& li
           if (p.role == Role::Skip) continue;
           NumberError err;
           const double v = parse_double(t, err);
-          if (err == NumberError::NotFinite)
-            return invalid_argument(at_line(ln) + "vertex " + std::to_string(i) +
-                                    " has a non-finite coordinate " + quote(t));
-          if (err == NumberError::Syntax)
-            return invalid_argument(at_line(ln) + "vertex " + std::to_string(i) + ": " + p.name +
-                                    " value " + quote(t) + " is not a number");
+          if (err != NumberError::None) return coordinate_error(ln, i, err, t, p.name + " value");
           xyz[static_cast<int>(p.role) - 1] = v;
           continue;
         }
@@ -524,8 +513,7 @@ Status parse_ascii(std::string_view bytes, const Header& h, const ReadLimits& li
           const std::string_view t = tok.next();
           if (t.empty())
             return invalid_argument(at_line(ln) + "face " + std::to_string(i) + " declares " +
-                                    std::to_string(n) + " vertices but lists " +
-                                    std::to_string(k));
+                                    std::to_string(n) + " vertices but lists " + std::to_string(k));
           std::int64_t idx = 0;
           if (!parse_int64(t, idx))
             return invalid_argument(at_line(ln) + "face " + std::to_string(i) +
@@ -538,8 +526,9 @@ Status parse_ascii(std::string_view bytes, const Header& h, const ReadLimits& li
           poly.push_back(static_cast<int>(idx));
         }
         if (sink.triangle_count() + (n - 2) > sink.max_faces)
-          return resource_exhausted(at_line(ln) + too_many("triangles", sink.triangle_count() + n - 2,
-                                                            sink.max_faces, "max_faces"));
+          return resource_exhausted(at_line(ln) + too_many("triangles",
+                                                           sink.triangle_count() + n - 2,
+                                                           sink.max_faces, "max_faces"));
         if (is_face) {
           for (std::size_t k = 1; k + 1 < poly.size(); ++k)
             sink.add_triangle(poly[0], poly[k], poly[k + 1]);

@@ -73,7 +73,9 @@ class LineScanner {
   Status status_;
 };
 
-inline bool is_space(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v'; }
+inline bool is_space(char c) {
+  return c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v';
+}
 
 /// Splits one line into whitespace-separated tokens; `comment` (if not '\0') ends the line.
 class Tokens {
@@ -110,6 +112,15 @@ inline bool is_blank(std::string_view line, char comment = '\0') {
     return comment && c == comment;
   }
   return true;
+}
+
+/// Reads lines until one that is not blank (is_blank with `comment`) into `line`. Returns false
+/// at the end of the buffer or on an over-long line (then lines.status() says which).
+inline bool next_content_line(LineScanner& lines, std::string_view& line, char comment = '\0') {
+  while (lines.next(line)) {
+    if (!is_blank(line, comment)) return true;
+  }
+  return false;
 }
 
 enum class NumberError { None, Syntax, NotFinite };
@@ -204,6 +215,20 @@ inline bool iequals(std::string_view a, std::string_view b) {
 }
 
 /// "line 12: " prefix for text-format errors.
-inline std::string at_line(std::size_t line) { return "line " + std::to_string(line) + ": "; }
+inline std::string at_line(std::size_t line) {
+  return "line " + std::to_string(line) + ": ";
+}
+
+/// The error for a vertex coordinate token that parse_double rejected (`err` not None), as
+/// every text reader words it: "line <ln>: vertex <i> has a non-finite coordinate '<t>'", or
+/// "line <ln>: vertex <i>: <what> '<t>' is not a number" (what: "coordinate", "x value", ...).
+inline Status coordinate_error(std::size_t ln, std::uint64_t vertex, NumberError err,
+                               std::string_view tok, std::string_view what) {
+  if (err == NumberError::NotFinite)
+    return invalid_argument(at_line(ln) + "vertex " + std::to_string(vertex) +
+                            " has a non-finite coordinate " + quote(tok));
+  return invalid_argument(at_line(ln) + "vertex " + std::to_string(vertex) + ": " +
+                          std::string(what) + " " + quote(tok) + " is not a number");
+}
 
 }  // namespace deform::detail

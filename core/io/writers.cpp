@@ -56,6 +56,20 @@ void put_le(std::string& s, T v) {
   s.append(reinterpret_cast<const char*>(b), sizeof(T));
 }
 
+// The body OFF and ascii PLY share: "x y z" per vertex, then "3 a b c" per triangle.
+void put_vertex_and_face_lines(const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F, TextOut& out) {
+  for (Eigen::Index i = 0; i < V.rows(); ++i)
+    out.num(V(i, 0)).ch(' ').num(V(i, 1)).ch(' ').num(V(i, 2)).ch('\n');
+  for (Eigen::Index i = 0; i < F.rows(); ++i)
+    out.str("3 ")
+        .num(static_cast<long long>(F(i, 0)))
+        .ch(' ')
+        .num(static_cast<long long>(F(i, 1)))
+        .ch(' ')
+        .num(static_cast<long long>(F(i, 2)))
+        .ch('\n');
+}
+
 }  // namespace
 
 std::string write_obj(const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F,
@@ -66,13 +80,7 @@ std::string write_obj(const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F,
   for (Eigen::Index i = 0; i < V.rows(); ++i)
     out.str("v ").num(V(i, 0)).ch(' ').num(V(i, 1)).ch(' ').num(V(i, 2)).ch('\n');
   for (Eigen::Index i = 0; i < F.rows(); ++i)
-    out.str("f ")
-        .num(F(i, 0) + 1LL)
-        .ch(' ')
-        .num(F(i, 1) + 1LL)
-        .ch(' ')
-        .num(F(i, 2) + 1LL)
-        .ch('\n');
+    out.str("f ").num(F(i, 0) + 1LL).ch(' ').num(F(i, 1) + 1LL).ch(' ').num(F(i, 2) + 1LL).ch('\n');
   return out.take();
 }
 
@@ -85,16 +93,7 @@ std::string write_off(const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F,
       .ch(' ')
       .num(static_cast<long long>(F.rows()))
       .str(" 0\n");
-  for (Eigen::Index i = 0; i < V.rows(); ++i)
-    out.num(V(i, 0)).ch(' ').num(V(i, 1)).ch(' ').num(V(i, 2)).ch('\n');
-  for (Eigen::Index i = 0; i < F.rows(); ++i)
-    out.str("3 ")
-        .num(static_cast<long long>(F(i, 0)))
-        .ch(' ')
-        .num(static_cast<long long>(F(i, 1)))
-        .ch(' ')
-        .num(static_cast<long long>(F(i, 2)))
-        .ch('\n');
+  put_vertex_and_face_lines(V, F, out);
   return out.take();
 }
 
@@ -109,16 +108,7 @@ std::string write_ply(const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F,
       .num(static_cast<long long>(F.rows()))
       .str("\nproperty list uchar int vertex_indices\nend_header\n");
   if (!options.binary) {
-    for (Eigen::Index i = 0; i < V.rows(); ++i)
-      out.num(V(i, 0)).ch(' ').num(V(i, 1)).ch(' ').num(V(i, 2)).ch('\n');
-    for (Eigen::Index i = 0; i < F.rows(); ++i)
-      out.str("3 ")
-          .num(static_cast<long long>(F(i, 0)))
-          .ch(' ')
-          .num(static_cast<long long>(F(i, 1)))
-          .ch(' ')
-          .num(static_cast<long long>(F(i, 2)))
-          .ch('\n');
+    put_vertex_and_face_lines(V, F, out);
     return out.take();
   }
   std::string s = out.take();
