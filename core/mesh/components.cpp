@@ -1,36 +1,17 @@
 #include "mesh/components.h"
 
-#include <numeric>
 #include <string>
+
+#include "mesh/disjoint_sets.h"
 
 namespace deform {
 namespace {
 
-struct DisjointSets {
-  explicit DisjointSets(int n) : parent(static_cast<std::size_t>(n)) {
-    std::iota(parent.begin(), parent.end(), 0);
-  }
-  int find(int x) {
-    while (parent[static_cast<std::size_t>(x)] != x) {
-      int& p = parent[static_cast<std::size_t>(x)];
-      p = parent[static_cast<std::size_t>(p)];  // path halving
-      x = p;
-    }
-    return x;
-  }
-  void unite(int a, int b) {
-    a = find(a);
-    b = find(b);
-    if (a == b) return;
-    if (a < b) std::swap(a, b);
-    parent[static_cast<std::size_t>(a)] = b;  // the smaller id stays the root
-  }
-  std::vector<int> parent;
-};
+using detail::DisjointSets;
 
 template <class Elements>
 Components components_of(int vertex_count, const Elements& E) {
-  DisjointSets sets(vertex_count);
+  DisjointSets sets(static_cast<std::size_t>(vertex_count));
   for (Eigen::Index e = 0; e < E.rows(); ++e) {
     for (Eigen::Index k = 1; k < E.cols(); ++k) sets.unite(E(e, 0), E(e, k));
   }
@@ -99,7 +80,8 @@ Status check_constraints(const Components& components, const std::vector<int>& c
     return invalid_argument("every vertex is constrained: nothing is left to solve for");
   }
   std::vector<char> has(static_cast<std::size_t>(components.count), 0);
-  for (int v : constrained) has[static_cast<std::size_t>(components.label[static_cast<std::size_t>(v)])] = 1;
+  for (int v : constrained)
+    has[static_cast<std::size_t>(components.label[static_cast<std::size_t>(v)])] = 1;
   for (int c = 0; c < components.count; ++c) {
     if (has[static_cast<std::size_t>(c)]) continue;
     int first = -1, size = 0;

@@ -1,7 +1,5 @@
 #include "mesh/validate.h"
 
-#include <sys/mman.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -12,76 +10,13 @@
 #include <type_traits>
 #include <vector>
 
+#include "mesh/disjoint_sets.h"
+
 namespace deform {
 namespace {
 
-/// An uninitialized array of trivially copyable T for large scratch data. Big arrays come from
-/// an anonymous mapping with a huge-page hint: on a 1.4M-face mesh the scratch memory is ~80 MB,
-/// and faulting it in 4 KB pages costs more than the validation itself.
-template <class T>
-class ScratchArray {
-  static_assert(std::is_trivially_copyable_v<T>);
-
- public:
-  explicit ScratchArray(std::size_t n) : n_(n) {
-    const std::size_t bytes = n * sizeof(T);
-    if (bytes >= kMapThreshold) {
-      mapped_ = (bytes + kHuge - 1) & ~(kHuge - 1);
-      void* p = ::mmap(nullptr, mapped_, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
-      if (p != MAP_FAILED) {
-#ifdef MADV_HUGEPAGE
-        ::madvise(p, mapped_, MADV_HUGEPAGE);  // a hint; failure is harmless
-#endif
-        data_ = static_cast<T*>(p);
-        return;
-      }
-      mapped_ = 0;
-    }
-    heap_.reset(new T[n ? n : 1]);  // throws std::bad_alloc like any allocation
-    data_ = heap_.get();
-  }
-  ScratchArray(const ScratchArray&) = delete;
-  ScratchArray& operator=(const ScratchArray&) = delete;
-  ~ScratchArray() {
-    if (mapped_) ::munmap(data_, mapped_);
-  }
-  T* data() { return data_; }
-  T& operator[](std::size_t i) { return data_[i]; }
-  std::size_t size() const { return n_; }
-
- private:
-  static constexpr std::size_t kHuge = std::size_t{2} << 20;
-  static constexpr std::size_t kMapThreshold = std::size_t{4} << 20;
-  std::size_t n_;
-  std::size_t mapped_ = 0;
-  std::unique_ptr<T[]> heap_;
-  T* data_ = nullptr;
-};
-
-/// Union-find with path halving; roots are the smallest id of their set.
-class DisjointSets {
- public:
-  explicit DisjointSets(std::size_t n) : parent_(n) {
-    for (std::size_t i = 0; i < n; ++i) parent_[i] = static_cast<int>(i);
-  }
-  int find(int x) {
-    while (parent_[x] != x) {
-      parent_[x] = parent_[parent_[x]];
-      x = parent_[x];
-    }
-    return x;
-  }
-  void unite(int a, int b) {
-    a = find(a);
-    b = find(b);
-    if (a == b) return;
-    if (a < b) std::swap(a, b);
-    parent_[a] = b;
-  }
-
- private:
-  ScratchArray<int> parent_;
-};
+using detail::DisjointSets;
+using detail::ScratchArray;
 
 /// Bounding box diagonal of the finite rows of V (0 when there are none).
 double finite_diagonal(const Eigen::MatrixX3d& V, IdOffenders& non_finite) {
@@ -126,7 +61,8 @@ std::string plural(int n, const char* one, const char* many) {
 
 std::string list_ids(const IdOffenders& o) {
   std::string s;
-  for (std::size_t i = 0; i < o.first.size(); ++i) s += (i ? ", " : "") + std::to_string(o.first[i]);
+  for (std::size_t i = 0; i < o.first.size(); ++i)
+    s += (i ? ", " : "") + std::to_string(o.first[i]);
   if (static_cast<int>(o.first.size()) < o.count) s += ", ...";
   return s;
 }
@@ -179,8 +115,8 @@ std::vector<Problem> problems(const ValidationReport& r, const DeformableOptions
       "non-finite vertices");
   ids(r.invalid_faces, "face", "references a vertex id outside [0, #V)", "invalid face",
       "invalid faces");
-  ids(r.invalid_tets, "tetrahedron", "references a vertex id outside [0, #V)", "invalid tetrahedron",
-      "invalid tetrahedra");
+  ids(r.invalid_tets, "tetrahedron", "references a vertex id outside [0, #V)",
+      "invalid tetrahedron", "invalid tetrahedra");
   if (!r.degenerate_faces.empty()) {
     const int first = r.degenerate_faces.first[0];
     const bool repeated =
@@ -194,11 +130,11 @@ std::vector<Problem> problems(const ValidationReport& r, const DeformableOptions
   ids(r.duplicate_faces, "face", "duplicates an earlier face (same vertices)", "duplicate face",
       "duplicate faces");
   if (!r.non_manifold_edges.empty())
-    out.push_back({r.non_manifold_edges.count,
-                   "edge " + edge_str(r.non_manifold_edges.first[0]) +
-                       " is non-manifold (more than 2 faces)",
-                   plural(r.non_manifold_edges.count, "non-manifold edge", "non-manifold edges"),
-                   list_edges(r.non_manifold_edges)});
+    out.push_back(
+        {r.non_manifold_edges.count,
+         "edge " + edge_str(r.non_manifold_edges.first[0]) + " is non-manifold (more than 2 faces)",
+         plural(r.non_manifold_edges.count, "non-manifold edge", "non-manifold edges"),
+         list_edges(r.non_manifold_edges)});
   ids(r.non_manifold_vertices, "vertex", "is non-manifold (more than one fan of faces)",
       "non-manifold vertex", "non-manifold vertices");
   ids(r.degenerate_tets, "tetrahedron", "is degenerate (zero volume or repeated vertex id)",
@@ -208,12 +144,12 @@ std::vector<Problem> problems(const ValidationReport& r, const DeformableOptions
   ids(r.duplicate_tets, "tetrahedron", "duplicates an earlier tetrahedron (same vertices)",
       "duplicate tetrahedron", "duplicate tetrahedra");
   if (!r.non_manifold_tet_faces.empty())
-    out.push_back({r.non_manifold_tet_faces.count,
-                   "triangle " + tri_str(r.non_manifold_tet_faces.first[0]) +
-                       " is shared by more than 2 tetrahedra",
-                   plural(r.non_manifold_tet_faces.count, "non-manifold triangle",
-                          "non-manifold triangles"),
-                   list_tris(r.non_manifold_tet_faces)});
+    out.push_back(
+        {r.non_manifold_tet_faces.count,
+         "triangle " + tri_str(r.non_manifold_tet_faces.first[0]) +
+             " is shared by more than 2 tetrahedra",
+         plural(r.non_manifold_tet_faces.count, "non-manifold triangle", "non-manifold triangles"),
+         list_tris(r.non_manifold_tet_faces)});
   if (!options.allow_unreferenced) {
     ids(r.unreferenced_vertices, "vertex",
         r.is_volume ? "is unreferenced (in no tetrahedron)" : "is unreferenced (in no face)",
@@ -241,6 +177,217 @@ void TriangleOffenders::add(const std::array<int, 3>& t) {
 
 namespace {
 
+// Per-face flags of the first pass over F.
+struct FaceFlags {
+  explicit FaceFlags(int nf, int nv)
+      : valid(nf, 0), good(nf, 0), degenerate(nf, 0), repeated(nf, 0), referenced(nv, 0) {}
+  std::vector<char> valid;       // ids in range
+  std::vector<char> good;        // valid and three distinct ids: the faces the edge pass sees
+  std::vector<char> degenerate;  // valid, and a repeated id or (near-)zero area
+  std::vector<char> repeated;    // valid with a repeated id
+  std::vector<char> referenced;  // per vertex: in a valid face
+};
+
+// First pass over the faces: range check, repeated ids and zero area, which vertices are used,
+// and their connected components (vertex_sets). xyz: V row-major.
+FaceFlags scan_faces(const Eigen::MatrixX3i& F, int nv, ScratchArray<double>& xyz, double area_eps,
+                     DisjointSets& vertex_sets, ValidationReport& r) {
+  const int nf = static_cast<int>(F.rows());
+  FaceFlags flags(nf, nv);
+  for (int f = 0; f < nf; ++f) {
+    const int a = F(f, 0), b = F(f, 1), c = F(f, 2);
+    if (a < 0 || a >= nv || b < 0 || b >= nv || c < 0 || c >= nv) {
+      r.invalid_faces.add(f);
+      continue;
+    }
+    flags.valid[f] = 1;
+    flags.referenced[a] = flags.referenced[b] = flags.referenced[c] = 1;
+    vertex_sets.unite(a, b);
+    vertex_sets.unite(b, c);
+    if (a == b || b == c || a == c) {
+      flags.degenerate[f] = flags.repeated[f] = 1;
+      continue;
+    }
+    flags.good[f] = 1;
+    const double* pa = &xyz[3 * static_cast<std::size_t>(a)];
+    const double* pb = &xyz[3 * static_cast<std::size_t>(b)];
+    const double* pc = &xyz[3 * static_cast<std::size_t>(c)];
+    const double ux = pb[0] - pa[0], uy = pb[1] - pa[1], uz = pb[2] - pa[2];
+    const double wx = pc[0] - pa[0], wy = pc[1] - pa[1], wz = pc[2] - pa[2];
+    const double cx = uy * wz - uz * wy, cy = uz * wx - ux * wz, cz = ux * wy - uy * wx;
+    const double area = 0.5 * std::sqrt(cx * cx + cy * cy + cz * cz);
+    if (area <= area_eps) flags.degenerate[f] = 1;
+  }
+  return flags;
+}
+
+// A half-edge of a good face, in the bucket of its smaller vertex: half-edge k of face f runs
+// F(f,k) -> F(f,k+1).
+struct HalfEdge {
+  int hi;              // larger vertex id (the smaller one is the bucket)
+  int third;           // the face's third vertex
+  std::uint32_t code;  // (3 f + k) << 1 | (1 when the half-edge starts at the smaller id)
+  int corner() const { return static_cast<int>(code >> 1); }
+  bool from_lo() const { return code & 1u; }
+  /// Corner of this face at the smaller (lo) or the larger (hi) end of the edge.
+  int corner_at(bool lo) const {
+    const int c = corner();
+    return lo == from_lo() ? c : 3 * (c / 3) + (c % 3 + 1) % 3;
+  }
+};
+
+// Bucket offsets of the good faces' half-edges by their smaller vertex (a counting sort's
+// first half): bucket v is edges[off[v] .. off[v+1]).
+std::vector<int> half_edge_offsets(const Eigen::MatrixX3i& F, int nv,
+                                   const std::vector<char>& good) {
+  std::vector<int> off(static_cast<std::size_t>(nv) + 1, 0);
+  for (int f = 0; f < static_cast<int>(F.rows()); ++f) {
+    if (!good[f]) continue;
+    for (int k = 0; k < 3; ++k) ++off[std::min(F(f, k), F(f, (k + 1) % 3)) + 1];
+  }
+  for (int v = 0; v < nv; ++v) off[v + 1] += off[v];
+  return off;
+}
+
+// The counting sort's second half: each good face's half-edges into their buckets, in face
+// order.
+void fill_half_edges(const Eigen::MatrixX3i& F, const std::vector<char>& good,
+                     const std::vector<int>& off, ScratchArray<HalfEdge>& edges) {
+  std::vector<int> cursor(off.begin(), off.end() - 1);
+  for (int f = 0; f < static_cast<int>(F.rows()); ++f) {
+    if (!good[f]) continue;
+    const int ids[3] = {F(f, 0), F(f, 1), F(f, 2)};
+    for (int k = 0; k < 3; ++k) {
+      const int a = ids[k], b = ids[(k + 1) % 3];
+      const std::uint32_t code = static_cast<std::uint32_t>(3 * f + k) << 1 | (a < b ? 1u : 0u);
+      edges[cursor[std::min(a, b)]++] = {std::max(a, b), ids[(k + 2) % 3], code};
+    }
+  }
+}
+
+// Sorts one bucket by the larger vertex, then by corner, so that the half-edges of one edge
+// are adjacent and in face order. Buckets have the valence's size: insertion sort up to 16.
+void sort_bucket(HalfEdge* b, HalfEdge* e) {
+  auto by_hi = [](const HalfEdge& x, const HalfEdge& y) {
+    return x.hi < y.hi || (x.hi == y.hi && x.code < y.code);
+  };
+  if (e - b <= 16) {
+    for (HalfEdge* i = b + 1; i < e; ++i) {
+      const HalfEdge x = *i;
+      HalfEdge* j = i;
+      for (; j > b && by_hi(x, *(j - 1)); --j) *j = *(j - 1);
+      *j = x;
+    }
+  } else {
+    std::sort(b, e, by_hi);
+  }
+}
+
+// The edge pass: what each edge's faces say about the mesh. Boundary edges (one face) join
+// boundary loops; interior edges join the corners of their faces at each end (fans) and show
+// non-manifold edges, inconsistent orientation and duplicate faces.
+struct EdgePass {
+  EdgePass(int nv, int nf, ValidationReport& report)
+      : r(report),
+        corners(static_cast<std::size_t>(nf) * 3),
+        boundary_sets(nv),
+        on_boundary(nv, 0),
+        duplicate(nf, 0) {}
+
+  // The half-edges [run, end) of the edge (u, w), u < w.
+  void edge(int u, const HalfEdge* run, const HalfEdge* end) {
+    const int w = run->hi;
+    const long n = end - run;
+    if (n == 1) {
+      ++r.boundary_edge_count;
+      boundary_sets.unite(u, w);
+      on_boundary[u] = on_boundary[w] = 1;
+      return;
+    }
+    if (n > 2) r.non_manifold_edges.add(u, w);
+    if (n == 2 && run->from_lo() == (run + 1)->from_lo()) {
+      r.inconsistent_edges.add(u, w);
+      inconsistent_vertices.push_back(u);
+    }
+    const int cu = run->corner_at(true), cw = run->corner_at(false);
+    for (const HalfEdge* it = run + 1; it != end; ++it) {
+      corners.unite(cu, it->corner_at(true));
+      corners.unite(cw, it->corner_at(false));
+    }
+    // Faces with the same vertex set share all three edges; they are compared on the edge
+    // joining their two smallest ids, where the third vertex is larger than w.
+    if (n == 2) {
+      if (run->third == (run + 1)->third && run->third > w)
+        duplicate[std::max(run->corner(), (run + 1)->corner()) / 3] = 1;
+    } else {
+      thirds.clear();
+      for (const HalfEdge* it = run; it != end; ++it)
+        if (it->third > w) thirds.push_back({it->third, it->corner() / 3});
+      std::sort(thirds.begin(), thirds.end());
+      for (std::size_t i = 1; i < thirds.size(); ++i)
+        if (thirds[i].first == thirds[i - 1].first) duplicate[thirds[i].second] = 1;
+    }
+  }
+
+  // Every edge of bucket v (sorted in place first).
+  void bucket(int v, HalfEdge* b, HalfEdge* e) {
+    sort_bucket(b, e);
+    for (HalfEdge* run = b; run != e;) {
+      HalfEdge* end = run + 1;
+      while (end != e && end->hi == run->hi) ++end;
+      edge(v, run, end);
+      run = end;
+    }
+  }
+
+  ValidationReport& r;
+  DisjointSets corners;  // corners of one vertex joined across the interior edges of its faces
+  DisjointSets boundary_sets;
+  std::vector<char> on_boundary, duplicate;
+  std::vector<int> inconsistent_vertices;
+  std::vector<std::pair<int, int>> thirds;  // (third vertex, face) of one edge's faces
+};
+
+// Fans: the corners of a vertex in more than one corner set make it non-manifold.
+void find_non_manifold_vertices(const Eigen::MatrixX3i& F, int nv, const std::vector<char>& good,
+                                DisjointSets& corners, ValidationReport& r) {
+  std::vector<int> fan(nv, -1);
+  std::vector<char> nonmanifold(nv, 0);
+  for (int f = 0; f < static_cast<int>(F.rows()); ++f) {
+    if (!good[f]) continue;
+    for (int k = 0; k < 3; ++k) {
+      const int v = F(f, k);
+      const int root = corners.find(3 * f + k);
+      if (fan[v] < 0) {
+        fan[v] = root;
+      } else if (fan[v] != root) {
+        nonmanifold[v] = 1;
+      }
+    }
+  }
+  add_flags(nonmanifold, r.non_manifold_vertices);
+}
+
+// The properties: unreferenced vertices, components, boundary loops, and how many components
+// hold an inconsistently oriented edge.
+void count_components(int nv, const FaceFlags& flags, DisjointSets& vertex_sets, EdgePass& edges,
+                      ValidationReport& r) {
+  for (int v = 0; v < nv; ++v) {
+    if (!flags.referenced[v]) {
+      r.unreferenced_vertices.add(v);
+      continue;
+    }
+    if (vertex_sets.find(v) == v) ++r.component_count;
+    if (edges.on_boundary[v] && edges.boundary_sets.find(v) == v) ++r.boundary_loop_count;
+  }
+  std::vector<int> bad_roots;
+  for (int v : edges.inconsistent_vertices) bad_roots.push_back(vertex_sets.find(v));
+  std::sort(bad_roots.begin(), bad_roots.end());
+  r.inconsistently_oriented_components =
+      static_cast<int>(std::unique(bad_roots.begin(), bad_roots.end()) - bad_roots.begin());
+  r.consistently_oriented = r.inconsistent_edges.empty();
+}
+
 ValidationReport validate_surface(const TriangleMesh& mesh) {
   ValidationReport r;
   const Eigen::MatrixX3d& V = mesh.V;
@@ -256,166 +403,25 @@ ValidationReport validate_surface(const TriangleMesh& mesh) {
   for (int i = 0; i < nv; ++i)
     for (int k = 0; k < 3; ++k) xyz[3 * static_cast<std::size_t>(i) + k] = V(i, k);
 
-  // Per face: valid (ids in range), good (valid and three distinct ids).
-  std::vector<char> valid(nf, 0), good(nf, 0), degenerate(nf, 0), repeated(nf, 0);
-  std::vector<char> referenced(nv, 0);
   DisjointSets vertex_sets(nv);
-  for (int f = 0; f < nf; ++f) {
-    const int a = F(f, 0), b = F(f, 1), c = F(f, 2);
-    if (a < 0 || a >= nv || b < 0 || b >= nv || c < 0 || c >= nv) {
-      r.invalid_faces.add(f);
-      continue;
-    }
-    valid[f] = 1;
-    referenced[a] = referenced[b] = referenced[c] = 1;
-    vertex_sets.unite(a, b);
-    vertex_sets.unite(b, c);
-    if (a == b || b == c || a == c) {
-      degenerate[f] = repeated[f] = 1;
-      continue;
-    }
-    good[f] = 1;
-    const double* pa = &xyz[3 * static_cast<std::size_t>(a)];
-    const double* pb = &xyz[3 * static_cast<std::size_t>(b)];
-    const double* pc = &xyz[3 * static_cast<std::size_t>(c)];
-    const double ux = pb[0] - pa[0], uy = pb[1] - pa[1], uz = pb[2] - pa[2];
-    const double wx = pc[0] - pa[0], wy = pc[1] - pa[1], wz = pc[2] - pa[2];
-    const double cx = uy * wz - uz * wy, cy = uz * wx - ux * wz, cz = ux * wy - uy * wx;
-    const double area = 0.5 * std::sqrt(cx * cx + cy * cy + cz * cz);
-    if (area <= area_eps) degenerate[f] = 1;
-  }
-  add_flags(degenerate, r.degenerate_faces);
-  add_flags(repeated, r.repeated_vertex_faces);
+  const FaceFlags flags = scan_faces(F, nv, xyz, area_eps, vertex_sets, r);
+  add_flags(flags.degenerate, r.degenerate_faces);
+  add_flags(flags.repeated, r.repeated_vertex_faces);
 
-  // Edges of good faces: half-edge k of face f runs F(f,k) -> F(f,k+1). Grouped by their
-  // smaller vertex (counting sort), then sorted by the larger one within each group.
-  struct HalfEdge {
-    int hi;              // larger vertex id (the smaller one is the bucket)
-    int third;           // the face's third vertex
-    std::uint32_t code;  // (3 f + k) << 1 | (1 when the half-edge starts at the smaller id)
-    int corner() const { return static_cast<int>(code >> 1); }
-    bool from_lo() const { return code & 1u; }
-    /// Corner of this face at the smaller (lo) or the larger (hi) end of the edge.
-    int corner_at(bool lo) const {
-      const int c = corner();
-      return lo == from_lo() ? c : 3 * (c / 3) + (c % 3 + 1) % 3;
-    }
-  };
-  std::vector<int> off(static_cast<std::size_t>(nv) + 1, 0);
-  for (int f = 0; f < nf; ++f) {
-    if (!good[f]) continue;
-    for (int k = 0; k < 3; ++k) ++off[std::min(F(f, k), F(f, (k + 1) % 3)) + 1];
-  }
-  for (int v = 0; v < nv; ++v) off[v + 1] += off[v];
+  // Edges of good faces, grouped by their smaller vertex (counting sort), each bucket then
+  // sorted by the larger one.
+  const std::vector<int> off = half_edge_offsets(F, nv, flags.good);
   ScratchArray<HalfEdge> edges(static_cast<std::size_t>(off[nv]));
-  {
-    std::vector<int> cursor(off.begin(), off.end() - 1);
-    for (int f = 0; f < nf; ++f) {
-      if (!good[f]) continue;
-      const int ids[3] = {F(f, 0), F(f, 1), F(f, 2)};
-      for (int k = 0; k < 3; ++k) {
-        const int a = ids[k], b = ids[(k + 1) % 3];
-        const std::uint32_t code = static_cast<std::uint32_t>(3 * f + k) << 1 | (a < b ? 1u : 0u);
-        edges[cursor[std::min(a, b)]++] = {std::max(a, b), ids[(k + 2) % 3], code};
-      }
-    }
-  }
-
-  DisjointSets corners(static_cast<std::size_t>(nf) * 3);
-  DisjointSets boundary_sets(nv);
-  std::vector<char> on_boundary(nv, 0), duplicate(nf, 0);
-  std::vector<int> inconsistent_vertices;
-  std::vector<std::pair<int, int>> thirds;  // (third vertex, face) of one edge's faces
-  auto by_hi = [](const HalfEdge& x, const HalfEdge& y) {
-    return x.hi < y.hi || (x.hi == y.hi && x.code < y.code);
-  };
+  fill_half_edges(F, flags.good, off, edges);
+  EdgePass pass(nv, nf, r);
   for (int v = 0; v < nv; ++v) {
     if (off[v + 1] == off[v]) continue;
-    HalfEdge* b = edges.data() + off[v];
-    HalfEdge* e = edges.data() + off[v + 1];
-    if (e - b <= 16) {  // typical valence: insertion sort
-      for (HalfEdge* i = b + 1; i < e; ++i) {
-        const HalfEdge x = *i;
-        HalfEdge* j = i;
-        for (; j > b && by_hi(x, *(j - 1)); --j) *j = *(j - 1);
-        *j = x;
-      }
-    } else {
-      std::sort(b, e, by_hi);
-    }
-    for (HalfEdge* run = b; run != e;) {
-      HalfEdge* end = run + 1;
-      while (end != e && end->hi == run->hi) ++end;
-      const int u = v, w = run->hi;
-      const long n = end - run;
-      if (n == 1) {
-        ++r.boundary_edge_count;
-        boundary_sets.unite(u, w);
-        on_boundary[u] = on_boundary[w] = 1;
-        run = end;
-        continue;
-      }
-      if (n > 2) r.non_manifold_edges.add(u, w);
-      if (n == 2 && run->from_lo() == (run + 1)->from_lo()) {
-        r.inconsistent_edges.add(u, w);
-        inconsistent_vertices.push_back(u);
-      }
-      const int cu = run->corner_at(true), cw = run->corner_at(false);
-      for (HalfEdge* it = run + 1; it != end; ++it) {
-        corners.unite(cu, it->corner_at(true));
-        corners.unite(cw, it->corner_at(false));
-      }
-      // Faces with the same vertex set share all three edges; they are compared on the edge
-      // joining their two smallest ids, where the third vertex is larger than w.
-      if (n == 2) {
-        if (run->third == (run + 1)->third && run->third > w)
-          duplicate[std::max(run->corner(), (run + 1)->corner()) / 3] = 1;
-      } else {
-        thirds.clear();
-        for (HalfEdge* it = run; it != end; ++it)
-          if (it->third > w) thirds.push_back({it->third, it->corner() / 3});
-        std::sort(thirds.begin(), thirds.end());
-        for (std::size_t i = 1; i < thirds.size(); ++i)
-          if (thirds[i].first == thirds[i - 1].first) duplicate[thirds[i].second] = 1;
-      }
-      run = end;
-    }
+    pass.bucket(v, edges.data() + off[v], edges.data() + off[v + 1]);
   }
-  add_flags(duplicate, r.duplicate_faces);
+  add_flags(pass.duplicate, r.duplicate_faces);
 
-  // Fans: the corners of a vertex in more than one corner set make it non-manifold.
-  {
-    std::vector<int> fan(nv, -1);
-    std::vector<char> nonmanifold(nv, 0);
-    for (int f = 0; f < nf; ++f) {
-      if (!good[f]) continue;
-      for (int k = 0; k < 3; ++k) {
-        const int v = F(f, k);
-        const int root = corners.find(3 * f + k);
-        if (fan[v] < 0) {
-          fan[v] = root;
-        } else if (fan[v] != root) {
-          nonmanifold[v] = 1;
-        }
-      }
-    }
-    add_flags(nonmanifold, r.non_manifold_vertices);
-  }
-
-  for (int v = 0; v < nv; ++v) {
-    if (!referenced[v]) {
-      r.unreferenced_vertices.add(v);
-      continue;
-    }
-    if (vertex_sets.find(v) == v) ++r.component_count;
-    if (on_boundary[v] && boundary_sets.find(v) == v) ++r.boundary_loop_count;
-  }
-  std::vector<int> bad_roots;
-  for (int v : inconsistent_vertices) bad_roots.push_back(vertex_sets.find(v));
-  std::sort(bad_roots.begin(), bad_roots.end());
-  r.inconsistently_oriented_components =
-      static_cast<int>(std::unique(bad_roots.begin(), bad_roots.end()) - bad_roots.begin());
-  r.consistently_oriented = r.inconsistent_edges.empty();
+  find_non_manifold_vertices(F, nv, flags.good, pass.corners, r);
+  count_components(nv, flags, vertex_sets, pass, r);
   return r;
 }
 
@@ -495,7 +501,8 @@ ValidationReport validate_volume(const TetMesh& mesh) {
       keys.push_back(k);
     }
     std::vector<int> off;
-    std::vector<Key> sorted = bucket_by(nv, keys, [](const Key& k) { return k.v[0]; }, off);
+    std::vector<Key> sorted = bucket_by(
+        nv, keys, [](const Key& k) { return k.v[0]; }, off);
     std::vector<char> dup(nt, 0);
     for (int v = 0; v < nv; ++v) {
       auto b = sorted.begin() + off[v], e = sorted.begin() + off[v + 1];
@@ -527,7 +534,8 @@ ValidationReport validate_volume(const TetMesh& mesh) {
       }
     }
     std::vector<int> off;
-    std::vector<Tri> sorted = bucket_by(nv, tris, [](const Tri& x) { return x.lo; }, off);
+    std::vector<Tri> sorted = bucket_by(
+        nv, tris, [](const Tri& x) { return x.lo; }, off);
     tris.clear();
     tris.shrink_to_fit();
     for (int v = 0; v < nv; ++v) {
@@ -583,7 +591,9 @@ ValidationReport validate_mesh(const TetMesh& mesh) {
   }
 }
 
-bool ValidationReport::ok() const { return check_deformable(*this).is_ok(); }
+bool ValidationReport::ok() const {
+  return check_deformable(*this).is_ok();
+}
 
 std::string ValidationReport::summary() const {
   std::string s = plural(vertex_count, "vertex", "vertices");
