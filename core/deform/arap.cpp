@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
@@ -14,6 +13,7 @@
 #include "deform/arap_kernels.h"
 #include "deform/constraint_split.h"
 #include "deform/rotation_fit.h"
+#include "deform/solve_common.h"
 #include "laplacian/adjacency.h"
 #include "laplacian/cotan_laplacian.h"
 #include "laplacian/mesh_checks.h"
@@ -31,45 +31,12 @@ constexpr int kBlock = 512;
 
 const std::string kMethodName = "arap";
 
-// Changes of the normalized energy below this are rounding noise (see the convergence test).
-constexpr double kEnergyFloor = 1e-14;
-
-// A fill-reducing order computed on a thread of its own: the model's tables and then the first
-// factorize()'s assembly proceed meanwhile, and that factorize() waits for it (AMD is ~0.7-1 s
-// of a 692k-vertex precompute, the critical path). get() is thread-safe and waits; the
-// destructor waits too. Meshes below kOrderThreadVertices are ordered in place (AMD takes
-// milliseconds there), so that a model never factorized (an idle session) holds no thread.
+// The fill-reducing order runs on a thread of its own (PendingOrder): the model's tables and
+// then the first factorize()'s assembly proceed meanwhile, and that factorize() waits for it
+// (on large meshes AMD is the precompute's critical path). Meshes below kOrderThreadVertices are
+// ordered in place (AMD takes milliseconds there), so that a model never factorized (an idle
+// session) holds no thread.
 constexpr int kOrderThreadVertices = 20'000;
-
-class PendingOrder {
- public:
-  PendingOrder() = default;
-  PendingOrder(const PendingOrder&) = delete;
-  PendingOrder& operator=(const PendingOrder&) = delete;
-  ~PendingOrder() {
-    if (thread_.joinable()) thread_.join();
-  }
-
-  /// Runs fn() on a new thread (fn must not throw), or here when `here`.
-  template <class Fn>
-  void start(Fn fn, bool here) {
-    if (here) {
-      value_ = fn();
-    } else {
-      thread_ = std::thread([this, fn = std::move(fn)]() mutable { value_ = fn(); });
-    }
-  }
-  const Result<std::vector<int>>& get() const {
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (thread_.joinable()) thread_.join();
-    return value_;
-  }
-
- private:
-  mutable std::mutex mutex_;
-  mutable std::thread thread_;
-  Result<std::vector<int>> value_ = std::vector<int>{};
-};
 
 // Everything that depends on the mesh only. Shared (immutably) by the Model and its Deformers.
 // Vertex ids in the tables are INTERNAL ids: a breadth-first order of the mesh graph (neighbours
@@ -150,15 +117,8 @@ Result<std::shared_ptr<SurfaceData>> precompute(const TriangleMesh& file_mesh,
   // thread (PendingOrder) while this one builds the tables.
   auto file_graph = std::make_shared<const VertexAdjacency>(vertex_adjacency(d->n, file_mesh.F));
   if (options.solver.backend != CholeskyBackend::Eigen) {
-    d->elimination.start(
-        [file_graph, ordering = options.solver.ordering]() -> Result<std::vector<int>> {
-          try {
-            return fill_reducing_order(*file_graph, ordering);
-          } catch (const std::bad_alloc&) {
-            return resource_exhausted("out of memory computing a fill-reducing order");
-          }
-        },
-        options.solver.threads == 1 || d->n < kOrderThreadVertices);
+    d->elimination.start(file_graph, options.solver.ordering,
+                         options.solver.threads == 1 || d->n < kOrderThreadVertices);
   }
 
   // Internal order and the mesh in it (faces sorted by their smallest internal vertex).
@@ -552,16 +512,7 @@ Status ArapDeformer::global_step(ArapState& st, WorkerPool* pool) const {
   t0 = Clock::now();
   DEFORM_RETURN_IF_ERROR(solver_.solve(B, B, st.workspace, pool));
   st.timings.solve_ms += ms_since(t0);
-  double* x = st.x.data();
-  for (int r = 0; r < nu; ++r) {
-    double* xv = x + 3 * uv[r];
-    xv[0] = B(r, 0), xv[1] = B(r, 1), xv[2] = B(r, 2);
-  }
-  for (std::size_t k = 0; k < split_.constrained.size(); ++k) {
-    double* xv = x + 3 * split_.constrained[k];
-    const Eigen::Index row = static_cast<Eigen::Index>(k);
-    xv[0] = targets(row, 0), xv[1] = targets(row, 1), xv[2] = targets(row, 2);
-  }
+  detail::scatter_solution(split_, B, targets, st.x.data());
   return Status::ok();
 }
 
@@ -583,9 +534,7 @@ Result<SolveReport> ArapDeformer::solve(const Eigen::MatrixX3d& targets, Eigen::
 
   SolveReport report;
   report.energies.reserve(static_cast<std::size_t>(std::min(iterations, 4096)));
-  const double norm = d.rest_total > 0 ? d.rest_total : 1.0;
-  double previous = 0;
-  bool have_previous = false;
+  detail::IterationTest test{d.rest_total > 0 ? d.rest_total : 1.0, tolerance};
   auto t0 = Clock::now();
   if (!st->has_rotations) {
     if (!X.allFinite()) return invalid_argument("the initial positions X are not finite");
@@ -603,20 +552,20 @@ Result<SolveReport> ArapDeformer::solve(const Eigen::MatrixX3d& targets, Eigen::
     // Starting exactly at the rest pose (every new session's first solve): the identity is an
     // optimal rotation of every vertex (each S_i = sum w e e^T is symmetric PSD) and the energy
     // is 0, so the local step is skipped (as CGAL's and libigl's first iteration do).
-    previous = at_rest ? 0.0 : local_step(*st, pool);
-    st->last_energy = previous;
-    have_previous = true;
+    test.previous = at_rest ? 0.0 : local_step(*st, pool);
+    st->last_energy = test.previous;
+    test.have_previous = true;
     st->has_rotations = true;
     st->deferred = false;
   } else if (st->deferred) {
     // The previous solve's last local step, deferred: fit the rotations of its result now.
     // Its energy belongs to the previous targets: reported when this solve ends deferred too,
     // but not a base for this solve's tolerance test (as in an undeferred run).
-    previous = local_step(*st, pool);
-    st->last_energy = previous;
+    test.previous = local_step(*st, pool);
+    st->last_energy = test.previous;
     st->deferred = false;
   } else {
-    previous = st->last_energy;  // reported if this solve ends deferred after one iteration
+    test.previous = st->last_energy;  // reported if this solve ends deferred after one iteration
   }
   st->timings.local_ms += ms_since(t0);
 
@@ -637,23 +586,7 @@ Result<SolveReport> ArapDeformer::solve(const Eigen::MatrixX3d& targets, Eigen::
       return numerical_failure("the ARAP energy is not finite after iteration " +
                                std::to_string(k));
     }
-    report.iterations = k;
-    report.energies.push_back(energy / norm);
-    // The relative test; a change at the energy's rounding level (a rigid pose has E ~ 1e-16 of
-    // the normalization, of either sign) also counts: no further progress can be measured.
-    const double change = std::abs(previous - energy);
-    if (have_previous && tolerance > 0 &&
-        (change <= tolerance * previous || change <= kEnergyFloor * norm)) {
-      report.converged = true;
-      report.stop_reason = StopReason::Converged;
-      break;
-    }
-    previous = energy;
-    have_previous = true;
-    if (k < iterations && options.should_stop && options.should_stop()) {
-      report.stop_reason = StopReason::Cancelled;
-      break;
-    }
+    if (detail::stop_after_iteration(k, iterations, energy, options, test, report)) break;
   }
   for (int i = 0; i < d.n; ++i) {
     const Eigen::Index v = d.order[static_cast<std::size_t>(i)];
@@ -663,10 +596,7 @@ Result<SolveReport> ArapDeformer::solve(const Eigen::MatrixX3d& targets, Eigen::
     st->has_rotations = false;
     return numerical_failure("the ARAP solution is not finite");
   }
-  report.energy = report.energies.empty() ? previous / norm : report.energies.back();
-  report.local_ms = st->timings.local_ms;
-  report.global_ms = st->timings.rhs_ms + st->timings.solve_ms;
-  report.total_ms = ms_since(start);
+  detail::finish_iterative_report(test, st->timings, start, report);
   return report;
 }
 
@@ -711,9 +641,9 @@ Result<Eigen::MatrixX3d> face_half_cotangents(const SurfaceData& d) {
 
 System build_system(const SurfaceData& d, const ConstraintSplit& split,
                     const Eigen::MatrixX3d& half_cot) {
-  const int nu = static_cast<int>(split.unconstrained.size());
-  std::vector<std::pair<int, double>> nbr;  // (neighbour, weight) of one vertex, merged
-  auto neighbours = [&](int v) {
+  // Vertex v's neighbours and weights, merged: spokes_and_rims sums each edge's half
+  // cotangents over its faces; spokes has them per edge already (clamped).
+  auto neighbours = [&](int v, std::vector<std::pair<int, double>>& nbr) {
     nbr.clear();
     if (d.energy == ArapEnergy::SpokesAndRims) {
       for (int q = d.inc_ptr[static_cast<std::size_t>(v)];
@@ -725,17 +655,7 @@ System build_system(const SurfaceData& d, const ConstraintSplit& split,
         nbr.emplace_back(d.vertex(static_cast<std::size_t>(f), a), half_cot(f, b));
         nbr.emplace_back(d.vertex(static_cast<std::size_t>(f), b), half_cot(f, a));
       }
-      std::sort(nbr.begin(), nbr.end(),
-                [](const auto& x, const auto& y) { return x.first < y.first; });
-      std::size_t out = 0;
-      for (std::size_t k = 0; k < nbr.size(); ++k) {
-        if (out > 0 && nbr[out - 1].first == nbr[k].first) {
-          nbr[out - 1].second += nbr[k].second;
-        } else {
-          nbr[out++] = nbr[k];
-        }
-      }
-      nbr.resize(out);
+      detail::merge_neighbours(nbr);
     } else {
       for (int q = d.adjacency.offsets[static_cast<std::size_t>(v)];
            q < d.adjacency.offsets[static_cast<std::size_t>(v) + 1]; ++q)
@@ -744,51 +664,7 @@ System build_system(const SurfaceData& d, const ConstraintSplit& split,
     }
   };
   System sys;
-  sys.p.resize(static_cast<std::size_t>(nu) + 1);
-  sys.coupling.ptr.assign(static_cast<std::size_t>(nu) + 1, 0);
-  for (int pass = 0; pass < 2; ++pass) {
-    if (pass == 1) {
-      for (int r = 0; r < nu; ++r) {
-        sys.p[static_cast<std::size_t>(r) + 1] += sys.p[static_cast<std::size_t>(r)];
-        sys.coupling.ptr[static_cast<std::size_t>(r) + 1] +=
-            sys.coupling.ptr[static_cast<std::size_t>(r)];
-      }
-      sys.i.resize(static_cast<std::size_t>(sys.p[static_cast<std::size_t>(nu)]));
-      sys.x.resize(sys.i.size());
-      sys.coupling.col.resize(
-          static_cast<std::size_t>(sys.coupling.ptr[static_cast<std::size_t>(nu)]));
-      sys.coupling.val.resize(sys.coupling.col.size());
-    }
-    for (int r = 0; r < nu; ++r) {
-      neighbours(split.unconstrained[static_cast<std::size_t>(r)]);
-      if (pass == 0) {
-        int lower = 1, coupled = 0;
-        for (const auto& [j, w] : nbr) {
-          const int sj = split.slot[static_cast<std::size_t>(j)];
-          lower += sj > r;
-          coupled += sj < 0;
-        }
-        sys.p[static_cast<std::size_t>(r) + 1] = lower;
-        sys.coupling.ptr[static_cast<std::size_t>(r) + 1] = coupled;
-        continue;
-      }
-      int k = sys.p[static_cast<std::size_t>(r)], c = sys.coupling.ptr[static_cast<std::size_t>(r)];
-      double diagonal = 0;
-      for (const auto& [j, w] : nbr) diagonal += w;
-      sys.i[static_cast<std::size_t>(k)] = r;
-      sys.x[static_cast<std::size_t>(k++)] = diagonal;
-      for (const auto& [j, w] : nbr) {  // sorted by vertex, hence by slot
-        const int sj = split.slot[static_cast<std::size_t>(j)];
-        if (sj > r) {
-          sys.i[static_cast<std::size_t>(k)] = sj;
-          sys.x[static_cast<std::size_t>(k++)] = -w;
-        } else if (sj < 0) {
-          sys.coupling.col[static_cast<std::size_t>(c)] = -1 - sj;
-          sys.coupling.val[static_cast<std::size_t>(c++)] = -w;
-        }
-      }
-    }
-  }
+  detail::assemble_system(split, neighbours, sys.p, sys.i, sys.x, sys.coupling);
   return sys;
 }
 
@@ -803,14 +679,8 @@ class ArapModel final : public Model {
     const SurfaceData& d = *data_;
     DEFORM_RETURN_IF_ERROR(check_constraints(d.components, constrained));
     // Internal ids of the constrained vertices, sorted, and where each one's target comes from.
-    std::vector<std::pair<int, int>> internal(constrained.size());
-    for (std::size_t k = 0; k < constrained.size(); ++k)
-      internal[k] = {d.rank[static_cast<std::size_t>(constrained[k])], static_cast<int>(k)};
-    std::sort(internal.begin(), internal.end());
-    std::vector<int> ids(internal.size()), target_row(internal.size());
-    for (std::size_t j = 0; j < internal.size(); ++j)
-      ids[j] = internal[j].first, target_row[j] = internal[j].second;
-    ConstraintSplit split = split_constraints(d.n, ids);
+    detail::InternalConstraints internal = detail::internal_constraints(d.rank, constrained);
+    ConstraintSplit split = split_constraints(d.n, internal.ids);
     Eigen::MatrixX3d half_cot;
     if (d.energy == ArapEnergy::SpokesAndRims) {
       DEFORM_ASSIGN_OR_RETURN(half_cot, face_half_cotangents(d));
@@ -831,7 +701,7 @@ class ArapModel final : public Model {
     DEFORM_ASSIGN_OR_RETURN(SparseCholesky solver,
                             SparseCholesky::factorize(system.view(), d.options.solver,
                                                       order.empty() ? nullptr : &order));
-    return std::unique_ptr<Deformer>(new ArapDeformer(data_, constrained, std::move(target_row),
+    return std::unique_ptr<Deformer>(new ArapDeformer(data_, constrained, std::move(internal.target_row),
                                                       std::move(split), std::move(system.coupling),
                                                       std::move(solver)));
   }
@@ -845,14 +715,7 @@ class ArapModel final : public Model {
 Result<std::unique_ptr<Model>> make_arap_model(const TriangleMesh& mesh,
                                                const ArapOptions& options) {
   if (options.energy == ArapEnergy::Elements) return make_arap_elements_model(Mesh{mesh}, options);
-  if (options.iterations < 1) {
-    return invalid_argument("iterations must be >= 1 (got " + std::to_string(options.iterations) +
-                            ")");
-  }
-  if (!(options.tolerance >= 0) || !std::isfinite(options.tolerance)) {
-    return invalid_argument("tolerance must be finite and >= 0 (got " +
-                            std::to_string(options.tolerance) + ")");
-  }
+  DEFORM_RETURN_IF_ERROR(detail::check_iteration_options(options));
   DEFORM_ASSIGN_OR_RETURN(std::shared_ptr<SurfaceData> data, precompute(mesh, options));
   return std::unique_ptr<Model>(new ArapModel(std::move(data)));
 }

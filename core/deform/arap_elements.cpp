@@ -4,12 +4,12 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "common/timing.h"
 #include "deform/constraint_split.h"
 #include "deform/rotation_fit.h"
+#include "deform/solve_common.h"
 #include "laplacian/adjacency.h"
 #include "laplacian/cotan_laplacian.h"
 #include "laplacian/tet_laplacian.h"
@@ -21,8 +21,7 @@
 namespace deform {
 namespace {
 
-constexpr int kBlock = 512;             // elements or vertices per parallel task / partial energy
-constexpr double kEnergyFloor = 1e-14;  // as in arap.cpp
+constexpr int kBlock = 512;  // elements or vertices per parallel task / partial energy
 const std::string kMethodName = "arap";
 
 // Edges of an element with K corners: local corner pairs, in the order of the weight tables
@@ -84,30 +83,14 @@ Result<std::shared_ptr<ElementData<K>>> precompute(const Eigen::MatrixX3d& V,
   d->ne = static_cast<int>(file_E.rows());
   const std::size_t n = static_cast<std::size_t>(d->n), ne = static_cast<std::size_t>(d->ne);
 
-  const VertexAdjacency file_graph = vertex_adjacency(d->n, file_E);
-  Result<std::vector<int>> elimination = std::vector<int>{};
-  std::thread orderer;
-  struct Join {
-    std::thread& t;
-    ~Join() {
-      if (t.joinable()) t.join();
-    }
-  } join{orderer};
+  // The fill-reducing order of the file-order graph, on a second thread (PendingOrder) while
+  // the tables are built.
+  const auto file_graph = std::make_shared<const VertexAdjacency>(vertex_adjacency(d->n, file_E));
+  PendingOrder elimination;
   if (options.solver.backend != CholeskyBackend::Eigen) {
-    auto compute = [&elimination, &file_graph, ordering = options.solver.ordering] {
-      try {
-        elimination = fill_reducing_order(file_graph, ordering);
-      } catch (const std::bad_alloc&) {
-        elimination = resource_exhausted("out of memory computing a fill-reducing order");
-      }
-    };
-    if (options.solver.threads == 1) {
-      compute();
-    } else {
-      orderer = std::thread(compute);
-    }
+    elimination.start(file_graph, options.solver.ordering, options.solver.threads == 1);
   }
-  d->order = breadth_first_order(file_graph);
+  d->order = breadth_first_order(*file_graph);
   d->rank = inverse_permutation(d->order);
   Eigen::MatrixX3d P(d->n, 3);
   for (int i = 0; i < d->n; ++i) P.row(i) = V.row(d->order[static_cast<std::size_t>(i)]);
@@ -174,9 +157,7 @@ Result<std::shared_ptr<ElementData<K>>> precompute(const Eigen::MatrixX3d& V,
         d->inc[static_cast<std::size_t>(fill[static_cast<std::size_t>(IE(e, k))]++)] = K * e + k;
   }
   d->components = connected_components(d->n, file_E);
-  if (orderer.joinable()) orderer.join();
-  if (!elimination.is_ok()) return elimination.status();
-  d->elimination = std::move(elimination).value();
+  DEFORM_ASSIGN_OR_RETURN(d->elimination, elimination.take());
   for (int& v : d->elimination) v = d->rank[static_cast<std::size_t>(v)];
   return d;
 }
@@ -248,9 +229,7 @@ class ElementDeformer final : public Deformer {
     st->timings = {};
     SolveReport report;
     report.energies.reserve(static_cast<std::size_t>(std::min(iterations, 4096)));
-    const double norm = d.rest_total > 0 ? d.rest_total : 1.0;
-    double previous = 0;
-    bool have_previous = false;
+    detail::IterationTest test{d.rest_total > 0 ? d.rest_total : 1.0, tolerance};
     auto t0 = Clock::now();
     if (!st->has_rotations) {
       if (!X.allFinite()) return invalid_argument("the initial positions X are not finite");
@@ -262,8 +241,8 @@ class ElementDeformer final : public Deformer {
         for (int k = 0; k < 9; ++k)
           st->R[9 * static_cast<std::size_t>(e) + static_cast<std::size_t>(k)] =
               (k % 4 == 0) ? 1.0 : 0.0;
-      previous = local_step(*st, pool);
-      have_previous = true;
+      test.previous = local_step(*st, pool);
+      test.have_previous = true;
       st->has_rotations = true;
     }
     st->timings.local_ms += ms_since(t0);
@@ -278,21 +257,7 @@ class ElementDeformer final : public Deformer {
         return numerical_failure("the ARAP energy is not finite after iteration " +
                                  std::to_string(k));
       }
-      report.iterations = k;
-      report.energies.push_back(energy / norm);
-      const double change = std::abs(previous - energy);
-      if (have_previous && tolerance > 0 &&
-          (change <= tolerance * previous || change <= kEnergyFloor * norm)) {
-        report.converged = true;
-        report.stop_reason = StopReason::Converged;
-        break;
-      }
-      previous = energy;
-      have_previous = true;
-      if (k < iterations && options.should_stop && options.should_stop()) {
-        report.stop_reason = StopReason::Cancelled;
-        break;
-      }
+      if (detail::stop_after_iteration(k, iterations, energy, options, test, report)) break;
     }
     for (int i = 0; i < d.n; ++i)
       for (int k = 0; k < 3; ++k)
@@ -302,10 +267,7 @@ class ElementDeformer final : public Deformer {
       st->has_rotations = false;
       return numerical_failure("the ARAP solution is not finite");
     }
-    report.energy = report.energies.empty() ? previous / norm : report.energies.back();
-    report.local_ms = st->timings.local_ms;
-    report.global_ms = st->timings.rhs_ms + st->timings.solve_ms;
-    report.total_ms = ms_since(start);
+    detail::finish_iterative_report(test, st->timings, start, report);
     return report;
   }
 
@@ -382,16 +344,7 @@ class ElementDeformer final : public Deformer {
     t0 = Clock::now();
     DEFORM_RETURN_IF_ERROR(solver_.solve(B, B, st.workspace, pool));
     st.timings.solve_ms += ms_since(t0);
-    double* x = st.x.data();
-    for (int r = 0; r < nu; ++r) {
-      double* xv = x + 3 * split_.unconstrained[static_cast<std::size_t>(r)];
-      xv[0] = B(r, 0), xv[1] = B(r, 1), xv[2] = B(r, 2);
-    }
-    for (std::size_t k = 0; k < split_.constrained.size(); ++k) {
-      double* xv = x + 3 * split_.constrained[k];
-      const Eigen::Index row = static_cast<Eigen::Index>(k);
-      xv[0] = st.T(row, 0), xv[1] = st.T(row, 1), xv[2] = st.T(row, 2);
-    }
+    detail::scatter_solution(split_, B, st.T, st.x.data());
     return Status::ok();
   }
 
@@ -406,9 +359,8 @@ class ElementDeformer final : public Deformer {
 template <int K>
 Status factorize_system(const ElementData<K>& d, const ConstraintSplit& split, LargeVector<int>& p,
                         LargeVector<int>& i, LargeVector<double>& x, Coupling& coupling) {
-  const int nu = static_cast<int>(split.unconstrained.size());
-  std::vector<std::pair<int, double>> nbr;
-  auto neighbours = [&](int v) {
+  // Vertex v's neighbours and weights: each edge's weight summed over the elements around it.
+  auto neighbours = [&](int v, std::vector<std::pair<int, double>>& nbr) {
     nbr.clear();
     for (int q = d.inc_ptr[static_cast<std::size_t>(v)];
          q < d.inc_ptr[static_cast<std::size_t>(v) + 1]; ++q) {
@@ -422,61 +374,9 @@ Status factorize_system(const ElementData<K>& d, const ConstraintSplit& split, L
         nbr.emplace_back(other, d.weight[static_cast<std::size_t>(kEdges<K> * e + k)]);
       }
     }
-    std::sort(nbr.begin(), nbr.end(),
-              [](const auto& l, const auto& r) { return l.first < r.first; });
-    std::size_t out = 0;
-    for (std::size_t k = 0; k < nbr.size(); ++k) {
-      if (out > 0 && nbr[out - 1].first == nbr[k].first) {
-        nbr[out - 1].second += nbr[k].second;
-      } else {
-        nbr[out++] = nbr[k];
-      }
-    }
-    nbr.resize(out);
+    detail::merge_neighbours(nbr);
   };
-  p.resize(static_cast<std::size_t>(nu) + 1);
-  coupling.ptr.assign(static_cast<std::size_t>(nu) + 1, 0);
-  for (int pass = 0; pass < 2; ++pass) {
-    if (pass == 1) {
-      for (int r = 0; r < nu; ++r) {
-        p[static_cast<std::size_t>(r) + 1] += p[static_cast<std::size_t>(r)];
-        coupling.ptr[static_cast<std::size_t>(r) + 1] += coupling.ptr[static_cast<std::size_t>(r)];
-      }
-      i.resize(static_cast<std::size_t>(p[static_cast<std::size_t>(nu)]));
-      x.resize(i.size());
-      coupling.col.resize(static_cast<std::size_t>(coupling.ptr[static_cast<std::size_t>(nu)]));
-      coupling.val.resize(coupling.col.size());
-    }
-    for (int r = 0; r < nu; ++r) {
-      neighbours(split.unconstrained[static_cast<std::size_t>(r)]);
-      if (pass == 0) {
-        int lower = 1, coupled = 0;
-        for (const auto& [j, w] : nbr) {
-          const int sj = split.slot[static_cast<std::size_t>(j)];
-          lower += sj > r;
-          coupled += sj < 0;
-        }
-        p[static_cast<std::size_t>(r) + 1] = lower;
-        coupling.ptr[static_cast<std::size_t>(r) + 1] = coupled;
-        continue;
-      }
-      int k = p[static_cast<std::size_t>(r)], c = coupling.ptr[static_cast<std::size_t>(r)];
-      double diagonal = 0;
-      for (const auto& [j, w] : nbr) diagonal += w;
-      i[static_cast<std::size_t>(k)] = r;
-      x[static_cast<std::size_t>(k++)] = diagonal;
-      for (const auto& [j, w] : nbr) {
-        const int sj = split.slot[static_cast<std::size_t>(j)];
-        if (sj > r) {
-          i[static_cast<std::size_t>(k)] = sj;
-          x[static_cast<std::size_t>(k++)] = -w;
-        } else if (sj < 0) {
-          coupling.col[static_cast<std::size_t>(c)] = -1 - sj;
-          coupling.val[static_cast<std::size_t>(c++)] = -w;
-        }
-      }
-    }
-  }
+  detail::assemble_system(split, neighbours, p, i, x, coupling);
   return Status::ok();
 }
 
@@ -491,14 +391,8 @@ class ElementModel final : public Model {
   Result<std::unique_ptr<Deformer>> factorize(const std::vector<int>& constrained) const override {
     const ElementData<K>& d = *data_;
     DEFORM_RETURN_IF_ERROR(check_constraints(d.components, constrained));
-    std::vector<std::pair<int, int>> internal(constrained.size());
-    for (std::size_t k = 0; k < constrained.size(); ++k)
-      internal[k] = {d.rank[static_cast<std::size_t>(constrained[k])], static_cast<int>(k)};
-    std::sort(internal.begin(), internal.end());
-    std::vector<int> ids(internal.size()), target_row(internal.size());
-    for (std::size_t j = 0; j < internal.size(); ++j)
-      ids[j] = internal[j].first, target_row[j] = internal[j].second;
-    ConstraintSplit split = split_constraints(d.n, ids);
+    detail::InternalConstraints internal = detail::internal_constraints(d.rank, constrained);
+    ConstraintSplit split = split_constraints(d.n, internal.ids);
     LargeVector<int> p, i;
     LargeVector<double> x;
     Coupling coupling;
@@ -516,7 +410,7 @@ class ElementModel final : public Model {
         SparseCholesky solver,
         SparseCholesky::factorize(view, d.options.solver, order.empty() ? nullptr : &order));
     return std::unique_ptr<Deformer>(
-        new ElementDeformer<K>(data_, constrained, std::move(target_row), std::move(split),
+        new ElementDeformer<K>(data_, constrained, std::move(internal.target_row), std::move(split),
                                std::move(coupling), std::move(solver)));
   }
 
@@ -528,14 +422,7 @@ class ElementModel final : public Model {
 
 Result<std::unique_ptr<Model>> make_arap_elements_model(const Mesh& mesh,
                                                         const ArapOptions& options) {
-  if (options.iterations < 1) {
-    return invalid_argument("iterations must be >= 1 (got " + std::to_string(options.iterations) +
-                            ")");
-  }
-  if (!(options.tolerance >= 0) || !std::isfinite(options.tolerance)) {
-    return invalid_argument("tolerance must be finite and >= 0 (got " +
-                            std::to_string(options.tolerance) + ")");
-  }
+  DEFORM_RETURN_IF_ERROR(detail::check_iteration_options(options));
   if (const auto* t = std::get_if<TetMesh>(&mesh)) {
     DEFORM_ASSIGN_OR_RETURN(std::shared_ptr<ElementData<4>> d, precompute<4>(t->V, t->T, options));
     return std::unique_ptr<Model>(new ElementModel<4>(std::move(d)));

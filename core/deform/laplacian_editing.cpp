@@ -6,6 +6,7 @@
 
 #include "common/timing.h"
 #include "deform/constraint_split.h"
+#include "deform/solve_common.h"
 #include "laplacian/adjacency.h"
 #include "laplacian/cotan_laplacian.h"
 #include "laplacian/mesh_checks.h"
@@ -96,8 +97,7 @@ class EditingDeformer final : public Deformer {
     }
     const auto t0 = Clock::now();
     DEFORM_RETURN_IF_ERROR(solver_.solve(B, B, st->workspace));
-    SolveReport report;
-    report.global_ms = ms_since(t0);
+    const double global_ms = ms_since(t0);
     if (soft) {
       X = B;
     } else {
@@ -119,13 +119,7 @@ class EditingDeformer final : public Deformer {
       }
     }
     const double e = r.squaredNorm();
-    report.iterations = 1;
-    report.energy = d.delta_norm2 > 0 ? e / d.delta_norm2 : e;
-    report.energies.assign(1, report.energy);
-    report.converged = true;
-    report.stop_reason = StopReason::Direct;
-    report.total_ms = ms_since(start);
-    return report;
+    return detail::direct_report(global_ms, e, d.delta_norm2, start);
   }
 
  private:

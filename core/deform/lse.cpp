@@ -5,11 +5,11 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "common/timing.h"
 #include "deform/constraint_split.h"
+#include "deform/solve_common.h"
 #include "laplacian/adjacency.h"
 #include "laplacian/cotan_laplacian.h"
 #include "laplacian/mesh_checks.h"
@@ -51,8 +51,8 @@ struct LseData {
   std::size_t memory_bytes() const {
     auto bytes = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
     return sizeof(*this) + static_cast<std::size_t>(V.size()) * sizeof(double) + bytes(ring_ptr) +
-           bytes(ring) + bytes(Mb) + bytes(a_ptr) + bytes(a_row) + bytes(Ab) +
-           bytes(elimination) + bytes(components.label);
+           bytes(ring) + bytes(Mb) + bytes(a_ptr) + bytes(a_row) + bytes(Ab) + bytes(elimination) +
+           bytes(components.label);
   }
 };
 
@@ -67,8 +67,9 @@ bool collinear(const Eigen::MatrixX3d& V, const std::vector<int>& ids) {
     const Eigen::Vector3d q = V.row(v).transpose() - c;
     C += q * q.transpose();
   }
-  const Eigen::Vector3d ev = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(C, Eigen::EigenvaluesOnly)
-                                 .eigenvalues();  // ascending
+  const Eigen::Vector3d ev =
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(C, Eigen::EigenvaluesOnly)
+          .eigenvalues();  // ascending
   return !(ev[1] > kCollinear * ev[2]);
 }
 
@@ -79,6 +80,183 @@ Eigen::Matrix3d cross_matrix(const Eigen::Vector3d& v) {
   return X;
 }
 
+// Closed 1-rings from the adjacency: each vertex's sorted neighbours with the vertex itself put
+// in its sorted place, so that ring i holds the columns of M's block row i in order.
+void build_closed_rings(int n, const VertexAdjacency& adjacency, LseData& d) {
+  d.ring_ptr.assign(static_cast<std::size_t>(n) + 1, 0);
+  for (int i = 0; i < n; ++i)
+    d.ring_ptr[static_cast<std::size_t>(i) + 1] =
+        d.ring_ptr[static_cast<std::size_t>(i)] + adjacency.degree(i) + 1;
+  const std::size_t entries = static_cast<std::size_t>(d.ring_ptr[static_cast<std::size_t>(n)]);
+  d.ring.resize(entries);
+  for (int i = 0; i < n; ++i) {
+    int out = d.ring_ptr[static_cast<std::size_t>(i)];
+    bool placed = false;
+    for (int p = adjacency.offsets[static_cast<std::size_t>(i)];
+         p < adjacency.offsets[static_cast<std::size_t>(i) + 1]; ++p) {
+      const int j = adjacency.neighbors[static_cast<std::size_t>(p)];
+      if (!placed && j > i) d.ring[static_cast<std::size_t>(out++)] = i, placed = true;
+      d.ring[static_cast<std::size_t>(out++)] = j;
+    }
+    if (!placed) d.ring[static_cast<std::size_t>(out++)] = i;
+  }
+}
+
+// K_i^+, the (pseudo-)inverse of the rest ring's fit matrix K = s2 I - C: the inverse where the
+// ring spans a plane or more, the least-norm one where it is collinear (the rotation about its
+// line is undetermined), zero for a ring that is a single point (s2 = 0).
+Eigen::Matrix3d ring_fit_inverse(const Eigen::Matrix3d& C, double s2) {
+  const Eigen::Matrix3d K = s2 * Eigen::Matrix3d::Identity() - C;
+  Eigen::Matrix3d Kinv = Eigen::Matrix3d::Zero();
+  if (!(s2 > 0)) return Kinv;
+  if (K.determinant() > kCollinear * s2 * s2 * s2) return K.inverse();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(K);
+  for (int k = 0; k < 3; ++k) {
+    const double lambda = es.eigenvalues()[k];
+    if (lambda > kCollinear * s2)
+      Kinv += es.eigenvectors().col(k) * es.eigenvectors().col(k).transpose() / lambda;
+  }
+  return Kinv;
+}
+
+// The blocks M_ij = L_ij I - delta_i q_j^T / sum |q|^2 + [delta_i]_x K_i^+ [q_j]_x of every
+// ring, where q_j is ring i's rest vertex j about the ring's centroid: M x is the Laplacian of x
+// minus the best similarity transform of the rest Laplacian, linearized (LSE's energy).
+void build_ring_blocks(const Eigen::MatrixX3d& V,
+                       const Eigen::SparseMatrix<double, Eigen::RowMajor>& Lr,
+                       const Eigen::MatrixX3d& delta, LseData& d) {
+  d.Mb.resize(9 * d.ring.size());
+  for (int i = 0; i < d.n; ++i) {
+    const int begin = d.ring_ptr[static_cast<std::size_t>(i)];
+    const int end = d.ring_ptr[static_cast<std::size_t>(i) + 1];
+    const int m = end - begin;
+    Eigen::Vector3d c = Eigen::Vector3d::Zero();
+    for (int p = begin; p < end; ++p) c += V.row(d.ring[static_cast<std::size_t>(p)]).transpose();
+    c /= m;
+    double s2 = 0;
+    Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+    for (int p = begin; p < end; ++p) {
+      const Eigen::Vector3d q = V.row(d.ring[static_cast<std::size_t>(p)]).transpose() - c;
+      s2 += q.squaredNorm();
+      C += q * q.transpose();
+    }
+    const Eigen::Matrix3d Kinv = ring_fit_inverse(C, s2);
+    const Eigen::Vector3d di = delta.row(i).transpose();
+    const Eigen::Matrix3d DK = cross_matrix(di) * Kinv;
+    Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(Lr, i);
+    for (int p = begin; p < end; ++p) {
+      const int j = d.ring[static_cast<std::size_t>(p)];
+      while (it && it.col() < j) ++it;
+      const double lij = (it && it.col() == j) ? it.value() : 0.0;
+      const Eigen::Vector3d q = V.row(j).transpose() - c;
+      Eigen::Matrix3d B = lij * Eigen::Matrix3d::Identity();
+      if (s2 > 0) B += -di * q.transpose() / s2 + DK * cross_matrix(q);
+      for (int r = 0; r < 3; ++r)
+        for (int k = 0; k < 3; ++k) d.Mb[9 * static_cast<std::size_t>(p) + 3 * r + k] = B(r, k);
+    }
+  }
+}
+
+// Pattern of A = M^T M's lower block triangle: column j has the rows k >= j that share a ring
+// with j. Two passes over the rings: one counts each column's rows, one lists and sorts them.
+void build_two_ring_pattern(LseData& d) {
+  const int n = d.n;
+  std::vector<int> mark(static_cast<std::size_t>(n), -1);
+  d.a_ptr.assign(static_cast<std::size_t>(n) + 1, 0);
+  for (int pass = 0; pass < 2; ++pass) {
+    if (pass == 1) {
+      for (int j = 0; j < n; ++j)
+        d.a_ptr[static_cast<std::size_t>(j) + 1] += d.a_ptr[static_cast<std::size_t>(j)];
+      d.a_row.resize(static_cast<std::size_t>(d.a_ptr[static_cast<std::size_t>(n)]));
+      std::fill(mark.begin(), mark.end(), -1);
+    }
+    for (int j = 0; j < n; ++j) {
+      int count = 0;
+      const int start = pass == 1 ? d.a_ptr[static_cast<std::size_t>(j)] : 0;
+      for (int q = d.ring_ptr[static_cast<std::size_t>(j)];
+           q < d.ring_ptr[static_cast<std::size_t>(j) + 1]; ++q) {
+        const int i = d.ring[static_cast<std::size_t>(q)];
+        for (int p = d.ring_ptr[static_cast<std::size_t>(i)];
+             p < d.ring_ptr[static_cast<std::size_t>(i) + 1]; ++p) {
+          const int k = d.ring[static_cast<std::size_t>(p)];
+          if (k < j || mark[static_cast<std::size_t>(k)] == j) continue;
+          mark[static_cast<std::size_t>(k)] = j;
+          if (pass == 1) d.a_row[static_cast<std::size_t>(start + count)] = k;
+          ++count;
+        }
+      }
+      if (pass == 0) {
+        d.a_ptr[static_cast<std::size_t>(j) + 1] = count;
+      } else {
+        std::sort(d.a_row.begin() + start, d.a_row.begin() + start + count);
+      }
+    }
+  }
+}
+
+// The 2-ring graph as the ordering wants it: both directions, neighbours sorted, no diagonal
+// (A's lower pattern without its diagonal entries, mirrored).
+VertexAdjacency two_ring_graph(const LseData& d) {
+  const int n = d.n;
+  VertexAdjacency two_ring;
+  two_ring.offsets.assign(static_cast<std::size_t>(n) + 1, 0);
+  for (int j = 0; j < n; ++j) {
+    for (int q = d.a_ptr[static_cast<std::size_t>(j)] + 1;
+         q < d.a_ptr[static_cast<std::size_t>(j) + 1]; ++q) {
+      ++two_ring.offsets[static_cast<std::size_t>(j) + 1];
+      ++two_ring.offsets[static_cast<std::size_t>(d.a_row[static_cast<std::size_t>(q)]) + 1];
+    }
+  }
+  for (int j = 0; j < n; ++j)
+    two_ring.offsets[static_cast<std::size_t>(j) + 1] +=
+        two_ring.offsets[static_cast<std::size_t>(j)];
+  two_ring.neighbors.resize(
+      static_cast<std::size_t>(two_ring.offsets[static_cast<std::size_t>(n)]));
+  std::vector<int> fill(two_ring.offsets.begin(), two_ring.offsets.end() - 1);
+  for (int j = 0; j < n; ++j) {
+    for (int q = d.a_ptr[static_cast<std::size_t>(j)] + 1;
+         q < d.a_ptr[static_cast<std::size_t>(j) + 1]; ++q) {
+      const int k = d.a_row[static_cast<std::size_t>(q)];
+      two_ring.neighbors[static_cast<std::size_t>(fill[static_cast<std::size_t>(j)]++)] = k;
+      two_ring.neighbors[static_cast<std::size_t>(fill[static_cast<std::size_t>(k)]++)] = j;
+    }
+  }
+  return two_ring;
+}
+
+// Values: A_kj = sum over the rings i containing j and k of M_ik^T M_ij.
+void sum_normal_blocks(LseData& d) {
+  d.Ab.resize(9 * d.a_row.size());
+  std::vector<int> pos(static_cast<std::size_t>(d.n), -1);
+  for (int j = 0; j < d.n; ++j) {
+    const int a0 = d.a_ptr[static_cast<std::size_t>(j)],
+              a1 = d.a_ptr[static_cast<std::size_t>(j) + 1];
+    for (int q = a0; q < a1; ++q)
+      pos[static_cast<std::size_t>(d.a_row[static_cast<std::size_t>(q)])] = q;
+    for (int q = d.ring_ptr[static_cast<std::size_t>(j)];
+         q < d.ring_ptr[static_cast<std::size_t>(j) + 1]; ++q) {
+      const int i = d.ring[static_cast<std::size_t>(q)];
+      const int begin = d.ring_ptr[static_cast<std::size_t>(i)];
+      const int end = d.ring_ptr[static_cast<std::size_t>(i) + 1];
+      // The entry of j in ring i (rings are sorted and symmetric).
+      const int pij = static_cast<int>(
+          std::lower_bound(d.ring.begin() + begin, d.ring.begin() + end, j) - d.ring.begin());
+      const double* Mij = d.Mb.data() + 9 * static_cast<std::size_t>(pij);
+      for (int p = begin; p < end; ++p) {
+        const int k = d.ring[static_cast<std::size_t>(p)];
+        if (k < j) continue;
+        const double* Mik = d.Mb.data() + 9 * static_cast<std::size_t>(p);
+        double* Akj = d.Ab.data() + 9 * static_cast<std::size_t>(pos[static_cast<std::size_t>(k)]);
+        for (int a = 0; a < 3; ++a)
+          for (int b = 0; b < 3; ++b)
+            Akj[3 * a + b] += Mik[a] * Mij[b] + Mik[3 + a] * Mij[3 + b] + Mik[6 + a] * Mij[6 + b];
+      }
+    }
+  }
+}
+
+// Everything LSE needs from the mesh: the Laplacian and its rest coordinates delta, the rings'
+// blocks of M, the pattern and values of A = M^T M, its fill-reducing order, the components.
 Result<std::shared_ptr<LseData>> precompute(const TriangleMesh& mesh, const LseOptions& options) {
   auto d = std::make_shared<LseData>();
   d->options = options;
@@ -97,179 +275,19 @@ Result<std::shared_ptr<LseData>> precompute(const TriangleMesh& mesh, const LseO
   const Eigen::MatrixX3d delta = L * mesh.V;
   d->delta_norm2 = delta.squaredNorm();
 
-  // Closed 1-rings.
-  d->ring_ptr.assign(static_cast<std::size_t>(n) + 1, 0);
-  for (int i = 0; i < n; ++i)
-    d->ring_ptr[static_cast<std::size_t>(i) + 1] =
-        d->ring_ptr[static_cast<std::size_t>(i)] + adjacency.degree(i) + 1;
-  const std::size_t entries = static_cast<std::size_t>(d->ring_ptr[static_cast<std::size_t>(n)]);
-  d->ring.resize(entries);
-  for (int i = 0; i < n; ++i) {
-    int out = d->ring_ptr[static_cast<std::size_t>(i)];
-    bool placed = false;
-    for (int p = adjacency.offsets[static_cast<std::size_t>(i)];
-         p < adjacency.offsets[static_cast<std::size_t>(i) + 1]; ++p) {
-      const int j = adjacency.neighbors[static_cast<std::size_t>(p)];
-      if (!placed && j > i) d->ring[static_cast<std::size_t>(out++)] = i, placed = true;
-      d->ring[static_cast<std::size_t>(out++)] = j;
-    }
-    if (!placed) d->ring[static_cast<std::size_t>(out++)] = i;
-  }
-
-  // The blocks M_ij = L_ij I - delta_i q_j^T / sum |q|^2 + [delta_i]_x K_i^+ [q_j]_x.
-  d->Mb.resize(9 * entries);
-  for (int i = 0; i < n; ++i) {
-    const int begin = d->ring_ptr[static_cast<std::size_t>(i)];
-    const int end = d->ring_ptr[static_cast<std::size_t>(i) + 1];
-    const int m = end - begin;
-    Eigen::Vector3d c = Eigen::Vector3d::Zero();
-    for (int p = begin; p < end; ++p) c += mesh.V.row(d->ring[static_cast<std::size_t>(p)]).transpose();
-    c /= m;
-    double s2 = 0;
-    Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
-    for (int p = begin; p < end; ++p) {
-      const Eigen::Vector3d q = mesh.V.row(d->ring[static_cast<std::size_t>(p)]).transpose() - c;
-      s2 += q.squaredNorm();
-      C += q * q.transpose();
-    }
-    const Eigen::Matrix3d K = s2 * Eigen::Matrix3d::Identity() - C;
-    Eigen::Matrix3d Kinv = Eigen::Matrix3d::Zero();
-    if (s2 > 0) {
-      if (K.determinant() > kCollinear * s2 * s2 * s2) {
-        Kinv = K.inverse();
-      } else {  // a collinear ring: the rotation about its line is undetermined; least norm
-        const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(K);
-        for (int k = 0; k < 3; ++k) {
-          const double lambda = es.eigenvalues()[k];
-          if (lambda > kCollinear * s2)
-            Kinv += es.eigenvectors().col(k) * es.eigenvectors().col(k).transpose() / lambda;
-        }
-      }
-    }
-    const Eigen::Vector3d di = delta.row(i).transpose();
-    const Eigen::Matrix3d DK = cross_matrix(di) * Kinv;
-    Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(Lr, i);
-    for (int p = begin; p < end; ++p) {
-      const int j = d->ring[static_cast<std::size_t>(p)];
-      while (it && it.col() < j) ++it;
-      const double lij = (it && it.col() == j) ? it.value() : 0.0;
-      const Eigen::Vector3d q = mesh.V.row(j).transpose() - c;
-      Eigen::Matrix3d B = lij * Eigen::Matrix3d::Identity();
-      if (s2 > 0) B += -di * q.transpose() / s2 + DK * cross_matrix(q);
-      for (int r = 0; r < 3; ++r)
-        for (int k = 0; k < 3; ++k) d->Mb[9 * static_cast<std::size_t>(p) + 3 * r + k] = B(r, k);
-    }
-  }
-
-  // Pattern of A's lower block triangle: column j has the rows k >= j that share a ring with j.
-  std::vector<int> mark(static_cast<std::size_t>(n), -1);
-  d->a_ptr.assign(static_cast<std::size_t>(n) + 1, 0);
-  for (int pass = 0; pass < 2; ++pass) {
-    if (pass == 1) {
-      for (int j = 0; j < n; ++j)
-        d->a_ptr[static_cast<std::size_t>(j) + 1] += d->a_ptr[static_cast<std::size_t>(j)];
-      d->a_row.resize(static_cast<std::size_t>(d->a_ptr[static_cast<std::size_t>(n)]));
-      std::fill(mark.begin(), mark.end(), -1);
-    }
-    for (int j = 0; j < n; ++j) {
-      int count = 0;
-      const int start = pass == 1 ? d->a_ptr[static_cast<std::size_t>(j)] : 0;
-      for (int q = d->ring_ptr[static_cast<std::size_t>(j)];
-           q < d->ring_ptr[static_cast<std::size_t>(j) + 1]; ++q) {
-        const int i = d->ring[static_cast<std::size_t>(q)];
-        for (int p = d->ring_ptr[static_cast<std::size_t>(i)];
-             p < d->ring_ptr[static_cast<std::size_t>(i) + 1]; ++p) {
-          const int k = d->ring[static_cast<std::size_t>(p)];
-          if (k < j || mark[static_cast<std::size_t>(k)] == j) continue;
-          mark[static_cast<std::size_t>(k)] = j;
-          if (pass == 1) d->a_row[static_cast<std::size_t>(start + count)] = k;
-          ++count;
-        }
-      }
-      if (pass == 0) {
-        d->a_ptr[static_cast<std::size_t>(j) + 1] = count;
-      } else {
-        std::sort(d->a_row.begin() + start, d->a_row.begin() + start + count);
-      }
-    }
-  }
-
-  // The fill-reducing order of the 2-ring graph, on a second thread while the values of A are
-  // summed (the graph in both directions, neighbours sorted, no diagonal).
-  VertexAdjacency two_ring;  // declared before the thread that reads it, destroyed after
-  Result<std::vector<int>> elimination = std::vector<int>{};
-  std::thread orderer;
-  struct Join {
-    std::thread& t;
-    ~Join() {
-      if (t.joinable()) t.join();
-    }
-  } join{orderer};
+  build_closed_rings(n, adjacency, *d);
+  build_ring_blocks(mesh.V, Lr, delta, *d);
+  build_two_ring_pattern(*d);
+  // The fill-reducing order of the 2-ring graph, on a second thread (PendingOrder) while the
+  // values of A are summed.
+  PendingOrder elimination;
   if (options.solver.backend != CholeskyBackend::Eigen && n > 0) {
-    two_ring.offsets.assign(static_cast<std::size_t>(n) + 1, 0);
-    for (int j = 0; j < n; ++j) {
-      for (int q = d->a_ptr[static_cast<std::size_t>(j)] + 1;
-           q < d->a_ptr[static_cast<std::size_t>(j) + 1]; ++q) {
-        ++two_ring.offsets[static_cast<std::size_t>(j) + 1];
-        ++two_ring.offsets[static_cast<std::size_t>(d->a_row[static_cast<std::size_t>(q)]) + 1];
-      }
-    }
-    for (int j = 0; j < n; ++j)
-      two_ring.offsets[static_cast<std::size_t>(j) + 1] += two_ring.offsets[static_cast<std::size_t>(j)];
-    two_ring.neighbors.resize(static_cast<std::size_t>(two_ring.offsets[static_cast<std::size_t>(n)]));
-    std::vector<int> fill(two_ring.offsets.begin(), two_ring.offsets.end() - 1);
-    for (int j = 0; j < n; ++j) {
-      for (int q = d->a_ptr[static_cast<std::size_t>(j)] + 1;
-           q < d->a_ptr[static_cast<std::size_t>(j) + 1]; ++q) {
-        const int k = d->a_row[static_cast<std::size_t>(q)];
-        two_ring.neighbors[static_cast<std::size_t>(fill[static_cast<std::size_t>(j)]++)] = k;
-        two_ring.neighbors[static_cast<std::size_t>(fill[static_cast<std::size_t>(k)]++)] = j;
-      }
-    }
-    auto compute = [&elimination, &two_ring, ordering = options.solver.ordering] {
-      try {
-        elimination = fill_reducing_order(two_ring, ordering);
-      } catch (const std::bad_alloc&) {
-        elimination = resource_exhausted("out of memory computing a fill-reducing order");
-      }
-    };
-    if (options.solver.threads == 1) {
-      compute();
-    } else {
-      orderer = std::thread(compute);
-    }
+    elimination.start(std::make_shared<const VertexAdjacency>(two_ring_graph(*d)),
+                      options.solver.ordering, options.solver.threads == 1);
   }
-
-  // Values: A_kj = sum over the rings i containing j and k of M_ik^T M_ij.
-  d->Ab.resize(9 * d->a_row.size());
-  std::vector<int> pos(static_cast<std::size_t>(n), -1);
-  for (int j = 0; j < n; ++j) {
-    const int a0 = d->a_ptr[static_cast<std::size_t>(j)], a1 = d->a_ptr[static_cast<std::size_t>(j) + 1];
-    for (int q = a0; q < a1; ++q) pos[static_cast<std::size_t>(d->a_row[static_cast<std::size_t>(q)])] = q;
-    for (int q = d->ring_ptr[static_cast<std::size_t>(j)];
-         q < d->ring_ptr[static_cast<std::size_t>(j) + 1]; ++q) {
-      const int i = d->ring[static_cast<std::size_t>(q)];
-      const int begin = d->ring_ptr[static_cast<std::size_t>(i)];
-      const int end = d->ring_ptr[static_cast<std::size_t>(i) + 1];
-      // The entry of j in ring i (rings are sorted and symmetric).
-      const int pij = static_cast<int>(
-          std::lower_bound(d->ring.begin() + begin, d->ring.begin() + end, j) - d->ring.begin());
-      const double* Mij = d->Mb.data() + 9 * static_cast<std::size_t>(pij);
-      for (int p = begin; p < end; ++p) {
-        const int k = d->ring[static_cast<std::size_t>(p)];
-        if (k < j) continue;
-        const double* Mik = d->Mb.data() + 9 * static_cast<std::size_t>(p);
-        double* Akj = d->Ab.data() + 9 * static_cast<std::size_t>(pos[static_cast<std::size_t>(k)]);
-        for (int a = 0; a < 3; ++a)
-          for (int b = 0; b < 3; ++b)
-            Akj[3 * a + b] += Mik[a] * Mij[b] + Mik[3 + a] * Mij[3 + b] + Mik[6 + a] * Mij[6 + b];
-      }
-    }
-  }
+  sum_normal_blocks(*d);
   d->components = connected_components(n, mesh.F);
-  if (orderer.joinable()) orderer.join();
-  if (!elimination.is_ok()) return elimination.status();
-  d->elimination = std::move(elimination).value();
+  DEFORM_ASSIGN_OR_RETURN(d->elimination, elimination.take());
   return d;
 }
 
@@ -345,11 +363,12 @@ class LseDeformer final : public Deformer {
     }
     const auto t0 = Clock::now();
     DEFORM_RETURN_IF_ERROR(solver_.solve(B, B, st->workspace, st->threads(options.threads)));
-    SolveReport report;
-    report.global_ms = ms_since(t0);
+    const double global_ms = ms_since(t0);
     for (int r = 0; r < nu; ++r)
-      for (int a = 0; a < 3; ++a) X(split_.unconstrained[static_cast<std::size_t>(r)], a) = B(3 * r + a, 0);
-    for (Eigen::Index k = 0; k < nc; ++k) X.row(split_.constrained[static_cast<std::size_t>(k)]) = targets.row(k);
+      for (int a = 0; a < 3; ++a)
+        X(split_.unconstrained[static_cast<std::size_t>(r)], a) = B(3 * r + a, 0);
+    for (Eigen::Index k = 0; k < nc; ++k)
+      X.row(split_.constrained[static_cast<std::size_t>(k)]) = targets.row(k);
     if (!X.allFinite()) return numerical_failure("the LSE solution is not finite");
     // E = ||M x||^2, ring by ring.
     double e = 0;
@@ -360,17 +379,12 @@ class LseDeformer final : public Deformer {
         const double* Mij = d.Mb.data() + 9 * static_cast<std::size_t>(p);
         const Eigen::Index j = d.ring[static_cast<std::size_t>(p)];
         const double x0 = X(j, 0), x1 = X(j, 1), x2 = X(j, 2);
-        for (int a = 0; a < 3; ++a) r[a] += Mij[3 * a] * x0 + Mij[3 * a + 1] * x1 + Mij[3 * a + 2] * x2;
+        for (int a = 0; a < 3; ++a)
+          r[a] += Mij[3 * a] * x0 + Mij[3 * a + 1] * x1 + Mij[3 * a + 2] * x2;
       }
       e += r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
     }
-    report.iterations = 1;
-    report.energy = d.delta_norm2 > 0 ? e / d.delta_norm2 : e;
-    report.energies.assign(1, report.energy);
-    report.converged = true;
-    report.stop_reason = StopReason::Direct;
-    report.total_ms = ms_since(start);
-    return report;
+    return detail::direct_report(global_ms, e, d.delta_norm2, start);
   }
 
  private:
@@ -412,7 +426,8 @@ class LseModel final : public Model {
         if (sj < 0 && sk >= 0) ++coupling.ptr[static_cast<std::size_t>(sk) + 1];
       }
       if (sj >= 0)
-        for (int a = 0; a < 3; ++a) cp[3 * static_cast<std::size_t>(sj) + a + 1] = (3 - a) + 3 * lower;
+        for (int a = 0; a < 3; ++a)
+          cp[3 * static_cast<std::size_t>(sj) + a + 1] = (3 - a) + 3 * lower;
     }
     for (std::size_t c = 0; c + 1 < cp.size(); ++c) cp[c + 1] += cp[c];
     for (int r = 0; r < nu; ++r)
@@ -427,11 +442,13 @@ class LseModel final : public Model {
       coupling.col[static_cast<std::size_t>(k)] = target_row;
       double* out = coupling.val.data() + 9 * static_cast<std::size_t>(k);
       for (int a = 0; a < 3; ++a)
-        for (int b = 0; b < 3; ++b) out[3 * a + b] = transpose ? block[3 * b + a] : block[3 * a + b];
+        for (int b = 0; b < 3; ++b)
+          out[3 * a + b] = transpose ? block[3 * b + a] : block[3 * a + b];
     };
     for (int j = 0; j < d.n; ++j) {
       const int sj = slot(j);
-      const int a0 = d.a_ptr[static_cast<std::size_t>(j)], a1 = d.a_ptr[static_cast<std::size_t>(j) + 1];
+      const int a0 = d.a_ptr[static_cast<std::size_t>(j)],
+                a1 = d.a_ptr[static_cast<std::size_t>(j) + 1];
       if (sj < 0) {  // constrained column: its unconstrained rows couple to it
         for (int q = a0 + 1; q < a1; ++q) {
           const int sk = slot(d.a_row[static_cast<std::size_t>(q)]);
@@ -440,7 +457,8 @@ class LseModel final : public Model {
         continue;
       }
       std::size_t out[3];
-      for (int a = 0; a < 3; ++a) out[a] = static_cast<std::size_t>(cp[3 * static_cast<std::size_t>(sj) + a]);
+      for (int a = 0; a < 3; ++a)
+        out[a] = static_cast<std::size_t>(cp[3 * static_cast<std::size_t>(sj) + a]);
       const double* D = d.Ab.data() + 9 * static_cast<std::size_t>(a0);  // the diagonal block
       for (int a = 0; a < 3; ++a) {
         for (int b = a; b < 3; ++b) {
@@ -473,9 +491,9 @@ class LseModel final : public Model {
       }
     }
     const CscView view{3 * nu, cp.data(), ci.data(), cx.data()};
-    DEFORM_ASSIGN_OR_RETURN(SparseCholesky solver,
-                            SparseCholesky::factorize(view, d.options.solver,
-                                                      order.empty() ? nullptr : &order));
+    DEFORM_ASSIGN_OR_RETURN(
+        SparseCholesky solver,
+        SparseCholesky::factorize(view, d.options.solver, order.empty() ? nullptr : &order));
     return std::unique_ptr<Deformer>(
         new LseDeformer(data_, std::move(split), std::move(coupling), std::move(solver)));
   }

@@ -45,6 +45,17 @@ OptionSpec ordering_option() {
       "costs 3-5x longer to compute (not with solver=eigen)"};
 }
 
+// The Laplacian's weights of the methods built on one (laplacian, lse); `note` ends the text.
+OptionSpec weights_option(const std::string& note) {
+  return {"weights",
+          "enum",
+          "cotan",
+          {"cotan", "uniform"},
+          "Laplacian: cotangent weights, or the uniform umbrella operator (x_i minus the mean of "
+          "its neighbours)" +
+              note};
+}
+
 Result<CholeskyOptions> read_solver(const OptionReader& r) {
   CholeskyOptions o;
   DEFORM_ASSIGN_OR_RETURN(const int backend, r.get_enum("solver"));
@@ -70,12 +81,7 @@ std::vector<MethodSpec> build_specs() {
       true,
       false,
       {
-          {"weights",
-           "enum",
-           "cotan",
-           {"cotan", "uniform"},
-           "Laplacian: cotangent weights, or the uniform umbrella operator (x_i minus the mean of "
-           "its neighbours)"},
+          weights_option(""),
           {"constraints",
            "enum",
            "hard",
@@ -137,12 +143,7 @@ std::vector<MethodSpec> build_specs() {
       true,
       false,
       {
-          {"weights",
-           "enum",
-           "cotan",
-           {"cotan", "uniform"},
-           "Laplacian: cotangent weights, or the uniform umbrella operator (x_i minus the mean of "
-           "its neighbours); the per-vertex similarity fit is unweighted either way"},
+          weights_option("; the per-vertex similarity fit is unweighted either way"),
           solver_option(),
           ordering_option(),
           threads_option(),

@@ -709,8 +709,29 @@ CholeskyOrdering ordering_of(const cholmod_factor& L) {
   }
 }
 
+// The backends with a supernodal factor (CHOLMOD's numeric factorization and ours) share the
+// solve: our kernels on a view of the factor, its elimination tree split in two (the two-thread
+// back-substitution) and its flat copy (small factors).
+class SupernodalSolved : public SparseCholesky::Impl {
+ public:
+  void prepare(CholeskyWorkspace::Impl& ws) const override {
+    (void)ws.scratch(view_.n, view_.maxesize, split_.top_columns);
+  }
+  Status solve(const Eigen::MatrixX3d& B, Eigen::MatrixX3d& X, CholeskyWorkspace::Impl& ws,
+               WorkerPool* pool) const override {
+    supernodal_solve(view_, split_, flat_, B, X,
+                     ws.scratch(view_.n, view_.maxesize, split_.top_columns), pool);
+    return Status::ok();
+  }
+
+ protected:
+  SupernodalView view_;
+  TreeSplit split_;
+  FlatFactor flat_;
+};
+
 // CHOLMOD's own supernodal numeric factorization (cholmod_factorize), solved by our kernel.
-class CholmodFactor final : public SparseCholesky::Impl {
+class CholmodFactor final : public SupernodalSolved {
  public:
   ~CholmodFactor() override {
     cholmod_free_factor(&L_, &common_);
@@ -776,24 +797,11 @@ class CholmodFactor final : public SparseCholesky::Impl {
     return std::unique_ptr<SparseCholesky::Impl>(std::move(f));
   }
 
-  void prepare(CholeskyWorkspace::Impl& ws) const override {
-    (void)ws.scratch(view_.n, view_.maxesize, split_.top_columns);
-  }
-  Status solve(const Eigen::MatrixX3d& B, Eigen::MatrixX3d& X, CholeskyWorkspace::Impl& ws,
-               WorkerPool* pool) const override {
-    supernodal_solve(view_, split_, flat_, B, X,
-                     ws.scratch(view_.n, view_.maxesize, split_.top_columns), pool);
-    return Status::ok();
-  }
-
  private:
   CholmodFactor() { start_common(common_); }
   cholmod_common common_{};
   cholmod_factor* L_ = nullptr;
   std::vector<double> inv_diag_;
-  SupernodalView view_;
-  TreeSplit split_;
-  FlatFactor flat_;
 };
 
 // Our left-looking supernodal numeric factorization on CHOLMOD's symbolic analysis (the
@@ -804,7 +812,7 @@ class CholmodFactor final : public SparseCholesky::Impl {
 // kBlasMinFlops multiply-adds, BLAS/LAPACK (dgemm, dpotrf, dtrsm) above. Differences from
 // cholmod_factorize that matter here: no OpenMP region and no BLAS call per small supernode, no
 // rescan of A per supernode, and the factor on huge pages.
-class SupernodalFactor final : public SparseCholesky::Impl {
+class SupernodalFactor final : public SupernodalSolved {
  public:
   static Result<std::unique_ptr<SparseCholesky::Impl>> create(const CscView& A,
                                                               CholeskyOrdering ordering,
@@ -866,16 +874,6 @@ class SupernodalFactor final : public SparseCholesky::Impl {
                      f->inv_diag_.capacity() * sizeof(double) + f->split_.memory_bytes() +
                      f->flat_.memory_bytes();
     return std::unique_ptr<SparseCholesky::Impl>(std::move(f));
-  }
-
-  void prepare(CholeskyWorkspace::Impl& ws) const override {
-    (void)ws.scratch(view_.n, view_.maxesize, split_.top_columns);
-  }
-  Status solve(const Eigen::MatrixX3d& B, Eigen::MatrixX3d& X, CholeskyWorkspace::Impl& ws,
-               WorkerPool* pool) const override {
-    supernodal_solve(view_, split_, flat_, B, X,
-                     ws.scratch(view_.n, view_.maxesize, split_.top_columns), pool);
-    return Status::ok();
   }
 
  private:
@@ -1109,9 +1107,6 @@ class SupernodalFactor final : public SparseCholesky::Impl {
   int maxesize_ = 0;
   LargeVector<int> perm_, super_, pi_, px_, rows_;
   LargeVector<double> x_, inv_diag_;
-  SupernodalView view_;
-  TreeSplit split_;
-  FlatFactor flat_;
 };
 
 class EigenFactor final : public SparseCholesky::Impl {
