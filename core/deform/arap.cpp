@@ -8,6 +8,7 @@
 #include <thread>
 #include <vector>
 
+#include "common/index.h"
 #include "common/timing.h"
 #include "deform/arap_elements.h"
 #include "deform/arap_kernels.h"
@@ -68,10 +69,10 @@ struct SurfaceData {
   // iteration then runs face pass and vertex pass block by block, each block's vertices right
   // after the faces they need (still in cache), instead of a whole pass over the faces first.
   std::vector<int> block_faces;
-  int vertex(std::size_t f, int k) const { return Fx[3 * f + static_cast<std::size_t>(k)] / 3; }
+  int vertex(Eigen::Index f, int k) const { return Fx[3 * f + k] / 3; }
   // The face and corner of incidence q.
-  int incident_face(std::size_t q) const { return inc_face[q] / arap_kernels::kFaceStride; }
-  int incident_corner(std::size_t q) const { return (inc_corner[q] - inc_face[q]) / 3; }
+  int incident_face(Eigen::Index q) const { return inc_face[q] / arap_kernels::kFaceStride; }
+  int incident_corner(Eigen::Index q) const { return (inc_corner[q] - inc_face[q]) / 3; }
 
   // spokes: the one-ring graph with clamped weights. Both: the rest positions (row-major).
   VertexAdjacency adjacency;
@@ -91,11 +92,10 @@ struct SurfaceData {
   }
   std::size_t memory_bytes() const {
     auto bytes = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
-    return sizeof(*this) + bytes(order) + bytes(rank) + order_bytes() + bytes(Fx) +
-           bytes(corner) + bytes(inv_area) + bytes(inc_ptr) + bytes(inc_face) + bytes(inc_corner) +
-           bytes(block_faces) +
-           bytes(adjacency.offsets) + bytes(adjacency.neighbors) + bytes(w) + bytes(P) +
-           bytes(rest) + bytes(components.label);
+    return sizeof(*this) + bytes(order) + bytes(rank) + order_bytes() + bytes(Fx) + bytes(corner) +
+           bytes(inv_area) + bytes(inc_ptr) + bytes(inc_face) + bytes(inc_corner) +
+           bytes(block_faces) + bytes(adjacency.offsets) + bytes(adjacency.neighbors) + bytes(w) +
+           bytes(P) + bytes(rest) + bytes(components.label);
   }
 };
 
@@ -110,7 +110,7 @@ Result<std::shared_ptr<SurfaceData>> precompute(const TriangleMesh& file_mesh,
   d->energy = options.energy;
   d->options = options;
   d->n = file_mesh.vertex_count();
-  const std::size_t n = static_cast<std::size_t>(d->n);
+  const std::size_t n = to_size(d->n);
 
   // The file-order vertex graph: the locality order comes from it, and so does the
   // fill-reducing order, once per mesh (every factorization restricts it), computed on a second
@@ -126,23 +126,19 @@ Result<std::shared_ptr<SurfaceData>> precompute(const TriangleMesh& file_mesh,
   d->rank = inverse_permutation(d->order);
   TriangleMesh mesh;
   mesh.V.resize(d->n, 3);
-  for (int i = 0; i < d->n; ++i)
-    mesh.V.row(i) = file_mesh.V.row(d->order[static_cast<std::size_t>(i)]);
+  for (int i = 0; i < d->n; ++i) mesh.V.row(i) = file_mesh.V.row(d->order[i]);
   {
     const Eigen::Index nf = file_mesh.F.rows();
-    std::vector<std::pair<int, int>> key(static_cast<std::size_t>(nf));
+    std::vector<std::pair<int, int>> key(to_size(nf));
     for (Eigen::Index f = 0; f < nf; ++f) {
       int m = d->n;
-      for (int k = 0; k < 3; ++k)
-        m = std::min(m, d->rank[static_cast<std::size_t>(file_mesh.F(f, k))]);
-      key[static_cast<std::size_t>(f)] = {m, static_cast<int>(f)};
+      for (int k = 0; k < 3; ++k) m = std::min(m, d->rank[file_mesh.F(f, k)]);
+      key[f] = {m, static_cast<int>(f)};
     }
     std::sort(key.begin(), key.end());
     mesh.F.resize(nf, 3);
     for (Eigen::Index f = 0; f < nf; ++f)
-      for (int k = 0; k < 3; ++k)
-        mesh.F(f, k) = d->rank[static_cast<std::size_t>(
-            file_mesh.F(key[static_cast<std::size_t>(f)].second, k))];
+      for (int k = 0; k < 3; ++k) mesh.F(f, k) = d->rank[file_mesh.F(key[f].second, k)];
   }
   DEFORM_ASSIGN_OR_RETURN(const Eigen::MatrixX3d C, cotangent_half_weights(mesh.V, mesh.F));
   d->P.resize(3 * n);
@@ -152,55 +148,52 @@ Result<std::shared_ptr<SurfaceData>> precompute(const TriangleMesh& file_mesh,
   d->rest.assign(n, 0.0);
 
   if (options.energy == ArapEnergy::SpokesAndRims) {
-    d->Fx.resize(3 * static_cast<std::size_t>(nf));
-    d->corner.resize(6 * static_cast<std::size_t>(nf));
-    d->inv_area.resize(static_cast<std::size_t>(nf));
+    d->Fx.resize(3 * to_size(nf));
+    d->corner.resize(6 * to_size(nf));
+    d->inv_area.resize(to_size(nf));
     d->inc_ptr.assign(n + 1, 0);
     for (Eigen::Index f = 0; f < nf; ++f) {
-      const std::size_t fs = static_cast<std::size_t>(f);
       Eigen::Vector3d p[3];
       for (int k = 0; k < 3; ++k) {
-        d->Fx[3 * fs + k] = 3 * mesh.F(f, k);
+        d->Fx[3 * f + k] = 3 * mesh.F(f, k);
         p[k] = mesh.V.row(mesh.F(f, k));
-        ++d->inc_ptr[static_cast<std::size_t>(mesh.F(f, k)) + 1];
+        ++d->inc_ptr[mesh.F(f, k) + 1];
       }
       // w_ab is the half cotangent of the corner opposite ab.
       const double w01 = C(f, 2), w02 = C(f, 1), w12 = C(f, 0);
       const Eigen::Vector3d v1 = w01 * (p[1] - p[0]) + w12 * (p[1] - p[2]);
       const Eigen::Vector3d v2 = w02 * (p[2] - p[0]) + w12 * (p[2] - p[1]);
       for (int k = 0; k < 3; ++k) {
-        d->corner[6 * fs + k] = v1[k];
-        d->corner[6 * fs + 3 + k] = v2[k];
+        d->corner[6 * f + k] = v1[k];
+        d->corner[6 * f + 3 + k] = v2[k];
       }
       const double area = 0.5 * (p[1] - p[0]).cross(p[2] - p[0]).norm();
-      d->inv_area[fs] = 1.0 / area;
+      d->inv_area[f] = 1.0 / area;
       // Rest term of the face, counted once per corner vertex (each vertex sums over its faces).
       const double rest_f = w01 * (p[1] - p[0]).squaredNorm() + w02 * (p[2] - p[0]).squaredNorm() +
                             w12 * (p[2] - p[1]).squaredNorm();
-      for (int k = 0; k < 3; ++k) d->rest[static_cast<std::size_t>(mesh.F(f, k))] += rest_f;
+      for (int k = 0; k < 3; ++k) d->rest[mesh.F(f, k)] += rest_f;
     }
     for (std::size_t v = 0; v < n; ++v) d->inc_ptr[v + 1] += d->inc_ptr[v];
-    d->inc_face.resize(static_cast<std::size_t>(d->inc_ptr[n]));
-    d->inc_corner.resize(static_cast<std::size_t>(d->inc_ptr[n]));
+    d->inc_face.resize(to_size(d->inc_ptr[n]));
+    d->inc_corner.resize(to_size(d->inc_ptr[n]));
     std::vector<int> fill(d->inc_ptr.begin(), d->inc_ptr.end() - 1);
     for (Eigen::Index f = 0; f < nf; ++f) {
       for (int k = 0; k < 3; ++k) {
-        const std::size_t q =
-            static_cast<std::size_t>(fill[static_cast<std::size_t>(mesh.F(f, k))]++);
+        const int q = fill[mesh.F(f, k)]++;
         d->inc_face[q] = static_cast<int>(arap_kernels::kFaceStride * f);
         d->inc_corner[q] = d->inc_face[q] + 3 * k;
       }
     }
     const int blocks = (d->n + kBlock - 1) / kBlock;
-    d->block_faces.assign(static_cast<std::size_t>(blocks) + 1, static_cast<int>(nf));
+    d->block_faces.assign(to_size(blocks) + 1, static_cast<int>(nf));
     for (Eigen::Index f = nf - 1; f >= 0; --f) {
       const int m = mesh.F.row(f).minCoeff();
-      d->block_faces[static_cast<std::size_t>(m / kBlock)] = static_cast<int>(f);
+      d->block_faces[m / kBlock] = static_cast<int>(f);
     }
     // A block whose vertices are the smallest of no face begins where the next one does.
     for (int k = blocks - 1; k >= 0; --k) {
-      const std::size_t b = static_cast<std::size_t>(k);
-      d->block_faces[b] = std::min(d->block_faces[b], d->block_faces[b + 1]);
+      d->block_faces[k] = std::min(d->block_faces[k], d->block_faces[k + 1]);
     }
     d->components = connected_components(d->n, file_mesh.F);
   } else {
@@ -211,17 +204,15 @@ Result<std::shared_ptr<SurfaceData>> precompute(const TriangleMesh& file_mesh,
     // Components of the positive-weight graph, in file ids: edges as (i, j, j) "triangles".
     std::vector<int> edges;
     for (int i = 0; i < d->n; ++i) {
-      for (int p = d->adjacency.offsets[static_cast<std::size_t>(i)];
-           p < d->adjacency.offsets[static_cast<std::size_t>(i) + 1]; ++p) {
-        const int j = d->adjacency.neighbors[static_cast<std::size_t>(p)];
-        const double wij = d->w[static_cast<std::size_t>(p)];
+      for (int p = d->adjacency.offsets[i]; p < d->adjacency.offsets[i + 1]; ++p) {
+        const int j = d->adjacency.neighbors[p];
+        const double wij = d->w[p];
         if (j > i && wij > 0) {
-          const int a = d->order[static_cast<std::size_t>(i)],
-                    b = d->order[static_cast<std::size_t>(j)];
+          const int a = d->order[i], b = d->order[j];
           edges.insert(edges.end(), {a, b, b});
         }
         const Eigen::Vector3d e = mesh.V.row(j) - mesh.V.row(i);
-        d->rest[static_cast<std::size_t>(i)] += wij * e.squaredNorm();
+        d->rest[i] += wij * e.squaredNorm();
       }
     }
     const Eigen::MatrixX3i E =
@@ -254,7 +245,7 @@ class ArapState final : public detail::ArapTimedState {
   // arap_kernels.h), R row-major for spokes. One padding entry.
   LargeVector<double> R;
   bool has_rotations = false;
-  bool deferred = false;  // the local step of x is pending (SolveOptions::defer_last_local_step)
+  bool deferred = false;   // the local step of x is pending (SolveOptions::defer_last_local_step)
   double last_energy = 0;  // raw energy of the newest local step
   LargeVector<double> x;   // 3 per internal vertex, row-major working positions; one padding
   Eigen::MatrixX3d B;      // #unconstrained x 3: right-hand side, then solution
@@ -303,7 +294,7 @@ class ArapDeformer final : public Deformer {
   std::unique_ptr<SolveState> make_state() const override {
     auto s = std::make_unique<ArapState>();
     s->owner = this;
-    const std::size_t n = static_cast<std::size_t>(data_->n);
+    const std::size_t n = to_size(data_->n);
     s->R.assign(9 * n + 1, 0.0);  // + 1: the kernels read rows of three as four
     s->x.assign(3 * n + 1, 0.0);
     // Everything a solve touches is allocated and touched here (first-touch page faults cost
@@ -313,8 +304,7 @@ class ArapDeformer final : public Deformer {
     s->partial.assign((n + kBlock - 1) / kBlock, 0.0);
     // The largest loop: over faces (spokes and rims) or vertices (spokes).
     s->worthwhile = parallel_worthwhile(std::max(data_->n, data_->face_count()), kBlock);
-    s->face.resize(static_cast<std::size_t>(arap_kernels::kFaceStride) *
-                   static_cast<std::size_t>(data_->face_count()));
+    s->face.resize(to_size(arap_kernels::kFaceStride) * to_size(data_->face_count()));
     s->workspace = solver_.make_workspace();
     return s;
   }
@@ -333,8 +323,7 @@ class ArapDeformer final : public Deformer {
   double local_step(ArapState& st, WorkerPool* pool) const;
   const std::vector<int>& parts(ArapState& st, int count) const;
   template <class FacePass, class VertexPass>
-  void blockwise(ArapState& st, WorkerPool* pool, FacePass&& faces,
-                 VertexPass&& vertices) const;
+  void blockwise(ArapState& st, WorkerPool* pool, FacePass&& faces, VertexPass&& vertices) const;
   Status global_step(ArapState& st, WorkerPool* pool) const;
   double finish_deferred(SolveState& state, int threads) const override;
 
@@ -355,22 +344,19 @@ class ArapDeformer final : public Deformer {
 // earlier part is computed by that part, so the blocks holding a vertex of such a face (up to
 // part_safe) wait for the second run, after every part's faces.
 const std::vector<int>& ArapDeformer::parts(ArapState& st, int count) const {
-  if (st.part_begin.size() == static_cast<std::size_t>(count) + 1) return st.part_begin;
+  if (to_index(st.part_begin.size()) == count + 1) return st.part_begin;
   const SurfaceData& d = *data_;
   const int blocks = static_cast<int>(d.block_faces.size()) - 1;
-  st.part_begin.resize(static_cast<std::size_t>(count) + 1);
+  st.part_begin.resize(to_size(count) + 1);
   for (int p = 0; p <= count; ++p)
-    st.part_begin[static_cast<std::size_t>(p)] =
-        static_cast<int>(static_cast<long long>(blocks) * p / count);
+    st.part_begin[p] = static_cast<int>(static_cast<long long>(blocks) * p / count);
   st.part_safe.assign(st.part_begin.begin(), st.part_begin.end() - 1);
   for (int f = 0; f < d.face_count(); ++f) {
-    const std::size_t fs = static_cast<std::size_t>(f);
-    const int lo = std::min({d.vertex(fs, 0), d.vertex(fs, 1), d.vertex(fs, 2)}) / kBlock;
-    const int hi = std::max({d.vertex(fs, 0), d.vertex(fs, 1), d.vertex(fs, 2)}) / kBlock;
+    const int lo = std::min({d.vertex(f, 0), d.vertex(f, 1), d.vertex(f, 2)}) / kBlock;
+    const int hi = std::max({d.vertex(f, 0), d.vertex(f, 1), d.vertex(f, 2)}) / kBlock;
     for (int p = 1; p < count; ++p) {
-      const std::size_t pp = static_cast<std::size_t>(p);
-      if (lo < st.part_begin[pp] && hi >= st.part_begin[pp])
-        st.part_safe[pp] = std::max(st.part_safe[pp], std::min(hi + 1, st.part_begin[pp + 1]));
+      if (lo < st.part_begin[p] && hi >= st.part_begin[p])
+        st.part_safe[p] = std::max(st.part_safe[p], std::min(hi + 1, st.part_begin[p + 1]));
     }
   }
   return st.part_begin;
@@ -393,15 +379,13 @@ void ArapDeformer::blockwise(ArapState& st, WorkerPool* pool, FacePass&& faces,
   }
   const std::vector<int>& part = parts(st, pool->threads());
   pool->run(pool->threads(), [&](int p) {
-    const std::size_t pp = static_cast<std::size_t>(p);
-    for (int k = part[pp]; k < part[pp + 1]; ++k) {
+    for (int k = part[p]; k < part[p + 1]; ++k) {
       faces(static_cast<std::size_t>(k));
-      if (k >= st.part_safe[pp]) vertices(static_cast<std::size_t>(k));
+      if (k >= st.part_safe[p]) vertices(static_cast<std::size_t>(k));
     }
   });
   pool->run(pool->threads(), [&](int p) {
-    const std::size_t pp = static_cast<std::size_t>(p);
-    for (int k = part[pp]; k < st.part_safe[pp]; ++k) vertices(static_cast<std::size_t>(k));
+    for (int k = part[p]; k < st.part_safe[p]; ++k) vertices(static_cast<std::size_t>(k));
   });
 }
 
@@ -445,9 +429,9 @@ double ArapDeformer::local_step(ArapState& st, WorkerPool* pool) const {
           q += wd[0] * (xj[0] - xi[0]) + wd[1] * (xj[1] - xi[1]) + wd[2] * (xj[2] - xi[2]);
         }
         const double t = refit_rotation(S, R + 9 * i);
-        e += q + d.rest[static_cast<std::size_t>(i)] - 2.0 * t;
+        e += q + d.rest[i] - 2.0 * t;
       }
-      st.partial[static_cast<std::size_t>(b)] = e;
+      st.partial[b] = e;
     });
   }
   double energy = 0;
@@ -525,28 +509,27 @@ Result<SolveReport> ArapDeformer::solve(const Eigen::MatrixX3d& targets, Eigen::
     return invalid_argument("the solve state was not made by this deformer");
   DEFORM_RETURN_IF_ERROR(check_solve_inputs(targets, X));
   const Eigen::Index nc = static_cast<Eigen::Index>(split_.constrained.size());
-  for (Eigen::Index j = 0; j < nc; ++j)
-    st->T.row(j) = targets.row(target_row_[static_cast<std::size_t>(j)]);
+  for (Eigen::Index j = 0; j < nc; ++j) st->T.row(j) = targets.row(target_row_[j]);
   const int iterations = options.max_iterations > 0 ? options.max_iterations : d.options.iterations;
   const double tolerance = options.tolerance >= 0 ? options.tolerance : d.options.tolerance;
   WorkerPool* pool = st->threads(options.threads);
   st->timings = {};
 
   SolveReport report;
-  report.energies.reserve(static_cast<std::size_t>(std::min(iterations, 4096)));
+  report.energies.reserve(to_size(std::min(iterations, 4096)));
   detail::IterationTest test{d.rest_total > 0 ? d.rest_total : 1.0, tolerance};
   auto t0 = Clock::now();
   if (!st->has_rotations) {
     if (!X.allFinite()) return invalid_argument("the initial positions X are not finite");
     bool at_rest = true;
-    for (int i = 0; i < d.n; ++i) {
-      const Eigen::Index v = d.order[static_cast<std::size_t>(i)];
+    for (Eigen::Index i = 0; i < d.n; ++i) {
+      const Eigen::Index v = d.order[i];
       for (int k = 0; k < 3; ++k) {
-        const std::size_t j = 3 * static_cast<std::size_t>(i) + k;
+        const Eigen::Index j = 3 * i + k;
         st->x[j] = X(v, k);
         at_rest &= st->x[j] == d.P[j];
       }
-      double* Ri = st->R.data() + 9 * static_cast<std::size_t>(i);
+      double* Ri = st->R.data() + 9 * i;
       for (int k = 0; k < 9; ++k) Ri[k] = (k % 4 == 0) ? 1.0 : 0.0;
     }
     // Starting exactly at the rest pose (every new session's first solve): the identity is an
@@ -588,9 +571,9 @@ Result<SolveReport> ArapDeformer::solve(const Eigen::MatrixX3d& targets, Eigen::
     }
     if (detail::stop_after_iteration(k, iterations, energy, options, test, report)) break;
   }
-  for (int i = 0; i < d.n; ++i) {
-    const Eigen::Index v = d.order[static_cast<std::size_t>(i)];
-    for (int k = 0; k < 3; ++k) X(v, k) = st->x[3 * static_cast<std::size_t>(i) + k];
+  for (Eigen::Index i = 0; i < d.n; ++i) {
+    const Eigen::Index v = d.order[i];
+    for (int k = 0; k < 3; ++k) X(v, k) = st->x[3 * i + k];
   }
   if (!X.allFinite()) {
     st->has_rotations = false;
@@ -631,11 +614,11 @@ struct System {
 Result<Eigen::MatrixX3d> face_half_cotangents(const SurfaceData& d) {
   const Eigen::Index nf = d.face_count();
   Eigen::MatrixX3d V(d.n, 3);
-  for (int v = 0; v < d.n; ++v)
-    for (int k = 0; k < 3; ++k) V(v, k) = d.P[3 * static_cast<std::size_t>(v) + k];
+  for (Eigen::Index v = 0; v < d.n; ++v)
+    for (int k = 0; k < 3; ++k) V(v, k) = d.P[3 * v + k];
   Eigen::MatrixX3i F(nf, 3);
   for (Eigen::Index f = 0; f < nf; ++f)
-    for (int k = 0; k < 3; ++k) F(f, k) = d.vertex(static_cast<std::size_t>(f), k);
+    for (int k = 0; k < 3; ++k) F(f, k) = d.vertex(f, k);
   return cotangent_half_weights(V, F);
 }
 
@@ -646,21 +629,17 @@ System build_system(const SurfaceData& d, const ConstraintSplit& split,
   auto neighbours = [&](int v, std::vector<std::pair<int, double>>& nbr) {
     nbr.clear();
     if (d.energy == ArapEnergy::SpokesAndRims) {
-      for (int q = d.inc_ptr[static_cast<std::size_t>(v)];
-           q < d.inc_ptr[static_cast<std::size_t>(v) + 1]; ++q) {
-        const int f = d.incident_face(static_cast<std::size_t>(q)),
-                  c = d.incident_corner(static_cast<std::size_t>(q));
+      for (int q = d.inc_ptr[v]; q < d.inc_ptr[v + 1]; ++q) {
+        const int f = d.incident_face(q), c = d.incident_corner(q);
         const int a = (c + 1) % 3, b = (c + 2) % 3;
         // Edge (v, corner a) is opposite corner b, and (v, corner b) opposite corner a.
-        nbr.emplace_back(d.vertex(static_cast<std::size_t>(f), a), half_cot(f, b));
-        nbr.emplace_back(d.vertex(static_cast<std::size_t>(f), b), half_cot(f, a));
+        nbr.emplace_back(d.vertex(f, a), half_cot(f, b));
+        nbr.emplace_back(d.vertex(f, b), half_cot(f, a));
       }
       detail::merge_neighbours(nbr);
     } else {
-      for (int q = d.adjacency.offsets[static_cast<std::size_t>(v)];
-           q < d.adjacency.offsets[static_cast<std::size_t>(v) + 1]; ++q)
-        nbr.emplace_back(d.adjacency.neighbors[static_cast<std::size_t>(q)],
-                         d.w[static_cast<std::size_t>(q)]);
+      for (int q = d.adjacency.offsets[v]; q < d.adjacency.offsets[v + 1]; ++q)
+        nbr.emplace_back(d.adjacency.neighbors[q], d.w[q]);
     }
   };
   System sys;
@@ -694,16 +673,16 @@ class ArapModel final : public Model {
     if (!elimination->empty()) {
       order.reserve(split.unconstrained.size());
       for (int v : *elimination) {  // file ids
-        const int slot = split.slot[static_cast<std::size_t>(d.rank[static_cast<std::size_t>(v)])];
+        const int slot = split.slot[d.rank[v]];
         if (slot >= 0) order.push_back(slot);
       }
     }
     DEFORM_ASSIGN_OR_RETURN(SparseCholesky solver,
                             SparseCholesky::factorize(system.view(), d.options.solver,
                                                       order.empty() ? nullptr : &order));
-    return std::unique_ptr<Deformer>(new ArapDeformer(data_, constrained, std::move(internal.target_row),
-                                                      std::move(split), std::move(system.coupling),
-                                                      std::move(solver)));
+    return std::unique_ptr<Deformer>(
+        new ArapDeformer(data_, constrained, std::move(internal.target_row), std::move(split),
+                         std::move(system.coupling), std::move(solver)));
   }
 
  private:

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "common/index.h"
 #include "common/timing.h"
 #include "deform/constraint_split.h"
 #include "deform/rotation_fit.h"
@@ -81,7 +82,7 @@ Result<std::shared_ptr<ElementData<K>>> precompute(const Eigen::MatrixX3d& V,
   d->options = options;
   d->n = static_cast<int>(V.rows());
   d->ne = static_cast<int>(file_E.rows());
-  const std::size_t n = static_cast<std::size_t>(d->n), ne = static_cast<std::size_t>(d->ne);
+  const std::size_t n = to_size(d->n), ne = to_size(d->ne);  // table sizes
 
   // The fill-reducing order of the file-order graph, on a second thread (PendingOrder) while
   // the tables are built.
@@ -93,20 +94,18 @@ Result<std::shared_ptr<ElementData<K>>> precompute(const Eigen::MatrixX3d& V,
   d->order = breadth_first_order(*file_graph);
   d->rank = inverse_permutation(d->order);
   Eigen::MatrixX3d P(d->n, 3);
-  for (int i = 0; i < d->n; ++i) P.row(i) = V.row(d->order[static_cast<std::size_t>(i)]);
+  for (int i = 0; i < d->n; ++i) P.row(i) = V.row(d->order[i]);
   ElementMatrix<K> IE(d->ne, K);
   {
     std::vector<std::pair<int, int>> key(ne);
     for (int e = 0; e < d->ne; ++e) {
       int m = d->n;
-      for (int k = 0; k < K; ++k) m = std::min(m, d->rank[static_cast<std::size_t>(file_E(e, k))]);
-      key[static_cast<std::size_t>(e)] = {m, e};
+      for (int k = 0; k < K; ++k) m = std::min(m, d->rank[file_E(e, k)]);
+      key[e] = {m, e};
     }
     std::sort(key.begin(), key.end());
     for (int e = 0; e < d->ne; ++e)
-      for (int k = 0; k < K; ++k)
-        IE(e, k) =
-            d->rank[static_cast<std::size_t>(file_E(key[static_cast<std::size_t>(e)].second, k))];
+      for (int k = 0; k < K; ++k) IE(e, k) = d->rank[file_E(key[e].second, k)];
   }
   DEFORM_ASSIGN_OR_RETURN(const Eigen::MatrixXd W, element_weights(P, IE));
 
@@ -116,49 +115,46 @@ Result<std::shared_ptr<ElementData<K>>> precompute(const Eigen::MatrixX3d& V,
   d->rest.resize(ne);
   d->weight.resize(kEdges<K> * ne);
   d->inc_ptr.assign(n + 1, 0);
-  for (int e = 0; e < d->ne; ++e) {
-    const std::size_t es = static_cast<std::size_t>(e);
+  for (Eigen::Index e = 0; e < d->ne; ++e) {
     Eigen::Vector3d p[K], v[K];
     for (int k = 0; k < K; ++k) {
-      d->E[K * es + static_cast<std::size_t>(k)] = IE(e, k);
+      d->E[K * e + k] = IE(e, k);
       p[k] = P.row(IE(e, k));
       v[k].setZero();
-      ++d->inc_ptr[static_cast<std::size_t>(IE(e, k)) + 1];
+      ++d->inc_ptr[IE(e, k) + 1];
     }
     double rest = 0;
     for (int q = 0; q < kEdges<K>; ++q) {
       int a, b;
       edge_corners<K>(q, a, b);
       const double w = W(e, q);
-      d->weight[kEdges<K> * es + static_cast<std::size_t>(q)] = w;
+      d->weight[kEdges<K> * e + q] = w;
       v[a] += w * (p[a] - p[b]);
       v[b] += w * (p[b] - p[a]);
       rest += w * (p[a] - p[b]).squaredNorm();
     }
     for (int a = 1; a < K; ++a)
-      for (int c = 0; c < 3; ++c)
-        d->corner[3 * (K - 1) * es + static_cast<std::size_t>(3 * (a - 1) + c)] = v[a][c];
+      for (int c = 0; c < 3; ++c) d->corner[3 * (K - 1) * e + 3 * (a - 1) + c] = v[a][c];
     double measure;
     if constexpr (K == 3) {
       measure = 0.5 * (p[1] - p[0]).cross(p[2] - p[0]).norm();
     } else {
       measure = std::abs((p[1] - p[0]).dot((p[2] - p[0]).cross(p[3] - p[0]))) / 6.0;
     }
-    d->inv_measure[es] = 1.0 / measure;
-    d->rest[es] = rest;
+    d->inv_measure[e] = 1.0 / measure;
+    d->rest[e] = rest;
     d->rest_total += rest;
   }
   for (std::size_t v = 0; v < n; ++v) d->inc_ptr[v + 1] += d->inc_ptr[v];
-  d->inc.resize(static_cast<std::size_t>(d->inc_ptr[n]));
+  d->inc.resize(to_size(d->inc_ptr[n]));
   {
     std::vector<int> fill(d->inc_ptr.begin(), d->inc_ptr.end() - 1);
     for (int e = 0; e < d->ne; ++e)
-      for (int k = 0; k < K; ++k)
-        d->inc[static_cast<std::size_t>(fill[static_cast<std::size_t>(IE(e, k))]++)] = K * e + k;
+      for (int k = 0; k < K; ++k) d->inc[fill[IE(e, k)]++] = K * e + k;
   }
   d->components = connected_components(d->n, file_E);
   DEFORM_ASSIGN_OR_RETURN(d->elimination, elimination.take());
-  for (int& v : d->elimination) v = d->rank[static_cast<std::size_t>(v)];
+  for (int& v : d->elimination) v = d->rank[v];
   return d;
 }
 
@@ -196,11 +192,11 @@ class ElementDeformer final : public Deformer {
   std::unique_ptr<SolveState> make_state() const override {
     auto s = std::make_unique<ElementState>();
     s->owner = this;
-    s->R.resize(9 * static_cast<std::size_t>(data_->ne));
-    s->x.resize(3 * static_cast<std::size_t>(data_->n));
+    s->R.resize(9 * to_size(data_->ne));
+    s->x.resize(3 * to_size(data_->n));
     s->B.setZero(static_cast<Eigen::Index>(split_.unconstrained.size()), 3);  // touched now
     s->T.setZero(static_cast<Eigen::Index>(split_.constrained.size()), 3);
-    s->partial.assign(static_cast<std::size_t>((data_->ne + kBlock - 1) / kBlock), 0.0);
+    s->partial.assign(to_size((data_->ne + kBlock - 1) / kBlock), 0.0);
     s->worthwhile = parallel_worthwhile(std::max(data_->ne, data_->n), kBlock);
     s->workspace = solver_.make_workspace();
     return s;
@@ -220,27 +216,22 @@ class ElementDeformer final : public Deformer {
       return invalid_argument("the solve state was not made by this deformer");
     DEFORM_RETURN_IF_ERROR(check_solve_inputs(targets, X));
     const Eigen::Index nc = static_cast<Eigen::Index>(split_.constrained.size());
-    for (Eigen::Index j = 0; j < nc; ++j)
-      st->T.row(j) = targets.row(target_row_[static_cast<std::size_t>(j)]);
+    for (Eigen::Index j = 0; j < nc; ++j) st->T.row(j) = targets.row(target_row_[j]);
     const int iterations =
         options.max_iterations > 0 ? options.max_iterations : d.options.iterations;
     const double tolerance = options.tolerance >= 0 ? options.tolerance : d.options.tolerance;
     WorkerPool* pool = st->threads(options.threads);
     st->timings = {};
     SolveReport report;
-    report.energies.reserve(static_cast<std::size_t>(std::min(iterations, 4096)));
+    report.energies.reserve(to_size(std::min(iterations, 4096)));
     detail::IterationTest test{d.rest_total > 0 ? d.rest_total : 1.0, tolerance};
     auto t0 = Clock::now();
     if (!st->has_rotations) {
       if (!X.allFinite()) return invalid_argument("the initial positions X are not finite");
-      for (int i = 0; i < d.n; ++i)
-        for (int k = 0; k < 3; ++k)
-          st->x[3 * static_cast<std::size_t>(i) + static_cast<std::size_t>(k)] =
-              X(d.order[static_cast<std::size_t>(i)], k);
-      for (int e = 0; e < d.ne; ++e)
-        for (int k = 0; k < 9; ++k)
-          st->R[9 * static_cast<std::size_t>(e) + static_cast<std::size_t>(k)] =
-              (k % 4 == 0) ? 1.0 : 0.0;
+      for (Eigen::Index i = 0; i < d.n; ++i)
+        for (int k = 0; k < 3; ++k) st->x[3 * i + k] = X(d.order[i], k);
+      for (Eigen::Index e = 0; e < d.ne; ++e)
+        for (int k = 0; k < 9; ++k) st->R[9 * e + k] = (k % 4 == 0) ? 1.0 : 0.0;
       test.previous = local_step(*st, pool);
       test.have_previous = true;
       st->has_rotations = true;
@@ -259,10 +250,8 @@ class ElementDeformer final : public Deformer {
       }
       if (detail::stop_after_iteration(k, iterations, energy, options, test, report)) break;
     }
-    for (int i = 0; i < d.n; ++i)
-      for (int k = 0; k < 3; ++k)
-        X(d.order[static_cast<std::size_t>(i)], k) =
-            st->x[3 * static_cast<std::size_t>(i) + static_cast<std::size_t>(k)];
+    for (Eigen::Index i = 0; i < d.n; ++i)
+      for (int k = 0; k < 3; ++k) X(d.order[i], k) = st->x[3 * i + k];
     if (!X.allFinite()) {
       st->has_rotations = false;
       return numerical_failure("the ARAP solution is not finite");
@@ -296,10 +285,9 @@ class ElementDeformer final : public Deformer {
         double c2 = 0;
         for (int k = 0; k < 9; ++k) c2 += C[k] * C[k];
         const double t = refit_rotation(C, R + 9 * static_cast<std::size_t>(e));
-        energy += c2 * d.inv_measure[static_cast<std::size_t>(e)] +
-                  d.rest[static_cast<std::size_t>(e)] - 2.0 * t;
+        energy += c2 * d.inv_measure[e] + d.rest[e] - 2.0 * t;
       }
-      st.partial[static_cast<std::size_t>(b)] = energy;
+      st.partial[b] = energy;
     });
     double energy = 0;
     for (double e : st.partial) energy += e;
@@ -315,12 +303,10 @@ class ElementDeformer final : public Deformer {
     auto t0 = Clock::now();
     parallel_blocks(pool, nu, kBlock, [&](int, int begin, int end) {
       for (int r = begin; r < end; ++r) {
-        const int j = split_.unconstrained[static_cast<std::size_t>(r)];
+        const int j = split_.unconstrained[r];
         double b0 = 0, b1 = 0, b2 = 0;
-        for (int q = d.inc_ptr[static_cast<std::size_t>(j)];
-             q < d.inc_ptr[static_cast<std::size_t>(j) + 1]; ++q) {
-          const int e = d.inc[static_cast<std::size_t>(q)] / K,
-                    a = d.inc[static_cast<std::size_t>(q)] % K;
+        for (int q = d.inc_ptr[j]; q < d.inc_ptr[j + 1]; ++q) {
+          const int e = d.inc[q] / K, a = d.inc[q] % K;
           const double* v =
               d.corner.data() + static_cast<std::size_t>(3 * (K - 1)) * static_cast<std::size_t>(e);
           double va[3];
@@ -362,16 +348,14 @@ Status factorize_system(const ElementData<K>& d, const ConstraintSplit& split, L
   // Vertex v's neighbours and weights: each edge's weight summed over the elements around it.
   auto neighbours = [&](int v, std::vector<std::pair<int, double>>& nbr) {
     nbr.clear();
-    for (int q = d.inc_ptr[static_cast<std::size_t>(v)];
-         q < d.inc_ptr[static_cast<std::size_t>(v) + 1]; ++q) {
-      const int e = d.inc[static_cast<std::size_t>(q)] / K,
-                c = d.inc[static_cast<std::size_t>(q)] % K;
+    for (int q = d.inc_ptr[v]; q < d.inc_ptr[v + 1]; ++q) {
+      const int e = d.inc[q] / K, c = d.inc[q] % K;
       for (int k = 0; k < kEdges<K>; ++k) {
         int a, b;
         edge_corners<K>(k, a, b);
         if (a != c && b != c) continue;
-        const int other = d.E[static_cast<std::size_t>(K * e + (a == c ? b : a))];
-        nbr.emplace_back(other, d.weight[static_cast<std::size_t>(kEdges<K> * e + k)]);
+        const int other = d.E[K * e + (a == c ? b : a)];
+        nbr.emplace_back(other, d.weight[kEdges<K> * e + k]);
       }
     }
     detail::merge_neighbours(nbr);
@@ -401,7 +385,7 @@ class ElementModel final : public Model {
     if (!d.elimination.empty()) {
       order.reserve(split.unconstrained.size());
       for (int v : d.elimination) {
-        const int slot = split.slot[static_cast<std::size_t>(v)];
+        const int slot = split.slot[v];
         if (slot >= 0) order.push_back(slot);
       }
     }

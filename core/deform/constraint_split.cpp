@@ -3,18 +3,20 @@
 #include <algorithm>
 #include <utility>
 
+#include "common/index.h"
+
 namespace deform {
 
 ConstraintSplit split_constraints(int vertex_count, const std::vector<int>& constrained) {
   ConstraintSplit s;
   s.constrained = constrained;
-  s.slot.assign(static_cast<std::size_t>(vertex_count), 0);
+  s.slot.assign(to_size(vertex_count), 0);
   for (std::size_t k = 0; k < constrained.size(); ++k) {
-    s.slot[static_cast<std::size_t>(constrained[k])] = -1 - static_cast<int>(k);
+    s.slot[constrained[k]] = -1 - static_cast<int>(k);
   }
   s.unconstrained.reserve(static_cast<std::size_t>(vertex_count) - constrained.size());
   for (int v = 0; v < vertex_count; ++v) {
-    int& slot = s.slot[static_cast<std::size_t>(v)];
+    int& slot = s.slot[v];
     if (slot < 0) continue;
     slot = static_cast<int>(s.unconstrained.size());
     s.unconstrained.push_back(v);
@@ -25,13 +27,13 @@ ConstraintSplit split_constraints(int vertex_count, const std::vector<int>& cons
 void Coupling::subtract_from(const Eigen::MatrixX3d& T, Eigen::MatrixX3d& B) const {
   const int rows = static_cast<int>(ptr.size()) - 1;
   for (int r = 0; r < rows; ++r) {
-    const int end = ptr[static_cast<std::size_t>(r) + 1];
-    int k = ptr[static_cast<std::size_t>(r)];
+    const int end = ptr[r + 1];
+    int k = ptr[r];
     if (k == end) continue;
     double b0 = 0, b1 = 0, b2 = 0;
     for (; k < end; ++k) {
-      const int c = col[static_cast<std::size_t>(k)];
-      const double a = val[static_cast<std::size_t>(k)];
+      const int c = col[k];
+      const double a = val[k];
       b0 += a * T(c, 0);
       b1 += a * T(c, 1);
       b2 += a * T(c, 2);
@@ -46,40 +48,40 @@ void split_matrix(const Eigen::SparseMatrix<double>& A, const ConstraintSplit& s
                   Eigen::SparseMatrix<double>& Auu_lower, Coupling& Auc) {
   const int nu = static_cast<int>(split.unconstrained.size());
   // A is symmetric, so column v holds row v: walk the columns of the unconstrained vertices.
-  std::vector<int> count(static_cast<std::size_t>(nu) + 1, 0);
-  Auc.ptr.assign(static_cast<std::size_t>(nu) + 1, 0);
+  std::vector<int> count(to_size(nu) + 1, 0);
+  Auc.ptr.assign(to_size(nu) + 1, 0);
   for (int r = 0; r < nu; ++r) {
-    const int v = split.unconstrained[static_cast<std::size_t>(r)];
+    const int v = split.unconstrained[r];
     for (Eigen::SparseMatrix<double>::InnerIterator it(A, v); it; ++it) {
-      const int s = split.slot[static_cast<std::size_t>(it.row())];
-      if (s >= r) ++count[static_cast<std::size_t>(r) + 1];
-      if (s < 0) ++Auc.ptr[static_cast<std::size_t>(r) + 1];
+      const int s = split.slot[it.row()];
+      if (s >= r) ++count[r + 1];
+      if (s < 0) ++Auc.ptr[r + 1];
     }
   }
   for (int r = 0; r < nu; ++r) {
-    count[static_cast<std::size_t>(r) + 1] += count[static_cast<std::size_t>(r)];
-    Auc.ptr[static_cast<std::size_t>(r) + 1] += Auc.ptr[static_cast<std::size_t>(r)];
+    count[r + 1] += count[r];
+    Auc.ptr[r + 1] += Auc.ptr[r];
   }
   Auu_lower = Eigen::SparseMatrix<double>(nu, nu);
-  Auu_lower.resizeNonZeros(count[static_cast<std::size_t>(nu)]);
-  Auc.col.resize(static_cast<std::size_t>(Auc.ptr[static_cast<std::size_t>(nu)]));
+  Auu_lower.resizeNonZeros(count[nu]);
+  Auc.col.resize(to_size(Auc.ptr[nu]));
   Auc.val.resize(Auc.col.size());
   int* outer = Auu_lower.outerIndexPtr();
   int* inner = Auu_lower.innerIndexPtr();
   double* value = Auu_lower.valuePtr();
-  for (int r = 0; r <= nu; ++r) outer[r] = count[static_cast<std::size_t>(r)];
+  for (int r = 0; r <= nu; ++r) outer[r] = count[r];
   for (int r = 0; r < nu; ++r) {
-    const int v = split.unconstrained[static_cast<std::size_t>(r)];
+    const int v = split.unconstrained[r];
     int k = outer[r];
-    int q = Auc.ptr[static_cast<std::size_t>(r)];
+    int q = Auc.ptr[r];
     for (Eigen::SparseMatrix<double>::InnerIterator it(A, v); it; ++it) {
-      const int s = split.slot[static_cast<std::size_t>(it.row())];
+      const int s = split.slot[it.row()];
       if (s >= r) {
         inner[k] = s;
         value[k++] = it.value();
       } else if (s < 0) {
-        Auc.col[static_cast<std::size_t>(q)] = -1 - s;
-        Auc.val[static_cast<std::size_t>(q++)] = it.value();
+        Auc.col[q] = -1 - s;
+        Auc.val[q++] = it.value();
       }
     }
     // Rows within a column must be sorted: unconstrained slots are increasing in vertex id, so
@@ -91,8 +93,7 @@ void split_matrix(const Eigen::SparseMatrix<double>& A, const ConstraintSplit& s
       for (int p = outer[r]; p < k; ++p) e.emplace_back(inner[p], value[p]);
       std::sort(e.begin(), e.end());
       for (int p = outer[r]; p < k; ++p)
-        inner[p] = e[static_cast<std::size_t>(p - outer[r])].first,
-        value[p] = e[static_cast<std::size_t>(p - outer[r])].second;
+        inner[p] = e[p - outer[r]].first, value[p] = e[p - outer[r]].second;
     }
   }
 }

@@ -4,7 +4,8 @@
 
 namespace deform {
 
-Status Deformer::check_solve_inputs(const Eigen::MatrixX3d& targets, const Eigen::MatrixX3d& X) const {
+Status Deformer::check_solve_inputs(const Eigen::MatrixX3d& targets,
+                                    const Eigen::MatrixX3d& X) const {
   const std::vector<int>& c = constrained();
   const Eigen::Index nc = static_cast<Eigen::Index>(c.size());
   if (targets.rows() != nc) {
@@ -17,8 +18,8 @@ Status Deformer::check_solve_inputs(const Eigen::MatrixX3d& targets, const Eigen
   }
   for (Eigen::Index k = 0; k < nc; ++k) {
     if (!targets.row(k).allFinite()) {
-      return invalid_argument("target " + std::to_string(k) + " (vertex " +
-                              std::to_string(c[static_cast<std::size_t>(k)]) + ") is not finite");
+      return invalid_argument("target " + std::to_string(k) + " (vertex " + std::to_string(c[k]) +
+                              ") is not finite");
     }
   }
   return Status::ok();

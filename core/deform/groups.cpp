@@ -4,12 +4,14 @@
 #include <cmath>
 #include <unordered_set>
 
+#include "common/index.h"
+
 namespace deform {
 
 Result<GroupSet> GroupSet::create(std::vector<VertexGroup> groups, int vertex_count,
                                   const std::vector<int>& implicit_fixed) {
   if (groups.empty()) return invalid_argument("no vertex groups given");
-  std::vector<int> owner(static_cast<std::size_t>(vertex_count), -1);
+  std::vector<int> owner(to_size(vertex_count), -1);
   std::unordered_set<std::string> names;
   std::size_t total = 0;
   for (std::size_t g = 0; g < groups.size(); ++g) {
@@ -25,15 +27,14 @@ Result<GroupSet> GroupSet::create(std::vector<VertexGroup> groups, int vertex_co
                                 " is out of range (the mesh has " + std::to_string(vertex_count) +
                                 " vertices)");
       }
-      int& o = owner[static_cast<std::size_t>(v)];
+      int& o = owner[v];
       if (o == static_cast<int>(g)) {
         return invalid_argument("group '" + group.name + "': vertex " + std::to_string(v) +
                                 " is listed twice");
       }
       if (o >= 0) {
         return invalid_argument("vertex " + std::to_string(v) + " is in both group '" +
-                                groups[static_cast<std::size_t>(o)].name + "' and group '" +
-                                group.name + "'");
+                                groups[o].name + "' and group '" + group.name + "'");
       }
       o = static_cast<int>(g);
     }
@@ -41,17 +42,17 @@ Result<GroupSet> GroupSet::create(std::vector<VertexGroup> groups, int vertex_co
   }
 
   for (int v : implicit_fixed) {
-    if (v >= 0 && v < vertex_count && owner[static_cast<std::size_t>(v)] < 0) {
-      owner[static_cast<std::size_t>(v)] = static_cast<int>(groups.size());  // no named group
+    if (v >= 0 && v < vertex_count && owner[v] < 0) {
+      owner[v] = static_cast<int>(groups.size());  // no named group
       ++total;
     }
   }
   GroupSet set;
   set.constrained_.reserve(total);
-  std::vector<int> row_of(static_cast<std::size_t>(vertex_count), -1);
+  std::vector<int> row_of(to_size(vertex_count), -1);
   for (int v = 0; v < vertex_count; ++v) {
-    if (owner[static_cast<std::size_t>(v)] >= 0) {
-      row_of[static_cast<std::size_t>(v)] = static_cast<int>(set.constrained_.size());
+    if (owner[v] >= 0) {
+      row_of[v] = static_cast<int>(set.constrained_.size());
       set.constrained_.push_back(v);
     }
   }
@@ -59,7 +60,7 @@ Result<GroupSet> GroupSet::create(std::vector<VertexGroup> groups, int vertex_co
   for (std::size_t g = 0; g < groups.size(); ++g) {
     auto& rows = set.rows_[g];
     rows.reserve(groups[g].vertices.size());
-    for (int v : groups[g].vertices) rows.push_back(row_of[static_cast<std::size_t>(v)]);
+    for (int v : groups[g].vertices) rows.push_back(row_of[v]);
   }
   set.groups_ = std::move(groups);
   return set;
@@ -82,7 +83,7 @@ Eigen::MatrixX3d GroupSet::rest_targets(const Eigen::MatrixX3d& rest) const {
 
 Status GroupSet::set_affine(int g, const Affine& A, const Eigen::MatrixX3d& rest,
                             Eigen::MatrixX3d& targets) const {
-  const VertexGroup& group = groups_[static_cast<std::size_t>(g)];
+  const VertexGroup& group = groups_[g];
   if (group.role == GroupRole::Fixed) {
     return invalid_argument("group '" + group.name + "' is fixed and cannot be moved");
   }
@@ -91,7 +92,7 @@ Status GroupSet::set_affine(int g, const Affine& A, const Eigen::MatrixX3d& rest
   }
   const Eigen::Matrix3d R = A.leftCols<3>();
   const Eigen::Vector3d t = A.col(3);
-  const auto& rows = rows_[static_cast<std::size_t>(g)];
+  const auto& rows = rows_[g];
   // Finite entries can still overflow (1e308 * x + 1e308): check every target before writing
   // any, so that a refused transform changes nothing.
   for (std::size_t i = 0; i < rows.size(); ++i) {
@@ -109,11 +110,11 @@ Status GroupSet::set_affine(int g, const Affine& A, const Eigen::MatrixX3d& rest
 }
 
 Status GroupSet::set_positions(int g, const Eigen::MatrixX3d& P, Eigen::MatrixX3d& targets) const {
-  const VertexGroup& group = groups_[static_cast<std::size_t>(g)];
+  const VertexGroup& group = groups_[g];
   if (group.role == GroupRole::Fixed) {
     return invalid_argument("group '" + group.name + "' is fixed and cannot be moved");
   }
-  const auto& rows = rows_[static_cast<std::size_t>(g)];
+  const auto& rows = rows_[g];
   if (P.rows() != static_cast<Eigen::Index>(rows.size())) {
     return invalid_argument("group '" + group.name + "' has " + std::to_string(rows.size()) +
                             " vertices but " + std::to_string(P.rows()) + " positions were given");

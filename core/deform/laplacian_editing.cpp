@@ -87,7 +87,7 @@ class EditingDeformer final : public Deformer {
     if (soft) {
       B = d.Ltdelta;  // same shape: no allocation
       for (Eigen::Index k = 0; k < nc; ++k)
-        B.row(split_.constrained[static_cast<std::size_t>(k)]) += d.soft_w2 * targets.row(k);
+        B.row(split_.constrained[k]) += d.soft_w2 * targets.row(k);
     } else {
       for (std::size_t r = 0; r < split_.unconstrained.size(); ++r) {
         const Eigen::Index v = split_.unconstrained[r];
@@ -103,8 +103,7 @@ class EditingDeformer final : public Deformer {
     } else {
       for (std::size_t r = 0; r < split_.unconstrained.size(); ++r)
         X.row(split_.unconstrained[r]) = B.row(static_cast<Eigen::Index>(r));
-      for (Eigen::Index k = 0; k < nc; ++k)
-        X.row(split_.constrained[static_cast<std::size_t>(k)]) = targets.row(k);
+      for (Eigen::Index k = 0; k < nc; ++k) X.row(split_.constrained[k]) = targets.row(k);
     }
     if (!X.allFinite()) return numerical_failure("the Laplacian editing solution is not finite");
     // Residual L x - delta, without temporaries.

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "common/index.h"
 #include "common/timing.h"
 #include "deform/constraint_split.h"
 #include "deform/solve_common.h"
@@ -50,11 +51,17 @@ struct LseData {
 
   std::size_t memory_bytes() const {
     auto bytes = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
-    return sizeof(*this) + static_cast<std::size_t>(V.size()) * sizeof(double) + bytes(ring_ptr) +
-           bytes(ring) + bytes(Mb) + bytes(a_ptr) + bytes(a_row) + bytes(Ab) + bytes(elimination) +
+    return sizeof(*this) + to_size(V.size()) * sizeof(double) + bytes(ring_ptr) + bytes(ring) +
+           bytes(Mb) + bytes(a_ptr) + bytes(a_row) + bytes(Ab) + bytes(elimination) +
            bytes(components.label);
   }
 };
+
+// Entry p's 3x3 block (row-major) in an array of blocks: the 9 values from 9 p.
+template <class Blocks>
+auto block_at(Blocks& blocks, Eigen::Index p) {
+  return blocks.data() + 9 * p;
+}
 
 // Is the point set (rows of V listed in ids) collinear, or a single point?
 bool collinear(const Eigen::MatrixX3d& V, const std::vector<int>& ids) {
@@ -83,22 +90,19 @@ Eigen::Matrix3d cross_matrix(const Eigen::Vector3d& v) {
 // Closed 1-rings from the adjacency: each vertex's sorted neighbours with the vertex itself put
 // in its sorted place, so that ring i holds the columns of M's block row i in order.
 void build_closed_rings(int n, const VertexAdjacency& adjacency, LseData& d) {
-  d.ring_ptr.assign(static_cast<std::size_t>(n) + 1, 0);
-  for (int i = 0; i < n; ++i)
-    d.ring_ptr[static_cast<std::size_t>(i) + 1] =
-        d.ring_ptr[static_cast<std::size_t>(i)] + adjacency.degree(i) + 1;
-  const std::size_t entries = static_cast<std::size_t>(d.ring_ptr[static_cast<std::size_t>(n)]);
+  d.ring_ptr.assign(to_size(n) + 1, 0);
+  for (int i = 0; i < n; ++i) d.ring_ptr[i + 1] = d.ring_ptr[i] + adjacency.degree(i) + 1;
+  const std::size_t entries = to_size(d.ring_ptr[n]);
   d.ring.resize(entries);
   for (int i = 0; i < n; ++i) {
-    int out = d.ring_ptr[static_cast<std::size_t>(i)];
+    int out = d.ring_ptr[i];
     bool placed = false;
-    for (int p = adjacency.offsets[static_cast<std::size_t>(i)];
-         p < adjacency.offsets[static_cast<std::size_t>(i) + 1]; ++p) {
-      const int j = adjacency.neighbors[static_cast<std::size_t>(p)];
-      if (!placed && j > i) d.ring[static_cast<std::size_t>(out++)] = i, placed = true;
-      d.ring[static_cast<std::size_t>(out++)] = j;
+    for (int p = adjacency.offsets[i]; p < adjacency.offsets[i + 1]; ++p) {
+      const int j = adjacency.neighbors[p];
+      if (!placed && j > i) d.ring[out++] = i, placed = true;
+      d.ring[out++] = j;
     }
-    if (!placed) d.ring[static_cast<std::size_t>(out++)] = i;
+    if (!placed) d.ring[out++] = i;
   }
 }
 
@@ -127,16 +131,16 @@ void build_ring_blocks(const Eigen::MatrixX3d& V,
                        const Eigen::MatrixX3d& delta, LseData& d) {
   d.Mb.resize(9 * d.ring.size());
   for (int i = 0; i < d.n; ++i) {
-    const int begin = d.ring_ptr[static_cast<std::size_t>(i)];
-    const int end = d.ring_ptr[static_cast<std::size_t>(i) + 1];
+    const int begin = d.ring_ptr[i];
+    const int end = d.ring_ptr[i + 1];
     const int m = end - begin;
     Eigen::Vector3d c = Eigen::Vector3d::Zero();
-    for (int p = begin; p < end; ++p) c += V.row(d.ring[static_cast<std::size_t>(p)]).transpose();
+    for (int p = begin; p < end; ++p) c += V.row(d.ring[p]).transpose();
     c /= m;
     double s2 = 0;
     Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
     for (int p = begin; p < end; ++p) {
-      const Eigen::Vector3d q = V.row(d.ring[static_cast<std::size_t>(p)]).transpose() - c;
+      const Eigen::Vector3d q = V.row(d.ring[p]).transpose() - c;
       s2 += q.squaredNorm();
       C += q * q.transpose();
     }
@@ -145,14 +149,14 @@ void build_ring_blocks(const Eigen::MatrixX3d& V,
     const Eigen::Matrix3d DK = cross_matrix(di) * Kinv;
     Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(Lr, i);
     for (int p = begin; p < end; ++p) {
-      const int j = d.ring[static_cast<std::size_t>(p)];
+      const int j = d.ring[p];
       while (it && it.col() < j) ++it;
       const double lij = (it && it.col() == j) ? it.value() : 0.0;
       const Eigen::Vector3d q = V.row(j).transpose() - c;
       Eigen::Matrix3d B = lij * Eigen::Matrix3d::Identity();
       if (s2 > 0) B += -di * q.transpose() / s2 + DK * cross_matrix(q);
       for (int r = 0; r < 3; ++r)
-        for (int k = 0; k < 3; ++k) d.Mb[9 * static_cast<std::size_t>(p) + 3 * r + k] = B(r, k);
+        for (int k = 0; k < 3; ++k) block_at(d.Mb, p)[3 * r + k] = B(r, k);
     }
   }
 }
@@ -161,32 +165,29 @@ void build_ring_blocks(const Eigen::MatrixX3d& V,
 // with j. Two passes over the rings: one counts each column's rows, one lists and sorts them.
 void build_two_ring_pattern(LseData& d) {
   const int n = d.n;
-  std::vector<int> mark(static_cast<std::size_t>(n), -1);
-  d.a_ptr.assign(static_cast<std::size_t>(n) + 1, 0);
+  std::vector<int> mark(to_size(n), -1);
+  d.a_ptr.assign(to_size(n) + 1, 0);
   for (int pass = 0; pass < 2; ++pass) {
     if (pass == 1) {
-      for (int j = 0; j < n; ++j)
-        d.a_ptr[static_cast<std::size_t>(j) + 1] += d.a_ptr[static_cast<std::size_t>(j)];
-      d.a_row.resize(static_cast<std::size_t>(d.a_ptr[static_cast<std::size_t>(n)]));
+      for (int j = 0; j < n; ++j) d.a_ptr[j + 1] += d.a_ptr[j];
+      d.a_row.resize(to_size(d.a_ptr[n]));
       std::fill(mark.begin(), mark.end(), -1);
     }
     for (int j = 0; j < n; ++j) {
       int count = 0;
-      const int start = pass == 1 ? d.a_ptr[static_cast<std::size_t>(j)] : 0;
-      for (int q = d.ring_ptr[static_cast<std::size_t>(j)];
-           q < d.ring_ptr[static_cast<std::size_t>(j) + 1]; ++q) {
-        const int i = d.ring[static_cast<std::size_t>(q)];
-        for (int p = d.ring_ptr[static_cast<std::size_t>(i)];
-             p < d.ring_ptr[static_cast<std::size_t>(i) + 1]; ++p) {
-          const int k = d.ring[static_cast<std::size_t>(p)];
-          if (k < j || mark[static_cast<std::size_t>(k)] == j) continue;
-          mark[static_cast<std::size_t>(k)] = j;
-          if (pass == 1) d.a_row[static_cast<std::size_t>(start + count)] = k;
+      const int start = pass == 1 ? d.a_ptr[j] : 0;
+      for (int q = d.ring_ptr[j]; q < d.ring_ptr[j + 1]; ++q) {
+        const int i = d.ring[q];
+        for (int p = d.ring_ptr[i]; p < d.ring_ptr[i + 1]; ++p) {
+          const int k = d.ring[p];
+          if (k < j || mark[k] == j) continue;
+          mark[k] = j;
+          if (pass == 1) d.a_row[start + count] = k;
           ++count;
         }
       }
       if (pass == 0) {
-        d.a_ptr[static_cast<std::size_t>(j) + 1] = count;
+        d.a_ptr[j + 1] = count;
       } else {
         std::sort(d.a_row.begin() + start, d.a_row.begin() + start + count);
       }
@@ -199,26 +200,21 @@ void build_two_ring_pattern(LseData& d) {
 VertexAdjacency two_ring_graph(const LseData& d) {
   const int n = d.n;
   VertexAdjacency two_ring;
-  two_ring.offsets.assign(static_cast<std::size_t>(n) + 1, 0);
+  two_ring.offsets.assign(to_size(n) + 1, 0);
   for (int j = 0; j < n; ++j) {
-    for (int q = d.a_ptr[static_cast<std::size_t>(j)] + 1;
-         q < d.a_ptr[static_cast<std::size_t>(j) + 1]; ++q) {
-      ++two_ring.offsets[static_cast<std::size_t>(j) + 1];
-      ++two_ring.offsets[static_cast<std::size_t>(d.a_row[static_cast<std::size_t>(q)]) + 1];
+    for (int q = d.a_ptr[j] + 1; q < d.a_ptr[j + 1]; ++q) {
+      ++two_ring.offsets[j + 1];
+      ++two_ring.offsets[d.a_row[q] + 1];
     }
   }
-  for (int j = 0; j < n; ++j)
-    two_ring.offsets[static_cast<std::size_t>(j) + 1] +=
-        two_ring.offsets[static_cast<std::size_t>(j)];
-  two_ring.neighbors.resize(
-      static_cast<std::size_t>(two_ring.offsets[static_cast<std::size_t>(n)]));
+  for (int j = 0; j < n; ++j) two_ring.offsets[j + 1] += two_ring.offsets[j];
+  two_ring.neighbors.resize(to_size(two_ring.offsets[n]));
   std::vector<int> fill(two_ring.offsets.begin(), two_ring.offsets.end() - 1);
   for (int j = 0; j < n; ++j) {
-    for (int q = d.a_ptr[static_cast<std::size_t>(j)] + 1;
-         q < d.a_ptr[static_cast<std::size_t>(j) + 1]; ++q) {
-      const int k = d.a_row[static_cast<std::size_t>(q)];
-      two_ring.neighbors[static_cast<std::size_t>(fill[static_cast<std::size_t>(j)]++)] = k;
-      two_ring.neighbors[static_cast<std::size_t>(fill[static_cast<std::size_t>(k)]++)] = j;
+    for (int q = d.a_ptr[j] + 1; q < d.a_ptr[j + 1]; ++q) {
+      const int k = d.a_row[q];
+      two_ring.neighbors[fill[j]++] = k;
+      two_ring.neighbors[fill[k]++] = j;
     }
   }
   return two_ring;
@@ -227,26 +223,23 @@ VertexAdjacency two_ring_graph(const LseData& d) {
 // Values: A_kj = sum over the rings i containing j and k of M_ik^T M_ij.
 void sum_normal_blocks(LseData& d) {
   d.Ab.resize(9 * d.a_row.size());
-  std::vector<int> pos(static_cast<std::size_t>(d.n), -1);
+  std::vector<int> pos(to_size(d.n), -1);
   for (int j = 0; j < d.n; ++j) {
-    const int a0 = d.a_ptr[static_cast<std::size_t>(j)],
-              a1 = d.a_ptr[static_cast<std::size_t>(j) + 1];
-    for (int q = a0; q < a1; ++q)
-      pos[static_cast<std::size_t>(d.a_row[static_cast<std::size_t>(q)])] = q;
-    for (int q = d.ring_ptr[static_cast<std::size_t>(j)];
-         q < d.ring_ptr[static_cast<std::size_t>(j) + 1]; ++q) {
-      const int i = d.ring[static_cast<std::size_t>(q)];
-      const int begin = d.ring_ptr[static_cast<std::size_t>(i)];
-      const int end = d.ring_ptr[static_cast<std::size_t>(i) + 1];
+    const int a0 = d.a_ptr[j], a1 = d.a_ptr[j + 1];
+    for (int q = a0; q < a1; ++q) pos[d.a_row[q]] = q;
+    for (int q = d.ring_ptr[j]; q < d.ring_ptr[j + 1]; ++q) {
+      const int i = d.ring[q];
+      const int begin = d.ring_ptr[i];
+      const int end = d.ring_ptr[i + 1];
       // The entry of j in ring i (rings are sorted and symmetric).
       const int pij = static_cast<int>(
           std::lower_bound(d.ring.begin() + begin, d.ring.begin() + end, j) - d.ring.begin());
-      const double* Mij = d.Mb.data() + 9 * static_cast<std::size_t>(pij);
+      const double* Mij = block_at(d.Mb, pij);
       for (int p = begin; p < end; ++p) {
-        const int k = d.ring[static_cast<std::size_t>(p)];
+        const int k = d.ring[p];
         if (k < j) continue;
-        const double* Mik = d.Mb.data() + 9 * static_cast<std::size_t>(p);
-        double* Akj = d.Ab.data() + 9 * static_cast<std::size_t>(pos[static_cast<std::size_t>(k)]);
+        const double* Mik = block_at(d.Mb, p);
+        double* Akj = block_at(d.Ab, pos[k]);
         for (int a = 0; a < 3; ++a)
           for (int b = 0; b < 3; ++b)
             Akj[3 * a + b] += Mik[a] * Mij[b] + Mik[3 + a] * Mij[3 + b] + Mik[6 + a] * Mij[6 + b];
@@ -352,10 +345,9 @@ class LseDeformer final : public Deformer {
     const int nu = static_cast<int>(split_.unconstrained.size());
     for (int r = 0; r < nu; ++r) {
       double b[3] = {0, 0, 0};
-      for (int k = coupling_.ptr[static_cast<std::size_t>(r)];
-           k < coupling_.ptr[static_cast<std::size_t>(r) + 1]; ++k) {
-        const double* A = coupling_.val.data() + 9 * static_cast<std::size_t>(k);
-        const Eigen::Index c = coupling_.col[static_cast<std::size_t>(k)];
+      for (int k = coupling_.ptr[r]; k < coupling_.ptr[r + 1]; ++k) {
+        const double* A = block_at(coupling_.val, k);
+        const Eigen::Index c = coupling_.col[k];
         const double t0 = targets(c, 0), t1 = targets(c, 1), t2 = targets(c, 2);
         for (int a = 0; a < 3; ++a) b[a] -= A[3 * a] * t0 + A[3 * a + 1] * t1 + A[3 * a + 2] * t2;
       }
@@ -365,19 +357,16 @@ class LseDeformer final : public Deformer {
     DEFORM_RETURN_IF_ERROR(solver_.solve(B, B, st->workspace, st->threads(options.threads)));
     const double global_ms = ms_since(t0);
     for (int r = 0; r < nu; ++r)
-      for (int a = 0; a < 3; ++a)
-        X(split_.unconstrained[static_cast<std::size_t>(r)], a) = B(3 * r + a, 0);
-    for (Eigen::Index k = 0; k < nc; ++k)
-      X.row(split_.constrained[static_cast<std::size_t>(k)]) = targets.row(k);
+      for (int a = 0; a < 3; ++a) X(split_.unconstrained[r], a) = B(3 * r + a, 0);
+    for (Eigen::Index k = 0; k < nc; ++k) X.row(split_.constrained[k]) = targets.row(k);
     if (!X.allFinite()) return numerical_failure("the LSE solution is not finite");
     // E = ||M x||^2, ring by ring.
     double e = 0;
     for (int i = 0; i < d.n; ++i) {
       double r[3] = {0, 0, 0};
-      for (int p = d.ring_ptr[static_cast<std::size_t>(i)];
-           p < d.ring_ptr[static_cast<std::size_t>(i) + 1]; ++p) {
-        const double* Mij = d.Mb.data() + 9 * static_cast<std::size_t>(p);
-        const Eigen::Index j = d.ring[static_cast<std::size_t>(p)];
+      for (int p = d.ring_ptr[i]; p < d.ring_ptr[i + 1]; ++p) {
+        const double* Mij = block_at(d.Mb, p);
+        const Eigen::Index j = d.ring[p];
         const double x0 = X(j, 0), x1 = X(j, 1), x2 = X(j, 2);
         for (int a = 0; a < 3; ++a)
           r[a] += Mij[3 * a] * x0 + Mij[3 * a + 1] * x1 + Mij[3 * a + 2] * x2;
@@ -407,59 +396,55 @@ class LseModel final : public Model {
     DEFORM_RETURN_IF_ERROR(check_similarity_pinned(constrained));
     ConstraintSplit split = split_constraints(d.n, constrained);
     const int nu = static_cast<int>(split.unconstrained.size());
-    const auto slot = [&split](int v) { return split.slot[static_cast<std::size_t>(v)]; };
+    const auto slot = [&split](int v) { return split.slot[v]; };
 
     // A_uu's lower triangle in scalar compressed columns (unknown 3 r + a is coordinate a of
     // unconstrained slot r; slots follow vertex ids, so A's lower block triangle maps to the
     // lower triangle), and A_uc in block rows.
-    LargeVector<int> cp(3 * static_cast<std::size_t>(nu) + 1, 0);
+    LargeVector<int> cp(3 * to_size(nu) + 1, 0);
     BlockCoupling coupling;
-    coupling.ptr.assign(static_cast<std::size_t>(nu) + 1, 0);
+    coupling.ptr.assign(to_size(nu) + 1, 0);
     for (int j = 0; j < d.n; ++j) {
       const int sj = slot(j);
       int lower = 0;
-      for (int q = d.a_ptr[static_cast<std::size_t>(j)] + 1;
-           q < d.a_ptr[static_cast<std::size_t>(j) + 1]; ++q) {
-        const int sk = slot(d.a_row[static_cast<std::size_t>(q)]);
+      for (int q = d.a_ptr[j] + 1; q < d.a_ptr[j + 1]; ++q) {
+        const int sk = slot(d.a_row[q]);
         if (sj >= 0 && sk >= 0) ++lower;
-        if (sj >= 0 && sk < 0) ++coupling.ptr[static_cast<std::size_t>(sj) + 1];
-        if (sj < 0 && sk >= 0) ++coupling.ptr[static_cast<std::size_t>(sk) + 1];
+        if (sj >= 0 && sk < 0) ++coupling.ptr[sj + 1];
+        if (sj < 0 && sk >= 0) ++coupling.ptr[sk + 1];
       }
       if (sj >= 0)
         for (int a = 0; a < 3; ++a)
-          cp[3 * static_cast<std::size_t>(sj) + a + 1] = (3 - a) + 3 * lower;
+          cp[3 * sj + a + 1] = (3 - a) + 3 * lower;  // 3 nu + 1 fits an int (CscView)
     }
     for (std::size_t c = 0; c + 1 < cp.size(); ++c) cp[c + 1] += cp[c];
-    for (int r = 0; r < nu; ++r)
-      coupling.ptr[static_cast<std::size_t>(r) + 1] += coupling.ptr[static_cast<std::size_t>(r)];
-    LargeVector<int> ci(static_cast<std::size_t>(cp.back()));
+    for (int r = 0; r < nu; ++r) coupling.ptr[r + 1] += coupling.ptr[r];
+    LargeVector<int> ci(to_size(cp.back()));
     LargeVector<double> cx(ci.size());
-    coupling.col.resize(static_cast<std::size_t>(coupling.ptr.back()));
+    coupling.col.resize(to_size(coupling.ptr.back()));
     coupling.val.resize(9 * coupling.col.size());
     std::vector<int> cfill(coupling.ptr.begin(), coupling.ptr.end() - 1);
     auto couple = [&](int r, int target_row, const double* block, bool transpose) {
-      const int k = cfill[static_cast<std::size_t>(r)]++;
-      coupling.col[static_cast<std::size_t>(k)] = target_row;
-      double* out = coupling.val.data() + 9 * static_cast<std::size_t>(k);
+      const int k = cfill[r]++;
+      coupling.col[k] = target_row;
+      double* out = block_at(coupling.val, k);
       for (int a = 0; a < 3; ++a)
         for (int b = 0; b < 3; ++b)
           out[3 * a + b] = transpose ? block[3 * b + a] : block[3 * a + b];
     };
     for (int j = 0; j < d.n; ++j) {
       const int sj = slot(j);
-      const int a0 = d.a_ptr[static_cast<std::size_t>(j)],
-                a1 = d.a_ptr[static_cast<std::size_t>(j) + 1];
+      const int a0 = d.a_ptr[j], a1 = d.a_ptr[j + 1];
       if (sj < 0) {  // constrained column: its unconstrained rows couple to it
         for (int q = a0 + 1; q < a1; ++q) {
-          const int sk = slot(d.a_row[static_cast<std::size_t>(q)]);
-          if (sk >= 0) couple(sk, -1 - sj, d.Ab.data() + 9 * static_cast<std::size_t>(q), false);
+          const int sk = slot(d.a_row[q]);
+          if (sk >= 0) couple(sk, -1 - sj, block_at(d.Ab, q), false);
         }
         continue;
       }
-      std::size_t out[3];
-      for (int a = 0; a < 3; ++a)
-        out[a] = static_cast<std::size_t>(cp[3 * static_cast<std::size_t>(sj) + a]);
-      const double* D = d.Ab.data() + 9 * static_cast<std::size_t>(a0);  // the diagonal block
+      int out[3];
+      for (int a = 0; a < 3; ++a) out[a] = cp[3 * sj + a];
+      const double* D = block_at(d.Ab, a0);  // the diagonal block
       for (int a = 0; a < 3; ++a) {
         for (int b = a; b < 3; ++b) {
           ci[out[a]] = 3 * sj + b;
@@ -467,8 +452,8 @@ class LseModel final : public Model {
         }
       }
       for (int q = a0 + 1; q < a1; ++q) {
-        const double* Akj = d.Ab.data() + 9 * static_cast<std::size_t>(q);
-        const int sk = slot(d.a_row[static_cast<std::size_t>(q)]);
+        const double* Akj = block_at(d.Ab, q);
+        const int sk = slot(d.a_row[q]);
         if (sk < 0) {  // A_jk = A_kj^T couples unconstrained j to constrained k
           couple(sj, -1 - sk, Akj, true);
           continue;
@@ -484,7 +469,7 @@ class LseModel final : public Model {
     // The mesh's order restricted to the unconstrained vertices, 3 unknowns per vertex.
     std::vector<int> order;
     if (!d.elimination.empty()) {
-      order.reserve(3 * static_cast<std::size_t>(nu));
+      order.reserve(3 * to_size(nu));
       for (int v : d.elimination) {
         const int s = slot(v);
         if (s >= 0) order.insert(order.end(), {3 * s, 3 * s + 1, 3 * s + 2});
@@ -502,16 +487,14 @@ class LseModel final : public Model {
   // Every component needs 3 non-collinear constrained vertices (lse.h).
   Status check_similarity_pinned(const std::vector<int>& constrained) const {
     const LseData& d = *data_;
-    std::vector<std::vector<int>> by_component(static_cast<std::size_t>(d.components.count));
-    for (int v : constrained)
-      by_component[static_cast<std::size_t>(d.components.label[static_cast<std::size_t>(v)])]
-          .push_back(v);
+    std::vector<std::vector<int>> by_component(to_size(d.components.count));
+    for (int v : constrained) by_component[d.components.label[v]].push_back(v);
     for (int c = 0; c < d.components.count; ++c) {
-      const std::vector<int>& ids = by_component[static_cast<std::size_t>(c)];
+      const std::vector<int>& ids = by_component[c];
       if (!collinear(d.V, ids)) continue;
       int first = -1, size = 0;
       for (int v = 0; v < d.n; ++v) {
-        if (d.components.label[static_cast<std::size_t>(v)] != c) continue;
+        if (d.components.label[v] != c) continue;
         if (first < 0) first = v;
         ++size;
       }

@@ -15,6 +15,7 @@
 #include <utility>
 #include <vector>
 
+#include "common/index.h"
 #include "common/status.h"
 #include "common/timing.h"
 #include "deform/arap.h"
@@ -53,7 +54,7 @@ inline InternalConstraints internal_constraints(const std::vector<int>& rank,
                                                 const std::vector<int>& constrained) {
   std::vector<std::pair<int, int>> internal(constrained.size());
   for (std::size_t k = 0; k < constrained.size(); ++k)
-    internal[k] = {rank[static_cast<std::size_t>(constrained[k])], static_cast<int>(k)};
+    internal[k] = {rank[constrained[k]], static_cast<int>(k)};
   std::sort(internal.begin(), internal.end());
   InternalConstraints out;
   out.ids.resize(internal.size());
@@ -88,45 +89,45 @@ void assemble_system(const ConstraintSplit& split, Neighbours neighbours, LargeV
                      LargeVector<int>& i, LargeVector<double>& x, Coupling& coupling) {
   const int nu = static_cast<int>(split.unconstrained.size());
   std::vector<std::pair<int, double>> nbr;
-  p.resize(static_cast<std::size_t>(nu) + 1);
-  coupling.ptr.assign(static_cast<std::size_t>(nu) + 1, 0);
+  p.resize(to_size(nu) + 1);
+  coupling.ptr.assign(to_size(nu) + 1, 0);
   for (int pass = 0; pass < 2; ++pass) {
     if (pass == 1) {
       for (int r = 0; r < nu; ++r) {
-        p[static_cast<std::size_t>(r) + 1] += p[static_cast<std::size_t>(r)];
-        coupling.ptr[static_cast<std::size_t>(r) + 1] += coupling.ptr[static_cast<std::size_t>(r)];
+        p[r + 1] += p[r];
+        coupling.ptr[r + 1] += coupling.ptr[r];
       }
-      i.resize(static_cast<std::size_t>(p[static_cast<std::size_t>(nu)]));
+      i.resize(to_size(p[nu]));
       x.resize(i.size());
-      coupling.col.resize(static_cast<std::size_t>(coupling.ptr[static_cast<std::size_t>(nu)]));
+      coupling.col.resize(to_size(coupling.ptr[nu]));
       coupling.val.resize(coupling.col.size());
     }
     for (int r = 0; r < nu; ++r) {
-      neighbours(split.unconstrained[static_cast<std::size_t>(r)], nbr);
+      neighbours(split.unconstrained[r], nbr);
       if (pass == 0) {
         int lower = 1, coupled = 0;
         for (const auto& [j, w] : nbr) {
-          const int sj = split.slot[static_cast<std::size_t>(j)];
+          const int sj = split.slot[j];
           lower += sj > r;
           coupled += sj < 0;
         }
-        p[static_cast<std::size_t>(r) + 1] = lower;
-        coupling.ptr[static_cast<std::size_t>(r) + 1] = coupled;
+        p[r + 1] = lower;
+        coupling.ptr[r + 1] = coupled;
         continue;
       }
-      int k = p[static_cast<std::size_t>(r)], c = coupling.ptr[static_cast<std::size_t>(r)];
+      int k = p[r], c = coupling.ptr[r];
       double diagonal = 0;
       for (const auto& [j, w] : nbr) diagonal += w;
-      i[static_cast<std::size_t>(k)] = r;
-      x[static_cast<std::size_t>(k++)] = diagonal;
+      i[k] = r;
+      x[k++] = diagonal;
       for (const auto& [j, w] : nbr) {
-        const int sj = split.slot[static_cast<std::size_t>(j)];
+        const int sj = split.slot[j];
         if (sj > r) {
-          i[static_cast<std::size_t>(k)] = sj;
-          x[static_cast<std::size_t>(k++)] = -w;
+          i[k] = sj;
+          x[k++] = -w;
         } else if (sj < 0) {
-          coupling.col[static_cast<std::size_t>(c)] = -1 - sj;
-          coupling.val[static_cast<std::size_t>(c++)] = -w;
+          coupling.col[c] = -1 - sj;
+          coupling.val[c++] = -w;
         }
       }
     }
@@ -181,7 +182,7 @@ inline void scatter_solution(const ConstraintSplit& split, const Eigen::MatrixX3
                              const Eigen::MatrixX3d& T, double* x) {
   const int nu = static_cast<int>(split.unconstrained.size());
   for (int r = 0; r < nu; ++r) {
-    double* xv = x + 3 * split.unconstrained[static_cast<std::size_t>(r)];
+    double* xv = x + 3 * split.unconstrained[r];
     xv[0] = B(r, 0), xv[1] = B(r, 1), xv[2] = B(r, 2);
   }
   for (std::size_t k = 0; k < split.constrained.size(); ++k) {

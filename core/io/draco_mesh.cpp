@@ -12,6 +12,7 @@
 #include <memory>
 #include <string>
 
+#include "common/index.h"
 #include "io/io_detail.h"
 
 namespace deform::detail {
@@ -69,7 +70,8 @@ Result<Mesh> read_draco(std::string_view bytes, const ReadLimits& limits) {
   m.V.resize(static_cast<Eigen::Index>(nv), 3);
   m.F.resize(static_cast<Eigen::Index>(nf), 3);
   for (std::size_t i = 0; i < nv; ++i) {
-    const draco::AttributeValueIndex avi = pos->mapped_index(draco::PointIndex(static_cast<std::uint32_t>(i)));
+    const draco::AttributeValueIndex avi =
+        pos->mapped_index(draco::PointIndex(static_cast<std::uint32_t>(i)));
     if (avi.value() >= pos->size())
       return invalid_argument("Draco point " + std::to_string(i) + " maps to position " +
                               std::to_string(avi.value()) + " of " + std::to_string(pos->size()));
@@ -103,8 +105,8 @@ Result<std::string> write_draco(const Eigen::MatrixX3d& V, const Eigen::MatrixX3
   if (bits < 0 || bits > 30)
     return invalid_argument("WriteOptions::draco_position_bits is " + std::to_string(bits) +
                             ", expected 0 (no quantization) to 30");
-  const std::size_t nv = static_cast<std::size_t>(V.rows());
-  const std::size_t nf = static_cast<std::size_t>(F.rows());
+  const std::size_t nv = to_size(V.rows());
+  const std::size_t nf = to_size(F.rows());
   draco::Mesh dm;
   dm.set_num_points(static_cast<std::uint32_t>(nv));
   // Without quantization the positions are stored as float64, so that they round-trip

@@ -8,6 +8,7 @@
 #include <cstring>
 #include <new>
 
+#include "common/index.h"
 #include "linalg/worker_pool.h"
 
 namespace deform {
@@ -46,12 +47,13 @@ Result<std::unique_ptr<draco::PointCloud>> decode(std::string_view bytes) {
   buffer.Init(bytes.data(), bytes.size());
   draco::Decoder decoder;
   auto r = decoder.DecodePointCloudFromBuffer(&buffer);
-  if (!r.ok()) return data_loss(std::string("draco frame does not decode: ") + r.status().error_msg());
+  if (!r.ok())
+    return data_loss(std::string("draco frame does not decode: ") + r.status().error_msg());
   return std::move(r).value();
 }
 
-Status copy_int_attribute(const draco::PointAttribute* att, int components, int count, const char* what,
-                          std::vector<std::int32_t>& out) {
+Status copy_int_attribute(const draco::PointAttribute* att, int components, int count,
+                          const char* what, std::vector<std::int32_t>& out) {
   if (att == nullptr) return data_loss(std::string("draco frame has no ") + what + " attribute");
   if (att->data_type() != draco::DT_INT32 || att->num_components() != components) {
     return data_loss(std::string("draco frame ") + what + " attribute is not int32 x " +
@@ -68,10 +70,12 @@ Status copy_int_attribute(const draco::PointAttribute* att, int components, int 
     return Status::ok();
   }
   for (int i = 0; i < count; ++i) {
-    const draco::AttributeValueIndex v = att->mapped_index(draco::PointIndex(static_cast<std::uint32_t>(i)));
+    const draco::AttributeValueIndex v =
+        att->mapped_index(draco::PointIndex(static_cast<std::uint32_t>(i)));
     if (!att->ConvertValue<std::int32_t>(v, static_cast<std::int8_t>(components),
                                          out.data() + static_cast<std::size_t>(components) * i)) {
-      return data_loss(std::string("draco frame ") + what + " value " + std::to_string(i) + " is unreadable");
+      return data_loss(std::string("draco frame ") + what + " value " + std::to_string(i) +
+                       " is unreadable");
     }
   }
   return Status::ok();
@@ -79,14 +83,16 @@ Status copy_int_attribute(const draco::PointAttribute* att, int components, int 
 
 }  // namespace
 
-Result<std::string> encode_draco_points(const std::int32_t* xyz, int count, const DracoFrameOptions& options) {
+Result<std::string> encode_draco_points(const std::int32_t* xyz, int count,
+                                        const DracoFrameOptions& options) {
   draco::PointCloud pc;
   pc.set_num_points(static_cast<std::uint32_t>(count));
   const int id = add_int_attribute(pc, draco::GeometryAttribute::POSITION, 3, xyz, count);
   return encode(pc, {{id, options.predict_difference}}, options.speed);
 }
 
-Status decode_draco_points(std::string_view bytes, int expected_count, std::vector<std::int32_t>& out) {
+Status decode_draco_points(std::string_view bytes, int expected_count,
+                           std::vector<std::int32_t>& out) {
   DEFORM_ASSIGN_OR_RETURN(auto pc, decode(bytes));
   const int n = static_cast<int>(pc->num_points());
   if (expected_count >= 0 && n != expected_count) {
@@ -102,8 +108,8 @@ namespace {
 // encode_draco_sparse() of the n entries at ids / xyz (3 per id).
 Result<std::string> encode_sparse_range(const std::int32_t* ids, const std::int32_t* xyz, int n,
                                         const DracoFrameOptions& options) {
-  std::vector<std::int32_t> gaps(static_cast<std::size_t>(n));
-  for (int i = 0; i < n; ++i) gaps[static_cast<std::size_t>(i)] = ids[i] - (i ? ids[i - 1] : 0);
+  std::vector<std::int32_t> gaps(to_size(n));
+  for (int i = 0; i < n; ++i) gaps[i] = ids[i] - (i ? ids[i - 1] : 0);
   draco::PointCloud pc;
   pc.set_num_points(static_cast<std::uint32_t>(n));
   const int gid = add_int_attribute(pc, draco::GeometryAttribute::GENERIC, 1, gaps.data(), n);
@@ -125,15 +131,19 @@ Status decode_draco_sparse(std::string_view bytes, int vertex_count, std::vector
   DEFORM_ASSIGN_OR_RETURN(auto pc, decode(bytes));
   const int n = static_cast<int>(pc->num_points());
   if (n > vertex_count) return data_loss("sparse frame has more points than the mesh has vertices");
-  DEFORM_RETURN_IF_ERROR(copy_int_attribute(pc->GetNamedAttribute(draco::GeometryAttribute::GENERIC), 1, n, "id", ids));
-  DEFORM_RETURN_IF_ERROR(copy_int_attribute(pc->GetNamedAttribute(draco::GeometryAttribute::POSITION), 3, n, "position", xyz));
+  DEFORM_RETURN_IF_ERROR(copy_int_attribute(
+      pc->GetNamedAttribute(draco::GeometryAttribute::GENERIC), 1, n, "id", ids));
+  DEFORM_RETURN_IF_ERROR(copy_int_attribute(
+      pc->GetNamedAttribute(draco::GeometryAttribute::POSITION), 3, n, "position", xyz));
   std::int64_t id = 0;
   for (int i = 0; i < n; ++i) {
-    const std::int32_t gap = ids[static_cast<std::size_t>(i)];
-    if (gap < (i ? 1 : 0)) return data_loss("sparse frame ids are not increasing at entry " + std::to_string(i));
+    const std::int32_t gap = ids[i];
+    if (gap < (i ? 1 : 0))
+      return data_loss("sparse frame ids are not increasing at entry " + std::to_string(i));
     id += gap;
-    if (id >= vertex_count) return data_loss("sparse frame id " + std::to_string(id) + " is out of range");
-    ids[static_cast<std::size_t>(i)] = static_cast<std::int32_t>(id);
+    if (id >= vertex_count)
+      return data_loss("sparse frame id " + std::to_string(id) + " is out of range");
+    ids[i] = static_cast<std::int32_t>(id);
   }
   return Status::ok();
 }
@@ -147,12 +157,12 @@ std::size_t range_begin(int k, int count, int parts) {
 // Runs fn(k) for k in [0, parts) on the pool (or serially) and returns the first error.
 template <class Fn>
 Status run_parts(int parts, WorkerPool* pool, Fn&& fn) {
-  std::vector<Status> status(static_cast<std::size_t>(parts));
+  std::vector<Status> status(to_size(parts));
   auto task = [&](int k) {
     try {
-      status[static_cast<std::size_t>(k)] = fn(k);
+      status[k] = fn(k);
     } catch (const std::bad_alloc&) {
-      status[static_cast<std::size_t>(k)] = resource_exhausted("out of memory in the frame codec");
+      status[k] = resource_exhausted("out of memory in the frame codec");
     }
   };
   if (pool && parts > 1) {
@@ -172,10 +182,10 @@ Result<std::vector<std::string>> encode_draco_points_parts(const std::int32_t* x
                                                            const DracoFrameOptions& options,
                                                            WorkerPool* pool) {
   if (parts < 1) return internal_error("frame parts must be >= 1");
-  std::vector<std::string> out(static_cast<std::size_t>(parts));
+  std::vector<std::string> out(to_size(parts));
   DEFORM_RETURN_IF_ERROR(run_parts(parts, pool, [&](int k) -> Status {
     const std::size_t b = range_begin(k, count, parts), e = range_begin(k + 1, count, parts);
-    DEFORM_ASSIGN_OR_RETURN(out[static_cast<std::size_t>(k)],
+    DEFORM_ASSIGN_OR_RETURN(out[k],
                             encode_draco_points(xyz + 3 * b, static_cast<int>(e - b), options));
     return Status::ok();
   }));
@@ -188,8 +198,7 @@ Status decode_draco_points_parts(const std::vector<std::string_view>& parts, int
   const int np = static_cast<int>(parts.size());
   std::vector<std::vector<std::int32_t>> decoded(parts.size());
   DEFORM_RETURN_IF_ERROR(run_parts(np, pool, [&](int k) -> Status {
-    const Status s = decode_draco_points(parts[static_cast<std::size_t>(k)], -1,
-                                         decoded[static_cast<std::size_t>(k)]);
+    const Status s = decode_draco_points(parts[k], -1, decoded[k]);
     return s.is_ok() ? s : s.with_context("frame part " + std::to_string(k));
   }));
   std::size_t total = 0;
@@ -215,12 +224,11 @@ Result<std::vector<std::string>> encode_draco_sparse_parts(const std::vector<std
   if (parts < 1) return internal_error("frame parts must be >= 1");
   if (xyz.size() != 3 * ids.size()) return internal_error("sparse frame: 3 values per id expected");
   const int count = static_cast<int>(ids.size());
-  std::vector<std::string> out(static_cast<std::size_t>(parts));
+  std::vector<std::string> out(to_size(parts));
   DEFORM_RETURN_IF_ERROR(run_parts(parts, pool, [&](int k) -> Status {
     const std::size_t b = range_begin(k, count, parts), e = range_begin(k + 1, count, parts);
-    DEFORM_ASSIGN_OR_RETURN(out[static_cast<std::size_t>(k)],
-                            encode_sparse_range(ids.data() + b, xyz.data() + 3 * b,
-                                                static_cast<int>(e - b), options));
+    DEFORM_ASSIGN_OR_RETURN(out[k], encode_sparse_range(ids.data() + b, xyz.data() + 3 * b,
+                                                        static_cast<int>(e - b), options));
     return Status::ok();
   }));
   return out;
@@ -233,7 +241,7 @@ Status decode_draco_sparse_parts(const std::vector<std::string_view>& parts, int
   const int np = static_cast<int>(parts.size());
   std::vector<std::vector<std::int32_t>> pid(parts.size()), pxyz(parts.size());
   DEFORM_RETURN_IF_ERROR(run_parts(np, pool, [&](int k) -> Status {
-    const std::size_t u = static_cast<std::size_t>(k);
+    const std::size_t u = to_size(k);
     const Status s = decode_draco_sparse(parts[u], vertex_count, pid[u], pxyz[u]);
     return s.is_ok() ? s : s.with_context("frame part " + std::to_string(k));
   }));
@@ -248,6 +256,8 @@ Status decode_draco_sparse_parts(const std::vector<std::string_view>& parts, int
   return Status::ok();
 }
 
-const char* draco_version() { return draco::kDracoVersion; }
+const char* draco_version() {
+  return draco::kDracoVersion;
+}
 
 }  // namespace deform

@@ -16,13 +16,16 @@
 #include <new>
 #include <string>
 
+#include "common/index.h"
 #include "io/io_detail.h"
 #include "mesh/primitives.h"
 
 namespace deform {
 namespace {
 
-std::string errno_text(int e) { return std::strerror(e); }
+std::string errno_text(int e) {
+  return std::strerror(e);
+}
 
 /// The bytes of a file, in an anonymous mapping (not zero-filled by us, and backed by huge
 /// pages where the kernel allows: page faults dominate reading a 100 MB file otherwise). The
@@ -45,8 +48,8 @@ class FileBytes {
   bool allocate(std::size_t n) {
     constexpr std::size_t kHuge = std::size_t{2} << 20;
     capacity_ = (n + kHuge) & ~(kHuge - 1);
-    void* p = ::mmap(nullptr, capacity_, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS,
-                     -1, 0);
+    void* p =
+        ::mmap(nullptr, capacity_, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
     if (p == MAP_FAILED) {
       capacity_ = 0;
       return false;
@@ -57,9 +60,15 @@ class FileBytes {
     data_ = static_cast<char*>(p);
     return true;
   }
-  char* data() { return data_; }
-  std::size_t& size() { return size_; }
-  std::string_view view() const { return {data_, size_}; }
+  char* data() {
+    return data_;
+  }
+  std::size_t& size() {
+    return size_;
+  }
+  std::string_view view() const {
+    return {data_, size_};
+  }
 
  private:
   char* data_ = nullptr;
@@ -77,7 +86,7 @@ Result<FileBytes> slurp(const std::string& path) {
     return invalid_argument("'" + path + "' is not a regular file");
   }
   FileBytes out;
-  const std::size_t expected = static_cast<std::size_t>(st.st_size);
+  const std::size_t expected = to_size(st.st_size);
   if (!out.allocate(expected)) {
     ::close(fd);
     return resource_exhausted("'" + path + "' (" + std::to_string(st.st_size) +
@@ -132,8 +141,8 @@ Result<std::string> write_impl(const Mesh& mesh, MeshFormat format, const WriteO
                             ", expected 1 to 17");
   const Eigen::MatrixX3d& V = positions(mesh);
   const TetMesh* tm = std::get_if<TetMesh>(&mesh);
-  DEFORM_RETURN_IF_ERROR(check_writable(V, tm ? tm->F : std::get<TriangleMesh>(mesh).F,
-                                        tm ? &tm->T : nullptr));
+  DEFORM_RETURN_IF_ERROR(
+      check_writable(V, tm ? tm->F : std::get<TriangleMesh>(mesh).F, tm ? &tm->T : nullptr));
   // The surface written for a tet mesh by the surface-only formats: F, or T's boundary.
   Eigen::MatrixX3i boundary;
   const Eigen::MatrixX3i* F = tm ? &tm->F : &std::get<TriangleMesh>(mesh).F;
@@ -158,11 +167,13 @@ Status write_file_impl(const Mesh& mesh, const std::string& path, const WriteOpt
   DEFORM_ASSIGN_OR_RETURN(const std::string bytes, write_mesh(mesh, format, options));
 
   const std::size_t slash = path.find_last_of('/');
-  const std::string dir = slash == std::string::npos ? "." : slash == 0 ? "/" : path.substr(0, slash);
+  const std::string dir = slash == std::string::npos ? "."
+                          : slash == 0               ? "/"
+                                                     : path.substr(0, slash);
   static std::atomic<unsigned> counter{0};
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid()) + "." +
-                          std::to_string(counter.fetch_add(1)) + "." +
-                          std::to_string(std::chrono::steady_clock::now().time_since_epoch().count());
+  const std::string tmp =
+      path + ".tmp." + std::to_string(::getpid()) + "." + std::to_string(counter.fetch_add(1)) +
+      "." + std::to_string(std::chrono::steady_clock::now().time_since_epoch().count());
   auto fail = [&](const std::string& what, int e) -> Status {
     const std::string msg = what + " '" + tmp + "': " + errno_text(e);
     if (e == ENOENT || e == ENOTDIR) return not_found(msg);
@@ -305,8 +316,8 @@ Result<std::string> write_mesh(const Mesh& mesh, MeshFormat format, const WriteO
   try {
     return write_impl(mesh, format, options);
   } catch (const std::bad_alloc&) {
-    return resource_exhausted(std::string("out of memory writing a ") +
-                              mesh_format_name(format) + " file");
+    return resource_exhausted(std::string("out of memory writing a ") + mesh_format_name(format) +
+                              " file");
   } catch (const std::exception& e) {
     return internal_error(std::string("writing a ") + mesh_format_name(format) +
                           " file: " + e.what());

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include "common/index.h"
+
 namespace deform {
 namespace {
 
@@ -9,20 +11,20 @@ namespace {
 // reports each (a, b) pair of each element.
 template <class ForEachEdge>
 VertexAdjacency build(int vertex_count, ForEachEdge&& for_each_edge) {
-  const std::size_t n = static_cast<std::size_t>(vertex_count);
+  const std::size_t n = to_size(vertex_count);
   // Pass 1: count directed half-edges (with repetitions) per vertex.
   std::vector<int> start(n + 1, 0);
   for_each_edge([&](int a, int b) {
-    ++start[static_cast<std::size_t>(a) + 1];
-    ++start[static_cast<std::size_t>(b) + 1];
+    ++start[a + 1];
+    ++start[b + 1];
   });
   for (std::size_t v = 0; v < n; ++v) start[v + 1] += start[v];
-  std::vector<int> raw(static_cast<std::size_t>(start[n]));
+  std::vector<int> raw(to_size(start[n]));
   {
     std::vector<int> fill(start.begin(), start.end() - 1);
     for_each_edge([&](int a, int b) {
-      raw[static_cast<std::size_t>(fill[static_cast<std::size_t>(a)]++)] = b;
-      raw[static_cast<std::size_t>(fill[static_cast<std::size_t>(b)]++)] = a;
+      raw[fill[a]++] = b;
+      raw[fill[b]++] = a;
     });
   }
   // Pass 2: sort and deduplicate each row in place, then compact.
@@ -47,8 +49,8 @@ VertexAdjacency build(int vertex_count, ForEachEdge&& for_each_edge) {
 }  // namespace
 
 int VertexAdjacency::find(int i, int j) const {
-  const auto first = neighbors.begin() + offsets[static_cast<std::size_t>(i)];
-  const auto last = neighbors.begin() + offsets[static_cast<std::size_t>(i) + 1];
+  const auto first = neighbors.begin() + offsets[i];
+  const auto last = neighbors.begin() + offsets[i + 1];
   const auto it = std::lower_bound(first, last, j);
   return it != last && *it == j ? static_cast<int>(it - neighbors.begin()) : -1;
 }
@@ -78,13 +80,12 @@ std::vector<int> reverse_entries(const VertexAdjacency& g) {
   // in increasing i: a cursor per row finds them without searching.
   std::vector<int> cursor(g.offsets.begin(), g.offsets.end() - 1);
   for (int i = 0; i < g.vertex_count(); ++i) {
-    for (int p = g.offsets[static_cast<std::size_t>(i)];
-         p < g.offsets[static_cast<std::size_t>(i) + 1]; ++p) {
-      const int j = g.neighbors[static_cast<std::size_t>(p)];
-      int& q = cursor[static_cast<std::size_t>(j)];
+    for (int p = g.offsets[i]; p < g.offsets[i + 1]; ++p) {
+      const int j = g.neighbors[p];
+      int& q = cursor[j];
       // Entries of row j before i that point to vertices < i were consumed already.
-      while (g.neighbors[static_cast<std::size_t>(q)] < i) ++q;
-      rev[static_cast<std::size_t>(p)] = q;
+      while (g.neighbors[q] < i) ++q;
+      rev[p] = q;
     }
   }
   return rev;
@@ -103,16 +104,15 @@ Eigen::SparseMatrix<double> laplacian_from_weights(const VertexAdjacency& g,
     outer[i] = k;
     double diagonal = 0;
     bool placed = false;
-    for (int p = g.offsets[static_cast<std::size_t>(i)];
-         p < g.offsets[static_cast<std::size_t>(i) + 1]; ++p) {
-      const int j = g.neighbors[static_cast<std::size_t>(p)];
+    for (int p = g.offsets[i]; p < g.offsets[i + 1]; ++p) {
+      const int j = g.neighbors[p];
       if (!placed && j > i) {
         inner[k++] = i;  // the diagonal's value is written once the row sum is known
         placed = true;
       }
       inner[k] = j;
-      value[k++] = -w[static_cast<std::size_t>(p)];
-      diagonal += w[static_cast<std::size_t>(p)];
+      value[k++] = -w[p];
+      diagonal += w[p];
     }
     if (!placed) inner[k++] = i;
     // Find the diagonal slot just written (rows are short).

@@ -19,9 +19,7 @@ struct VertexAdjacency {
   std::vector<int> neighbors;  ///< 2 #E
 
   int vertex_count() const { return static_cast<int>(offsets.size()) - 1; }
-  int degree(int v) const {
-    return offsets[static_cast<std::size_t>(v) + 1] - offsets[static_cast<std::size_t>(v)];
-  }
+  int degree(int v) const { return offsets[v + 1] - offsets[v]; }
   /// Position p of j among the neighbours of i, or -1 when ij is not an edge.
   int find(int i, int j) const;
 };

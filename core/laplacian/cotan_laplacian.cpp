@@ -41,8 +41,8 @@ std::vector<double> edge_weights_from_corners(const VertexAdjacency& g, const Ei
   for (Eigen::Index f = 0; f < F.rows(); ++f) {
     for (int k = 0; k < 3; ++k) {
       const int i = F(f, (k + 1) % 3), j = F(f, (k + 2) % 3);
-      w[static_cast<std::size_t>(g.find(i, j))] += C(f, k);
-      w[static_cast<std::size_t>(g.find(j, i))] += C(f, k);
+      w[g.find(i, j)] += C(f, k);
+      w[g.find(j, i)] += C(f, k);
     }
   }
   return w;

@@ -72,8 +72,8 @@ Result<Eigen::SparseMatrix<double>> cotan_laplacian(const TetMesh& mesh) {
   for (Eigen::Index t = 0; t < mesh.T.rows(); ++t) {
     for (int e = 0; e < 6; ++e) {
       const int a = mesh.T(t, kTetEdges[e][0]), b = mesh.T(t, kTetEdges[e][1]);
-      w[static_cast<std::size_t>(g.find(a, b))] += W(t, e);
-      w[static_cast<std::size_t>(g.find(b, a))] += W(t, e);
+      w[g.find(a, b)] += W(t, e);
+      w[g.find(b, a)] += W(t, e);
     }
   }
   return laplacian_from_weights(g, w);

@@ -4,6 +4,8 @@
 
 #include <string>
 
+#include "common/index.h"
+
 namespace deform {
 namespace {
 
@@ -12,15 +14,14 @@ namespace {
 int bfs(const VertexAdjacency& g, int start, std::vector<int>& mark, int stamp,
         std::vector<int>& out) {
   const std::size_t first = out.size();
-  mark[static_cast<std::size_t>(start)] = stamp;
+  mark[start] = stamp;
   out.push_back(start);
   for (std::size_t q = first; q < out.size(); ++q) {
     const int v = out[q];
-    for (int p = g.offsets[static_cast<std::size_t>(v)];
-         p < g.offsets[static_cast<std::size_t>(v) + 1]; ++p) {
-      const int w = g.neighbors[static_cast<std::size_t>(p)];
-      if (mark[static_cast<std::size_t>(w)] != stamp) {
-        mark[static_cast<std::size_t>(w)] = stamp;
+    for (int p = g.offsets[v]; p < g.offsets[v + 1]; ++p) {
+      const int w = g.neighbors[p];
+      if (mark[w] != stamp) {
+        mark[w] = stamp;
         out.push_back(w);
       }
     }
@@ -33,11 +34,11 @@ int bfs(const VertexAdjacency& g, int start, std::vector<int>& mark, int stamp,
 std::vector<int> breadth_first_order(const VertexAdjacency& g) {
   const int n = g.vertex_count();
   std::vector<int> order;
-  order.reserve(static_cast<std::size_t>(n));
-  std::vector<int> mark(static_cast<std::size_t>(n), 0);  // 0 unvisited, 1 probed, 2 ordered
+  order.reserve(to_size(n));
+  std::vector<int> mark(to_size(n), 0);  // 0 unvisited, 1 probed, 2 ordered
   std::vector<int> probe;
   for (int s = 0; s < n; ++s) {
-    if (mark[static_cast<std::size_t>(s)] == 2) continue;
+    if (mark[s] == 2) continue;
     probe.clear();
     const int far = bfs(g, s, mark, 1, probe);  // marks the component with 1
     bfs(g, far, mark, 2, order);                // orders it from the far end
@@ -47,7 +48,7 @@ std::vector<int> breadth_first_order(const VertexAdjacency& g) {
 
 Result<std::vector<int>> fill_reducing_order(const VertexAdjacency& g, CholeskyOrdering ordering) {
   const int n = g.vertex_count();
-  std::vector<int> order(static_cast<std::size_t>(n));
+  std::vector<int> order(to_size(n));
   if (n == 0) return order;
   cholmod_common c;
   cholmod_start(&c);
@@ -81,8 +82,7 @@ Result<std::vector<int>> fill_reducing_order(const VertexAdjacency& g, CholeskyO
 
 std::vector<int> inverse_permutation(const std::vector<int>& order) {
   std::vector<int> rank(order.size());
-  for (std::size_t k = 0; k < order.size(); ++k)
-    rank[static_cast<std::size_t>(order[k])] = static_cast<int>(k);
+  for (std::size_t k = 0; k < order.size(); ++k) rank[order[k]] = static_cast<int>(k);
   return rank;
 }
 

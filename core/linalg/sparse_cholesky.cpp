@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "common/index.h"
 #include "common/kernel_isa.h"
 #include "common/timing.h"
 #include "linalg/huge_pages.h"
@@ -77,8 +78,8 @@ void start_common(cholmod_common& c) {
 
 cholmod_sparse cholmod_view(const CscView& A) {
   cholmod_sparse a{};
-  a.nrow = a.ncol = static_cast<std::size_t>(A.rows);
-  a.nzmax = static_cast<std::size_t>(A.col_start[A.rows]);
+  a.nrow = a.ncol = to_size(A.rows);
+  a.nzmax = to_size(A.col_start[A.rows]);
   a.p = const_cast<int*>(A.col_start);
   a.i = const_cast<int*>(A.row);
   a.x = const_cast<double*>(A.value);
@@ -115,6 +116,12 @@ struct SupernodalView {
   int maxesize = 0;  // the most off-diagonal rows of a supernode
 };
 
+// Offset of column j of a column-major block with `rows` rows: a 64-bit product (a large
+// supernode's block passes 2^31 entries) of the int sizes the factor stores.
+inline std::size_t column_offset(int j, int rows) {
+  return static_cast<std::size_t>(j) * static_cast<std::size_t>(rows);
+}
+
 // A split of the supernodal elimination tree for two-thread solves: part A is the subtree of one
 // supernode (a contiguous range in postorder), "top" the path from its parent to the root, part
 // B everything else. A and B are independent (neither holds an ancestor of the other); both send
@@ -145,46 +152,40 @@ TreeSplit split_tree(const SupernodalView& L, bool by_flops = false) {
   TreeSplit t;
   const int ns = L.nsuper;
   if (ns < 4 || L.px[ns] < kMinSplitEntries) return t;
-  std::vector<int> super_of(static_cast<std::size_t>(L.n));
+  std::vector<int> super_of(to_size(L.n));
   for (int s = 0; s < ns; ++s)
-    for (int j = L.super[s]; j < L.super[s + 1]; ++j) super_of[static_cast<std::size_t>(j)] = s;
-  std::vector<int> parent(static_cast<std::size_t>(ns), -1), first(static_cast<std::size_t>(ns));
-  std::vector<double> w(static_cast<std::size_t>(ns)), W(static_cast<std::size_t>(ns)),
-      P(static_cast<std::size_t>(ns), 0.0);
+    for (int j = L.super[s]; j < L.super[s + 1]; ++j) super_of[j] = s;
+  std::vector<int> parent(to_size(ns), -1), first(to_size(ns));
+  std::vector<double> w(to_size(ns)), W(to_size(ns)), P(to_size(ns), 0.0);
   for (int s = 0; s < ns; ++s) {
     const int nscol = L.super[s + 1] - L.super[s], nsrow = L.pi[s + 1] - L.pi[s];
     // Solve: stored entries. Factorization: ~ multiply-adds of the supernode's own block and of
     // the updates it sends (its rows squared times its columns).
-    w[static_cast<std::size_t>(s)] =
+    w[s] =
         by_flops ? static_cast<double>(nscol) * nsrow * nsrow : static_cast<double>(nscol) * nsrow;
-    if (nsrow > nscol)
-      parent[static_cast<std::size_t>(s)] =
-          super_of[static_cast<std::size_t>(L.rows[L.pi[s] + nscol])];
-    first[static_cast<std::size_t>(s)] = s;
+    if (nsrow > nscol) parent[s] = super_of[L.rows[L.pi[s] + nscol]];
+    first[s] = s;
   }
   double total = 0;
   for (int s = 0; s < ns; ++s) {
-    W[static_cast<std::size_t>(s)] += w[static_cast<std::size_t>(s)];
-    total += w[static_cast<std::size_t>(s)];
-    const int p = parent[static_cast<std::size_t>(s)];
+    W[s] += w[s];
+    total += w[s];
+    const int p = parent[s];
     if (p >= 0) {
       if (p <= s) return t;  // not topologically ordered
-      W[static_cast<std::size_t>(p)] += W[static_cast<std::size_t>(s)];
-      first[static_cast<std::size_t>(p)] =
-          std::min(first[static_cast<std::size_t>(p)], first[static_cast<std::size_t>(s)]);
+      W[p] += W[s];
+      first[p] = std::min(first[p], first[s]);
     }
   }
   for (int s = ns - 1; s >= 0; --s) {
-    const int p = parent[static_cast<std::size_t>(s)];
-    if (p >= 0)
-      P[static_cast<std::size_t>(s)] =
-          P[static_cast<std::size_t>(p)] + w[static_cast<std::size_t>(p)];
+    const int p = parent[s];
+    if (p >= 0) P[s] = P[p] + w[p];
   }
   int best = -1;
   double best_time = total;
   for (int v = 0; v < ns; ++v) {
-    if (parent[static_cast<std::size_t>(v)] < 0) continue;
-    const double a = W[static_cast<std::size_t>(v)], top = P[static_cast<std::size_t>(v)];
+    if (parent[v] < 0) continue;
+    const double a = W[v], top = P[v];
     const double time = std::max(a, total - a - top) + top;
     if (time < best_time) best_time = time, best = v;
   }
@@ -193,29 +194,26 @@ TreeSplit split_tree(const SupernodalView& L, bool by_flops = false) {
   if (total < kMinParallelWork) return t;
   if (best < 0 || best_time > 0.85 * total) return t;
   t.a_end = best;
-  t.a_begin = first[static_cast<std::size_t>(best)];
+  t.a_begin = first[best];
   // A must be the contiguous range a_begin..a_end (postorder).
   double range = 0;
-  for (int s = t.a_begin; s <= t.a_end; ++s) range += w[static_cast<std::size_t>(s)];
-  if (range != W[static_cast<std::size_t>(best)]) return t;
-  t.part.assign(static_cast<std::size_t>(ns), 0);
-  for (int s = t.a_begin; s <= t.a_end; ++s) t.part[static_cast<std::size_t>(s)] = 1;
-  for (int p = parent[static_cast<std::size_t>(best)]; p >= 0;
-       p = parent[static_cast<std::size_t>(p)]) {
+  for (int s = t.a_begin; s <= t.a_end; ++s) range += w[s];
+  if (range != W[best]) return t;
+  t.part.assign(to_size(ns), 0);
+  for (int s = t.a_begin; s <= t.a_end; ++s) t.part[s] = 1;
+  for (int p = parent[best]; p >= 0; p = parent[p]) {
     t.top.push_back(p);
-    t.part[static_cast<std::size_t>(p)] = 2;
+    t.part[p] = 2;
   }
-  t.top_slot.assign(static_cast<std::size_t>(L.n), -1);
+  t.top_slot.assign(to_size(L.n), -1);
   for (int p : t.top)
-    for (int j = L.super[p]; j < L.super[p + 1]; ++j)
-      t.top_slot[static_cast<std::size_t>(j)] = t.top_columns++;
-  t.touches_top.assign(static_cast<std::size_t>(ns), 0);
+    for (int j = L.super[p]; j < L.super[p + 1]; ++j) t.top_slot[j] = t.top_columns++;
+  t.touches_top.assign(to_size(ns), 0);
   for (int s = 0; s < ns; ++s) {
-    if (t.part[static_cast<std::size_t>(s)] == 2) continue;
+    if (t.part[s] == 2) continue;
     const int nscol = L.super[s + 1] - L.super[s];
     for (int q = L.pi[s] + nscol; q < L.pi[s + 1]; ++q)
-      if (t.top_slot[static_cast<std::size_t>(L.rows[q])] >= 0)
-        t.touches_top[static_cast<std::size_t>(s)] = 1;
+      if (t.top_slot[L.rows[q]] >= 0) t.touches_top[s] = 1;
   }
   t.valid = true;
   return t;
@@ -234,7 +232,9 @@ DEFORM_ALWAYS_INLINE Row4 load_row(const double* p) {
   std::memcpy(&r, p, sizeof r);
   return r;
 }
-DEFORM_ALWAYS_INLINE void store_row(double* p, Row4 r) { std::memcpy(p, &r, sizeof r); }
+DEFORM_ALWAYS_INLINE void store_row(double* p, Row4 r) {
+  std::memcpy(p, &r, sizeof r);
+}
 
 // Scatters -value into row r of y, or into the thread's top buffer when r is a top column.
 struct Scatter {
@@ -261,7 +261,7 @@ DEFORM_ALWAYS_INLINE void forward_supernode(const SupernodalView& L, int sn, dou
   const double* Xs = L.x + L.px[sn];
   double* ys = y + kRhsStride * k1;
   for (int j = 0; j < nscol; ++j) {
-    const double* col = Xs + static_cast<std::size_t>(j) * nsrow;
+    const double* col = Xs + column_offset(j, nsrow);
     const Row4 yj = load_row(ys + kRhsStride * j) * inv[k1 + j];
     store_row(ys + kRhsStride * j, yj);
     for (int i = j + 1; i < nscol; ++i)
@@ -278,7 +278,7 @@ DEFORM_ALWAYS_INLINE void forward_supernode(const SupernodalView& L, int sn, dou
   }
   std::fill(z, z + kRhsStride * m, 0.0);
   for (int j = 0; j < nscol; ++j) {
-    const double* col = Xs + static_cast<std::size_t>(j) * nsrow + nscol;
+    const double* col = Xs + column_offset(j, nsrow) + nscol;
     const Row4 yj = load_row(ys + kRhsStride * j);
     for (int i = 0; i < m; ++i)
       store_row(z + kRhsStride * i, load_row(z + kRhsStride * i) + col[i] * yj);
@@ -312,10 +312,9 @@ DEFORM_ALWAYS_INLINE void backward_supernode(const SupernodalView& L, int sn, do
     store_row(ys, (t0 + t1) * inv[k1]);
     return;
   }
-  for (int i = 0; i < m; ++i)
-    store_row(z + kRhsStride * i, load_row(y + kRhsStride * rows[i]));
+  for (int i = 0; i < m; ++i) store_row(z + kRhsStride * i, load_row(y + kRhsStride * rows[i]));
   for (int j = nscol - 1; j >= 0; --j) {
-    const double* col = Xs + static_cast<std::size_t>(j) * nsrow;
+    const double* col = Xs + column_offset(j, nsrow);
     Row4 t0 = load_row(ys + kRhsStride * j), t1 = Row4{0, 0, 0, 0};
     for (int i = j + 1; i < nscol; ++i) t0 -= col[i] * load_row(ys + kRhsStride * i);
     const double* cz = col + nscol;
@@ -353,9 +352,8 @@ DEFORM_ALWAYS_INLINE void forward_sweep_body(const SupernodalView& L, const Tree
       const Scatter buffered{y, split.top_slot.data(), top};
       const bool a = part == Part::A;
       for (int sn = a ? split.a_begin : 0; sn <= (a ? split.a_end : L.nsuper - 1); ++sn) {
-        if (!a && split.part[static_cast<std::size_t>(sn)] != 0) continue;
-        forward_supernode(L, sn, y,
-                          split.touches_top[static_cast<std::size_t>(sn)] ? buffered : direct, z);
+        if (!a && split.part[sn] != 0) continue;
+        forward_supernode(L, sn, y, split.touches_top[sn] ? buffered : direct, z);
       }
       break;
     }
@@ -376,7 +374,7 @@ DEFORM_ALWAYS_INLINE void backward_sweep_body(const SupernodalView& L, const Tre
       break;
     case Part::B:
       for (int sn = L.nsuper - 1; sn >= 0; --sn)
-        if (split.part[static_cast<std::size_t>(sn)] == 0) backward_supernode(L, sn, y, z);
+        if (split.part[sn] == 0) backward_supernode(L, sn, y, z);
       break;
     case Part::Top:
       for (auto it = split.top.rbegin(); it != split.top.rend(); ++it)
@@ -389,8 +387,8 @@ void forward_sweep_generic(const SupernodalView& L, const TreeSplit& split, Part
                            double* top, double* z) {
   forward_sweep_body(L, split, part, y, top, z);
 }
-void backward_sweep_generic(const SupernodalView& L, const TreeSplit& split, Part part,
-                            double* y, double* z) {
+void backward_sweep_generic(const SupernodalView& L, const TreeSplit& split, Part part, double* y,
+                            double* z) {
   backward_sweep_body(L, split, part, y, z);
 }
 #if DEFORM_HAVE_AVX2_KERNELS
@@ -453,17 +451,16 @@ FlatFactor flatten(const SupernodalView& L) {
   const int n = L.n;
   // The entries of each row and column, in the order the supernodes hold them (rows of a column
   // ascending, so columns of a row ascending too).
-  std::vector<std::vector<std::pair<int, double>>> rows(static_cast<std::size_t>(n)),
-      cols(static_cast<std::size_t>(n));
+  std::vector<std::vector<std::pair<int, double>>> rows(to_size(n)), cols(to_size(n));
   for (int sn = 0; sn < L.nsuper; ++sn) {
     const int k1 = L.super[sn], nscol = L.super[sn + 1] - k1;
     const int nsrow = L.pi[sn + 1] - L.pi[sn];
     const int* r = L.rows + L.pi[sn];
     for (int j = 0; j < nscol; ++j) {
-      const double* col = L.x + L.px[sn] + static_cast<std::size_t>(j) * nsrow;
+      const double* col = L.x + L.px[sn] + column_offset(j, nsrow);
       for (int i = j + 1; i < nsrow; ++i) {
-        rows[static_cast<std::size_t>(r[i])].emplace_back(k1 + j, col[i]);
-        cols[static_cast<std::size_t>(k1 + j)].emplace_back(r[i], col[i]);
+        rows[r[i]].emplace_back(k1 + j, col[i]);
+        cols[k1 + j].emplace_back(r[i], col[i]);
       }
     }
   }
@@ -476,17 +473,16 @@ FlatFactor flatten(const SupernodalView& L) {
     const double inv = L.inv_diag[k];
     for (int p = 0; p < m; ++p) {
       // Forward: entries ascending, the last is critical. Backward: the first is critical.
-      const auto& [j, v] = critical_first ? e[static_cast<std::size_t>(p + 1 < m ? p + 1 : 0)]
-                                          : e[static_cast<std::size_t>(p)];
+      const auto& [j, v] = critical_first ? e[p + 1 < m ? p + 1 : 0] : e[p];
       off.push_back(kRhsStride * j), val.push_back(v * inv);
     }
     if (m == 0) off.push_back(kRhsStride * k), val.push_back(0);
   };
   f.row_ptr.assign(1, 0), f.col_ptr.assign(1, 0);
   for (int k = 0; k < n; ++k) {
-    lay_out(k, rows[static_cast<std::size_t>(k)], false, f.row_off, f.row_val);
+    lay_out(k, rows[k], false, f.row_off, f.row_val);
     f.row_ptr.push_back(static_cast<int>(f.row_off.size()));
-    lay_out(k, cols[static_cast<std::size_t>(k)], true, f.col_off, f.col_val);
+    lay_out(k, cols[k], true, f.col_off, f.col_val);
     f.col_ptr.push_back(static_cast<int>(f.col_off.size()));
   }
   f.valid = true;
@@ -571,16 +567,14 @@ void supernodal_solve(const SupernodalView& L, const TreeSplit& split, const Fla
     });
     for (int p : split.top) {
       for (int j = L.super[p]; j < L.super[p + 1]; ++j) {
-        const int k = split.top_slot[static_cast<std::size_t>(j)];
+        const int k = split.top_slot[j];
         for (int c = 0; c < 3; ++c)
           y[kRhsStride * j + c] += w.top[0][kRhsStride * k + c] + w.top[1][kRhsStride * k + c];
       }
     }
     forward_sweep(L, split, Part::Top, y, nullptr, w.z[0]);
     backward_sweep(L, split, Part::Top, y, w.z[0]);
-    run2([&](int part) {
-      backward_sweep(L, split, part == 0 ? Part::A : Part::B, y, w.z[part]);
-    });
+    run2([&](int part) { backward_sweep(L, split, part == 0 ? Part::A : Part::B, y, w.z[part]); });
   }
   if (X.rows() != n) X.resize(n, 3);
   for (int k = 0; k < n; ++k) {
@@ -636,10 +630,10 @@ struct CholeskyWorkspace::Impl {
   std::vector<double> top[2];  // per part: forward updates of the top columns, row-major
 
   SolveScratch scratch(int n, int maxesize, int top_columns) {
-    y.resize(kRhsStride * static_cast<std::size_t>(n));  // no-ops after the first solve
+    y.resize(kRhsStride * to_size(n));  // no-ops after the first solve
     for (int k = 0; k < 2; ++k) {
-      z[k].resize(kRhsStride * (static_cast<std::size_t>(maxesize) + 1));
-      top[k].resize(kRhsStride * (static_cast<std::size_t>(top_columns) + 1));
+      z[k].resize(kRhsStride * (to_size(maxesize) + 1));
+      top[k].resize(kRhsStride * (to_size(top_columns) + 1));
     }
     return {y.data(), {z[0].data(), z[1].data()}, {top[0].data(), top[1].data()}};
   }
@@ -768,8 +762,7 @@ class CholmodFactor final : public SupernodalSolved {
     for (std::size_t sn = 0; sn < L.nsuper; ++sn) {
       const int nsrow = pi[sn + 1] - pi[sn];
       for (int j = 0; j < super[sn + 1] - super[sn]; ++j)
-        f->inv_diag_[static_cast<std::size_t>(super[sn] + j)] =
-            1.0 / x[px[sn] + static_cast<std::size_t>(j) * nsrow + j];
+        f->inv_diag_[super[sn] + j] = 1.0 / x[px[sn] + column_offset(j, nsrow) + j];
     }
     f->view_ = {static_cast<int>(L.n),
                 static_cast<int>(L.nsuper),
@@ -835,10 +828,10 @@ class SupernodalFactor final : public SupernodalSolved {
     auto copy = [](const void* p, std::size_t count, LargeVector<int>& out) {
       out.assign(static_cast<const int*>(p), static_cast<const int*>(p) + count);
     };
-    copy(L->Perm, static_cast<std::size_t>(n), f->perm_);
-    copy(L->super, static_cast<std::size_t>(nsuper) + 1, f->super_);
-    copy(L->pi, static_cast<std::size_t>(nsuper) + 1, f->pi_);
-    copy(L->px, static_cast<std::size_t>(nsuper) + 1, f->px_);
+    copy(L->Perm, to_size(n), f->perm_);
+    copy(L->super, to_size(nsuper) + 1, f->super_);
+    copy(L->pi, to_size(nsuper) + 1, f->pi_);
+    copy(L->px, to_size(nsuper) + 1, f->px_);
     copy(L->s, L->ssize, f->rows_);
     f->xsize_ = L->xsize;
     f->maxcsize_ = L->maxcsize;
@@ -898,42 +891,34 @@ class SupernodalFactor final : public SupernodalSolved {
     const int n = n_;
     Numeric nu;
     {
-      LargeVector<int> rank(static_cast<std::size_t>(n));
-      for (int k = 0; k < n; ++k)
-        rank[static_cast<std::size_t>(perm_[static_cast<std::size_t>(k)])] = k;
-      nu.cp.assign(static_cast<std::size_t>(n) + 1, 0);
+      LargeVector<int> rank(to_size(n));
+      for (int k = 0; k < n; ++k) rank[perm_[k]] = k;
+      nu.cp.assign(to_size(n) + 1, 0);
       for (int j = 0; j < n; ++j)
         for (int q = A.col_start[j]; q < A.col_start[j + 1]; ++q)
-          if (A.row[q] >= j)
-            ++nu.cp[static_cast<std::size_t>(std::min(rank[static_cast<std::size_t>(A.row[q])],
-                                                      rank[static_cast<std::size_t>(j)])) +
-                    1];
-      for (int j = 0; j < n; ++j)
-        nu.cp[static_cast<std::size_t>(j) + 1] += nu.cp[static_cast<std::size_t>(j)];
-      nu.ci.resize(static_cast<std::size_t>(nu.cp[static_cast<std::size_t>(n)]));
+          if (A.row[q] >= j) ++nu.cp[std::min(rank[A.row[q]], rank[j]) + 1];
+      for (int j = 0; j < n; ++j) nu.cp[j + 1] += nu.cp[j];
+      nu.ci.resize(to_size(nu.cp[n]));
       nu.cx.resize(nu.ci.size());
       LargeVector<int> fill(nu.cp.begin(), nu.cp.end() - 1);
       for (int j = 0; j < n; ++j)
         for (int e = A.col_start[j]; e < A.col_start[j + 1]; ++e) {
           if (A.row[e] < j) continue;
-          const int a = rank[static_cast<std::size_t>(A.row[e])],
-                    b = rank[static_cast<std::size_t>(j)];
-          const int q = fill[static_cast<std::size_t>(std::min(a, b))]++;
-          nu.ci[static_cast<std::size_t>(q)] = std::max(a, b);
-          nu.cx[static_cast<std::size_t>(q)] = A.value[e];
+          const int a = rank[A.row[e]], b = rank[j];
+          const int q = fill[std::min(a, b)]++;
+          nu.ci[q] = std::max(a, b);
+          nu.cx[q] = A.value[e];
         }
     }
     x_.resize(xsize_);  // huge pages: zero-filled
-    inv_diag_.resize(static_cast<std::size_t>(n));
-    nu.super_of.resize(static_cast<std::size_t>(n));
+    inv_diag_.resize(to_size(n));
+    nu.super_of.resize(to_size(n));
     for (int s = 0; s < nsuper_; ++s)
-      for (int j = super_[static_cast<std::size_t>(s)]; j < super_[static_cast<std::size_t>(s) + 1];
-           ++j)
-        nu.super_of[static_cast<std::size_t>(j)] = s;
-    nu.next.assign(static_cast<std::size_t>(nsuper_), -1);
-    nu.lpos.assign(static_cast<std::size_t>(nsuper_), 0);
-    nu.owner.assign(static_cast<std::size_t>(nsuper_), 0);
-    nu.head[0].assign(static_cast<std::size_t>(nsuper_), -1);
+      for (int j = super_[s]; j < super_[s + 1]; ++j) nu.super_of[j] = s;
+    nu.next.assign(to_size(nsuper_), -1);
+    nu.lpos.assign(to_size(nsuper_), 0);
+    nu.owner.assign(to_size(nsuper_), 0);
+    nu.head[0].assign(to_size(nsuper_), -1);
 
     // Two parts when the elimination tree splits well (by flops): A and B concurrently, then the
     // top path. Without a pool the parts run one after the other (same arithmetic).
@@ -942,7 +927,7 @@ class SupernodalFactor final : public SupernodalSolved {
     const TreeSplit split = split_tree(shape, true);
     Part parts[2];
     for (Part& p : parts) {
-      p.map.assign(static_cast<std::size_t>(n), -1);
+      p.map.assign(to_size(n), -1);
       p.C.resize(std::max<std::size_t>(maxcsize_, 1));
     }
     if (!split.valid) {
@@ -950,15 +935,13 @@ class SupernodalFactor final : public SupernodalSolved {
         DEFORM_RETURN_IF_ERROR(supernode(s, nu, parts[0], 1));
       }
     } else {
-      nu.head[1].assign(static_cast<std::size_t>(nsuper_), -1);
-      for (int s = 0; s < nsuper_; ++s)
-        nu.owner[static_cast<std::size_t>(s)] =
-            split.part[static_cast<std::size_t>(s)] == 0 ? 1 : 0;
+      nu.head[1].assign(to_size(nsuper_), -1);
+      for (int s = 0; s < nsuper_; ++s) nu.owner[s] = split.part[s] == 0 ? 1 : 0;
       auto task = [&](int part) {
         Part& p = parts[part];
         for (int s = part == 0 ? split.a_begin : 0;
              s <= (part == 0 ? split.a_end : nsuper_ - 1) && p.status.is_ok(); ++s) {
-          if (part == 1 && split.part[static_cast<std::size_t>(s)] != 0) continue;
+          if (part == 1 && split.part[s] != 0) continue;
           p.status = supernode(s, nu, p, 1);
         }
       };
@@ -985,40 +968,31 @@ class SupernodalFactor final : public SupernodalSolved {
   Status supernode(int s, Numeric& nu, Part& part, int lists) {
     double* X = x_.data();
     const int* Ls = rows_.data();
-    const int k1 = super_[static_cast<std::size_t>(s)],
-              k2 = super_[static_cast<std::size_t>(s) + 1], nscol = k2 - k1;
-    const int psi = pi_[static_cast<std::size_t>(s)],
-              nsrow = pi_[static_cast<std::size_t>(s) + 1] - psi;
-    double* Xs = X + px_[static_cast<std::size_t>(s)];
+    const int k1 = super_[s], k2 = super_[s + 1], nscol = k2 - k1;
+    const int psi = pi_[s], nsrow = pi_[s + 1] - psi;
+    double* Xs = X + px_[s];
     std::vector<int>& map = part.map;
-    for (int i = 0; i < nsrow; ++i) map[static_cast<std::size_t>(Ls[psi + i])] = i;
+    for (int i = 0; i < nsrow; ++i) map[Ls[psi + i]] = i;
     // Assemble A's columns k1..k2-1.
     for (int j = k1; j < k2; ++j) {
-      double* col = Xs + static_cast<std::size_t>(j - k1) * nsrow;
-      for (int q = nu.cp[static_cast<std::size_t>(j)]; q < nu.cp[static_cast<std::size_t>(j) + 1];
-           ++q)
-        col[map[static_cast<std::size_t>(nu.ci[static_cast<std::size_t>(q)])]] +=
-            nu.cx[static_cast<std::size_t>(q)];
+      double* col = Xs + column_offset(j - k1, nsrow);
+      for (int q = nu.cp[j]; q < nu.cp[j + 1]; ++q) col[map[nu.ci[q]]] += nu.cx[q];
     }
     // Updates from the descendants whose next rows fall into k1..k2-1.
-    const int own = nu.owner[static_cast<std::size_t>(s)];
+    const int own = nu.owner[s];
     for (int l = 0; l < 2; ++l) {
       const int list = lists == 2 ? l : own;
       if (lists != 2 && l > 0) break;
-      if (nu.head[static_cast<std::size_t>(list)].empty()) continue;
-      for (int d = nu.head[static_cast<std::size_t>(list)][static_cast<std::size_t>(s)]; d >= 0;) {
-        const int dnext = nu.next[static_cast<std::size_t>(d)];
-        const int pdi = pi_[static_cast<std::size_t>(d)],
-                  pdend = pi_[static_cast<std::size_t>(d) + 1];
-        const int ndcol =
-                      super_[static_cast<std::size_t>(d) + 1] - super_[static_cast<std::size_t>(d)],
-                  ndrow = pdend - pdi;
-        const int p1 = nu.lpos[static_cast<std::size_t>(d)];
+      if (nu.head[list].empty()) continue;
+      for (int d = nu.head[list][s]; d >= 0;) {
+        const int dnext = nu.next[d];
+        const int pdi = pi_[d], pdend = pi_[d + 1];
+        const int ndcol = super_[d + 1] - super_[d], ndrow = pdend - pdi;
+        const int p1 = nu.lpos[d];
         int p2 = p1;
         while (p2 < pdend && Ls[p2] < k2) ++p2;
         const int ndrow1 = p2 - p1, ndrow2 = pdend - p1;
-        const double* D =
-            X + px_[static_cast<std::size_t>(d)] + (p1 - pdi);  // row p1, column 0; ld ndrow
+        const double* D = X + px_[d] + (p1 - pdi);  // row p1, column 0; ld ndrow
         double* C = part.C.data();
         // C (ndrow2 x ndrow1) = D[0:ndrow2, :] * D[0:ndrow1, :]^T
         const long flops = static_cast<long>(ndrow2) * ndrow1 * ndcol;
@@ -1028,26 +1002,25 @@ class SupernodalFactor final : public SupernodalSolved {
         } else {
           std::fill(C, C + static_cast<std::ptrdiff_t>(ndrow2) * ndrow1, 0.0);
           for (int k = 0; k < ndcol; ++k) {
-            const double* dk = D + static_cast<std::size_t>(k) * ndrow;
+            const double* dk = D + column_offset(k, ndrow);
             for (int jj = 0; jj < ndrow1; ++jj) {
               const double a = dk[jj];
-              double* cj = C + static_cast<std::size_t>(jj) * ndrow2;
+              double* cj = C + column_offset(jj, ndrow2);
               for (int ii = jj; ii < ndrow2; ++ii) cj[ii] += dk[ii] * a;
             }
           }
         }
         // Scatter-subtract into s through the relative map of d's rows.
-        part.relative.resize(static_cast<std::size_t>(ndrow2));
+        part.relative.resize(to_size(ndrow2));
         int* relative = part.relative.data();
-        for (int ii = 0; ii < ndrow2; ++ii)
-          relative[ii] = map[static_cast<std::size_t>(Ls[p1 + ii])];
+        for (int ii = 0; ii < ndrow2; ++ii) relative[ii] = map[Ls[p1 + ii]];
         for (int jj = 0; jj < ndrow1; ++jj) {
-          double* target = Xs + static_cast<std::size_t>(Ls[p1 + jj] - k1) * nsrow;
-          const double* cj = C + static_cast<std::size_t>(jj) * ndrow2;
+          double* target = Xs + column_offset(Ls[p1 + jj] - k1, nsrow);
+          const double* cj = C + column_offset(jj, ndrow2);
           for (int ii = jj; ii < ndrow2; ++ii) target[relative[ii]] -= cj[ii];
         }
-        nu.lpos[static_cast<std::size_t>(d)] = p2;
-        if (p2 < pdend) link(d, nu.super_of[static_cast<std::size_t>(Ls[p2])], nu);
+        nu.lpos[d] = p2;
+        if (p2 < pdend) link(d, nu.super_of[Ls[p2]], nu);
         d = dnext;
       }
     }
@@ -1063,10 +1036,10 @@ class SupernodalFactor final : public SupernodalSolved {
       }
     } else {
       for (int j = 0; j < nscol; ++j) {
-        double* cj = Xs + static_cast<std::size_t>(j) * nsrow;
+        double* cj = Xs + column_offset(j, nsrow);
         // Column j -= sum_{k<j} L[:,k] * L[j,k]  (rows j..nsrow-1)
         for (int k = 0; k < j; ++k) {
-          const double* ck = Xs + static_cast<std::size_t>(k) * nsrow;
+          const double* ck = Xs + column_offset(k, nsrow);
           const double ljk = ck[j];
           for (int i = j; i < nsrow; ++i) cj[i] -= ck[i] * ljk;
         }
@@ -1078,28 +1051,27 @@ class SupernodalFactor final : public SupernodalSolved {
       }
     }
     for (int j = 0; j < nscol; ++j) {
-      const double ljj = Xs[static_cast<std::size_t>(j) * nsrow + j];
+      const double ljj = Xs[column_offset(j, nsrow) + j];
       if (!(ljj > 0) || !std::isfinite(ljj)) return not_positive_definite(k1 + j);
-      inv_diag_[static_cast<std::size_t>(k1 + j)] = 1.0 / ljj;
+      inv_diag_[k1 + j] = 1.0 / ljj;
     }
     // s updates the supernode of its first off-diagonal row next.
-    nu.lpos[static_cast<std::size_t>(s)] = psi + nscol;
-    if (nscol < nsrow) link(s, nu.super_of[static_cast<std::size_t>(Ls[psi + nscol])], nu);
+    nu.lpos[s] = psi + nscol;
+    if (nscol < nsrow) link(s, nu.super_of[Ls[psi + nscol]], nu);
     return Status::ok();
   }
 
   // Puts descendant d on the list of target supernode t (in d's part's lists).
   static void link(int d, int t, Numeric& nu) {
-    std::vector<int>& head =
-        nu.head[static_cast<std::size_t>(nu.owner[static_cast<std::size_t>(d)])];
-    nu.next[static_cast<std::size_t>(d)] = head[static_cast<std::size_t>(t)];
-    head[static_cast<std::size_t>(t)] = d;
+    std::vector<int>& head = nu.head[nu.owner[d]];
+    nu.next[d] = head[t];
+    head[t] = d;
   }
 
   Status not_positive_definite(int k) const {
     return numerical_failure("the matrix is not positive definite (pivot " + std::to_string(k) +
                              " of " + std::to_string(n_) + " in elimination order, row " +
-                             std::to_string(perm_[static_cast<std::size_t>(k)]) + ")");
+                             std::to_string(perm_[k]) + ")");
   }
 
   int n_ = 0, nsuper_ = 0;
@@ -1148,24 +1120,23 @@ class EigenFactor final : public SparseCholesky::Impl {
     s.backend = CholeskyBackend::Eigen;
     s.ordering = CholeskyOrdering::Amd;
     s.rows = static_cast<int>(A.rows());
-    s.factor_nonzeros = static_cast<std::size_t>(L.nonZeros()) + static_cast<std::size_t>(A.rows());
+    s.factor_nonzeros = to_size(L.nonZeros()) + to_size(A.rows());
     // Factor (values + row ids + column starts), D, P, P^-1, the elimination tree and column
     // counts Eigen keeps, and our copy of P.
-    s.memory_bytes = sizeof(EigenFactor) +
-                     static_cast<std::size_t>(L.nonZeros()) * (sizeof(double) + sizeof(int)) +
-                     static_cast<std::size_t>(A.rows()) * (sizeof(double) + 6 * sizeof(int));
+    s.memory_bytes = sizeof(EigenFactor) + to_size(L.nonZeros()) * (sizeof(double) + sizeof(int)) +
+                     to_size(A.rows()) * (sizeof(double) + 6 * sizeof(int));
     return std::unique_ptr<SparseCholesky::Impl>(std::move(f));
   }
 
   void prepare(CholeskyWorkspace::Impl& ws) const override {
-    ws.y.resize(3 * static_cast<std::size_t>(ldlt_.matrixL().rows()));
+    ws.y.resize(3 * to_size(ldlt_.matrixL().rows()));
   }
   Status solve(const Eigen::MatrixX3d& B, Eigen::MatrixX3d& X, CholeskyWorkspace::Impl& ws,
                WorkerPool*) const override {
     const auto& L = ldlt_.matrixL().nestedExpression();
     const Eigen::VectorXd& D = ldlt_.vectorD();
     const int n = static_cast<int>(L.rows());
-    ws.y.resize(3 * static_cast<std::size_t>(n));  // no-op after the first solve
+    ws.y.resize(3 * to_size(n));  // no-op after the first solve
     double* y = ws.y.data();
     const int* perm = perm_.data();
     for (int i = 0; i < n; ++i) {
@@ -1311,7 +1282,9 @@ Result<SparseCholesky> SparseCholesky::factorize(const CscView& A, const Cholesk
 Status SparseCholesky::check_residual(const CscView& A) const {
   const int n = A.rows;
   auto x0 = [](int k, int c) {
-    return c == 0 ? 1.0 + 0.125 * (k % 7) : c == 1 ? ((k % 2 == 0) ? 1.0 : -1.0) : 1.0 / (1.0 + (k % 13));
+    return c == 0   ? 1.0 + 0.125 * (k % 7)
+           : c == 1 ? ((k % 2 == 0) ? 1.0 : -1.0)
+                    : 1.0 / (1.0 + (k % 13));
   };
   // y = A x for the symmetric A from its lower triangle (entries above the diagonal, if present,
   // are ignored, as factorize() does); x given entry-wise.

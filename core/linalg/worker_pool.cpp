@@ -1,5 +1,7 @@
 #include "linalg/worker_pool.h"
 
+#include "common/index.h"
+
 namespace deform {
 
 int WorkerPool::resolve(int threads) {
@@ -10,7 +12,7 @@ int WorkerPool::resolve(int threads) {
 
 WorkerPool::WorkerPool(int threads) {
   const int n = resolve(threads);
-  workers_.reserve(static_cast<std::size_t>(n - 1));
+  workers_.reserve(to_size(n - 1));
   for (int i = 1; i < n; ++i) {
     workers_.emplace_back([this] {
       std::uint64_t seen = 0;

@@ -2,6 +2,7 @@
 
 #include <string>
 
+#include "common/index.h"
 #include "mesh/disjoint_sets.h"
 
 namespace deform {
@@ -16,24 +17,24 @@ Components components_of(int vertex_count, const Elements& E) {
     for (Eigen::Index k = 1; k < E.cols(); ++k) sets.unite(E(e, 0), E(e, k));
   }
   Components c;
-  c.label.assign(static_cast<std::size_t>(vertex_count), -1);
+  c.label.assign(to_size(vertex_count), -1);
   for (int v = 0; v < vertex_count; ++v) {
     const int root = sets.find(v);
-    int& root_label = c.label[static_cast<std::size_t>(root)];
+    int& root_label = c.label[root];
     if (root_label < 0) root_label = c.count++;  // roots are the smallest id, so seen first
-    c.label[static_cast<std::size_t>(v)] = root_label;
+    c.label[v] = root_label;
   }
   return c;
 }
 
 template <class Elements>
 std::vector<int> unreferenced_of(int vertex_count, const Elements& E) {
-  std::vector<char> used(static_cast<std::size_t>(vertex_count), 0);
+  std::vector<char> used(to_size(vertex_count), 0);
   for (Eigen::Index e = 0; e < E.rows(); ++e)
-    for (Eigen::Index k = 0; k < E.cols(); ++k) used[static_cast<std::size_t>(E(e, k))] = 1;
+    for (Eigen::Index k = 0; k < E.cols(); ++k) used[E(e, k)] = 1;
   std::vector<int> out;
   for (int v = 0; v < vertex_count; ++v)
-    if (!used[static_cast<std::size_t>(v)]) out.push_back(v);
+    if (!used[v]) out.push_back(v);
   return out;
 }
 
@@ -48,8 +49,8 @@ std::vector<int> unreferenced_vertices(int vertex_count, const Eigen::MatrixX4i&
 }
 
 std::vector<int> Components::sizes() const {
-  std::vector<int> s(static_cast<std::size_t>(count), 0);
-  for (int l : label) ++s[static_cast<std::size_t>(l)];
+  std::vector<int> s(to_size(count), 0);
+  for (int l : label) ++s[l];
   return s;
 }
 
@@ -79,14 +80,13 @@ Status check_constraints(const Components& components, const std::vector<int>& c
   if (static_cast<int>(constrained.size()) == n) {
     return invalid_argument("every vertex is constrained: nothing is left to solve for");
   }
-  std::vector<char> has(static_cast<std::size_t>(components.count), 0);
-  for (int v : constrained)
-    has[static_cast<std::size_t>(components.label[static_cast<std::size_t>(v)])] = 1;
+  std::vector<char> has(to_size(components.count), 0);
+  for (int v : constrained) has[components.label[v]] = 1;
   for (int c = 0; c < components.count; ++c) {
-    if (has[static_cast<std::size_t>(c)]) continue;
+    if (has[c]) continue;
     int first = -1, size = 0;
     for (int v = 0; v < n; ++v) {
-      if (components.label[static_cast<std::size_t>(v)] != c) continue;
+      if (components.label[v] != c) continue;
       if (first < 0) first = v;
       ++size;
     }

@@ -11,12 +11,15 @@
 namespace deform {
 namespace {
 
-TriangleMesh from_lists(const std::vector<Eigen::Vector3d>& v, const std::vector<Eigen::Vector3i>& f) {
+TriangleMesh from_lists(const std::vector<Eigen::Vector3d>& v,
+                        const std::vector<Eigen::Vector3i>& f) {
   TriangleMesh m;
   m.V.resize(static_cast<Eigen::Index>(v.size()), 3);
   m.F.resize(static_cast<Eigen::Index>(f.size()), 3);
-  for (std::size_t i = 0; i < v.size(); ++i) m.V.row(static_cast<Eigen::Index>(i)) = v[i].transpose();
-  for (std::size_t i = 0; i < f.size(); ++i) m.F.row(static_cast<Eigen::Index>(i)) = f[i].transpose();
+  for (std::size_t i = 0; i < v.size(); ++i)
+    m.V.row(static_cast<Eigen::Index>(i)) = v[i].transpose();
+  for (std::size_t i = 0; i < f.size(); ++i)
+    m.F.row(static_cast<Eigen::Index>(i)) = f[i].transpose();
   return m;
 }
 
@@ -84,7 +87,7 @@ TriangleMesh icosphere(int level) {
       const auto key = std::minmax(a, b);
       auto it = mid.find(key);
       if (it != mid.end()) return it->second;
-      v.push_back((v[static_cast<std::size_t>(a)] + v[static_cast<std::size_t>(b)]).normalized());
+      v.push_back((v[a] + v[b]).normalized());
       const int id = static_cast<int>(v.size()) - 1;
       mid.emplace(key, id);
       return id;
@@ -92,7 +95,8 @@ TriangleMesh icosphere(int level) {
     std::vector<Eigen::Vector3i> g;
     g.reserve(f.size() * 4);
     for (const auto& tri : f) {
-      const int a = midpoint(tri[0], tri[1]), b = midpoint(tri[1], tri[2]), c = midpoint(tri[2], tri[0]);
+      const int a = midpoint(tri[0], tri[1]), b = midpoint(tri[1], tri[2]),
+                c = midpoint(tri[2], tri[0]);
       g.emplace_back(tri[0], a, c);
       g.emplace_back(tri[1], b, a);
       g.emplace_back(tri[2], c, b);
@@ -184,7 +188,8 @@ TetMesh tet_box(int nx, int ny, int nz, double sx, double sy, double sz) {
     for (int j = 0; j <= ny; ++j)
       for (int i = 0; i <= nx; ++i) m.V.row(id(i, j, k)) << sx * i / nx, sy * j / ny, sz * k / nz;
   // Kuhn subdivision: 6 tets around the main diagonal (corner 0 to corner 7).
-  static constexpr int kPaths[6][3] = {{1, 3, 7}, {1, 5, 7}, {2, 3, 7}, {2, 6, 7}, {4, 5, 7}, {4, 6, 7}};
+  static constexpr int kPaths[6][3] = {{1, 3, 7}, {1, 5, 7}, {2, 3, 7},
+                                       {2, 6, 7}, {4, 5, 7}, {4, 6, 7}};
   std::vector<Eigen::Vector4i> tets;
   for (int k = 0; k < nz; ++k)
     for (int j = 0; j < ny; ++j)
@@ -193,13 +198,15 @@ TetMesh tet_box(int nx, int ny, int nz, double sx, double sy, double sz) {
         for (int b = 0; b < 8; ++b) c[b] = id(i + (b & 1), j + ((b >> 1) & 1), k + ((b >> 2) & 1));
         for (const auto& p : kPaths) {
           Eigen::Vector4i t(c[0], c[p[0]], c[p[1]], c[p[2]]);
-          const Eigen::Vector3d a = m.V.row(t[0]), b = m.V.row(t[1]), cc = m.V.row(t[2]), d = m.V.row(t[3]);
+          const Eigen::Vector3d a = m.V.row(t[0]), b = m.V.row(t[1]), cc = m.V.row(t[2]),
+                                d = m.V.row(t[3]);
           if ((b - a).dot((cc - a).cross(d - a)) < 0) std::swap(t[2], t[3]);
           tets.push_back(t);
         }
       }
   m.T.resize(static_cast<Eigen::Index>(tets.size()), 4);
-  for (std::size_t t = 0; t < tets.size(); ++t) m.T.row(static_cast<Eigen::Index>(t)) = tets[t].transpose();
+  for (std::size_t t = 0; t < tets.size(); ++t)
+    m.T.row(static_cast<Eigen::Index>(t)) = tets[t].transpose();
   m.F = boundary_faces(m.T);
   return m;
 }

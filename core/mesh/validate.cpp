@@ -10,6 +10,7 @@
 #include <type_traits>
 #include <vector>
 
+#include "common/index.h"
 #include "mesh/disjoint_sets.h"
 
 namespace deform {
@@ -240,7 +241,7 @@ struct HalfEdge {
 // first half): bucket v is edges[off[v] .. off[v+1]).
 std::vector<int> half_edge_offsets(const Eigen::MatrixX3i& F, int nv,
                                    const std::vector<char>& good) {
-  std::vector<int> off(static_cast<std::size_t>(nv) + 1, 0);
+  std::vector<int> off(to_size(nv) + 1, 0);
   for (int f = 0; f < static_cast<int>(F.rows()); ++f) {
     if (!good[f]) continue;
     for (int k = 0; k < 3; ++k) ++off[std::min(F(f, k), F(f, (k + 1) % 3)) + 1];
@@ -411,7 +412,7 @@ ValidationReport validate_surface(const TriangleMesh& mesh) {
   // Edges of good faces, grouped by their smaller vertex (counting sort), each bucket then
   // sorted by the larger one.
   const std::vector<int> off = half_edge_offsets(F, nv, flags.good);
-  ScratchArray<HalfEdge> edges(static_cast<std::size_t>(off[nv]));
+  ScratchArray<HalfEdge> edges(to_size(off[nv]));
   fill_half_edges(F, flags.good, off, edges);
   EdgePass pass(nv, nf, r);
   for (int v = 0; v < nv; ++v) {

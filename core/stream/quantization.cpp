@@ -4,12 +4,16 @@
 #include <cmath>
 #include <cstring>
 
+#include "common/index.h"
+
 namespace deform {
 
 Result<QuantizationGrid> QuantizationGrid::for_bounds(const BoundingBox& rest, double fraction) {
   if (!(fraction > 0.0 && fraction <= 1.0)) {
-    return invalid_argument("quantization must be in (0, 1] (a fraction of the bounding-box "
-                            "diagonal), got " + std::to_string(fraction));
+    return invalid_argument(
+        "quantization must be in (0, 1] (a fraction of the bounding-box "
+        "diagonal), got " +
+        std::to_string(fraction));
   }
   QuantizationGrid g;
   g.origin = rest.min;
@@ -20,7 +24,7 @@ Result<QuantizationGrid> QuantizationGrid::for_bounds(const BoundingBox& rest, d
 
 int QuantizationGrid::quantize(const Eigen::MatrixX3d& X, GridState& out) const {
   const Eigen::Index n = X.rows();
-  out.resize(static_cast<std::size_t>(3 * n));
+  out.resize(to_size(3 * n));
   const double inv = 1.0 / step;
   int clamped = 0;
   for (int c = 0; c < 3; ++c) {
@@ -32,7 +36,7 @@ int QuantizationGrid::quantize(const Eigen::MatrixX3d& X, GridState& out) const 
         q = std::isnan(q) ? 0.0 : std::clamp(q, double(-kLimit), double(kLimit));
         ++clamped;
       }
-      out[static_cast<std::size_t>(3 * i + c)] = static_cast<std::int32_t>(q);
+      out[3 * i + c] = static_cast<std::int32_t>(q);
     }
   }
   return clamped;
@@ -43,7 +47,7 @@ void QuantizationGrid::dequantize(const GridState& q, Eigen::MatrixX3d& X) const
   X.resize(n, 3);
   for (Eigen::Index i = 0; i < n; ++i) {
     for (int c = 0; c < 3; ++c) {
-      X(i, c) = origin[c] + step * q[static_cast<std::size_t>(3 * i + c)];
+      X(i, c) = origin[c] + step * q[3 * i + c];
     }
   }
 }
@@ -72,6 +76,8 @@ std::uint64_t state_checksum(const std::int32_t* q, std::size_t count) {
   return h;
 }
 
-std::uint64_t state_checksum(const GridState& q) { return state_checksum(q.data(), q.size()); }
+std::uint64_t state_checksum(const GridState& q) {
+  return state_checksum(q.data(), q.size());
+}
 
 }  // namespace deform
