@@ -297,8 +297,8 @@ class ArapDeformer final : public Deformer {
     const std::size_t n = to_size(data_->n);
     s->R.assign(9 * n + 1, 0.0);  // + 1: the kernels read rows of three as four
     s->x.assign(3 * n + 1, 0.0);
-    // Everything a solve touches is allocated and touched here (first-touch page faults cost
-    // ~5 ms per MB on this VM: ~10 ms at 43k vertices if left to the first solve).
+    // Everything a solve touches is allocated and touched here, so that the first solve faults
+    // in no pages (on a VM ~5 ms per MB, linalg/huge_pages.h: ~10 ms at 43k vertices).
     s->B.setZero(static_cast<Eigen::Index>(split_.unconstrained.size()), 3);
     s->T.setZero(static_cast<Eigen::Index>(split_.constrained.size()), 3);
     s->partial.assign((n + kBlock - 1) / kBlock, 0.0);

@@ -61,8 +61,8 @@
 // are sorted by their smallest vertex, so a block of vertices needs only the faces up to its
 // own), on each thread's contiguous part of the blocks. These loops and the triangular solves
 // are compiled for the baseline and for AVX2 + FMA and picked at run time (common/kernel_isa.h).
-// Measured on armadillo-wave (43k vertices, 1 thread): 14.2 -> 5.9 ms per iteration, 4.3-5.1 ms
-// with 2 threads; knight (502 vertices) 0.056 -> 0.024 ms (bench/README.md).
+// Together these make an iteration on a 43k-vertex mesh about 2.4x faster than plain scalar
+// loops over each face's corners (figures in bench/README.md).
 #pragma once
 
 #include <memory>

@@ -3,7 +3,7 @@
 // Why: on the deployment VM, touching fresh memory costs ~4.8 ms per MB with 4 KiB pages (a
 // hypervisor trap per page fault), which alone would be ~3 s for an ARAP session on a
 // 692k-vertex mesh. madvise(MADV_HUGEPAGE) plus MADV_POPULATE_WRITE (fault the whole range in
-// one call) brings that to ~0.35 ms per MB (measured: 256 MB in 87 ms instead of 1230 ms). Both
+// one call) brings that to ~0.35 ms per MB (256 MB in 87 ms instead of 1230 ms). Both
 // are hints: where the kernel refuses them the buffer is still correct, only slower to touch.
 #pragma once
 

@@ -32,18 +32,17 @@ void dtrsm_(const char* side, const char* uplo, const char* ta, const char* diag
 namespace deform {
 namespace {
 
-// Auto = Supernodal at every size, from bench/ measurements on this project's meshes (2-core
-// EPYC VM, OpenBLAS 0.3.21, CHOLMOD 3.0.14; numbers in bench/README.md): its factorization is
-// 2x (43k vertices) to 6x (692k) faster than Eigen's and 5-10x faster than cholmod_factorize,
-// its factor 15-20% smaller than Eigen's, and its solves within 1.1-1.5x of Eigen's serially and
-// faster with two threads.
+// Auto = Supernodal at every size, because on this project's meshes (bench/README.md) its
+// factorization is 2x (43k vertices) to 6x (692k) faster than Eigen's and 5-10x faster than
+// cholmod_factorize, its factor 15-20% smaller than Eigen's, and its solves within 1.1-1.5x of
+// Eigen's serially and faster with two threads.
 
 // Relaxed supernode amalgamation of the symbolic analysis (CHOLMOD's nrelax / zrelax: merge a
 // child into its parent when the merged supernode has <= nrelax[k] columns, or <= zrelax[k] of
 // its entries would be explicit zeros): none, only fundamental supernodes. CHOLMOD's defaults
 // (4, 16, 48 / 0.8, 0.1, 0.05) pad the factor by ~45% on these meshes (armadillo 43k: 38 entries
 // per row instead of 26) to save BLAS calls; our kernels handle small supernodes in plain loops,
-// so the padding only costs memory and solve time (measured: none is as fast to factorize).
+// so the padding only costs memory and solve time (and no amalgamation factorizes as fast).
 constexpr std::size_t kNrelax[3] = {0, 0, 0};
 constexpr double kZrelax[3] = {0, 0, 0};
 
@@ -55,8 +54,8 @@ constexpr double kMinParallelWork = 2e5;
 constexpr long kBlasMinFlops = 8192;
 
 // OpenBLAS runs its own thread pool; when our two factorization threads call dgemm at once, its
-// threads oversubscribe the cores (measured on armadillo-692k: 1.5 s with OpenBLAS threads
-// against 0.5-0.8 s without). With several sessions per server, parallelism at our level is
+// threads oversubscribe the cores (a 692k-vertex factorization takes about twice as long with
+// them as without). With several sessions per server, parallelism at our level is
 // the better use of the cores anyway, so the first Supernodal factorization sets OpenBLAS to one
 // thread (if the BLAS in use is OpenBLAS; looked up at run time, the process-wide setting). It
 // also makes factors independent of the thread count: OpenBLAS's threaded dgemm may sum in a
@@ -189,8 +188,8 @@ TreeSplit split_tree(const SupernodalView& L, bool by_flops = false) {
     const double time = std::max(a, total - a - top) + top;
     if (time < best_time) best_time = time, best = v;
   }
-  // Small systems: waking a second thread costs more than it saves (knight, 502 rows: 0.07 ms
-  // split against 0.012 ms serial).
+  // Small systems: waking a second thread costs more than it saves (a split solve of a 500-row
+  // system takes about six times as long as a serial one).
   if (total < kMinParallelWork) return t;
   if (best < 0 || best_time > 0.85 * total) return t;
   t.a_end = best;

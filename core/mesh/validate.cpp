@@ -290,7 +290,7 @@ void sort_bucket(HalfEdge* b, HalfEdge* e) {
 struct EdgePass {
   EdgePass(int nv, int nf, ValidationReport& report)
       : r(report),
-        corners(static_cast<std::size_t>(nf) * 3),
+        corners(to_size(nf) * 3),
         boundary_sets(nv),
         on_boundary(nv, 0),
         duplicate(nf, 0) {}
@@ -390,19 +390,17 @@ void count_components(int nv, const FaceFlags& flags, DisjointSets& vertex_sets,
 }
 
 ValidationReport validate_surface(const TriangleMesh& mesh) {
-  ValidationReport r;
-  const Eigen::MatrixX3d& V = mesh.V;
   const Eigen::MatrixX3i& F = mesh.F;
-  const int nv = static_cast<int>(V.rows());
-  const int nf = static_cast<int>(F.rows());
+  const int nv = static_cast<int>(mesh.V.rows()), nf = static_cast<int>(F.rows());
+  ValidationReport r;
   r.vertex_count = nv;
   r.face_count = nf;
-  const double diag = finite_diagonal(V, r.non_finite_vertices);
+  const double diag = finite_diagonal(mesh.V, r.non_finite_vertices);
   const double area_eps = kDegenerateRelativeArea * diag * diag;
   // Row-major copy of V: one cache line per vertex instead of three for the random reads.
-  ScratchArray<double> xyz(3 * static_cast<std::size_t>(nv));
-  for (int i = 0; i < nv; ++i)
-    for (int k = 0; k < 3; ++k) xyz[3 * static_cast<std::size_t>(i) + k] = V(i, k);
+  ScratchArray<double> xyz(3 * to_size(nv));
+  for (Eigen::Index i = 0; i < nv; ++i)
+    for (int k = 0; k < 3; ++k) xyz[3 * i + k] = mesh.V(i, k);
 
   DisjointSets vertex_sets(nv);
   const FaceFlags flags = scan_faces(F, nv, xyz, area_eps, vertex_sets, r);
@@ -524,7 +522,7 @@ ValidationReport validate_volume(const TetMesh& mesh) {
       int lo, mid, hi;
     };
     std::vector<Tri> tris;
-    tris.reserve(static_cast<std::size_t>(nt) * 4);
+    tris.reserve(to_size(nt) * 4);
     static constexpr int kFaces[4][3] = {{1, 2, 3}, {0, 3, 2}, {0, 1, 3}, {0, 2, 1}};
     for (int t = 0; t < nt; ++t) {
       if (!good[t]) continue;
