@@ -504,9 +504,8 @@ Result<SolveReport> ArapDeformer::solve(const Eigen::MatrixX3d& targets, Eigen::
                                         const SolveOptions& options, SolveState& state) const {
   const auto start = Clock::now();
   const SurfaceData& d = *data_;
-  auto* st = dynamic_cast<ArapState*>(&state);
-  if (!st || st->owner != this)
-    return invalid_argument("the solve state was not made by this deformer");
+  auto* st = detail::own_state<ArapState>(state, this);
+  if (!st) return detail::foreign_state();
   DEFORM_RETURN_IF_ERROR(check_solve_inputs(targets, X));
   const Eigen::Index nc = static_cast<Eigen::Index>(split_.constrained.size());
   for (Eigen::Index j = 0; j < nc; ++j) st->T.row(j) = targets.row(target_row_[j]);
@@ -566,8 +565,7 @@ Result<SolveReport> ArapDeformer::solve(const Eigen::MatrixX3d& targets, Eigen::
     st->timings.local_ms += ms_since(t0);
     if (!std::isfinite(energy)) {
       st->has_rotations = false;
-      return numerical_failure("the ARAP energy is not finite after iteration " +
-                               std::to_string(k));
+      return detail::non_finite_energy(k);
     }
     if (detail::stop_after_iteration(k, iterations, energy, options, test, report)) break;
   }
@@ -584,8 +582,8 @@ Result<SolveReport> ArapDeformer::solve(const Eigen::MatrixX3d& targets, Eigen::
 }
 
 double ArapDeformer::finish_deferred(SolveState& state, int threads) const {
-  auto* st = dynamic_cast<ArapState*>(&state);
-  if (!st || st->owner != this || !st->deferred || !st->has_rotations) return -1;
+  auto* st = detail::own_state<ArapState>(state, this);
+  if (!st || !st->deferred || !st->has_rotations) return -1;
   const double energy = local_step(*st, st->threads(threads));
   st->deferred = false;
   st->last_energy = energy;

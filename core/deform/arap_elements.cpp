@@ -211,9 +211,8 @@ class ElementDeformer final : public Deformer {
                             const SolveOptions& options, SolveState& state) const override {
     const auto start = Clock::now();
     const ElementData<K>& d = *data_;
-    auto* st = dynamic_cast<ElementState*>(&state);
-    if (!st || st->owner != this)
-      return invalid_argument("the solve state was not made by this deformer");
+    auto* st = detail::own_state<ElementState>(state, this);
+    if (!st) return detail::foreign_state();
     DEFORM_RETURN_IF_ERROR(check_solve_inputs(targets, X));
     const Eigen::Index nc = static_cast<Eigen::Index>(split_.constrained.size());
     for (Eigen::Index j = 0; j < nc; ++j) st->T.row(j) = targets.row(target_row_[j]);
@@ -245,8 +244,7 @@ class ElementDeformer final : public Deformer {
       st->timings.local_ms += ms_since(t0);
       if (!std::isfinite(energy)) {
         st->has_rotations = false;
-        return numerical_failure("the ARAP energy is not finite after iteration " +
-                                 std::to_string(k));
+        return detail::non_finite_energy(k);
       }
       if (detail::stop_after_iteration(k, iterations, energy, options, test, report)) break;
     }

@@ -77,9 +77,8 @@ class EditingDeformer final : public Deformer {
                             const SolveOptions&, SolveState& state) const override {
     const auto start = Clock::now();
     const EditingData& d = *data_;
-    auto* st = dynamic_cast<EditingState*>(&state);
-    if (!st || st->owner != this)
-      return invalid_argument("the solve state was not made by this deformer");
+    auto* st = detail::own_state<EditingState>(state, this);
+    if (!st) return detail::foreign_state();
     DEFORM_RETURN_IF_ERROR(check_solve_inputs(targets, X));
     const Eigen::Index nc = static_cast<Eigen::Index>(split_.constrained.size());
     Eigen::MatrixX3d& B = st->B;

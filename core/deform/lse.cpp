@@ -334,9 +334,8 @@ class LseDeformer final : public Deformer {
                             const SolveOptions& options, SolveState& state) const override {
     const auto start = Clock::now();
     const LseData& d = *data_;
-    auto* st = dynamic_cast<LseState*>(&state);
-    if (!st || st->owner != this)
-      return invalid_argument("the solve state was not made by this deformer");
+    auto* st = detail::own_state<LseState>(state, this);
+    if (!st) return detail::foreign_state();
     DEFORM_RETURN_IF_ERROR(check_solve_inputs(targets, X));
     const Eigen::Index nc = static_cast<Eigen::Index>(split_.constrained.size());
     // b_u = -A_uc t, in column 0 (the other two columns stay zero, and so do their solutions).

@@ -25,6 +25,19 @@
 
 namespace deform::detail {
 
+/// `state` as the deformer's own State type (with an `owner` member), or null when another
+/// deformer made it.
+template <class State>
+State* own_state(SolveState& state, const void* owner) {
+  auto* st = dynamic_cast<State*>(&state);
+  return st && st->owner == owner ? st : nullptr;
+}
+
+/// What solve() returns for a state own_state() refused.
+inline Status foreign_state() {
+  return invalid_argument("the solve state was not made by this deformer");
+}
+
 /// Changes of the normalized ARAP energy below this are rounding noise (a rigid pose has an
 /// energy of ~1e-16 of the normalization, of either sign): see stop_after_iteration.
 constexpr double kEnergyFloor = 1e-14;
@@ -132,6 +145,11 @@ void assemble_system(const ConstraintSplit& split, Neighbours neighbours, LargeV
       }
     }
   }
+}
+
+/// What an ARAP solve returns when the energy after iteration k is not finite.
+inline Status non_finite_energy(int k) {
+  return numerical_failure("the ARAP energy is not finite after iteration " + std::to_string(k));
 }
 
 /// The ARAP iterations' convergence state: the energy the next one is compared with.
