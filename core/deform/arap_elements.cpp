@@ -2,14 +2,15 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <string>
-#include <thread>
 #include <vector>
 
+#include "common/index.h"
+#include "common/timing.h"
 #include "deform/constraint_split.h"
 #include "deform/rotation_fit.h"
+#include "deform/solve_common.h"
 #include "laplacian/adjacency.h"
 #include "laplacian/cotan_laplacian.h"
 #include "laplacian/tet_laplacian.h"
@@ -21,13 +22,7 @@
 namespace deform {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
-
-constexpr int kBlock = 512;             // elements or vertices per parallel task / partial energy
-constexpr double kEnergyFloor = 1e-14;  // as in arap.cpp
+constexpr int kBlock = 512;  // elements or vertices per parallel task / partial energy
 const std::string kMethodName = "arap";
 
 // Edges of an element with K corners: local corner pairs, in the order of the weight tables
@@ -87,48 +82,30 @@ Result<std::shared_ptr<ElementData<K>>> precompute(const Eigen::MatrixX3d& V,
   d->options = options;
   d->n = static_cast<int>(V.rows());
   d->ne = static_cast<int>(file_E.rows());
-  const std::size_t n = static_cast<std::size_t>(d->n), ne = static_cast<std::size_t>(d->ne);
+  const std::size_t n = to_size(d->n), ne = to_size(d->ne);  // table sizes
 
-  const VertexAdjacency file_graph = vertex_adjacency(d->n, file_E);
-  Result<std::vector<int>> elimination = std::vector<int>{};
-  std::thread orderer;
-  struct Join {
-    std::thread& t;
-    ~Join() {
-      if (t.joinable()) t.join();
-    }
-  } join{orderer};
+  // The fill-reducing order of the file-order graph, on a second thread (PendingOrder) while
+  // the tables are built.
+  const auto file_graph = std::make_shared<const VertexAdjacency>(vertex_adjacency(d->n, file_E));
+  PendingOrder elimination;
   if (options.solver.backend != CholeskyBackend::Eigen) {
-    auto compute = [&elimination, &file_graph, ordering = options.solver.ordering] {
-      try {
-        elimination = fill_reducing_order(file_graph, ordering);
-      } catch (const std::bad_alloc&) {
-        elimination = resource_exhausted("out of memory computing a fill-reducing order");
-      }
-    };
-    if (options.solver.threads == 1) {
-      compute();
-    } else {
-      orderer = std::thread(compute);
-    }
+    elimination.start(file_graph, options.solver.ordering, options.solver.threads == 1);
   }
-  d->order = breadth_first_order(file_graph);
+  d->order = breadth_first_order(*file_graph);
   d->rank = inverse_permutation(d->order);
   Eigen::MatrixX3d P(d->n, 3);
-  for (int i = 0; i < d->n; ++i) P.row(i) = V.row(d->order[static_cast<std::size_t>(i)]);
+  for (int i = 0; i < d->n; ++i) P.row(i) = V.row(d->order[i]);
   ElementMatrix<K> IE(d->ne, K);
   {
     std::vector<std::pair<int, int>> key(ne);
     for (int e = 0; e < d->ne; ++e) {
       int m = d->n;
-      for (int k = 0; k < K; ++k) m = std::min(m, d->rank[static_cast<std::size_t>(file_E(e, k))]);
-      key[static_cast<std::size_t>(e)] = {m, e};
+      for (int k = 0; k < K; ++k) m = std::min(m, d->rank[file_E(e, k)]);
+      key[e] = {m, e};
     }
     std::sort(key.begin(), key.end());
     for (int e = 0; e < d->ne; ++e)
-      for (int k = 0; k < K; ++k)
-        IE(e, k) =
-            d->rank[static_cast<std::size_t>(file_E(key[static_cast<std::size_t>(e)].second, k))];
+      for (int k = 0; k < K; ++k) IE(e, k) = d->rank[file_E(key[e].second, k)];
   }
   DEFORM_ASSIGN_OR_RETURN(const Eigen::MatrixXd W, element_weights(P, IE));
 
@@ -138,51 +115,46 @@ Result<std::shared_ptr<ElementData<K>>> precompute(const Eigen::MatrixX3d& V,
   d->rest.resize(ne);
   d->weight.resize(kEdges<K> * ne);
   d->inc_ptr.assign(n + 1, 0);
-  for (int e = 0; e < d->ne; ++e) {
-    const std::size_t es = static_cast<std::size_t>(e);
+  for (Eigen::Index e = 0; e < d->ne; ++e) {
     Eigen::Vector3d p[K], v[K];
     for (int k = 0; k < K; ++k) {
-      d->E[K * es + static_cast<std::size_t>(k)] = IE(e, k);
+      d->E[K * e + k] = IE(e, k);
       p[k] = P.row(IE(e, k));
       v[k].setZero();
-      ++d->inc_ptr[static_cast<std::size_t>(IE(e, k)) + 1];
+      ++d->inc_ptr[IE(e, k) + 1];
     }
     double rest = 0;
     for (int q = 0; q < kEdges<K>; ++q) {
       int a, b;
       edge_corners<K>(q, a, b);
       const double w = W(e, q);
-      d->weight[kEdges<K> * es + static_cast<std::size_t>(q)] = w;
+      d->weight[kEdges<K> * e + q] = w;
       v[a] += w * (p[a] - p[b]);
       v[b] += w * (p[b] - p[a]);
       rest += w * (p[a] - p[b]).squaredNorm();
     }
     for (int a = 1; a < K; ++a)
-      for (int c = 0; c < 3; ++c)
-        d->corner[3 * (K - 1) * es + static_cast<std::size_t>(3 * (a - 1) + c)] = v[a][c];
+      for (int c = 0; c < 3; ++c) d->corner[3 * (K - 1) * e + 3 * (a - 1) + c] = v[a][c];
     double measure;
     if constexpr (K == 3) {
       measure = 0.5 * (p[1] - p[0]).cross(p[2] - p[0]).norm();
     } else {
       measure = std::abs((p[1] - p[0]).dot((p[2] - p[0]).cross(p[3] - p[0]))) / 6.0;
     }
-    d->inv_measure[es] = 1.0 / measure;
-    d->rest[es] = rest;
+    d->inv_measure[e] = 1.0 / measure;
+    d->rest[e] = rest;
     d->rest_total += rest;
   }
   for (std::size_t v = 0; v < n; ++v) d->inc_ptr[v + 1] += d->inc_ptr[v];
-  d->inc.resize(static_cast<std::size_t>(d->inc_ptr[n]));
+  d->inc.resize(to_size(d->inc_ptr[n]));
   {
     std::vector<int> fill(d->inc_ptr.begin(), d->inc_ptr.end() - 1);
     for (int e = 0; e < d->ne; ++e)
-      for (int k = 0; k < K; ++k)
-        d->inc[static_cast<std::size_t>(fill[static_cast<std::size_t>(IE(e, k))]++)] = K * e + k;
+      for (int k = 0; k < K; ++k) d->inc[fill[IE(e, k)]++] = K * e + k;
   }
   d->components = connected_components(d->n, file_E);
-  if (orderer.joinable()) orderer.join();
-  if (!elimination.is_ok()) return elimination.status();
-  d->elimination = std::move(elimination).value();
-  for (int& v : d->elimination) v = d->rank[static_cast<std::size_t>(v)];
+  DEFORM_ASSIGN_OR_RETURN(d->elimination, elimination.take());
+  for (int& v : d->elimination) v = d->rank[v];
   return d;
 }
 
@@ -222,11 +194,11 @@ class ElementDeformer final : public Deformer {
   std::unique_ptr<SolveState> make_state() const override {
     auto s = std::make_unique<ElementState>();
     s->owner = this;
-    s->R.resize(9 * static_cast<std::size_t>(data_->ne));
-    s->x.resize(3 * static_cast<std::size_t>(data_->n));
+    s->R.resize(9 * to_size(data_->ne));
+    s->x.resize(3 * to_size(data_->n));
     s->B.setZero(static_cast<Eigen::Index>(split_.unconstrained.size()), 3);  // touched now
     s->T.setZero(static_cast<Eigen::Index>(split_.constrained.size()), 3);
-    s->partial.assign(static_cast<std::size_t>((data_->ne + kBlock - 1) / kBlock), 0.0);
+    s->partial.assign(to_size((data_->ne + kBlock - 1) / kBlock), 0.0);
     s->worthwhile = parallel_worthwhile(std::max(data_->ne, data_->n), kBlock);
     s->workspace = solver_.make_workspace();
     return s;
@@ -241,36 +213,28 @@ class ElementDeformer final : public Deformer {
                             const SolveOptions& options, SolveState& state) const override {
     const auto start = Clock::now();
     const ElementData<K>& d = *data_;
-    auto* st = dynamic_cast<ElementState*>(&state);
-    if (!st || st->owner != this)
-      return invalid_argument("the solve state was not made by this deformer");
+    auto* st = detail::own_state<ElementState>(state, this);
+    if (!st) return detail::foreign_state();
     DEFORM_RETURN_IF_ERROR(check_solve_inputs(targets, X));
     const Eigen::Index nc = static_cast<Eigen::Index>(split_.constrained.size());
-    for (Eigen::Index j = 0; j < nc; ++j)
-      st->T.row(j) = targets.row(target_row_[static_cast<std::size_t>(j)]);
+    for (Eigen::Index j = 0; j < nc; ++j) st->T.row(j) = targets.row(target_row_[j]);
     const int iterations =
         options.max_iterations > 0 ? options.max_iterations : d.options.iterations;
     const double tolerance = options.tolerance >= 0 ? options.tolerance : d.options.tolerance;
     WorkerPool* pool = st->threads(options.threads, options.pool);
     st->timings = {};
     SolveReport report;
-    report.energies.reserve(static_cast<std::size_t>(std::min(iterations, 4096)));
-    const double norm = d.rest_total > 0 ? d.rest_total : 1.0;
-    double previous = 0;
-    bool have_previous = false;
+    report.energies.reserve(to_size(std::min(iterations, 4096)));
+    detail::IterationTest test{d.rest_total > 0 ? d.rest_total : 1.0, tolerance};
     auto t0 = Clock::now();
     if (!st->has_rotations) {
       if (!X.allFinite()) return invalid_argument("the initial positions X are not finite");
-      for (int i = 0; i < d.n; ++i)
-        for (int k = 0; k < 3; ++k)
-          st->x[3 * static_cast<std::size_t>(i) + static_cast<std::size_t>(k)] =
-              X(d.order[static_cast<std::size_t>(i)], k);
-      for (int e = 0; e < d.ne; ++e)
-        for (int k = 0; k < 9; ++k)
-          st->R[9 * static_cast<std::size_t>(e) + static_cast<std::size_t>(k)] =
-              (k % 4 == 0) ? 1.0 : 0.0;
-      previous = local_step(*st, pool);
-      have_previous = true;
+      for (Eigen::Index i = 0; i < d.n; ++i)
+        for (int k = 0; k < 3; ++k) st->x[3 * i + k] = X(d.order[i], k);
+      for (Eigen::Index e = 0; e < d.ne; ++e)
+        for (int k = 0; k < 9; ++k) st->R[9 * e + k] = (k % 4 == 0) ? 1.0 : 0.0;
+      test.previous = local_step(*st, pool);
+      test.have_previous = true;
       st->has_rotations = true;
     }
     st->timings.local_ms += ms_since(t0);
@@ -282,37 +246,17 @@ class ElementDeformer final : public Deformer {
       st->timings.local_ms += ms_since(t0);
       if (!std::isfinite(energy)) {
         st->has_rotations = false;
-        return numerical_failure("the ARAP energy is not finite after iteration " +
-                                 std::to_string(k));
+        return detail::non_finite_energy(k);
       }
-      report.iterations = k;
-      report.energies.push_back(energy / norm);
-      const double change = std::abs(previous - energy);
-      if (have_previous && tolerance > 0 &&
-          (change <= tolerance * previous || change <= kEnergyFloor * norm)) {
-        report.converged = true;
-        report.stop_reason = StopReason::Converged;
-        break;
-      }
-      previous = energy;
-      have_previous = true;
-      if (k < iterations && options.should_stop && options.should_stop()) {
-        report.stop_reason = StopReason::Cancelled;
-        break;
-      }
+      if (detail::stop_after_iteration(k, iterations, energy, options, test, report)) break;
     }
-    for (int i = 0; i < d.n; ++i)
-      for (int k = 0; k < 3; ++k)
-        X(d.order[static_cast<std::size_t>(i)], k) =
-            st->x[3 * static_cast<std::size_t>(i) + static_cast<std::size_t>(k)];
+    for (Eigen::Index i = 0; i < d.n; ++i)
+      for (int k = 0; k < 3; ++k) X(d.order[i], k) = st->x[3 * i + k];
     if (!X.allFinite()) {
       st->has_rotations = false;
       return numerical_failure("the ARAP solution is not finite");
     }
-    report.energy = report.energies.empty() ? previous / norm : report.energies.back();
-    report.local_ms = st->timings.local_ms;
-    report.global_ms = st->timings.rhs_ms + st->timings.solve_ms;
-    report.total_ms = ms_since(start);
+    detail::finish_iterative_report(test, st->timings, start, report);
     return report;
   }
 
@@ -341,10 +285,9 @@ class ElementDeformer final : public Deformer {
         double c2 = 0;
         for (int k = 0; k < 9; ++k) c2 += C[k] * C[k];
         const double t = refit_rotation(C, R + 9 * static_cast<std::size_t>(e));
-        energy += c2 * d.inv_measure[static_cast<std::size_t>(e)] +
-                  d.rest[static_cast<std::size_t>(e)] - 2.0 * t;
+        energy += c2 * d.inv_measure[e] + d.rest[e] - 2.0 * t;
       }
-      st.partial[static_cast<std::size_t>(b)] = energy;
+      st.partial[b] = energy;
     });
     double energy = 0;
     for (double e : st.partial) energy += e;
@@ -360,12 +303,10 @@ class ElementDeformer final : public Deformer {
     auto t0 = Clock::now();
     parallel_blocks(pool, nu, kBlock, [&](int, int begin, int end) {
       for (int r = begin; r < end; ++r) {
-        const int j = split_.unconstrained[static_cast<std::size_t>(r)];
+        const int j = split_.unconstrained[r];
         double b0 = 0, b1 = 0, b2 = 0;
-        for (int q = d.inc_ptr[static_cast<std::size_t>(j)];
-             q < d.inc_ptr[static_cast<std::size_t>(j) + 1]; ++q) {
-          const int e = d.inc[static_cast<std::size_t>(q)] / K,
-                    a = d.inc[static_cast<std::size_t>(q)] % K;
+        for (int q = d.inc_ptr[j]; q < d.inc_ptr[j + 1]; ++q) {
+          const int e = d.inc[q] / K, a = d.inc[q] % K;
           const double* v =
               d.corner.data() + static_cast<std::size_t>(3 * (K - 1)) * static_cast<std::size_t>(e);
           double va[3];
@@ -389,16 +330,7 @@ class ElementDeformer final : public Deformer {
     t0 = Clock::now();
     DEFORM_RETURN_IF_ERROR(solver_.solve(B, B, st.workspace, pool));
     st.timings.solve_ms += ms_since(t0);
-    double* x = st.x.data();
-    for (int r = 0; r < nu; ++r) {
-      double* xv = x + 3 * split_.unconstrained[static_cast<std::size_t>(r)];
-      xv[0] = B(r, 0), xv[1] = B(r, 1), xv[2] = B(r, 2);
-    }
-    for (std::size_t k = 0; k < split_.constrained.size(); ++k) {
-      double* xv = x + 3 * split_.constrained[k];
-      const Eigen::Index row = static_cast<Eigen::Index>(k);
-      xv[0] = st.T(row, 0), xv[1] = st.T(row, 1), xv[2] = st.T(row, 2);
-    }
+    detail::scatter_solution(split_, B, st.T, st.x.data());
     return Status::ok();
   }
 
@@ -413,77 +345,22 @@ class ElementDeformer final : public Deformer {
 template <int K>
 Status factorize_system(const ElementData<K>& d, const ConstraintSplit& split, LargeVector<int>& p,
                         LargeVector<int>& i, LargeVector<double>& x, Coupling& coupling) {
-  const int nu = static_cast<int>(split.unconstrained.size());
-  std::vector<std::pair<int, double>> nbr;
-  auto neighbours = [&](int v) {
+  // Vertex v's neighbours and weights: each edge's weight summed over the elements around it.
+  auto neighbours = [&](int v, std::vector<std::pair<int, double>>& nbr) {
     nbr.clear();
-    for (int q = d.inc_ptr[static_cast<std::size_t>(v)];
-         q < d.inc_ptr[static_cast<std::size_t>(v) + 1]; ++q) {
-      const int e = d.inc[static_cast<std::size_t>(q)] / K,
-                c = d.inc[static_cast<std::size_t>(q)] % K;
+    for (int q = d.inc_ptr[v]; q < d.inc_ptr[v + 1]; ++q) {
+      const int e = d.inc[q] / K, c = d.inc[q] % K;
       for (int k = 0; k < kEdges<K>; ++k) {
         int a, b;
         edge_corners<K>(k, a, b);
         if (a != c && b != c) continue;
-        const int other = d.E[static_cast<std::size_t>(K * e + (a == c ? b : a))];
-        nbr.emplace_back(other, d.weight[static_cast<std::size_t>(kEdges<K> * e + k)]);
+        const int other = d.E[K * e + (a == c ? b : a)];
+        nbr.emplace_back(other, d.weight[kEdges<K> * e + k]);
       }
     }
-    std::sort(nbr.begin(), nbr.end(),
-              [](const auto& l, const auto& r) { return l.first < r.first; });
-    std::size_t out = 0;
-    for (std::size_t k = 0; k < nbr.size(); ++k) {
-      if (out > 0 && nbr[out - 1].first == nbr[k].first) {
-        nbr[out - 1].second += nbr[k].second;
-      } else {
-        nbr[out++] = nbr[k];
-      }
-    }
-    nbr.resize(out);
+    detail::merge_neighbours(nbr);
   };
-  p.resize(static_cast<std::size_t>(nu) + 1);
-  coupling.ptr.assign(static_cast<std::size_t>(nu) + 1, 0);
-  for (int pass = 0; pass < 2; ++pass) {
-    if (pass == 1) {
-      for (int r = 0; r < nu; ++r) {
-        p[static_cast<std::size_t>(r) + 1] += p[static_cast<std::size_t>(r)];
-        coupling.ptr[static_cast<std::size_t>(r) + 1] += coupling.ptr[static_cast<std::size_t>(r)];
-      }
-      i.resize(static_cast<std::size_t>(p[static_cast<std::size_t>(nu)]));
-      x.resize(i.size());
-      coupling.col.resize(static_cast<std::size_t>(coupling.ptr[static_cast<std::size_t>(nu)]));
-      coupling.val.resize(coupling.col.size());
-    }
-    for (int r = 0; r < nu; ++r) {
-      neighbours(split.unconstrained[static_cast<std::size_t>(r)]);
-      if (pass == 0) {
-        int lower = 1, coupled = 0;
-        for (const auto& [j, w] : nbr) {
-          const int sj = split.slot[static_cast<std::size_t>(j)];
-          lower += sj > r;
-          coupled += sj < 0;
-        }
-        p[static_cast<std::size_t>(r) + 1] = lower;
-        coupling.ptr[static_cast<std::size_t>(r) + 1] = coupled;
-        continue;
-      }
-      int k = p[static_cast<std::size_t>(r)], c = coupling.ptr[static_cast<std::size_t>(r)];
-      double diagonal = 0;
-      for (const auto& [j, w] : nbr) diagonal += w;
-      i[static_cast<std::size_t>(k)] = r;
-      x[static_cast<std::size_t>(k++)] = diagonal;
-      for (const auto& [j, w] : nbr) {
-        const int sj = split.slot[static_cast<std::size_t>(j)];
-        if (sj > r) {
-          i[static_cast<std::size_t>(k)] = sj;
-          x[static_cast<std::size_t>(k++)] = -w;
-        } else if (sj < 0) {
-          coupling.col[static_cast<std::size_t>(c)] = -1 - sj;
-          coupling.val[static_cast<std::size_t>(c++)] = -w;
-        }
-      }
-    }
-  }
+  detail::assemble_system(split, neighbours, p, i, x, coupling);
   return Status::ok();
 }
 
@@ -498,14 +375,8 @@ class ElementModel final : public Model {
   Result<std::unique_ptr<Deformer>> factorize(const std::vector<int>& constrained) const override {
     const ElementData<K>& d = *data_;
     DEFORM_RETURN_IF_ERROR(check_constraints(d.components, constrained));
-    std::vector<std::pair<int, int>> internal(constrained.size());
-    for (std::size_t k = 0; k < constrained.size(); ++k)
-      internal[k] = {d.rank[static_cast<std::size_t>(constrained[k])], static_cast<int>(k)};
-    std::sort(internal.begin(), internal.end());
-    std::vector<int> ids(internal.size()), target_row(internal.size());
-    for (std::size_t j = 0; j < internal.size(); ++j)
-      ids[j] = internal[j].first, target_row[j] = internal[j].second;
-    ConstraintSplit split = split_constraints(d.n, ids);
+    detail::InternalConstraints internal = detail::internal_constraints(d.rank, constrained);
+    ConstraintSplit split = split_constraints(d.n, internal.ids);
     LargeVector<int> p, i;
     LargeVector<double> x;
     Coupling coupling;
@@ -514,7 +385,7 @@ class ElementModel final : public Model {
     if (!d.elimination.empty()) {
       order.reserve(split.unconstrained.size());
       for (int v : d.elimination) {
-        const int slot = split.slot[static_cast<std::size_t>(v)];
+        const int slot = split.slot[v];
         if (slot >= 0) order.push_back(slot);
       }
     }
@@ -523,7 +394,7 @@ class ElementModel final : public Model {
         SparseCholesky solver,
         SparseCholesky::factorize(view, d.options.solver, order.empty() ? nullptr : &order));
     return std::unique_ptr<Deformer>(
-        new ElementDeformer<K>(data_, constrained, std::move(target_row), std::move(split),
+        new ElementDeformer<K>(data_, constrained, std::move(internal.target_row), std::move(split),
                                std::move(coupling), std::move(solver)));
   }
 
@@ -535,14 +406,7 @@ class ElementModel final : public Model {
 
 Result<std::unique_ptr<Model>> make_arap_elements_model(const Mesh& mesh,
                                                         const ArapOptions& options) {
-  if (options.iterations < 1) {
-    return invalid_argument("iterations must be >= 1 (got " + std::to_string(options.iterations) +
-                            ")");
-  }
-  if (!(options.tolerance >= 0) || !std::isfinite(options.tolerance)) {
-    return invalid_argument("tolerance must be finite and >= 0 (got " +
-                            std::to_string(options.tolerance) + ")");
-  }
+  DEFORM_RETURN_IF_ERROR(detail::check_iteration_options(options));
   if (const auto* t = std::get_if<TetMesh>(&mesh)) {
     DEFORM_ASSIGN_OR_RETURN(std::shared_ptr<ElementData<4>> d, precompute<4>(t->V, t->T, options));
     return std::unique_ptr<Model>(new ElementModel<4>(std::move(d)));

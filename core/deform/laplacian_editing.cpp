@@ -1,11 +1,12 @@
 #include "deform/laplacian_editing.h"
 
-#include <chrono>
 #include <cmath>
 #include <string>
 #include <vector>
 
+#include "common/timing.h"
 #include "deform/constraint_split.h"
+#include "deform/solve_common.h"
 #include "laplacian/adjacency.h"
 #include "laplacian/cotan_laplacian.h"
 #include "laplacian/mesh_checks.h"
@@ -14,11 +15,6 @@
 
 namespace deform {
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
 
 const std::string kMethodName = "laplacian";
 
@@ -81,9 +77,8 @@ class EditingDeformer final : public Deformer {
                             const SolveOptions&, SolveState& state) const override {
     const auto start = Clock::now();
     const EditingData& d = *data_;
-    auto* st = dynamic_cast<EditingState*>(&state);
-    if (!st || st->owner != this)
-      return invalid_argument("the solve state was not made by this deformer");
+    auto* st = detail::own_state<EditingState>(state, this);
+    if (!st) return detail::foreign_state();
     DEFORM_RETURN_IF_ERROR(check_solve_inputs(targets, X));
     const Eigen::Index nc = static_cast<Eigen::Index>(split_.constrained.size());
     Eigen::MatrixX3d& B = st->B;
@@ -91,7 +86,7 @@ class EditingDeformer final : public Deformer {
     if (soft) {
       B = d.Ltdelta;  // same shape: no allocation
       for (Eigen::Index k = 0; k < nc; ++k)
-        B.row(split_.constrained[static_cast<std::size_t>(k)]) += d.soft_w2 * targets.row(k);
+        B.row(split_.constrained[k]) += d.soft_w2 * targets.row(k);
     } else {
       for (std::size_t r = 0; r < split_.unconstrained.size(); ++r) {
         const Eigen::Index v = split_.unconstrained[r];
@@ -101,15 +96,13 @@ class EditingDeformer final : public Deformer {
     }
     const auto t0 = Clock::now();
     DEFORM_RETURN_IF_ERROR(solver_.solve(B, B, st->workspace));
-    SolveReport report;
-    report.global_ms = ms_since(t0);
+    const double global_ms = ms_since(t0);
     if (soft) {
       X = B;
     } else {
       for (std::size_t r = 0; r < split_.unconstrained.size(); ++r)
         X.row(split_.unconstrained[r]) = B.row(static_cast<Eigen::Index>(r));
-      for (Eigen::Index k = 0; k < nc; ++k)
-        X.row(split_.constrained[static_cast<std::size_t>(k)]) = targets.row(k);
+      for (Eigen::Index k = 0; k < nc; ++k) X.row(split_.constrained[k]) = targets.row(k);
     }
     if (!X.allFinite()) return numerical_failure("the Laplacian editing solution is not finite");
     // Residual L x - delta, without temporaries.
@@ -124,13 +117,7 @@ class EditingDeformer final : public Deformer {
       }
     }
     const double e = r.squaredNorm();
-    report.iterations = 1;
-    report.energy = d.delta_norm2 > 0 ? e / d.delta_norm2 : e;
-    report.energies.assign(1, report.energy);
-    report.converged = true;
-    report.stop_reason = StopReason::Direct;
-    report.total_ms = ms_since(start);
-    return report;
+    return detail::direct_report(global_ms, e, d.delta_norm2, start);
   }
 
  private:
