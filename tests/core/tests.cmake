@@ -1,10 +1,9 @@
-deform_add_test(deform_core_base_tests
-  SOURCES
-    core/common/status_test.cpp
-    core/mesh/components_test.cpp
-    core/deform/groups_test.cpp
-  LIBS deform_core
-  LABELS core)
+# Tests for core/: tests/core/X tests core/X, one executable per folder (deform_core_X_tests),
+# one <unit>_test.cpp per core unit. Label "core"; the long replays are label "slow".
+include(${CMAKE_CURRENT_SOURCE_DIR}/core/common/tests.cmake)
+include(${CMAKE_CURRENT_SOURCE_DIR}/core/mesh/tests.cmake)
 include(${CMAKE_CURRENT_SOURCE_DIR}/core/io/tests.cmake)
-include(${CMAKE_CURRENT_SOURCE_DIR}/core/numerics/tests.cmake)
 include(${CMAKE_CURRENT_SOURCE_DIR}/core/stream/tests.cmake)
+include(${CMAKE_CURRENT_SOURCE_DIR}/core/laplacian/tests.cmake)
+include(${CMAKE_CURRENT_SOURCE_DIR}/core/linalg/tests.cmake)
+include(${CMAKE_CURRENT_SOURCE_DIR}/core/deform/tests.cmake)

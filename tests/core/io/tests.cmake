@@ -1,5 +1,5 @@
-# Tests for core/io (mesh readers and writers) and core/mesh/validate. Draco is linked for the
-# point-cloud fixture in mesh_io_test.cpp.
+# Tests for core/io (mesh readers and writers, the Draco frame codec).
+# Draco is linked for the point-cloud fixture in mesh_io_test.cpp.
 deform_add_test(deform_core_io_tests
   SOURCES
     core/io/obj_test.cpp
@@ -9,6 +9,6 @@ deform_add_test(deform_core_io_tests
     core/io/medit_test.cpp
     core/io/mesh_io_test.cpp
     core/io/shared_meshes_test.cpp
-    core/mesh/validate_test.cpp
+    core/io/frame_codec_test.cpp
   LIBS deform_core draco::draco
   LABELS core)

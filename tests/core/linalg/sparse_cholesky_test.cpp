@@ -210,8 +210,8 @@ TEST(SparseCholesky, EveryFactorPassesItsResidualCheckAndAWrongOneFails) {
   Eigen::SparseMatrix<double> other = A;  // a different SPD matrix of the same pattern
   for (int i = 0; i < other.rows(); ++i) other.coeffRef(i, i) *= 1.0 + 0.5 * (i % 3);
   other.makeCompressed();
-  const CscView wrong{static_cast<int>(other.rows()), other.outerIndexPtr(),
-                      other.innerIndexPtr(), other.valuePtr()};
+  const CscView wrong{static_cast<int>(other.rows()), other.outerIndexPtr(), other.innerIndexPtr(),
+                      other.valuePtr()};
   const CscView right{static_cast<int>(A.rows()), A.outerIndexPtr(), A.innerIndexPtr(),
                       A.valuePtr()};
   for (CholeskyBackend backend : kBackends) {

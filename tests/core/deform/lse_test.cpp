@@ -9,7 +9,7 @@
 #include <random>
 #include <sstream>
 
-#include "core/numerics/deform_test_util.h"
+#include "core/deform/deform_test_util.h"
 #include "laplacian/adjacency.h"
 #include "laplacian/cotan_laplacian.h"
 #include "laplacian/uniform_laplacian.h"
@@ -30,7 +30,9 @@ Result<SolveReport> run(Rig& r, const Eigen::MatrixX3d& targets, Eigen::MatrixX3
   return r.deformer->solve(targets, X, o, *r.state);
 }
 
-double scale_of(const TriangleMesh& m) { return bounding_box(m.V).diagonal(); }
+double scale_of(const TriangleMesh& m) {
+  return bounding_box(m.V).diagonal();
+}
 
 // ---------------------------------------------------------------------------------------------
 // The exact cases: the similarity family (lse.h, "Exactness").
@@ -88,8 +90,7 @@ TEST(Lse, UniformScalingOfEveryHandleAboutAnyCentreScalesTheMesh) {
         auto rep = run(r, rows(scaled, c), X);
         ASSERT_TRUE(rep.is_ok());
         EXPECT_LT(max_row_distance(X, scaled), 1e-9 * scale_of(a->mesh))
-            << a->name << " " << w << " s=" << s << " centre " << centre.transpose()
-            << " (seed 7)";
+            << a->name << " " << w << " s=" << s << " centre " << centre.transpose() << " (seed 7)";
         EXPECT_LT(rep->energy, 1e-18) << a->name << " " << w;
       }
     }
@@ -110,8 +111,8 @@ TEST(Lse, SmallRotationOfEveryHandleIsReproducedToSecondOrder) {
     double err[3];
     const double deg[3] = {8.0, 4.0, 2.0};
     for (int k = 0; k < 3; ++k) {
-      const Eigen::MatrixX3d rotated =
-          transform(m.V, rotation(deg[k], Eigen::Vector3d(1.0, -0.5, 2.0)), Eigen::Vector3d::Zero());
+      const Eigen::MatrixX3d rotated = transform(
+          m.V, rotation(deg[k], Eigen::Vector3d(1.0, -0.5, 2.0)), Eigen::Vector3d::Zero());
       Eigen::MatrixX3d X = m.V;
       ASSERT_TRUE(run(r, rows(rotated, c), X).is_ok());
       err[k] = max_row_distance(X, rotated);
@@ -157,15 +158,15 @@ DenseLse dense_lse(const TriangleMesh& m, bool cotan) {
       A.row(3 * r + 2) << v.z(), v.y(), -v.x(), 0, 0, 0, 1;
     }
     // (A^T A)^{-1} A^T: the parameters as a linear function of the ring's deformed coordinates.
-    const Eigen::MatrixXd P = A.colPivHouseholderQr().solve(Eigen::MatrixXd::Identity(3 * k, 3 * k));
+    const Eigen::MatrixXd P =
+        A.colPivHouseholderQr().solve(Eigen::MatrixXd::Identity(3 * k, 3 * k));
     const Eigen::Vector3d d = delta.row(i).transpose();
     Eigen::Matrix<double, 3, 4> D;  // T delta = D (s, h1, h2, h3)
     D << d.x(), 0, d.z(), -d.y(), d.y(), -d.z(), 0, d.x(), d.z(), d.y(), -d.x(), 0;
     const Eigen::MatrixXd G = D * P.topRows(4);  // 3 x 3k
     for (int j = 0; j < n; ++j)
       for (int a = 0; a < 3; ++a) out.M(3 * i + a, 3 * j + a) += L(i, j);
-    for (int r = 0; r < k; ++r)
-      out.M.block(3 * i, 3 * ring[r], 3, 3) -= G.block(0, 3 * r, 3, 3);
+    for (int r = 0; r < k; ++r) out.M.block(3 * i, 3 * ring[r], 3, 3) -= G.block(0, 3 * r, 3, 3);
   }
   return out;
 }
@@ -177,7 +178,8 @@ TEST(Lse, MatchesTheDenseLeastSquaresSolutionOfThePaperFormulation) {
   };
   TriangleMesh bent = jittered_grid(6, 0.3, 2);
   for (int v = 0; v < bent.vertex_count(); ++v) bent.V(v, 2) = 0.2 * std::sin(3.0 * bent.V(v, 0));
-  const Case cases[] = {{"icosphere(1)", icosphere(1)}, {"jittered_grid(6) bent", bent},
+  const Case cases[] = {{"icosphere(1)", icosphere(1)},
+                        {"jittered_grid(6) bent", bent},
                         {"torus(10,6)", torus(10, 6, 1.0, 0.4)}};
   for (const Case& cs : cases) {
     for (const char* w : kWeights) {
@@ -206,7 +208,8 @@ TEST(Lse, MatchesTheDenseLeastSquaresSolutionOfThePaperFormulation) {
         if (!is_c[v]) uc.push_back(v);
       Eigen::MatrixXd Mu(3 * n, 3 * uc.size());
       Eigen::VectorXd rhs = Eigen::VectorXd::Zero(3 * n);
-      for (std::size_t k = 0; k < uc.size(); ++k) Mu.middleCols(3 * k, 3) = dl.M.middleCols(3 * uc[k], 3);
+      for (std::size_t k = 0; k < uc.size(); ++k)
+        Mu.middleCols(3 * k, 3) = dl.M.middleCols(3 * uc[k], 3);
       for (std::size_t k = 0; k < c.size(); ++k)
         rhs -= dl.M.middleCols(3 * c[k], 3) * targets.row(k).transpose();
       const Eigen::VectorXd xu = Mu.colPivHouseholderQr().solve(rhs);
@@ -215,10 +218,9 @@ TEST(Lse, MatchesTheDenseLeastSquaresSolutionOfThePaperFormulation) {
       EXPECT_LT(max_row_distance(X, Xd), 1e-9 * scale_of(m)) << cs.name << " " << w;
       Eigen::VectorXd x(3 * n);
       for (int v = 0; v < n; ++v) x.segment(3 * v, 3) = X.row(v).transpose();
-      const Eigen::MatrixXd L =
-          std::string(w) == "cotan"
-              ? Eigen::MatrixXd(*cotan_laplacian(m))
-              : Eigen::MatrixXd(umbrella_operator(vertex_adjacency(n, m.F)));
+      const Eigen::MatrixXd L = std::string(w) == "cotan"
+                                    ? Eigen::MatrixXd(*cotan_laplacian(m))
+                                    : Eigen::MatrixXd(umbrella_operator(vertex_adjacency(n, m.F)));
       const double energy = (dl.M * x).squaredNorm() / (L * m.V).squaredNorm();
       EXPECT_NEAR(rep->energy, energy, 1e-10 * energy) << cs.name << " " << w;
       EXPECT_GT(rep->energy, 1e-4) << cs.name << " " << w << ": the edit should cost something";
@@ -243,11 +245,11 @@ TriangleMesh ribbed_bar() {
 
 // Shape measures of a deformed mesh X against the rest mesh.
 struct Distortion {
-  double arap = 0;        // normalized spokes-and-rims ARAP energy (brute_force_energy)
-  double similarity = 0;  // mean over vertices of the residual of the best similarity (rotation
-                          // and uniform scale) fit of the closed 1-ring, relative to its size:
-                          // min_{R,s} sum |x_j - xc - s R (p_j - pc)|^2 / sum |x_j - xc|^2
-  double conformal = 0;   // mean over faces of sigma_1 / sigma_2 - 1 of the deformation gradient
+  double arap = 0;         // normalized spokes-and-rims ARAP energy (brute_force_energy)
+  double similarity = 0;   // mean over vertices of the residual of the best similarity (rotation
+                           // and uniform scale) fit of the closed 1-ring, relative to its size:
+                           // min_{R,s} sum |x_j - xc - s R (p_j - pc)|^2 / sum |x_j - xc|^2
+  double conformal = 0;    // mean over faces of sigma_1 / sigma_2 - 1 of the deformation gradient
   double edge_length = 0;  // rms of |x_j - x_i| / |p_j - p_i| - 1 over the edges
 };
 
@@ -339,8 +341,8 @@ TEST(Lse, RotatedHandleBendsTheBarKeepingItsDetailFarBetterThanLaplacianEditing)
       ASSERT_TRUE(run(lap, targets, Xl).is_ok());
       const Distortion ds = distortion(m, Xs), dl = distortion(m, Xl);
       std::ostringstream msg;
-      msg << w << " weights, handle turned by " << degrees << " degrees:\n  LSE:       "
-          << describe(ds) << "\n  Laplacian: " << describe(dl);
+      msg << w << " weights, handle turned by " << degrees
+          << " degrees:\n  LSE:       " << describe(ds) << "\n  Laplacian: " << describe(dl);
       const bool cotan = std::string(w) == "cotan";
       EXPECT_LT(ds.arap, (cotan ? 0.5 : 0.7) * dl.arap) << msg.str();
       EXPECT_LT(ds.similarity, 0.5 * dl.similarity) << msg.str();
@@ -380,8 +382,9 @@ TEST(Lse, TooFewOrCollinearConstraintsAreRefused) {
   const TriangleMesh g = grid(4, 4);  // 25 vertices, row-major: vertex 5 r + c at (c, r) / 4
   auto model = prepare_model("lse", Mesh{g}, {});
   ASSERT_TRUE(model.is_ok());
-  for (const std::vector<int>& c : {std::vector<int>{3}, std::vector<int>{0, 24},
-                                    std::vector<int>{0, 1, 2, 3, 4}, std::vector<int>{0, 6, 12, 18}}) {
+  for (const std::vector<int>& c :
+       {std::vector<int>{3}, std::vector<int>{0, 24}, std::vector<int>{0, 1, 2, 3, 4},
+        std::vector<int>{0, 6, 12, 18}}) {
     const auto s = (*model)->factorize(c).status();
     EXPECT_EQ(s.code(), ErrorCode::InvalidArgument) << ::testing::PrintToString(c);
     EXPECT_NE(s.message().find("non-collinear"), std::string::npos) << s.message();

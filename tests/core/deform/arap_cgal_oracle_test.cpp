@@ -5,8 +5,8 @@
 // positions is the energy the README quotes (same definition and normalization).
 #include <gtest/gtest.h>
 
-#include "core/numerics/deform_test_util.h"
-#include "core/numerics/scenario_replay.h"
+#include "core/deform/deform_test_util.h"
+#include "core/deform/scenario_replay.h"
 
 namespace deform {
 namespace {

@@ -6,7 +6,7 @@
 #include <cstdlib>
 #include <new>
 
-#include "core/numerics/deform_test_util.h"
+#include "core/deform/deform_test_util.h"
 #include "mesh/primitives.h"
 
 namespace {

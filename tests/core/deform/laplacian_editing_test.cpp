@@ -5,7 +5,7 @@
 #include <Eigen/LU>
 #include <cmath>
 
-#include "core/numerics/deform_test_util.h"
+#include "core/deform/deform_test_util.h"
 #include "laplacian/adjacency.h"
 #include "laplacian/cotan_laplacian.h"
 #include "laplacian/uniform_laplacian.h"

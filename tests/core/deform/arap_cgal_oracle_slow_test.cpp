@@ -1,8 +1,8 @@
-// The long CGAL-oracle replays (label "slow"; see cgal_oracle_test.cpp for the method).
+// The long CGAL-oracle replays (label "slow"; see arap_cgal_oracle_test.cpp for the method).
 #include <gtest/gtest.h>
 
-#include "core/numerics/deform_test_util.h"
-#include "core/numerics/scenario_replay.h"
+#include "core/deform/deform_test_util.h"
+#include "core/deform/scenario_replay.h"
 
 namespace deform {
 namespace {

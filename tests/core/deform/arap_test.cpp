@@ -8,7 +8,7 @@
 #include <random>
 
 #include "common/kernel_isa.h"
-#include "core/numerics/deform_test_util.h"
+#include "core/deform/deform_test_util.h"
 #include "deform/rotation_fit.h"
 #include "laplacian/cotan_laplacian.h"
 #include "mesh/primitives.h"
@@ -295,7 +295,8 @@ TEST(Arap, DeferringTheLastLocalStepGivesExactlyTheSamePositions) {
       for (int frame = 1; frame <= 6; ++frame) {
         Eigen::MatrixX3d targets = rows(m.V, c);
         for (Eigen::Index k = 0; k < targets.rows(); ++k)
-          if (targets(k, 2) > 0.3) targets.row(k) += Eigen::RowVector3d(0.1 * frame, 0, 0.05 * frame);
+          if (targets(k, 2) > 0.3)
+            targets.row(k) += Eigen::RowVector3d(0.1 * frame, 0, 0.05 * frame);
         auto p = run(plain, targets, Xp, iterations);
         ASSERT_TRUE(p.is_ok());
         SolveOptions o;

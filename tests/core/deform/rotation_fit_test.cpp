@@ -159,8 +159,8 @@ TEST(RotationFit, FourLaneFitMatchesTheScalarOne) {
         M = random_matrix(rng) * std::pow(10.0, 6 * u(rng));  // any scale
       } else if (k == 6) {
         // |S| from 1e-150 to 1e150: the four-lane limit (||S||^2 = 2^+-300) is near 1e+-45.
-        M = random_matrix(rng) * std::pow(10.0, u(rng) > 0 ? 30 + 120 * (u(rng) + 1) / 2
-                                                           : -30 - 120 * (u(rng) + 1) / 2);
+        M = random_matrix(rng) *
+            std::pow(10.0, u(rng) > 0 ? 30 + 120 * (u(rng) + 1) / 2 : -30 - 120 * (u(rng) + 1) / 2);
       } else if (k == 2) {
         M = random_matrix(rng);
         if (M.determinant() > 0) M.col(0) = -M.col(0);

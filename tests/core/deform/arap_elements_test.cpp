@@ -6,8 +6,8 @@
 #include <cmath>
 #include <random>
 
-#include "core/numerics/deform_test_util.h"
-#include "core/numerics/scenario_replay.h"
+#include "core/deform/deform_test_util.h"
+#include "core/deform/scenario_replay.h"
 #include "deform/rotation_fit.h"
 #include "laplacian/tet_laplacian.h"
 #include "mesh/primitives.h"
