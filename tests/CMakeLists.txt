@@ -22,6 +22,7 @@ target_compile_definitions(deform_test_support PUBLIC DEFORM_SHARED_DIR="${DEFOR
 target_link_libraries(deform_test_support PUBLIC deform_core GTest::gtest PRIVATE deform_warnings)
 
 include(${CMAKE_CURRENT_SOURCE_DIR}/core/tests.cmake)
+include(${CMAKE_CURRENT_SOURCE_DIR}/client/tests.cmake)
 include(${CMAKE_CURRENT_SOURCE_DIR}/fuzz/regression.cmake)
 if(NOT DEFORM_CORE_ONLY)
   include(${CMAKE_CURRENT_SOURCE_DIR}/service.cmake)

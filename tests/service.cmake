@@ -5,7 +5,12 @@ target_compile_definitions(deform_process_support PUBLIC DEFORM_BIN_DIR="${CMAKE
 target_link_libraries(deform_process_support PRIVATE deform_warnings)
 
 deform_add_test(deform_server_tests
-  SOURCES server/service_test.cpp server/streaming_test.cpp server/security_test.cpp
+  SOURCES
+    server/service_test.cpp
+    server/streaming_test.cpp
+    server/security_test.cpp
+    server/status_map_test.cpp
+    server/snapshot_test.cpp
   LIBS deform_server deform_client
   LABELS server)
 add_dependencies(deform_server_tests deformd-decode)

@@ -1,10 +1,11 @@
-# Tests for core/deform: groups, rotation fitting, the deformers and
+# Tests for core/deform: groups, constraint elimination, rotation fitting, the deformers and
 # their registry. Fast (generated meshes plus the small real meshes); the long CGAL-oracle
 # replays are in deform_core_deform_slow_tests (label "slow").
 # deformer_allocation_test.cpp replaces the global allocation functions of the whole executable.
 deform_add_test(deform_core_deform_tests
   SOURCES
     core/deform/groups_test.cpp
+    core/deform/constraint_split_test.cpp
     core/deform/rotation_fit_test.cpp
     core/deform/arap_test.cpp
     core/deform/arap_elements_test.cpp

@@ -1,4 +1,4 @@
-# Tests for core/io (mesh readers and writers, the Draco frame codec).
+# Tests for core/io (mesh readers and writers, their text scanning, the Draco frame codec).
 # Draco is linked for the point-cloud fixture in mesh_io_test.cpp.
 deform_add_test(deform_core_io_tests
   SOURCES
@@ -9,6 +9,7 @@ deform_add_test(deform_core_io_tests
     core/io/medit_test.cpp
     core/io/mesh_io_test.cpp
     core/io/shared_meshes_test.cpp
+    core/io/text_scanner_test.cpp
     core/io/frame_codec_test.cpp
   LIBS deform_core draco::draco
   LABELS core)

@@ -1,0 +1,5 @@
+# Tests for client/: the scenario reader (deform_scenario, built in DEFORM_CORE_ONLY mode too).
+deform_add_test(deform_client_scenario_tests
+  SOURCES client/scenario_test.cpp
+  LIBS deform_scenario nlohmann_json::nlohmann_json
+  LABELS core)
