@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <random>
 #include <sstream>
 #include <stdexcept>
@@ -82,6 +83,23 @@ std::string shared_path(const std::string& relative) {
   const std::filesystem::path p = root / relative;
   std::error_code ec;
   return std::filesystem::exists(p, ec) ? p.string() : std::string();
+}
+
+std::vector<std::string> present_shared(const std::vector<std::string>& relative) {
+  std::vector<std::string> present;
+  std::string missing;
+  for (const std::string& rel : relative) {
+    if (!shared_path(rel).empty()) {
+      present.push_back(rel);
+    } else {
+      missing += (missing.empty() ? "" : " ") + rel;
+    }
+  }
+  if (!missing.empty()) {
+    ::testing::Test::RecordProperty("missing_shared", missing);
+    std::cout << "[ MISSING  ] shared data not available (not checked): " << missing << std::endl;
+  }
+  return present;
 }
 
 std::string read_file(const std::string& path) {

@@ -12,9 +12,9 @@ namespace deform::testing {
 struct NamedMesh {
   std::string name;
   TriangleMesh mesh;
-  bool closed = false;       ///< no boundary edges
-  bool manifold = true;      ///< edge- and vertex-manifold
-  bool degenerate = false;   ///< has zero-area triangles
+  bool closed = false;      ///< no boundary edges
+  bool manifold = true;     ///< edge- and vertex-manifold
+  bool degenerate = false;  ///< has zero-area triangles
 };
 
 /// Generated meshes: tetrahedron, cube, icosphere(2), open grid (jittered), cylinder, torus,
@@ -35,14 +35,18 @@ TriangleMesh jittered_grid(int n, double jitter, unsigned seed);
 /// Absolute path of a file under ../shared (e.g. "meshes/knight.off"), or "" when the shared
 /// folder is absent.
 std::string shared_path(const std::string& relative);
+/// The paths among `relative` that exist under ../shared, in their order. Each missing one is
+/// printed and recorded in the test's "missing_shared" property, so that a test looping over
+/// several files shows which it did not check; a test skips (GTEST_SKIP) when none is present.
+std::vector<std::string> present_shared(const std::vector<std::string>& relative);
 /// Reads a whole file into a string; throws std::runtime_error if it cannot.
 std::string read_file(const std::string& path);
 
 }  // namespace deform::testing
 
 /// Skips the current test when ../shared is not available.
-#define DEFORM_REQUIRE_SHARED(rel)                                        \
-  do {                                                                    \
-    if (::deform::testing::shared_path(rel).empty())                      \
-      GTEST_SKIP() << "shared data not available: " << (rel);             \
+#define DEFORM_REQUIRE_SHARED(rel)                            \
+  do {                                                        \
+    if (::deform::testing::shared_path(rel).empty())          \
+      GTEST_SKIP() << "shared data not available: " << (rel); \
   } while (0)

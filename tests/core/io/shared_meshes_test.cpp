@@ -98,10 +98,12 @@ std::pair<Eigen::RowVector3d, Eigen::RowVector3d> obj_first_last(const std::stri
 }
 
 TEST(SharedMeshOrder, ObjFilesKeepTheirVertexOrder) {
-  for (const char* path : {"meshes/armadillo.obj", "meshes/woody-2d.obj", "meshes/bunny.obj",
-                           "meshes/transfer/horse_ref.obj", "meshes/transfer/camel_ref.obj"}) {
+  const std::vector<std::string> present =
+      testing::present_shared({"meshes/armadillo.obj", "meshes/woody-2d.obj", "meshes/bunny.obj",
+                               "meshes/transfer/horse_ref.obj", "meshes/transfer/camel_ref.obj"});
+  if (present.empty()) GTEST_SKIP() << "none of the shared OBJ meshes is available";
+  for (const std::string& path : present) {
     SCOPED_TRACE(path);
-    DEFORM_REQUIRE_SHARED(path);
     const std::string text = testing::read_file(testing::shared_path(path));
     const auto r = read_mesh(text, MeshFormat::Obj);
     ASSERT_TRUE(r.is_ok()) << r.status().to_string();
@@ -139,9 +141,11 @@ TEST(SharedMeshOrder, KnightOffKeepsItsVertexOrder) {
 }
 
 TEST(SharedMeshOrder, BinaryPlyKeepsItsVertexOrder) {
-  for (const char* path : {"meshes/armadillo-173k.ply", "meshes/armadillo-692k.ply"}) {
+  const std::vector<std::string> present =
+      testing::present_shared({"meshes/armadillo-173k.ply", "meshes/armadillo-692k.ply"});
+  if (present.empty()) GTEST_SKIP() << "none of the shared binary PLY meshes is available";
+  for (const std::string& path : present) {
     SCOPED_TRACE(path);
-    DEFORM_REQUIRE_SHARED(path);
     const std::string bytes = testing::read_file(testing::shared_path(path));
     const auto r = read_mesh(bytes, MeshFormat::Ply);
     ASSERT_TRUE(r.is_ok()) << r.status().to_string();
@@ -154,9 +158,11 @@ TEST(SharedMeshOrder, BinaryPlyKeepsItsVertexOrder) {
       return Eigen::RowVector3d(f[0], f[1], f[2]);
     };
     EXPECT_EQ(m.V.row(0), vertex(0));
-    EXPECT_EQ(m.V.row(m.vertex_count() - 1), vertex(static_cast<std::size_t>(m.vertex_count() - 1)));
+    EXPECT_EQ(m.V.row(m.vertex_count() - 1),
+              vertex(static_cast<std::size_t>(m.vertex_count() - 1)));
     // Both files are midpoint splits of armadillo.obj: the original vertices come first.
-    EXPECT_EQ(m.V.row(0), Eigen::RowVector3d(-0.3544459939002991, 0.351857990026474, 0.21984200179576874));
+    EXPECT_EQ(m.V.row(0),
+              Eigen::RowVector3d(-0.3544459939002991, 0.351857990026474, 0.21984200179576874));
     EXPECT_EQ(m.F(0, 0), 39369);
   }
 }
@@ -170,21 +176,24 @@ TEST(SharedMeshOrder, BunnyTetKeepsItsOrderAndSurface) {
   EXPECT_EQ(m.V.row(5432),
             Eigen::RowVector3d(-0.00637233085942337, 0.0575242542565398, -0.012149983880591));
   EXPECT_EQ(m.F.rows(), 6966);
-  EXPECT_EQ(m.F.row(0), Eigen::RowVector3i(2784, 2497, 2027));  // "2785 2498 2028 0"
+  EXPECT_EQ(m.F.row(0), Eigen::RowVector3i(2784, 2497, 2027));        // "2785 2498 2028 0"
   EXPECT_EQ(m.T.row(0), Eigen::RowVector4i(2926, 2982, 2981, 2888));  // "2927 2983 2982 2889 0"
 }
 
 TEST(SharedMeshTiming, ArmadilloReadsQuickly) {
   // A loose bound that only catches gross regressions (the machine is shared); Release
   // timings are in the I/O report.
-  for (const char* path : {"meshes/armadillo.obj", "meshes/armadillo-173k.ply", "meshes/armadillo-692k.ply"}) {
+  const std::vector<std::string> present = testing::present_shared(
+      {"meshes/armadillo.obj", "meshes/armadillo-173k.ply", "meshes/armadillo-692k.ply"});
+  if (present.empty()) GTEST_SKIP() << "none of the shared armadillo meshes is available";
+  for (const std::string& path : present) {
     SCOPED_TRACE(path);
-    DEFORM_REQUIRE_SHARED(path);
     const auto t0 = std::chrono::steady_clock::now();
     const auto r = read_mesh_file(testing::shared_path(path));
-    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    const double ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     ASSERT_TRUE(r.is_ok()) << r.status().to_string();
-    RecordProperty(std::string(path) + "_ms", std::to_string(ms));
+    RecordProperty(path + "_ms", std::to_string(ms));
 #ifdef NDEBUG
     EXPECT_LT(ms, 3000.0);
 #endif

@@ -5,10 +5,18 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <limits>
+#include <map>
+#include <numeric>
 #include <string>
+#include <type_traits>
+#include <utility>
+#include <vector>
 
 #include "io/mesh_io.h"
 #include "mesh/primitives.h"
@@ -110,7 +118,8 @@ TEST(Validate, DegenerateFacesListsTheFirstIds) {
 TEST(Validate, NearZeroAreaIsRelativeToTheBoundingBox) {
   // A sliver of relative area 1e-16 in a unit-size mesh is degenerate; the same shape scaled
   // by 1e-9 is still degenerate; a well-shaped triangle at 1e-9 scale is not.
-  TriangleMesh sliver = make({{0, 0, 0}, {1, 0, 0}, {0.5, 1e-16, 0}, {0, 1, 0}}, {{0, 1, 2}, {0, 1, 3}});
+  TriangleMesh sliver =
+      make({{0, 0, 0}, {1, 0, 0}, {0.5, 1e-16, 0}, {0, 1, 0}}, {{0, 1, 2}, {0, 1, 3}});
   EXPECT_EQ(validate_mesh(sliver).degenerate_faces.first, std::vector<int>{0});
   sliver.V *= 1e-9;
   EXPECT_EQ(validate_mesh(sliver).degenerate_faces.first, std::vector<int>{0});
@@ -151,8 +160,9 @@ TEST(Validate, NonManifoldEdge) {
 
 TEST(Validate, TwoConesSharingAnApexAreNonManifoldAtTheApex) {
   // Two closed fans (cones without bases are open; make two pyramids sharing vertex 0).
-  TriangleMesh m = make({{0, 0, 0}, {1, 0, 1}, {0, 1, 1}, {-1, 0, 1}, {1, 0, -1}, {0, 1, -1}, {-1, 0, -1}},
-                        {{0, 1, 2}, {0, 2, 3}, {0, 3, 1}, {1, 3, 2}, {0, 5, 4}, {0, 6, 5}, {0, 4, 6}, {4, 5, 6}});
+  TriangleMesh m = make(
+      {{0, 0, 0}, {1, 0, 1}, {0, 1, 1}, {-1, 0, 1}, {1, 0, -1}, {0, 1, -1}, {-1, 0, -1}},
+      {{0, 1, 2}, {0, 2, 3}, {0, 3, 1}, {1, 3, 2}, {0, 5, 4}, {0, 6, 5}, {0, 4, 6}, {4, 5, 6}});
   const ValidationReport r = validate_mesh(m);
   EXPECT_EQ(r.non_manifold_vertices.first, std::vector<int>{0}) << r.summary();
   EXPECT_EQ(r.component_count, 1);
@@ -177,7 +187,8 @@ TEST(Validate, NonFiniteCoordinates) {
   const ValidationReport r = validate_mesh(m);
   EXPECT_EQ(r.non_finite_vertices.first, (std::vector<int>{3, 6}));
   EXPECT_TRUE(r.degenerate_faces.empty()) << "NaN areas are not degenerate: " << r.summary();
-  EXPECT_TRUE(rejected(r, {"vertex 3 has a non-finite coordinate", "2 non-finite vertices in all: 3, 6"}));
+  EXPECT_TRUE(
+      rejected(r, {"vertex 3 has a non-finite coordinate", "2 non-finite vertices in all: 3, 6"}));
 }
 
 TEST(Validate, OutOfRangeIdsAreReportedNotRead) {
@@ -276,8 +287,8 @@ TEST(ValidateTets, OutOfRangeDuplicateAndUnreferenced) {
   EXPECT_EQ(r.duplicate_tets.first, std::vector<int>{6});
   EXPECT_EQ(r.unreferenced_vertices.first, std::vector<int>{8});
   EXPECT_EQ(r.invalid_faces.first, std::vector<int>{0});
-  EXPECT_TRUE(rejected(r, {"invalid face", "invalid tetrahedron", "duplicate tetrahedron",
-                           "unreferenced vert"}));
+  EXPECT_TRUE(rejected(
+      r, {"invalid face", "invalid tetrahedron", "duplicate tetrahedron", "unreferenced vert"}));
 }
 
 TEST(ValidateTets, ThreeTetsOnOneTriangle) {
@@ -292,6 +303,126 @@ TEST(ValidateTets, ThreeTetsOnOneTriangle) {
 }
 
 // --- the shared meshes -----------------------------------------------------------------------
+
+// Independent counts for the golden values below, with plain std containers (the validator uses
+// bucket sorts and one pass over the faces). Faces with an id out of range or a repeated id are
+// left out, as the validator's definitions in validate.h say.
+bool distinct_valid(const Eigen::MatrixX3i& F, Eigen::Index f, int n) {
+  for (int k = 0; k < 3; ++k)
+    if (F(f, k) < 0 || F(f, k) >= n) return false;
+  return F(f, 0) != F(f, 1) && F(f, 1) != F(f, 2) && F(f, 0) != F(f, 2);
+}
+
+std::array<int, 3> sorted_triple(int a, int b, int c) {
+  std::array<int, 3> t{a, b, c};
+  std::sort(t.begin(), t.end());
+  return t;
+}
+
+// Faces whose vertex set an earlier face already has, in ascending order.
+std::vector<int> duplicate_faces_by_map(const TriangleMesh& m) {
+  std::map<std::array<int, 3>, int> seen;
+  std::vector<int> out;
+  for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
+    if (!distinct_valid(m.F, f, m.vertex_count())) continue;
+    if (seen[sorted_triple(m.F(f, 0), m.F(f, 1), m.F(f, 2))]++ > 0)
+      out.push_back(static_cast<int>(f));
+  }
+  return out;
+}
+
+int non_manifold_edges_by_map(const TriangleMesh& m) {
+  std::map<std::pair<int, int>, int> uses;
+  for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
+    if (!distinct_valid(m.F, f, m.vertex_count())) continue;
+    for (int k = 0; k < 3; ++k) {
+      const int a = m.F(f, k), b = m.F(f, (k + 1) % 3);
+      ++uses[{std::min(a, b), std::max(a, b)}];
+    }
+  }
+  return static_cast<int>(
+      std::count_if(uses.begin(), uses.end(), [](const auto& u) { return u.second > 2; }));
+}
+
+// Vertices whose faces fall into more than one fan: faces around v are joined when they share
+// another vertex (an edge through v); counted with a small union-find per vertex.
+int non_manifold_vertices_by_fans(const TriangleMesh& m) {
+  std::vector<std::vector<int>> around(static_cast<std::size_t>(m.vertex_count()));
+  for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
+    if (!distinct_valid(m.F, f, m.vertex_count())) continue;
+    for (int k = 0; k < 3; ++k) around[m.F(f, k)].push_back(static_cast<int>(f));
+  }
+  int count = 0;
+  for (int v = 0; v < m.vertex_count(); ++v) {
+    const std::vector<int>& faces = around[static_cast<std::size_t>(v)];
+    std::vector<int> parent(faces.size());
+    std::iota(parent.begin(), parent.end(), 0);
+    std::function<int(int)> root = [&](int i) {
+      return parent[i] == i ? i : parent[i] = root(parent[i]);
+    };
+    std::map<int, int> first_face_with;  // other vertex -> a face around v that has it
+    for (int i = 0; i < static_cast<int>(faces.size()); ++i) {
+      for (int k = 0; k < 3; ++k) {
+        const int w = m.F(faces[i], k);
+        if (w == v) continue;
+        const auto [it, fresh] = first_face_with.emplace(w, i);
+        if (!fresh) parent[root(i)] = root(it->second);
+      }
+    }
+    int fans = 0;
+    for (int i = 0; i < static_cast<int>(faces.size()); ++i) fans += root(i) == i;
+    count += fans > 1;
+  }
+  return count;
+}
+
+// Whether every id of element e is in [0, n).
+bool in_range(const Eigen::MatrixXi& elements, Eigen::Index e, int n) {
+  return (elements.row(e).array() >= 0).all() && (elements.row(e).array() < n).all();
+}
+
+int unreferenced_by_marks(int vertex_count, const Eigen::MatrixXi& elements) {
+  std::vector<bool> used(static_cast<std::size_t>(vertex_count), false);
+  for (Eigen::Index e = 0; e < elements.rows(); ++e) {
+    if (!in_range(elements, e, vertex_count)) continue;
+    for (Eigen::Index k = 0; k < elements.cols(); ++k) used[elements(e, k)] = true;
+  }
+  return static_cast<int>(std::count(used.begin(), used.end(), false));
+}
+
+int tet_faces_used_once_by_map(const TetMesh& m) {
+  std::map<std::array<int, 3>, int> uses;
+  for (Eigen::Index t = 0; t < m.T.rows(); ++t)
+    for (int skip = 0; skip < 4; ++skip) {
+      int c[3], k = 0;
+      for (int i = 0; i < 4; ++i)
+        if (i != skip) c[k++] = m.T(t, i);
+      ++uses[sorted_triple(c[0], c[1], c[2])];
+    }
+  return static_cast<int>(
+      std::count_if(uses.begin(), uses.end(), [](const auto& u) { return u.second == 1; }));
+}
+
+// Connected components of the referenced vertices through the elements (union-find).
+int components_by_union_find(int vertex_count, const Eigen::MatrixXi& elements) {
+  std::vector<int> parent(static_cast<std::size_t>(vertex_count));
+  std::iota(parent.begin(), parent.end(), 0);
+  auto root = [&](int i) {
+    while (parent[i] != i) i = parent[i] = parent[parent[i]];
+    return i;
+  };
+  std::vector<bool> used(static_cast<std::size_t>(vertex_count), false);
+  for (Eigen::Index e = 0; e < elements.rows(); ++e) {
+    if (!in_range(elements, e, vertex_count)) continue;
+    for (Eigen::Index k = 0; k < elements.cols(); ++k) {
+      used[elements(e, k)] = true;
+      parent[root(elements(e, k))] = root(elements(e, 0));
+    }
+  }
+  int count = 0;
+  for (int v = 0; v < vertex_count; ++v) count += used[v] && root(v) == v;
+  return count;
+}
 
 struct Expected {
   const char* path;
@@ -332,9 +463,13 @@ const Expected kExpected[] = {
 };
 
 TEST(ValidateShared, KnownResults) {
+  std::vector<std::string> paths;
+  for (const Expected& e : kExpected) paths.push_back(e.path);
+  const std::vector<std::string> present = testing::present_shared(paths);
+  if (present.empty()) GTEST_SKIP() << "none of the shared meshes is available";
   for (const Expected& e : kExpected) {
+    if (std::find(present.begin(), present.end(), e.path) == present.end()) continue;  // recorded
     SCOPED_TRACE(e.path);
-    if (testing::shared_path(e.path).empty()) continue;
     const auto r = read_mesh_file(testing::shared_path(e.path));
     ASSERT_TRUE(r.is_ok()) << r.status().to_string();
     const ValidationReport rep = std::visit([](const auto& m) { return validate_mesh(m); }, *r);
@@ -343,6 +478,17 @@ TEST(ValidateShared, KnownResults) {
     if (!e.deformable) {
       EXPECT_NE(s.message().find(e.problem), std::string::npos) << s.message();
     }
+    // One component each, counted again by union-find over the faces (tets for a TetMesh).
+    const int components = std::visit(
+        [](const auto& m) {
+          if constexpr (std::is_same_v<std::decay_t<decltype(m)>, TetMesh>) {
+            return components_by_union_find(m.vertex_count(), m.T);
+          } else {
+            return components_by_union_find(m.vertex_count(), m.F);
+          }
+        },
+        *r);
+    EXPECT_EQ(rep.component_count, components) << rep.summary();
     EXPECT_EQ(rep.component_count, 1) << rep.summary();
   }
 }
@@ -351,11 +497,35 @@ TEST(ValidateShared, CamelDefectsInDetail) {
   DEFORM_REQUIRE_SHARED("meshes/transfer/camel_ref.obj");
   const auto r = read_mesh_file(testing::shared_path("meshes/transfer/camel_ref.obj"));
   ASSERT_TRUE(r.is_ok());
-  const ValidationReport rep = validate_mesh(std::get<TriangleMesh>(*r));
+  const TriangleMesh& m = std::get<TriangleMesh>(*r);
+  const ValidationReport rep = validate_mesh(m);
+  // The counts again, by a map of sorted vertex triples, a map of edges and a union-find of the
+  // fans around each vertex; the constants are what both gave when this test was written (the
+  // camel's two-sided fins, see kExpected).
+  const std::vector<int> duplicates = duplicate_faces_by_map(m);
+  EXPECT_EQ(rep.duplicate_faces.count, static_cast<int>(duplicates.size()));
+  ASSERT_FALSE(duplicates.empty());
+  ASSERT_FALSE(rep.duplicate_faces.first.empty());
+  EXPECT_EQ(rep.duplicate_faces.first[0], duplicates[0]);
+  EXPECT_EQ(rep.non_manifold_edges.count, non_manifold_edges_by_map(m));
+  EXPECT_EQ(rep.non_manifold_vertices.count, non_manifold_vertices_by_fans(m));
   EXPECT_EQ(rep.duplicate_faces.count, 14);
   EXPECT_EQ(rep.duplicate_faces.first[0], 12585);
   EXPECT_EQ(rep.non_manifold_edges.count, 26);
   EXPECT_EQ(rep.non_manifold_vertices.count, 3);
+}
+
+TEST(ValidateShared, BunnyUnreferencedVertices) {
+  DEFORM_REQUIRE_SHARED("meshes/bunny.obj");
+  const auto r = read_mesh_file(testing::shared_path("meshes/bunny.obj"));
+  ASSERT_TRUE(r.is_ok()) << r.status().to_string();
+  const TriangleMesh& m = std::get<TriangleMesh>(*r);
+  const ValidationReport rep = validate_mesh(m);
+  // Marked with a std::vector<bool> over the faces; 1113 is the count of the Stanford scan
+  // (kExpected's message), found by both when this test was written.
+  const int unreferenced = unreferenced_by_marks(m.vertex_count(), m.F);
+  EXPECT_EQ(rep.unreferenced_vertices.count, unreferenced);
+  EXPECT_EQ(rep.unreferenced_vertices.count, 1113);
 }
 
 TEST(ValidateShared, BunnyTetFillsItsConvexHull) {
@@ -364,7 +534,13 @@ TEST(ValidateShared, BunnyTetFillsItsConvexHull) {
   DEFORM_REQUIRE_SHARED("meshes/bunny-tet.mesh");
   const auto r = read_mesh_file(testing::shared_path("meshes/bunny-tet.mesh"));
   ASSERT_TRUE(r.is_ok());
-  const ValidationReport rep = validate_mesh(std::get<TetMesh>(*r));
+  const TetMesh& m = std::get<TetMesh>(*r);
+  const ValidationReport rep = validate_mesh(m);
+  // Tet faces used once, counted with a map of sorted triples; the file's Triangles block.
+  // 670 and 6966 are what these gave when this test was written.
+  EXPECT_EQ(rep.boundary_face_count, tet_faces_used_once_by_map(m));
+  EXPECT_EQ(rep.face_count, static_cast<int>(m.F.rows()));
+  EXPECT_EQ(rep.unreferenced_vertices.count, unreferenced_by_marks(m.vertex_count(), m.T));
   EXPECT_EQ(rep.boundary_face_count, 670);
   EXPECT_EQ(rep.face_count, 6966);
   EXPECT_TRUE(rep.ok()) << rep.summary();
@@ -376,7 +552,8 @@ TEST(ValidateShared, Armadillo692kValidatesQuickly) {
   ASSERT_TRUE(r.is_ok());
   const auto t0 = std::chrono::steady_clock::now();
   const ValidationReport rep = validate_mesh(std::get<TriangleMesh>(*r));
-  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  const double ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   RecordProperty("validate_ms", std::to_string(ms));
   EXPECT_TRUE(rep.ok()) << rep.summary();
 #ifdef NDEBUG
