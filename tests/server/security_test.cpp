@@ -9,6 +9,7 @@
 #include "client/client.h"
 #include "mesh/primitives.h"
 #include "server/server.h"
+#include "server/server_test_util.h"
 
 namespace deform {
 namespace {
@@ -23,11 +24,8 @@ std::string temp_folder() {
 }
 
 std::unique_ptr<server::DeformServer> start(server::ServerOptions o) {
-  o.address = "127.0.0.1:0";
   o.solver_threads = 1;
-  auto s = server::DeformServer::start(o);
-  EXPECT_TRUE(s.is_ok()) << s.status().to_string();
-  return s.is_ok() ? std::move(s).value() : nullptr;
+  return testing::start_server(o);
 }
 
 DeformClient connect(const server::DeformServer& s, client::ConnectOptions o = {}) {
@@ -94,8 +92,10 @@ TEST(Security, BearerTokensAndSessionOwnership) {
   v1::Attach attach;
   attach.set_session_id(id);
   std::unique_ptr<client::EditClient> edit;
-  EXPECT_EQ(client::EditClient::open(bob, attach, &edit).error_code(), grpc::StatusCode::PERMISSION_DENIED);
-  EXPECT_EQ(client::EditClient::open(anonymous, attach, &edit).error_code(), grpc::StatusCode::UNAUTHENTICATED);
+  EXPECT_EQ(client::EditClient::open(bob, attach, &edit).error_code(),
+            grpc::StatusCode::PERMISSION_DENIED);
+  EXPECT_EQ(client::EditClient::open(anonymous, attach, &edit).error_code(),
+            grpc::StatusCode::UNAUTHENTICATED);
   v1::ListSessionsResponse listed;
   ASSERT_TRUE(bob.list_sessions(&listed).ok());
   EXPECT_EQ(listed.sessions_size(), 0) << "bob must not see alice's sessions";
@@ -128,20 +128,32 @@ class Tls : public ::testing::Test {
   static void SetUpTestSuite() {
     dir_ = temp_folder();
     const std::string d = dir_;
-    const std::string script =
-        "cd " + d + " && "
-        "openssl req -x509 -newkey rsa:2048 -nodes -keyout ca.key -out ca.pem -days 2 -subj /CN=deform-test-ca && "
-        "openssl req -newkey rsa:2048 -nodes -keyout server.key -out server.csr -subj /CN=localhost && "
-        "printf 'subjectAltName=DNS:localhost,IP:127.0.0.1' > san.ext && "
-        "openssl x509 -req -in server.csr -CA ca.pem -CAkey ca.key -CAcreateserial -out server.pem -days 2 "
-        "-extfile san.ext && "
-        "openssl req -newkey rsa:2048 -nodes -keyout client.key -out client.csr -subj /CN=client1 && "
-        "openssl x509 -req -in client.csr -CA ca.pem -CAkey ca.key -CAcreateserial -out client.pem -days 2";
+    const std::string script = "cd " + d +
+                               " && "
+                               "openssl req -x509 -newkey rsa:2048 -nodes -keyout ca.key -out "
+                               "ca.pem -days 2 -subj /CN=deform-test-ca && "
+                               "openssl req -newkey rsa:2048 -nodes -keyout server.key -out "
+                               "server.csr -subj /CN=localhost && "
+                               "printf 'subjectAltName=DNS:localhost,IP:127.0.0.1' > san.ext && "
+                               "openssl x509 -req -in server.csr -CA ca.pem -CAkey ca.key "
+                               "-CAcreateserial -out server.pem -days 2 "
+                               "-extfile san.ext && "
+                               "openssl req -newkey rsa:2048 -nodes -keyout client.key -out "
+                               "client.csr -subj /CN=client1 && "
+                               "openssl x509 -req -in client.csr -CA ca.pem -CAkey ca.key "
+                               "-CAcreateserial -out client.pem -days 2";
     ok_ = std::system((script + " > openssl.log 2>&1").c_str()) == 0;
   }
   static void TearDownTestSuite() { std::filesystem::remove_all(dir_); }
   void SetUp() override {
     if (!ok_) GTEST_SKIP() << "openssl could not make test certificates";
+  }
+  // Options of a server with the test certificate and key.
+  static server::ServerOptions server_tls() {
+    server::ServerOptions o;
+    o.security.tls_cert = dir_ + "/server.pem";
+    o.security.tls_key = dir_ + "/server.key";
+    return o;
   }
   static std::string dir_;
   static bool ok_;
@@ -150,10 +162,7 @@ std::string Tls::dir_;
 bool Tls::ok_ = false;
 
 TEST_F(Tls, ServerTlsNeedsATrustingClient) {
-  server::ServerOptions o;
-  o.security.tls_cert = dir_ + "/server.pem";
-  o.security.tls_key = dir_ + "/server.key";
-  auto server = start(o);
+  auto server = start(server_tls());
   ASSERT_TRUE(server);
   client::ConnectOptions tls;
   tls.tls_ca = dir_ + "/ca.pem";
@@ -166,9 +175,7 @@ TEST_F(Tls, ServerTlsNeedsATrustingClient) {
 }
 
 TEST_F(Tls, MutualTlsNamesTheCallerByItsCertificate) {
-  server::ServerOptions o;
-  o.security.tls_cert = dir_ + "/server.pem";
-  o.security.tls_key = dir_ + "/server.key";
+  server::ServerOptions o = server_tls();
   o.security.tls_client_ca = dir_ + "/ca.pem";
   auto server = start(o);
   ASSERT_TRUE(server);

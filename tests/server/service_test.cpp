@@ -6,10 +6,11 @@
 #include <thread>
 
 #include "client/client.h"
-#include "mesh/primitives.h"
 #include "io/mesh_io.h"
+#include "mesh/primitives.h"
 #include "server/draco_sandbox.h"
 #include "server/server.h"
+#include "server/server_test_util.h"
 
 namespace deform {
 namespace {
@@ -23,13 +24,11 @@ class ServiceTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     server::ServerOptions o;
-    o.address = "127.0.0.1:0";
     o.solver_threads = 2;
     o.limits.max_upload_bytes = 48u << 20;
     o.limits.max_sessions = 64;
-    auto s = server::DeformServer::start(o);
-    ASSERT_TRUE(s.is_ok()) << s.status().to_string();
-    server_ = std::move(s).value().release();
+    server_ = testing::start_server(o).release();
+    ASSERT_TRUE(server_);
   }
   static void TearDownTestSuite() {
     server_->shutdown(std::chrono::milliseconds(100));
@@ -58,7 +57,8 @@ class ServiceTest : public ::testing::Test {
     return {base, top};
   }
 
-  std::string create_bar(DeformClient& c, const std::string& method = "arap", bool with_groups = true) {
+  std::string create_bar(DeformClient& c, const std::string& method = "arap",
+                         bool with_groups = true) {
     const TriangleMesh m = bar();
     v1::CreateSessionHeader h;
     h.set_method(method);
@@ -71,13 +71,7 @@ class ServiceTest : public ::testing::Test {
   }
 
   static v1::HandleUpdate translate_top(std::uint64_t seq, double dx) {
-    v1::HandleUpdate u;
-    u.set_sequence(seq);
-    v1::GroupTarget* t = u.add_targets();
-    t->set_group("top");
-    const double m[12] = {1, 0, 0, dx, 0, 1, 0, 0, 0, 0, 1, 0};
-    for (double x : m) t->mutable_affine()->add_m(x);
-    return u;
+    return testing::translate_update(seq, "top", dx);
   }
 
   static server::DeformServer* server_;
@@ -110,10 +104,8 @@ TEST_F(ServiceTest, HealthIsServing) {
 TEST_F(ServiceTest, EditStreamsDracoFramesWithHandlesAtTargets) {
   DeformClient c = client();
   const std::string id = create_bar(c);
-  v1::Attach a;
-  a.set_session_id(id);
   std::unique_ptr<EditClient> edit;
-  ASSERT_TRUE(EditClient::open(c, a, &edit).ok());
+  ASSERT_TRUE(testing::open_edit(c, id, &edit).ok());
   EXPECT_EQ(edit->attached().vertex_count(), 338u);
 
   ASSERT_TRUE(edit->send(translate_top(1, 0.3)));
@@ -146,13 +138,11 @@ TEST_F(ServiceTest, EditStreamsDracoFramesWithHandlesAtTargets) {
 TEST_F(ServiceTest, StaleUpdatesAreDroppedAndTheNewestWins) {
   DeformClient c = client();
   const std::string id = create_bar(c);
-  v1::Attach a;
-  a.set_session_id(id);
-  a.set_iterations(20);
   std::unique_ptr<EditClient> edit;
-  ASSERT_TRUE(EditClient::open(c, a, &edit).ok());
+  ASSERT_TRUE(testing::open_edit(c, id, &edit, 20).ok());
   const int n = 200;
-  for (int k = 1; k <= n; ++k) ASSERT_TRUE(edit->send(translate_top(static_cast<std::uint64_t>(k), 0.001 * k)));
+  for (int k = 1; k <= n; ++k)
+    ASSERT_TRUE(edit->send(translate_top(static_cast<std::uint64_t>(k), 0.001 * k)));
   ReceivedFrame f;
   int frames = 0;
   do {
@@ -227,7 +217,8 @@ TEST_F(ServiceTest, OneShotDeformReturnsPositions) {
   ASSERT_EQ(r.positions_size(), 3 * m.vertex_count());
   // A pure translation of the handle with the base fixed: top vertices moved by exactly 0.5.
   const v1::VertexGroup top = bar_groups(m)[1];
-  for (auto v : top.vertices()) EXPECT_NEAR(r.positions(3 * static_cast<int>(v)), m.V(v, 0) + 0.5, 1e-9);
+  for (auto v : top.vertices())
+    EXPECT_NEAR(r.positions(3 * static_cast<int>(v)), m.V(v, 0) + 0.5, 1e-9);
   EXPECT_NE(r.mesh().find("v "), std::string::npos);
 }
 
@@ -240,29 +231,23 @@ TEST_F(ServiceTest, UnknownSessionIsNotFound) {
   EXPECT_EQ(c.close_session("nope").error_code(), grpc::StatusCode::NOT_FOUND);
   v1::SetGroupsResponse g;
   EXPECT_EQ(c.set_groups("nope", {}, &g).error_code(), grpc::StatusCode::NOT_FOUND);
-  v1::Attach a;
-  a.set_session_id("nope");
   std::unique_ptr<EditClient> edit;
-  EXPECT_EQ(EditClient::open(c, a, &edit).error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_EQ(testing::open_edit(c, "nope", &edit).error_code(), grpc::StatusCode::NOT_FOUND);
 }
 
 TEST_F(ServiceTest, EditBeforeGroupsIsFailedPrecondition) {
   DeformClient c = client();
   const std::string id = create_bar(c, "arap", /*with_groups=*/false);
-  v1::Attach a;
-  a.set_session_id(id);
   std::unique_ptr<EditClient> edit;
-  EXPECT_EQ(EditClient::open(c, a, &edit).error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  EXPECT_EQ(testing::open_edit(c, id, &edit).error_code(), grpc::StatusCode::FAILED_PRECONDITION);
   EXPECT_TRUE(c.close_session(id).ok());
 }
 
 TEST_F(ServiceTest, UpdateForUnknownGroupIsNotFoundAndEndsTheStream) {
   DeformClient c = client();
   const std::string id = create_bar(c);
-  v1::Attach a;
-  a.set_session_id(id);
   std::unique_ptr<EditClient> edit;
-  ASSERT_TRUE(EditClient::open(c, a, &edit).ok());
+  ASSERT_TRUE(testing::open_edit(c, id, &edit).ok());
   v1::HandleUpdate u = translate_top(1, 0.1);
   u.mutable_targets(0)->set_group("tail");
   edit->send(u);
@@ -331,10 +316,8 @@ TEST_F(ServiceTest, BadGroupsAreInvalidArgumentAndKeepTheSession) {
   EXPECT_EQ(c.set_groups(id, {g}, &r).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   EXPECT_EQ(c.set_groups(id, {}, &r).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   // The session still edits with its old groups.
-  v1::Attach a;
-  a.set_session_id(id);
   std::unique_ptr<EditClient> edit;
-  ASSERT_TRUE(EditClient::open(c, a, &edit).ok());
+  ASSERT_TRUE(testing::open_edit(c, id, &edit).ok());
   ASSERT_TRUE(edit->send(translate_top(1, 0.1)));
   ReceivedFrame f;
   do {
@@ -449,10 +432,8 @@ TEST_F(ServiceTest, OversizeUploadIsResourceExhausted) {
 TEST_F(ServiceTest, ClosingASessionEndsItsStream) {
   DeformClient c = client();
   const std::string id = create_bar(c);
-  v1::Attach a;
-  a.set_session_id(id);
   std::unique_ptr<EditClient> edit;
-  ASSERT_TRUE(EditClient::open(c, a, &edit).ok());
+  ASSERT_TRUE(testing::open_edit(c, id, &edit).ok());
   ASSERT_TRUE(c.close_session(id).ok());
   ReceivedFrame f;
   while (edit->read(&f)) {
@@ -475,7 +456,8 @@ TEST_F(ServiceTest, ASecondAttachReplacesTheFirst) {
     while (first->read(&f)) {
     }
     EXPECT_EQ(first->finish().error_code(), grpc::StatusCode::CANCELLED) << "round " << round;
-    ASSERT_TRUE(second->send(translate_top(static_cast<std::uint64_t>(round) + 1, 0.1 + 0.01 * round)));
+    ASSERT_TRUE(
+        second->send(translate_top(static_cast<std::uint64_t>(round) + 1, 0.1 + 0.01 * round)));
     do {
       ASSERT_TRUE(second->read(&f)) << "round " << round;
     } while (f.frame.sequence() < static_cast<std::uint64_t>(round) + 1);

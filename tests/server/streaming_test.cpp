@@ -4,8 +4,8 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
-#include <numbers>
 #include <map>
+#include <numbers>
 #include <thread>
 
 #include "client/client.h"
@@ -14,6 +14,7 @@
 #include "io/frame_codec.h"
 #include "mesh/primitives.h"
 #include "server/server.h"
+#include "server/server_test_util.h"
 
 namespace deform {
 namespace {
@@ -27,17 +28,13 @@ class StreamingTest : public ::testing::Test {
  protected:
   void SetUp() override {
     server::ServerOptions o;
-    o.address = "127.0.0.1:0";
     o.solver_threads = 2;
     o.stream.max_lag_ms = 400;
     o.stream.refine_delay_ms = 20;
     configure(o);
-    auto s = server::DeformServer::start(o);
-    ASSERT_TRUE(s.is_ok()) << s.status().to_string();
-    server_ = std::move(s).value();
-    client::ConnectOptions c;
-    c.address = server_->address();
-    client_ = std::make_unique<DeformClient>(c);
+    server_ = testing::start_server(o);
+    ASSERT_TRUE(server_);
+    client_ = testing::connect_to(*server_);
   }
   virtual void configure(server::ServerOptions&) {}
   void TearDown() override {
@@ -64,7 +61,8 @@ class StreamingTest : public ::testing::Test {
     for (const auto& g : groups()) {
       v1::VertexGroup* w = h.add_groups();
       w->set_name(g.name);
-      w->set_role(g.role == GroupRole::Fixed ? v1::VertexGroup::ROLE_FIXED : v1::VertexGroup::ROLE_HANDLE);
+      w->set_role(g.role == GroupRole::Fixed ? v1::VertexGroup::ROLE_FIXED
+                                             : v1::VertexGroup::ROLE_HANDLE);
       for (int v : g.vertices) w->add_vertices(static_cast<std::uint32_t>(v));
     }
     v1::CreateSessionResponse r;
@@ -75,11 +73,9 @@ class StreamingTest : public ::testing::Test {
 
   std::unique_ptr<EditClient> attach(const std::string& id, int iterations = 0,
                                      const client::ResumePoint* resume = nullptr) {
-    v1::Attach a;
-    a.set_session_id(id);
-    a.set_iterations(static_cast<std::uint32_t>(iterations));
     std::unique_ptr<EditClient> e;
-    const grpc::Status s = EditClient::open(*client_, a, &e, resume);
+    const grpc::Status s =
+        testing::open_edit(*client_, id, &e, static_cast<std::uint32_t>(iterations), resume);
     EXPECT_TRUE(s.ok()) << client::describe(s);
     return e;
   }
@@ -95,12 +91,7 @@ class StreamingTest : public ::testing::Test {
   }
 
   static v1::HandleUpdate update(std::uint64_t seq, const Affine& A) {
-    v1::HandleUpdate u;
-    u.set_sequence(seq);
-    v1::GroupTarget* t = u.add_targets();
-    t->set_group("top");
-    for (int i = 0; i < 12; ++i) t->mutable_affine()->add_m(A(i / 4, i % 4));
-    return u;
+    return testing::group_update(seq, "top", A);
   }
 
   // Reads until a frame covering `seq` arrives.
@@ -126,7 +117,8 @@ TEST_F(StreamingTest, TwoThousandFramesStayExactAndMatchAnInProcessSolve) {
     ReceivedFrame f;
     do {
       ASSERT_TRUE(edit->read(&f));
-      ASSERT_TRUE(f.checksum_ok) << "client state differs from the server's at frame " << f.frame.frame_id();
+      ASSERT_TRUE(f.checksum_ok) << "client state differs from the server's at frame "
+                                 << f.frame.frame_id();
       // The first two frames may be keyframes (the second can be encoded before the first Ack).
       if (++frames > 2) (f.frame.kind() == v1::Frame::KIND_KEYFRAME ? late_keyframes : deltas)++;
     } while (f.frame.sequence() < static_cast<std::uint64_t>(k));
@@ -155,7 +147,8 @@ TEST_F(StreamingTest, TwoThousandFramesStayExactAndMatchAnInProcessSolve) {
   GridState expected;
   grid->quantize(X, expected);
   std::size_t differing = 0;
-  for (std::size_t i = 0; i < expected.size(); ++i) differing += std::abs(expected[i] - received[i]) > 1;
+  for (std::size_t i = 0; i < expected.size(); ++i)
+    differing += std::abs(expected[i] - received[i]) > 1;
   EXPECT_EQ(differing, 0u) << "coordinates more than one grid step from the in-process solve";
 }
 
@@ -290,7 +283,8 @@ TEST_F(StreamingTest, HeldHandlesRefineToTheConvergedSolution) {
     refined_iterations += static_cast<int>(f.frame.stats().iterations());
   }
   EXPECT_GT(refinements, 1);
-  std::printf("refined to convergence in %d frames, %d iterations\n", refinements, refined_iterations);
+  std::printf("refined to convergence in %d frames, %d iterations\n", refinements,
+              refined_iterations);
   const Eigen::MatrixX3d served = edit->positions();
   EXPECT_TRUE(edit->finish().ok());
 
@@ -308,7 +302,8 @@ TEST_F(StreamingTest, HeldHandlesRefineToTheConvergedSolution) {
   ASSERT_TRUE(report.is_ok());
   const double diag = bounding_box(mesh_.V).diagonal();
   const double diff = (X - served).rowwise().norm().maxCoeff();
-  EXPECT_LE(diff, 2e-3 * diag) << "refined result is " << diff / diag << " diagonals from the converged one";
+  EXPECT_LE(diff, 2e-3 * diag) << "refined result is " << diff / diag
+                               << " diagonals from the converged one";
 }
 
 TEST_F(StreamingTest, AClientThatStopsReadingGetsTwoFramesThenIsCutOff) {
@@ -332,7 +327,8 @@ TEST_F(StreamingTest, AClientThatStopsReadingGetsTwoFramesThenIsCutOff) {
   v1::SessionInfo info;
   ASSERT_TRUE(client_->get_session(id, &info).ok());
   EXPECT_LE(info.frames_sent(), 2u);
-  EXPECT_GT(info.updates_dropped(), 100u) << "updates while the stream was blocked were not coalesced";
+  EXPECT_GT(info.updates_dropped(), 100u)
+      << "updates while the stream was blocked were not coalesced";
 }
 
 }  // namespace
@@ -347,18 +343,16 @@ namespace v1 = ::deform::v1;
 
 struct LimitsFixture {
   explicit LimitsFixture(server::ServerOptions o) {
-    o.address = "127.0.0.1:0";
     o.solver_threads = 1;
-    auto s = server::DeformServer::start(o);
-    EXPECT_TRUE(s.is_ok()) << s.status().to_string();
-    server = std::move(s).value();
-    client::ConnectOptions c;
-    c.address = server->address();
-    client = std::make_unique<DeformClient>(c);
+    server = testing::start_server(o);
+    if (server) client = testing::connect_to(*server);
   }
-  ~LimitsFixture() { server->shutdown(std::chrono::milliseconds(100)); }
+  ~LimitsFixture() {
+    if (server) server->shutdown(std::chrono::milliseconds(100));
+  }
 
-  grpc::Status create(const TriangleMesh& m, const std::string& method, bool groups, std::string* id) {
+  grpc::Status create(const TriangleMesh& m, const std::string& method, bool groups,
+                      std::string* id) {
     v1::CreateSessionHeader h;
     h.set_method(method);
     if (groups) {
@@ -405,16 +399,9 @@ TEST(Limits, IdleSessionsLoseTheirFactorizationThenExpire) {
   EXPECT_LT(released, full) << "the factorization should have been freed";
 
   // Editing again refactorizes transparently.
-  v1::Attach a;
-  a.set_session_id(id);
   std::unique_ptr<EditClient> edit;
-  ASSERT_TRUE(EditClient::open(*f.client, a, &edit).ok());
-  v1::HandleUpdate u;
-  u.set_sequence(1);
-  v1::GroupTarget* t = u.add_targets();
-  t->set_group("top");
-  for (double x : {1.0, 0.0, 0.0, 0.2, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0}) t->mutable_affine()->add_m(x);
-  ASSERT_TRUE(edit->send(u));
+  ASSERT_TRUE(testing::open_edit(*f.client, id, &edit).ok());
+  ASSERT_TRUE(edit->send(testing::translate_update(1, "top", 0.2)));
   client::ReceivedFrame frame;
   do {
     ASSERT_TRUE(edit->read(&frame));
@@ -425,7 +412,8 @@ TEST(Limits, IdleSessionsLoseTheirFactorizationThenExpire) {
 
   std::this_thread::sleep_for(std::chrono::milliseconds(2500));
   v1::SessionInfo info;
-  EXPECT_EQ(f.client->get_session(id, &info).error_code(), grpc::StatusCode::NOT_FOUND) << "the session should have expired";
+  EXPECT_EQ(f.client->get_session(id, &info).error_code(), grpc::StatusCode::NOT_FOUND)
+      << "the session should have expired";
 }
 
 TEST(Limits, TheMemoryBudgetRefusesNewSessionsWithAClearMessage) {
@@ -453,7 +441,8 @@ TEST(Limits, TooManyConcurrentFactorizationsAreRefused) {
   std::atomic<bool> slow_done{false};
   std::thread slow([&] {
     // Retried when one of the probes below holds the one slot at the moment it asks.
-    while (f.create(big, "laplacian", false, nullptr).error_code() == grpc::StatusCode::RESOURCE_EXHAUSTED) {
+    while (f.create(big, "laplacian", false, nullptr).error_code() ==
+           grpc::StatusCode::RESOURCE_EXHAUSTED) {
     }
     slow_done = true;
   });

@@ -27,6 +27,16 @@ TriangleMesh jittered_grid(int n, double jitter, unsigned seed) {
   return m;
 }
 
+TetMesh random_tet(std::mt19937& rng) {
+  std::uniform_real_distribution<double> u(-1, 1);
+  TetMesh m;
+  m.V.resize(4, 3);
+  for (int k = 0; k < 12; ++k) m.V(k / 3, k % 3) = u(rng);
+  m.T.resize(1, 4);
+  m.T << 0, 1, 2, 3;
+  return m;
+}
+
 const std::vector<NamedMesh>& mesh_assets() {
   static const std::vector<NamedMesh> assets = [] {
     std::vector<NamedMesh> a;
@@ -54,6 +64,12 @@ const std::vector<NamedMesh>& mesh_assets() {
     return a;
   }();
   return assets;
+}
+
+const NamedMesh* find_asset(const std::string& name) {
+  for (const auto& m : mesh_assets())
+    if (m.name == name) return &m;
+  return nullptr;
 }
 
 std::vector<const NamedMesh*> closed_meshes() {

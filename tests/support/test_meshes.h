@@ -2,6 +2,7 @@
 // meshes and scenarios in ../shared/ for the slower tests (which skip when it is absent).
 #pragma once
 
+#include <random>
 #include <string>
 #include <vector>
 
@@ -21,6 +22,8 @@ struct NamedMesh {
 /// a non-manifold "bowtie" (two triangles sharing only a vertex), and one with a
 /// degenerate triangle. Built once per process.
 const std::vector<NamedMesh>& mesh_assets();
+/// The asset called `name`, or null.
+const NamedMesh* find_asset(const std::string& name);
 /// The closed, manifold, non-degenerate subset.
 std::vector<const NamedMesh*> closed_meshes();
 /// Manifold, non-degenerate meshes with a boundary.
@@ -31,6 +34,10 @@ std::vector<const NamedMesh*> good_meshes();
 /// A planar grid whose interior vertices are moved randomly (seeded) by up to `jitter` of a
 /// cell, producing obtuse triangles and negative cotangent weights.
 TriangleMesh jittered_grid(int n, double jitter, unsigned seed);
+
+/// One tetrahedron whose 4 corners are drawn uniformly from [-1, 1]^3 (either orientation,
+/// slivers included): V is 4 x 3 (corner k from draws 3k..3k+2), T = (0 1 2 3), F empty.
+TetMesh random_tet(std::mt19937& rng);
 
 /// Absolute path of a file under ../shared (e.g. "meshes/knight.off"), or "" when the shared
 /// folder is absent.

@@ -39,27 +39,12 @@ std::vector<int> box_constraints(const TetMesh& m) {
   return c;
 }
 
-struct TetRig {
-  std::unique_ptr<Model> model;
-  std::unique_ptr<Deformer> deformer;
-  std::unique_ptr<SolveState> state;
-};
-
-TetRig make_tet_rig(const TetMesh& m, const std::vector<int>& c, const MethodOptions& o = {}) {
-  TetRig r;
-  auto model = prepare_model("arap", Mesh{m}, o);
-  EXPECT_TRUE(model.is_ok()) << model.status().to_string();
-  if (!model.is_ok()) return r;
-  r.model = std::move(model).value();
-  auto d = r.model->factorize(c);
-  EXPECT_TRUE(d.is_ok()) << d.status().to_string();
-  if (!d.is_ok()) return r;
-  r.deformer = std::move(d).value();
-  r.state = r.deformer->make_state();
-  return r;
+// The element ARAP of a tet mesh (the "arap" method's default on volumes).
+Rig make_tet_rig(const TetMesh& m, const std::vector<int>& c, const MethodOptions& o = {}) {
+  return make_rig("arap", m, o, c);
 }
 
-Result<SolveReport> run(TetRig& r, const Eigen::MatrixX3d& targets, Eigen::MatrixX3d& X,
+Result<SolveReport> run(Rig& r, const Eigen::MatrixX3d& targets, Eigen::MatrixX3d& X,
                         int iterations, double tolerance = 0) {
   SolveOptions o;
   o.max_iterations = iterations;
@@ -93,13 +78,11 @@ TEST(ArapElements, TetEdgeCovarianceIsVolumeTimesIdentity) {
   // sum_e w_e e e^T = V I for any tet (the identity that makes the per-tet energy PSD with
   // negative weights, and a rigid motion its minimizer).
   std::mt19937 rng{21};
-  std::uniform_real_distribution<double> u(-1, 1);
   int negative = 0;
   for (int t = 0; t < 500; ++t) {
-    Eigen::MatrixX3d V(4, 3);
-    for (int k = 0; k < 12; ++k) V(k / 3, k % 3) = u(rng);
-    Eigen::MatrixX4i T(1, 4);
-    T << 0, 1, 2, 3;
+    const TetMesh tet = testing::random_tet(rng);
+    const Eigen::MatrixX3d& V = tet.V;
+    const Eigen::MatrixX4i& T = tet.T;
     const auto W = tet_cotan_weights(V, T);
     ASSERT_TRUE(W.is_ok());
     const double vol = std::abs(*tet_volumes(V, T).value().data());
@@ -138,7 +121,7 @@ TEST(ArapElements, TetHandlesAtRestAndTranslatedHandles) {
   for (unsigned seed = 0; seed < 3; ++seed) {
     const TetMesh m = jittered_box(seed);
     const std::vector<int> c = box_constraints(m);
-    TetRig r = make_tet_rig(m, c);
+    Rig r = make_tet_rig(m, c);
     ASSERT_TRUE(r.deformer);
     Eigen::MatrixX3d X = m.V;
     auto rep = run(r, rows(m.V, c), X, 5, 1e-4);
@@ -146,7 +129,7 @@ TEST(ArapElements, TetHandlesAtRestAndTranslatedHandles) {
     EXPECT_LT(max_row_distance(X, m.V), 1e-10) << "seed " << seed;
     EXPECT_LT(std::abs(rep->energy), 1e-12);
     EXPECT_TRUE(rep->converged);
-    TetRig s = make_tet_rig(m, c);
+    Rig s = make_tet_rig(m, c);
     const Eigen::MatrixX3d moved =
         transform(m.V, Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.5, -2, 1));
     Eigen::MatrixX3d Y = m.V;
@@ -164,14 +147,14 @@ TEST(ArapElements, TetRigidMotionMonotoneEnergyAndExactHandles) {
     // Rigid: warm start from a perturbed rigid pose, no energy test (see arap_test.cpp).
     const Eigen::MatrixX3d rigid = transform(
         m.V, rotation(35 + 10 * seed, Eigen::Vector3d(1, -1, 2)), Eigen::Vector3d(1, 2, 3));
-    TetRig r = make_tet_rig(m, c);
+    Rig r = make_tet_rig(m, c);
     Eigen::MatrixX3d X = rigid;
     for (Eigen::Index k = 0; k < X.size(); ++k) X.data()[k] += 0.005 * g(rng);
     auto rep = run(r, rows(rigid, c), X, 300);
     ASSERT_TRUE(rep.is_ok());
     EXPECT_LT(max_row_distance(X, rigid), 1e-9) << "seed " << seed;
     // A real deformation: bend one end up and twist it.
-    TetRig b = make_tet_rig(m, c);
+    Rig b = make_tet_rig(m, c);
     Eigen::MatrixX3d targets = rows(m.V, c);
     const Eigen::Matrix3d Q = rotation(40, Eigen::Vector3d(1, 0, 0));
     for (Eigen::Index k = 0; k < targets.rows(); ++k)

@@ -17,6 +17,7 @@
 #include "laplacian/cotan_laplacian.h"
 #include "mesh/components.h"
 #include "mesh/mesh.h"
+#include "support/test_meshes.h"
 
 namespace deform::testing {
 
@@ -26,10 +27,11 @@ struct Rig {
   std::unique_ptr<SolveState> state;
 };
 
-inline Rig make_rig(const std::string& method, const TriangleMesh& mesh,
-                    const MethodOptions& options, const std::vector<int>& constrained) {
+/// A model of `mesh` (a TriangleMesh or a TetMesh) factorized for `constrained`, and a state.
+inline Rig make_rig(const std::string& method, const Mesh& mesh, const MethodOptions& options,
+                    const std::vector<int>& constrained) {
   Rig r;
-  auto model = prepare_model(method, Mesh{mesh}, options);
+  auto model = prepare_model(method, mesh, options);
   EXPECT_TRUE(model.is_ok()) << model.status().to_string();
   if (!model.is_ok()) return r;
   r.model = std::move(model).value();
@@ -66,6 +68,19 @@ inline std::vector<int> spread_constraints(const TriangleMesh& mesh, int stride,
     if (c[static_cast<std::size_t>(v)]) out.push_back(v);
   if (static_cast<int>(out.size()) == n) out.pop_back();
   return out;
+}
+
+/// `method` refuses the degenerate assets with its default (cotan) weights, saying why, and
+/// accepts them with uniform weights (which use no geometry).
+inline void expect_cotan_weights_refuse_degenerate_faces(const std::string& method) {
+  for (const auto& a : mesh_assets()) {
+    if (!a.degenerate) continue;
+    auto cot = prepare_model(method, Mesh{a.mesh}, {});
+    EXPECT_EQ(cot.status().code(), ErrorCode::InvalidArgument) << method << " " << a.name;
+    EXPECT_NE(cot.status().message().find("degenerate"), std::string::npos);
+    EXPECT_TRUE(prepare_model(method, Mesh{a.mesh}, {{"weights", "uniform"}}).is_ok())
+        << method << " " << a.name;
+  }
 }
 
 inline Eigen::MatrixX3d rows(const Eigen::MatrixX3d& V, const std::vector<int>& ids) {

@@ -146,15 +146,8 @@ TEST(LaplacianEditing, RotatedHandlesDoNotRotateTheDetails) {
 }
 
 TEST(LaplacianEditing, RefusesDegenerateFacesWithCotanWeights) {
-  for (const auto& a : mesh_assets()) {
-    if (!a.degenerate) continue;
-    auto cot = prepare_model("laplacian", Mesh{a.mesh}, {});
-    EXPECT_EQ(cot.status().code(), ErrorCode::InvalidArgument) << a.name;
-    EXPECT_NE(cot.status().message().find("degenerate"), std::string::npos);
-    // The umbrella operator has no geometry: it accepts the mesh.
-    EXPECT_TRUE(prepare_model("laplacian", Mesh{a.mesh}, {{"weights", "uniform"}}).is_ok())
-        << a.name;
-  }
+  // The umbrella operator has no geometry: it accepts the mesh.
+  expect_cotan_weights_refuse_degenerate_faces("laplacian");
 }
 
 TEST(LaplacianEditing, SoftConstraintsNeedAConstrainedVertexPerComponentToo) {

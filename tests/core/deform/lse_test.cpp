@@ -397,13 +397,7 @@ TEST(Lse, TooFewOrCollinearConstraintsAreRefused) {
 }
 
 TEST(Lse, RefusesDegenerateFacesWithCotanWeights) {
-  for (const auto& a : mesh_assets()) {
-    if (!a.degenerate) continue;
-    auto cot = prepare_model("lse", Mesh{a.mesh}, {});
-    EXPECT_EQ(cot.status().code(), ErrorCode::InvalidArgument) << a.name;
-    EXPECT_NE(cot.status().message().find("degenerate"), std::string::npos);
-    EXPECT_TRUE(prepare_model("lse", Mesh{a.mesh}, {{"weights", "uniform"}}).is_ok()) << a.name;
-  }
+  expect_cotan_weights_refuse_degenerate_faces("lse");
 }
 
 TEST(Lse, SolveChecksItsInputsAndIsIndependentOfThreadsAndBackend) {

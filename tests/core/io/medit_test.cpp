@@ -3,24 +3,17 @@
 
 #include <string>
 
+#include "core/io/reader_test_util.h"
 #include "io/mesh_io.h"
 
 namespace deform {
 namespace {
 
+using testing::fails_with;
+using testing::garbage;
+
 Result<Mesh> medit(std::string_view text, const ReadLimits& limits = {}) {
   return read_mesh(text, MeshFormat::Medit, limits);
-}
-
-::testing::AssertionResult fails_with(const Result<Mesh>& r, ErrorCode code,
-                                      std::initializer_list<std::string_view> needles) {
-  if (r.is_ok()) return ::testing::AssertionFailure() << "read succeeded";
-  if (r.status().code() != code)
-    return ::testing::AssertionFailure() << "wrong code: " << r.status().to_string();
-  for (std::string_view n : needles)
-    if (r.status().message().find(n) == std::string::npos)
-      return ::testing::AssertionFailure() << "'" << n << "' not in: " << r.status().message();
-  return ::testing::AssertionSuccess() << r.status().to_string();
 }
 
 constexpr const char* kTet =
@@ -80,20 +73,23 @@ TEST(MeditReader, TrianglesOnlyGiveATriangleMesh) {
 TEST(MeditReaderErrors, IndexOutOfRange) {
   std::string s = kTet;
   s.replace(s.find("2 3 4 5 7"), 9, "2 3 4 6 7");
-  EXPECT_TRUE(fails_with(medit(s), ErrorCode::InvalidArgument,
-                         {"line 23", "tetrahedron 1", "vertex 6"}));
+  EXPECT_TRUE(
+      fails_with(medit(s), ErrorCode::InvalidArgument, {"line 23", "tetrahedron 1", "vertex 6"}));
   s = kTet;
   s.replace(s.find("1 3 2 0"), 7, "0 3 2 0");
-  EXPECT_TRUE(fails_with(medit(s), ErrorCode::InvalidArgument, {"line 17", "triangle 0", "vertex 0"}));
+  EXPECT_TRUE(
+      fails_with(medit(s), ErrorCode::InvalidArgument, {"line 17", "triangle 0", "vertex 0"}));
 }
 
 TEST(MeditReaderErrors, NanAndInf) {
   std::string s = kTet;
   s.replace(s.find("1 1 1 2"), 7, "1 nan 1 2");
-  EXPECT_TRUE(fails_with(medit(s), ErrorCode::InvalidArgument, {"line 9", "vertex 4", "non-finite"}));
+  EXPECT_TRUE(
+      fails_with(medit(s), ErrorCode::InvalidArgument, {"line 9", "vertex 4", "non-finite"}));
   s = kTet;
   s.replace(s.find("0 1 0 1"), 7, "0 1 -inf 1");
-  EXPECT_TRUE(fails_with(medit(s), ErrorCode::InvalidArgument, {"line 7", "vertex 2", "non-finite"}));
+  EXPECT_TRUE(
+      fails_with(medit(s), ErrorCode::InvalidArgument, {"line 7", "vertex 2", "non-finite"}));
 }
 
 TEST(MeditReaderErrors, Truncated) {
@@ -107,10 +103,12 @@ TEST(MeditReaderErrors, Truncated) {
 }
 
 TEST(MeditReaderErrors, CountsFarBeyondTheData) {
-  EXPECT_TRUE(fails_with(medit("MeshVersionFormatted 1\nDimension 3\nVertices\n40000000\n0 0 0 0\n"),
-                         ErrorCode::InvalidArgument, {"expected 40000000 vertices", "got 1"}));
-  EXPECT_TRUE(fails_with(medit("MeshVersionFormatted 1\nDimension 3\nVertices\n4000000000\n0 0 0 0\n"),
-                         ErrorCode::ResourceExhausted, {"line 4", "max_vertices"}));
+  EXPECT_TRUE(
+      fails_with(medit("MeshVersionFormatted 1\nDimension 3\nVertices\n40000000\n0 0 0 0\n"),
+                 ErrorCode::InvalidArgument, {"expected 40000000 vertices", "got 1"}));
+  EXPECT_TRUE(
+      fails_with(medit("MeshVersionFormatted 1\nDimension 3\nVertices\n4000000000\n0 0 0 0\n"),
+                 ErrorCode::ResourceExhausted, {"line 4", "max_vertices"}));
 }
 
 TEST(MeditReaderErrors, ElementWithTooFewIds) {
@@ -130,23 +128,16 @@ TEST(MeditReaderErrors, BadHeaderAndUnsupportedParts) {
                          ErrorCode::Unimplemented, {"line 4", "Hexahedra"}));
   EXPECT_TRUE(fails_with(medit("MeshVersionFormatted 1\nDimension 3\nTriangles 0\nEnd\n"),
                          ErrorCode::InvalidArgument, {"line 3", "before the Vertices"}));
-  EXPECT_TRUE(fails_with(medit("MeshVersionFormatted 1\nDimension 3\nVertices 1 0 0 0 0\n1.5\nEnd\n"),
-                         ErrorCode::InvalidArgument, {"line 4", "'1.5'"}));
+  EXPECT_TRUE(
+      fails_with(medit("MeshVersionFormatted 1\nDimension 3\nVertices 1 0 0 0 0\n1.5\nEnd\n"),
+                 ErrorCode::InvalidArgument, {"line 4", "'1.5'"}));
 }
 
 TEST(MeditReaderErrors, EmptyAndGarbage) {
   EXPECT_TRUE(fails_with(medit(""), ErrorCode::InvalidArgument, {"empty"}));
   EXPECT_TRUE(fails_with(medit("  \n # nothing\n"), ErrorCode::InvalidArgument, {"empty"}));
-  std::string junk = "MeshVersionFormatted 1\n";
-  unsigned x = 11;
-  for (int i = 0; i < 2000; ++i) {
-    x = x * 1103515245u + 12345u;
-    junk.push_back(static_cast<char>(x >> 24));
-  }
-  const auto r = medit(junk);
-  ASSERT_FALSE(r.is_ok());
-  EXPECT_EQ(r.status().code(), ErrorCode::InvalidArgument) << r.status().to_string();
-  EXPECT_NE(r.status().message().find("line "), std::string::npos) << r.status().message();
+  EXPECT_TRUE(fails_with(medit(garbage("MeshVersionFormatted 1\n", 11, 2000)),
+                         ErrorCode::InvalidArgument, {"line "}));
 }
 
 TEST(MeditReaderErrors, OverLongLine) {
@@ -159,7 +150,8 @@ TEST(MeditReaderErrors, OverLongLine) {
 TEST(MeditReaderErrors, TetLimit) {
   ReadLimits limits;
   limits.max_tets = 1;
-  EXPECT_TRUE(fails_with(medit(kTet, limits), ErrorCode::ResourceExhausted, {"line 21", "max_tets"}));
+  EXPECT_TRUE(
+      fails_with(medit(kTet, limits), ErrorCode::ResourceExhausted, {"line 21", "max_tets"}));
 }
 
 }  // namespace

@@ -1,47 +1,28 @@
 // Format names, file access, writers, and write -> read round trips for every format over the
 // generated mesh assets.
-#include <gtest/gtest.h>
+#include "io/mesh_io.h"
 
 #include <draco/compression/encode.h>
 #include <draco/point_cloud/point_cloud.h>
+#include <gtest/gtest.h>
 
 #include <filesystem>
 #include <fstream>
 #include <string>
 
-#include "io/mesh_io.h"
+#include "core/io/reader_test_util.h"
 #include "mesh/primitives.h"
+#include "support/temp_dir.h"
 #include "support/test_meshes.h"
 
 namespace deform {
 namespace {
 
+using testing::append_garbage;
+using testing::garbage;
+using testing::TempDir;
+
 namespace fs = std::filesystem;
-
-/// A fresh empty directory under the system temp dir, removed at the end of the test.
-class TempDir {
- public:
-  TempDir() {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    path_ = fs::temp_directory_path() /
-            ("deform_io_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  std::string file(const std::string& name) const { return (path_ / name).string(); }
-  std::vector<std::string> entries() const {
-    std::vector<std::string> out;
-    for (const auto& e : fs::directory_iterator(path_)) out.push_back(e.path().filename().string());
-    return out;
-  }
-
- private:
-  fs::path path_;
-};
 
 TEST(MeshFormat, NamesAndExtensions) {
   EXPECT_EQ(*mesh_format_from_name("obj"), MeshFormat::Obj);
@@ -84,7 +65,8 @@ TEST(MeshFile, ReadErrorsNameThePath) {
   const auto r = read_mesh_file(dir.file("bad.obj"));
   ASSERT_FALSE(r.is_ok());
   EXPECT_EQ(r.status().code(), ErrorCode::InvalidArgument);
-  EXPECT_NE(r.status().message().find("bad.obj: line 2"), std::string::npos) << r.status().message();
+  EXPECT_NE(r.status().message().find("bad.obj: line 2"), std::string::npos)
+      << r.status().message();
 }
 
 TEST(MeshFile, WriteIsAtomicAndReplacesTheOldFile) {
@@ -198,8 +180,10 @@ TEST(MeshRoundTrip, DracoKeepsOrderAndMeetsItsQuantizationBound) {
       const BoundingBox b = bounding_box(a.mesh.V);
       const double range = (b.max - b.min).maxCoeff();
       // Half a quantization step, plus float32 rounding of the input and of the output.
-      const double tol = 0.5 * range / ((1 << bits) - 1) + 1e-6 * b.max.cwiseAbs().maxCoeff() + 1e-12;
-      expect_round_trip(a.mesh, MeshFormat::Draco, o, tol, a.name + " bits " + std::to_string(bits));
+      const double tol =
+          0.5 * range / ((1 << bits) - 1) + 1e-6 * b.max.cwiseAbs().maxCoeff() + 1e-12;
+      expect_round_trip(a.mesh, MeshFormat::Draco, o, tol,
+                        a.name + " bits " + std::to_string(bits));
     }
   }
 }
@@ -250,12 +234,7 @@ TEST(DracoReader, PointCloudIsAnError) {
 
 TEST(DracoReader, GarbageTruncationAndEmpty) {
   EXPECT_EQ(read_mesh("", MeshFormat::Draco).status().code(), ErrorCode::InvalidArgument);
-  std::string junk;
-  unsigned x = 17;
-  for (int i = 0; i < 5000; ++i) {
-    x = x * 1103515245u + 12345u;
-    junk.push_back(static_cast<char>(x >> 24));
-  }
+  const std::string junk = garbage("", 17, 5000);
   EXPECT_EQ(read_mesh(junk, MeshFormat::Draco).status().code(), ErrorCode::InvalidArgument);
   const auto good = write_mesh(Mesh(icosphere(2)), MeshFormat::Draco);
   ASSERT_TRUE(good.is_ok());
@@ -315,11 +294,7 @@ TEST(ReadMesh, RandomBytesNeverCrashOrSucceedWithBadIds) {
   unsigned x = 2024;
   for (int trial = 0; trial < 200; ++trial) {
     std::string junk;
-    const int n = 1 + trial * 13;
-    for (int i = 0; i < n; ++i) {
-      x = x * 1103515245u + 12345u;
-      junk.push_back(static_cast<char>(x >> 24));
-    }
+    append_garbage(junk, x, 1 + trial * 13);
     for (MeshFormat f : {MeshFormat::Obj, MeshFormat::Off, MeshFormat::Ply, MeshFormat::Stl,
                          MeshFormat::Medit, MeshFormat::Draco}) {
       const auto r = read_mesh(junk, f);

@@ -4,29 +4,20 @@
 
 #include <string>
 
+#include "core/io/reader_test_util.h"
 #include "io/mesh_io.h"
 #include "support/test_meshes.h"
 
 namespace deform {
 namespace {
 
+using testing::fails_with;
+using testing::garbage;
+using testing::tri;
+
 Result<Mesh> obj(std::string_view text, const ReadLimits& limits = {}) {
   return read_mesh(text, MeshFormat::Obj, limits);
 }
-
-/// Passes when `r` failed with `code` and its message contains every needle.
-::testing::AssertionResult fails_with(const Result<Mesh>& r, ErrorCode code,
-                                      std::initializer_list<std::string_view> needles) {
-  if (r.is_ok()) return ::testing::AssertionFailure() << "read succeeded";
-  if (r.status().code() != code)
-    return ::testing::AssertionFailure() << "wrong code: " << r.status().to_string();
-  for (std::string_view n : needles)
-    if (r.status().message().find(n) == std::string::npos)
-      return ::testing::AssertionFailure() << "'" << n << "' not in: " << r.status().message();
-  return ::testing::AssertionSuccess() << r.status().to_string();
-}
-
-const TriangleMesh& tri(const Result<Mesh>& r) { return std::get<TriangleMesh>(r.value()); }
 
 TEST(ObjReader, TrianglesKeepFileOrder) {
   const auto r = obj("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 3 4\n");
@@ -58,11 +49,11 @@ TEST(ObjReader, NegativeIndicesAreRelativeToTheVerticesSoFar) {
 }
 
 TEST(ObjReader, TextureAndNormalReferencesAreIgnored) {
-  const auto r = obj(
-      "mtllib a.mtl\no thing\ng group\ns 1\nusemtl red\n"
-      "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\n"
-      "vt 0 0\nvt 1 0\nvt 0 1\nvn 0 0 1\nvp 0.5\n"
-      "f 1/1/1 2/2/1 3/3/1\nf 2//1 4//1 3//1\nf 1/1 2/2 4/3\nl 1 2\n# comment\n");
+  const auto r =
+      obj("mtllib a.mtl\no thing\ng group\ns 1\nusemtl red\n"
+          "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\n"
+          "vt 0 0\nvt 1 0\nvt 0 1\nvn 0 0 1\nvp 0.5\n"
+          "f 1/1/1 2/2/1 3/3/1\nf 2//1 4//1 3//1\nf 1/1 2/2 4/3\nl 1 2\n# comment\n");
   ASSERT_TRUE(r.is_ok()) << r.status().to_string();
   const TriangleMesh& m = tri(r);
   ASSERT_EQ(m.vertex_count(), 4);
@@ -72,7 +63,8 @@ TEST(ObjReader, TextureAndNormalReferencesAreIgnored) {
 }
 
 TEST(ObjReader, AcceptsCrlfTabsTrailingCommentsAndExtraVertexValues) {
-  const auto r = obj("v\t0 0 0 1.0\r\nv 1 0 0 0.5 0.5 0.5\r\nv +0 1e0 -0 # top\r\nf 1 2 3 # face\r\n");
+  const auto r =
+      obj("v\t0 0 0 1.0\r\nv 1 0 0 0.5 0.5 0.5\r\nv +0 1e0 -0 # top\r\nf 1 2 3 # face\r\n");
   ASSERT_TRUE(r.is_ok()) << r.status().to_string();
   EXPECT_EQ(tri(r).V(2, 1), 1.0);
   EXPECT_EQ(tri(r).face_count(), 1);
@@ -108,13 +100,14 @@ TEST(ObjReaderErrors, IndexZero) {
 }
 
 TEST(ObjReaderErrors, UnresolvableNegativeIndex) {
-  EXPECT_TRUE(fails_with(obj("v 0 0 0\nv 1 0 0\nf -1 -2 -3\nv 0 1 0\n"),
-                         ErrorCode::InvalidArgument, {"line 3", "-3", "only 2 vertices"}));
+  EXPECT_TRUE(fails_with(obj("v 0 0 0\nv 1 0 0\nf -1 -2 -3\nv 0 1 0\n"), ErrorCode::InvalidArgument,
+                         {"line 3", "-3", "only 2 vertices"}));
 }
 
 TEST(ObjReaderErrors, FaceIndexOutOfRange) {
   EXPECT_TRUE(fails_with(obj("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 9\n"),
-                         ErrorCode::InvalidArgument, {"line 5", "face 1", "vertex 9", "3 vertices"}));
+                         ErrorCode::InvalidArgument,
+                         {"line 5", "face 1", "vertex 9", "3 vertices"}));
 }
 
 TEST(ObjReaderErrors, NanCoordinate) {
@@ -184,16 +177,9 @@ TEST(ObjReaderErrors, EmptyAndCommentOnlyFiles) {
 }
 
 TEST(ObjReaderErrors, BinaryGarbage) {
-  std::string junk;
-  unsigned x = 12345;
-  for (int i = 0; i < 4096; ++i) {
-    x = x * 1103515245u + 12345u;
-    junk.push_back(static_cast<char>(x >> 24));
-  }
-  const auto r = obj(junk);
+  const auto r = obj(garbage("", 12345, 4096));
   // Random bytes have no valid "v" statement: either no vertices, or a bad statement.
-  ASSERT_FALSE(r.is_ok());
-  EXPECT_EQ(r.status().code(), ErrorCode::InvalidArgument) << r.status().to_string();
+  EXPECT_TRUE(fails_with(r, ErrorCode::InvalidArgument, {}));
 }
 
 }  // namespace

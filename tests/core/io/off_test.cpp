@@ -4,27 +4,19 @@
 #include <chrono>
 #include <string>
 
+#include "core/io/reader_test_util.h"
 #include "io/mesh_io.h"
 
 namespace deform {
 namespace {
 
+using testing::fails_with;
+using testing::garbage;
+using testing::tri;
+
 Result<Mesh> off(std::string_view text, const ReadLimits& limits = {}) {
   return read_mesh(text, MeshFormat::Off, limits);
 }
-
-::testing::AssertionResult fails_with(const Result<Mesh>& r, ErrorCode code,
-                                      std::initializer_list<std::string_view> needles) {
-  if (r.is_ok()) return ::testing::AssertionFailure() << "read succeeded";
-  if (r.status().code() != code)
-    return ::testing::AssertionFailure() << "wrong code: " << r.status().to_string();
-  for (std::string_view n : needles)
-    if (r.status().message().find(n) == std::string::npos)
-      return ::testing::AssertionFailure() << "'" << n << "' not in: " << r.status().message();
-  return ::testing::AssertionSuccess() << r.status().to_string();
-}
-
-const TriangleMesh& tri(const Result<Mesh>& r) { return std::get<TriangleMesh>(r.value()); }
 
 TEST(OffReader, PlainTriangles) {
   const auto r = off("OFF\n4 2 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 1 2\n3 0 2 3\n");
@@ -35,20 +27,23 @@ TEST(OffReader, PlainTriangles) {
 }
 
 TEST(OffReader, CountsOnTheHeaderLineAndComments) {
-  const auto r = off("# leading comment\nOFF 3 1 3 # counts here\n\n# c\n0 0 0\n1 0 0 # v\n0 1 0\n3 2 1 0\n");
+  const auto r =
+      off("# leading comment\nOFF 3 1 3 # counts here\n\n# c\n0 0 0\n1 0 0 # v\n0 1 0\n3 2 1 0\n");
   ASSERT_TRUE(r.is_ok()) << r.status().to_string();
   EXPECT_EQ(tri(r).F.row(0), Eigen::RowVector3i(2, 1, 0));
 }
 
 TEST(OffReader, ColoursAndNormalsAreIgnored) {
-  const auto c = off("COFF\n3 1 0\n0 0 0 255 0 0 255\n1 0 0 0 255 0 255\n0 1 0 0 0 255 255\n3 0 1 2 10 20 30\n");
+  const auto c = off(
+      "COFF\n3 1 0\n0 0 0 255 0 0 255\n1 0 0 0 255 0 255\n0 1 0 0 0 255 255\n3 0 1 2 10 20 30\n");
   ASSERT_TRUE(c.is_ok()) << c.status().to_string();
   EXPECT_EQ(tri(c).V(1, 0), 1.0);
   EXPECT_EQ(tri(c).V(1, 1), 0.0);
   const auto n = off("NOFF\n3 1 0\n0 0 0 0 0 1\n1 0 0 0 0 1\n0 1 0 0 0 1\n3 0 1 2\n");
   ASSERT_TRUE(n.is_ok()) << n.status().to_string();
   EXPECT_EQ(tri(n).face_count(), 1);
-  EXPECT_TRUE(off("STCNOFF\n3 1 0\n0 0 0 0 0 1 1 1 1 1 0 0\n1 0 0 0 0 1 1 1 1 1 0 0\n0 1 0 0 0 1 1 1 1 1 0 0\n3 0 1 2\n")
+  EXPECT_TRUE(off("STCNOFF\n3 1 0\n0 0 0 0 0 1 1 1 1 1 0 0\n1 0 0 0 0 1 1 1 1 1 0 0\n0 1 0 0 0 1 1 "
+                  "1 1 1 0 0\n3 0 1 2\n")
                   .is_ok());
 }
 
@@ -86,7 +81,8 @@ TEST(OffReaderErrors, TruncatedFaces) {
 TEST(OffReaderErrors, HeaderCountsFarBeyondTheDataFailFast) {
   const auto t0 = std::chrono::steady_clock::now();
   const auto r = off("OFF\n40000000 80000000 0\n0 0 0\n1 0 0\n0 1 0\n");
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   EXPECT_TRUE(fails_with(r, ErrorCode::InvalidArgument, {"expected 40000000 vertices", "after 3"}));
   EXPECT_LT(seconds, 0.1);
   EXPECT_TRUE(fails_with(off("OFF\n4000000000 1 0\n0 0 0\n"), ErrorCode::ResourceExhausted,
@@ -110,7 +106,8 @@ TEST(OffReaderErrors, HugeDeclaredPolygon) {
 
 TEST(OffReaderErrors, BadHeaders) {
   EXPECT_TRUE(fails_with(off("PLY\n3 1 0\n"), ErrorCode::InvalidArgument, {"line 1", "'PLY'"}));
-  EXPECT_TRUE(fails_with(off("OFF\nthree 1 0\n"), ErrorCode::InvalidArgument, {"line 2", "'three'"}));
+  EXPECT_TRUE(
+      fails_with(off("OFF\nthree 1 0\n"), ErrorCode::InvalidArgument, {"line 2", "'three'"}));
   EXPECT_TRUE(fails_with(off("4OFF\n3 1 0\n"), ErrorCode::Unimplemented, {"4OFF"}));
   EXPECT_TRUE(fails_with(off("OFF BINARY\n"), ErrorCode::Unimplemented, {"binary"}));
   EXPECT_TRUE(fails_with(off("OFF\n"), ErrorCode::InvalidArgument, {"counts"}));
@@ -125,21 +122,13 @@ TEST(OffReaderErrors, EmptyFileAndNoVertices) {
 TEST(OffReaderErrors, OverLongLine) {
   ReadLimits limits;
   limits.max_line_length = 32;
-  EXPECT_TRUE(fails_with(off("OFF\n3 1 0\n0 0 0\n1 0 0 " + std::string(64, '1') + "\n0 1 0\n3 0 1 2\n", limits),
-                         ErrorCode::ResourceExhausted, {"line 4", "max_line_length"}));
+  EXPECT_TRUE(fails_with(
+      off("OFF\n3 1 0\n0 0 0\n1 0 0 " + std::string(64, '1') + "\n0 1 0\n3 0 1 2\n", limits),
+      ErrorCode::ResourceExhausted, {"line 4", "max_line_length"}));
 }
 
 TEST(OffReaderErrors, BinaryGarbage) {
-  std::string junk = "OFF\n";
-  unsigned x = 99;
-  for (int i = 0; i < 2048; ++i) {
-    x = x * 1103515245u + 12345u;
-    junk.push_back(static_cast<char>(x >> 24));
-  }
-  const auto r = off(junk);
-  ASSERT_FALSE(r.is_ok());
-  EXPECT_EQ(r.status().code(), ErrorCode::InvalidArgument) << r.status().to_string();
-  EXPECT_NE(r.status().message().find("line "), std::string::npos) << r.status().message();
+  EXPECT_TRUE(fails_with(off(garbage("OFF\n", 99, 2048)), ErrorCode::InvalidArgument, {"line "}));
 }
 
 }  // namespace

@@ -7,36 +7,20 @@
 #include <limits>
 #include <string>
 
+#include "core/io/reader_test_util.h"
 #include "io/mesh_io.h"
 #include "mesh/primitives.h"
 
 namespace deform {
 namespace {
 
+using testing::fails_with;
+using testing::garbage;
+using testing::put;
+using testing::tri;
+
 Result<Mesh> stl(std::string_view bytes, const ReadLimits& limits = {}) {
   return read_mesh(bytes, MeshFormat::Stl, limits);
-}
-
-::testing::AssertionResult fails_with(const Result<Mesh>& r, ErrorCode code,
-                                      std::initializer_list<std::string_view> needles) {
-  if (r.is_ok()) return ::testing::AssertionFailure() << "read succeeded";
-  if (r.status().code() != code)
-    return ::testing::AssertionFailure() << "wrong code: " << r.status().to_string();
-  for (std::string_view n : needles)
-    if (r.status().message().find(n) == std::string::npos)
-      return ::testing::AssertionFailure() << "'" << n << "' not in: " << r.status().message();
-  return ::testing::AssertionSuccess() << r.status().to_string();
-}
-
-const TriangleMesh& tri(const Result<Mesh>& r) { return std::get<TriangleMesh>(r.value()); }
-
-template <class T>
-void put(std::string& s, T v) {
-  unsigned char b[sizeof(T)];
-  std::memcpy(b, &v, sizeof(T));
-  if (std::endian::native == std::endian::big)
-    for (std::size_t i = 0; i < sizeof(T) / 2; ++i) std::swap(b[i], b[sizeof(T) - 1 - i]);
-  s.append(reinterpret_cast<const char*>(b), sizeof(T));
 }
 
 /// A binary STL of the given triangles (9 floats each), with `header` at the start.
@@ -93,7 +77,8 @@ TEST(StlReader, AsciiKeywordsAreCaseInsensitiveAndSolidsMayRepeat) {
 }
 
 TEST(StlReader, BinaryWelds) {
-  const auto r = stl(binary_stl({{0, 0, 0, 1, 0, 0, 1, 1, 0}, {0, 0, 0, 1, 1, 0, 0, 1, 0}}, "binary"));
+  const auto r =
+      stl(binary_stl({{0, 0, 0, 1, 0, 0, 1, 1, 0}, {0, 0, 0, 1, 1, 0, 0, 1, 0}}, "binary"));
   ASSERT_TRUE(r.is_ok()) << r.status().to_string();
   ASSERT_EQ(tri(r).vertex_count(), 4);
   EXPECT_EQ(tri(r).F.row(1), Eigen::RowVector3i(0, 2, 3));
@@ -138,9 +123,10 @@ TEST(StlReaderErrors, BinaryCountFarBeyondTheData) {
 
 TEST(StlReaderErrors, BinaryNonFinite) {
   const float nan = std::numeric_limits<float>::quiet_NaN();
-  EXPECT_TRUE(fails_with(stl(binary_stl({{0, 0, 0, 1, 0, 0, 1, 1, 0}, {0, 0, 0, 1, nan, 0, 0, 1, 0}}, "b")),
-                         ErrorCode::InvalidArgument,
-                         {"triangle 1", "corner 1", "byte offset " + std::to_string(84 + 50 + 24)}));
+  EXPECT_TRUE(
+      fails_with(stl(binary_stl({{0, 0, 0, 1, 0, 0, 1, 1, 0}, {0, 0, 0, 1, nan, 0, 0, 1, 0}}, "b")),
+                 ErrorCode::InvalidArgument,
+                 {"triangle 1", "corner 1", "byte offset " + std::to_string(84 + 50 + 24)}));
 }
 
 TEST(StlReaderErrors, AsciiNonFinite) {
@@ -176,16 +162,7 @@ TEST(StlReaderErrors, AsciiStructure) {
 TEST(StlReaderErrors, GarbageAndEmpty) {
   EXPECT_TRUE(fails_with(stl(""), ErrorCode::InvalidArgument, {"empty"}));
   EXPECT_TRUE(fails_with(stl("hello"), ErrorCode::InvalidArgument, {"too short"}));
-  std::string junk;
-  unsigned x = 5;
-  for (int i = 0; i < 1000; ++i) {
-    x = x * 1103515245u + 12345u;
-    junk.push_back(static_cast<char>(x >> 24));
-  }
-  const auto r = stl(junk);
-  ASSERT_FALSE(r.is_ok());
-  EXPECT_EQ(r.status().code(), ErrorCode::InvalidArgument) << r.status().to_string();
-  EXPECT_NE(r.status().message().find("byte offset"), std::string::npos) << r.status().message();
+  EXPECT_TRUE(fails_with(stl(garbage("", 5, 1000)), ErrorCode::InvalidArgument, {"byte offset"}));
 }
 
 TEST(StlReaderErrors, OverLongLine) {

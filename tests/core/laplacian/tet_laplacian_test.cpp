@@ -11,6 +11,7 @@
 #include "laplacian/cotan_laplacian.h"
 #include "laplacian/mass_matrix.h"
 #include "mesh/primitives.h"
+#include "support/test_meshes.h"
 
 namespace deform {
 namespace {
@@ -53,14 +54,11 @@ TEST(TetLaplacian, RowsSumToZeroSymmetricPsdAndExactOnLinearFunctions) {
 TEST(TetLaplacian, WeightsMatchTheDihedralAngleFormula) {
   // w_ij = (1/6) l_kl cot(theta_kl) on random tets (including obtuse dihedral angles).
   std::mt19937 rng{11};
-  std::uniform_real_distribution<double> u(-1, 1);
   for (int t = 0; t < 200; ++t) {
-    Eigen::MatrixX3d V(4, 3);
-    for (int k = 0; k < 12; ++k) V(k / 3, k % 3) = u(rng);
-    Eigen::MatrixX4i T(1, 4);
-    T << 0, 1, 2, 3;
-    const auto W = tet_cotan_weights(V, T);
+    const TetMesh tet = testing::random_tet(rng);
+    const auto W = tet_cotan_weights(tet.V, tet.T);
     ASSERT_TRUE(W.is_ok());
+    const Eigen::MatrixX3d& V = tet.V;
     for (int e = 0; e < 6; ++e) {
       const int i = kTetEdges[e][0], j = kTetEdges[e][1];
       int k = -1, l = -1;

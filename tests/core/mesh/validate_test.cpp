@@ -83,9 +83,7 @@ TEST(Validate, ClosedAndOpenCounts) {
 }
 
 TEST(Validate, BowtieVertexIsNonManifold) {
-  const testing::NamedMesh* bowtie = nullptr;
-  for (const auto& a : testing::mesh_assets())
-    if (a.name == "bowtie") bowtie = &a;
+  const testing::NamedMesh* bowtie = testing::find_asset("bowtie");
   ASSERT_NE(bowtie, nullptr);
   const ValidationReport r = validate_mesh(bowtie->mesh);
   EXPECT_EQ(r.non_manifold_vertices.count, 1);
@@ -95,9 +93,7 @@ TEST(Validate, BowtieVertexIsNonManifold) {
 }
 
 TEST(Validate, DegenerateAssetHasZeroAreaFaces) {
-  const testing::NamedMesh* deg = nullptr;
-  for (const auto& a : testing::mesh_assets())
-    if (a.name == "degenerate") deg = &a;
+  const testing::NamedMesh* deg = testing::find_asset("degenerate");
   ASSERT_NE(deg, nullptr);
   const ValidationReport r = validate_mesh(deg->mesh);
   EXPECT_EQ(r.degenerate_faces.count, 2) << r.summary();

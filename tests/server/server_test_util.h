@@ -1,0 +1,63 @@
+// Helpers shared by the server tests (tests/server): opening an Edit stream on a session and
+// the handle updates sent on it.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "client/client.h"
+#include "deform/groups.h"
+#include "server/server.h"
+
+namespace deform::testing {
+
+/// Starts a server on a free loopback port (`o.address` is replaced); null, with a test failure,
+/// when it does not start.
+inline std::unique_ptr<server::DeformServer> start_server(server::ServerOptions o) {
+  o.address = "127.0.0.1:0";
+  auto s = server::DeformServer::start(o);
+  EXPECT_TRUE(s.is_ok()) << s.status().to_string();
+  return s.is_ok() ? std::move(s).value() : nullptr;
+}
+
+/// A client of `server` (address filled in from it).
+inline std::unique_ptr<client::DeformClient> connect_to(const server::DeformServer& server,
+                                                        client::ConnectOptions c = {}) {
+  c.address = server.address();
+  return std::make_unique<client::DeformClient>(c);
+}
+
+/// Opens an Edit stream on session `id`; `iterations` 0 keeps the method's option.
+inline grpc::Status open_edit(client::DeformClient& c, const std::string& id,
+                              std::unique_ptr<client::EditClient>* edit,
+                              std::uint32_t iterations = 0,
+                              const client::ResumePoint* resume = nullptr) {
+  ::deform::v1::Attach a;
+  a.set_session_id(id);
+  a.set_iterations(iterations);
+  return client::EditClient::open(c, a, edit, resume);
+}
+
+/// Update `seq` moving group `group` to A * rest + t (A row-major 3x4 on the wire).
+inline ::deform::v1::HandleUpdate group_update(std::uint64_t seq, const std::string& group,
+                                               const Affine& A) {
+  ::deform::v1::HandleUpdate u;
+  u.set_sequence(seq);
+  ::deform::v1::GroupTarget* t = u.add_targets();
+  t->set_group(group);
+  for (int i = 0; i < 12; ++i) t->mutable_affine()->add_m(A(i / 4, i % 4));
+  return u;
+}
+
+/// Update `seq` translating group `group` by dx along x.
+inline ::deform::v1::HandleUpdate translate_update(std::uint64_t seq, const std::string& group,
+                                                   double dx) {
+  Affine A = Affine::Identity();
+  A(0, 3) = dx;
+  return group_update(seq, group, A);
+}
+
+}  // namespace deform::testing
