@@ -14,8 +14,7 @@
 namespace deform {
 namespace {
 
-using client::DeformClient;
-namespace v1 = ::deform::v1;
+using namespace deform::testing;  // the client names and the server test helpers
 
 std::string temp_folder() {
   std::string p = (std::filesystem::temp_directory_path() / "deform-sec-XXXXXX").string();

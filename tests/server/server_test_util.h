@@ -1,5 +1,5 @@
-// Helpers shared by the server tests (tests/server): opening an Edit stream on a session and
-// the handle updates sent on it.
+// Helpers shared by the server tests (tests/server): the client names, a server on loopback,
+// mesh uploads, opening an Edit stream on a session and the handle updates sent on it.
 #pragma once
 
 #include <gtest/gtest.h>
@@ -10,9 +10,26 @@
 
 #include "client/client.h"
 #include "deform/groups.h"
+#include "io/mesh_io.h"
 #include "server/server.h"
 
 namespace deform::testing {
+
+using client::DeformClient;
+using client::EditClient;
+using client::ReceivedFrame;
+
+/// An upload of `m` written as `format` (`wire` on the wire); empty bytes, with a test failure,
+/// when it cannot be written.
+inline client::MeshUpload file_upload(const Mesh& m, MeshFormat format,
+                                      ::deform::v1::MeshFormat wire) {
+  client::MeshUpload up;
+  up.format = wire;
+  auto bytes = write_mesh(m, format);
+  EXPECT_TRUE(bytes.is_ok()) << bytes.status().to_string();
+  if (bytes.is_ok()) up.bytes = *bytes;
+  return up;
+}
 
 /// Starts a server on a free loopback port (`o.address` is replaced); null, with a test failure,
 /// when it does not start.

@@ -15,10 +15,7 @@
 namespace deform {
 namespace {
 
-using client::DeformClient;
-using client::EditClient;
-using client::ReceivedFrame;
-namespace v1 = ::deform::v1;
+using namespace deform::testing;  // the client names and the server test helpers
 
 class ServiceTest : public ::testing::Test {
  protected:
@@ -45,14 +42,19 @@ class ServiceTest : public ::testing::Test {
   // A bar of 338 vertices: the base ring fixed, the top ring a handle.
   static TriangleMesh bar() { return cylinder(16, 20, 0.2, 2.0); }
   static std::vector<v1::VertexGroup> bar_groups(const TriangleMesh& m) {
+    return base_and_top(m.V, 0.1, 1.9);
+  }
+  // "base" (fixed): the vertices with z < below; "top" (a handle): those with z > above.
+  static std::vector<v1::VertexGroup> base_and_top(const Eigen::MatrixX3d& V, double below,
+                                                   double above) {
     v1::VertexGroup base, top;
     base.set_name("base");
     base.set_role(v1::VertexGroup::ROLE_FIXED);
     top.set_name("top");
     top.set_role(v1::VertexGroup::ROLE_HANDLE);
-    for (int v = 0; v < m.vertex_count(); ++v) {
-      if (m.V(v, 2) < 0.1) base.add_vertices(static_cast<std::uint32_t>(v));
-      if (m.V(v, 2) > 1.9) top.add_vertices(static_cast<std::uint32_t>(v));
+    for (int v = 0; v < static_cast<int>(V.rows()); ++v) {
+      if (V(v, 2) < below) base.add_vertices(static_cast<std::uint32_t>(v));
+      if (V(v, 2) > above) top.add_vertices(static_cast<std::uint32_t>(v));
     }
     return {base, top};
   }
@@ -330,11 +332,8 @@ TEST_F(ServiceTest, BadGroupsAreInvalidArgumentAndKeepTheSession) {
 TEST_F(ServiceTest, DracoUploadsAreDecodedInTheSandbox) {
   DeformClient c = client();
   const TriangleMesh m = icosphere(3);
-  auto bytes = write_mesh(Mesh(m), MeshFormat::Draco);
-  ASSERT_TRUE(bytes.is_ok());
-  client::MeshUpload up;
-  up.format = v1::MESH_FORMAT_DRACO;
-  up.bytes = *bytes;
+  client::MeshUpload up = file_upload(Mesh(m), MeshFormat::Draco, v1::MESH_FORMAT_DRACO);
+  ASSERT_FALSE(up.bytes.empty());
   v1::CreateSessionHeader h;
   h.set_method("laplacian");
   v1::CreateSessionResponse r;
@@ -391,24 +390,11 @@ TEST_F(ServiceTest, ATetrahedralMeshWorksWithTheDefaultArapOptions) {
   // The server fills in every option's default; for a MEDIT tet mesh that must pick the
   // per-element energy, not refuse the triangle default.
   const TetMesh m = tet_box(3, 3, 6, 1.0, 1.0, 2.0);
-  auto bytes = write_mesh(Mesh(m), MeshFormat::Medit);
-  ASSERT_TRUE(bytes.is_ok());
-  client::MeshUpload up;
-  up.format = v1::MESH_FORMAT_MEDIT;
-  up.bytes = *bytes;
+  const client::MeshUpload up = file_upload(Mesh(m), MeshFormat::Medit, v1::MESH_FORMAT_MEDIT);
+  ASSERT_FALSE(up.bytes.empty());
   v1::CreateSessionHeader h;
   h.set_method("arap");
-  v1::VertexGroup base, top;
-  base.set_name("base");
-  base.set_role(v1::VertexGroup::ROLE_FIXED);
-  top.set_name("top");
-  top.set_role(v1::VertexGroup::ROLE_HANDLE);
-  for (int v = 0; v < m.vertex_count(); ++v) {
-    if (m.V(v, 2) < 1e-9) base.add_vertices(static_cast<std::uint32_t>(v));
-    if (m.V(v, 2) > 2.0 - 1e-9) top.add_vertices(static_cast<std::uint32_t>(v));
-  }
-  *h.add_groups() = base;
-  *h.add_groups() = top;
+  for (const auto& g : base_and_top(m.V, 1e-9, 2.0 - 1e-9)) *h.add_groups() = g;
   DeformClient c = client();
   v1::CreateSessionResponse r;
   const grpc::Status s = c.create_session(up, h, &r);

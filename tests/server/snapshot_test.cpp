@@ -97,7 +97,8 @@ TEST_F(Snapshot, WrittenSessionsReadBackEqualSortedById) {
   ASSERT_TRUE(store->write_state("s_1", sample_state()).is_ok());
   // Only the final files: no temporary is left behind.
   std::vector<std::string> files;
-  for (const auto& e : fs::directory_iterator(store->dir())) files.push_back(e.path().filename().string());
+  for (const auto& e : fs::directory_iterator(store->dir()))
+    files.push_back(e.path().filename().string());
   std::sort(files.begin(), files.end());
   EXPECT_EQ(files, (std::vector<std::string>{"A3.mesh", "s-2.mesh", "s_1.mesh", "s_1.state"}));
 

@@ -19,10 +19,7 @@
 namespace deform {
 namespace {
 
-using client::DeformClient;
-using client::EditClient;
-using client::ReceivedFrame;
-namespace v1 = ::deform::v1;
+using namespace deform::testing;  // the client names and the server test helpers
 
 class StreamingTest : public ::testing::Test {
  protected:
@@ -337,9 +334,7 @@ TEST_F(StreamingTest, AClientThatStopsReadingGetsTwoFramesThenIsCutOff) {
 namespace deform {
 namespace {
 
-using client::DeformClient;
-using client::EditClient;
-namespace v1 = ::deform::v1;
+using namespace deform::testing;  // the client names and the server test helpers
 
 struct LimitsFixture {
   explicit LimitsFixture(server::ServerOptions o) {

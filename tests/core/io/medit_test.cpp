@@ -9,12 +9,7 @@
 namespace deform {
 namespace {
 
-using testing::fails_with;
-using testing::garbage;
-
-Result<Mesh> medit(std::string_view text, const ReadLimits& limits = {}) {
-  return read_mesh(text, MeshFormat::Medit, limits);
-}
+using namespace deform::testing;  // the reader test helpers
 
 constexpr const char* kTet =
     "MeshVersionFormatted 1\n"

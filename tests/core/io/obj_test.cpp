@@ -11,13 +11,7 @@
 namespace deform {
 namespace {
 
-using testing::fails_with;
-using testing::garbage;
-using testing::tri;
-
-Result<Mesh> obj(std::string_view text, const ReadLimits& limits = {}) {
-  return read_mesh(text, MeshFormat::Obj, limits);
-}
+using namespace deform::testing;  // the reader test helpers
 
 TEST(ObjReader, TrianglesKeepFileOrder) {
   const auto r = obj("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 3 4\n");

@@ -10,13 +10,7 @@
 namespace deform {
 namespace {
 
-using testing::fails_with;
-using testing::garbage;
-using testing::tri;
-
-Result<Mesh> off(std::string_view text, const ReadLimits& limits = {}) {
-  return read_mesh(text, MeshFormat::Off, limits);
-}
+using namespace deform::testing;  // the reader test helpers
 
 TEST(OffReader, PlainTriangles) {
   const auto r = off("OFF\n4 2 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 1 2\n3 0 2 3\n");

@@ -16,14 +16,7 @@
 namespace deform {
 namespace {
 
-using testing::fails_with;
-using testing::garbage;
-using testing::put;
-using testing::tri;
-
-Result<Mesh> ply(std::string_view bytes, const ReadLimits& limits = {}) {
-  return read_mesh(bytes, MeshFormat::Ply, limits);
-}
+using namespace deform::testing;  // the reader test helpers
 
 constexpr const char* kAsciiTetra =
     "ply\n"

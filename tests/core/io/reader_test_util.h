@@ -1,4 +1,5 @@
-// Helpers shared by the mesh reader tests (tests/core/io): the error matcher, the triangle mesh
+// Helpers shared by the mesh reader tests (tests/core/io): one reader per format, the error
+// matcher, the triangle mesh
 // of a successful read, binary fields in a chosen byte order, and seeded garbage bytes.
 #pragma once
 
@@ -16,6 +17,23 @@
 #include "io/mesh_io.h"
 
 namespace deform::testing {
+
+/// `bytes` read as one format (the reader under test), with `limits`.
+inline Result<Mesh> obj(std::string_view bytes, const ReadLimits& limits = {}) {
+  return read_mesh(bytes, MeshFormat::Obj, limits);
+}
+inline Result<Mesh> off(std::string_view bytes, const ReadLimits& limits = {}) {
+  return read_mesh(bytes, MeshFormat::Off, limits);
+}
+inline Result<Mesh> ply(std::string_view bytes, const ReadLimits& limits = {}) {
+  return read_mesh(bytes, MeshFormat::Ply, limits);
+}
+inline Result<Mesh> stl(std::string_view bytes, const ReadLimits& limits = {}) {
+  return read_mesh(bytes, MeshFormat::Stl, limits);
+}
+inline Result<Mesh> medit(std::string_view bytes, const ReadLimits& limits = {}) {
+  return read_mesh(bytes, MeshFormat::Medit, limits);
+}
 
 /// Passes when `r` failed with `code` and its message contains every needle.
 inline ::testing::AssertionResult fails_with(const Result<Mesh>& r, ErrorCode code,

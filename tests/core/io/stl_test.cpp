@@ -14,14 +14,7 @@
 namespace deform {
 namespace {
 
-using testing::fails_with;
-using testing::garbage;
-using testing::put;
-using testing::tri;
-
-Result<Mesh> stl(std::string_view bytes, const ReadLimits& limits = {}) {
-  return read_mesh(bytes, MeshFormat::Stl, limits);
-}
+using namespace deform::testing;  // the reader test helpers
 
 /// A binary STL of the given triangles (9 floats each), with `header` at the start.
 std::string binary_stl(const std::vector<std::array<float, 9>>& tris, const std::string& header) {
