@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <random>
 #include <sstream>
 #include <stdexcept>
@@ -23,6 +24,16 @@ TriangleMesh jittered_grid(int n, double jitter, unsigned seed) {
       m.V(v, 1) += u(rng);
     }
   }
+  return m;
+}
+
+TetMesh random_tet(std::mt19937& rng) {
+  std::uniform_real_distribution<double> u(-1, 1);
+  TetMesh m;
+  m.V.resize(4, 3);
+  for (int k = 0; k < 12; ++k) m.V(k / 3, k % 3) = u(rng);
+  m.T.resize(1, 4);
+  m.T << 0, 1, 2, 3;
   return m;
 }
 
@@ -55,6 +66,12 @@ const std::vector<NamedMesh>& mesh_assets() {
   return assets;
 }
 
+const NamedMesh* find_asset(const std::string& name) {
+  for (const auto& m : mesh_assets())
+    if (m.name == name) return &m;
+  return nullptr;
+}
+
 std::vector<const NamedMesh*> closed_meshes() {
   std::vector<const NamedMesh*> out;
   for (const auto& m : mesh_assets())
@@ -82,6 +99,23 @@ std::string shared_path(const std::string& relative) {
   const std::filesystem::path p = root / relative;
   std::error_code ec;
   return std::filesystem::exists(p, ec) ? p.string() : std::string();
+}
+
+std::vector<std::string> present_shared(const std::vector<std::string>& relative) {
+  std::vector<std::string> present;
+  std::string missing;
+  for (const std::string& rel : relative) {
+    if (!shared_path(rel).empty()) {
+      present.push_back(rel);
+    } else {
+      missing += (missing.empty() ? "" : " ") + rel;
+    }
+  }
+  if (!missing.empty()) {
+    ::testing::Test::RecordProperty("missing_shared", missing);
+    std::cout << "[ MISSING  ] shared data not available (not checked): " << missing << std::endl;
+  }
+  return present;
 }
 
 std::string read_file(const std::string& path) {

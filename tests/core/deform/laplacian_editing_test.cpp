@@ -5,7 +5,7 @@
 #include <Eigen/LU>
 #include <cmath>
 
-#include "core/numerics/deform_test_util.h"
+#include "core/deform/deform_test_util.h"
 #include "laplacian/adjacency.h"
 #include "laplacian/cotan_laplacian.h"
 #include "laplacian/uniform_laplacian.h"
@@ -146,15 +146,8 @@ TEST(LaplacianEditing, RotatedHandlesDoNotRotateTheDetails) {
 }
 
 TEST(LaplacianEditing, RefusesDegenerateFacesWithCotanWeights) {
-  for (const auto& a : mesh_assets()) {
-    if (!a.degenerate) continue;
-    auto cot = prepare_model("laplacian", Mesh{a.mesh}, {});
-    EXPECT_EQ(cot.status().code(), ErrorCode::InvalidArgument) << a.name;
-    EXPECT_NE(cot.status().message().find("degenerate"), std::string::npos);
-    // The umbrella operator has no geometry: it accepts the mesh.
-    EXPECT_TRUE(prepare_model("laplacian", Mesh{a.mesh}, {{"weights", "uniform"}}).is_ok())
-        << a.name;
-  }
+  // The umbrella operator has no geometry: it accepts the mesh.
+  expect_cotan_weights_refuse_degenerate_faces("laplacian");
 }
 
 TEST(LaplacianEditing, SoftConstraintsNeedAConstrainedVertexPerComponentToo) {
