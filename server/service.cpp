@@ -185,13 +185,17 @@ class CreateSessionReactor final : public grpc::ServerReadReactor<v1::CreateSess
   void free_upload() {
     std::lock_guard lock(upload_mu_);
     const bool large = reserved_ > (std::size_t{16} << 20);
+    free_upload_locked();
+    if (large) malloc_trim(0);
+  }
+  // Holds upload_mu_.
+  void free_upload_locked() {
     std::string().swap(data_);
     std::vector<double>().swap(positions_);
     std::vector<std::uint32_t>().swap(triangles_);
     std::vector<std::uint32_t>().swap(tets_);
     service_.release_upload_bytes(reserved_);
     reserved_ = 0;
-    if (large) malloc_trim(0);
   }
 
   Status take(const v1::CreateSessionRequest& r) {
@@ -271,12 +275,7 @@ class CreateSessionReactor final : public grpc::ServerReadReactor<v1::CreateSess
     spec.owner = owner_;
     DEFORM_ASSIGN_OR_RETURN(spec.groups, groups_from_proto(header_.groups()));
     DEFORM_ASSIGN_OR_RETURN(BuiltSession built, service_.build_session(spec, &cancelled_));
-    std::string().swap(data_);
-    std::vector<double>().swap(positions_);
-    std::vector<std::uint32_t>().swap(triangles_);
-    std::vector<std::uint32_t>().swap(tets_);
-    service_.release_upload_bytes(reserved_);
-    reserved_ = 0;
+    free_upload_locked();
     const std::shared_ptr<Session>& session = built.session;
     Status saved = service_.persist_mesh(*session);
     if (saved.is_ok() && !spec.groups.empty()) saved = service_.persist_state(*session, false);

@@ -13,6 +13,7 @@
 #include "client/client.h"
 #include "mesh/primitives.h"
 #include "server/server.h"
+#include "server/server_test_util.h"
 
 namespace deform {
 namespace {
@@ -28,11 +29,8 @@ double seconds_since(Clock::time_point t) {
 }
 
 std::unique_ptr<server::DeformServer> start_server(server::ServerOptions o = {}) {
-  o.address = "127.0.0.1:0";
   o.solver_threads = 2;
-  auto s = server::DeformServer::start(o);
-  EXPECT_TRUE(s.is_ok()) << s.status().to_string();
-  return s.is_ok() ? std::move(s).value() : nullptr;
+  return testing::start_server(o);
 }
 
 DeformClient connect(const server::DeformServer& server, std::chrono::milliseconds timeout = std::chrono::milliseconds(30'000)) {
