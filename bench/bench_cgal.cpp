@@ -67,8 +67,8 @@ namespace {
 using Kernel = CGAL::Simple_cartesian<double>;
 using CgalMesh = CGAL::Surface_mesh<Kernel::Point_3>;
 using CgalVertex = CgalMesh::Vertex_index;
-using CgalDeformation = CGAL::Surface_mesh_deformation<CgalMesh, CGAL::Default, CGAL::Default,
-                                                       CGAL::SPOKES_AND_RIMS>;
+using CgalDeformation =
+    CGAL::Surface_mesh_deformation<CgalMesh, CGAL::Default, CGAL::Default, CGAL::SPOKES_AND_RIMS>;
 
 const char* kScenarios[] = {"knight-dance", "armadillo-wave", "armadillo-173k-wave",
                             "armadillo-692k-wave"};
@@ -99,7 +99,8 @@ bool to_cgal(const TriangleMesh& m, CgalMesh& out) {
   out.reserve(static_cast<CgalMesh::size_type>(m.vertex_count()),
               static_cast<CgalMesh::size_type>(3 * m.face_count() / 2),
               static_cast<CgalMesh::size_type>(m.face_count()));
-  for (int v = 0; v < m.vertex_count(); ++v) out.add_vertex(Kernel::Point_3(m.V(v, 0), m.V(v, 1), m.V(v, 2)));
+  for (int v = 0; v < m.vertex_count(); ++v)
+    out.add_vertex(Kernel::Point_3(m.V(v, 0), m.V(v, 1), m.V(v, 2)));
   for (int f = 0; f < m.face_count(); ++f) {
     const CgalMesh::Face_index fi =
         out.add_face(CgalVertex(static_cast<CgalMesh::size_type>(m.F(f, 0))),
@@ -140,9 +141,9 @@ class CgalSolver {
     const std::vector<int>& c = s_.groups->constrained();
     for (std::size_t k = 0; k < c.size(); ++k) {
       const Eigen::Index row = static_cast<Eigen::Index>(k);
-      def_->set_target_position(CgalVertex(static_cast<CgalMesh::size_type>(c[k])),
-                                Kernel::Point_3(s_.mid_targets(row, 0), s_.mid_targets(row, 1),
-                                                s_.mid_targets(row, 2)));
+      def_->set_target_position(
+          CgalVertex(static_cast<CgalMesh::size_type>(c[k])),
+          Kernel::Point_3(s_.mid_targets(row, 0), s_.mid_targets(row, 1), s_.mid_targets(row, 2)));
     }
     const Stopwatch t;
     def_->deform(static_cast<unsigned>(iterations), 0.0);

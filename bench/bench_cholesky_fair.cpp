@@ -18,12 +18,11 @@
 // solve3_ms (one n x 3 solve, forward + backward substitution with the permutations, mean of
 // 10 after a warm-up solve), factor_nnz, supernodes, residual (max |A X - B| / max |B|).
 // The system is BM_Cholesky's: the cotangent Laplacian without the scenario's constrained rows.
+#include <SuiteSparse_config.h>
 #include <benchmark/benchmark.h>
 #include <cholmod.h>
 #include <dlfcn.h>
 #include <time.h>
-
-#include <SuiteSparse_config.h>
 
 #include <algorithm>
 #include <chrono>
@@ -80,7 +79,9 @@ void huge_free(void* q) {
   std::memcpy(&bytes, p, sizeof bytes);
   free_large(p, bytes + kHeader);
 }
-void* huge_calloc(std::size_t count, std::size_t size) { return huge_malloc(count * size); }
+void* huge_calloc(std::size_t count, std::size_t size) {
+  return huge_malloc(count * size);
+}
 void* huge_realloc(void* q, std::size_t bytes) {
   void* r = huge_malloc(bytes);
   if (r && q) {
@@ -136,7 +137,8 @@ const FairSystem* fair_system(const char* name) {
       std::vector<Eigen::Triplet<double>> t;
       for (int j = 0; j < L->outerSize(); ++j)
         for (Eigen::SparseMatrix<double>::InnerIterator e(*L, j); e; ++e) {
-          const int r = slot[static_cast<std::size_t>(e.row())], c = slot[static_cast<std::size_t>(j)];
+          const int r = slot[static_cast<std::size_t>(e.row())],
+                    c = slot[static_cast<std::size_t>(j)];
           if (c >= 0 && r >= c) t.emplace_back(r, c, e.value());
         }
       f = std::make_unique<FairSystem>();
@@ -177,8 +179,7 @@ const FairSystem* fair_system(const char* name) {
 }
 
 double relative_residual(const FairSystem& f, const Eigen::MatrixX3d& X) {
-  const Eigen::MatrixX3d R =
-      f.A.selfadjointView<Eigen::Lower>() * X - f.B;
+  const Eigen::MatrixX3d R = f.A.selfadjointView<Eigen::Lower>() * X - f.B;
   return R.cwiseAbs().maxCoeff() / f.B.cwiseAbs().maxCoeff();
 }
 
@@ -307,7 +308,9 @@ void BM_CholeskyFairCholmod(benchmark::State& state, const char* name, bool rela
   state.counters["rows"] = static_cast<double>(n);
 }
 
-double min_of(const std::vector<double>& v) { return *std::min_element(v.begin(), v.end()); }
+double min_of(const std::vector<double>& v) {
+  return *std::min_element(v.begin(), v.end());
+}
 
 void register_fair() {
   for (const char* name : {"armadillo-wave", "armadillo-692k-wave"}) {

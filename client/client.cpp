@@ -7,10 +7,9 @@
 #include <fstream>
 #include <sstream>
 
+#include "grpc/health/v1/health.grpc.pb.h"
 #include "io/frame_codec.h"
 #include "linalg/worker_pool.h"
-
-#include "grpc/health/v1/health.grpc.pb.h"
 
 namespace deform::client {
 
@@ -46,7 +45,8 @@ v1::MeshFormat mesh_format_from_extension(const std::string& path_or_name) {
   std::string ext = path_or_name;
   const auto dot = ext.rfind('.');
   if (dot != std::string::npos) ext = ext.substr(dot + 1);
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return std::tolower(c); });
   if (ext == "obj") return v1::MESH_FORMAT_OBJ;
   if (ext == "off") return v1::MESH_FORMAT_OFF;
   if (ext == "ply") return v1::MESH_FORMAT_PLY;
@@ -60,7 +60,8 @@ grpc::Status load_upload(const std::string& path, MeshUpload* out) {
   out->format = mesh_format_from_extension(path);
   if (out->format == v1::MESH_FORMAT_UNSPECIFIED) {
     return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
-                        "cannot tell the mesh format of '" + path + "' (use .obj, .off, .ply, .stl, .mesh or .drc)");
+                        "cannot tell the mesh format of '" + path +
+                            "' (use .obj, .off, .ply, .stl, .mesh or .drc)");
   }
   std::ifstream in(path, std::ios::binary);
   if (!in) return grpc::Status(grpc::StatusCode::NOT_FOUND, "cannot open '" + path + "'");
@@ -96,7 +97,8 @@ std::string read_text(const std::string& path) {
 
 std::shared_ptr<grpc::Channel> make_channel(const ConnectOptions& options) {
   grpc::ChannelArguments args;
-  args.SetMaxReceiveMessageSize(static_cast<int>(std::min<std::size_t>(options.max_receive_bytes, INT32_MAX)));
+  args.SetMaxReceiveMessageSize(
+      static_cast<int>(std::min<std::size_t>(options.max_receive_bytes, INT32_MAX)));
   args.SetInt(GRPC_ARG_KEEPALIVE_TIME_MS, 60'000);
   std::shared_ptr<grpc::ChannelCredentials> credentials = grpc::InsecureChannelCredentials();
   if (!options.tls_ca.empty() || !options.tls_cert.empty()) {
@@ -113,7 +115,8 @@ std::shared_ptr<grpc::Channel> make_channel(const ConnectOptions& options) {
 }
 }  // namespace
 
-DeformClient::DeformClient(const ConnectOptions& options) : DeformClient(make_channel(options), options) {}
+DeformClient::DeformClient(const ConnectOptions& options)
+    : DeformClient(make_channel(options), options) {}
 
 DeformClient::DeformClient(std::shared_ptr<grpc::Channel> channel, const ConnectOptions& options)
     : options_(options), channel_(std::move(channel)), stub_(v1::Deformation::NewStub(channel_)) {}
@@ -124,7 +127,8 @@ void DeformClient::prepare(grpc::ClientContext& context, bool deadline) const {
   if (!options_.token.empty()) context.AddMetadata("authorization", "Bearer " + options_.token);
 }
 
-grpc::Status DeformClient::create_session(const MeshUpload& mesh, const v1::CreateSessionHeader& header,
+grpc::Status DeformClient::create_session(const MeshUpload& mesh,
+                                          const v1::CreateSessionHeader& header,
                                           v1::CreateSessionResponse* out, std::size_t chunk_bytes) {
   grpc::ClientContext context;
   set_deadline(context);
@@ -134,8 +138,9 @@ grpc::Status DeformClient::create_session(const MeshUpload& mesh, const v1::Crea
   request.mutable_header()->set_format(mesh.format);
   std::size_t total = mesh.bytes.size();
   if (mesh.format == v1::MESH_FORMAT_ARRAYS) {
-    total = 8 * static_cast<std::size_t>(mesh.arrays.positions_size()) +
-            4 * static_cast<std::size_t>(mesh.arrays.triangles_size() + mesh.arrays.tetrahedra_size());
+    total =
+        8 * static_cast<std::size_t>(mesh.arrays.positions_size()) +
+        4 * static_cast<std::size_t>(mesh.arrays.triangles_size() + mesh.arrays.tetrahedra_size());
   }
   request.mutable_header()->set_total_bytes(total);
   bool ok = writer->Write(request);
@@ -176,7 +181,8 @@ grpc::Status DeformClient::create_session(const MeshUpload& mesh, const v1::Crea
   return writer->Finish();  // a failed Write shows up here with the server's status
 }
 
-grpc::Status DeformClient::set_groups(const std::string& session_id, const std::vector<v1::VertexGroup>& groups,
+grpc::Status DeformClient::set_groups(const std::string& session_id,
+                                      const std::vector<v1::VertexGroup>& groups,
                                       v1::SetGroupsResponse* out) {
   grpc::ClientContext context;
   set_deadline(context);
@@ -241,8 +247,8 @@ grpc::Status DeformClient::health(const std::string& service, bool* serving) {
 
 // ---------------------------------------------------------------------------------------------
 
-grpc::Status EditClient::open(DeformClient& client, const v1::Attach& attach, std::unique_ptr<EditClient>* out,
-                              const ResumePoint* resume) {
+grpc::Status EditClient::open(DeformClient& client, const v1::Attach& attach,
+                              std::unique_ptr<EditClient>* out, const ResumePoint* resume) {
   std::unique_ptr<EditClient> e(new EditClient());
   client.prepare(e->context_, /*deadline=*/false);  // streams live as long as the user edits
   e->stream_ = client.stub().Edit(&e->context_);
@@ -261,11 +267,13 @@ grpc::Status EditClient::open(DeformClient& client, const v1::Attach& attach, st
   if (!e->stream_->Read(&response)) return e->stream_->Finish();
   if (!response.has_attached()) {
     e->context_.TryCancel();
-    return grpc::Status(grpc::StatusCode::INTERNAL, "the server did not answer attach with 'attached'");
+    return grpc::Status(grpc::StatusCode::INTERNAL,
+                        "the server did not answer attach with 'attached'");
   }
   e->attached_ = response.attached();
-  e->grid_.origin = Eigen::Vector3d(e->attached_.grid().origin().x(), e->attached_.grid().origin().y(),
-                                    e->attached_.grid().origin().z());
+  e->grid_.origin =
+      Eigen::Vector3d(e->attached_.grid().origin().x(), e->attached_.grid().origin().y(),
+                      e->attached_.grid().origin().z());
   e->grid_.step = e->attached_.grid().step();
   if (!e->attached_.resumed()) {
     e->history_.clear();
@@ -323,7 +331,8 @@ bool EditClient::read(ReceivedFrame* out) {
   if (auto_ack_) {
     v1::EditRequest ack;
     ack.mutable_ack()->set_frame_id(out->frame.frame_id());
-    ack.mutable_ack()->set_checksum(out->checksum_ok ? out->frame.checksum() : ~out->frame.checksum());
+    ack.mutable_ack()->set_checksum(out->checksum_ok ? out->frame.checksum()
+                                                     : ~out->frame.checksum());
     write(ack);
   }
   return true;
@@ -345,7 +354,8 @@ bool EditClient::apply(const v1::Frame& frame) {
     if (frame.prediction_frame_id() != 0) {
       auto previous = history_.find(frame.prediction_frame_id());
       if (previous == history_.end()) return false;
-      for (std::size_t k = 0; k < state_.size(); ++k) state_[k] = 2 * state_[k] - previous->second[k];
+      for (std::size_t k = 0; k < state_.size(); ++k)
+        state_[k] = 2 * state_[k] - previous->second[k];
     }
   }
   if (frame.codec() == v1::CODEC_RAW_FLOAT32) {
@@ -354,8 +364,8 @@ bool EditClient::apply(const v1::Frame& frame) {
     std::memcpy(f.data(), frame.payload().data(), frame.payload().size());
     const double inv = 1.0 / grid_.step;
     for (int i = 0; i < 3 * n; ++i) {
-      state_[static_cast<std::size_t>(i)] =
-          static_cast<std::int32_t>(std::nearbyint((f[static_cast<std::size_t>(i)] - grid_.origin[i % 3]) * inv));
+      state_[static_cast<std::size_t>(i)] = static_cast<std::int32_t>(
+          std::nearbyint((f[static_cast<std::size_t>(i)] - grid_.origin[i % 3]) * inv));
     }
   } else {
     // One payload, or parts decoded concurrently (Frame.payload_parts).
@@ -373,7 +383,8 @@ bool EditClient::apply(const v1::Frame& frame) {
     }
     switch (frame.kind()) {
       case v1::Frame::KIND_KEYFRAME:
-        if (parts.empty() || !decode_draco_points_parts(parts, n, state_, pool).is_ok()) return false;
+        if (parts.empty() || !decode_draco_points_parts(parts, n, state_, pool).is_ok())
+          return false;
         break;
       case v1::Frame::KIND_DELTA_DENSE: {
         if (parts.empty() || !decode_draco_points_parts(parts, n, scratch_values_, pool).is_ok())
@@ -391,8 +402,7 @@ bool EditClient::apply(const v1::Frame& frame) {
         }
         break;
       }
-      default:
-        return false;
+      default: return false;
     }
   }
   if (state_checksum(state_) != frame.checksum()) return false;
@@ -419,7 +429,9 @@ grpc::Status EditClient::finish() {
   return s;
 }
 
-void EditClient::cancel() { context_.TryCancel(); }
+void EditClient::cancel() {
+  context_.TryCancel();
+}
 
 Eigen::MatrixX3d EditClient::positions() const {
   Eigen::MatrixX3d X;

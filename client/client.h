@@ -14,8 +14,8 @@
 #include <vector>
 
 #include "deform/v1/deform.grpc.pb.h"
-#include "mesh/mesh.h"
 #include "linalg/worker_pool.h"
+#include "mesh/mesh.h"
 #include "stream/quantization.h"
 
 namespace deform::client {
@@ -32,9 +32,9 @@ struct ConnectOptions {
   std::string address = "127.0.0.1:50051";
   std::chrono::milliseconds timeout{30'000};   ///< deadline of unary calls
   std::size_t max_receive_bytes = 256u << 20;  ///< keyframes of huge meshes can be large
-  std::string token;        ///< sent as 'authorization: Bearer TOKEN' on every call
-  std::string tls_ca;       ///< PEM file of the CA that signed the server: use TLS
-  std::string tls_cert;     ///< PEM client certificate (mutual TLS), with tls_key
+  std::string token;     ///< sent as 'authorization: Bearer TOKEN' on every call
+  std::string tls_ca;    ///< PEM file of the CA that signed the server: use TLS
+  std::string tls_cert;  ///< PEM client certificate (mutual TLS), with tls_key
   std::string tls_key;
   std::string tls_server_name;  ///< override the name checked in the server's certificate
 };
@@ -42,8 +42,8 @@ struct ConnectOptions {
 /// What to upload: a file's bytes (format from its extension) or arrays.
 struct MeshUpload {
   v1::MeshFormat format = v1::MESH_FORMAT_UNSPECIFIED;
-  std::string bytes;           ///< file content (any format but ARRAYS)
-  v1::MeshArrays arrays;       ///< for MESH_FORMAT_ARRAYS
+  std::string bytes;      ///< file content (any format but ARRAYS)
+  v1::MeshArrays arrays;  ///< for MESH_FORMAT_ARRAYS
 };
 
 /// Reads a mesh file for upload; the format comes from the extension. Errors: NOT_FOUND or
@@ -90,9 +90,9 @@ class DeformClient {
 
 /// A decoded frame, with client-side timing.
 struct ReceivedFrame {
-  v1::Frame frame;               ///< as received (payload included)
-  Clock::time_point received;    ///< when the message arrived
-  Clock::time_point decoded;     ///< when the state was updated
+  v1::Frame frame;             ///< as received (payload included)
+  Clock::time_point received;  ///< when the message arrived
+  Clock::time_point decoded;   ///< when the state was updated
   bool checksum_ok = true;
 };
 
@@ -113,8 +113,8 @@ class EditClient {
   /// Opens the stream, attaches and waits for the `attached` answer. With `resume`, the
   /// attach asks to continue from that frame (see Attached.resumed).
   /// Errors: the server's status (NOT_FOUND, FAILED_PRECONDITION...).
-  static grpc::Status open(DeformClient& client, const v1::Attach& attach, std::unique_ptr<EditClient>* out,
-                           const ResumePoint* resume = nullptr);
+  static grpc::Status open(DeformClient& client, const v1::Attach& attach,
+                           std::unique_ptr<EditClient>* out, const ResumePoint* resume = nullptr);
   ~EditClient();
 
   /// Sends an update. Returns false when the stream is broken (see finish()).
@@ -161,7 +161,8 @@ class EditClient {
   QuantizationGrid grid_;
   GridState state_;
   std::vector<std::int32_t> scratch_ids_, scratch_values_;
-  std::unique_ptr<deform::WorkerPool> codec_pool_;  // decodes frame parts concurrently; made when needed
+  std::unique_ptr<deform::WorkerPool>
+      codec_pool_;  // decodes frame parts concurrently; made when needed
   bool writes_done_ = false;
 };
 

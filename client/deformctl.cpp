@@ -1,4 +1,7 @@
 // deformctl: the command-line client of deformd.
+#include <malloc.h>
+#include <unistd.h>
+
 #include <CLI/CLI.hpp>
 #include <Eigen/Geometry>
 #include <cmath>
@@ -8,8 +11,6 @@
 #include <nlohmann/json.hpp>
 #include <numbers>
 #include <sstream>
-#include <malloc.h>
-#include <unistd.h>
 
 #include "client/client.h"
 #include "client/load.h"
@@ -39,7 +40,8 @@ Result<MethodOptions> parse_options(const std::vector<std::string>& pairs) {
   MethodOptions out;
   for (const auto& p : pairs) {
     const auto eq = p.find('=');
-    if (eq == std::string::npos || eq == 0) return invalid_argument("--opt '" + p + "' is not key=value");
+    if (eq == std::string::npos || eq == 0)
+      return invalid_argument("--opt '" + p + "' is not key=value");
     out[p.substr(0, eq)] = p.substr(eq + 1);
   }
   return out;
@@ -72,7 +74,8 @@ Result<std::vector<std::uint32_t>> parse_ids(const std::string& text) {
 Result<v1::VertexGroup> parse_group(const std::string& spec) {
   const auto a = spec.find(':');
   const auto b = a == std::string::npos ? a : spec.find(':', a + 1);
-  if (b == std::string::npos) return invalid_argument("--group '" + spec + "' is not NAME:fixed|handle:IDS");
+  if (b == std::string::npos)
+    return invalid_argument("--group '" + spec + "' is not NAME:fixed|handle:IDS");
   v1::VertexGroup g;
   g.set_name(spec.substr(0, a));
   const std::string role = spec.substr(a + 1, b - a - 1);
@@ -88,7 +91,9 @@ Result<v1::VertexGroup> parse_group(const std::string& spec) {
   return g;
 }
 
-v1::Codec parse_codec(const std::string& c) { return c == "raw" ? v1::CODEC_RAW_FLOAT32 : v1::CODEC_DRACO; }
+v1::Codec parse_codec(const std::string& c) {
+  return c == "raw" ? v1::CODEC_RAW_FLOAT32 : v1::CODEC_DRACO;
+}
 
 std::string fmt_ms(double v) {
   char b[32];
@@ -97,9 +102,11 @@ std::string fmt_ms(double v) {
 }
 
 // Writes positions with the faces of `mesh_path` (parsed locally) to `out_path`.
-Status write_result(const std::string& mesh_path, const Eigen::MatrixX3d& X, const std::string& out_path) {
+Status write_result(const std::string& mesh_path, const Eigen::MatrixX3d& X,
+                    const std::string& out_path) {
   DEFORM_ASSIGN_OR_RETURN(Mesh mesh, read_mesh_file(mesh_path));
-  if (vertex_count(mesh) != X.rows()) return internal_error("vertex count mismatch writing the result");
+  if (vertex_count(mesh) != X.rows())
+    return internal_error("vertex count mismatch writing the result");
   std::visit([&X](auto& m) { m.V = X; }, mesh);
   return write_mesh_file(mesh, out_path);
 }
@@ -123,8 +130,9 @@ struct Common {
   }
 };
 
-int run_demo(const Common& common, const std::string& method, const std::vector<std::string>& opt_pairs,
-             int frames, int iterations, const std::string& out) {
+int run_demo(const Common& common, const std::string& method,
+             const std::vector<std::string>& opt_pairs, int frames, int iterations,
+             const std::string& out) {
   auto opts = parse_options(opt_pairs);
   if (!opts.is_ok()) return fail(opts.status());
   // A bar standing on the xy-plane: the bottom rings are held, the top rings are dragged
@@ -142,8 +150,9 @@ int run_demo(const Common& common, const std::string& method, const std::vector<
     if (z < 0.05 * height) base.add_vertices(static_cast<std::uint32_t>(v));
     if (z > 0.95 * height) top.add_vertices(static_cast<std::uint32_t>(v));
   }
-  std::printf("demo: a generated bar, %d vertices, %d triangles; base %d vertices fixed, top %d dragged\n",
-              bar.vertex_count(), bar.face_count(), base.vertices_size(), top.vertices_size());
+  std::printf(
+      "demo: a generated bar, %d vertices, %d triangles; base %d vertices fixed, top %d dragged\n",
+      bar.vertex_count(), bar.face_count(), base.vertices_size(), top.vertices_size());
 
   DeformClient client(common.connect());
   v1::CreateSessionHeader header;
@@ -153,9 +162,11 @@ int run_demo(const Common& common, const std::string& method, const std::vector<
   *header.add_groups() = base;
   *header.add_groups() = top;
   v1::CreateSessionResponse created;
-  if (auto s = client.create_session(upload_from_mesh(bar), header, &created); !s.ok()) return fail(s);
-  std::printf("session %s: method %s, precompute %s ms, factorize %s ms\n", created.session_id().c_str(),
-              created.method().c_str(), fmt_ms(created.timings().precompute_ms()).c_str(),
+  if (auto s = client.create_session(upload_from_mesh(bar), header, &created); !s.ok())
+    return fail(s);
+  std::printf("session %s: method %s, precompute %s ms, factorize %s ms\n",
+              created.session_id().c_str(), created.method().c_str(),
+              fmt_ms(created.timings().precompute_ms()).c_str(),
               fmt_ms(created.timings().factorize_ms()).c_str());
 
   v1::Attach attach;
@@ -207,11 +218,12 @@ int run_demo(const Common& common, const std::string& method, const std::vector<
     handle_err = std::max(handle_err, (X.row(v).transpose() - target).norm());
   }
   const LatencySummary lat = summarize(latency);
-  std::printf("streamed %d frames: latency p50 %s ms, p99 %s ms, max %s ms; %.1f bits/vertex per frame\n", frames,
-              fmt_ms(lat.p50).c_str(), fmt_ms(lat.p99).c_str(), fmt_ms(lat.max).c_str(),
-              8.0 * bytes / frames / bar.vertex_count());
-  std::printf("final energy %.6g; handles within %.3g of their targets (quantization step %.3g)\n", energy,
-              handle_err, edit->grid().step);
+  std::printf(
+      "streamed %d frames: latency p50 %s ms, p99 %s ms, max %s ms; %.1f bits/vertex per frame\n",
+      frames, fmt_ms(lat.p50).c_str(), fmt_ms(lat.p99).c_str(), fmt_ms(lat.max).c_str(),
+      8.0 * bytes / frames / bar.vertex_count());
+  std::printf("final energy %.6g; handles within %.3g of their targets (quantization step %.3g)\n",
+              energy, handle_err, edit->grid().step);
   bar.V = X;
   if (Status s = write_mesh_file(Mesh(bar), out); !s.is_ok()) return fail(s);
   std::printf("wrote %s\n", out.c_str());
@@ -220,8 +232,9 @@ int run_demo(const Common& common, const std::string& method, const std::vector<
 }
 
 int run_replay(const Common& common, const std::string& scenario_path, const std::string& method,
-               const std::vector<std::string>& opt_pairs, int iterations, double fps, const std::string& codec,
-               const std::string& out, const std::string& report_path, bool keep, bool quiet) {
+               const std::vector<std::string>& opt_pairs, int iterations, double fps,
+               const std::string& codec, const std::string& out, const std::string& report_path,
+               bool keep, bool quiet) {
   auto scenario = load_scenario(scenario_path);
   if (!scenario.is_ok()) return fail(scenario.status());
   auto opts = parse_options(opt_pairs);
@@ -243,13 +256,15 @@ int run_replay(const Common& common, const std::string& scenario_path, const std
   if (tty) std::fprintf(stderr, "\n");
   if (!s.ok()) return fail(s);
   if (!quiet) {
-    std::printf("%s: %d vertices, %zu frames, method %s, session %s\n", scenario->name.c_str(), result.vertex_count,
-                result.frames.size(), result.created.method().c_str(), result.session_id.c_str());
+    std::printf("%s: %d vertices, %zu frames, method %s, session %s\n", scenario->name.c_str(),
+                result.vertex_count, result.frames.size(), result.created.method().c_str(),
+                result.session_id.c_str());
     std::printf("latency ms: p50 %s  p90 %s  p99 %s  max %s\n", fmt_ms(result.latency.p50).c_str(),
                 fmt_ms(result.latency.p90).c_str(), fmt_ms(result.latency.p99).c_str(),
                 fmt_ms(result.latency.max).c_str());
-    std::printf("%.1f bits/vertex per frame; %llu updates dropped; wall %.2f s\n", result.bits_per_vertex,
-                static_cast<unsigned long long>(result.updates_dropped), result.wall_s);
+    std::printf("%.1f bits/vertex per frame; %llu updates dropped; wall %.2f s\n",
+                result.bits_per_vertex, static_cast<unsigned long long>(result.updates_dropped),
+                result.wall_s);
   }
   if (!report_path.empty()) {
     std::ofstream r(report_path);
@@ -258,15 +273,17 @@ int run_replay(const Common& common, const std::string& scenario_path, const std
     if (!quiet) std::printf("wrote %s\n", report_path.c_str());
   }
   if (!out.empty()) {
-    if (Status st = write_result(scenario->mesh_path, result.final_positions, out); !st.is_ok()) return fail(st);
+    if (Status st = write_result(scenario->mesh_path, result.final_positions, out); !st.is_ok())
+      return fail(st);
     if (!quiet) std::printf("wrote %s\n", out.c_str());
   }
   return 0;
 }
 
 int run_create(const Common& common, const std::string& mesh_path, const std::string& method,
-               const std::vector<std::string>& opt_pairs, const std::vector<std::string>& group_specs,
-               const std::string& groups_from, const std::string& label) {
+               const std::vector<std::string>& opt_pairs,
+               const std::vector<std::string>& group_specs, const std::string& groups_from,
+               const std::string& label) {
   auto opts = parse_options(opt_pairs);
   if (!opts.is_ok()) return fail(opts.status());
   MeshUpload upload;
@@ -289,11 +306,14 @@ int run_create(const Common& common, const std::string& mesh_path, const std::st
   v1::CreateSessionResponse r;
   if (auto s = client.create_session(upload, header, &r); !s.ok()) return fail(s);
   std::printf("%s\n", r.session_id().c_str());
-  std::fprintf(stderr, "%u vertices, %u triangles, %u tets; method %s; parse %s ms, validate %s ms, precompute %s ms",
+  std::fprintf(stderr,
+               "%u vertices, %u triangles, %u tets; method %s; parse %s ms, validate %s ms, "
+               "precompute %s ms",
                r.vertex_count(), r.face_count(), r.tet_count(), r.method().c_str(),
                fmt_ms(r.timings().parse_ms()).c_str(), fmt_ms(r.timings().validate_ms()).c_str(),
                fmt_ms(r.timings().precompute_ms()).c_str());
-  if (header.groups_size() > 0) std::fprintf(stderr, ", factorize %s ms", fmt_ms(r.timings().factorize_ms()).c_str());
+  if (header.groups_size() > 0)
+    std::fprintf(stderr, ", factorize %s ms", fmt_ms(r.timings().factorize_ms()).c_str());
   std::fprintf(stderr, "\n");
   return 0;
 }
@@ -314,20 +334,26 @@ int run_sessions(const Common& common, bool json_out) {
   if (json_out) {
     nlohmann::json a = nlohmann::json::array();
     for (const auto& s : r.sessions()) {
-      a.push_back({{"session_id", s.session_id()}, {"label", s.label()}, {"method", s.method()},
-                   {"state", state_name(s.state())}, {"vertices", s.vertex_count()},
-                   {"frames_sent", s.frames_sent()}, {"updates_received", s.updates_received()},
-                   {"updates_dropped", s.updates_dropped()}, {"memory_bytes", s.memory_bytes()},
+      a.push_back({{"session_id", s.session_id()},
+                   {"label", s.label()},
+                   {"method", s.method()},
+                   {"state", state_name(s.state())},
+                   {"vertices", s.vertex_count()},
+                   {"frames_sent", s.frames_sent()},
+                   {"updates_received", s.updates_received()},
+                   {"updates_dropped", s.updates_dropped()},
+                   {"memory_bytes", s.memory_bytes()},
                    {"idle_seconds", s.idle_seconds()}});
     }
     std::printf("%s\n", a.dump(2).c_str());
     return 0;
   }
-  std::printf("%-17s %-10s %-11s %9s %8s %10s  %s\n", "SESSION", "METHOD", "STATE", "VERTICES", "FRAMES", "MEMORY_MB",
-              "LABEL");
+  std::printf("%-17s %-10s %-11s %9s %8s %10s  %s\n", "SESSION", "METHOD", "STATE", "VERTICES",
+              "FRAMES", "MEMORY_MB", "LABEL");
   for (const auto& s : r.sessions()) {
-    std::printf("%-17s %-10s %-11s %9u %8llu %10.1f  %s\n", s.session_id().c_str(), s.method().c_str(),
-                state_name(s.state()), s.vertex_count(), static_cast<unsigned long long>(s.frames_sent()),
+    std::printf("%-17s %-10s %-11s %9u %8llu %10.1f  %s\n", s.session_id().c_str(),
+                s.method().c_str(), state_name(s.state()), s.vertex_count(),
+                static_cast<unsigned long long>(s.frames_sent()),
                 static_cast<double>(s.memory_bytes()) / (1 << 20), s.label().c_str());
   }
   return 0;
@@ -338,14 +364,16 @@ int run_methods(const Common& common) {
   v1::ListMethodsResponse r;
   if (auto s = client.list_methods(&r); !s.ok()) return fail(s);
   for (const auto& m : r.methods()) {
-    std::printf("%s%s: %s\n", m.name().c_str(), m.iterative() ? " (iterative)" : "", m.description().c_str());
-    std::printf("  meshes: %s%s%s\n", m.surface() ? "surface" : "", m.surface() && m.volume() ? ", " : "",
-                m.volume() ? "volume" : "");
+    std::printf("%s%s: %s\n", m.name().c_str(), m.iterative() ? " (iterative)" : "",
+                m.description().c_str());
+    std::printf("  meshes: %s%s%s\n", m.surface() ? "surface" : "",
+                m.surface() && m.volume() ? ", " : "", m.volume() ? "volume" : "");
     for (const auto& o : m.options()) {
       std::string choices;
       for (const auto& c : o.choices()) choices += (choices.empty() ? "" : "|") + c;
-      std::printf("  --opt %s=%s  (%s%s%s) %s\n", o.name().c_str(), o.default_value().c_str(), o.type().c_str(),
-                  choices.empty() ? "" : ": ", choices.c_str(), o.description().c_str());
+      std::printf("  --opt %s=%s  (%s%s%s) %s\n", o.name().c_str(), o.default_value().c_str(),
+                  o.type().c_str(), choices.empty() ? "" : ": ", choices.c_str(),
+                  o.description().c_str());
     }
   }
   return 0;
@@ -363,15 +391,18 @@ int run_info(const Common& common) {
   DeformClient client(common.connect());
   v1::ServerInfo r;
   if (auto s = client.server_info(&r); !s.ok()) return fail(s);
-  std::printf("deformd %s (draco %s): %u solver threads, max %u sessions, %llu vertices/mesh, upload %llu MiB\n",
-              r.version().c_str(), r.draco_version().c_str(), r.solver_threads(), r.max_sessions(),
-              static_cast<unsigned long long>(r.max_vertices()),
-              static_cast<unsigned long long>(r.max_upload_bytes() >> 20));
+  std::printf(
+      "deformd %s (draco %s): %u solver threads, max %u sessions, %llu vertices/mesh, upload %llu "
+      "MiB\n",
+      r.version().c_str(), r.draco_version().c_str(), r.solver_threads(), r.max_sessions(),
+      static_cast<unsigned long long>(r.max_vertices()),
+      static_cast<unsigned long long>(r.max_upload_bytes() >> 20));
   return 0;
 }
 
-int run_deform(const Common& common, const std::string& scenario_path, int frame, const std::string& method,
-               const std::vector<std::string>& opt_pairs, int iterations, const std::string& out) {
+int run_deform(const Common& common, const std::string& scenario_path, int frame,
+               const std::string& method, const std::vector<std::string>& opt_pairs, int iterations,
+               const std::string& out) {
   auto scenario = load_scenario(scenario_path);
   if (!scenario.is_ok()) return fail(scenario.status());
   auto opts = parse_options(opt_pairs);
@@ -404,14 +435,14 @@ int run_deform(const Common& common, const std::string& scenario_path, int frame
   f << r.mesh();
   if (!f) return fail(internal_error("cannot write '" + out + "'"));
   std::printf("deformed %d vertices: %u iterations, energy %.6g, solve %s ms; wrote %s\n",
-              r.positions_size() / 3, r.stats().iterations(), r.stats().energy(), fmt_ms(r.stats().solve_ms()).c_str(),
-              out.c_str());
+              r.positions_size() / 3, r.stats().iterations(), r.stats().energy(),
+              fmt_ms(r.stats().solve_ms()).c_str(), out.c_str());
   return 0;
 }
 
 int run_load_test(const Common& common, const std::string& scenario_path, const LoadOptions& base,
-                  const std::vector<std::string>& opt_pairs, const std::string& codec, const std::string& report_path,
-                  bool quiet) {
+                  const std::vector<std::string>& opt_pairs, const std::string& codec,
+                  const std::string& report_path, bool quiet) {
   auto scenario = load_scenario(scenario_path);
   if (!scenario.is_ok()) return fail(scenario.status());
   auto opts = parse_options(opt_pairs);
@@ -421,29 +452,38 @@ int run_load_test(const Common& common, const std::string& scenario_path, const 
   o.codec = parse_codec(codec);
   DeformClient client(common.connect());
   if (!quiet) {
-    std::fprintf(stderr, "load: %d sessions of %s, %s, %.0f s (+%.0f s warm-up), method %s\n", o.sessions,
-                 scenario->name.c_str(),
-                 o.rate > 0 ? ("open loop at " + fmt_ms(o.rate) + " updates/s each").c_str() : "closed loop",
-                 o.duration_s, o.warmup_s, o.method.c_str());
+    std::fprintf(
+        stderr, "load: %d sessions of %s, %s, %.0f s (+%.0f s warm-up), method %s\n", o.sessions,
+        scenario->name.c_str(),
+        o.rate > 0 ? ("open loop at " + fmt_ms(o.rate) + " updates/s each").c_str() : "closed loop",
+        o.duration_s, o.warmup_s, o.method.c_str());
   }
-  auto progress = [&](double t, std::uint64_t frames, std::uint64_t answered, double p50, double p99,
-                      std::uint64_t errors) {
+  auto progress = [&](double t, std::uint64_t frames, std::uint64_t answered, double p50,
+                      double p99, std::uint64_t errors) {
     if (quiet) return;
-    std::fprintf(stderr, "\r[%5.1f s] %8llu frames  %8llu answered  last 1 s: p50 %6.2f ms  p99 %6.2f ms  errors %llu ",
-                 t, static_cast<unsigned long long>(frames), static_cast<unsigned long long>(answered), p50, p99,
+    std::fprintf(stderr,
+                 "\r[%5.1f s] %8llu frames  %8llu answered  last 1 s: p50 %6.2f ms  p99 %6.2f ms  "
+                 "errors %llu ",
+                 t, static_cast<unsigned long long>(frames),
+                 static_cast<unsigned long long>(answered), p50, p99,
                  static_cast<unsigned long long>(errors));
   };
   LoadResult r;
   const grpc::Status s = run_load(client, *scenario, o, &r, progress);
   if (!quiet) std::fprintf(stderr, "\n");
   if (!s.ok()) return fail(s);
-  std::printf("%d sessions x %d vertices, %.0f s: %.1f frames/s, %llu updates answered, %llu dropped, %llu errors\n",
-              r.sessions, r.vertices, r.measured_s, r.frames_per_s, static_cast<unsigned long long>(r.answered),
-              static_cast<unsigned long long>(r.updates_dropped), static_cast<unsigned long long>(r.errors));
+  std::printf(
+      "%d sessions x %d vertices, %.0f s: %.1f frames/s, %llu updates answered, %llu dropped, %llu "
+      "errors\n",
+      r.sessions, r.vertices, r.measured_s, r.frames_per_s,
+      static_cast<unsigned long long>(r.answered),
+      static_cast<unsigned long long>(r.updates_dropped),
+      static_cast<unsigned long long>(r.errors));
   std::printf("latency ms: p50 %s  p90 %s  p99 %s  max %s\n", fmt_ms(r.latency.p50).c_str(),
-              fmt_ms(r.latency.p90).c_str(), fmt_ms(r.latency.p99).c_str(), fmt_ms(r.latency.max).c_str());
-  std::printf("%.0f bytes/frame, %.1f bits/vertex; client CPU %.0f%% of one core\n", r.bytes_per_frame,
-              r.bits_per_vertex, r.client_cpu_percent);
+              fmt_ms(r.latency.p90).c_str(), fmt_ms(r.latency.p99).c_str(),
+              fmt_ms(r.latency.max).c_str());
+  std::printf("%.0f bytes/frame, %.1f bits/vertex; client CPU %.0f%% of one core\n",
+              r.bytes_per_frame, r.bits_per_vertex, r.client_cpu_percent);
   for (const auto& m : r.error_messages) std::fprintf(stderr, "error: %s\n", m.c_str());
   if (!report_path.empty()) {
     std::ofstream out(report_path);
@@ -458,7 +498,8 @@ int run_metrics(const Common& common, bool raw) {
   v1::ServerInfo info;
   if (auto s = client.server_info(&info); !s.ok()) return fail(s);
   if (info.metrics_port() == 0) {
-    return fail(Status(ErrorCode::FailedPrecondition, "the server's metrics endpoint is disabled (--metrics-address)"));
+    return fail(Status(ErrorCode::FailedPrecondition,
+                       "the server's metrics endpoint is disabled (--metrics-address)"));
   }
   const std::string host = common.server.substr(0, common.server.rfind(':'));
   std::string body, error;
@@ -470,12 +511,13 @@ int run_metrics(const Common& common, bool raw) {
     return 0;
   }
   const MetricsSummary m = summarize_metrics(body);
-  std::printf("%-52s %10s %10s %10s %10s %10s\n", "HISTOGRAM (ms, or as named)", "COUNT", "MEAN", "P50", "P90", "P99");
+  std::printf("%-52s %10s %10s %10s %10s %10s\n", "HISTOGRAM (ms, or as named)", "COUNT", "MEAN",
+              "P50", "P90", "P99");
   for (const auto& [name, h] : m.histograms) {
     const bool seconds = name.find("_seconds") != std::string::npos;
     const double k = seconds ? 1000.0 : 1.0;
-    std::printf("%-52s %10.0f %10.3f %10.3f %10.3f %10.3f\n", name.c_str(), h.count, k * h.mean(), k * h.p50,
-                k * h.p90, k * h.p99);
+    std::printf("%-52s %10.0f %10.3f %10.3f %10.3f %10.3f\n", name.c_str(), h.count, k * h.mean(),
+                k * h.p50, k * h.p90, k * h.p99);
   }
   std::printf("\n%-52s %10s\n", "COUNTER / GAUGE", "VALUE");
   for (const auto& [name, v] : m.values) {
@@ -498,29 +540,37 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   Common common;
   app.add_option("--server", common.server, "server address HOST:PORT")->capture_default_str();
-  app.add_option("--timeout", common.timeout_s, "deadline of unary calls, seconds")->capture_default_str();
+  app.add_option("--timeout", common.timeout_s, "deadline of unary calls, seconds")
+      ->capture_default_str();
   if (const char* t = std::getenv("DEFORM_TOKEN")) common.token = t;
   app.add_option("--token", common.token, "bearer token (default: $DEFORM_TOKEN)");
   app.add_option("--tls-ca", common.tls_ca, "PEM CA of the server's certificate: connect with TLS")
       ->check(CLI::ExistingFile);
-  app.add_option("--tls-cert", common.tls_cert, "PEM client certificate (mutual TLS)")->check(CLI::ExistingFile);
+  app.add_option("--tls-cert", common.tls_cert, "PEM client certificate (mutual TLS)")
+      ->check(CLI::ExistingFile);
   app.add_option("--tls-key", common.tls_key, "PEM key of --tls-cert")->check(CLI::ExistingFile);
-  app.add_option("--tls-server-name", common.tls_server_name, "name to check in the server's certificate");
+  app.add_option("--tls-server-name", common.tls_server_name,
+                 "name to check in the server's certificate");
 
   std::string method = "arap";
   std::vector<std::string> opts;
   int iterations = 0;
 
-  auto* demo = app.add_subcommand("demo", "deform a generated bar over the server and write the result");
+  auto* demo =
+      app.add_subcommand("demo", "deform a generated bar over the server and write the result");
   std::string demo_out = "demo.obj";
   int demo_frames = 60;
-  demo->add_option("--method", method, "deformation method (see `deformctl methods`)")->capture_default_str();
+  demo->add_option("--method", method, "deformation method (see `deformctl methods`)")
+      ->capture_default_str();
   demo->add_option("--opt", opts, "method option key=value (repeatable)");
-  demo->add_option("--frames", demo_frames, "frames to stream")->capture_default_str()->check(CLI::Range(1, 100000));
+  demo->add_option("--frames", demo_frames, "frames to stream")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100000));
   demo->add_option("--iterations", iterations, "iterations per frame (0 = the method's option)");
   demo->add_option("--out", demo_out, "output mesh (.obj or .ply)")->capture_default_str();
 
-  auto* rep = app.add_subcommand("replay", "replay a recorded scenario (see ../shared/scenarios/README.md)");
+  auto* rep = app.add_subcommand("replay",
+                                 "replay a recorded scenario (see ../shared/scenarios/README.md)");
   std::string scenario, out, report, codec = "draco";
   double fps = 0;
   bool keep = false, quiet = false;
@@ -528,10 +578,14 @@ int main(int argc, char** argv) {
   rep->add_option("--method", method, "deformation method")->capture_default_str();
   rep->add_option("--opt", opts, "method option key=value (repeatable)");
   rep->add_option("--iterations", iterations, "iterations per frame (0 = the method's option)");
-  rep->add_option("--fps", fps, "send updates at this rate (open loop); default: as fast as the server answers");
-  rep->add_option("--codec", codec, "frame codec")->check(CLI::IsMember({"draco", "raw"}))->capture_default_str();
+  rep->add_option("--fps", fps,
+                  "send updates at this rate (open loop); default: as fast as the server answers");
+  rep->add_option("--codec", codec, "frame codec")
+      ->check(CLI::IsMember({"draco", "raw"}))
+      ->capture_default_str();
   rep->add_option("--out", out, "write the final mesh (.obj or .ply), in the file's vertex order");
-  rep->add_option("--report", report, "write a JSON report (per-frame latency, bytes, solver figures)");
+  rep->add_option("--report", report,
+                  "write a JSON report (per-frame latency, bytes, solver figures)");
   rep->add_flag("--keep", keep, "keep the session open afterwards");
   rep->add_flag("--quiet", quiet, "print nothing but errors");
 
@@ -541,7 +595,8 @@ int main(int argc, char** argv) {
   create->add_option("mesh", mesh_path, "mesh file (.obj .off .ply .stl .mesh .drc)")->required();
   create->add_option("--method", method, "deformation method")->capture_default_str();
   create->add_option("--opt", opts, "method option key=value (repeatable)");
-  create->add_option("--group", group_specs, "vertex group NAME:fixed|handle:IDS, ids like 1,2,10-20 (repeatable)");
+  create->add_option("--group", group_specs,
+                     "vertex group NAME:fixed|handle:IDS, ids like 1,2,10-20 (repeatable)");
   create->add_option("--groups-from", groups_from, "take the groups of a scenario file");
   create->add_option("--label", label, "label shown by `deformctl sessions`");
 
@@ -559,42 +614,55 @@ int main(int argc, char** argv) {
   health->add_option("--service", health_service, "service name (default: the whole server)");
   auto* info = app.add_subcommand("info", "show the server's version and limits");
 
-  auto* deform = app.add_subcommand("deform", "one-shot Deform call: a scenario's mesh at one frame's targets");
+  auto* deform = app.add_subcommand(
+      "deform", "one-shot Deform call: a scenario's mesh at one frame's targets");
   int frame = -1;
   std::string deform_out = "deformed.obj";
-  deform->add_option("scenario", scenario, "scenario JSON file (mesh, groups and targets)")->required();
+  deform->add_option("scenario", scenario, "scenario JSON file (mesh, groups and targets)")
+      ->required();
   deform->add_option("--frame", frame, "frame whose targets to use (default: the last)");
   deform->add_option("--method", method, "deformation method")->capture_default_str();
   deform->add_option("--opt", opts, "method option key=value (repeatable)");
   deform->add_option("--iterations", iterations, "iterations (0 = the method's option)");
-  deform->add_option("--out", deform_out, "output mesh (.obj, .ply or .drc)")->capture_default_str();
+  deform->add_option("--out", deform_out, "output mesh (.obj, .ply or .drc)")
+      ->capture_default_str();
 
   auto* metrics = app.add_subcommand("metrics", "summarize the server's Prometheus metrics");
   bool metrics_raw = false;
   metrics->add_flag("--raw", metrics_raw, "print the Prometheus text as served");
 
-  auto* load = app.add_subcommand("load", "load and latency test: N sessions replaying a scenario at once");
+  auto* load =
+      app.add_subcommand("load", "load and latency test: N sessions replaying a scenario at once");
   LoadOptions load_options;
   std::string load_report_path;
   load->add_option("scenario", scenario, "scenario JSON file")->required();
   load->add_option("--sessions", load_options.sessions, "concurrent sessions, one stream each")
       ->capture_default_str()
       ->check(CLI::Range(1, 10000));
-  load->add_option("--duration", load_options.duration_s, "measured seconds")->capture_default_str()->check(CLI::Range(0.1, 86400.0));
-  load->add_option("--warmup", load_options.warmup_s, "seconds before measuring")->capture_default_str();
-  load->add_option("--rate", load_options.rate, "updates per second per session (open loop); 0 = closed loop")
+  load->add_option("--duration", load_options.duration_s, "measured seconds")
+      ->capture_default_str()
+      ->check(CLI::Range(0.1, 86400.0));
+  load->add_option("--warmup", load_options.warmup_s, "seconds before measuring")
+      ->capture_default_str();
+  load->add_option("--rate", load_options.rate,
+                   "updates per second per session (open loop); 0 = closed loop")
       ->capture_default_str();
   load->add_option("--method", load_options.method, "deformation method")->capture_default_str();
   load->add_option("--opt", opts, "method option key=value (repeatable)");
-  load->add_option("--iterations", load_options.iterations, "iterations per frame (0 = the method's option)");
-  load->add_option("--codec", codec, "frame codec")->check(CLI::IsMember({"draco", "raw"}))->capture_default_str();
+  load->add_option("--iterations", load_options.iterations,
+                   "iterations per frame (0 = the method's option)");
+  load->add_option("--codec", codec, "frame codec")
+      ->check(CLI::IsMember({"draco", "raw"}))
+      ->capture_default_str();
   load->add_option("--report", load_report_path, "write a JSON report");
   load->add_flag("--quiet", quiet, "no progress line");
 
   CLI11_PARSE(app, argc, argv);
 
   if (*demo) return run_demo(common, method, opts, demo_frames, iterations, demo_out);
-  if (*rep) return run_replay(common, scenario, method, opts, iterations, fps, codec, out, report, keep, quiet);
+  if (*rep)
+    return run_replay(common, scenario, method, opts, iterations, fps, codec, out, report, keep,
+                      quiet);
   if (*create) return run_create(common, mesh_path, method, opts, group_specs, groups_from, label);
   if (*sessions) return run_sessions(common, json_out);
   if (*close) {
@@ -607,6 +675,7 @@ int main(int argc, char** argv) {
   if (*info) return run_info(common);
   if (*deform) return run_deform(common, scenario, frame, method, opts, iterations, deform_out);
   if (*metrics) return run_metrics(common, metrics_raw);
-  if (*load) return run_load_test(common, scenario, load_options, opts, codec, load_report_path, quiet);
+  if (*load)
+    return run_load_test(common, scenario, load_options, opts, codec, load_report_path, quiet);
   return 1;
 }

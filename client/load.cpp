@@ -10,7 +10,9 @@
 namespace deform::client {
 namespace {
 
-double seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
+double seconds(Clock::duration d) {
+  return std::chrono::duration<double>(d).count();
+}
 
 double cpu_seconds() {
   rusage u{};
@@ -22,8 +24,8 @@ double cpu_seconds() {
 // Everything the workers record, behind one mutex (a few thousand samples a second at most).
 struct Shared {
   std::mutex mu;
-  std::vector<double> latency_ms;   // measured window
-  std::vector<double> recent_ms;    // since the last progress line
+  std::vector<double> latency_ms;  // measured window
+  std::vector<double> recent_ms;   // since the last progress line
   std::uint64_t frames = 0, answered = 0, bytes = 0, sent = 0, checksum_failures = 0, errors = 0;
   std::vector<std::string> messages;
 
@@ -36,8 +38,9 @@ struct Shared {
 
 class Worker {
  public:
-  Worker(DeformClient& client, const Scenario& scenario, const LoadOptions& options, std::string session,
-         Shared& shared, Clock::time_point measure_from, Clock::time_point stop_at)
+  Worker(DeformClient& client, const Scenario& scenario, const LoadOptions& options,
+         std::string session, Shared& shared, Clock::time_point measure_from,
+         Clock::time_point stop_at)
       : client_(client),
         scenario_(scenario),
         options_(options),
@@ -61,7 +64,8 @@ class Worker {
       closed_loop();
     }
     const grpc::Status s = edit_->finish();
-    if (!s.ok() && s.error_code() != grpc::StatusCode::CANCELLED) shared_.error(session_ + ": " + describe(s));
+    if (!s.ok() && s.error_code() != grpc::StatusCode::CANCELLED)
+      shared_.error(session_ + ": " + describe(s));
   }
 
  private:
@@ -104,7 +108,8 @@ class Worker {
   }
 
   void open_loop() {
-    const std::size_t capacity = static_cast<std::size_t>(options_.rate * options_.duration_s * 1.2) + 64;
+    const std::size_t capacity =
+        static_cast<std::size_t>(options_.rate * options_.duration_s * 1.2) + 64;
     std::vector<Clock::time_point> sent_at(capacity);
     std::mutex sent_mu;
     std::atomic<std::uint64_t> last_sent{0};
@@ -112,7 +117,8 @@ class Worker {
       const auto period = std::chrono::duration<double>(1.0 / options_.rate);
       const auto start = Clock::now();
       for (std::uint64_t seq = 1; seq < capacity; ++seq) {
-        const auto when = start + std::chrono::duration_cast<Clock::duration>(period * static_cast<double>(seq - 1));
+        const auto when = start + std::chrono::duration_cast<Clock::duration>(
+                                      period * static_cast<double>(seq - 1));
         if (when >= stop_at_) break;
         std::this_thread::sleep_until(when);
         {
@@ -155,9 +161,10 @@ class Worker {
 
 }  // namespace
 
-grpc::Status run_load(DeformClient& client, const Scenario& scenario, const LoadOptions& options, LoadResult* result,
-                      const LoadProgress& progress) {
-  if (scenario.frames.empty()) return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "the scenario has no frames");
+grpc::Status run_load(DeformClient& client, const Scenario& scenario, const LoadOptions& options,
+                      LoadResult* result, const LoadProgress& progress) {
+  if (scenario.frames.empty())
+    return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "the scenario has no frames");
   const auto setup_start = Clock::now();
   MeshUpload upload;
   if (grpc::Status s = load_upload(scenario.mesh_path, &upload); !s.ok()) return s;
@@ -184,12 +191,15 @@ grpc::Status run_load(DeformClient& client, const Scenario& scenario, const Load
 
   Shared shared;
   const auto start = Clock::now();
-  const auto measure_from = start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(options.warmup_s));
-  const auto stop_at = measure_from + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(options.duration_s));
+  const auto measure_from = start + std::chrono::duration_cast<Clock::duration>(
+                                        std::chrono::duration<double>(options.warmup_s));
+  const auto stop_at = measure_from + std::chrono::duration_cast<Clock::duration>(
+                                          std::chrono::duration<double>(options.duration_s));
   std::vector<std::unique_ptr<Worker>> workers;
   std::vector<std::thread> threads;
   for (const auto& id : ids) {
-    workers.push_back(std::make_unique<Worker>(client, scenario, options, id, shared, measure_from, stop_at));
+    workers.push_back(
+        std::make_unique<Worker>(client, scenario, options, id, shared, measure_from, stop_at));
     threads.emplace_back([w = workers.back().get()] { w->run(); });
   }
 
@@ -236,18 +246,23 @@ grpc::Status run_load(DeformClient& client, const Scenario& scenario, const Load
   result->latency = summarize(shared.latency_ms);
   result->frames_per_s = static_cast<double>(shared.frames) / measured;
   if (shared.frames > 0) {
-    result->bytes_per_frame = static_cast<double>(shared.bytes) / static_cast<double>(shared.frames);
-    if (result->vertices > 0) result->bits_per_vertex = 8.0 * result->bytes_per_frame / result->vertices;
+    result->bytes_per_frame =
+        static_cast<double>(shared.bytes) / static_cast<double>(shared.frames);
+    if (result->vertices > 0)
+      result->bits_per_vertex = 8.0 * result->bytes_per_frame / result->vertices;
   }
-  if (cpu_at_measure >= 0) result->client_cpu_percent = 100.0 * (cpu_end - cpu_at_measure) / measured;
+  if (cpu_at_measure >= 0)
+    result->client_cpu_percent = 100.0 * (cpu_end - cpu_at_measure) / measured;
   if (shared.errors > 0 && shared.answered == 0) {
     return grpc::Status(grpc::StatusCode::UNAVAILABLE,
-                        "every session failed: " + (shared.messages.empty() ? std::string("?") : shared.messages[0]));
+                        "every session failed: " +
+                            (shared.messages.empty() ? std::string("?") : shared.messages[0]));
   }
   return grpc::Status::OK;
 }
 
-nlohmann::json load_report(const Scenario& scenario, const LoadOptions& options, const LoadResult& r) {
+nlohmann::json load_report(const Scenario& scenario, const LoadOptions& options,
+                           const LoadResult& r) {
   return {{"scenario", scenario.name},
           {"method", options.method},
           {"iterations_per_frame", options.iterations},

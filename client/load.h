@@ -19,11 +19,11 @@ namespace deform::client {
 struct LoadOptions {
   int sessions = 4;
   double duration_s = 10;
-  double rate = 0;            ///< updates per second per session; 0 = closed loop
-  double warmup_s = 1;        ///< measured samples start after this
+  double rate = 0;      ///< updates per second per session; 0 = closed loop
+  double warmup_s = 1;  ///< measured samples start after this
   std::string method = "arap";
   MethodOptions options;
-  int iterations = 0;         ///< per frame; 0 = the method's option
+  int iterations = 0;  ///< per frame; 0 = the method's option
   v1::Codec codec = v1::CODEC_DRACO;
 };
 
@@ -32,28 +32,30 @@ struct LoadResult {
   int vertices = 0;
   double measured_s = 0;
   std::uint64_t updates_sent = 0;
-  std::uint64_t frames = 0;           ///< frames received in the measured window
-  std::uint64_t answered = 0;         ///< updates answered by a frame covering them (latency samples)
-  std::uint64_t bytes = 0;            ///< payload bytes in the measured window
+  std::uint64_t frames = 0;    ///< frames received in the measured window
+  std::uint64_t answered = 0;  ///< updates answered by a frame covering them (latency samples)
+  std::uint64_t bytes = 0;     ///< payload bytes in the measured window
   std::uint64_t updates_dropped = 0;  ///< superseded on the server (GetSession at the end)
   std::uint64_t checksum_failures = 0;
   std::uint64_t errors = 0;
   std::vector<std::string> error_messages;  ///< the first few
   LatencySummary latency;
-  double frames_per_s = 0;            ///< all sessions together
+  double frames_per_s = 0;  ///< all sessions together
   double bytes_per_frame = 0;
   double bits_per_vertex = 0;
-  double client_cpu_percent = 0;      ///< of one core, user + system, over the measured window
+  double client_cpu_percent = 0;  ///< of one core, user + system, over the measured window
   double setup_s = 0;
 };
 
 /// Progress every second: elapsed seconds, frames so far, errors so far.
-using LoadProgress = std::function<void(double elapsed_s, std::uint64_t frames, std::uint64_t answered,
-                                        double p50_ms, double p99_ms, std::uint64_t errors)>;
+using LoadProgress =
+    std::function<void(double elapsed_s, std::uint64_t frames, std::uint64_t answered,
+                       double p50_ms, double p99_ms, std::uint64_t errors)>;
 
-grpc::Status run_load(DeformClient& client, const Scenario& scenario, const LoadOptions& options, LoadResult* result,
-                      const LoadProgress& progress = nullptr);
+grpc::Status run_load(DeformClient& client, const Scenario& scenario, const LoadOptions& options,
+                      LoadResult* result, const LoadProgress& progress = nullptr);
 
-nlohmann::json load_report(const Scenario& scenario, const LoadOptions& options, const LoadResult& result);
+nlohmann::json load_report(const Scenario& scenario, const LoadOptions& options,
+                           const LoadResult& result);
 
 }  // namespace deform::client

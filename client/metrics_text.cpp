@@ -60,7 +60,8 @@ bool fetch_metrics(const std::string& host, int port, std::string* body, std::st
 namespace {
 
 // Splits `name{a="x",le="0.5"} 12` into the name, the labels without `le`, le, and the value.
-bool parse_line(const std::string& line, std::string* name, std::string* labels, std::string* le, double* value) {
+bool parse_line(const std::string& line, std::string* name, std::string* labels, std::string* le,
+                double* value) {
   const auto brace = line.find('{');
   const auto space = line.rfind(' ');
   if (space == std::string::npos) return false;
@@ -121,14 +122,17 @@ MetricsSummary summarize_metrics(const std::string& text) {
     const std::string key_suffix = labels.empty() ? "" : "{" + labels + "}";
     auto ends = [&name](const char* s) {
       const std::string suffix = s;
-      return name.size() > suffix.size() && name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0;
+      return name.size() > suffix.size() &&
+             name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0;
     };
     if (ends("_bucket")) {
       const std::string base = name.substr(0, name.size() - 7) + key_suffix;
       buckets[base].emplace_back(le == "+Inf" ? INFINITY : std::stod(le), value);
-    } else if (ends("_count") && text.find(name.substr(0, name.size() - 6) + "_bucket") != std::string::npos) {
+    } else if (ends("_count") &&
+               text.find(name.substr(0, name.size() - 6) + "_bucket") != std::string::npos) {
       out.histograms[name.substr(0, name.size() - 6) + key_suffix].count = value;
-    } else if (ends("_sum") && text.find(name.substr(0, name.size() - 4) + "_bucket") != std::string::npos) {
+    } else if (ends("_sum") &&
+               text.find(name.substr(0, name.size() - 4) + "_bucket") != std::string::npos) {
       out.histograms[name.substr(0, name.size() - 4) + key_suffix].sum = value;
     } else {
       out.values[name + key_suffix] = value;

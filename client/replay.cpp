@@ -66,7 +66,8 @@ std::vector<v1::VertexGroup> scenario_groups(const Scenario& scenario) {
   for (const VertexGroup& g : scenario.groups) {
     v1::VertexGroup w;
     w.set_name(g.name);
-    w.set_role(g.role == GroupRole::Fixed ? v1::VertexGroup::ROLE_FIXED : v1::VertexGroup::ROLE_HANDLE);
+    w.set_role(g.role == GroupRole::Fixed ? v1::VertexGroup::ROLE_FIXED
+                                          : v1::VertexGroup::ROLE_HANDLE);
     for (int v : g.vertices) w.add_vertices(static_cast<std::uint32_t>(v));
     out.push_back(std::move(w));
   }
@@ -146,7 +147,8 @@ grpc::Status replay(DeformClient& client, const Scenario& scenario, const Replay
       const auto period = std::chrono::duration<double>(1.0 / options.fps);
       const auto start = Clock::now();
       for (int k = 0; k < total && !stop; ++k) {
-        std::this_thread::sleep_until(start + std::chrono::duration_cast<Clock::duration>(period * k));
+        std::this_thread::sleep_until(start +
+                                      std::chrono::duration_cast<Clock::duration>(period * k));
         {
           std::lock_guard lock(sent_mu);
           sent[static_cast<std::size_t>(k)] = Clock::now();
@@ -179,7 +181,8 @@ grpc::Status replay(DeformClient& client, const Scenario& scenario, const Replay
   if (!end.ok()) return end;
 
   v1::SessionInfo info;
-  if (client.get_session(result->session_id, &info).ok()) result->updates_dropped = info.updates_dropped();
+  if (client.get_session(result->session_id, &info).ok())
+    result->updates_dropped = info.updates_dropped();
   result->wall_s = std::chrono::duration<double>(Clock::now() - wall_start).count();
   std::vector<double> lat;
   double bytes = 0;
@@ -189,12 +192,14 @@ grpc::Status replay(DeformClient& client, const Scenario& scenario, const Replay
   }
   result->latency = summarize(lat);
   if (!result->frames.empty() && result->vertex_count > 0) {
-    result->bits_per_vertex = 8.0 * bytes / static_cast<double>(result->frames.size()) / result->vertex_count;
+    result->bits_per_vertex =
+        8.0 * bytes / static_cast<double>(result->frames.size()) / result->vertex_count;
   }
   return grpc::Status::OK;
 }
 
-nlohmann::json replay_report(const Scenario& scenario, const ReplayOptions& options, const ReplayResult& result) {
+nlohmann::json replay_report(const Scenario& scenario, const ReplayOptions& options,
+                             const ReplayResult& result) {
   using nlohmann::json;
   json frames = json::array();
   for (const auto& r : result.frames) {

@@ -17,23 +17,23 @@ namespace deform::client {
 struct ReplayOptions {
   std::string method = "arap";
   MethodOptions options;
-  int iterations = 0;        ///< per frame, iterative methods; 0 = the method's option
-  double fps = 0;            ///< 0 = closed loop (as fast as the server answers)
+  int iterations = 0;  ///< per frame, iterative methods; 0 = the method's option
+  double fps = 0;      ///< 0 = closed loop (as fast as the server answers)
   v1::Codec codec = v1::CODEC_DRACO;
   std::string label;
-  bool keep_session = false; ///< leave the session open at the end
-  double quantization = 0;   ///< 0 = the server's default
+  bool keep_session = false;  ///< leave the session open at the end
+  double quantization = 0;    ///< 0 = the server's default
 };
 
 struct FrameRecord {
-  int frame = 0;              ///< scenario frame index (0-based) this record answers
-  std::uint64_t sequence = 0; ///< newest update included
-  double latency_ms = 0;      ///< update sent -> frame decoded
-  std::size_t bytes = 0;      ///< payload bytes
-  std::string kind;           ///< keyframe, delta_dense, delta_sparse
+  int frame = 0;               ///< scenario frame index (0-based) this record answers
+  std::uint64_t sequence = 0;  ///< newest update included
+  double latency_ms = 0;       ///< update sent -> frame decoded
+  std::size_t bytes = 0;       ///< payload bytes
+  std::string kind;            ///< keyframe, delta_dense, delta_sparse
   double solve_ms = 0, encode_ms = 0, queue_ms = 0;  ///< the server's figures
-  double local_ms = 0, global_ms = 0;  ///< of solve_ms: rotation fits, linear solves
-  double decode_ms = 0;       ///< frame received -> decoded and checked, in this client
+  double local_ms = 0, global_ms = 0;                ///< of solve_ms: rotation fits, linear solves
+  double decode_ms = 0;  ///< frame received -> decoded and checked, in this client
   int iterations = 0;
   double energy = 0;
   bool checksum_ok = true;
@@ -50,13 +50,13 @@ struct ReplayResult {
   int vertex_count = 0;
   v1::CreateSessionResponse created;
   std::vector<FrameRecord> frames;
-  std::uint64_t frames_received = 0;   ///< every frame, including ones that answered nothing new
-  std::uint64_t bytes_received = 0;    ///< payload bytes of every frame
-  Eigen::MatrixX3d final_positions;    ///< the client's state after the last frame, file order
+  std::uint64_t frames_received = 0;  ///< every frame, including ones that answered nothing new
+  std::uint64_t bytes_received = 0;   ///< payload bytes of every frame
+  Eigen::MatrixX3d final_positions;   ///< the client's state after the last frame, file order
   double wall_s = 0;
   LatencySummary latency;
-  double bits_per_vertex = 0;          ///< mean payload bits per frame / vertex count
-  std::uint64_t updates_dropped = 0;   ///< by the server (GetSession at the end)
+  double bits_per_vertex = 0;         ///< mean payload bits per frame / vertex count
+  std::uint64_t updates_dropped = 0;  ///< by the server (GetSession at the end)
 };
 
 /// Progress: frames done so far, total.
@@ -67,7 +67,8 @@ grpc::Status replay(DeformClient& client, const Scenario& scenario, const Replay
 
 /// The JSON report: {"scenario","method","frames":[...],"latency_ms":{p50,p90,p99,max,mean},
 /// "bits_per_vertex",...}.
-nlohmann::json replay_report(const Scenario& scenario, const ReplayOptions& options, const ReplayResult& result);
+nlohmann::json replay_report(const Scenario& scenario, const ReplayOptions& options,
+                             const ReplayResult& result);
 
 /// The HandleUpdate for scenario frame k (sequence k + 1).
 v1::HandleUpdate scenario_update(const Scenario& scenario, int k);

@@ -12,13 +12,14 @@ namespace {
 
 using nlohmann::json;
 
-Result<const json*> field(const json& obj, const char* key, json::value_t type, const std::string& where) {
+Result<const json*> field(const json& obj, const char* key, json::value_t type,
+                          const std::string& where) {
   auto it = obj.find(key);
   if (it == obj.end()) return invalid_argument(where + ": missing field '" + key + "'");
-  const bool ok = it->type() == type ||
-                  (type == json::value_t::number_integer &&
-                   it->type() == json::value_t::number_unsigned) ||
-                  (type == json::value_t::number_float && it->is_number());
+  const bool ok =
+      it->type() == type ||
+      (type == json::value_t::number_integer && it->type() == json::value_t::number_unsigned) ||
+      (type == json::value_t::number_float && it->is_number());
   if (!ok) return invalid_argument(where + ": field '" + key + "' has the wrong type");
   return &*it;
 }
@@ -33,14 +34,17 @@ Result<Scenario> parse_scenario(const std::string& json_text, const std::string&
   Scenario s;
   DEFORM_ASSIGN_OR_RETURN(const json* name, field(doc, "name", json::value_t::string, "scenario"));
   s.name = name->get<std::string>();
-  if (auto it = doc.find("description"); it != doc.end() && it->is_string()) s.description = it->get<std::string>();
+  if (auto it = doc.find("description"); it != doc.end() && it->is_string())
+    s.description = it->get<std::string>();
   DEFORM_ASSIGN_OR_RETURN(const json* mesh, field(doc, "mesh", json::value_t::string, "scenario"));
   std::filesystem::path mesh_path = mesh->get<std::string>();
   if (mesh_path.is_relative()) mesh_path = std::filesystem::path(base_dir) / mesh_path;
   s.mesh_path = mesh_path.lexically_normal().string();
-  if (auto it = doc.find("vertices"); it != doc.end() && it->is_number_integer()) s.vertices = it->get<int>();
+  if (auto it = doc.find("vertices"); it != doc.end() && it->is_number_integer())
+    s.vertices = it->get<int>();
 
-  DEFORM_ASSIGN_OR_RETURN(const json* groups, field(doc, "groups", json::value_t::array, "scenario"));
+  DEFORM_ASSIGN_OR_RETURN(const json* groups,
+                          field(doc, "groups", json::value_t::array, "scenario"));
   for (std::size_t g = 0; g < groups->size(); ++g) {
     const json& jg = (*groups)[g];
     const std::string where = "scenario: groups[" + std::to_string(g) + "]";
@@ -66,7 +70,8 @@ Result<Scenario> parse_scenario(const std::string& json_text, const std::string&
     s.groups.push_back(std::move(group));
   }
 
-  DEFORM_ASSIGN_OR_RETURN(const json* frames, field(doc, "frames", json::value_t::array, "scenario"));
+  DEFORM_ASSIGN_OR_RETURN(const json* frames,
+                          field(doc, "frames", json::value_t::array, "scenario"));
   s.frames.reserve(frames->size());
   for (std::size_t k = 0; k < frames->size(); ++k) {
     const json& jf = (*frames)[k];
@@ -88,7 +93,8 @@ Result<Scenario> parse_scenario(const std::string& json_text, const std::string&
       Affine A;
       for (int i = 0; i < 12; ++i) {
         if (!matrix[static_cast<std::size_t>(i)].is_number()) {
-          return invalid_argument(where + ": group '" + gname + "' matrix entry " + std::to_string(i) + " is not a number");
+          return invalid_argument(where + ": group '" + gname + "' matrix entry " +
+                                  std::to_string(i) + " is not a number");
         }
         A(i / 4, i % 4) = matrix[static_cast<std::size_t>(i)].get<double>();
       }
@@ -128,7 +134,9 @@ Status apply_frame(const Scenario& scenario, int k, const GroupSet& groups,
   }
   for (const auto& [g, A] : scenario.frames[static_cast<std::size_t>(k)].moves) {
     const int gi = groups.find(scenario.groups[static_cast<std::size_t>(g)].name);
-    if (gi < 0) return not_found("group '" + scenario.groups[static_cast<std::size_t>(g)].name + "' is not defined");
+    if (gi < 0)
+      return not_found("group '" + scenario.groups[static_cast<std::size_t>(g)].name +
+                       "' is not defined");
     DEFORM_RETURN_IF_ERROR(groups.set_affine(gi, A, rest, targets));
   }
   return Status::ok();

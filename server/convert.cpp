@@ -18,7 +18,8 @@ Result<MeshFormat> mesh_format_from_proto(v1::MeshFormat format, const char* fie
     case v1::MESH_FORMAT_ARRAYS:
       return invalid_argument(std::string(field) + ": MESH_FORMAT_ARRAYS is not a file format");
     default:
-      return invalid_argument(std::string(field) + " must be set (OBJ, OFF, PLY, STL, MEDIT, DRACO or ARRAYS)");
+      return invalid_argument(std::string(field) +
+                              " must be set (OBJ, OFF, PLY, STL, MEDIT, DRACO or ARRAYS)");
   }
 }
 
@@ -52,7 +53,8 @@ Result<std::vector<VertexGroup>> groups_from_proto(
     group.vertices.reserve(static_cast<std::size_t>(wire.vertices_size()));
     for (std::uint32_t v : wire.vertices()) {
       if (v > static_cast<std::uint32_t>(INT32_MAX)) {
-        return invalid_argument("group '" + wire.name() + "': vertex " + std::to_string(v) + " is out of range");
+        return invalid_argument("group '" + wire.name() + "': vertex " + std::to_string(v) +
+                                " is out of range");
       }
       group.vertices.push_back(static_cast<int>(v));
     }
@@ -63,7 +65,8 @@ Result<std::vector<VertexGroup>> groups_from_proto(
 
 void group_to_proto(const VertexGroup& group, bool with_vertices, v1::VertexGroup* out) {
   out->set_name(group.name);
-  out->set_role(group.role == GroupRole::Fixed ? v1::VertexGroup::ROLE_FIXED : v1::VertexGroup::ROLE_HANDLE);
+  out->set_role(group.role == GroupRole::Fixed ? v1::VertexGroup::ROLE_FIXED
+                                               : v1::VertexGroup::ROLE_HANDLE);
   if (with_vertices) {
     out->mutable_vertices()->Reserve(static_cast<int>(group.vertices.size()));
     for (int v : group.vertices) out->add_vertices(static_cast<std::uint32_t>(v));
@@ -82,12 +85,14 @@ Status check_target_range(int i, const v1::GroupTarget& t, const GroupSet& group
     const double d = (targets.row(rows[r]) - center).norm();
     if (!(d <= limit)) {
       char buf[160];
-      std::snprintf(buf, sizeof buf,
-                    "): vertex %d would go %.3g from the mesh's centre, farther than %.0f bounding-box "
-                    "diagonals (%.3g)",
-                    groups.groups()[static_cast<std::size_t>(g)].vertices[r], d, kTargetRangeDiagonals,
-                    limit);
-      return invalid_argument("targets[" + std::to_string(i) + "] (group '" + t.group() + "'" + buf);
+      std::snprintf(
+          buf, sizeof buf,
+          "): vertex %d would go %.3g from the mesh's centre, farther than %.0f bounding-box "
+          "diagonals (%.3g)",
+          groups.groups()[static_cast<std::size_t>(g)].vertices[r], d, kTargetRangeDiagonals,
+          limit);
+      return invalid_argument("targets[" + std::to_string(i) + "] (group '" + t.group() + "'" +
+                              buf);
     }
   }
   return Status::ok();
@@ -95,16 +100,19 @@ Status check_target_range(int i, const v1::GroupTarget& t, const GroupSet& group
 
 }  // namespace
 
-Status apply_targets(const google::protobuf::RepeatedPtrField<v1::GroupTarget>& wire, const GroupSet& groups,
-                     const Eigen::MatrixX3d& rest, const BoundingBox& rest_bounds,
-                     Eigen::MatrixX3d& targets) {
+Status apply_targets(const google::protobuf::RepeatedPtrField<v1::GroupTarget>& wire,
+                     const GroupSet& groups, const Eigen::MatrixX3d& rest,
+                     const BoundingBox& rest_bounds, Eigen::MatrixX3d& targets) {
   std::unordered_set<int> seen;
   for (int i = 0; i < wire.size(); ++i) {
     const v1::GroupTarget& t = wire[i];
     const int g = groups.find(t.group());
-    if (g < 0) return not_found("targets[" + std::to_string(i) + "]: group '" + t.group() + "' does not exist");
+    if (g < 0)
+      return not_found("targets[" + std::to_string(i) + "]: group '" + t.group() +
+                       "' does not exist");
     if (!seen.insert(g).second) {
-      return invalid_argument("targets[" + std::to_string(i) + "]: group '" + t.group() + "' is given twice");
+      return invalid_argument("targets[" + std::to_string(i) + "]: group '" + t.group() +
+                              "' is given twice");
     }
     switch (t.target_case()) {
       case v1::GroupTarget::kAffine: {
@@ -121,10 +129,11 @@ Status apply_targets(const google::protobuf::RepeatedPtrField<v1::GroupTarget>& 
         const std::vector<int>& rows = groups.rows(g);
         for (std::size_t r = 0; r < rows.size(); ++r) {
           if (!targets.row(rows[r]).allFinite()) {
-            return invalid_argument("targets[" + std::to_string(i) + "] (group '" + t.group() +
-                                    "'): the affine map takes vertex " +
-                                    std::to_string(groups.groups()[static_cast<std::size_t>(g)].vertices[r]) +
-                                    " to a non-finite position");
+            return invalid_argument(
+                "targets[" + std::to_string(i) + "] (group '" + t.group() +
+                "'): the affine map takes vertex " +
+                std::to_string(groups.groups()[static_cast<std::size_t>(g)].vertices[r]) +
+                " to a non-finite position");
           }
         }
         DEFORM_RETURN_IF_ERROR(check_target_range(i, t, groups, g, rest_bounds, targets));
@@ -134,13 +143,14 @@ Status apply_targets(const google::protobuf::RepeatedPtrField<v1::GroupTarget>& 
         const auto& xyz = t.positions().xyz();
         const std::size_t n = groups.rows(g).size();
         if (static_cast<std::size_t>(xyz.size()) != 3 * n) {
-          return invalid_argument("targets[" + std::to_string(i) + "] (group '" + t.group() + "'): " +
-                                  std::to_string(xyz.size()) + " numbers given, the group needs 3 x " +
-                                  std::to_string(n));
+          return invalid_argument("targets[" + std::to_string(i) + "] (group '" + t.group() +
+                                  "'): " + std::to_string(xyz.size()) +
+                                  " numbers given, the group needs 3 x " + std::to_string(n));
         }
         Eigen::MatrixX3d P(static_cast<Eigen::Index>(n), 3);
         for (std::size_t r = 0; r < n; ++r)
-          for (int c = 0; c < 3; ++c) P(static_cast<Eigen::Index>(r), c) = xyz[static_cast<int>(3 * r) + c];
+          for (int c = 0; c < 3; ++c)
+            P(static_cast<Eigen::Index>(r), c) = xyz[static_cast<int>(3 * r) + c];
         DEFORM_RETURN_IF_ERROR(groups.set_positions(g, P, targets));
         DEFORM_RETURN_IF_ERROR(check_target_range(i, t, groups, g, rest_bounds, targets));
         break;
@@ -159,7 +169,8 @@ MethodOptions options_from_proto(const google::protobuf::Map<std::string, std::s
   return out;
 }
 
-void options_to_proto(const MethodOptions& options, google::protobuf::Map<std::string, std::string>* out) {
+void options_to_proto(const MethodOptions& options,
+                      google::protobuf::Map<std::string, std::string>* out) {
   for (const auto& [k, v] : options) (*out)[k] = v;
 }
 
@@ -218,16 +229,19 @@ void mesh_to_arrays(const Mesh& mesh, v1::MeshArrays* out) {
   p->Resize(static_cast<int>(3 * V.rows()), 0.0);
   for (Eigen::Index i = 0; i < V.rows(); ++i)
     for (int c = 0; c < 3; ++c) p->Set(static_cast<int>(3 * i + c), V(i, c));
-  const Eigen::MatrixX3i& F = std::visit([](const auto& m) -> const Eigen::MatrixX3i& { return m.F; }, mesh);
+  const Eigen::MatrixX3i& F =
+      std::visit([](const auto& m) -> const Eigen::MatrixX3i& { return m.F; }, mesh);
   auto* t = out->mutable_triangles();
   t->Resize(static_cast<int>(3 * F.rows()), 0);
   for (Eigen::Index i = 0; i < F.rows(); ++i)
-    for (int c = 0; c < 3; ++c) t->Set(static_cast<int>(3 * i + c), static_cast<std::uint32_t>(F(i, c)));
+    for (int c = 0; c < 3; ++c)
+      t->Set(static_cast<int>(3 * i + c), static_cast<std::uint32_t>(F(i, c)));
   if (const auto* tm = std::get_if<TetMesh>(&mesh)) {
     auto* q = out->mutable_tetrahedra();
     q->Resize(static_cast<int>(4 * tm->T.rows()), 0);
     for (Eigen::Index i = 0; i < tm->T.rows(); ++i)
-      for (int c = 0; c < 4; ++c) q->Set(static_cast<int>(4 * i + c), static_cast<std::uint32_t>(tm->T(i, c)));
+      for (int c = 0; c < 4; ++c)
+        q->Set(static_cast<int>(4 * i + c), static_cast<std::uint32_t>(tm->T(i, c)));
   }
 }
 

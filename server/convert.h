@@ -25,7 +25,8 @@ v1::MeshFormat mesh_format_to_proto(MeshFormat format);
 
 /// Groups from the wire. Errors: InvalidArgument for an unspecified role (naming the group).
 /// Vertex ranges and overlaps are checked by GroupSet::create.
-Result<std::vector<VertexGroup>> groups_from_proto(const google::protobuf::RepeatedPtrField<v1::VertexGroup>& groups);
+Result<std::vector<VertexGroup>> groups_from_proto(
+    const google::protobuf::RepeatedPtrField<v1::VertexGroup>& groups);
 void group_to_proto(const VertexGroup& group, bool with_vertices, v1::VertexGroup* out);
 
 /// How far targets may go: kTargetRangeDiagonals diagonals of the rest bounding box from its
@@ -39,12 +40,13 @@ constexpr double kTargetRangeDiagonals = 1000;
 /// (given, or reached by the affine map), a target farther than kTargetRangeDiagonals
 /// diagonals of `rest_bounds` from its centre, a target with neither affine nor positions, or
 /// a group named twice. Each message names the group.
-Status apply_targets(const google::protobuf::RepeatedPtrField<v1::GroupTarget>& wire, const GroupSet& groups,
-                     const Eigen::MatrixX3d& rest, const BoundingBox& rest_bounds,
-                     Eigen::MatrixX3d& targets);
+Status apply_targets(const google::protobuf::RepeatedPtrField<v1::GroupTarget>& wire,
+                     const GroupSet& groups, const Eigen::MatrixX3d& rest,
+                     const BoundingBox& rest_bounds, Eigen::MatrixX3d& targets);
 
 MethodOptions options_from_proto(const google::protobuf::Map<std::string, std::string>& options);
-void options_to_proto(const MethodOptions& options, google::protobuf::Map<std::string, std::string>* out);
+void options_to_proto(const MethodOptions& options,
+                      google::protobuf::Map<std::string, std::string>* out);
 
 void method_to_proto(const MethodSpec& spec, v1::Method* out);
 void bounding_box_to_proto(const BoundingBox& box, v1::BoundingBox* out);

@@ -33,15 +33,15 @@ std::size_t total_size(const std::vector<std::string>& parts) {
 
 int EditStream::parts_for(std::size_t count) const {
   if (!accept_parts_ || options_.frame_part_vertices <= 0) return 1;
-  const int most = options_.frame_max_parts > 0 ? options_.frame_max_parts
-                                                : WorkerPool::resolve(0);
+  const int most = options_.frame_max_parts > 0 ? options_.frame_max_parts : WorkerPool::resolve(0);
   const std::size_t parts = count / static_cast<std::size_t>(options_.frame_part_vertices);
   return static_cast<int>(std::clamp<std::size_t>(parts, 1, static_cast<std::size_t>(most)));
 }
 
 WorkerPool* EditStream::codec_pool(int parts) {
   if (parts <= 1) return nullptr;
-  if (!codec_pool_) codec_pool_ = std::make_unique<WorkerPool>(std::min(parts, WorkerPool::resolve(0)));
+  if (!codec_pool_)
+    codec_pool_ = std::make_unique<WorkerPool>(std::min(parts, WorkerPool::resolve(0)));
   return codec_pool_->threads() > 1 ? codec_pool_.get() : nullptr;
 }
 
@@ -55,7 +55,8 @@ bool EditStream::bind(std::shared_ptr<Session> session, v1::Codec codec, bool ac
   accept_parts_ = accept_parts;
   if (resume_frame_id == 0) return false;
   const AckedFrame acked = session_->acked();
-  if (acked.frame_id != resume_frame_id || acked.checksum != resume_checksum || !acked.q) return false;
+  if (acked.frame_id != resume_frame_id || acked.checksum != resume_checksum || !acked.q)
+    return false;
   std::lock_guard lock(mu_);
   base_ = acked.q;
   base_id_ = acked.frame_id;
@@ -77,7 +78,8 @@ Status EditStream::check_lag_locked(Clock::time_point now) const {
   if (lag <= options_.max_lag_ms) return Status::ok();
   char buf[160];
   std::snprintf(buf, sizeof buf,
-                "the client acknowledged no frame for %.1f s (limit %.1f s): it stopped reading; stream closed",
+                "the client acknowledged no frame for %.1f s (limit %.1f s): it stopped reading; "
+                "stream closed",
                 lag / 1000.0, options_.max_lag_ms / 1000.0);
   return resource_exhausted(buf);
 }
@@ -184,15 +186,17 @@ void EditStream::drain() {
   const v1::Frame& f = message.frame();
   std::size_t payload_bytes = f.payload().size();
   for (const std::string& part : f.payload_parts()) payload_bytes += part.size();
-  service_.metrics().observe_encode(kind == v1::Frame::KIND_KEYFRAME     ? "keyframe"
+  service_.metrics().observe_encode(kind == v1::Frame::KIND_KEYFRAME      ? "keyframe"
                                     : kind == v1::Frame::KIND_DELTA_DENSE ? "delta_dense"
                                                                           : "delta_sparse",
                                     f.stats().encode_ms() / 1000.0, payload_bytes);
-  unacked_.push_back(Sent{f.frame_id(), std::make_shared<const GridState>(state->q), f.checksum(), Clock::now(),
-                          state->update_received, !state->refinement && state->sequence > 0});
+  unacked_.push_back(Sent{f.frame_id(), std::make_shared<const GridState>(state->q), f.checksum(),
+                          Clock::now(), state->update_received,
+                          !state->refinement && state->sequence > 0});
   counters_.bytes += payload_bytes;
-  (kind == v1::Frame::KIND_KEYFRAME ? counters_.keyframes
-                                    : kind == v1::Frame::KIND_DELTA_DENSE ? counters_.dense : counters_.sparse)++;
+  (kind == v1::Frame::KIND_KEYFRAME      ? counters_.keyframes
+   : kind == v1::Frame::KIND_DELTA_DENSE ? counters_.dense
+                                         : counters_.sparse)++;
   out_ = std::move(message);
   reactor_->StartWrite(&out_);
   lock.unlock();
@@ -214,7 +218,8 @@ Status EditStream::encode(const SolvedState& state, const Bases& bases, v1::Edit
     const QuantizationGrid& grid = session_->grid();
     for (int i = 0; i < n; ++i) {
       for (int c = 0; c < 3; ++c) {
-        f[3 * i + c] = static_cast<float>(grid.origin[c] + grid.step * state.q[static_cast<std::size_t>(3 * i + c)]);
+        f[3 * i + c] = static_cast<float>(grid.origin[c] +
+                                          grid.step * state.q[static_cast<std::size_t>(3 * i + c)]);
       }
     }
     frame->set_payload(std::move(payload));
@@ -226,14 +231,17 @@ Status EditStream::encode(const SolvedState& state, const Bases& bases, v1::Edit
     if (predict_difference_ < 0) {
       // First keyframe: pick the Draco predictor that suits this mesh's vertex order.
       o.predict_difference = true;
-      DEFORM_ASSIGN_OR_RETURN(auto with, encode_draco_points_parts(state.q.data(), n, parts, o, pool));
+      DEFORM_ASSIGN_OR_RETURN(auto with,
+                              encode_draco_points_parts(state.q.data(), n, parts, o, pool));
       o.predict_difference = false;
-      DEFORM_ASSIGN_OR_RETURN(auto without, encode_draco_points_parts(state.q.data(), n, parts, o, pool));
+      DEFORM_ASSIGN_OR_RETURN(auto without,
+                              encode_draco_points_parts(state.q.data(), n, parts, o, pool));
       predict_difference_ = total_size(with) <= total_size(without) ? 1 : 0;
       set_payload(frame, predict_difference_ ? std::move(with) : std::move(without));
     } else {
       o.predict_difference = predict_difference_ == 1;
-      DEFORM_ASSIGN_OR_RETURN(auto payload, encode_draco_points_parts(state.q.data(), n, parts, o, pool));
+      DEFORM_ASSIGN_OR_RETURN(auto payload,
+                              encode_draco_points_parts(state.q.data(), n, parts, o, pool));
       set_payload(frame, std::move(payload));
     }
     *kind = v1::Frame::KIND_KEYFRAME;
@@ -284,11 +292,13 @@ Status EditStream::encode(const SolvedState& state, const Bases& bases, v1::Edit
     *kind = v1::Frame::KIND_DELTA_SPARSE;
     if (!ids.empty() && 2 * ids.size() <= static_cast<std::size_t>(n) + 1) {
       const int parts = parts_for(ids.size());
-      DEFORM_ASSIGN_OR_RETURN(best, encode_draco_sparse_parts(ids, values, parts, o, codec_pool(parts)));
+      DEFORM_ASSIGN_OR_RETURN(best,
+                              encode_draco_sparse_parts(ids, values, parts, o, codec_pool(parts)));
     }
     if (5 * changed >= static_cast<std::size_t>(n)) {
       const int parts = parts_for(static_cast<std::size_t>(n));
-      DEFORM_ASSIGN_OR_RETURN(auto d, encode_draco_points_parts(dense.data(), n, parts, o, codec_pool(parts)));
+      DEFORM_ASSIGN_OR_RETURN(
+          auto d, encode_draco_points_parts(dense.data(), n, parts, o, codec_pool(parts)));
       if (best.empty() || total_size(d) < total_size(best)) {
         best = std::move(d);
         *kind = v1::Frame::KIND_DELTA_DENSE;
@@ -323,7 +333,8 @@ void EditStream::on_ack(std::uint64_t frame_id, std::uint64_t checksum) {
 
 AckedFrame EditStream::ack_locked(std::uint64_t frame_id, std::uint64_t checksum) {
   AckedFrame acked;
-  auto it = std::find_if(unacked_.begin(), unacked_.end(), [frame_id](const Sent& s) { return s.frame_id == frame_id; });
+  auto it = std::find_if(unacked_.begin(), unacked_.end(),
+                         [frame_id](const Sent& s) { return s.frame_id == frame_id; });
   if (it == unacked_.end()) return acked;  // a duplicate or stale ack
   if (it->answers_update) {
     service_.metrics().observe_update_to_ack(
@@ -343,7 +354,8 @@ AckedFrame EditStream::ack_locked(std::uint64_t frame_id, std::uint64_t checksum
     base_id_ = 0;
     previous_.reset();
     previous_id_ = 0;
-    spdlog::warn("Edit session={} frame {}: client checksum mismatch; sending a keyframe", session_->id(), frame_id);
+    spdlog::warn("Edit session={} frame {}: client checksum mismatch; sending a keyframe",
+                 session_->id(), frame_id);
   }
   unacked_.erase(unacked_.begin(), it + 1);
   maybe_drain_locked();
@@ -471,20 +483,23 @@ Status EditReactor::handle(const v1::EditRequest& request) {
 
 Status EditReactor::handle_attach(const v1::Attach& attach) {
   DEFORM_RETURN_IF_ERROR(service_.admit_new_work());
-  DEFORM_ASSIGN_OR_RETURN(std::shared_ptr<Session> session, service_.owned_session(*context_, attach.session_id()));
+  DEFORM_ASSIGN_OR_RETURN(std::shared_ptr<Session> session,
+                          service_.owned_session(*context_, attach.session_id()));
   if (!session->has_groups()) {
-    return failed_precondition("session '" + session->id() + "' has no groups; call SetGroups first");
+    return failed_precondition("session '" + session->id() +
+                               "' has no groups; call SetGroups first");
   }
   const v1::Codec codec = attach.codec();
-  if (codec != v1::CODEC_UNSPECIFIED && codec != v1::CODEC_DRACO && codec != v1::CODEC_RAW_FLOAT32) {
+  if (codec != v1::CODEC_UNSPECIFIED && codec != v1::CODEC_DRACO &&
+      codec != v1::CODEC_RAW_FLOAT32) {
     return invalid_argument("attach.codec " + std::to_string(codec) + " is not supported");
   }
   if (attach.iterations() > kMaxIterationsPerCall) {
     return invalid_argument("attach.iterations is too large (at most " +
                             std::to_string(kMaxIterationsPerCall) + ")");
   }
-  const bool resumed = stream_->bind(session, codec, attach.accept_parts(), attach.resume_frame_id(),
-                                     attach.resume_checksum());
+  const bool resumed = stream_->bind(session, codec, attach.accept_parts(),
+                                     attach.resume_frame_id(), attach.resume_checksum());
 
   v1::EditResponse hello;
   v1::Attached* a = hello.mutable_attached();
@@ -495,7 +510,8 @@ Status EditReactor::handle_attach(const v1::Attach& attach) {
   for (const VertexGroup& g : session->groups()) group_to_proto(g, false, a->add_groups());
   a->set_last_sequence(session->stats().last_sequence);
   a->set_resumed(resumed);
-  spdlog::debug("Edit attached session={} codec={} resumed={}", session->id(), v1::Codec_Name(a->codec()), resumed);
+  spdlog::debug("Edit attached session={} codec={} resumed={}", session->id(),
+                v1::Codec_Name(a->codec()), resumed);
   // The client may act on "attached" (e.g. attach a second stream) before attach() below runs:
   // the ticket taken first keeps the streams' order.
   const std::uint64_t ticket = session->attach_ticket();
@@ -503,14 +519,19 @@ Status EditReactor::handle_attach(const v1::Attach& attach) {
 
   DEFORM_ASSIGN_OR_RETURN(std::shared_ptr<EditStream> previous,
                           session->attach(stream_, static_cast<int>(attach.iterations()), ticket));
-  if (previous) previous->finish(cancelled("another stream attached to session '" + session->id() + "'"));
+  if (previous)
+    previous->finish(cancelled("another stream attached to session '" + session->id() + "'"));
   attached_ = true;
   return Status::ok();
 }
 
-void EditReactor::OnWriteDone(bool ok) { stream_->on_write_done(ok); }
+void EditReactor::OnWriteDone(bool ok) {
+  stream_->on_write_done(ok);
+}
 
-void EditReactor::OnCancel() { stream_->finish(cancelled("the client cancelled the stream")); }
+void EditReactor::OnCancel() {
+  stream_->finish(cancelled("the client cancelled the stream"));
+}
 
 void EditReactor::OnDone() {
   stream_->on_done();

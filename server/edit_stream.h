@@ -57,8 +57,7 @@ class EditStream : public std::enable_shared_from_this<EditStream> {
   /// Binds the stream to a session; with a resume point that matches the session's newest
   /// acknowledged frame, the first frame may be a delta. Returns whether it resumed.
   bool bind(std::shared_ptr<Session> session, v1::Codec codec, bool accept_parts,
-            std::uint64_t resume_frame_id,
-            std::uint64_t resume_checksum);
+            std::uint64_t resume_frame_id, std::uint64_t resume_checksum);
   /// Writes the `attached` message; must precede any frame.
   void write_first(v1::EditResponse message);
   const std::shared_ptr<Session>& session() const { return session_; }
@@ -96,7 +95,8 @@ class EditStream : public std::enable_shared_from_this<EditStream> {
     std::shared_ptr<const GridState> base, previous;  // newest and second-newest acknowledged
     std::uint64_t base_id = 0, previous_id = 0;
   };
-  Status encode(const SolvedState& state, const Bases& bases, v1::EditResponse& out, v1::Frame::Kind* kind);
+  Status encode(const SolvedState& state, const Bases& bases, v1::EditResponse& out,
+                v1::Frame::Kind* kind);
 
   DeformationService& service_;
   const StreamOptions options_;
@@ -114,7 +114,7 @@ class EditStream : public std::enable_shared_from_this<EditStream> {
   EditReactor* reactor_;  // null once the reactor is done
   bool finishing_ = false;
   std::atomic<bool> closed_{false};  // finishing_, readable without mu_
-  bool writing_ = false;  // a write is in flight or a frame is being encoded for one
+  bool writing_ = false;             // a write is in flight or a frame is being encoded for one
   std::shared_ptr<const SolvedState> pending_;
   v1::EditResponse out_;  // the message being written; untouched until OnWriteDone
   std::deque<Sent> unacked_;

@@ -3,7 +3,6 @@
 #include <type_traits>
 
 #include "common/timing.h"
-
 #include "io/mesh_io.h"
 #include "mesh/components.h"
 #include "mesh/mesh_arrays.h"
@@ -25,7 +24,8 @@ Status check_create_header(v1::CreateSessionHeader& header, const LimitOptions& 
   }
   if (header.total_bytes() > limits.max_upload_bytes) {
     return resource_exhausted("CreateSession: upload of " + std::to_string(header.total_bytes()) +
-                              " bytes exceeds the limit of " + std::to_string(limits.max_upload_bytes));
+                              " bytes exceeds the limit of " +
+                              std::to_string(limits.max_upload_bytes));
   }
   return Status::ok();
 }
@@ -37,15 +37,18 @@ MethodOptions effective_options(const MethodSpec& spec, const MethodOptions& giv
   return out;
 }
 
-Result<ParsedMesh> parse_mesh(v1::MeshFormat format, std::string_view bytes, std::span<const double> positions,
-                              std::span<const std::uint32_t> triangles, std::span<const std::uint32_t> tets,
-                              const LimitOptions& limits, bool strict) {
+Result<ParsedMesh> parse_mesh(v1::MeshFormat format, std::string_view bytes,
+                              std::span<const double> positions,
+                              std::span<const std::uint32_t> triangles,
+                              std::span<const std::uint32_t> tets, const LimitOptions& limits,
+                              bool strict) {
   ParsedMesh out;
   auto start = Clock::now();
   if (format == v1::MESH_FORMAT_ARRAYS) {
     if (positions.size() / 3 > limits.max_vertices) {
       return resource_exhausted("the mesh has " + std::to_string(positions.size() / 3) +
-                                " vertices; this server accepts at most " + std::to_string(limits.max_vertices));
+                                " vertices; this server accepts at most " +
+                                std::to_string(limits.max_vertices));
     }
     DEFORM_ASSIGN_OR_RETURN(out.mesh, mesh_from_arrays(positions, triangles, tets));
   } else {
@@ -64,7 +67,8 @@ Result<ParsedMesh> parse_mesh(v1::MeshFormat format, std::string_view bytes, std
   out.parse_ms = ms_since(start);
   if (static_cast<std::size_t>(vertex_count(out.mesh)) > limits.max_vertices) {
     return resource_exhausted("the mesh has " + std::to_string(vertex_count(out.mesh)) +
-                              " vertices; this server accepts at most " + std::to_string(limits.max_vertices));
+                              " vertices; this server accepts at most " +
+                              std::to_string(limits.max_vertices));
   }
   start = Clock::now();
   out.report = std::visit([](const auto& m) { return validate_mesh(m); }, out.mesh);
@@ -94,23 +98,25 @@ Status check_has_elements(const Mesh& mesh, const MethodSpec& method) {
   const char* needs = method.surface && method.volume ? "triangles or tetrahedra"
                       : method.volume                 ? "tetrahedra"
                                                       : "triangles";
-  return invalid_argument("the mesh has " + std::to_string(vertex_count(mesh)) + " vertices and no " +
-                          (tets ? "tetrahedra" : "faces") + "; method '" + method.name + "' needs " +
-                          needs);
+  return invalid_argument("the mesh has " + std::to_string(vertex_count(mesh)) +
+                          " vertices and no " + (tets ? "tetrahedra" : "faces") + "; method '" +
+                          method.name + "' needs " + needs);
 }
 
 Result<PreparedSession> prepare_session(const SessionSpec& spec, const ServerOptions& options,
                                         const std::function<Status(int)>& admit) {
   PreparedSession out;
-  DEFORM_ASSIGN_OR_RETURN(out.parsed, parse_mesh(spec.format, spec.bytes, spec.positions, spec.triangles,
-                                                 spec.tetrahedra, options.limits, spec.strict));
+  DEFORM_ASSIGN_OR_RETURN(out.parsed,
+                          parse_mesh(spec.format, spec.bytes, spec.positions, spec.triangles,
+                                     spec.tetrahedra, options.limits, spec.strict));
   DEFORM_ASSIGN_OR_RETURN(out.method, find_method(spec.method.empty() ? "arap" : spec.method));
   DEFORM_RETURN_IF_ERROR(check_has_elements(out.parsed.mesh, *out.method));
   if (admit) DEFORM_RETURN_IF_ERROR(admit(vertex_count(out.parsed.mesh)));
   out.options = effective_options(*out.method, spec.options);
   out.quantization = spec.quantization > 0 ? spec.quantization : options.quantization;
-  DEFORM_ASSIGN_OR_RETURN(out.grid,
-                          QuantizationGrid::for_bounds(bounding_box(positions(out.parsed.mesh)), out.quantization));
+  DEFORM_ASSIGN_OR_RETURN(
+      out.grid,
+      QuantizationGrid::for_bounds(bounding_box(positions(out.parsed.mesh)), out.quantization));
   const auto start = Clock::now();
   DEFORM_ASSIGN_OR_RETURN(out.model, prepare_model(out.method->name, out.parsed.mesh, out.options));
   out.precompute_ms = ms_since(start);

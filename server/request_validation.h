@@ -4,8 +4,8 @@
 #pragma once
 
 #include <cstdint>
-#include <memory>
 #include <functional>
+#include <memory>
 #include <span>
 #include <string>
 #include <string_view>
@@ -28,18 +28,18 @@ namespace v1 = ::deform::v1;
 /// What a new session is made of: an upload, or a snapshot being restored.
 struct SessionSpec {
   v1::MeshFormat format = v1::MESH_FORMAT_UNSPECIFIED;
-  std::string_view bytes;                    ///< file formats
-  std::span<const double> positions;         ///< MESH_FORMAT_ARRAYS
+  std::string_view bytes;             ///< file formats
+  std::span<const double> positions;  ///< MESH_FORMAT_ARRAYS
   std::span<const std::uint32_t> triangles;
   std::span<const std::uint32_t> tetrahedra;
   std::string method = "arap";
-  MethodOptions options;                     ///< as given (defaults are filled in)
+  MethodOptions options;  ///< as given (defaults are filled in)
   std::string label;
-  double quantization = 0;                   ///< 0 = the server's default
+  double quantization = 0;  ///< 0 = the server's default
   bool strict = false;
   std::string owner;
-  std::string id;                            ///< restoring: the session's id; else empty
-  std::vector<VertexGroup> groups;           ///< empty: none yet
+  std::string id;                   ///< restoring: the session's id; else empty
+  std::vector<VertexGroup> groups;  ///< empty: none yet
 };
 
 /// The most iterations one call may ask for (Attach.iterations, DeformRequest.iterations).
@@ -67,17 +67,19 @@ struct ParsedMesh {
 
 /// Parses (a file format: read_mesh, Draco in the sandbox; or raw arrays) and validates an
 /// uploaded mesh within `limits` (check_deformable; `strict` refuses unreferenced vertices).
-Result<ParsedMesh> parse_mesh(v1::MeshFormat format, std::string_view bytes, std::span<const double> positions,
-                              std::span<const std::uint32_t> triangles, std::span<const std::uint32_t> tets,
-                              const LimitOptions& limits, bool strict);
+Result<ParsedMesh> parse_mesh(v1::MeshFormat format, std::string_view bytes,
+                              std::span<const double> positions,
+                              std::span<const std::uint32_t> triangles,
+                              std::span<const std::uint32_t> tets, const LimitOptions& limits,
+                              bool strict);
 
 /// The part of building a session that needs no service: the mesh parsed and validated, the
 /// method and its effective options, the frame grid and the method's precomputed model.
 struct PreparedSession {
   ParsedMesh parsed;
   const MethodSpec* method = nullptr;
-  MethodOptions options;       ///< effective (every option of the method)
-  double quantization = 0;     ///< the grid step as a fraction of the diagonal, in effect
+  MethodOptions options;    ///< effective (every option of the method)
+  double quantization = 0;  ///< the grid step as a fraction of the diagonal, in effect
   QuantizationGrid grid;
   std::unique_ptr<Model> model;
   double precompute_ms = 0;

@@ -1,8 +1,7 @@
 #include "server/service.h"
 
-#include <spdlog/spdlog.h>
-
 #include <malloc.h>
+#include <spdlog/spdlog.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -30,8 +29,8 @@ namespace {
 using CallGuard = DeformationService::CallGuard;
 
 template <class Fn>
-grpc::ServerUnaryReactor* finish_now(grpc::CallbackServerContext* context, DeformationService& service,
-                                     const char* rpc, Fn&& fn) {
+grpc::ServerUnaryReactor* finish_now(grpc::CallbackServerContext* context,
+                                     DeformationService& service, const char* rpc, Fn&& fn) {
   CallGuard guard = service.track_call();
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
   reactor->Finish(finish_call(service.metrics(), rpc, guarded(std::forward<Fn>(fn))));
@@ -39,8 +38,9 @@ grpc::ServerUnaryReactor* finish_now(grpc::CallbackServerContext* context, Defor
 }
 
 template <class Fn>
-grpc::ServerUnaryReactor* finish_later(grpc::CallbackServerContext* context, DeformationService& service,
-                                       ThreadPool& pool, const char* rpc, Fn fn) {
+grpc::ServerUnaryReactor* finish_later(grpc::CallbackServerContext* context,
+                                       DeformationService& service, ThreadPool& pool,
+                                       const char* rpc, Fn fn) {
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
   // std::function needs copyable captures: share the guard.
   auto guard = std::make_shared<CallGuard>(service.track_call());
@@ -59,7 +59,8 @@ void fill_validation(const ValidationReport& r, v1::ValidationSummary* out) {
     out->add_warnings(std::to_string(r.component_count) +
                       " connected components: each needs at least one constrained vertex");
   }
-  if (r.boundary_loop_count > 0) out->add_warnings(std::to_string(r.boundary_loop_count) + " boundary loops");
+  if (r.boundary_loop_count > 0)
+    out->add_warnings(std::to_string(r.boundary_loop_count) + " boundary loops");
   if (!r.consistently_oriented) out->add_warnings("faces are not consistently oriented");
   if (r.unreferenced_vertices.count > 0) {
     out->add_warnings(std::to_string(r.unreferenced_vertices.count) +
@@ -82,8 +83,9 @@ int tet_count(const Mesh& m) {
 class UploadWatch : public std::enable_shared_from_this<UploadWatch> {
  public:
   UploadWatch(Timer& timer, grpc::CallbackServerContext* context, double idle_s)
-      : timer_(timer), context_(context), idle_(std::chrono::duration_cast<Clock::duration>(
-                                             std::chrono::duration<double>(idle_s))) {}
+      : timer_(timer),
+        context_(context),
+        idle_(std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(idle_s))) {}
   void start() {
     touch();
     arm();
@@ -153,7 +155,8 @@ class CreateSessionReactor final : public grpc::ServerReadReactor<v1::CreateSess
         done(slot.status());
         return;
       }
-      service_.heavy_pool().submit([this, slot = *slot] { done(guarded([this] { return build(); })); });
+      service_.heavy_pool().submit(
+          [this, slot = *slot] { done(guarded([this] { return build(); })); });
       return;
     }
     watch_->touch();
@@ -217,9 +220,11 @@ class CreateSessionReactor final : public grpc::ServerReadReactor<v1::CreateSess
         return Status::ok();
       }
       case v1::CreateSessionRequest::kData:
-        if (!have_header_) return invalid_argument("CreateSession: the first message must be the header");
+        if (!have_header_)
+          return invalid_argument("CreateSession: the first message must be the header");
         if (header_.format() == v1::MESH_FORMAT_ARRAYS) {
-          return invalid_argument("CreateSession: data chunks sent for format MESH_FORMAT_ARRAYS; send arrays");
+          return invalid_argument(
+              "CreateSession: data chunks sent for format MESH_FORMAT_ARRAYS; send arrays");
         }
         received_ += r.data().size();
         if (received_ > limits.max_upload_bytes) return upload_too_large();
@@ -227,13 +232,16 @@ class CreateSessionReactor final : public grpc::ServerReadReactor<v1::CreateSess
         data_.append(r.data());
         return Status::ok();
       case v1::CreateSessionRequest::kArrays: {
-        if (!have_header_) return invalid_argument("CreateSession: the first message must be the header");
+        if (!have_header_)
+          return invalid_argument("CreateSession: the first message must be the header");
         if (header_.format() != v1::MESH_FORMAT_ARRAYS) {
-          return invalid_argument("CreateSession: arrays chunks need header.format MESH_FORMAT_ARRAYS");
+          return invalid_argument(
+              "CreateSession: arrays chunks need header.format MESH_FORMAT_ARRAYS");
         }
         const v1::MeshArrays& a = r.arrays();
-        const std::size_t bytes = 8 * static_cast<std::size_t>(a.positions_size()) +
-                                  4 * static_cast<std::size_t>(a.triangles_size() + a.tetrahedra_size());
+        const std::size_t bytes =
+            8 * static_cast<std::size_t>(a.positions_size()) +
+            4 * static_cast<std::size_t>(a.triangles_size() + a.tetrahedra_size());
         received_ += bytes;
         if (received_ > limits.max_upload_bytes) return upload_too_large();
         DEFORM_RETURN_IF_ERROR(reserve(bytes));
@@ -242,8 +250,7 @@ class CreateSessionReactor final : public grpc::ServerReadReactor<v1::CreateSess
         tets_.insert(tets_.end(), a.tetrahedra().begin(), a.tetrahedra().end());
         return Status::ok();
       }
-      default:
-        return invalid_argument("CreateSession: empty message (set header, data or arrays)");
+      default: return invalid_argument("CreateSession: empty message (set header, data or arrays)");
     }
   }
 
@@ -256,7 +263,8 @@ class CreateSessionReactor final : public grpc::ServerReadReactor<v1::CreateSess
 
   Status upload_too_large() const {
     return resource_exhausted("CreateSession: upload exceeds the limit of " +
-                              std::to_string(service_.options().limits.max_upload_bytes) + " bytes");
+                              std::to_string(service_.options().limits.max_upload_bytes) +
+                              " bytes");
   }
 
   Status build() {
@@ -304,8 +312,10 @@ class CreateSessionReactor final : public grpc::ServerReadReactor<v1::CreateSess
     fill_validation(built.report, response_->mutable_validation());
     grid_to_proto(session->grid(), response_->mutable_grid());
     response_->set_memory_bytes(session->memory_bytes());
-    spdlog::info("session {} created: {} vertices, method {}, parse {:.1f} ms, precompute {:.1f} ms", session->id(),
-                 session->vertex_count(), session->method(), built.parse_ms, built.precompute_ms);
+    spdlog::info(
+        "session {} created: {} vertices, method {}, parse {:.1f} ms, precompute {:.1f} ms",
+        session->id(), session->vertex_count(), session->method(), built.parse_ms,
+        built.precompute_ms);
     return Status::ok();
   }
 
@@ -347,12 +357,15 @@ std::size_t default_memory_budget() {
 DeformationService::DeformationService(const ServerOptions& options, bool tokens_required)
     : options_(options),
       tokens_required_(tokens_required),
-      memory_budget_(options.limits.max_memory_bytes ? options.limits.max_memory_bytes : default_memory_budget()),
+      memory_budget_(options.limits.max_memory_bytes ? options.limits.max_memory_bytes
+                                                     : default_memory_budget()),
       sessions_(options.limits.max_sessions,
                 SessionContext{solver_pool_, solver_threads_, timer_, metrics_, options.stream}),
-      solver_pool_(options.solver_threads ? options.solver_threads : std::max(1u, std::thread::hardware_concurrency()),
+      solver_pool_(options.solver_threads ? options.solver_threads
+                                          : std::max(1u, std::thread::hardware_concurrency()),
                    "solver"),
-      heavy_pool_(std::max<std::size_t>(1, options.limits.max_concurrent_factorizations), "precompute"),
+      heavy_pool_(std::max<std::size_t>(1, options.limits.max_concurrent_factorizations),
+                  "precompute"),
       snapshot_pool_(1, "snapshot") {
   metrics_.set_session_counter([this] {
     std::map<std::string, double> by_state{{"ready", 0}, {"factorized", 0}, {"editing", 0}};
@@ -369,7 +382,8 @@ Status DeformationService::admit_memory(std::size_t extra, const char* what) con
   if (used + extra <= memory_budget_) return Status::ok();
   char buf[256];
   std::snprintf(buf, sizeof buf,
-                "%s needs %.1f MiB but the sessions already hold %.1f MiB of the server's %.1f MiB budget; close "
+                "%s needs %.1f MiB but the sessions already hold %.1f MiB of the server's %.1f MiB "
+                "budget; close "
                 "sessions or raise --max-memory-bytes",
                 what, static_cast<double>(extra) / (1 << 20), static_cast<double>(used) / (1 << 20),
                 static_cast<double>(memory_budget_) / (1 << 20));
@@ -377,8 +391,8 @@ Status DeformationService::admit_memory(std::size_t extra, const char* what) con
 }
 
 Status DeformationService::admit_mesh(int vertices, const char* what) const {
-  return admit_memory(static_cast<std::size_t>(vertices) * options_.limits.estimated_bytes_per_vertex,
-                      what);
+  return admit_memory(
+      static_cast<std::size_t>(vertices) * options_.limits.estimated_bytes_per_vertex, what);
 }
 
 Result<std::shared_ptr<DeformationService::CallGuard>> DeformationService::admit_upload() {
@@ -396,21 +410,27 @@ Status DeformationService::reserve_upload_bytes(std::size_t bytes) {
   return Status::ok();
 }
 
-void DeformationService::release_upload_bytes(std::size_t bytes) { upload_bytes_ -= bytes; }
+void DeformationService::release_upload_bytes(std::size_t bytes) {
+  upload_bytes_ -= bytes;
+}
 
 Result<std::shared_ptr<DeformationService::CallGuard>> DeformationService::admit_heavy_work() {
-  const int limit = static_cast<int>(options_.limits.max_concurrent_factorizations + options_.limits.max_queued_factorizations);
+  const int limit = static_cast<int>(options_.limits.max_concurrent_factorizations +
+                                     options_.limits.max_queued_factorizations);
   if (heavy_inflight_.load() >= limit) {
-    return resource_exhausted(std::to_string(heavy_inflight_.load()) +
-                              " mesh precomputations or factorizations are running or waiting (at most " +
-                              std::to_string(limit) + "); retry later");
+    return resource_exhausted(
+        std::to_string(heavy_inflight_.load()) +
+        " mesh precomputations or factorizations are running or waiting (at most " +
+        std::to_string(limit) + "); retry later");
   }
   return std::make_shared<CallGuard>(&heavy_inflight_);
 }
 
 void DeformationService::schedule_reaper() {
-  const double shortest = std::min(options_.limits.factorization_ttl_s, options_.limits.session_ttl_s);
-  const auto period = std::chrono::milliseconds(std::clamp<long>(static_cast<long>(shortest * 250), 50, 5000));
+  const double shortest =
+      std::min(options_.limits.factorization_ttl_s, options_.limits.session_ttl_s);
+  const auto period =
+      std::chrono::milliseconds(std::clamp<long>(static_cast<long>(shortest * 250), 50, 5000));
   timer_.after(period, [this] {
     heavy_pool_.submit([this] {
       reap();
@@ -431,14 +451,16 @@ void DeformationService::reap() {
     } else if (idle > options_.limits.factorization_ttl_s && s->factorized()) {
       const std::size_t freed = s->release_factorization();
       if (freed > 0) {
-        spdlog::info("session {}: factorization released after {:.0f} s idle ({:.1f} MiB)", s->id(), idle,
-                     static_cast<double>(freed) / (1 << 20));
+        spdlog::info("session {}: factorization released after {:.0f} s idle ({:.1f} MiB)", s->id(),
+                     idle, static_cast<double>(freed) / (1 << 20));
       }
     }
   }
 }
 
-DeformationService::~DeformationService() { timer_.stop(); }
+DeformationService::~DeformationService() {
+  timer_.stop();
+}
 
 Status DeformationService::admit_new_work() const {
   if (draining_) return unavailable("the server is shutting down and takes no new work");
@@ -446,7 +468,8 @@ Status DeformationService::admit_new_work() const {
   return Status::ok();
 }
 
-Result<BuiltSession> DeformationService::build_session(const SessionSpec& spec, const std::atomic<bool>* cancelled) {
+Result<BuiltSession> DeformationService::build_session(const SessionSpec& spec,
+                                                       const std::atomic<bool>* cancelled) {
   auto is_cancelled = [cancelled] { return cancelled && cancelled->load(); };
   if (is_cancelled()) return deform::cancelled("CreateSession was cancelled by the client");
   BuiltSession out;
@@ -460,7 +483,8 @@ Result<BuiltSession> DeformationService::build_session(const SessionSpec& spec, 
   out.validate_ms = parsed.validate_ms;
   out.precompute_ms = prepared.precompute_ms;
   if (is_cancelled()) return deform::cancelled("CreateSession was cancelled by the client");
-  if (spec.id.empty()) DEFORM_RETURN_IF_ERROR(admit_memory(prepared.model->memory_bytes(), "the new session"));
+  if (spec.id.empty())
+    DEFORM_RETURN_IF_ERROR(admit_memory(prepared.model->memory_bytes(), "the new session"));
 
   SessionInit init;
   init.label = spec.label;
@@ -489,7 +513,8 @@ Result<BuiltSession> DeformationService::build_session(const SessionSpec& spec, 
 }
 
 void DeformationService::discard_session(const std::string& id) {
-  if (sessions_.close(id).is_ok()) spdlog::info("session {} discarded: its creator was not told", id);
+  if (sessions_.close(id).is_ok())
+    spdlog::info("session {} discarded: its creator was not told", id);
   forget(id);
 }
 
@@ -532,9 +557,9 @@ Status DeformationService::persist_state(Session& session, bool only_if_changed)
   for (Eigen::Index r = 0; r < state->targets.rows(); ++r)
     for (int c = 0; c < 3; ++c) st.add_targets(state->targets(r, c));
   st.set_last_sequence(state->last_sequence);
-  st.set_saved_unix_ms(
-      std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
-          .count());
+  st.set_saved_unix_ms(std::chrono::duration_cast<std::chrono::milliseconds>(
+                           std::chrono::system_clock::now().time_since_epoch())
+                           .count());
   const Status s = store_->write_state(session.id(), st);
   return s.is_ok() ? s : snapshot_failed(session.id(), s);
 }
@@ -603,18 +628,20 @@ void DeformationService::restore_all() {
         }
         return Status::ok();
       });
-      if (!s.is_ok()) s = data_loss("session '" + l.session_id + "' could not be restored: " + s.message());
+      if (!s.is_ok())
+        s = data_loss("session '" + l.session_id + "' could not be restored: " + s.message());
     }
     if (s.is_ok()) {
       ++restored;
     } else {
       ++broken;
       spdlog::error("{}", s.message());
-      sessions_.add_broken(l.session_id, s.code() == ErrorCode::DataLoss ? s : data_loss(s.message()));
+      sessions_.add_broken(l.session_id,
+                           s.code() == ErrorCode::DataLoss ? s : data_loss(s.message()));
     }
   }
-  spdlog::info("restored {} sessions from {} in {:.0f} ms ({} unreadable)", restored, store_->dir(), ms_since(start),
-               broken);
+  spdlog::info("restored {} sessions from {} in {:.0f} ms ({} unreadable)", restored, store_->dir(),
+               ms_since(start), broken);
 }
 
 grpc::ServerReadReactor<v1::CreateSessionRequest>* DeformationService::CreateSession(
@@ -626,8 +653,8 @@ Result<std::string> DeformationService::caller(const grpc::CallbackServerContext
   return caller_identity(context, tokens_required_);
 }
 
-Result<std::shared_ptr<Session>> DeformationService::owned_session(const grpc::CallbackServerContext& context,
-                                                                   const std::string& id) {
+Result<std::shared_ptr<Session>> DeformationService::owned_session(
+    const grpc::CallbackServerContext& context, const std::string& id) {
   DEFORM_ASSIGN_OR_RETURN(std::string who, caller(context));
   DEFORM_ASSIGN_OR_RETURN(std::shared_ptr<Session> session, sessions_.get(id));
   DEFORM_RETURN_IF_ERROR(check_owner(id, session->owner(), who));
@@ -639,24 +666,29 @@ grpc::ServerUnaryReactor* DeformationService::SetGroups(grpc::CallbackServerCont
                                                         v1::SetGroupsResponse* response) {
   // Identity and ownership first, admission second: a stranger's call takes no work slot.
   Result<std::shared_ptr<Session>> owned = owned_session(*context, request->session_id());
-  if (!owned.is_ok()) return finish_now(context, *this, "SetGroups", [&] { return owned.status(); });
+  if (!owned.is_ok())
+    return finish_now(context, *this, "SetGroups", [&] { return owned.status(); });
   auto slot = admit_heavy_work();
   if (!slot.is_ok()) return finish_now(context, *this, "SetGroups", [&] { return slot.status(); });
-  return finish_later(context, *this, heavy_pool_, "SetGroups",
-                      [this, request, response, session = *owned, slot = *slot]() -> Status {
-    DEFORM_ASSIGN_OR_RETURN(std::vector<VertexGroup> groups, groups_from_proto(request->groups()));
-    DEFORM_ASSIGN_OR_RETURN(GroupsResult result, session->set_groups(std::move(groups), [this](std::size_t bytes) {
-      return admit_memory(bytes, "the factorization");
-    }));
-    (void)persist_state(*session, false);  // a failure is logged, counted and in GetServerInfo
-    response->set_constrained_vertex_count(static_cast<std::uint32_t>(result.constrained));
-    response->set_free_vertex_count(static_cast<std::uint32_t>(result.free));
-    response->set_factorize_ms(result.factorize_ms);
-    response->set_memory_bytes(session->memory_bytes());
-    spdlog::info("session {}: {} groups, {} constrained vertices, factorized in {:.1f} ms", session->id(),
-                 request->groups_size(), result.constrained, result.factorize_ms);
-    return Status::ok();
-  });
+  return finish_later(
+      context, *this, heavy_pool_, "SetGroups",
+      [this, request, response, session = *owned, slot = *slot]() -> Status {
+        DEFORM_ASSIGN_OR_RETURN(std::vector<VertexGroup> groups,
+                                groups_from_proto(request->groups()));
+        DEFORM_ASSIGN_OR_RETURN(GroupsResult result,
+                                session->set_groups(std::move(groups), [this](std::size_t bytes) {
+                                  return admit_memory(bytes, "the factorization");
+                                }));
+        (void)persist_state(*session, false);  // a failure is logged, counted and in GetServerInfo
+        response->set_constrained_vertex_count(static_cast<std::uint32_t>(result.constrained));
+        response->set_free_vertex_count(static_cast<std::uint32_t>(result.free));
+        response->set_factorize_ms(result.factorize_ms);
+        response->set_memory_bytes(session->memory_bytes());
+        spdlog::info("session {}: {} groups, {} constrained vertices, factorized in {:.1f} ms",
+                     session->id(), request->groups_size(), result.constrained,
+                     result.factorize_ms);
+        return Status::ok();
+      });
 }
 
 grpc::ServerBidiReactor<v1::EditRequest, v1::EditResponse>* DeformationService::Edit(
@@ -681,68 +713,75 @@ grpc::ServerUnaryReactor* DeformationService::Deform(grpc::CallbackServerContext
   if (!checked.is_ok()) return finish_now(context, *this, "Deform", [&] { return checked; });
   auto slot = admit_heavy_work();
   if (!slot.is_ok()) return finish_now(context, *this, "Deform", [&] { return slot.status(); });
-  return finish_later(context, *this, heavy_pool_, "Deform", [this, context, request, response, slot = *slot]() -> Status {
-    SessionSpec spec;
-    spec.format = request->format();
-    spec.bytes = request->mesh();
-    set_arrays(request->arrays(), spec);
-    spec.method = request->method();
-    spec.options = options_from_proto(request->options());
-    spec.strict = request->strict();
-    DEFORM_ASSIGN_OR_RETURN(
-        PreparedSession prepared,
-        prepare_session(spec, options_, [this](int v) { return admit_mesh(v, "the Deform call"); }));
-    const ParsedMesh& parsed = prepared.parsed;
-    DEFORM_ASSIGN_OR_RETURN(std::vector<VertexGroup> wire_groups, groups_from_proto(request->groups()));
-    const Eigen::MatrixX3d& rest = positions(parsed.mesh);
-    DEFORM_ASSIGN_OR_RETURN(GroupSet groups,
-                            GroupSet::create(std::move(wire_groups), static_cast<int>(rest.rows()), parsed.unreferenced));
-    Eigen::MatrixX3d targets = groups.rest_targets(rest);
-    DEFORM_RETURN_IF_ERROR(
-        apply_targets(request->targets(), groups, rest, bounding_box(rest), targets));
-    const auto start = Clock::now();
-    DEFORM_ASSIGN_OR_RETURN(std::unique_ptr<Deformer> deformer,
-                            prepared.model->factorize(groups.constrained()));
-    const double factorize_ms = ms_since(start);
-    Eigen::MatrixX3d X = rest;
-    auto state = deformer->make_state();
-    SolveOptions solve_options;
-    solve_options.max_iterations = static_cast<int>(request->iterations());
-    // The solve ends when the call does: cancelled by the client, past its deadline, or cut
-    // off by the server's shutdown.
-    solve_options.should_stop = [this, context] {
-      return solver_threads_.stopped() || context->IsCancelled() ||
-             std::chrono::system_clock::now() > context->deadline();
-    };
-    SolverThreads::Lease cores = solver_threads_.acquire();
-    solve_options.threads = cores.threads();
-    solve_options.pool = cores.pool();
-    DEFORM_ASSIGN_OR_RETURN(SolveReport report, deformer->solve(targets, X, solve_options, *state));
-    if (report.stop_reason == StopReason::Cancelled) {
-      if (solver_threads_.stopped()) return unavailable("the server is shutting down");
-      return deform::cancelled("Deform was cancelled or its deadline passed after " +
-                               std::to_string(report.iterations) + " iterations");
-    }
+  return finish_later(
+      context, *this, heavy_pool_, "Deform",
+      [this, context, request, response, slot = *slot]() -> Status {
+        SessionSpec spec;
+        spec.format = request->format();
+        spec.bytes = request->mesh();
+        set_arrays(request->arrays(), spec);
+        spec.method = request->method();
+        spec.options = options_from_proto(request->options());
+        spec.strict = request->strict();
+        DEFORM_ASSIGN_OR_RETURN(PreparedSession prepared,
+                                prepare_session(spec, options_, [this](int v) {
+                                  return admit_mesh(v, "the Deform call");
+                                }));
+        const ParsedMesh& parsed = prepared.parsed;
+        DEFORM_ASSIGN_OR_RETURN(std::vector<VertexGroup> wire_groups,
+                                groups_from_proto(request->groups()));
+        const Eigen::MatrixX3d& rest = positions(parsed.mesh);
+        DEFORM_ASSIGN_OR_RETURN(
+            GroupSet groups, GroupSet::create(std::move(wire_groups), static_cast<int>(rest.rows()),
+                                              parsed.unreferenced));
+        Eigen::MatrixX3d targets = groups.rest_targets(rest);
+        DEFORM_RETURN_IF_ERROR(
+            apply_targets(request->targets(), groups, rest, bounding_box(rest), targets));
+        const auto start = Clock::now();
+        DEFORM_ASSIGN_OR_RETURN(std::unique_ptr<Deformer> deformer,
+                                prepared.model->factorize(groups.constrained()));
+        const double factorize_ms = ms_since(start);
+        Eigen::MatrixX3d X = rest;
+        auto state = deformer->make_state();
+        SolveOptions solve_options;
+        solve_options.max_iterations = static_cast<int>(request->iterations());
+        // The solve ends when the call does: cancelled by the client, past its deadline, or cut
+        // off by the server's shutdown.
+        solve_options.should_stop = [this, context] {
+          return solver_threads_.stopped() || context->IsCancelled() ||
+                 std::chrono::system_clock::now() > context->deadline();
+        };
+        SolverThreads::Lease cores = solver_threads_.acquire();
+        solve_options.threads = cores.threads();
+        solve_options.pool = cores.pool();
+        DEFORM_ASSIGN_OR_RETURN(SolveReport report,
+                                deformer->solve(targets, X, solve_options, *state));
+        if (report.stop_reason == StopReason::Cancelled) {
+          if (solver_threads_.stopped()) return unavailable("the server is shutting down");
+          return deform::cancelled("Deform was cancelled or its deadline passed after " +
+                                   std::to_string(report.iterations) + " iterations");
+        }
 
-    response->mutable_positions()->Resize(static_cast<int>(3 * X.rows()), 0.0);
-    double* out = response->mutable_positions()->mutable_data();
-    for (Eigen::Index i = 0; i < X.rows(); ++i)
-      for (int c = 0; c < 3; ++c) out[3 * i + c] = X(i, c);
-    solve_report_to_proto(report, response->mutable_stats());
-    v1::Timings* t = response->mutable_timings();
-    t->set_parse_ms(parsed.parse_ms);
-    t->set_validate_ms(parsed.validate_ms);
-    t->set_precompute_ms(prepared.precompute_ms);
-    t->set_factorize_ms(factorize_ms);
-    if (request->output_format() != v1::MESH_FORMAT_UNSPECIFIED) {
-      DEFORM_ASSIGN_OR_RETURN(MeshFormat f, mesh_format_from_proto(request->output_format(), "output_format"));
-      Mesh deformed = parsed.mesh;
-      std::visit([&X](auto& m) { m.V = X; }, deformed);
-      DEFORM_ASSIGN_OR_RETURN(std::string bytes, write_mesh(deformed, f));
-      response->set_mesh(std::move(bytes));
-    }
-    return Status::ok();
-  });
+        response->mutable_positions()->Resize(static_cast<int>(3 * X.rows()), 0.0);
+        double* out = response->mutable_positions()->mutable_data();
+        for (Eigen::Index i = 0; i < X.rows(); ++i)
+          for (int c = 0; c < 3; ++c) out[3 * i + c] = X(i, c);
+        solve_report_to_proto(report, response->mutable_stats());
+        v1::Timings* t = response->mutable_timings();
+        t->set_parse_ms(parsed.parse_ms);
+        t->set_validate_ms(parsed.validate_ms);
+        t->set_precompute_ms(prepared.precompute_ms);
+        t->set_factorize_ms(factorize_ms);
+        if (request->output_format() != v1::MESH_FORMAT_UNSPECIFIED) {
+          DEFORM_ASSIGN_OR_RETURN(
+              MeshFormat f, mesh_format_from_proto(request->output_format(), "output_format"));
+          Mesh deformed = parsed.mesh;
+          std::visit([&X](auto& m) { m.V = X; }, deformed);
+          DEFORM_ASSIGN_OR_RETURN(std::string bytes, write_mesh(deformed, f));
+          response->set_mesh(std::move(bytes));
+        }
+        return Status::ok();
+      });
 }
 
 void session_info(const Session& session, v1::SessionInfo* out) {
@@ -751,8 +790,9 @@ void session_info(const Session& session, v1::SessionInfo* out) {
   out->set_method(session.method());
   options_to_proto(session.options(), out->mutable_options());
   const bool groups = session.has_groups();
-  out->set_state(session.editing() ? v1::SessionInfo::STATE_EDITING
-                                   : (groups ? v1::SessionInfo::STATE_FACTORIZED : v1::SessionInfo::STATE_READY));
+  out->set_state(session.editing()
+                     ? v1::SessionInfo::STATE_EDITING
+                     : (groups ? v1::SessionInfo::STATE_FACTORIZED : v1::SessionInfo::STATE_READY));
   out->set_vertex_count(static_cast<std::uint32_t>(session.vertex_count()));
   out->set_face_count(static_cast<std::uint32_t>(face_count(session.rest())));
   out->set_tet_count(static_cast<std::uint32_t>(tet_count(session.rest())));
@@ -772,16 +812,17 @@ grpc::ServerUnaryReactor* DeformationService::GetSession(grpc::CallbackServerCon
                                                          const v1::GetSessionRequest* request,
                                                          v1::SessionInfo* response) {
   return finish_now(context, *this, "GetSession", [&]() -> Status {
-    DEFORM_ASSIGN_OR_RETURN(std::shared_ptr<Session> session, owned_session(*context, request->session_id()));
+    DEFORM_ASSIGN_OR_RETURN(std::shared_ptr<Session> session,
+                            owned_session(*context, request->session_id()));
     session->touch();
     session_info(*session, response);
     return Status::ok();
   });
 }
 
-grpc::ServerUnaryReactor* DeformationService::ListSessions(grpc::CallbackServerContext* context,
-                                                           const v1::ListSessionsRequest* /*request*/,
-                                                           v1::ListSessionsResponse* response) {
+grpc::ServerUnaryReactor* DeformationService::ListSessions(
+    grpc::CallbackServerContext* context, const v1::ListSessionsRequest* /*request*/,
+    v1::ListSessionsResponse* response) {
   return finish_now(context, *this, "ListSessions", [&]() -> Status {
     DEFORM_ASSIGN_OR_RETURN(std::string who, caller(*context));
     for (const auto& s : sessions_.list()) {
@@ -815,9 +856,9 @@ grpc::ServerUnaryReactor* DeformationService::ListMethods(grpc::CallbackServerCo
   });
 }
 
-grpc::ServerUnaryReactor* DeformationService::GetServerInfo(grpc::CallbackServerContext* context,
-                                                            const v1::GetServerInfoRequest* /*request*/,
-                                                            v1::ServerInfo* response) {
+grpc::ServerUnaryReactor* DeformationService::GetServerInfo(
+    grpc::CallbackServerContext* context, const v1::GetServerInfoRequest* /*request*/,
+    v1::ServerInfo* response) {
   return finish_now(context, *this, "GetServerInfo", [&]() -> Status {
     DEFORM_RETURN_IF_ERROR(caller(*context).status());
     response->set_version(kVersion);

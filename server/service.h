@@ -38,12 +38,16 @@ class DeformationService final : public v1::Deformation::CallbackService {
 
   grpc::ServerReadReactor<v1::CreateSessionRequest>* CreateSession(
       grpc::CallbackServerContext* context, v1::CreateSessionResponse* response) override;
-  grpc::ServerUnaryReactor* SetGroups(grpc::CallbackServerContext* context, const v1::SetGroupsRequest* request,
+  grpc::ServerUnaryReactor* SetGroups(grpc::CallbackServerContext* context,
+                                      const v1::SetGroupsRequest* request,
                                       v1::SetGroupsResponse* response) override;
-  grpc::ServerBidiReactor<v1::EditRequest, v1::EditResponse>* Edit(grpc::CallbackServerContext* context) override;
-  grpc::ServerUnaryReactor* Deform(grpc::CallbackServerContext* context, const v1::DeformRequest* request,
+  grpc::ServerBidiReactor<v1::EditRequest, v1::EditResponse>* Edit(
+      grpc::CallbackServerContext* context) override;
+  grpc::ServerUnaryReactor* Deform(grpc::CallbackServerContext* context,
+                                   const v1::DeformRequest* request,
                                    v1::DeformResponse* response) override;
-  grpc::ServerUnaryReactor* GetSession(grpc::CallbackServerContext* context, const v1::GetSessionRequest* request,
+  grpc::ServerUnaryReactor* GetSession(grpc::CallbackServerContext* context,
+                                       const v1::GetSessionRequest* request,
                                        v1::SessionInfo* response) override;
   grpc::ServerUnaryReactor* ListSessions(grpc::CallbackServerContext* context,
                                          const v1::ListSessionsRequest* request,
@@ -51,7 +55,8 @@ class DeformationService final : public v1::Deformation::CallbackService {
   grpc::ServerUnaryReactor* CloseSession(grpc::CallbackServerContext* context,
                                          const v1::CloseSessionRequest* request,
                                          v1::CloseSessionResponse* response) override;
-  grpc::ServerUnaryReactor* ListMethods(grpc::CallbackServerContext* context, const v1::ListMethodsRequest* request,
+  grpc::ServerUnaryReactor* ListMethods(grpc::CallbackServerContext* context,
+                                        const v1::ListMethodsRequest* request,
                                         v1::ListMethodsResponse* response) override;
   grpc::ServerUnaryReactor* GetServerInfo(grpc::CallbackServerContext* context,
                                           const v1::GetServerInfoRequest* request,
@@ -101,7 +106,8 @@ class DeformationService final : public v1::Deformation::CallbackService {
 
   /// Parses, validates, precomputes and registers a session (and factorizes its groups).
   /// `cancelled` is polled between the phases. Runs on the caller's thread.
-  Result<BuiltSession> build_session(const SessionSpec& spec, const std::atomic<bool>* cancelled = nullptr);
+  Result<BuiltSession> build_session(const SessionSpec& spec,
+                                     const std::atomic<bool>* cancelled = nullptr);
 
   /// Persistence (no-ops without --data-dir). A failure is logged, counted (metrics,
   /// GetServerInfo) and returned as Unavailable naming the session, not the file.
@@ -139,8 +145,8 @@ class DeformationService final : public v1::Deformation::CallbackService {
   SolverThreads solver_threads_;  ///< the cores lent to running solves (outlives the pools)
   std::unique_ptr<SnapshotStore> store_;
   SessionManager sessions_;
-  ThreadPool solver_pool_;  ///< solves and frame encoding
-  ThreadPool heavy_pool_;   ///< uploads' parsing and precomputation, factorizations, Deform
+  ThreadPool solver_pool_;    ///< solves and frame encoding
+  ThreadPool heavy_pool_;     ///< uploads' parsing and precomputation, factorizations, Deform
   ThreadPool snapshot_pool_;  ///< snapshot writes (fsync stays off the solver threads)
 
   Status snapshot_failed(const std::string& session_id, const Status& s);

@@ -2,9 +2,9 @@
 
 #include <algorithm>
 #include <cassert>
+#include <iomanip>
 #include <random>
 #include <sstream>
-#include <iomanip>
 
 #include "server/edit_stream.h"
 
@@ -12,7 +12,8 @@ namespace deform::server {
 namespace {
 
 std::int64_t now_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count();
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch())
+      .count();
 }
 
 }  // namespace
@@ -43,14 +44,19 @@ Session::Session(std::string id, SessionInit init, const SessionContext& context
 
 Session::~Session() = default;
 
-void Session::touch() { last_touch_ns_.store(now_ns()); }
+void Session::touch() {
+  last_touch_ns_.store(now_ns());
+}
 
-double Session::idle_seconds() const { return static_cast<double>(now_ns() - last_touch_ns_.load()) * 1e-9; }
+double Session::idle_seconds() const {
+  return static_cast<double>(now_ns() - last_touch_ns_.load()) * 1e-9;
+}
 
 Result<GroupsResult> Session::set_groups(std::vector<VertexGroup> groups,
                                          const std::function<Status(std::size_t)>& admit) {
   touch();
-  DEFORM_ASSIGN_OR_RETURN(GroupSet set, GroupSet::create(std::move(groups), vertex_count(), implicit_fixed_));
+  DEFORM_ASSIGN_OR_RETURN(GroupSet set,
+                          GroupSet::create(std::move(groups), vertex_count(), implicit_fixed_));
   const auto start = Clock::now();
   DEFORM_ASSIGN_OR_RETURN(std::unique_ptr<Deformer> deformer, model_->factorize(set.constrained()));
   if (admit) DEFORM_RETURN_IF_ERROR(admit(deformer->memory_bytes()));
@@ -95,12 +101,13 @@ std::uint64_t Session::attach_ticket() {
   return next_ticket_++;
 }
 
-Result<std::shared_ptr<EditStream>> Session::attach(const std::shared_ptr<EditStream>& stream, int iterations,
-                                                    std::uint64_t ticket) {
+Result<std::shared_ptr<EditStream>> Session::attach(const std::shared_ptr<EditStream>& stream,
+                                                    int iterations, std::uint64_t ticket) {
   touch();
   std::lock_guard lock(mu_);
   if (!ended_.is_ok()) return ended_;
-  if (!binding_) return failed_precondition("session '" + id_ + "' has no groups; call SetGroups first");
+  if (!binding_)
+    return failed_precondition("session '" + id_ + "' has no groups; call SetGroups first");
   if (stream_ && ticket < stream_ticket_) return stream;  // a newer stream got here first
   std::shared_ptr<EditStream> previous = std::move(stream_);
   stream_ = stream;
@@ -151,8 +158,9 @@ Status Session::restore(const Eigen::MatrixX3d& targets, std::uint64_t last_sequ
   std::lock_guard lock(mu_);
   if (!binding_) return invalid_argument("no groups to restore targets for");
   if (targets.rows() != targets_.rows()) {
-    return invalid_argument("the snapshot holds " + std::to_string(targets.rows()) + " targets for " +
-                            std::to_string(targets_.rows()) + " constrained vertices");
+    return invalid_argument("the snapshot holds " + std::to_string(targets.rows()) +
+                            " targets for " + std::to_string(targets_.rows()) +
+                            " constrained vertices");
   }
   if (!targets.allFinite()) return invalid_argument("the snapshot holds non-finite targets");
   targets_ = targets;
@@ -204,9 +212,10 @@ void Session::refine(std::uint64_t epoch) {
 
 void Session::defer_refinement(std::uint64_t epoch) {
   std::weak_ptr<Session> weak = weak_from_this();
-  timer_.after(std::chrono::milliseconds(std::max(1, stream_options_.refine_delay_ms)), [weak, epoch] {
-    if (auto self = weak.lock()) self->refine(epoch);
-  });
+  timer_.after(std::chrono::milliseconds(std::max(1, stream_options_.refine_delay_ms)),
+               [weak, epoch] {
+                 if (auto self = weak.lock()) self->refine(epoch);
+               });
 }
 
 std::optional<Session::SolveJob> Session::take_job_locked() {
@@ -267,8 +276,8 @@ bool Session::plan_refinement(const SolveJob& job, const SolveReport& report) {
   {
     std::lock_guard lock(mu_);
     if (job.state->refinement) refined_iterations_ += report.iterations;
-    refine_now = more && job.epoch == epoch_ &&
-                 refined_iterations_ < stream_options_.refine_max_iterations;
+    refine_now =
+        more && job.epoch == epoch_ && refined_iterations_ < stream_options_.refine_max_iterations;
   }
   if (refine_now && (!job.state->refinement || pool_.queued() > 0)) {
     // The handles may have stopped: refine once no update came for a while. A refinement in
@@ -322,8 +331,9 @@ bool Session::solve_and_publish(SolveJob& job) {
     solved_generation_ = 0;
     forget_failed_targets(job);
     if (job.stream) {
-      job.stream->finish(numerical_failure(
-          std::to_string(clamped) + " coordinates left the quantization grid (the solve diverged)"));
+      job.stream->finish(
+          numerical_failure(std::to_string(clamped) +
+                            " coordinates left the quantization grid (the solve diverged)"));
     }
   } else {
     std::lock_guard lock(mu_);
@@ -403,8 +413,11 @@ bool Session::factorized() const {
 
 std::size_t Session::memory_bytes() const {
   std::size_t bytes = model_->memory_bytes();
-  bytes += std::visit([](const auto& m) { return static_cast<std::size_t>(m.V.size() * 8 + m.F.size() * 4); }, rest_);
-  if (const auto* t = std::get_if<TetMesh>(&rest_)) bytes += static_cast<std::size_t>(t->T.size() * 4);
+  bytes += std::visit(
+      [](const auto& m) { return static_cast<std::size_t>(m.V.size() * 8 + m.F.size() * 4); },
+      rest_);
+  if (const auto* t = std::get_if<TetMesh>(&rest_))
+    bytes += static_cast<std::size_t>(t->T.size() * 4);
   std::lock_guard lock(mu_);
   if (binding_) {
     if (binding_->deformer) bytes += binding_->deformer->memory_bytes();
@@ -437,7 +450,8 @@ Status SessionManager::admit() const {
   return Status::ok();
 }
 
-Result<std::shared_ptr<Session>> SessionManager::create(SessionInit init, const std::string& given_id) {
+Result<std::shared_ptr<Session>> SessionManager::create(SessionInit init,
+                                                        const std::string& given_id) {
   std::lock_guard lock(mu_);
   if (sessions_.size() >= max_sessions_) {
     return resource_exhausted("the server holds its maximum of " + std::to_string(max_sessions_) +

@@ -7,8 +7,8 @@
 
 #include <atomic>
 #include <chrono>
-#include <functional>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -36,8 +36,8 @@ class EditStream;
 
 /// The result of one solve, as handed to the attached stream for encoding.
 struct SolvedState {
-  GridState q;                  ///< quantized positions
-  std::uint64_t sequence = 0;   ///< newest update included
+  GridState q;                 ///< quantized positions
+  std::uint64_t sequence = 0;  ///< newest update included
   std::int64_t client_time_ns = 0;
   SolveReport report;
   double queue_ms = 0;
@@ -135,8 +135,8 @@ class Session : public std::enable_shared_from_this<Session> {
   /// caller. A stream whose ticket is older than the attached stream's was superseded before it
   /// got here: it is not attached and is returned itself. Errors: FailedPrecondition when the
   /// session has no groups yet.
-  Result<std::shared_ptr<EditStream>> attach(const std::shared_ptr<EditStream>& stream, int iterations,
-                                             std::uint64_t ticket);
+  Result<std::shared_ptr<EditStream>> attach(const std::shared_ptr<EditStream>& stream,
+                                             int iterations, std::uint64_t ticket);
   /// Detaches `stream` if it is the attached one.
   void detach(const EditStream* stream);
   bool editing() const;
@@ -145,9 +145,9 @@ class Session : public std::enable_shared_from_this<Session> {
   void end_stream(const Status& reason);
 
   /// Applies an update (newest by arrival wins, whatever its sequence number; frames and
-  /// stats report the sequence of the update applied last) and schedules a solve. `apply(groups, rest, targets)`
-  /// writes the update's targets into a copy of the current ones; its errors are returned
-  /// (NotFound for an unknown group, InvalidArgument...) and change nothing.
+  /// stats report the sequence of the update applied last) and schedules a solve. `apply(groups,
+  /// rest, targets)` writes the update's targets into a copy of the current ones; its errors are
+  /// returned (NotFound for an unknown group, InvalidArgument...) and change nothing.
   /// FailedPrecondition without groups.
   template <class Apply>
   Status post_update(std::uint64_t sequence, std::int64_t client_time_ns, Apply&& apply);
@@ -240,30 +240,30 @@ class Session : public std::enable_shared_from_this<Session> {
 
   // The targets not yet taken by a solve: what the next frame will answer.
   struct Pending {
-    std::uint64_t sequence = 0;           ///< newest update sequence
-    std::int64_t client_time_ns = 0;      ///< its client time
-    Clock::time_point since{};            ///< when the newest change arrived (latency counts from it)
-    bool client_update = false;           ///< includes a client update (a newer one drops it)
+    std::uint64_t sequence = 0;       ///< newest update sequence
+    std::int64_t client_time_ns = 0;  ///< its client time
+    Clock::time_point since{};        ///< when the newest change arrived (latency counts from it)
+    bool client_update = false;       ///< includes a client update (a newer one drops it)
   };
 
   mutable std::mutex mu_;
   SolveStage stage_ = SolveStage::Idle;
   std::shared_ptr<const Binding> binding_;
   std::uint64_t next_generation_ = 1;
-  Eigen::MatrixX3d targets_;            ///< newest targets, binding_->groups order
-  Eigen::MatrixX3d solved_targets_;     ///< targets of the newest successful solve (or rest)
+  Eigen::MatrixX3d targets_;         ///< newest targets, binding_->groups order
+  Eigen::MatrixX3d solved_targets_;  ///< targets of the newest successful solve (or rest)
   Pending pending_;
-  Status ended_;                        ///< set by end_stream(): the session is closed or the server stops
-  std::uint64_t epoch_ = 0;             ///< bumped whenever the targets or groups change
-  int refined_iterations_ = 0;          ///< refinement iterations spent on the current targets
+  Status ended_;                ///< set by end_stream(): the session is closed or the server stops
+  std::uint64_t epoch_ = 0;     ///< bumped whenever the targets or groups change
+  int refined_iterations_ = 0;  ///< refinement iterations spent on the current targets
   std::uint64_t next_frame_id_ = 1;
   AckedFrame acked_;
   std::uint64_t edit_version_ = 0;      ///< bumped whenever the editing state changes
   std::uint64_t snapshot_version_ = 0;  ///< edit_version_ at the last editing_state(true)
   std::shared_ptr<EditStream> stream_;
-  std::uint64_t stream_ticket_ = 0;     ///< attach_ticket() of stream_
+  std::uint64_t stream_ticket_ = 0;  ///< attach_ticket() of stream_
   std::uint64_t next_ticket_ = 1;
-  int iterations_ = 0;                  ///< per-frame iterations override of the attached stream
+  int iterations_ = 0;  ///< per-frame iterations override of the attached stream
   SessionStats stats_;
   std::atomic<std::int64_t> last_touch_ns_{0};
 
@@ -315,7 +315,8 @@ template <class Apply>
 Status Session::post_update(std::uint64_t sequence, std::int64_t client_time_ns, Apply&& apply) {
   touch();
   std::lock_guard lock(mu_);
-  if (!binding_) return failed_precondition("session '" + id_ + "' has no groups; call SetGroups first");
+  if (!binding_)
+    return failed_precondition("session '" + id_ + "' has no groups; call SetGroups first");
   Eigen::MatrixX3d next = targets_;
   DEFORM_RETURN_IF_ERROR(apply(binding_->groups, rest_positions(), next));
   targets_ = std::move(next);

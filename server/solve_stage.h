@@ -32,9 +32,9 @@ enum class SolveEvent {
   TaskStarted,     ///< the queued task took the targets and solves them
   TaskFinished,    ///< the task is done; the targets it solved are final (converged or done)
   TaskFinishedRefineNext,  ///< the task is done; refine again right away
-  TaskFailed,      ///< the task ended without a result (its stream was finished with the error)
-  StreamReady,     ///< the stream took its waiting frame
-  RefineDue,       ///< the refinement timer fired and nothing changed since it was armed
+  TaskFailed,   ///< the task ended without a result (its stream was finished with the error)
+  StreamReady,  ///< the stream took its waiting frame
+  RefineDue,    ///< the refinement timer fired and nothing changed since it was armed
 };
 
 const char* solve_stage_name(SolveStage s);

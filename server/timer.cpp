@@ -4,9 +4,13 @@
 
 namespace deform::server {
 
-Timer::Timer() : thread_([this] { run(); }) { pthread_setname_np(thread_.native_handle(), "timer"); }
+Timer::Timer() : thread_([this] { run(); }) {
+  pthread_setname_np(thread_.native_handle(), "timer");
+}
 
-Timer::~Timer() { stop(); }
+Timer::~Timer() {
+  stop();
+}
 
 void Timer::stop() {
   {

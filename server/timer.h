@@ -31,7 +31,9 @@ class Timer {
     Clock::time_point when;
     std::uint64_t order;
     std::function<void()> fn;
-    bool operator>(const Entry& o) const { return when != o.when ? when > o.when : order > o.order; }
+    bool operator>(const Entry& o) const {
+      return when != o.when ? when > o.when : order > o.order;
+    }
   };
   void run();
 

@@ -32,15 +32,15 @@ int read_as(const std::uint8_t* data, std::size_t size) {
 // Corpus folder -> the body of fuzz_<folder>.
 const std::map<std::string, Body>& bodies() {
   static const std::map<std::string, Body> b = {
-      {"obj", read_as<deform::MeshFormat::Obj>},
-      {"off", read_as<deform::MeshFormat::Off>},
-      {"ply", read_as<deform::MeshFormat::Ply>},
-      {"stl", read_as<deform::MeshFormat::Stl>},
-      {"medit", read_as<deform::MeshFormat::Medit>},
-      {"draco", read_as<deform::MeshFormat::Draco>},
+    {"obj", read_as<deform::MeshFormat::Obj>},
+    {"off", read_as<deform::MeshFormat::Off>},
+    {"ply", read_as<deform::MeshFormat::Ply>},
+    {"stl", read_as<deform::MeshFormat::Stl>},
+    {"medit", read_as<deform::MeshFormat::Medit>},
+    {"draco", read_as<deform::MeshFormat::Draco>},
 #if DEFORM_FUZZ_SERVER_TARGETS
-      {"draco_upload", deform::fuzz::draco_upload_one},
-      {"request", deform::fuzz::request_one},
+    {"draco_upload", deform::fuzz::draco_upload_one},
+    {"request", deform::fuzz::request_one},
 #endif
   };
   return b;
@@ -50,7 +50,8 @@ const std::set<std::string> kServerTargets = {"draco_upload", "request"};
 
 std::vector<std::uint8_t> read_bytes(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);
-  return std::vector<std::uint8_t>(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  return std::vector<std::uint8_t>(std::istreambuf_iterator<char>(in),
+                                   std::istreambuf_iterator<char>());
 }
 
 class FuzzCorpus : public testing::TestWithParam<std::string> {};
@@ -77,7 +78,9 @@ std::vector<std::string> targets() {
 }
 
 INSTANTIATE_TEST_SUITE_P(Targets, FuzzCorpus, testing::ValuesIn(targets()),
-                         [](const testing::TestParamInfo<std::string>& info) { return info.param; });
+                         [](const testing::TestParamInfo<std::string>& info) {
+                           return info.param;
+                         });
 
 // A corpus without a body (or a body without a corpus) would go untested.
 TEST(FuzzCorpus, EveryCorpusHasATarget) {

@@ -29,7 +29,9 @@ std::atomic<int>& current() {
 
 }  // namespace
 
-KernelIsa kernel_isa() { return static_cast<KernelIsa>(current().load(std::memory_order_relaxed)); }
+KernelIsa kernel_isa() {
+  return static_cast<KernelIsa>(current().load(std::memory_order_relaxed));
+}
 
 const char* kernel_isa_name(KernelIsa isa) {
   return isa == KernelIsa::Avx2Fma ? "avx2+fma" : "generic";

@@ -52,30 +52,48 @@ class [[nodiscard]] Status {
   std::string message_;
 };
 
-inline Status invalid_argument(std::string m) { return {ErrorCode::InvalidArgument, std::move(m)}; }
+inline Status invalid_argument(std::string m) {
+  return {ErrorCode::InvalidArgument, std::move(m)};
+}
 inline Status failed_precondition(std::string m) {
   return {ErrorCode::FailedPrecondition, std::move(m)};
 }
-inline Status not_found(std::string m) { return {ErrorCode::NotFound, std::move(m)}; }
+inline Status not_found(std::string m) {
+  return {ErrorCode::NotFound, std::move(m)};
+}
 inline Status resource_exhausted(std::string m) {
   return {ErrorCode::ResourceExhausted, std::move(m)};
 }
 inline Status numerical_failure(std::string m) {
   return {ErrorCode::NumericalFailure, std::move(m)};
 }
-inline Status cancelled(std::string m) { return {ErrorCode::Cancelled, std::move(m)}; }
-inline Status data_loss(std::string m) { return {ErrorCode::DataLoss, std::move(m)}; }
-inline Status unimplemented(std::string m) { return {ErrorCode::Unimplemented, std::move(m)}; }
-inline Status unavailable(std::string m) { return {ErrorCode::Unavailable, std::move(m)}; }
-inline Status unauthenticated(std::string m) { return {ErrorCode::Unauthenticated, std::move(m)}; }
-inline Status permission_denied(std::string m) { return {ErrorCode::PermissionDenied, std::move(m)}; }
-inline Status internal_error(std::string m) { return {ErrorCode::Internal, std::move(m)}; }
+inline Status cancelled(std::string m) {
+  return {ErrorCode::Cancelled, std::move(m)};
+}
+inline Status data_loss(std::string m) {
+  return {ErrorCode::DataLoss, std::move(m)};
+}
+inline Status unimplemented(std::string m) {
+  return {ErrorCode::Unimplemented, std::move(m)};
+}
+inline Status unavailable(std::string m) {
+  return {ErrorCode::Unavailable, std::move(m)};
+}
+inline Status unauthenticated(std::string m) {
+  return {ErrorCode::Unauthenticated, std::move(m)};
+}
+inline Status permission_denied(std::string m) {
+  return {ErrorCode::PermissionDenied, std::move(m)};
+}
+inline Status internal_error(std::string m) {
+  return {ErrorCode::Internal, std::move(m)};
+}
 
 /// A value or the Status that explains why there is none.
 template <class T>
 class [[nodiscard]] Result {
  public:
-  Result(T value) : v_(std::move(value)) {}  // NOLINT(google-explicit-constructor)
+  Result(T value) : v_(std::move(value)) {}        // NOLINT(google-explicit-constructor)
   Result(Status status) : v_(std::move(status)) {  // NOLINT(google-explicit-constructor)
     assert(!std::get<Status>(v_).is_ok() && "Result constructed from an ok Status");
   }
@@ -101,17 +119,17 @@ class [[nodiscard]] Result {
 }  // namespace deform
 
 /// Propagates a failed Status from an expression returning Status.
-#define DEFORM_RETURN_IF_ERROR(expr)            \
-  do {                                          \
-    ::deform::Status deform_status_ = (expr);   \
+#define DEFORM_RETURN_IF_ERROR(expr)                    \
+  do {                                                  \
+    ::deform::Status deform_status_ = (expr);           \
     if (!deform_status_.is_ok()) return deform_status_; \
   } while (0)
 
 #define DEFORM_CONCAT_INNER_(a, b) a##b
 #define DEFORM_CONCAT_(a, b) DEFORM_CONCAT_INNER_(a, b)
 /// `DEFORM_ASSIGN_OR_RETURN(auto mesh, read_obj(bytes));`
-#define DEFORM_ASSIGN_OR_RETURN(lhs, expr)                                 \
-  auto DEFORM_CONCAT_(deform_result_, __LINE__) = (expr);                  \
-  if (!DEFORM_CONCAT_(deform_result_, __LINE__).is_ok())                   \
-    return DEFORM_CONCAT_(deform_result_, __LINE__).status();              \
+#define DEFORM_ASSIGN_OR_RETURN(lhs, expr)                    \
+  auto DEFORM_CONCAT_(deform_result_, __LINE__) = (expr);     \
+  if (!DEFORM_CONCAT_(deform_result_, __LINE__).is_ok())      \
+    return DEFORM_CONCAT_(deform_result_, __LINE__).status(); \
   lhs = std::move(DEFORM_CONCAT_(deform_result_, __LINE__)).value()

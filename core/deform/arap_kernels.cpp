@@ -54,8 +54,7 @@ DEFORM_ALWAYS_INLINE void sum_faces(const FaceTables& t, const double* face, int
 // The sums S_i^T of vertices i .. i + 3 in the four-lane fit's layout (entry k of the four
 // vertices in s[k]) and their energy terms q: each vertex's sums as three vectors (entries 0-3,
 // 4-7, then 8 and q), transposed to the lanes.
-DEFORM_ALWAYS_INLINE void sum_faces4(const FaceTables& t, const double* face, int i, D4* s,
-                                     D4& q) {
+DEFORM_ALWAYS_INLINE void sum_faces4(const FaceTables& t, const double* face, int i, D4* s, D4& q) {
   D4 a[4], b[4], c[4];
   for (int l = 0; l < 4; ++l) {
     a[l] = b[l] = c[l] = D4{0, 0, 0, 0};
@@ -159,8 +158,8 @@ double rotations_generic(const FaceTables& t, const double* face, int b, int e, 
 void rotated_corners_generic(const FaceTables& t, const double* R, int b, int e, double* o) {
   rotated_corners_body(t, R, b, e, o);
 }
-void rhs_generic(const FaceTables& t, const double* face, const int* uv, int b, int e,
-                 double* B0, double* B1, double* B2) {
+void rhs_generic(const FaceTables& t, const double* face, const int* uv, int b, int e, double* B0,
+                 double* B1, double* B2) {
   rhs_body(t, face, uv, b, e, B0, B1, B2);
 }
 
@@ -181,9 +180,13 @@ DEFORM_TARGET_AVX2 void rhs_avx2(const FaceTables& t, const double* face, const 
                                  int e, double* B0, double* B1, double* B2) {
   rhs_body(t, face, uv, b, e, B0, B1, B2);
 }
-inline bool avx2() { return kernel_isa() == KernelIsa::Avx2Fma; }
+inline bool avx2() {
+  return kernel_isa() == KernelIsa::Avx2Fma;
+}
 #else
-inline bool avx2() { return false; }
+inline bool avx2() {
+  return false;
+}
 #define covariances_avx2 covariances_generic
 #define rotations_avx2 rotations_generic
 #define rotated_corners_avx2 rotated_corners_generic

@@ -138,7 +138,8 @@ class Model {
   /// every vertex is constrained, or when a connected component has no constrained vertex (the
   /// message names the component's size and one of its vertices; checked on the mesh graph
   /// before factorizing); NumericalFailure when the factorization breaks down.
-  virtual Result<std::unique_ptr<Deformer>> factorize(const std::vector<int>& constrained) const = 0;
+  virtual Result<std::unique_ptr<Deformer>> factorize(
+      const std::vector<int>& constrained) const = 0;
 
   /// Bytes held by this object.
   virtual std::size_t memory_bytes() const = 0;

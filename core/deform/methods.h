@@ -15,7 +15,7 @@ namespace deform {
 /// One option of a method, as listed to clients.
 struct OptionSpec {
   std::string name;
-  std::string type;                  ///< "int", "double", "bool" or "enum"
+  std::string type;  ///< "int", "double", "bool" or "enum"
   std::string default_value;
   std::vector<std::string> choices;  ///< for "enum"
   std::string description;           ///< meaning, units, range

@@ -29,7 +29,9 @@ RotationFitPath fit_rotation(const double S[9], double R[9]) {
   return rotation_detail::fit(S, R, 0.0);
 }
 
-double refit_rotation(const double S[9], double R[9]) { return rotation_detail::refit(S, R); }
+double refit_rotation(const double S[9], double R[9]) {
+  return rotation_detail::refit(S, R);
+}
 
 Eigen::Matrix3d fit_rotation(const Eigen::Matrix3d& S) {
   double s[9], r[9];

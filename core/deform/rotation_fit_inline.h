@@ -147,8 +147,9 @@ DEFORM_ALWAYS_INLINE RotationFitPath fit(const double S[9], double R[9], double 
     --e;
   }
   const int half = e >= 0 ? e / 2 : -((1 - e) / 2);  // floor(e / 2)
-  const double s = half > -1000 && half < 1000 ? std::bit_cast<double>(static_cast<std::uint64_t>(1023 - half) << 52)
-                                               : std::ldexp(1.0, -half);
+  const double s = half > -1000 && half < 1000
+                       ? std::bit_cast<double>(static_cast<std::uint64_t>(1023 - half) << 52)
+                       : std::ldexp(1.0, -half);
   const double ns2 = norm2 * s * s;  // exact: s is a power of two; ns2 in [1, 4)
   const double xx = Sxx * s, xy = Sxy * s, xz = Sxz * s;
   const double yx = Syx * s, yy = Syy * s, yz = Syz * s;
@@ -267,7 +268,9 @@ DEFORM_ALWAYS_INLINE D4 load4(const double* p) {
   std::memcpy(&v, p, sizeof v);
   return v;
 }
-DEFORM_ALWAYS_INLINE void store4(double* p, D4 v) { std::memcpy(p, &v, sizeof v); }
+DEFORM_ALWAYS_INLINE void store4(double* p, D4 v) {
+  std::memcpy(p, &v, sizeof v);
+}
 
 // out[k][l] = in[l][k] (a 4x4 transpose by shuffles).
 DEFORM_ALWAYS_INLINE void transpose4(const D4* in, D4* out) {
@@ -281,13 +284,17 @@ DEFORM_ALWAYS_INLINE void transpose4(const D4* in, D4* out) {
   out[3] = __builtin_shuffle(t1, t3, L4{2, 3, 6, 7});
 }
 
-DEFORM_ALWAYS_INLINE bool any4(L4 m) { return (m[0] | m[1] | m[2] | m[3]) != 0; }
+DEFORM_ALWAYS_INLINE bool any4(L4 m) {
+  return (m[0] | m[1] | m[2] | m[3]) != 0;
+}
 // better_beyond_rounding() on four lanes: a lane mask.
 DEFORM_ALWAYS_INLINE L4 better_beyond_rounding(D4 previous, D4 fitted, D4 norm2) {
   const D4 d = previous - fitted;
   return ~((d <= 0.0) | (d * d <= 1e-28 * norm2));
 }
-DEFORM_ALWAYS_INLINE D4 abs4(D4 x) { return x < 0 ? -x : x; }
+DEFORM_ALWAYS_INLINE D4 abs4(D4 x) {
+  return x < 0 ? -x : x;
+}
 DEFORM_ALWAYS_INLINE D4 sqrt4(D4 x) {
   D4 r;
   for (int l = 0; l < 4; ++l) r[l] = std::sqrt(x[l]);
@@ -431,6 +438,5 @@ DEFORM_ALWAYS_INLINE void refit4(const double* S, double* R, double* t) {
   }
   refit4(s, R, t);
 }
-
 
 }  // namespace deform::rotation_detail

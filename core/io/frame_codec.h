@@ -29,7 +29,8 @@ Result<std::string> encode_draco_points(const std::int32_t* xyz, int count,
                                         const DracoFrameOptions& options = {});
 /// Decodes what encode_draco_points made. Errors: DataLoss when the buffer does not decode, or
 /// holds another point count (`expected_count`, unless negative), component count or type.
-Status decode_draco_points(std::string_view bytes, int expected_count, std::vector<std::int32_t>& out);
+Status decode_draco_points(std::string_view bytes, int expected_count,
+                           std::vector<std::int32_t>& out);
 
 /// Codes a sparse set of changes: sorted vertex ids plus 3 int32 per id, as a two-attribute
 /// point cloud (GENERIC: id gaps, POSITION: values).

@@ -62,7 +62,8 @@ void reserve_backed(std::vector<T>& v, std::uint64_t declared, std::size_t bytes
 }
 
 /// Builds a TriangleMesh from flat arrays: xyz holds #V x 3 coordinates, abc #F x 3 ids.
-inline TriangleMesh make_triangle_mesh(const std::vector<double>& xyz, const std::vector<int>& abc) {
+inline TriangleMesh make_triangle_mesh(const std::vector<double>& xyz,
+                                       const std::vector<int>& abc) {
   TriangleMesh m;
   const Eigen::Index nv = static_cast<Eigen::Index>(xyz.size() / 3);
   const Eigen::Index nf = static_cast<Eigen::Index>(abc.size() / 3);

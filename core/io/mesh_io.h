@@ -43,10 +43,10 @@ const char* mesh_format_name(MeshFormat f);
 /// Limits that protect the reader from hostile input. Exceeding one is ResourceExhausted, naming
 /// the limit. Counts above INT_MAX are refused whatever the limit (Eigen ids are int).
 struct ReadLimits {
-  std::size_t max_vertices = 50'000'000;   ///< vertices (STL: after welding)
-  std::size_t max_faces = 100'000'000;     ///< triangles after fan triangulation
-  std::size_t max_tets = 100'000'000;      ///< MEDIT tetrahedra
-  std::size_t max_line_length = 1 << 20;   ///< text formats: longest accepted line, bytes
+  std::size_t max_vertices = 50'000'000;  ///< vertices (STL: after welding)
+  std::size_t max_faces = 100'000'000;    ///< triangles after fan triangulation
+  std::size_t max_tets = 100'000'000;     ///< MEDIT tetrahedra
+  std::size_t max_line_length = 1 << 20;  ///< text formats: longest accepted line, bytes
 };
 
 /// Parses a mesh. A MEDIT file with tetrahedra gives a TetMesh (F = its Triangles block, which
@@ -66,7 +66,7 @@ Result<Mesh> read_mesh(std::string_view bytes, MeshFormat format, const ReadLimi
 Result<Mesh> read_mesh_file(const std::string& path, const ReadLimits& limits = {});
 
 struct WriteOptions {
-  bool binary = true;         ///< PLY: binary_little_endian (true) or ascii
+  bool binary = true;  ///< PLY: binary_little_endian (true) or ascii
   /// Text formats (OBJ, OFF, ascii PLY, MEDIT): significant digits, 1 to 17. 17 writes the
   /// shortest text that reads back as the same double (exact round trip).
   int precision = 17;
@@ -84,7 +84,8 @@ struct WriteOptions {
 /// is empty); MEDIT writes its Triangles (F, when not empty) and Tetrahedra.
 /// Errors: InvalidArgument (an id out of range, a non-finite coordinate, or an option out of
 /// range, naming it), ResourceExhausted (out of memory), Internal when the encoder fails.
-Result<std::string> write_mesh(const Mesh& mesh, MeshFormat format, const WriteOptions& options = {});
+Result<std::string> write_mesh(const Mesh& mesh, MeshFormat format,
+                               const WriteOptions& options = {});
 /// Writes to a file atomically: a temporary file in the same folder, fsync, then rename (and
 /// fsync of the folder); the temporary file is removed on failure. The format comes from the
 /// extension. Errors: as write_mesh; InvalidArgument (unknown extension), NotFound (the folder

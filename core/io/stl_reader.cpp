@@ -74,8 +74,8 @@ Result<Mesh> read_binary(std::string_view bytes, const EffectiveLimits& lim) {
                             std::to_string(kHeaderBytes + complete * kRecordBytes));
   }
   if (count > lim.max_faces)
-    return resource_exhausted("binary STL: " + too_many("triangles", count, lim.max_faces,
-                                                         "max_faces"));
+    return resource_exhausted("binary STL: " +
+                              too_many("triangles", count, lim.max_faces, "max_faces"));
   if (count == 0) return invalid_argument("binary STL with 0 triangles: the file has no vertices");
   Welder welder(std::size_t{count} * 3, lim.max_vertices);
   std::vector<int> abc;
@@ -94,11 +94,11 @@ Result<Mesh> read_binary(std::string_view bytes, const EffectiveLimits& lim) {
         }
       }
       if (!std::isfinite(f[0]) || !std::isfinite(f[1]) || !std::isfinite(f[2]))
-        return invalid_argument("binary STL: triangle " + std::to_string(t) + " corner " +
-                                std::to_string(c) + " at byte offset " +
-                                std::to_string(kHeaderBytes + std::size_t{t} * kRecordBytes +
-                                               12 + 12 * c) +
-                                " has a non-finite coordinate");
+        return invalid_argument(
+            "binary STL: triangle " + std::to_string(t) + " corner " + std::to_string(c) +
+            " at byte offset " +
+            std::to_string(kHeaderBytes + std::size_t{t} * kRecordBytes + 12 + 12 * c) +
+            " has a non-finite coordinate");
       const int id = welder.id(f[0], f[1], f[2]);
       if (id < 0)
         return resource_exhausted("binary STL: triangle " + std::to_string(t) + ": more than " +
@@ -169,9 +169,11 @@ Result<Mesh> read_ascii(std::string_view bytes, const ReadLimits& limits,
         return invalid_argument(at_line(ln) + "facet " + std::to_string(facets) + " has " +
                                 std::to_string(loop.size()) + " vertices, at least 3 needed");
       if (abc.size() / 3 + loop.size() - 2 > lim.max_faces)
-        return resource_exhausted(at_line(ln) + too_many("triangles", abc.size() / 3 + loop.size() - 2,
-                                                          lim.max_faces, "max_faces"));
-      for (std::size_t k = 1; k + 1 < loop.size(); ++k) abc.insert(abc.end(), {loop[0], loop[k], loop[k + 1]});
+        return resource_exhausted(at_line(ln) + too_many("triangles",
+                                                         abc.size() / 3 + loop.size() - 2,
+                                                         lim.max_faces, "max_faces"));
+      for (std::size_t k = 1; k + 1 < loop.size(); ++k)
+        abc.insert(abc.end(), {loop[0], loop[k], loop[k + 1]});
       state = State::AfterLoop;
     } else if (iequals(kw, "endfacet")) {
       if (state != State::AfterLoop) return unexpected();

@@ -46,11 +46,11 @@
 //   43k 2.4x / 1.9x (3.2 / 6.5 ms against 7.6 / 12.6), 692k 1.19x / 1.24x (145 / 189 ms against
 //   172 / 235).
 // Decision: keep the numeric factorization (>= 2x faster in every configuration at both sizes;
-// it is a large part of the precompute a user waits for when a session starts). Keep the solve kernel
-// at 43k-class meshes (>= 2x, ~3 ms of a per-frame budget). Not justified: the solve of large
-// factors, where this run shows no margin that matters on wall time (692k, one thread: 0.94x /
-// 1.11x on the same layout, 1.26x / 1.19x with ours on its own; as deformd runs it 1.19x /
-// 1.24x against CHOLMOD's best; >= 1.3x only against CHOLMOD with 2 BLAS threads, and in CPU
+// it is a large part of the precompute a user waits for when a session starts). Keep the solve
+// kernel at 43k-class meshes (>= 2x, ~3 ms of a per-frame budget). Not justified: the solve of
+// large factors, where this run shows no margin that matters on wall time (692k, one thread: 0.94x
+// / 1.11x on the same layout, 1.26x / 1.19x with ours on its own; as deformd runs it 1.19x / 1.24x
+// against CHOLMOD's best; >= 1.3x only against CHOLMOD with 2 BLAS threads, and in CPU
 // time, 1.4x-1.5x). Recommendation: re-run BM_CholeskyFair at 692k on a quiet machine; if the
 // wall ratio stays below 1.3x, switch the solve of large factors to cholmod_solve2 (our factor
 // has CHOLMOD's supernodal layout, so it can be wrapped as a cholmod_factor without copying)

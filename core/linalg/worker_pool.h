@@ -93,7 +93,9 @@ class StatePool {
 template <class Fn>
 void parallel_blocks(WorkerPool* pool, int count, int block, Fn&& fn) {
   const int blocks = (count + block - 1) / block;
-  auto task = [&](int b) { fn(b, b * block, b * block + block < count ? b * block + block : count); };
+  auto task = [&](int b) {
+    fn(b, b * block, b * block + block < count ? b * block + block : count);
+  };
   if (pool && blocks >= kMinParallelBlocks) {
     pool->run(blocks, task);
   } else {

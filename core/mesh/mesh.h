@@ -38,8 +38,12 @@ using Mesh = std::variant<TriangleMesh, TetMesh>;
 inline const Eigen::MatrixX3d& positions(const Mesh& m) {
   return std::visit([](const auto& x) -> const Eigen::MatrixX3d& { return x.V; }, m);
 }
-inline int vertex_count(const Mesh& m) { return static_cast<int>(positions(m).rows()); }
-inline bool is_volume(const Mesh& m) { return std::holds_alternative<TetMesh>(m); }
+inline int vertex_count(const Mesh& m) {
+  return static_cast<int>(positions(m).rows());
+}
+inline bool is_volume(const Mesh& m) {
+  return std::holds_alternative<TetMesh>(m);
+}
 
 /// Axis-aligned bounding box of a point set; min = max = 0 for an empty set.
 struct BoundingBox {

@@ -20,9 +20,9 @@ Status fill_elements(std::span<const std::uint32_t> ids, std::size_t vertex_coun
     for (int k = 0; k < K; ++k) {
       const std::uint32_t v = ids[K * e + static_cast<std::size_t>(k)];
       if (v >= vertex_count) {
-        return invalid_argument(std::string(what) + " " + std::to_string(e) + " references vertex " +
-                                std::to_string(v) + " but there are " + std::to_string(vertex_count) +
-                                " vertices");
+        return invalid_argument(std::string(what) + " " + std::to_string(e) +
+                                " references vertex " + std::to_string(v) + " but there are " +
+                                std::to_string(vertex_count) + " vertices");
       }
       out(static_cast<Eigen::Index>(e), k) = static_cast<int>(v);
     }
@@ -32,7 +32,8 @@ Status fill_elements(std::span<const std::uint32_t> ids, std::size_t vertex_coun
 
 }  // namespace
 
-Result<Mesh> mesh_from_arrays(std::span<const double> positions, std::span<const std::uint32_t> triangles,
+Result<Mesh> mesh_from_arrays(std::span<const double> positions,
+                              std::span<const std::uint32_t> triangles,
                               std::span<const std::uint32_t> tetrahedra) {
   if (positions.size() % 3 != 0) {
     return invalid_argument("positions array has " + std::to_string(positions.size()) +

@@ -15,7 +15,8 @@ namespace deform {
 /// tetrahedra when none are given), otherwise a TriangleMesh.
 /// Errors (InvalidArgument, naming the element): a length that is not a multiple of 3 (4), no
 /// vertices, no elements, a non-finite coordinate, an id out of range.
-Result<Mesh> mesh_from_arrays(std::span<const double> positions, std::span<const std::uint32_t> triangles,
+Result<Mesh> mesh_from_arrays(std::span<const double> positions,
+                              std::span<const std::uint32_t> triangles,
                               std::span<const std::uint32_t> tetrahedra);
 
 }  // namespace deform

@@ -76,12 +76,12 @@ struct ValidationReport {
   int tet_count = 0;
 
   // Problems: check_deformable fails on any of these.
-  IdOffenders non_finite_vertices;  ///< a coordinate is NaN or infinite
-  IdOffenders invalid_faces;        ///< an id outside [0, #V)
-  IdOffenders degenerate_faces;     ///< repeated id or (near-)zero area
+  IdOffenders non_finite_vertices;    ///< a coordinate is NaN or infinite
+  IdOffenders invalid_faces;          ///< an id outside [0, #V)
+  IdOffenders degenerate_faces;       ///< repeated id or (near-)zero area
   IdOffenders repeated_vertex_faces;  ///< the subset of degenerate_faces that repeat an id
-  IdOffenders duplicate_faces;      ///< same vertex set as a face with a lower id
-  EdgeOffenders non_manifold_edges;  ///< used by more than 2 faces
+  IdOffenders duplicate_faces;        ///< same vertex set as a face with a lower id
+  EdgeOffenders non_manifold_edges;   ///< used by more than 2 faces
   IdOffenders non_manifold_vertices;  ///< more than one fan of faces around it
   IdOffenders unreferenced_vertices;  ///< in no valid face (TetMesh: in no valid tet)
   // TetMesh only.
@@ -92,10 +92,10 @@ struct ValidationReport {
   TriangleOffenders non_manifold_tet_faces;  ///< triangles shared by more than 2 tets
 
   // Properties: reported, never an error.
-  int component_count = 0;      ///< connected components of the referenced vertices
-  int boundary_edge_count = 0;  ///< surface: edges with one face
-  int boundary_loop_count = 0;  ///< surface: components of the boundary-edge graph
-  int boundary_face_count = 0;  ///< TetMesh: triangles used by exactly one tet
+  int component_count = 0;            ///< connected components of the referenced vertices
+  int boundary_edge_count = 0;        ///< surface: edges with one face
+  int boundary_loop_count = 0;        ///< surface: components of the boundary-edge graph
+  int boundary_face_count = 0;        ///< TetMesh: triangles used by exactly one tet
   bool consistently_oriented = true;  ///< surface: every component consistently oriented
   int inconsistently_oriented_components = 0;
   EdgeOffenders inconsistent_edges;  ///< interior edges both faces traverse the same way

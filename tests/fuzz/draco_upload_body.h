@@ -1,4 +1,5 @@
-// Body of fuzz_draco_upload, shared with the corpus regression test (tests/fuzz_regression_test.cpp).
+// Body of fuzz_draco_upload, shared with the corpus regression test
+// (tests/fuzz_regression_test.cpp).
 //
 // Uploaded Draco is decoded in a child process (server/draco_sandbox.h); this runs, in
 // process, the two parts of that path that see attacker-controlled bytes:

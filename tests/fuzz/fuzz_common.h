@@ -24,7 +24,8 @@ inline int read_one(const std::uint8_t* data, std::size_t size, MeshFormat forma
   const Result<Mesh> r =
       read_mesh(std::string_view(reinterpret_cast<const char*>(data), size), format, limits);
   if (!r.is_ok()) {
-    if (r.status().message().empty()) finding("an error without a message: " + r.status().to_string());
+    if (r.status().message().empty())
+      finding("an error without a message: " + r.status().to_string());
     return 0;
   }
   const Mesh& mesh = r.value();
@@ -35,7 +36,8 @@ inline int read_one(const std::uint8_t* data, std::size_t size, MeshFormat forma
     return ids.size() == 0 || ((ids.array() >= 0).all() && (ids.array() < V.rows()).all());
   };
   if (const auto* t = std::get_if<TetMesh>(&mesh)) {
-    if (!in_range(t->T) || !in_range(t->F)) finding("a tetrahedral mesh with ids out of range was read");
+    if (!in_range(t->T) || !in_range(t->F))
+      finding("a tetrahedral mesh with ids out of range was read");
     (void)validate_mesh(*t).summary();
   } else {
     const auto& m = std::get<TriangleMesh>(mesh);

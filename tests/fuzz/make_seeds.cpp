@@ -6,6 +6,9 @@
 //   truncated copies, the decoder's answers to some of them (server::decoder_reply) and
 //   broken variants of a good answer.
 // corpus/request: serialized deform.fuzz.RequestCase messages, accepted and refused ones.
+#include <google/protobuf/io/coded_stream.h>
+#include <google/protobuf/io/zero_copy_stream_impl_lite.h>
+
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -13,9 +16,6 @@
 #include <initializer_list>
 #include <string>
 #include <vector>
-
-#include <google/protobuf/io/coded_stream.h>
-#include <google/protobuf/io/zero_copy_stream_impl_lite.h>
 
 #include "fuzz_request.pb.h"
 #include "io/mesh_io.h"
@@ -43,7 +43,8 @@ void write_file(const fs::path& path, const std::string& bytes) {
 std::string draco(const deform::TriangleMesh& mesh, int bits) {
   deform::WriteOptions options;
   options.draco_position_bits = bits;
-  deform::Result<std::string> bytes = deform::write_mesh(deform::Mesh(mesh), deform::MeshFormat::Draco, options);
+  deform::Result<std::string> bytes =
+      deform::write_mesh(deform::Mesh(mesh), deform::MeshFormat::Draco, options);
   if (!bytes.is_ok()) {
     std::fprintf(stderr, "Draco writer: %s\n", bytes.status().to_string().c_str());
     std::exit(1);
@@ -65,7 +66,8 @@ void draco_upload(const fs::path& dir) {
   // The decoder's answers: a mesh (4 vertices, 4 faces) and an error.
   const std::string ok = deform::server::decoder_reply(tetra);
   write_file(dir / "reply_tetra.bin", ok);
-  write_file(dir / "reply_error_truncated.bin", deform::server::decoder_reply(cube.substr(0, cube.size() - 1)));
+  write_file(dir / "reply_error_truncated.bin",
+             deform::server::decoder_reply(cube.substr(0, cube.size() - 1)));
   // Broken variants of the good answer.
   write_file(dir / "reply_tetra_short.bin", ok.substr(0, ok.size() - 1));
   std::string bad_face = ok;
@@ -83,8 +85,9 @@ void draco_upload(const fs::path& dir) {
   write_file(dir / "reply_error_exhausted.bin", exhausted);
 }
 
-v1::VertexGroup* add_group(google::protobuf::RepeatedPtrField<v1::VertexGroup>* groups, const std::string& name,
-                           v1::VertexGroup::Role role, std::initializer_list<std::uint32_t> vertices) {
+v1::VertexGroup* add_group(google::protobuf::RepeatedPtrField<v1::VertexGroup>* groups,
+                           const std::string& name, v1::VertexGroup::Role role,
+                           std::initializer_list<std::uint32_t> vertices) {
   v1::VertexGroup* g = groups->Add();
   g->set_name(name);
   g->set_role(role);
@@ -92,14 +95,16 @@ v1::VertexGroup* add_group(google::protobuf::RepeatedPtrField<v1::VertexGroup>* 
   return g;
 }
 
-v1::GroupTarget* add_affine(v1::HandleUpdate* u, const std::string& group, std::initializer_list<double> m) {
+v1::GroupTarget* add_affine(v1::HandleUpdate* u, const std::string& group,
+                            std::initializer_list<double> m) {
   v1::GroupTarget* t = u->add_targets();
   t->set_group(group);
   for (double x : m) t->mutable_affine()->add_m(x);
   return t;
 }
 
-v1::GroupTarget* add_positions(v1::HandleUpdate* u, const std::string& group, std::initializer_list<double> xyz) {
+v1::GroupTarget* add_positions(v1::HandleUpdate* u, const std::string& group,
+                               std::initializer_list<double> xyz) {
   v1::GroupTarget* t = u->add_targets();
   t->set_group(group);
   for (double x : xyz) t->mutable_positions()->add_xyz(x);
@@ -112,7 +117,8 @@ v1::HandleUpdate* add_update(RequestCase& c, std::uint64_t sequence) {
   return u;
 }
 
-void add_arrays(RequestCase& c, const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F, const Eigen::MatrixX4i* T) {
+void add_arrays(RequestCase& c, const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F,
+                const Eigen::MatrixX4i* T) {
   v1::MeshArrays* a = c.add_arrays();
   for (Eigen::Index i = 0; i < V.rows(); ++i)
     for (int k = 0; k < 3; ++k) a->add_positions(V(i, k));

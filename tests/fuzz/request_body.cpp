@@ -50,7 +50,8 @@ const FixedMesh& fixed_mesh() {
       for (int c = 0; c < 3; ++c) f.positions.push_back(cube.V(i, c));
     for (Eigen::Index i = 0; i < cube.F.rows(); ++i)
       for (int c = 0; c < 3; ++c) f.triangles.push_back(static_cast<std::uint32_t>(cube.F(i, c)));
-    for (MeshFormat format : {MeshFormat::Obj, MeshFormat::Off, MeshFormat::Ply, MeshFormat::Stl, MeshFormat::Medit}) {
+    for (MeshFormat format :
+         {MeshFormat::Obj, MeshFormat::Off, MeshFormat::Ply, MeshFormat::Stl, MeshFormat::Medit}) {
       Result<std::string> bytes = write_mesh(Mesh(cube), format);
       if (!bytes.is_ok()) finding("cannot write the fixed mesh: " + bytes.status().to_string());
       f.files[server::mesh_format_to_proto(format)] = std::move(bytes).value();
@@ -87,7 +88,8 @@ void check_prepared(const server::PreparedSession& p) {
     return ids.size() == 0 || ((ids.array() >= 0).all() && (ids.array() < nv).all());
   };
   if (const auto* t = std::get_if<TetMesh>(&p.parsed.mesh)) {
-    if (t->T.rows() == 0 || !in_range(t->T) || !in_range(t->F)) finding("a tetrahedral mesh with bad ids was accepted");
+    if (t->T.rows() == 0 || !in_range(t->T) || !in_range(t->F))
+      finding("a tetrahedral mesh with bad ids was accepted");
   } else {
     const auto& m = std::get<TriangleMesh>(p.parsed.mesh);
     if (m.F.rows() == 0 || !in_range(m.F)) finding("a triangle mesh with bad ids was accepted");
@@ -99,9 +101,11 @@ void check_prepared(const server::PreparedSession& p) {
   }
   if (!p.method || !p.model) finding("a session was prepared without a method or a model");
   if (p.model->vertex_count() != nv) finding("the model's vertex count differs from the mesh's");
-  if (!(p.quantization > 0 && p.quantization <= 1)) finding("a quantization outside (0, 1] was accepted");
+  if (!(p.quantization > 0 && p.quantization <= 1))
+    finding("a quantization outside (0, 1] was accepted");
   if (!std::isfinite(p.grid.step) || !(p.grid.step > 0) || !p.grid.origin.allFinite())
-    finding("an unusable quantization grid was accepted (step " + std::to_string(p.grid.step) + ")");
+    finding("an unusable quantization grid was accepted (step " + std::to_string(p.grid.step) +
+            ")");
 }
 
 struct Binding {
@@ -121,13 +125,16 @@ void check_groups(const GroupSet& set, int vertex_count) {
   const auto& groups = set.groups();
   if (groups.empty()) finding("an empty group set was accepted");
   for (std::size_t g = 0; g < groups.size(); ++g) {
-    if (groups[g].name.empty() || groups[g].vertices.empty()) finding("an unnamed or empty group was accepted");
+    if (groups[g].name.empty() || groups[g].vertices.empty())
+      finding("an unnamed or empty group was accepted");
     if (set.find(groups[g].name) != static_cast<int>(g)) finding("a group name was accepted twice");
     const std::vector<int>& rows = set.rows(static_cast<int>(g));
-    if (rows.size() != groups[g].vertices.size()) finding("a group's target rows do not match its vertices");
+    if (rows.size() != groups[g].vertices.size())
+      finding("a group's target rows do not match its vertices");
     for (std::size_t i = 0; i < groups[g].vertices.size(); ++i) {
       const int v = groups[g].vertices[i];
-      if (v < 0 || v >= vertex_count) finding("a group vertex out of range was accepted: " + std::to_string(v));
+      if (v < 0 || v >= vertex_count)
+        finding("a group vertex out of range was accepted: " + std::to_string(v));
       if (owner[static_cast<std::size_t>(v)] >= 0) finding("a vertex in two groups was accepted");
       owner[static_cast<std::size_t>(v)] = static_cast<int>(g);
       const int r = rows[i];
@@ -145,7 +152,8 @@ void check_groups(const GroupSet& set, int vertex_count) {
 
 // Session::set_groups' checks (server/session.cpp): the groups against the mesh and its
 // unreferenced vertices, then the factorization; the targets start at rest.
-std::optional<Binding> bind(std::vector<VertexGroup> groups, const server::PreparedSession& p, const char* where) {
+std::optional<Binding> bind(std::vector<VertexGroup> groups, const server::PreparedSession& p,
+                            const char* where) {
   const int nv = vertex_count(p.parsed.mesh);
   Result<GroupSet> set = GroupSet::create(std::move(groups), nv, p.parsed.unreferenced);
   if (!set.is_ok()) {
@@ -153,7 +161,8 @@ std::optional<Binding> bind(std::vector<VertexGroup> groups, const server::Prepa
     return std::nullopt;
   }
   check_groups(*set, nv);
-  trace(std::string(where) + ": " + std::to_string(set->constrained().size()) + " constrained vertices");
+  trace(std::string(where) + ": " + std::to_string(set->constrained().size()) +
+        " constrained vertices");
   Result<std::unique_ptr<Deformer>> deformer = p.model->factorize(set->constrained());
   if (!deformer.is_ok()) {
     check_refusal(deformer.status(), where);
@@ -170,7 +179,8 @@ void run(const RequestCase& c) {
 
   // CreateSession, as its reactor takes the messages (server/service.cpp).
   v1::CreateSessionHeader header = c.header();
-  if (Status s = server::check_create_header(header, options.limits); !s.is_ok()) return check_refusal(s, "header");
+  if (Status s = server::check_create_header(header, options.limits); !s.is_ok())
+    return check_refusal(s, "header");
   const FixedMesh& fixed = fixed_mesh();
   std::vector<double> positions_in;
   std::vector<std::uint32_t> triangles_in, tets_in;
@@ -214,7 +224,8 @@ void run(const RequestCase& c) {
   if (!prepared.is_ok()) return check_refusal(prepared.status(), "upload");
   const server::PreparedSession& p = *prepared;
   check_prepared(p);
-  trace("upload: " + std::to_string(vertex_count(p.parsed.mesh)) + " vertices, method " + p.method->name);
+  trace("upload: " + std::to_string(vertex_count(p.parsed.mesh)) + " vertices, method " +
+        p.method->name);
   std::optional<Binding> binding;
   if (!spec.groups.empty()) {
     binding = bind(spec.groups, p, "header groups");

@@ -1,17 +1,18 @@
 // End to end: a real deformd process on a free loopback port, scenarios replayed over gRPC
 // with Draco frames, checked against the scenario's targets and against an in-process solve.
+#include "client/replay.h"
+
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <thread>
-#include <unistd.h>
 
 #include "client/client.h"
-#include "client/replay.h"
 #include "client/scenario.h"
 #include "deform/methods.h"
 #include "io/mesh_io.h"
@@ -32,7 +33,8 @@ DeformClient connect(const testing::Deformd& d) {
 
 // The same edit solved in this process with core/ alone: same method, options, iterations per
 // frame, warm-started from frame to frame.
-Eigen::MatrixX3d solve_in_process(const Scenario& s, const Mesh& mesh, const std::string& method, int iterations) {
+Eigen::MatrixX3d solve_in_process(const Scenario& s, const Mesh& mesh, const std::string& method,
+                                  int iterations) {
   const MethodSpec* spec = *find_method(method);
   MethodOptions options;
   for (const auto& o : spec->options) options[o.name] = o.default_value;
@@ -96,8 +98,8 @@ void check_replay(const std::string& scenario_file, const std::string& method, i
   const double qerr = grid->max_error() * (1 + 1e-9);
   double handle_err = 0;
   for (std::size_t r = 0; r < groups->constrained().size(); ++r) {
-    handle_err = std::max(handle_err, (result.final_positions.row(groups->constrained()[r]) - targets.row(
-                                                                                       static_cast<Eigen::Index>(r)))
+    handle_err = std::max(handle_err, (result.final_positions.row(groups->constrained()[r]) -
+                                       targets.row(static_cast<Eigen::Index>(r)))
                                           .norm());
   }
   EXPECT_LE(handle_err, qerr);
@@ -105,14 +107,21 @@ void check_replay(const std::string& scenario_file, const std::string& method, i
   // The server's answer equals the same solve done here, up to quantization.
   const Eigen::MatrixX3d X = solve_in_process(*scenario, *mesh, method, iterations);
   const double diff = (X - result.final_positions).rowwise().norm().maxCoeff();
-  EXPECT_LE(diff, qerr + 1e-7 * grid->step / kDefaultQuantization) << "max vertex difference " << diff;
+  EXPECT_LE(diff, qerr + 1e-7 * grid->step / kDefaultQuantization)
+      << "max vertex difference " << diff;
 }
 
-TEST(Replay, KnightDanceArap) { check_replay("scenarios/knight-dance.json", "arap", 5); }
+TEST(Replay, KnightDanceArap) {
+  check_replay("scenarios/knight-dance.json", "arap", 5);
+}
 
-TEST(Replay, KnightDanceLaplacian) { check_replay("scenarios/knight-dance.json", "laplacian", 0); }
+TEST(Replay, KnightDanceLaplacian) {
+  check_replay("scenarios/knight-dance.json", "laplacian", 0);
+}
 
-TEST(Replay, ArmadilloWaveArap) { check_replay("scenarios/armadillo-wave.json", "arap", 1); }
+TEST(Replay, ArmadilloWaveArap) {
+  check_replay("scenarios/armadillo-wave.json", "arap", 1);
+}
 
 TEST(Deformctl, ReplayWritesReportAndMeshAndFailsWithStatusNames) {
   DEFORM_REQUIRE_SHARED("scenarios/knight-dance.json");
@@ -120,10 +129,11 @@ TEST(Deformctl, ReplayWritesReportAndMeshAndFailsWithStatusNames) {
   const std::string dir = testing::temp_dir("deformctl");
   const std::string report = dir + "/report.json", out = dir + "/out.ply";
   std::string output;
-  int code = testing::run_command({testing::binary_path("deformctl"), "--server", deformd.address(), "replay",
-                                   testing::shared_path("scenarios/knight-dance.json"), "--method", "arap",
-                                   "--iterations", "2", "--report", report, "--out", out},
-                                  &output);
+  int code = testing::run_command(
+      {testing::binary_path("deformctl"), "--server", deformd.address(), "replay",
+       testing::shared_path("scenarios/knight-dance.json"), "--method", "arap", "--iterations", "2",
+       "--report", report, "--out", out},
+      &output);
   ASSERT_EQ(code, 0) << output;
   std::ifstream in(report);
   const nlohmann::json j = nlohmann::json::parse(in);
@@ -131,24 +141,27 @@ TEST(Deformctl, ReplayWritesReportAndMeshAndFailsWithStatusNames) {
   for (const char* key : {"latency_ms", "bytes", "solve_ms", "encode_ms", "iterations", "energy"}) {
     EXPECT_TRUE(j["frames"][0].contains(key)) << key;
   }
-  for (const char* key : {"p50", "p90", "p99", "max"}) EXPECT_TRUE(j["latency_ms"].contains(key)) << key;
+  for (const char* key : {"p50", "p90", "p99", "max"})
+    EXPECT_TRUE(j["latency_ms"].contains(key)) << key;
   EXPECT_GT(j["bits_per_vertex"].get<double>(), 0.0);
   auto written = read_mesh_file(out);
   ASSERT_TRUE(written.is_ok()) << written.status().to_string();
   EXPECT_EQ(vertex_count(*written), 502);
 
-  code = testing::run_command({testing::binary_path("deformctl"), "--server", deformd.address(), "replay",
-                               testing::shared_path("scenarios/knight-dance.json"), "--method", "nonsense"},
-                              &output);
+  code = testing::run_command(
+      {testing::binary_path("deformctl"), "--server", deformd.address(), "replay",
+       testing::shared_path("scenarios/knight-dance.json"), "--method", "nonsense"},
+      &output);
   EXPECT_NE(code, 0);
   EXPECT_NE(output.find("NOT_FOUND"), std::string::npos) << output;
 
-  code = testing::run_command({testing::binary_path("deformctl"), "--server", deformd.address(), "close", "nope"},
-                              &output);
+  code = testing::run_command(
+      {testing::binary_path("deformctl"), "--server", deformd.address(), "close", "nope"}, &output);
   EXPECT_NE(code, 0);
   EXPECT_NE(output.find("NOT_FOUND"), std::string::npos) << output;
 
-  code = testing::run_command({testing::binary_path("deformctl"), "--server", deformd.address(), "health"}, &output);
+  code = testing::run_command(
+      {testing::binary_path("deformctl"), "--server", deformd.address(), "health"}, &output);
   EXPECT_EQ(code, 0) << output;
   EXPECT_NE(output.find("SERVING"), std::string::npos);
   std::filesystem::remove_all(dir);
@@ -158,9 +171,10 @@ TEST(Deformctl, DemoRunsWithoutAnyFile) {
   testing::Deformd deformd;
   const std::string dir = testing::temp_dir("deformctl-demo");
   std::string output;
-  const int code = testing::run_command({testing::binary_path("deformctl"), "--server", deformd.address(), "demo",
-                                         "--frames", "20", "--out", dir + "/demo.obj"},
-                                        &output);
+  const int code =
+      testing::run_command({testing::binary_path("deformctl"), "--server", deformd.address(),
+                            "demo", "--frames", "20", "--out", dir + "/demo.obj"},
+                           &output);
   ASSERT_EQ(code, 0) << output;
   EXPECT_NE(output.find("streamed 20 frames"), std::string::npos) << output;
   auto mesh = read_mesh_file(dir + "/demo.obj");
@@ -195,8 +209,8 @@ TEST(Deformctl, LoadTesterReportsLatencyThroughputAndNoErrors) {
     std::string output;
     const int code = testing::run_command(
         {testing::binary_path("deformctl"), "--server", deformd.address(), "load",
-         testing::shared_path("scenarios/knight-dance.json"), "--sessions", "4", "--duration", "2", "--warmup", "0.5",
-         "--rate", rate, "--iterations", "2", "--report", report, "--quiet"},
+         testing::shared_path("scenarios/knight-dance.json"), "--sessions", "4", "--duration", "2",
+         "--warmup", "0.5", "--rate", rate, "--iterations", "2", "--report", report, "--quiet"},
         &output);
     ASSERT_EQ(code, 0) << output;
     std::ifstream in(report);
@@ -263,30 +277,35 @@ TEST(Deformd, ServesPrometheusMetrics) {
   testing::Deformd deformd({"--metrics-address", "127.0.0.1:0"});
   const std::string dir = testing::temp_dir("deformd-metrics");
   std::string output;
-  ASSERT_EQ(testing::run_command({testing::binary_path("deformctl"), "--server", deformd.address(), "demo",
-                                  "--frames", "10", "--out", dir + "/demo.obj"},
+  ASSERT_EQ(testing::run_command({testing::binary_path("deformctl"), "--server", deformd.address(),
+                                  "demo", "--frames", "10", "--out", dir + "/demo.obj"},
                                  &output),
             0)
       << output;
   // One rejected call, to be counted.
-  EXPECT_NE(testing::run_command({testing::binary_path("deformctl"), "--server", deformd.address(), "close", "nope"},
-                                 &output),
+  EXPECT_NE(testing::run_command(
+                {testing::binary_path("deformctl"), "--server", deformd.address(), "close", "nope"},
+                &output),
             0);
-  ASSERT_EQ(testing::run_command(
-                {testing::binary_path("deformctl"), "--server", deformd.address(), "metrics", "--raw"}, &output),
+  ASSERT_EQ(testing::run_command({testing::binary_path("deformctl"), "--server", deformd.address(),
+                                  "metrics", "--raw"},
+                                 &output),
             0)
       << output;
-  for (const char* name : {"deform_solve_seconds_bucket", "deform_encode_seconds_bucket", "deform_queue_seconds_bucket",
-                           "deform_update_to_frame_seconds_bucket", "deform_frames_total", "deform_frame_bytes_total",
-                           "deform_handle_updates_dropped_total", "deform_sessions{state=\"ready\"}",
-                           "deform_rejected_requests_total"}) {
-    EXPECT_NE(output.find(name), std::string::npos) << name << " missing in\n" << output.substr(0, 2000);
+  for (const char* name :
+       {"deform_solve_seconds_bucket", "deform_encode_seconds_bucket",
+        "deform_queue_seconds_bucket", "deform_update_to_frame_seconds_bucket",
+        "deform_frames_total", "deform_frame_bytes_total", "deform_handle_updates_dropped_total",
+        "deform_sessions{state=\"ready\"}", "deform_rejected_requests_total"}) {
+    EXPECT_NE(output.find(name), std::string::npos) << name << " missing in\n"
+                                                    << output.substr(0, 2000);
   }
   EXPECT_NE(output.find("deform_handle_updates_total 10"), std::string::npos);
   EXPECT_NE(output.find("deform_rejected_requests_total{code=\"NOT_FOUND\"} 1"), std::string::npos);
-  ASSERT_EQ(testing::run_command({testing::binary_path("deformctl"), "--server", deformd.address(), "metrics"},
-                                 &output),
-            0);
+  ASSERT_EQ(
+      testing::run_command(
+          {testing::binary_path("deformctl"), "--server", deformd.address(), "metrics"}, &output),
+      0);
   EXPECT_NE(output.find("deform_solve_seconds"), std::string::npos);
   std::filesystem::remove_all(dir);
 }
@@ -335,7 +354,8 @@ TEST(Deformd, ASlowReaderKeepsServerMemoryFlat) {
     });
     const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(seconds);
     for (std::uint64_t seq = 1; std::chrono::steady_clock::now() < end; ++seq) {
-      v1::HandleUpdate u = client::scenario_update(*scenario, static_cast<int>(seq % scenario->frames.size()));
+      v1::HandleUpdate u =
+          client::scenario_update(*scenario, static_cast<int>(seq % scenario->frames.size()));
       u.set_sequence(seq);
       ASSERT_TRUE(edit->send(u));
       std::this_thread::sleep_for(std::chrono::milliseconds(1));
@@ -420,7 +440,8 @@ TEST(Deformd, SessionsSurviveKill9AndACorruptSnapshotIsDataLoss) {
   }
   {
     // Flip a byte in the middle of one session's mesh snapshot.
-    std::fstream file(dir + "/" + corrupted + ".mesh", std::ios::in | std::ios::out | std::ios::binary);
+    std::fstream file(dir + "/" + corrupted + ".mesh",
+                      std::ios::in | std::ios::out | std::ios::binary);
     ASSERT_TRUE(file.good());
     file.seekg(0, std::ios::end);
     const auto size = static_cast<std::streamoff>(file.tellg());
@@ -455,11 +476,13 @@ TEST(Deformd, SessionsSurviveKill9AndACorruptSnapshotIsDataLoss) {
   ASSERT_TRUE(mesh.is_ok());
   auto groups = GroupSet::create(scenario->groups, vertex_count(*mesh));
   Eigen::MatrixX3d targets = groups->rest_targets(positions(*mesh));
-  for (int k = 0; k < edited_frames; ++k) ASSERT_TRUE(apply_frame(*scenario, k, *groups, positions(*mesh), targets).is_ok());
+  for (int k = 0; k < edited_frames; ++k)
+    ASSERT_TRUE(apply_frame(*scenario, k, *groups, positions(*mesh), targets).is_ok());
   const Eigen::MatrixX3d X = edit->positions();
   double err = 0;
   for (std::size_t r = 0; r < groups->constrained().size(); ++r)
-    err = std::max(err, (X.row(groups->constrained()[r]) - targets.row(static_cast<Eigen::Index>(r))).norm());
+    err = std::max(
+        err, (X.row(groups->constrained()[r]) - targets.row(static_cast<Eigen::Index>(r))).norm());
   EXPECT_LE(err, edit->grid().max_error() * (1 + 1e-9));
   ASSERT_TRUE(edit->send(client::scenario_update(*scenario, edited_frames)));
   do {
@@ -503,9 +526,10 @@ TEST(Deformd, FiveThousandIdleSessionsFitInBoundedMemory) {
   ASSERT_TRUE(c.list_sessions(&listed).ok());
   EXPECT_EQ(listed.sessions_size(), n);
   const double per_session = (static_cast<double>(after) - static_cast<double>(before)) / n;
-  std::printf("5000 idle sessions: RSS %.1f -> %.1f MiB, %.1f KiB per session\n", before / 1048576.0,
-              after / 1048576.0, per_session / 1024.0);
-  EXPECT_LT(per_session, 32.0 * 1024) << "each idle 8-vertex session costs " << per_session << " bytes";
+  std::printf("5000 idle sessions: RSS %.1f -> %.1f MiB, %.1f KiB per session\n",
+              before / 1048576.0, after / 1048576.0, per_session / 1024.0);
+  EXPECT_LT(per_session, 32.0 * 1024)
+      << "each idle 8-vertex session costs " << per_session << " bytes";
   bool serving = false;
   ASSERT_TRUE(c.health("", &serving).ok());
   EXPECT_TRUE(serving);

@@ -33,7 +33,8 @@ std::unique_ptr<server::DeformServer> start_server(server::ServerOptions o = {})
   return testing::start_server(o);
 }
 
-DeformClient connect(const server::DeformServer& server, std::chrono::milliseconds timeout = std::chrono::milliseconds(30'000)) {
+DeformClient connect(const server::DeformServer& server,
+                     std::chrono::milliseconds timeout = std::chrono::milliseconds(30'000)) {
   client::ConnectOptions c;
   c.address = server.address();
   c.timeout = timeout;
@@ -186,7 +187,8 @@ TEST(Hardening, TargetsFarOutsideTheMeshAreRefusedAndNotKept) {
     while (e->read(&f)) {
     }
     const grpc::Status s = e->finish();
-    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << dx << ": " << client::describe(s);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT)
+        << dx << ": " << client::describe(s);
     EXPECT_NE(s.error_message().find("'top'"), std::string::npos) << s.error_message();
   }
   // Nothing bad was stored: a new stream solves and streams the rest pose.
@@ -236,7 +238,8 @@ TEST(Hardening, APointCloudIsRefusedAtUploadForMethodsThatNeedFaces) {
     h.set_method(method);
     v1::CreateSessionResponse r;
     const grpc::Status s = c.create_session(upload, h, &r);
-    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << method << ": " << client::describe(s);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT)
+        << method << ": " << client::describe(s);
     EXPECT_NE(s.error_message().find("no faces"), std::string::npos) << s.error_message();
     EXPECT_NE(s.error_message().find(method), std::string::npos) << s.error_message();
   }

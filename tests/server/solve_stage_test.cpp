@@ -16,9 +16,9 @@ using E = SolveEvent;
 
 const std::vector<S> kStages = {S::Idle,         S::Queued, S::QueuedRefine, S::Running,
                                 S::RunningStale, S::Held,   S::HeldRefine};
-const std::vector<E> kEvents = {E::TargetsChanged, E::TaskHeld,   E::TaskStarted,
-                                E::TaskFinished,   E::TaskFinishedRefineNext,
-                                E::TaskFailed,     E::StreamReady, E::RefineDue};
+const std::vector<E> kEvents = {
+    E::TargetsChanged,         E::TaskHeld,   E::TaskStarted, E::TaskFinished,
+    E::TaskFinishedRefineNext, E::TaskFailed, E::StreamReady, E::RefineDue};
 
 struct Row {
   S from;

@@ -68,7 +68,8 @@ int ChildProcess::wait(std::chrono::milliseconds timeout) {
   return -1;
 }
 
-int run_command(const std::vector<std::string>& argv, std::string* output, std::chrono::milliseconds timeout) {
+int run_command(const std::vector<std::string>& argv, std::string* output,
+                std::chrono::milliseconds timeout) {
   const std::string dir = temp_dir("deform-cmd");
   const std::string log = dir + "/out.txt";
   int code;
@@ -86,7 +87,9 @@ int run_command(const std::vector<std::string>& argv, std::string* output, std::
   return code;
 }
 
-std::string binary_path(const std::string& name) { return std::string(DEFORM_BIN_DIR) + "/" + name; }
+std::string binary_path(const std::string& name) {
+  return std::string(DEFORM_BIN_DIR) + "/" + name;
+}
 
 std::string temp_dir(const std::string& prefix) {
   std::string pattern = (std::filesystem::temp_directory_path() / (prefix + "-XXXXXX")).string();
@@ -98,8 +101,9 @@ Deformd::Deformd(const std::vector<std::string>& extra_args) {
   dir_ = temp_dir("deformd");
   log_ = dir_ + "/deformd.log";
   const std::string port_file = dir_ + "/port";
-  std::vector<std::string> argv = {binary_path("deformd"), "--address", "127.0.0.1:0", "--port-file", port_file,
-                                   "--log-level", "debug"};
+  std::vector<std::string> argv = {
+      binary_path("deformd"), "--address", "127.0.0.1:0", "--port-file", port_file,
+      "--log-level",          "debug"};
   // Metrics off unless asked for: stopping its HTTP server costs a second.
   if (std::find(extra_args.begin(), extra_args.end(), "--metrics-address") == extra_args.end()) {
     argv.insert(argv.end(), {"--metrics-address", ""});

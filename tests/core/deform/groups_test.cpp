@@ -9,8 +9,8 @@ namespace {
 
 TEST(GroupSet, ConstrainedVerticesAreSortedAndRowsMapBack) {
   const TriangleMesh m = grid(3, 3);
-  auto set = GroupSet::create({{"hand", GroupRole::Handle, {15, 2}}, {"feet", GroupRole::Fixed, {0, 1}}},
-                              m.vertex_count());
+  auto set = GroupSet::create(
+      {{"hand", GroupRole::Handle, {15, 2}}, {"feet", GroupRole::Fixed, {0, 1}}}, m.vertex_count());
   ASSERT_TRUE(set.is_ok()) << set.status().to_string();
   EXPECT_EQ(set->constrained(), (std::vector<int>{0, 1, 2, 15}));
   EXPECT_EQ(set->rows(0), (std::vector<int>{3, 2}));
@@ -39,7 +39,8 @@ TEST(GroupSet, AnOverflowingTransformIsRefusedAndChangesNothing) {
   A(0, 3) = 1e308;  // finite entries; vertex 0 stays finite (x = 0), vertex 15 overflows
   const Status s = set->set_affine(0, A, m.V, targets);
   ASSERT_EQ(s.code(), ErrorCode::InvalidArgument);
-  EXPECT_NE(s.message().find("vertex 15 to a non-finite position"), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("vertex 15 to a non-finite position"), std::string::npos)
+      << s.message();
   EXPECT_EQ(targets, before);
 }
 
@@ -50,8 +51,10 @@ TEST(GroupSet, RejectsOverlapsDuplicatesAndOutOfRange) {
   EXPECT_FALSE(GroupSet::create({{"a", GroupRole::Fixed, {1, 1}}}, n).is_ok());
   EXPECT_FALSE(GroupSet::create({{"a", GroupRole::Fixed, {10}}}, n).is_ok());
   EXPECT_FALSE(GroupSet::create({{"a", GroupRole::Fixed, {-1}}}, n).is_ok());
-  EXPECT_FALSE(GroupSet::create({{"a", GroupRole::Fixed, {1}}, {"a", GroupRole::Handle, {2}}}, n).is_ok());
-  const auto overlap = GroupSet::create({{"a", GroupRole::Fixed, {1, 2}}, {"b", GroupRole::Handle, {2}}}, n);
+  EXPECT_FALSE(
+      GroupSet::create({{"a", GroupRole::Fixed, {1}}, {"a", GroupRole::Handle, {2}}}, n).is_ok());
+  const auto overlap =
+      GroupSet::create({{"a", GroupRole::Fixed, {1, 2}}, {"b", GroupRole::Handle, {2}}}, n);
   ASSERT_FALSE(overlap.is_ok());
   EXPECT_NE(overlap.status().message().find("vertex 2 is in both group 'a' and group 'b'"),
             std::string::npos);
