@@ -1,7 +1,10 @@
 #include "server/auth.h"
 
 #include <grpcpp/security/auth_context.h>
+#include <openssl/crypto.h>
+#include <openssl/evp.h>
 
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
 
@@ -17,7 +20,8 @@ class AuthInterceptor final : public grpc::experimental::Interceptor {
   AuthInterceptor(std::shared_ptr<const TokenTable> tokens) : tokens_(std::move(tokens)) {}
 
   void Intercept(grpc::experimental::InterceptorBatchMethods* methods) override {
-    if (methods->QueryInterceptionHookPoint(grpc::experimental::InterceptionHookPoints::POST_RECV_INITIAL_METADATA)) {
+    if (methods->QueryInterceptionHookPoint(
+            grpc::experimental::InterceptionHookPoints::POST_RECV_INITIAL_METADATA)) {
       auto* md = methods->GetRecvInitialMetadata();
       for (auto it = md->begin(); it != md->end();) {
         const std::string key(it->first.data(), it->first.size());
@@ -58,8 +62,10 @@ class AuthInterceptor final : public grpc::experimental::Interceptor {
 
 class AuthInterceptorFactory final : public grpc::experimental::ServerInterceptorFactoryInterface {
  public:
-  explicit AuthInterceptorFactory(std::shared_ptr<const TokenTable> tokens) : tokens_(std::move(tokens)) {}
-  grpc::experimental::Interceptor* CreateServerInterceptor(grpc::experimental::ServerRpcInfo* info) override {
+  explicit AuthInterceptorFactory(std::shared_ptr<const TokenTable> tokens)
+      : tokens_(std::move(tokens)) {}
+  grpc::experimental::Interceptor* CreateServerInterceptor(
+      grpc::experimental::ServerRpcInfo* info) override {
     // Only the service's own calls need a caller; health checks and reflection stay open.
     if (std::string(info->method()).rfind("/deform.v1.", 0) != 0) return nullptr;
     return new AuthInterceptor(tokens_);
@@ -93,25 +99,49 @@ Result<TokenTable> TokenTable::load(const std::string& path) {
       return invalid_argument(path + " line " + std::to_string(n) + ": expected 'TOKEN IDENTITY'");
     }
     if (token.size() < 16) {
-      return invalid_argument(path + " line " + std::to_string(n) + ": tokens must have at least 16 characters");
+      return invalid_argument(path + " line " + std::to_string(n) +
+                              ": tokens must have at least 16 characters");
     }
     if (!t.tokens_.emplace(token, identity).second) {
       return invalid_argument(path + " line " + std::to_string(n) + ": the token is listed twice");
     }
   }
   if (t.tokens_.empty()) return invalid_argument(path + ": no tokens");
+  t.index();
   return t;
 }
 
 TokenTable TokenTable::from_map(std::map<std::string, std::string> tokens) {
   TokenTable t;
   t.tokens_ = std::move(tokens);
+  t.index();
   return t;
 }
 
+TokenTable::Digest TokenTable::digest(const std::string& token) {
+  Digest d{};
+  unsigned int n = 0;
+  if (EVP_Digest(token.data(), token.size(), d.data(), &n, EVP_sha256(), nullptr) != 1 ||
+      n != d.size()) {
+    std::abort();  // OpenSSL's built-in SHA-256 does not fail; if it did, never fail open
+  }
+  return d;
+}
+
+void TokenTable::index() {
+  digests_.clear();
+  for (const auto& [token, id] : tokens_) digests_.emplace_back(digest(token), id);
+}
+
 const std::string* TokenTable::identity(const std::string& token) const {
-  auto it = tokens_.find(token);
-  return it == tokens_.end() ? nullptr : &it->second;
+  const Digest d = digest(token);
+  const std::string* found = nullptr;
+  for (const auto& [known, id] : digests_) {
+    // Every entry is compared and the match is picked without a branch on the secret data.
+    const bool equal = CRYPTO_memcmp(d.data(), known.data(), d.size()) == 0;
+    found = equal ? &id : found;
+  }
+  return found;
 }
 
 std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface> make_auth_interceptor(
@@ -119,7 +149,8 @@ std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface> make_auth
   return std::make_unique<AuthInterceptorFactory>(std::move(tokens));
 }
 
-Result<std::string> caller_identity(const grpc::CallbackServerContext& context, bool tokens_required) {
+Result<std::string> caller_identity(const grpc::CallbackServerContext& context,
+                                    bool tokens_required) {
   if (tokens_required) {
     bool found = false;
     const std::string error = metadata(context, kErrorKey, &found);
@@ -132,13 +163,15 @@ Result<std::string> caller_identity(const grpc::CallbackServerContext& context, 
   if (auth && auth->IsPeerAuthenticated()) {
     for (const char* property : {"x509_common_name", "x509_subject_alternative_name"}) {
       const auto values = auth->FindPropertyValues(property);
-      if (!values.empty()) return "cert:" + std::string(values.front().data(), values.front().size());
+      if (!values.empty())
+        return "cert:" + std::string(values.front().data(), values.front().size());
     }
   }
   return std::string();
 }
 
-Status check_owner(const std::string& session_id, const std::string& owner, const std::string& caller) {
+Status check_owner(const std::string& session_id, const std::string& owner,
+                   const std::string& caller) {
   if (owner == caller) return Status::ok();
   return permission_denied("session '" + session_id + "' belongs to another client");
 }
