@@ -1,11 +1,14 @@
 #include "server/auth.h"
 
+#include <grpc/grpc_security.h>
 #include <grpcpp/security/auth_context.h>
 #include <openssl/crypto.h>
 #include <openssl/evp.h>
+#include <spdlog/spdlog.h>
 
 #include <cstdlib>
 #include <fstream>
+#include <functional>
 #include <sstream>
 
 namespace deform::server {
@@ -14,6 +17,26 @@ namespace {
 // Metadata the interceptor adds for the handlers (client-sent copies are removed first).
 constexpr char kIdentityKey[] = "x-deform-verified-identity";
 constexpr char kErrorKey[] = "x-deform-auth-error";
+
+// The verdict on a call's authorization metadata (nullptr when absent): nullptr and the
+// identity, or the reason it is refused. Shared by the metadata processor (which refuses early)
+// and the interceptor (which names the caller of each call).
+const char* token_verdict(const TokenTable& tokens, const std::string* header,
+                          std::string* identity) {
+  if (!header) return "missing 'authorization: Bearer TOKEN' metadata";
+  static const std::string kBearer = "Bearer ";
+  if (header->compare(0, kBearer.size(), kBearer) != 0) {
+    return "the authorization metadata is not 'Bearer TOKEN'";
+  }
+  const std::string* id = tokens.identity(header->substr(kBearer.size()));
+  if (!id) return "unknown bearer token";
+  *identity = *id;
+  return nullptr;
+}
+
+bool is_service_method(const std::string& path) {
+  return path.rfind("/deform.v1.", 0) == 0;
+}
 
 class AuthInterceptor final : public grpc::experimental::Interceptor {
  public:
@@ -36,28 +59,85 @@ class AuthInterceptor final : public grpc::experimental::Interceptor {
  private:
   void verdict(const std::multimap<grpc::string_ref, grpc::string_ref>& md) {
     auto it = md.find("authorization");
-    key_ = kErrorKey;
-    if (it == md.end()) {
-      value_ = "missing 'authorization: Bearer TOKEN' metadata";
-      return;
-    }
-    const std::string header(it->second.data(), it->second.size());
-    static const std::string kBearer = "Bearer ";
-    if (header.compare(0, kBearer.size(), kBearer) != 0) {
-      value_ = "the authorization metadata is not 'Bearer TOKEN'";
-      return;
-    }
-    const std::string* id = tokens_->identity(header.substr(kBearer.size()));
-    if (!id) {
-      value_ = "unknown bearer token";
-      return;
-    }
-    key_ = kIdentityKey;
-    value_ = *id;
+    std::string header;
+    if (it != md.end()) header.assign(it->second.data(), it->second.size());
+    const char* error = token_verdict(*tokens_, it == md.end() ? nullptr : &header, &value_);
+    key_ = error ? kErrorKey : kIdentityKey;
+    if (error) value_ = error;
   }
 
   std::shared_ptr<const TokenTable> tokens_;
   std::string key_, value_;  // must outlive the call: the metadata map refers to them
+};
+
+// The early gate: gRPC core runs the credentials' metadata processor when a call's headers
+// arrive, before the call is handed to the server (so before any message of it is read and
+// buffered). A refusal there ends the call with UNAUTHENTICATED.
+void process_auth_metadata(void* state, grpc_auth_context* /*context*/, const grpc_metadata* md,
+                           size_t num_md, grpc_process_auth_metadata_done_cb cb, void* user_data) {
+  const auto& tokens = *static_cast<const std::shared_ptr<const TokenTable>*>(state);
+  std::string path, header;
+  bool has_path = false, has_header = false;
+  for (size_t i = 0; i < num_md; ++i) {
+    const grpc_slice& k = md[i].key;
+    const std::string key(reinterpret_cast<const char*>(GRPC_SLICE_START_PTR(k)),
+                          GRPC_SLICE_LENGTH(k));
+    const grpc_slice& v = md[i].value;
+    if (key == ":path" && !has_path) {
+      path.assign(reinterpret_cast<const char*>(GRPC_SLICE_START_PTR(v)), GRPC_SLICE_LENGTH(v));
+      has_path = true;
+    } else if (key == "authorization" && !has_header) {
+      header.assign(reinterpret_cast<const char*>(GRPC_SLICE_START_PTR(v)), GRPC_SLICE_LENGTH(v));
+      has_header = true;
+    }
+  }
+  // Health checks and reflection stay open. A call without a path is no call of ours to allow.
+  if (has_path && !is_service_method(path)) {
+    cb(user_data, nullptr, 0, nullptr, 0, GRPC_STATUS_OK, nullptr);
+    return;
+  }
+  std::string identity;
+  const char* error = token_verdict(*tokens, has_header ? &header : nullptr, &identity);
+  cb(user_data, nullptr, 0, nullptr, 0, error ? GRPC_STATUS_UNAUTHENTICATED : GRPC_STATUS_OK,
+     error);
+}
+
+void destroy_auth_state(void* state) {
+  delete static_cast<std::shared_ptr<const TokenTable>*>(state);
+}
+
+// grpc::ServerCredentials over core credentials, so that the core metadata processor can be set
+// on insecure credentials too: grpc::InsecureServerCredentials() aborts in
+// SetAuthMetadataProcessor (GPR_ASSERT(0) in gRPC 1.51), though core runs a processor on
+// insecure connections as on TLS ones.
+class CoreServerCredentials final : public grpc::ServerCredentials {
+ public:
+  CoreServerCredentials(const std::function<grpc_server_credentials*()>& make, bool insecure)
+      : insecure_(insecure) {
+    creds_ = make();  // after the base class has initialized gRPC
+  }
+  ~CoreServerCredentials() override {
+    if (creds_) grpc_server_credentials_release(creds_);
+  }
+  bool valid() const { return creds_ != nullptr; }
+  void set_tokens(std::shared_ptr<const TokenTable> tokens) {
+    grpc_server_credentials_set_auth_metadata_processor(
+        creds_, {process_auth_metadata, destroy_auth_state,
+                 new std::shared_ptr<const TokenTable>(std::move(tokens))});
+  }
+  void SetAuthMetadataProcessor(
+      const std::shared_ptr<grpc::AuthMetadataProcessor>& /*processor*/) override {
+    spdlog::error("deformd's server credentials take no C++ AuthMetadataProcessor (ignored)");
+  }
+
+ private:
+  int AddPortToServer(const std::string& addr, grpc_server* server) override {
+    return grpc_server_add_http2_port(server, addr.c_str(), creds_);
+  }
+  bool IsInsecure() const override { return insecure_; }
+
+  grpc_server_credentials* creds_ = nullptr;
+  bool insecure_;
 };
 
 class AuthInterceptorFactory final : public grpc::experimental::ServerInterceptorFactoryInterface {
@@ -67,7 +147,7 @@ class AuthInterceptorFactory final : public grpc::experimental::ServerIntercepto
   grpc::experimental::Interceptor* CreateServerInterceptor(
       grpc::experimental::ServerRpcInfo* info) override {
     // Only the service's own calls need a caller; health checks and reflection stay open.
-    if (std::string(info->method()).rfind("/deform.v1.", 0) != 0) return nullptr;
+    if (!is_service_method(info->method())) return nullptr;
     return new AuthInterceptor(tokens_);
   }
 
@@ -147,6 +227,24 @@ const std::string* TokenTable::identity(const std::string& token) const {
 std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface> make_auth_interceptor(
     std::shared_ptr<const TokenTable> tokens) {
   return std::make_unique<AuthInterceptorFactory>(std::move(tokens));
+}
+
+std::shared_ptr<grpc::ServerCredentials> make_server_credentials(
+    const ServerCredentialsSpec& spec, std::shared_ptr<const TokenTable> tokens) {
+  auto creds = std::make_shared<CoreServerCredentials>(
+      [&spec]() -> grpc_server_credentials* {
+        if (spec.cert.empty()) return grpc_insecure_server_credentials_create();
+        grpc_ssl_pem_key_cert_pair pair{spec.key.c_str(), spec.cert.c_str()};
+        return grpc_ssl_server_credentials_create_ex(
+            spec.client_ca.empty() ? nullptr : spec.client_ca.c_str(), &pair, 1,
+            spec.client_ca.empty() ? GRPC_SSL_DONT_REQUEST_CLIENT_CERTIFICATE
+                                   : GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY,
+            nullptr);
+      },
+      spec.cert.empty());
+  if (!creds->valid()) return nullptr;
+  if (tokens) creds->set_tokens(std::move(tokens));
+  return creds;
 }
 
 Result<std::string> caller_identity(const grpc::CallbackServerContext& context,

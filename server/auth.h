@@ -1,7 +1,10 @@
-// Who is calling. Optional bearer tokens, checked by a server interceptor on every
-// deform.v1 call (gRPC's AuthMetadataProcessor is not used: Debian's gRPC ignores it on
-// insecure channels); optional mutual TLS, whose client certificate names the caller when no
-// token is required. A session belongs to the identity that created it.
+// Who is calling. Optional bearer tokens, checked twice: by the server credentials' metadata
+// processor when a call's headers arrive (a /deform.v1.* call without a known token is refused
+// with UNAUTHENTICATED there, before any of its messages is read), and by a server interceptor
+// that names the caller of each call for caller_identity() (the processor only sees the
+// connection's auth context, shared by every call on it, so it cannot carry a per-call
+// identity). Optional mutual TLS, whose client certificate names the caller when no token is
+// required. A session belongs to the identity that created it.
 #pragma once
 
 #include <grpcpp/grpcpp.h>
@@ -44,6 +47,19 @@ class TokenTable {
 /// records the verdict for caller_identity(). Health checks and reflection stay open.
 std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface> make_auth_interceptor(
     std::shared_ptr<const TokenTable> tokens);
+
+/// What the server listens with: TLS when cert (and key) are set, client_ca requiring and
+/// verifying client certificates (mutual TLS); PEM contents, not paths.
+struct ServerCredentialsSpec {
+  std::string cert, key, client_ca;
+};
+
+/// Server credentials, insecure or TLS, that refuse /deform.v1.* calls without a known bearer
+/// token (when `tokens` is set) as soon as their headers arrive, with UNAUTHENTICATED and the
+/// same messages as caller_identity(); health checks and reflection stay open. nullptr when gRPC
+/// cannot make them.
+std::shared_ptr<grpc::ServerCredentials> make_server_credentials(
+    const ServerCredentialsSpec& spec, std::shared_ptr<const TokenTable> tokens);
 
 /// The caller of a call. With tokens: the token's identity, or Unauthenticated (no token, a
 /// malformed header, an unknown token). Without tokens: the mutual-TLS client certificate's

@@ -25,28 +25,32 @@ Result<std::string> read_pem(const std::string& path, const char* flag) {
   return ss.str();
 }
 
-Result<std::shared_ptr<grpc::ServerCredentials>> server_credentials(const SecurityOptions& sec) {
+Result<std::shared_ptr<grpc::ServerCredentials>> server_credentials(
+    const SecurityOptions& sec, std::shared_ptr<const TokenTable> tokens) {
   if (sec.tls_cert.empty() != sec.tls_key.empty()) {
     return invalid_argument("--tls-cert and --tls-key go together");
   }
+  ServerCredentialsSpec spec;
   if (sec.tls_cert.empty()) {
-    if (!sec.tls_client_ca.empty()) return invalid_argument("--tls-client-ca (mutual TLS) needs --tls-cert and --tls-key");
-    return grpc::InsecureServerCredentials();
+    if (!sec.tls_client_ca.empty())
+      return invalid_argument("--tls-client-ca (mutual TLS) needs --tls-cert and --tls-key");
+  } else {
+    DEFORM_ASSIGN_OR_RETURN(spec.cert, read_pem(sec.tls_cert, "--tls-cert"));
+    DEFORM_ASSIGN_OR_RETURN(spec.key, read_pem(sec.tls_key, "--tls-key"));
+    if (!sec.tls_client_ca.empty()) {
+      DEFORM_ASSIGN_OR_RETURN(spec.client_ca, read_pem(sec.tls_client_ca, "--tls-client-ca"));
+    }
   }
-  DEFORM_ASSIGN_OR_RETURN(std::string cert, read_pem(sec.tls_cert, "--tls-cert"));
-  DEFORM_ASSIGN_OR_RETURN(std::string key, read_pem(sec.tls_key, "--tls-key"));
-  grpc::SslServerCredentialsOptions o(sec.tls_client_ca.empty()
-                                          ? GRPC_SSL_DONT_REQUEST_CLIENT_CERTIFICATE
-                                          : GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY);
-  o.pem_key_cert_pairs.push_back({key, cert});
-  if (!sec.tls_client_ca.empty()) {
-    DEFORM_ASSIGN_OR_RETURN(o.pem_root_certs, read_pem(sec.tls_client_ca, "--tls-client-ca"));
-  }
-  return grpc::SslServerCredentials(o);
+  // Tokens are checked by the credentials as soon as a call's headers arrive (see auth.h).
+  auto credentials = make_server_credentials(spec, std::move(tokens));
+  if (!credentials)
+    return invalid_argument("gRPC cannot make the server credentials (TLS certificate or key?)");
+  return credentials;
 }
 
 bool loopback(const std::string& address) {
-  return address.rfind("127.", 0) == 0 || address.rfind("localhost:", 0) == 0 || address.rfind("[::1]:", 0) == 0;
+  return address.rfind("127.", 0) == 0 || address.rfind("localhost:", 0) == 0 ||
+         address.rfind("[::1]:", 0) == 0;
 }
 
 }  // namespace
@@ -58,7 +62,8 @@ Result<std::unique_ptr<DeformServer>> DeformServer::start(const ServerOptions& o
     DEFORM_ASSIGN_OR_RETURN(TokenTable t, TokenTable::load(options.security.tokens_file));
     tokens = std::make_shared<const TokenTable>(std::move(t));
   }
-  DEFORM_ASSIGN_OR_RETURN(std::shared_ptr<grpc::ServerCredentials> credentials, server_credentials(options.security));
+  DEFORM_ASSIGN_OR_RETURN(std::shared_ptr<grpc::ServerCredentials> credentials,
+                          server_credentials(options.security, tokens));
   s->service_ = std::make_unique<DeformationService>(options, tokens != nullptr);
 
   grpc::EnableDefaultHealthCheckService(true);
@@ -66,15 +71,18 @@ Result<std::unique_ptr<DeformServer>> DeformServer::start(const ServerOptions& o
   grpc::ServerBuilder builder;
   builder.AddListeningPort(options.address, credentials, &s->port_);
   if (tokens) {
-    std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> interceptors;
+    std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>>
+        interceptors;
     interceptors.push_back(make_auth_interceptor(tokens));
     builder.experimental().SetInterceptorCreators(std::move(interceptors));
   }
   if (!loopback(options.address) && options.security.tls_cert.empty()) {
-    spdlog::warn("listening on {} without TLS: anyone who can reach it can use it; see --tls-cert", options.address);
+    spdlog::warn("listening on {} without TLS: anyone who can reach it can use it; see --tls-cert",
+                 options.address);
   }
   builder.RegisterService(s->service_.get());
-  builder.SetMaxReceiveMessageSize(static_cast<int>(std::min<std::size_t>(options.limits.max_message_bytes, INT32_MAX)));
+  builder.SetMaxReceiveMessageSize(
+      static_cast<int>(std::min<std::size_t>(options.limits.max_message_bytes, INT32_MAX)));
   builder.SetMaxSendMessageSize(-1);
   // Dead peers on long-lived Edit streams are found by keepalive pings.
   builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, 60'000);
@@ -83,11 +91,13 @@ Result<std::unique_ptr<DeformServer>> DeformServer::start(const ServerOptions& o
   builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
   if (!options.metrics_address.empty()) {
     std::string error;
-    if (!s->service_->metrics().serve(options.metrics_address, &error)) return invalid_argument(error);
+    if (!s->service_->metrics().serve(options.metrics_address, &error))
+      return invalid_argument(error);
   }
   s->server_ = builder.BuildAndStart();
   if (!s->server_ || s->port_ == 0) {
-    return invalid_argument("cannot listen on '" + options.address + "' (address in use or invalid)");
+    return invalid_argument("cannot listen on '" + options.address +
+                            "' (address in use or invalid)");
   }
   const auto colon = options.address.rfind(':');
   s->host_ = colon == std::string::npos ? options.address : options.address.substr(0, colon);
@@ -115,9 +125,13 @@ Result<std::unique_ptr<DeformServer>> DeformServer::start(const ServerOptions& o
   return s;
 }
 
-DeformServer::~DeformServer() { shutdown(std::chrono::milliseconds(0)); }
+DeformServer::~DeformServer() {
+  shutdown(std::chrono::milliseconds(0));
+}
 
-std::string DeformServer::address() const { return host_ + ":" + std::to_string(port_); }
+std::string DeformServer::address() const {
+  return host_ + ":" + std::to_string(port_);
+}
 
 void DeformServer::shutdown(std::chrono::milliseconds grace) {
   if (shut_down_ || !server_) return;
@@ -137,8 +151,8 @@ void DeformServer::shutdown(std::chrono::milliseconds grace) {
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
   if (service_->inflight() > 0) {
-    spdlog::warn("{} calls still in flight after the {} ms grace period; cancelling them", service_->inflight(),
-                 grace.count());
+    spdlog::warn("{} calls still in flight after the {} ms grace period; cancelling them",
+                 service_->inflight(), grace.count());
   }
   server_->Shutdown(std::chrono::system_clock::now() + std::chrono::milliseconds(50));
   service_->persist_all();

@@ -26,3 +26,11 @@ if(TARGET deform_python_stubs AND EXISTS /usr/bin/python3)
   set_tests_properties(python_client PROPERTIES LABELS integration TIMEOUT 120
     ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python:${PROJECT_SOURCE_DIR}/client/python;DEFORMD=${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/deformd;DEFORM_SHARED_DIR=${DEFORM_SHARED_DIR}")
 endif()
+
+# Refusals on the headers (no message read) and the metrics endpoint under slow clients, against a
+# real deformd child process, whose memory and sockets are its own.
+deform_add_test(deform_server_process_tests
+  SOURCES server/early_auth_test.cpp
+  LIBS deform_client deform_process_support
+  LABELS server)
+add_dependencies(deform_server_process_tests deformd)
