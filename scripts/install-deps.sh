@@ -10,13 +10,14 @@ set -euo pipefail
 #   nlohmann-json3-dev  scenario files and JSON reports (client, tests)
 #   libcli11-dev        sub-command command lines with --help everywhere (deformd, deformctl)
 #   prometheus-cpp-dev  the /metrics endpoint
+#   libseccomp-dev      system-call filter of the sandboxed Draco decoder child (server/draco_sandbox.cpp)
 #   libssl-dev          SHA-256 and CRYPTO_memcmp: constant-time bearer token checks (server/auth.cpp)
 packages=(
   build-essential cmake ninja-build ccache pkg-config git
   libeigen3-dev libsuitesparse-dev libopenblas-dev
   libgrpc++-dev libprotobuf-dev protobuf-compiler protobuf-compiler-grpc
   libdraco-dev libspdlog-dev libfmt-dev
-  nlohmann-json3-dev libcli11-dev prometheus-cpp-dev libssl-dev
+  nlohmann-json3-dev libcli11-dev prometheus-cpp-dev libssl-dev libseccomp-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-grpcio python3-protobuf openssl
 )

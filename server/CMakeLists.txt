@@ -19,11 +19,14 @@ add_library(deform_server STATIC
 )
 target_include_directories(deform_server PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(deform_server PUBLIC DEFORM_VERSION="${PROJECT_VERSION}")
+# libseccomp: the system-call filter of the sandboxed Draco decoder (draco_sandbox.cpp).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SECCOMP REQUIRED IMPORTED_TARGET libseccomp)
 # OpenSSL: SHA-256 and CRYPTO_memcmp for the constant-time bearer token check (auth.cpp).
 find_package(OpenSSL REQUIRED)
 target_link_libraries(deform_server
   PUBLIC deform_core deform_proto gRPC::grpc++ spdlog::spdlog
-  PRIVATE gRPC::grpc++_reflection prometheus-cpp::core deform_warnings Threads::Threads OpenSSL::Crypto)
+  PRIVATE gRPC::grpc++_reflection prometheus-cpp::core deform_warnings Threads::Threads OpenSSL::Crypto PkgConfig::SECCOMP)
 
 add_executable(deformd main.cpp)
 target_link_libraries(deformd PRIVATE deform_server CLI11::CLI11 deform_warnings)

@@ -2,7 +2,10 @@
 
 #include <fcntl.h>
 #include <poll.h>
+#include <seccomp.h>
 #include <signal.h>
+#include <sys/mman.h>
+#include <sys/prctl.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -33,6 +36,52 @@ bool write_all(int fd, const void* data, std::size_t n) {
 
 }  // namespace
 
+bool install_decoder_seccomp(std::string* error) {
+  if (::prctl(PR_SET_NO_NEW_PRIVS, 1, 0, 0, 0) != 0) {
+    *error = std::string("prctl(PR_SET_NO_NEW_PRIVS) failed: ") + std::strerror(errno);
+    return false;
+  }
+  scmp_filter_ctx ctx = seccomp_init(SCMP_ACT_KILL_PROCESS);
+  if (!ctx) {
+    *error = "seccomp_init failed";
+    return false;
+  }
+  const auto allow = [ctx](int syscall, unsigned n = 0, scmp_arg_cmp a = {}, scmp_arg_cmp b = {}) {
+    const int r = n == 0   ? seccomp_rule_add(ctx, SCMP_ACT_ALLOW, syscall, 0)
+                  : n == 1 ? seccomp_rule_add(ctx, SCMP_ACT_ALLOW, syscall, 1, a)
+                           : seccomp_rule_add(ctx, SCMP_ACT_ALLOW, syscall, 2, a, b);
+    return r == 0;
+  };
+  const scmp_arg_cmp no_exec = SCMP_A2(SCMP_CMP_MASKED_EQ, PROT_EXEC, 0);
+  // The pipes: the input on stdin, the answer on stdout (stderr for a last word).
+  bool ok = allow(SCMP_SYS(read), 1, SCMP_A0(SCMP_CMP_EQ, 0)) &&
+            allow(SCMP_SYS(write), 1, SCMP_A0(SCMP_CMP_EQ, 1)) &&
+            allow(SCMP_SYS(write), 1, SCMP_A0(SCMP_CMP_EQ, 2)) && allow(SCMP_SYS(close));
+  // Memory: malloc and the C++ runtime (never executable mappings).
+  ok = ok && allow(SCMP_SYS(brk)) && allow(SCMP_SYS(mmap), 1, no_exec) &&
+       allow(SCMP_SYS(mprotect), 1, no_exec) && allow(SCMP_SYS(munmap)) &&
+       allow(SCMP_SYS(mremap)) && allow(SCMP_SYS(madvise));
+  // Threads' locks, time, randomness for the allocator, and the ways out. abort() (an
+  // exception nobody caught) blocks signals and sends SIGABRT to this process only.
+  ok = ok && allow(SCMP_SYS(futex)) && allow(SCMP_SYS(clock_gettime)) &&
+       allow(SCMP_SYS(getrandom)) && allow(SCMP_SYS(exit)) && allow(SCMP_SYS(exit_group)) &&
+       allow(SCMP_SYS(rt_sigreturn)) && allow(SCMP_SYS(rt_sigprocmask)) &&
+       allow(SCMP_SYS(rt_sigaction)) && allow(SCMP_SYS(getpid)) && allow(SCMP_SYS(gettid)) &&
+       allow(SCMP_SYS(tgkill), 1, SCMP_A0(SCMP_CMP_EQ, static_cast<scmp_datum_t>(::getpid())));
+  if (!ok) {
+    *error = "seccomp_rule_add failed";
+    seccomp_release(ctx);
+    return false;
+  }
+  const int r = seccomp_load(ctx);
+  seccomp_release(ctx);
+  if (r != 0) {
+    *error = std::string("seccomp_load failed: ") + std::strerror(-r);
+    return false;
+  }
+  return true;
+}
+
 std::string decoder_path() {
   if (const char* env = std::getenv("DEFORMD_DECODE"); env && *env) return env;
   std::error_code ec;
@@ -54,7 +103,8 @@ std::string decoder_reply(std::string_view input) {
   }
   const TriangleMesh* t = std::get_if<TriangleMesh>(&*mesh);
   if (!t) return out;
-  const std::uint64_t nv = static_cast<std::uint64_t>(t->V.rows()), nf = static_cast<std::uint64_t>(t->F.rows());
+  const std::uint64_t nv = static_cast<std::uint64_t>(t->V.rows()),
+                      nf = static_cast<std::uint64_t>(t->F.rows());
   out.reserve(24 + nv * 24 + nf * 12);
   out.append(kOk, 8);
   out.append(reinterpret_cast<const char*>(&nv), 8);
@@ -74,7 +124,20 @@ std::string decoder_reply(std::string_view input) {
   return out;
 }
 
-int decoder_main() {
+int decoder_main(void (*after_sandbox)()) {
+#ifndef DEFORM_SANITIZED
+  // Before the first byte of the untrusted input is read.
+  std::string error;
+  if (!install_decoder_seccomp(&error)) {
+    const std::string m = "deformd-decode: " + error + "\n";
+    write_all(2, m.data(), m.size());
+    return 3;
+  }
+#else
+  // The sanitizers' runtimes need system calls of their own (LSan's exit-time leak check
+  // ptraces the process): a sanitized decoder runs under its rlimits only.
+#endif
+  if (after_sandbox) after_sandbox();
   std::string input;
   char buf[1 << 16];
   for (;;) {
@@ -114,7 +177,8 @@ Result<Mesh> decode_draco_sandboxed(std::string_view bytes, const ReadLimits& re
     // A sanitized decoder maps terabytes of shadow memory and cannot start under RLIMIT_AS;
     // its allocator's own caps (sanitizer_child_env below) stand in for it.
 #endif
-    const rlimit cpu{static_cast<rlim_t>(limits.cpu_seconds), static_cast<rlim_t>(limits.cpu_seconds + 1)};
+    const rlimit cpu{static_cast<rlim_t>(limits.cpu_seconds),
+                     static_cast<rlim_t>(limits.cpu_seconds + 1)};
     ::setrlimit(RLIMIT_CPU, &cpu);
     const rlimit core{0, 0};
     ::setrlimit(RLIMIT_CORE, &core);
@@ -144,17 +208,20 @@ Result<Mesh> decode_draco_sandboxed(std::string_view bytes, const ReadLimits& re
     int n = 0;
     fds[n++] = {child_out, POLLIN, 0};
     if (child_in >= 0) fds[n++] = {child_in, POLLOUT, 0};
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+        deadline - std::chrono::steady_clock::now());
     if (left.count() <= 0) {
       timed_out = true;
       break;
     }
-    if (::poll(fds, static_cast<nfds_t>(n), static_cast<int>(std::min<long>(left.count(), 1000))) < 0 &&
+    if (::poll(fds, static_cast<nfds_t>(n), static_cast<int>(std::min<long>(left.count(), 1000))) <
+            0 &&
         errno != EINTR) {
       break;
     }
     if (n > 1 && (fds[1].revents & (POLLOUT | POLLERR | POLLHUP))) {
-      const ssize_t w = ::write(child_in, bytes.data() + written, std::min<std::size_t>(bytes.size() - written, 1 << 16));
+      const ssize_t w = ::write(child_in, bytes.data() + written,
+                                std::min<std::size_t>(bytes.size() - written, 1 << 16));
       if (w > 0) {
         written += static_cast<std::size_t>(w);
       } else if (w < 0 && errno != EAGAIN && errno != EINTR) {
@@ -185,20 +252,30 @@ Result<Mesh> decode_draco_sandboxed(std::string_view bytes, const ReadLimits& re
     ::kill(pid, SIGKILL);
     ::waitpid(pid, &status, 0);
   }
-  if (timed_out) return resource_exhausted("Draco decoding took longer than " + std::to_string(limits.wall.count()) + " ms");
-  if (output.size() > max_output) return resource_exhausted("the Draco mesh exceeds the vertex or face limit");
+  if (timed_out)
+    return resource_exhausted("Draco decoding took longer than " +
+                              std::to_string(limits.wall.count()) + " ms");
+  if (output.size() > max_output)
+    return resource_exhausted("the Draco mesh exceeds the vertex or face limit");
   if (WIFSIGNALED(status)) {
     const int sig = WTERMSIG(status);
-    if (sig == SIGXCPU || sig == SIGKILL) return resource_exhausted("Draco decoding exceeded its CPU-time limit");
+    // Its seccomp filter killed it: decoding this input made a system call no decode needs
+    // (an exploit's, most likely).
+    if (sig == SIGSYS)
+      return invalid_argument("the Draco decoder made a forbidden system call on this input");
+    if (sig == SIGXCPU || sig == SIGKILL)
+      return resource_exhausted("Draco decoding exceeded its CPU-time limit");
     // Aborts (bad_alloc under RLIMIT_AS) and crashes alike: the input made the decoder fail.
     return resource_exhausted(std::string("the Draco decoder ran out of its ") +
-                              std::to_string(limits.address_space_bytes >> 20) + " MiB memory limit or crashed (" +
-                              strsignal(sig) + ") on this input");
+                              std::to_string(limits.address_space_bytes >> 20) +
+                              " MiB memory limit or crashed (" + strsignal(sig) +
+                              ") on this input");
   }
   return parse_decoder_reply(output, read_limits, status);
 }
 
-Result<Mesh> parse_decoder_reply(std::string_view output, const ReadLimits& read_limits, int status) {
+Result<Mesh> parse_decoder_reply(std::string_view output, const ReadLimits& read_limits,
+                                 int status) {
   if (output.size() >= 12 && std::memcmp(output.data(), kErr, 8) == 0) {
     std::uint32_t code;
     std::memcpy(&code, output.data() + 8, 4);
@@ -208,20 +285,24 @@ Result<Mesh> parse_decoder_reply(std::string_view output, const ReadLimits& read
       if (static_cast<unsigned char>(ch) < 0x20 || static_cast<unsigned char>(ch) > 0x7e) ch = '?';
     if (output.size() > 12 + 1024) message += " [...]";
     if (message.empty()) message = "the Draco decoder refused the data without saying why";
-    if (code == static_cast<std::uint32_t>(ErrorCode::ResourceExhausted)) return resource_exhausted(message);
+    if (code == static_cast<std::uint32_t>(ErrorCode::ResourceExhausted))
+      return resource_exhausted(message);
     return invalid_argument(message);
   }
   if (output.size() < 24 || std::memcmp(output.data(), kOk, 8) != 0) {
-    return internal_error("the Draco decoder answered nothing usable (exit status " + std::to_string(status) + ")");
+    return internal_error("the Draco decoder answered nothing usable (exit status " +
+                          std::to_string(status) + ")");
   }
   std::uint64_t nv, nf;
   std::memcpy(&nv, output.data() + 8, 8);
   std::memcpy(&nf, output.data() + 16, 8);
-  if (nv > read_limits.max_vertices || nf > read_limits.max_faces || output.size() != 24 + nv * 24 + nf * 12) {
+  if (nv > read_limits.max_vertices || nf > read_limits.max_faces ||
+      output.size() != 24 + nv * 24 + nf * 12) {
     return internal_error("the Draco decoder's answer has the wrong size");
   }
   // What read_mesh promises (mesh_io.h), the decoder's answer must keep too.
-  if (nv == 0 || nf == 0) return internal_error("the Draco decoder returned a mesh without vertices or faces");
+  if (nv == 0 || nf == 0)
+    return internal_error("the Draco decoder returned a mesh without vertices or faces");
   TriangleMesh m;
   m.V.resize(static_cast<Eigen::Index>(nv), 3);
   m.F.resize(static_cast<Eigen::Index>(nf), 3);
@@ -233,7 +314,8 @@ Result<Mesh> parse_decoder_reply(std::string_view output, const ReadLimits& read
     for (int c = 0; c < 3; ++c, p += 4) {
       std::int32_t v;
       std::memcpy(&v, p, 4);
-      if (v < 0 || static_cast<std::uint64_t>(v) >= nv) return internal_error("the Draco decoder returned a bad face");
+      if (v < 0 || static_cast<std::uint64_t>(v) >= nv)
+        return internal_error("the Draco decoder returned a bad face");
       m.F(static_cast<Eigen::Index>(i), c) = v;
     }
   }

@@ -27,10 +27,13 @@ if(TARGET deform_python_stubs AND EXISTS /usr/bin/python3)
     ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python:${PROJECT_SOURCE_DIR}/client/python;DEFORMD=${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/deformd;DEFORM_SHARED_DIR=${DEFORM_SHARED_DIR}")
 endif()
 
-# Refusals on the headers (no message read) and the metrics endpoint under slow clients, against a
-# real deformd child process, whose memory and sockets are its own.
+# Against real child processes: refusals on the headers (no message read) by a deformd whose
+# memory is its own, and the Draco decoder's seccomp filter.
 deform_add_test(deform_server_process_tests
-  SOURCES server/early_auth_test.cpp
-  LIBS deform_client deform_process_support
+  SOURCES server/early_auth_test.cpp server/draco_seccomp_test.cpp
+  LIBS deform_server deform_client deform_process_support
   LABELS server)
-add_dependencies(deform_server_process_tests deformd)
+# The Draco decoder with a forbidden system call once sandboxed (draco_seccomp_test.cpp).
+add_executable(deformd-decode-seccomp-probe server/draco_seccomp_probe.cpp)
+target_link_libraries(deformd-decode-seccomp-probe PRIVATE deform_server deform_warnings)
+add_dependencies(deform_server_process_tests deformd deformd-decode deformd-decode-seccomp-probe)
