@@ -42,6 +42,14 @@ Status os_error(const std::string& what, const std::string& path) {
   return internal_error(what + " '" + path + "': " + std::strerror(errno));
 }
 
+// "session 'ID' mesh snapshot" for "ID.mesh": what a client may read about a bad file.
+std::string describe(const std::string& name) {
+  const auto dot = name.rfind('.');
+  const std::string id = name.substr(0, dot),
+                    kind = dot == std::string::npos ? "" : name.substr(dot + 1);
+  return "session '" + id + "' " + kind + " snapshot";
+}
+
 bool valid_id(const std::string& id) {
   if (id.empty() || id.size() > 64) return false;
   for (char c : id)
@@ -109,25 +117,29 @@ Status SnapshotStore::write_file(const std::string& name, const std::string& pay
 }
 
 Status SnapshotStore::read_file(const std::string& name, std::string* payload) const {
-  const std::string path = dir_ + "/" + name;
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return data_loss(path + ": cannot open");
+  // Messages name the session and which of its files, never the path: they reach clients (a
+  // broken session answers DATA_LOSS); Loaded::file has the path for the server's log.
+  const std::string what = describe(name);
+  std::ifstream in(dir_ + "/" + name, std::ios::binary);
+  if (!in) return data_loss(what + ": cannot open");
   std::ostringstream ss;
   ss << in.rdbuf();
   const std::string data = ss.str();
   if (data.size() < kHeader || std::memcmp(data.data(), kMagic, sizeof kMagic) != 0) {
-    return data_loss(path + ": not a deformd snapshot (bad magic or shorter than its header)");
+    return data_loss(what + ": not a deformd snapshot (bad magic or shorter than its header)");
   }
   const auto version = get<std::uint32_t>(data, 8);
-  if (version != kVersion) return data_loss(path + ": snapshot format " + std::to_string(version) + " is not supported");
+  if (version != kVersion)
+    return data_loss(what + ": snapshot format " + std::to_string(version) + " is not supported");
   const auto length = get<std::uint64_t>(data, 16);
   const auto checksum = get<std::uint64_t>(data, 24);
   if (length != data.size() - kHeader) {
-    return data_loss(path + ": truncated (header says " + std::to_string(length) + " payload bytes, file has " +
-                     std::to_string(data.size() - kHeader) + ")");
+    return data_loss(what + ": truncated (header says " + std::to_string(length) +
+                     " payload bytes, file has " + std::to_string(data.size() - kHeader) + ")");
   }
   *payload = data.substr(kHeader);
-  if (fnv1a(*payload) != checksum) return data_loss(path + ": checksum mismatch (the file is corrupt)");
+  if (fnv1a(*payload) != checksum)
+    return data_loss(what + ": checksum mismatch (the file is corrupt)");
   return Status::ok();
 }
 
@@ -157,23 +169,30 @@ std::vector<SnapshotStore::Loaded> SnapshotStore::load_all() const {
     l.session_id = entry.path().stem().string();
     if (!valid_id(l.session_id)) continue;
     std::string payload;
+    l.file = dir_ + "/" + name;
     l.status = read_file(name, &payload);
     if (l.status.is_ok() && !l.mesh.ParseFromString(payload)) {
-      l.status = data_loss(dir_ + "/" + name + ": the payload does not parse");
+      l.status = data_loss(describe(name) + ": the payload does not parse");
     }
     if (l.status.is_ok() && l.mesh.session_id() != l.session_id) {
-      l.status = data_loss(dir_ + "/" + name + ": holds session '" + l.mesh.session_id() + "'");
+      // The id inside is untrusted data too: only a valid id is echoed.
+      l.status = data_loss(describe(name) + ": holds " +
+                           (valid_id(l.mesh.session_id()) ? "session '" + l.mesh.session_id() + "'"
+                                                          : "another session"));
     }
     if (l.status.is_ok() && std::filesystem::exists(dir_ + "/" + l.session_id + ".state")) {
+      l.file = dir_ + "/" + l.session_id + ".state";
       l.status = read_file(l.session_id + ".state", &payload);
       if (l.status.is_ok() && !l.state.ParseFromString(payload)) {
-        l.status = data_loss(dir_ + "/" + l.session_id + ".state: the payload does not parse");
+        l.status = data_loss(describe(l.session_id + ".state") + ": the payload does not parse");
       }
       l.has_state = l.status.is_ok();
     }
+    if (l.status.is_ok()) l.file.clear();
     out.push_back(std::move(l));
   }
-  std::sort(out.begin(), out.end(), [](const Loaded& a, const Loaded& b) { return a.session_id < b.session_id; });
+  std::sort(out.begin(), out.end(),
+            [](const Loaded& a, const Loaded& b) { return a.session_id < b.session_id; });
   return out;
 }
 

@@ -28,7 +28,10 @@ class SnapshotStore {
 
   struct Loaded {
     std::string session_id;
-    Status status;  ///< DataLoss naming the file and what is wrong, or ok
+    /// DataLoss naming the session, which of its files (mesh or state) and what is wrong, or
+    /// ok. Never the file's path: the message reaches clients.
+    Status status;
+    std::string file;  ///< the path of the file that failed, for the server's log ("" when ok)
     snap::SessionMesh mesh;
     bool has_state = false;
     snap::SessionState state;

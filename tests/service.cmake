@@ -7,7 +7,7 @@ target_link_libraries(deform_process_support PRIVATE deform_warnings)
 deform_add_test(deform_server_tests
   SOURCES server/service_test.cpp server/streaming_test.cpp server/security_test.cpp
           server/solve_stage_test.cpp server/solver_threads_test.cpp server/call_boundary_test.cpp
-          server/auth_test.cpp server/metrics_endpoint_test.cpp
+          server/auth_test.cpp server/metrics_endpoint_test.cpp server/snapshot_test.cpp
   LIBS deform_server deform_client
   LABELS server)
 add_dependencies(deform_server_tests deformd-decode)
