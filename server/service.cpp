@@ -635,7 +635,7 @@ void DeformationService::restore_all() {
       ++restored;
     } else {
       ++broken;
-      spdlog::error("{}", s.message());
+      spdlog::error("{} ({})", s.message(), l.file);
       sessions_.add_broken(l.session_id,
                            s.code() == ErrorCode::DataLoss ? s : data_loss(s.message()));
     }

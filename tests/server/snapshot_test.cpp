@@ -144,7 +144,10 @@ TEST_F(Snapshot, AFlippedByteIsCaughtByTheChecksum) {
     overwrite(dir.file("s1.mesh"), bad);
     const auto l = load_only(*store);
     expect_data_loss(l, "checksum mismatch");
-    EXPECT_NE(l.status.message().find("s1.mesh"), std::string::npos) << l.status.message();
+    // The message names the session; the file is kept apart, for the server's log.
+    ASSERT_NE(l.status.message().find("session 's1' mesh snapshot"), std::string::npos)
+        << l.status.message();
+    EXPECT_NE(l.file.find("s1.mesh"), std::string::npos) << l.file;
   }
   // A flipped byte in the state file too.
   overwrite(dir.file("s1.mesh"), good);
@@ -152,7 +155,7 @@ TEST_F(Snapshot, AFlippedByteIsCaughtByTheChecksum) {
   std::string state = bytes_of(dir.file("s1.state"));
   state.back() = static_cast<char>(state.back() ^ 0x40);
   overwrite(dir.file("s1.state"), state);
-  expect_data_loss(load_only(*store), "s1.state: checksum mismatch");
+  expect_data_loss(load_only(*store), "session 's1' state snapshot: checksum mismatch");
 }
 
 TEST_F(Snapshot, TruncatedAndForeignFilesAreRefused) {
