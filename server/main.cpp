@@ -1,4 +1,5 @@
 // deformd: the deformation server.
+#include <pthread.h>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
@@ -6,7 +7,6 @@
 #include <csignal>
 #include <fstream>
 #include <iostream>
-#include <pthread.h>
 
 #include "server/server.h"
 #include "server/version.h"
@@ -21,7 +21,8 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", deform::server::kVersion);
   app.add_option("--address", options.address, "host:port to listen on (port 0 picks a free port)")
       ->capture_default_str();
-  app.add_option("--threads", options.solver_threads, "solver threads (0 = one per hardware thread)")
+  app.add_option("--threads", options.solver_threads,
+                 "solver threads (0 = one per hardware thread)")
       ->capture_default_str();
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error, critical or off")
       ->capture_default_str()
@@ -30,10 +31,14 @@ int main(int argc, char** argv) {
                  "default frame quantization step, as a fraction of the bounding-box diagonal")
       ->capture_default_str()
       ->check(CLI::Range(1e-9, 1.0));
-  app.add_option("--max-sessions", options.limits.max_sessions, "most sessions held at once")->capture_default_str();
-  app.add_option("--max-vertices", options.limits.max_vertices, "most vertices per mesh")->capture_default_str();
-  app.add_option("--max-upload-bytes", options.limits.max_upload_bytes, "largest mesh upload")->capture_default_str();
-  app.add_option("--max-message-bytes", options.limits.max_message_bytes, "largest gRPC message received")
+  app.add_option("--max-sessions", options.limits.max_sessions, "most sessions held at once")
+      ->capture_default_str();
+  app.add_option("--max-vertices", options.limits.max_vertices, "most vertices per mesh")
+      ->capture_default_str();
+  app.add_option("--max-upload-bytes", options.limits.max_upload_bytes, "largest mesh upload")
+      ->capture_default_str();
+  app.add_option("--max-message-bytes", options.limits.max_message_bytes,
+                 "largest gRPC message received")
       ->capture_default_str();
   app.add_option("--draco-memory-bytes", options.limits.draco_memory_bytes,
                  "address-space limit of the sandboxed decoder of uploaded Draco meshes")
@@ -47,10 +52,12 @@ int main(int argc, char** argv) {
   app.add_option("--upload-idle-s", options.limits.upload_idle_s,
                  "an upload that sends nothing for this long is cancelled")
       ->capture_default_str();
-  app.add_option("--factorization-ttl-s", options.limits.factorization_ttl_s,
-                 "an idle session frees its factorization after this long (rebuilt on the next edit)")
+  app.add_option(
+         "--factorization-ttl-s", options.limits.factorization_ttl_s,
+         "an idle session frees its factorization after this long (rebuilt on the next edit)")
       ->capture_default_str();
-  app.add_option("--session-ttl-s", options.limits.session_ttl_s, "an idle session is closed after this long")
+  app.add_option("--session-ttl-s", options.limits.session_ttl_s,
+                 "an idle session is closed after this long")
       ->capture_default_str();
   app.add_option("--max-factorizations", options.limits.max_concurrent_factorizations,
                  "mesh precomputations and factorizations run at once")
@@ -68,8 +75,9 @@ int main(int argc, char** argv) {
                  "iterative methods: keep refining once no update came for this long")
       ->capture_default_str()
       ->check(CLI::Range(0, 60'000));
-  app.add_option("--frame-part-vertices", options.stream.frame_part_vertices,
-                 "split Draco frames into parts of this many vertices, coded in parallel (0 = never)")
+  app.add_option(
+         "--frame-part-vertices", options.stream.frame_part_vertices,
+         "split Draco frames into parts of this many vertices, coded in parallel (0 = never)")
       ->capture_default_str()
       ->check(CLI::Range(0, 1 << 30));
   app.add_option("--frame-max-parts", options.stream.frame_max_parts,
@@ -88,8 +96,10 @@ int main(int argc, char** argv) {
                  "while a session is edited, snapshot its targets at most this often")
       ->capture_default_str()
       ->check(CLI::Range(10, 3'600'000));
-  app.add_option("--tls-cert", options.security.tls_cert, "PEM certificate chain: serve TLS")->check(CLI::ExistingFile);
-  app.add_option("--tls-key", options.security.tls_key, "PEM private key of --tls-cert")->check(CLI::ExistingFile);
+  app.add_option("--tls-cert", options.security.tls_cert, "PEM certificate chain: serve TLS")
+      ->check(CLI::ExistingFile);
+  app.add_option("--tls-key", options.security.tls_key, "PEM private key of --tls-cert")
+      ->check(CLI::ExistingFile);
   app.add_option("--tls-client-ca", options.security.tls_client_ca,
                  "PEM CA bundle: require client certificates signed by it (mutual TLS)")
       ->check(CLI::ExistingFile);
@@ -129,7 +139,8 @@ int main(int argc, char** argv) {
   int sig = 0;
   sigwait(&signals, &sig);
   spdlog::info("received {}, shutting down", sig == SIGINT ? "SIGINT" : "SIGTERM");
-  const bool saved = (*server)->shutdown(std::chrono::milliseconds(static_cast<long>(grace_s * 1000)));
+  const bool saved =
+      (*server)->shutdown(std::chrono::milliseconds(static_cast<long>(grace_s * 1000)));
   (*server)->wait();
   return saved ? 0 : 1;  // a final snapshot that failed loses sessions: say so to the supervisor
 }

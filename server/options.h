@@ -9,19 +9,20 @@ namespace deform::server {
 
 struct LimitOptions {
   std::size_t max_sessions = 256;
-  std::size_t max_vertices = 5'000'000;          ///< per mesh
-  std::size_t max_upload_bytes = 1ull << 30;     ///< per CreateSession upload (1 GiB)
-  std::size_t max_message_bytes = 64ull << 20;   ///< per gRPC message received (64 MiB)
-  std::size_t max_concurrent_factorizations = 1; ///< mesh precomputations and factorizations at once
-  std::size_t max_queued_factorizations = 8;     ///< waiting beyond those; more is RESOURCE_EXHAUSTED
+  std::size_t max_vertices = 5'000'000;         ///< per mesh
+  std::size_t max_upload_bytes = 1ull << 30;    ///< per CreateSession upload (1 GiB)
+  std::size_t max_message_bytes = 64ull << 20;  ///< per gRPC message received (64 MiB)
+  std::size_t max_concurrent_factorizations =
+      1;                                      ///< mesh precomputations and factorizations at once
+  std::size_t max_queued_factorizations = 8;  ///< waiting beyond those; more is RESOURCE_EXHAUSTED
   /// Memory all sessions may hold together (meshes, models, factorizations); 0 = 60% of RAM.
   std::size_t max_memory_bytes = 0;
   /// An idle session (no stream, no call) loses its factorization after this long (it is rebuilt
   /// on the next edit) and is closed after session_ttl_s.
   double factorization_ttl_s = 300;
   double session_ttl_s = 24 * 3600;
-  std::size_t draco_memory_bytes = 2ull << 30;   ///< address space of the sandboxed Draco decoder
-  std::size_t max_concurrent_uploads = 16;       ///< CreateSession uploads open at once
+  std::size_t draco_memory_bytes = 2ull << 30;  ///< address space of the sandboxed Draco decoder
+  std::size_t max_concurrent_uploads = 16;      ///< CreateSession uploads open at once
   /// An upload that sends nothing for this long is cancelled (the client sees CANCELLED).
   double upload_idle_s = 30;
   /// What a session's peak memory is estimated at, per vertex, before anything is built (the
