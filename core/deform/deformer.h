@@ -63,9 +63,14 @@ const char* stop_reason_name(StopReason r);
 
 /// What a solve did. Energies are the method's energy of the positions after each iteration
 /// (for ARAP with optimal rotations), normalized as documented by the method.
+/// At most this many entries in SolveReport::energies, whatever the iteration count.
+constexpr std::size_t kEnergyHistory = 1024;
+
 struct SolveReport {
   int iterations = 0;
   double energy = 0;
+  /// Energy after each iteration: the first kEnergyHistory - 1, then the newest (so memory stays
+  /// bounded for any iteration count, and back() is always the final energy).
   std::vector<double> energies;
   bool converged = false;
   StopReason stop_reason = StopReason::Direct;

@@ -167,7 +167,11 @@ struct IterationTest {
 inline bool stop_after_iteration(int k, int iterations, double energy, const SolveOptions& options,
                                  IterationTest& test, SolveReport& report) {
   report.iterations = k;
-  report.energies.push_back(energy / test.norm);
+  if (report.energies.size() < kEnergyHistory) {
+    report.energies.push_back(energy / test.norm);
+  } else {
+    report.energies.back() = energy / test.norm;  // bounded: the newest replaces the last
+  }
   const double change = std::abs(test.previous - energy);
   if (test.have_previous && test.tolerance > 0 &&
       (change <= test.tolerance * test.previous || change <= kEnergyFloor * test.norm)) {

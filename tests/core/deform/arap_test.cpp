@@ -361,6 +361,27 @@ TEST(Arap, IterationControlsAndCancellation) {
   EXPECT_LE(std::abs(e[e.size() - 2] - e.back()), 1e-3 * e[e.size() - 2]);
 }
 
+// A solve's report stays bounded whatever the iteration count: the first kEnergyHistory - 1
+// energies, then the newest, which is the reported final energy.
+TEST(Arap, TheEnergyHistoryIsBounded) {
+  const TriangleMesh m = icosphere(1);
+  const std::vector<int> c = spread_constraints(m, 4, 2);
+  Eigen::MatrixX3d targets = rows(m.V, c);
+  targets.col(0) *= 1.5;
+  const int n = static_cast<int>(3 * kEnergyHistory);
+  for (const char* energy : {"spokes_and_rims", "elements"}) {
+    Rig r = make_rig("arap", m, {{"energy", energy}}, c);
+    ASSERT_TRUE(r.deformer);
+    Eigen::MatrixX3d X = m.V;
+    auto rep = run(r, targets, X, n);
+    ASSERT_TRUE(rep.is_ok()) << rep.status().to_string();
+    EXPECT_EQ(rep->iterations, n) << energy;
+    EXPECT_EQ(rep->energies.size(), kEnergyHistory) << energy;
+    EXPECT_EQ(rep->energies.back(), rep->energy) << energy;
+    EXPECT_LE(rep->energy, rep->energies[kEnergyHistory - 2] * (1 + 1e-12) + 1e-15) << energy;
+  }
+}
+
 TEST(Arap, ConstraintSetsAreCheckedBeforeFactorizing) {
   // Two disjoint spheres; constraining only the first leaves the second undetermined.
   TriangleMesh a = icosphere(1), b = icosphere(1);
