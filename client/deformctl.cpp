@@ -397,6 +397,11 @@ int run_info(const Common& common) {
       r.version().c_str(), r.draco_version().c_str(), r.solver_threads(), r.max_sessions(),
       static_cast<unsigned long long>(r.max_vertices()),
       static_cast<unsigned long long>(r.max_upload_bytes() >> 20));
+  if (r.snapshot_failures() > 0) {
+    std::printf("snapshot failures: %llu (newest: %s)\n",
+                static_cast<unsigned long long>(r.snapshot_failures()),
+                r.last_snapshot_error().c_str());
+  }
   return 0;
 }
 
