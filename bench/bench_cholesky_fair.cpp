@@ -31,6 +31,7 @@
 #include <vector>
 
 #include "bench/bench_support.h"
+#include "common/timing.h"
 #include "laplacian/cotan_laplacian.h"
 #include "linalg/huge_pages.h"
 #include "linalg/sparse_cholesky.h"
@@ -39,10 +40,6 @@
 namespace deform::bench {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
 // Process CPU time, ms (all threads): on a shared, oversubscribed machine the wall time of a
 // one-thread run stretches with the other load, its CPU time much less.
 double cpu_ms() {

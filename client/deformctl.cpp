@@ -537,8 +537,8 @@ int run_metrics(const Common& common, bool raw) {
 int main(int argc, char** argv) {
   // Every decoded frame allocates a few buffers of up to the mesh's size (Draco's attribute
   // buffers, ours). With glibc's defaults such blocks are mmapped or trimmed back to the system
-  // and their pages faulted in again for every frame (~5 ms per MB on this VM); keep them in the
-  // heap instead (armadillo-wave closed loop, 2026-12-13: p50 8.2-9.7 ms against 8.7-10.2).
+  // and their pages faulted in again for every frame (milliseconds per MB of page faults); keep
+  // them in the heap instead, which lowers the closed-loop frame latency of large meshes.
   mallopt(M_MMAP_THRESHOLD, 32 << 20);
   mallopt(M_TRIM_THRESHOLD, 128 << 20);
   CLI::App app{"deformctl: client of the deformd mesh deformation server"};

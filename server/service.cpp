@@ -360,7 +360,10 @@ DeformationService::DeformationService(const ServerOptions& options, bool tokens
       memory_budget_(options.limits.max_memory_bytes ? options.limits.max_memory_bytes
                                                      : default_memory_budget()),
       sessions_(options.limits.max_sessions,
-                SessionContext{solver_pool_, solver_threads_, timer_, metrics_, options.stream}),
+                SessionContext{solver_pool_, solver_threads_, timer_, metrics_, options.stream,
+                               [this](std::size_t bytes) {
+                                 return admit_memory(bytes, "refactorizing the session");
+                               }}),
       solver_pool_(options.solver_threads ? options.solver_threads
                                           : std::max(1u, std::thread::hardware_concurrency()),
                    "solver"),

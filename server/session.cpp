@@ -38,7 +38,8 @@ Session::Session(std::string id, SessionInit init, const SessionContext& context
       threads_(context.solver_threads),
       timer_(context.timer),
       metrics_(context.metrics),
-      stream_options_(context.stream) {
+      stream_options_(context.stream),
+      admit_factorization_(context.admit_factorization) {
   touch();
 }
 
@@ -69,6 +70,7 @@ Result<GroupsResult> Session::set_groups(std::vector<VertexGroup> groups,
   auto binding = std::make_shared<Binding>();
   Eigen::MatrixX3d targets = set.rest_targets(rest_positions());
   binding->groups = std::move(set);
+  binding->factorization_bytes = deformer->memory_bytes();
   binding->deformer = std::move(deformer);
   {
     std::lock_guard lock(mu_);
@@ -245,13 +247,17 @@ std::optional<Session::SolveJob> Session::take_job_locked() {
 
 Status Session::ensure_factorized(SolveJob& job) {
   if (job.binding->deformer) return Status::ok();
-  // Released while idle: factorize again (on this solver thread; the first frame waits).
+  // Released while idle: factorize again (on this solver thread; the first frame waits), if the
+  // memory budget still has room for it.
+  if (admit_factorization_)
+    DEFORM_RETURN_IF_ERROR(admit_factorization_(job.binding->factorization_bytes));
   DEFORM_ASSIGN_OR_RETURN(std::unique_ptr<Deformer> deformer,
                           model_->factorize(job.binding->groups.constrained()));
   auto rebound = std::make_shared<Binding>();
   rebound->groups = job.binding->groups;
   rebound->deformer = std::move(deformer);
   rebound->generation = job.binding->generation;
+  rebound->factorization_bytes = rebound->deformer->memory_bytes();
   {
     std::lock_guard lock(mu_);
     if (binding_ == job.binding) binding_ = rebound;
@@ -400,6 +406,7 @@ std::size_t Session::release_factorization() {
   auto released = std::make_shared<Binding>();
   released->groups = binding_->groups;
   released->generation = binding_->generation;
+  released->factorization_bytes = binding_->factorization_bytes;
   binding_ = std::move(released);
   solve_state_.reset();
   solved_generation_ = 0;  // the next solve starts from rest: the warm start went with it

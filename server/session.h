@@ -96,6 +96,9 @@ struct SessionContext {
   Timer& timer;
   Metrics& metrics;
   StreamOptions stream;
+  /// Asked before a factorization released while idle is built again (the memory budget);
+  /// null admits everything.
+  std::function<Status(std::size_t bytes)> admit_factorization = nullptr;
 };
 
 class Session : public std::enable_shared_from_this<Session> {
@@ -184,6 +187,7 @@ class Session : public std::enable_shared_from_this<Session> {
     GroupSet groups;
     std::shared_ptr<const Deformer> deformer;  ///< null after release_factorization()
     std::uint64_t generation = 0;
+    std::size_t factorization_bytes = 0;  ///< of the deformer, kept once it is released
   };
 
   // What one solve task works on, taken from the session under its lock.
@@ -237,6 +241,7 @@ class Session : public std::enable_shared_from_this<Session> {
   Timer& timer_;
   Metrics& metrics_;
   const StreamOptions stream_options_;
+  const std::function<Status(std::size_t)> admit_factorization_;
 
   // The targets not yet taken by a solve: what the next frame will answer.
   struct Pending {

@@ -16,7 +16,7 @@
 // by dot products: per-supernode bookkeeping dominates there.
 // Auto = Supernodal, ordering Auto = AMD (METIS: less fill, much longer to compute).
 //
-// Why our own numeric factorization and solve rather than CHOLMOD's (decision, 2026-12-16):
+// Why our own numeric factorization and solve rather than CHOLMOD's (the decision and its data):
 // BM_CholeskyFair (bench/bench_cholesky_fair.cpp; table and run context in bench/README.md,
 // data in bench/results/cholesky-fair.json and cholesky-fair-692k.json) runs both on the ARAP
 // system of armadillo 43k (34.3k free rows) and 692k (548.5k free rows) with the same AMD

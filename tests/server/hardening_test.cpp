@@ -434,6 +434,66 @@ TEST(Hardening, AMeshWhoseEstimateDoesNotFitIsRefusedBeforeItIsBuilt) {
   ASSERT_FALSE(create_bar(c).empty());
 }
 
+TEST(Hardening, RefactorizingAfterTheIdleTimeoutPassesTheMemoryBudget) {
+  server::ServerOptions o;
+  o.limits.max_memory_bytes = 64u << 20;
+  o.limits.factorization_ttl_s = 0.2;
+  auto server = start_server(o);
+  ASSERT_TRUE(server);
+  DeformClient c = connect(*server);
+  // A session of ~13k vertices, edited once, then idle until its factorization is released.
+  const TriangleMesh big = cylinder(64, 200, 0.2, 2.0);
+  v1::CreateSessionHeader h;
+  h.set_method("arap");
+  for (const auto& g : base_and_top(big, 2.0)) *h.add_groups() = g;
+  v1::CreateSessionResponse created;
+  ASSERT_TRUE(c.create_session(client::upload_from_mesh(big), h, &created).ok());
+  const std::string id = created.session_id();
+  auto session = server->service().sessions().get(id);
+  ASSERT_TRUE(session.is_ok());
+  const auto start = Clock::now();
+  while ((*session)->factorized() && seconds_since(start) < 30) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ASSERT_FALSE((*session)->factorized());
+  // Other sessions take the room it had.
+  const TriangleMesh filler = cylinder(64, 100, 0.2, 1.0);
+  v1::CreateSessionHeader fh;
+  fh.set_method("arap");
+  for (const auto& g : base_and_top(filler, 1.0)) *fh.add_groups() = g;
+  int fillers = 0;
+  for (; fillers < 64; ++fillers) {
+    v1::CreateSessionResponse r;
+    const grpc::Status s = c.create_session(client::upload_from_mesh(filler), fh, &r);
+    if (!s.ok()) {
+      EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << client::describe(s);
+      break;
+    }
+  }
+  ASSERT_GT(fillers, 0);
+  // Then small ones, until less room is left than one of them needs (a few hundred KB).
+  for (int small = 0; small < 200; ++small) {
+    grpc::Status s;
+    if (create_bar(c, &s).empty()) {
+      EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << client::describe(s);
+      break;
+    }
+  }
+  // Editing the idle session again would build its factorization past the budget: refused.
+  v1::Attach a;
+  a.set_session_id(id);
+  std::unique_ptr<EditClient> e;
+  ASSERT_TRUE(EditClient::open(c, a, &e).ok());
+  ReceivedFrame f;
+  const bool framed = e->read(&f);
+  EXPECT_FALSE(framed) << "the session was refactorized past the budget";
+  if (framed) e->cancel();
+  const grpc::Status s = e->finish();
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << client::describe(s);
+  EXPECT_NE(s.error_message().find("refactorizing"), std::string::npos) << s.error_message();
+  EXPECT_FALSE((*session)->factorized());
+}
+
 TEST(Hardening, StrangersTakeNoWorkSlot) {
   const std::filesystem::path tokens =
       std::filesystem::temp_directory_path() / ("deform-tokens-" + std::to_string(getpid()));

@@ -13,16 +13,11 @@
 #include <vector>
 
 #include "client/metrics_text.h"
+#include "common/timing.h"
 #include "server/metrics.h"
 
 namespace deform {
 namespace {
-
-using Clock = std::chrono::steady_clock;
-
-double ms_since(Clock::time_point t) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
-}
 
 int connect_to(int port) {
   const int fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
