@@ -41,7 +41,7 @@ Result<ParsedMesh> parse_mesh(v1::MeshFormat format, std::string_view bytes,
                               std::span<const double> positions,
                               std::span<const std::uint32_t> triangles,
                               std::span<const std::uint32_t> tets, const LimitOptions& limits,
-                              bool strict) {
+                              bool strict, const ReserveMemory& reserve) {
   ParsedMesh out;
   auto start = Clock::now();
   if (format == v1::MESH_FORMAT_ARRAYS) {
@@ -69,6 +69,11 @@ Result<ParsedMesh> parse_mesh(v1::MeshFormat format, std::string_view bytes,
     return resource_exhausted("the mesh has " + std::to_string(vertex_count(out.mesh)) +
                               " vertices; this server accepts at most " +
                               std::to_string(limits.max_vertices));
+  }
+  if (reserve) {
+    DEFORM_RETURN_IF_ERROR(reserve(
+        static_cast<std::size_t>(vertex_count(out.mesh)) * limits.estimated_bytes_per_vertex,
+        "the session (its estimated peak)"));
   }
   start = Clock::now();
   out.report = std::visit([](const auto& m) { return validate_mesh(m); }, out.mesh);
@@ -104,14 +109,18 @@ Status check_has_elements(const Mesh& mesh, const MethodSpec& method) {
 }
 
 Result<PreparedSession> prepare_session(const SessionSpec& spec, const ServerOptions& options,
-                                        const std::function<Status(int)>& admit) {
+                                        const ReserveMemory& reserve) {
   PreparedSession out;
+  if (reserve) {
+    const std::size_t upload = spec.bytes.size() + 8 * spec.positions.size() +
+                               4 * (spec.triangles.size() + spec.tetrahedra.size());
+    DEFORM_RETURN_IF_ERROR(reserve(2 * upload, "parsing the upload"));
+  }
   DEFORM_ASSIGN_OR_RETURN(out.parsed,
                           parse_mesh(spec.format, spec.bytes, spec.positions, spec.triangles,
-                                     spec.tetrahedra, options.limits, spec.strict));
+                                     spec.tetrahedra, options.limits, spec.strict, reserve));
   DEFORM_ASSIGN_OR_RETURN(out.method, find_method(spec.method.empty() ? "arap" : spec.method));
   DEFORM_RETURN_IF_ERROR(check_has_elements(out.parsed.mesh, *out.method));
-  if (admit) DEFORM_RETURN_IF_ERROR(admit(vertex_count(out.parsed.mesh)));
   out.options = effective_options(*out.method, spec.options);
   out.quantization = spec.quantization > 0 ? spec.quantization : options.quantization;
   DEFORM_ASSIGN_OR_RETURN(

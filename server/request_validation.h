@@ -65,13 +65,19 @@ struct ParsedMesh {
   std::vector<int> unreferenced;  ///< held at rest (unless strict refused them); sorted
 };
 
+/// Reserves `bytes` of the memory budget for work about to start, until the caller's build
+/// ends; the error (RESOURCE_EXHAUSTED naming `what`) refuses the work.
+using ReserveMemory = std::function<Status(std::size_t bytes, const char* what)>;
+
 /// Parses (a file format: read_mesh, Draco in the sandbox; or raw arrays) and validates an
 /// uploaded mesh within `limits` (check_deformable; `strict` refuses unreferenced vertices).
+/// `reserve`, when given, is asked for the session's estimated peak (vertices x
+/// limits.estimated_bytes_per_vertex) once the vertex count is known, before validation.
 Result<ParsedMesh> parse_mesh(v1::MeshFormat format, std::string_view bytes,
                               std::span<const double> positions,
                               std::span<const std::uint32_t> triangles,
                               std::span<const std::uint32_t> tets, const LimitOptions& limits,
-                              bool strict);
+                              bool strict, const ReserveMemory& reserve = nullptr);
 
 /// The part of building a session that needs no service: the mesh parsed and validated, the
 /// method and its effective options, the frame grid and the method's precomputed model.
@@ -91,9 +97,9 @@ Status check_has_elements(const Mesh& mesh, const MethodSpec& method);
 
 /// Errors: those of parse_mesh, find_method, check_has_elements,
 /// QuantizationGrid::for_bounds and prepare_model.
-/// `admit(vertices)`, when given, is asked after parsing and before the precomputation (the
-/// memory budget); its error is returned.
+/// `reserve`, when given, is asked for the parse's memory (twice the upload's size) before it
+/// starts and for the estimated peak once the vertex count is known (parse_mesh).
 Result<PreparedSession> prepare_session(const SessionSpec& spec, const ServerOptions& options,
-                                        const std::function<Status(int)>& admit = nullptr);
+                                        const ReserveMemory& reserve = nullptr);
 
 }  // namespace deform::server

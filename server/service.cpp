@@ -197,7 +197,7 @@ class CreateSessionReactor final : public grpc::ServerReadReactor<v1::CreateSess
     std::vector<double>().swap(positions_);
     std::vector<std::uint32_t>().swap(triangles_);
     std::vector<std::uint32_t>().swap(tets_);
-    service_.release_upload_bytes(reserved_);
+    service_.release_bytes(reserved_);
     reserved_ = 0;
   }
 
@@ -228,7 +228,7 @@ class CreateSessionReactor final : public grpc::ServerReadReactor<v1::CreateSess
         }
         received_ += r.data().size();
         if (received_ > limits.max_upload_bytes) return upload_too_large();
-        DEFORM_RETURN_IF_ERROR(reserve(r.data().size()));
+        DEFORM_RETURN_IF_ERROR(make_room(data_, r.data().size()));
         data_.append(r.data());
         return Status::ok();
       case v1::CreateSessionRequest::kArrays: {
@@ -244,7 +244,9 @@ class CreateSessionReactor final : public grpc::ServerReadReactor<v1::CreateSess
             4 * static_cast<std::size_t>(a.triangles_size() + a.tetrahedra_size());
         received_ += bytes;
         if (received_ > limits.max_upload_bytes) return upload_too_large();
-        DEFORM_RETURN_IF_ERROR(reserve(bytes));
+        DEFORM_RETURN_IF_ERROR(make_room(positions_, static_cast<std::size_t>(a.positions_size())));
+        DEFORM_RETURN_IF_ERROR(make_room(triangles_, static_cast<std::size_t>(a.triangles_size())));
+        DEFORM_RETURN_IF_ERROR(make_room(tets_, static_cast<std::size_t>(a.tetrahedra_size())));
         positions_.insert(positions_.end(), a.positions().begin(), a.positions().end());
         triangles_.insert(triangles_.end(), a.triangles().begin(), a.triangles().end());
         tets_.insert(tets_.end(), a.tetrahedra().begin(), a.tetrahedra().end());
@@ -255,9 +257,18 @@ class CreateSessionReactor final : public grpc::ServerReadReactor<v1::CreateSess
   }
 
   // Counts `bytes` more of this upload's buffers against the memory budget. Holds upload_mu_.
-  Status reserve(std::size_t bytes) {
-    DEFORM_RETURN_IF_ERROR(service_.reserve_upload_bytes(bytes));
+  // Makes room for `add` more elements in a buffer of the upload, counting what the buffer
+  // allocates (its capacity, grown by half at a time) against the memory budget. Holds
+  // upload_mu_.
+  template <class Buffer>
+  Status make_room(Buffer& buffer, std::size_t add) {
+    const std::size_t need = buffer.size() + add;
+    if (need <= buffer.capacity()) return Status::ok();
+    const std::size_t capacity = std::max(need, buffer.capacity() + buffer.capacity() / 2);
+    const std::size_t bytes = (capacity - buffer.capacity()) * sizeof(typename Buffer::value_type);
+    DEFORM_RETURN_IF_ERROR(service_.reserve_bytes(bytes));
     reserved_ += bytes;
+    buffer.reserve(capacity);
     return Status::ok();
   }
 
@@ -381,11 +392,12 @@ DeformationService::DeformationService(const ServerOptions& options, bool tokens
 }
 
 Status DeformationService::admit_memory(std::size_t extra, const char* what) const {
-  const std::size_t used = sessions_.memory_bytes() + upload_bytes_.load();
+  const std::size_t used = sessions_.memory_bytes() + reserved_bytes_.load();
   if (used + extra <= memory_budget_) return Status::ok();
-  char buf[256];
+  char buf[384];
   std::snprintf(buf, sizeof buf,
-                "%s needs %.1f MiB but the sessions already hold %.1f MiB of the server's %.1f MiB "
+                "%s needs %.1f MiB but the sessions, uploads and builds already hold %.1f MiB of "
+                "the server's %.1f MiB "
                 "budget; close "
                 "sessions or raise --max-memory-bytes",
                 what, static_cast<double>(extra) / (1 << 20), static_cast<double>(used) / (1 << 20),
@@ -393,9 +405,15 @@ Status DeformationService::admit_memory(std::size_t extra, const char* what) con
   return resource_exhausted(buf);
 }
 
-Status DeformationService::admit_mesh(int vertices, const char* what) const {
-  return admit_memory(
-      static_cast<std::size_t>(vertices) * options_.limits.estimated_bytes_per_vertex, what);
+Status DeformationService::Reservation::add(std::size_t bytes, const char* what) {
+  DEFORM_RETURN_IF_ERROR(service_.reserve_bytes(bytes, what));
+  bytes_ += bytes;
+  return Status::ok();
+}
+
+void DeformationService::Reservation::release() {
+  service_.release_bytes(bytes_);
+  bytes_ = 0;
 }
 
 Result<std::shared_ptr<DeformationService::CallGuard>> DeformationService::admit_upload() {
@@ -407,14 +425,16 @@ Result<std::shared_ptr<DeformationService::CallGuard>> DeformationService::admit
   return std::make_shared<CallGuard>(&uploads_);
 }
 
-Status DeformationService::reserve_upload_bytes(std::size_t bytes) {
-  DEFORM_RETURN_IF_ERROR(admit_memory(bytes, "the upload"));
-  upload_bytes_ += bytes;
+Status DeformationService::reserve_bytes(std::size_t bytes, const char* what) {
+  // Checked and added under one lock, so that concurrent builds cannot all pass one check.
+  std::lock_guard lock(reserve_mu_);
+  DEFORM_RETURN_IF_ERROR(admit_memory(bytes, what));
+  reserved_bytes_ += bytes;
   return Status::ok();
 }
 
-void DeformationService::release_upload_bytes(std::size_t bytes) {
-  upload_bytes_ -= bytes;
+void DeformationService::release_bytes(std::size_t bytes) {
+  reserved_bytes_ -= bytes;
 }
 
 Result<std::shared_ptr<DeformationService::CallGuard>> DeformationService::admit_heavy_work() {
@@ -476,18 +496,19 @@ Result<BuiltSession> DeformationService::build_session(const SessionSpec& spec,
   auto is_cancelled = [cancelled] { return cancelled && cancelled->load(); };
   if (is_cancelled()) return deform::cancelled("CreateSession was cancelled by the client");
   BuiltSession out;
-  // Restored sessions were admitted when they were created.
-  auto admit = [this, &spec](int vertices) {
-    return spec.id.empty() ? admit_mesh(vertices, "the new session") : Status::ok();
-  };
-  DEFORM_ASSIGN_OR_RETURN(PreparedSession prepared, prepare_session(spec, options_, admit));
+  // The parse and the precomputation hold their estimated memory until the session exists
+  // (its own figure counts from then on). Restored sessions were admitted when created.
+  Reservation held(*this);
+  ReserveMemory reserve = nullptr;
+  if (spec.id.empty()) {
+    reserve = [&held](std::size_t bytes, const char* what) { return held.add(bytes, what); };
+  }
+  DEFORM_ASSIGN_OR_RETURN(PreparedSession prepared, prepare_session(spec, options_, reserve));
   ParsedMesh& parsed = prepared.parsed;
   out.parse_ms = parsed.parse_ms;
   out.validate_ms = parsed.validate_ms;
   out.precompute_ms = prepared.precompute_ms;
   if (is_cancelled()) return deform::cancelled("CreateSession was cancelled by the client");
-  if (spec.id.empty())
-    DEFORM_RETURN_IF_ERROR(admit_memory(prepared.model->memory_bytes(), "the new session"));
 
   SessionInit init;
   init.label = spec.label;
@@ -501,6 +522,7 @@ Result<BuiltSession> DeformationService::build_session(const SessionSpec& spec,
   init.strict = spec.strict;
   init.owner = spec.owner;
   DEFORM_ASSIGN_OR_RETURN(out.session, sessions_.create(std::move(init), spec.id));
+  held.release();  // the session's own memory counts now; its factorization is admitted below
   if (!spec.groups.empty()) {
     Result<GroupsResult> g = out.session->set_groups(spec.groups, [this](std::size_t bytes) {
       return admit_memory(bytes, "the factorization");
@@ -726,10 +748,13 @@ grpc::ServerUnaryReactor* DeformationService::Deform(grpc::CallbackServerContext
         spec.method = request->method();
         spec.options = options_from_proto(request->options());
         spec.strict = request->strict();
-        DEFORM_ASSIGN_OR_RETURN(PreparedSession prepared,
-                                prepare_session(spec, options_, [this](int v) {
-                                  return admit_mesh(v, "the Deform call");
-                                }));
+        // Held for the whole call: a one-shot Deform's model and factorization are nobody's
+        // session, so only this reservation counts them.
+        Reservation held(*this);
+        DEFORM_ASSIGN_OR_RETURN(
+            PreparedSession prepared,
+            prepare_session(spec, options_,
+                            [&held](std::size_t b, const char* w) { return held.add(b, w); }));
         const ParsedMesh& parsed = prepared.parsed;
         DEFORM_ASSIGN_OR_RETURN(std::vector<VertexGroup> wire_groups,
                                 groups_from_proto(request->groups()));

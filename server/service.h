@@ -84,16 +84,29 @@ class DeformationService final : public v1::Deformation::CallbackService {
   /// RESOURCE_EXHAUSTED when `extra` more bytes would exceed the memory budget (what the
   /// sessions hold plus the buffers of uploads in progress).
   Status admit_memory(std::size_t extra, const char* what) const;
-  /// The budget check of a mesh about to be built: its estimated peak
-  /// (LimitOptions::estimated_bytes_per_vertex per vertex).
-  Status admit_mesh(int vertices, const char* what) const;
+  /// Memory reserved for work in progress (a parse, a precomputation), counted against the
+  /// budget until it ends.
+  class Reservation {
+   public:
+    explicit Reservation(DeformationService& service) : service_(service) {}
+    Reservation(const Reservation&) = delete;
+    Reservation& operator=(const Reservation&) = delete;
+    ~Reservation() { release(); }
+    /// RESOURCE_EXHAUSTED naming `what` when `bytes` more do not fit.
+    Status add(std::size_t bytes, const char* what);
+    void release();
+
+   private:
+    DeformationService& service_;
+    std::size_t bytes_ = 0;
+  };
   /// Reserves a place for an upload (--max-uploads); RESOURCE_EXHAUSTED when all are taken.
   /// The guard gives it back.
   Result<std::shared_ptr<CallGuard>> admit_upload();
-  /// Counts `bytes` more of upload buffers against the memory budget (RESOURCE_EXHAUSTED when
-  /// they do not fit); release_upload_bytes gives them back.
-  Status reserve_upload_bytes(std::size_t bytes);
-  void release_upload_bytes(std::size_t bytes);
+  /// Counts `bytes` more of upload buffers or work in progress against the memory budget
+  /// (RESOURCE_EXHAUSTED naming `what` when they do not fit); release_bytes gives them back.
+  Status reserve_bytes(std::size_t bytes, const char* what = "the upload");
+  void release_bytes(std::size_t bytes);
   /// Reserves a place for a precomputation or factorization; RESOURCE_EXHAUSTED when too many
   /// run or wait already. The guard gives it back.
   Result<std::shared_ptr<CallGuard>> admit_heavy_work();
@@ -136,7 +149,8 @@ class DeformationService final : public v1::Deformation::CallbackService {
   const std::size_t memory_budget_;
   std::atomic<int> heavy_inflight_{0};
   std::atomic<int> uploads_{0};
-  std::atomic<std::size_t> upload_bytes_{0};
+  std::atomic<std::size_t> reserved_bytes_{0};  ///< uploads' buffers and builds in progress
+  std::mutex reserve_mu_;                       ///< orders reserve_bytes' check and add
   std::atomic<bool> draining_{false};
   std::atomic<int> inflight_{0};
   std::atomic<bool> restoring_{false};

@@ -426,7 +426,7 @@ TEST(Hardening, AMeshWhoseEstimateDoesNotFitIsRefusedBeforeItIsBuilt) {
   const grpc::Status s =
       c.create_session(client::upload_from_mesh(cylinder(64, 200, 0.2, 2.0)), h, &r);
   EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << client::describe(s);
-  EXPECT_NE(s.error_message().find("the new session"), std::string::npos) << s.error_message();
+  EXPECT_NE(s.error_message().find("estimated peak"), std::string::npos) << s.error_message();
   v1::DeformResponse out;
   const grpc::Status d = c.deform(long_deform(1), &out);
   EXPECT_EQ(d.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << client::describe(d);
