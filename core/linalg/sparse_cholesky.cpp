@@ -32,10 +32,9 @@ void dtrsm_(const char* side, const char* uplo, const char* ta, const char* diag
 namespace deform {
 namespace {
 
-// Auto = Supernodal at every size, because on this project's meshes (bench/README.md) its
-// factorization is 2x (43k vertices) to 6x (692k) faster than Eigen's and 5-10x faster than
-// cholmod_factorize, its factor 15-20% smaller than Eigen's, and its solves within 1.1-1.5x of
-// Eigen's serially and faster with two threads.
+// Auto = Supernodal at every size: on this project's meshes its numeric factorization and its
+// solves are faster than cholmod_factorize / cholmod_solve2 on the same ordering, amalgamation
+// and threads (the figures and the decision: sparse_cholesky.h, BM_CholeskyFair).
 
 // Relaxed supernode amalgamation of the symbolic analysis (CHOLMOD's nrelax / zrelax: merge a
 // child into its parent when the merged supernode has <= nrelax[k] columns, or <= zrelax[k] of

@@ -45,16 +45,18 @@
 //   CHOLMOD's fastest configuration (1 thread; its 2-BLAS-thread solve is slower here):
 //   43k 2.4x / 1.9x (3.2 / 6.5 ms against 7.6 / 12.6), 692k 1.19x / 1.24x (145 / 189 ms against
 //   172 / 235).
-// Decision: keep the numeric factorization (>= 2x faster in every configuration at both sizes;
-// it is a large part of the precompute a user waits for when a session starts). Keep the solve
-// kernel at 43k-class meshes (>= 2x, ~3 ms of a per-frame budget). Not justified: the solve of
-// large factors, where this run shows no margin that matters on wall time (692k, one thread: 0.94x
-// / 1.11x on the same layout, 1.26x / 1.19x with ours on its own; as deformd runs it 1.19x / 1.24x
-// against CHOLMOD's best; >= 1.3x only against CHOLMOD with 2 BLAS threads, and in CPU
-// time, 1.4x-1.5x). Recommendation: re-run BM_CholeskyFair at 692k on a quiet machine; if the
-// wall ratio stays below 1.3x, switch the solve of large factors to cholmod_solve2 (our factor
-// has CHOLMOD's supernodal layout, so it can be wrapped as a cholmod_factor without copying)
-// rather than keep tuning this kernel for them.
+// Re-run of the 692k rows on the quiet machine (bench/results/cholesky-fair-692k.json, load
+// average 1.7, 3 repetitions, min / median): the 3-column solve on the same layout, 1 thread,
+// CHOLMOD 134 / 137 ms against ours 92 / 93 ms (1.46x / 1.47x); 2 threads 132 / 133 against
+// 54 / 57 (2.4x / 2.3x); ours as deformd runs it 52 / 54 ms against CHOLMOD's best 132 / 133
+// (2.5x). Numeric factorization: ours as shipped 393 / 406 ms against CHOLMOD's best 1803 /
+// 1951 ms (4.6x / 4.8x). The loaded run's 692k solve ratios (0.94x-1.24x) were the other
+// builds' noise.
+// Decision: keep both, at every size. The numeric factorization is >= 2x faster in every
+// configuration (4.6x at 692k on the quiet machine; it is most of the precompute a user waits
+// for when a session starts), and the per-frame solve >= 1.46x at 692k on one thread and >= 2x
+// as deformd runs it at 43k and 692k, above the 1.3x that matters to a user's frame time.
+// CHOLMOD stays the analysis (ordering, supernodes) and the `cholmod` backend.
 #pragma once
 
 #include <Eigen/Core>
@@ -72,7 +74,7 @@ class WorkerPool;
 
 enum class CholeskyBackend { Auto, Supernodal, Cholmod, Eigen };
 enum class CholeskyOrdering {
-  Auto,   ///< AMD (METIS: ~25% less fill, 3-6x longer to compute here; bench/README.md)
+  Auto,   ///< AMD (METIS gives less fill but takes several times longer to compute)
   Amd,    ///< approximate minimum degree
   Metis,  ///< METIS nested dissection (not with Eigen)
   Given,  ///< (reported only) the caller's order
