@@ -41,18 +41,9 @@ DeformClient connect(const server::DeformServer& server,
   return DeformClient(c);
 }
 
-// A cylinder with its base ring fixed and its top ring a handle.
+// A cylinder of `height` with its base ring fixed and its top ring a handle.
 std::vector<v1::VertexGroup> base_and_top(const TriangleMesh& m, double height) {
-  v1::VertexGroup base, top;
-  base.set_name("base");
-  base.set_role(v1::VertexGroup::ROLE_FIXED);
-  top.set_name("top");
-  top.set_role(v1::VertexGroup::ROLE_HANDLE);
-  for (int v = 0; v < m.vertex_count(); ++v) {
-    if (m.V(v, 2) < 0.05 * height) base.add_vertices(static_cast<std::uint32_t>(v));
-    if (m.V(v, 2) > 0.95 * height) top.add_vertices(static_cast<std::uint32_t>(v));
-  }
-  return {base, top};
+  return testing::base_and_top(m.V, 0.05 * height, 0.95 * height);
 }
 
 v1::GroupTarget translate(const std::string& group, double dx) {

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "client/client.h"
 #include "deform/groups.h"
@@ -56,6 +57,22 @@ inline grpc::Status open_edit(client::DeformClient& c, const std::string& id,
   a.set_session_id(id);
   a.set_iterations(iterations);
   return client::EditClient::open(c, a, edit, resume);
+}
+
+/// Groups by height: "base" (fixed), the vertices with z < below; "top" (a handle), those with
+/// z > above.
+inline std::vector<::deform::v1::VertexGroup> base_and_top(const Eigen::MatrixX3d& V, double below,
+                                                           double above) {
+  ::deform::v1::VertexGroup base, top;
+  base.set_name("base");
+  base.set_role(::deform::v1::VertexGroup::ROLE_FIXED);
+  top.set_name("top");
+  top.set_role(::deform::v1::VertexGroup::ROLE_HANDLE);
+  for (Eigen::Index v = 0; v < V.rows(); ++v) {
+    if (V(v, 2) < below) base.add_vertices(static_cast<std::uint32_t>(v));
+    if (V(v, 2) > above) top.add_vertices(static_cast<std::uint32_t>(v));
+  }
+  return {base, top};
 }
 
 /// Update `seq` moving group `group` to A * rest + t (A row-major 3x4 on the wire).

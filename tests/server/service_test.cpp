@@ -44,21 +44,6 @@ class ServiceTest : public ::testing::Test {
   static std::vector<v1::VertexGroup> bar_groups(const TriangleMesh& m) {
     return base_and_top(m.V, 0.1, 1.9);
   }
-  // "base" (fixed): the vertices with z < below; "top" (a handle): those with z > above.
-  static std::vector<v1::VertexGroup> base_and_top(const Eigen::MatrixX3d& V, double below,
-                                                   double above) {
-    v1::VertexGroup base, top;
-    base.set_name("base");
-    base.set_role(v1::VertexGroup::ROLE_FIXED);
-    top.set_name("top");
-    top.set_role(v1::VertexGroup::ROLE_HANDLE);
-    for (int v = 0; v < static_cast<int>(V.rows()); ++v) {
-      if (V(v, 2) < below) base.add_vertices(static_cast<std::uint32_t>(v));
-      if (V(v, 2) > above) top.add_vertices(static_cast<std::uint32_t>(v));
-    }
-    return {base, top};
-  }
-
   std::string create_bar(DeformClient& c, const std::string& method = "arap",
                          bool with_groups = true) {
     const TriangleMesh m = bar();
