@@ -25,6 +25,15 @@ Status Deformer::check_solve_inputs(const Eigen::MatrixX3d& targets,
   return Status::ok();
 }
 
+const char* control_kind_name(ControlKind k) {
+  switch (k) {
+    case ControlKind::Vertices: return "vertices";
+    case ControlKind::Cage: return "cage";
+    case ControlKind::Lattice: return "lattice";
+  }
+  return "unknown";
+}
+
 const char* stop_reason_name(StopReason r) {
   switch (r) {
     case StopReason::Direct: return "direct";

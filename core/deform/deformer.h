@@ -24,6 +24,16 @@ namespace deform {
 
 class WorkerPool;
 
+/// What a session's groups select and its targets move: the mesh's own vertices, or the points
+/// of a control structure that moves the mesh (free-form deformation: a cage's vertices, a
+/// lattice's points). Group ids, targets and Deformer::constrained() index these points.
+enum class ControlKind {
+  Vertices,  ///< the mesh's vertices (handle-driven methods)
+  Cage,      ///< the vertices of a closed cage (an auxiliary input), in its file order
+  Lattice,   ///< the points of a lattice (i + (l+1) * (j + (m+1) * k))
+};
+const char* control_kind_name(ControlKind k);
+
 /// A method's options as key=value strings, from the wire or the command line.
 using MethodOptions = std::map<std::string, std::string>;
 
@@ -95,16 +105,20 @@ class Deformer {
   Deformer& operator=(const Deformer&) = delete;
   virtual ~Deformer() = default;
 
-  /// Ids of the constrained vertices, sorted ascending. Rows of `targets` follow this order.
+  /// Ids of the constrained control points (Model::control_kind(): mesh vertices for
+  /// handle-driven methods), sorted ascending. Rows of `targets` follow this order.
   virtual const std::vector<int>& constrained() const = 0;
   virtual int vertex_count() const = 0;
   virtual bool iterative() const = 0;
   virtual std::unique_ptr<SolveState> make_state() const = 0;
 
   /// Computes deformed positions.
-  /// @param[in]     targets  #constrained x 3 absolute target positions.
-  /// @param[in,out] X        #V x 3; on entry the warm start (ignored by direct methods), on
-  ///                         exit the result, with constrained rows equal to their targets.
+  /// @param[in]     targets  #constrained x 3 absolute target positions of the constrained
+  ///                         control points; unconstrained control points of a control
+  ///                         structure stay at rest.
+  /// @param[in,out] X        #V x 3 mesh vertices; on entry the warm start (ignored by direct
+  ///                         methods), on exit the result; for ControlKind::Vertices with the
+  ///                         constrained rows equal to their targets.
   /// @param[in]     options  iteration controls.
   /// @param[in,out] state    from make_state() of this deformer.
   /// Errors: InvalidArgument for wrong shapes or non-finite targets; NumericalFailure when the
@@ -137,12 +151,27 @@ class Model {
   virtual const std::string& method() const = 0;
   virtual int vertex_count() const = 0;
 
-  /// Factorizes the method's system for a set of constrained vertices.
-  /// @param[in] constrained  vertex ids, sorted ascending, unique, in [0, #V).
+  /// What the groups select (ControlKind): the mesh's vertices unless the method moves the
+  /// mesh through a control structure.
+  virtual ControlKind control_kind() const { return ControlKind::Vertices; }
+  /// Number of control points: #V for ControlKind::Vertices.
+  virtual int control_count() const { return vertex_count(); }
+  /// Rest positions of the control points (#controls x 3); null for ControlKind::Vertices
+  /// (they are the mesh's own vertices).
+  virtual const Eigen::MatrixX3d* control_rest() const { return nullptr; }
+  /// Figures of the precomputation worth showing a user, by name (for example the linear
+  /// precision error of a discretized coordinate type); empty for most methods.
+  virtual std::map<std::string, double> precompute_figures() const { return {}; }
+
+  /// Factorizes the method's system for a set of constrained control points.
+  /// @param[in] constrained  control point ids (mesh vertices for ControlKind::Vertices),
+  ///            sorted ascending, unique, in [0, control_count()).
   /// Errors: InvalidArgument when the ids are empty, unsorted, repeated or out of range, when
   /// every vertex is constrained, or when a connected component has no constrained vertex (the
   /// message names the component's size and one of its vertices; checked on the mesh graph
-  /// before factorizing); NumericalFailure when the factorization breaks down.
+  /// before factorizing); NumericalFailure when the factorization breaks down. Methods with a
+  /// control structure need no factorization: any subset of the control points (even none or
+  /// all) is a valid constraint set.
   virtual Result<std::unique_ptr<Deformer>> factorize(
       const std::vector<int>& constrained) const = 0;
 

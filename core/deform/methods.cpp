@@ -10,6 +10,12 @@
 #include "deform/laplacian_editing.h"
 #include "deform/lse.h"
 #include "deform/method_options.h"
+#include "ffd/barycentric.h"
+#include "ffd/coordinates.h"
+#include "ffd/harmonic.h"
+#include "ffd/lattice.h"
+#include "ffd/mvc.h"
+#include "ffd/wachspress.h"
 
 namespace deform {
 namespace {
@@ -56,6 +62,15 @@ OptionSpec weights_option(const std::string& note) {
               note};
 }
 
+// Dense coordinates hold 8 bytes per mesh vertex and control point.
+Status check_coordinate_size(Eigen::Index points, Eigen::Index controls) {
+  if (static_cast<double>(points) * static_cast<double>(controls) <= kMaxCoordinateEntries)
+    return Status::ok();
+  return resource_exhausted("the coordinates of " + std::to_string(points) + " vertices and " +
+                            std::to_string(controls) + " control points would need " +
+                            std::to_string(8.0 * points * controls / (1 << 30)) + " GiB");
+}
+
 Result<CholeskyOptions> read_solver(const OptionReader& r) {
   CholeskyOptions o;
   DEFORM_ASSIGN_OR_RETURN(const int backend, r.get_enum("solver"));
@@ -68,6 +83,113 @@ Result<CholeskyOptions> read_solver(const OptionReader& r) {
         "option 'ordering': 'metis' needs solver=supernodal or cholmod (eigen orders with amd)");
   }
   return o;
+}
+
+OptionSpec coordinates_threads_option() {
+  return {"threads", "int", "0", {},
+          "threads of the precompute (the coordinates), 0 to 256; 0 = all hardware threads"};
+}
+
+// The free-form family: a control structure moves the mesh through fixed coordinates
+// (ffd/coordinates.h); every mesh type works, since only its vertices matter.
+void add_free_form_specs(std::vector<MethodSpec>& specs) {
+  auto cage_method = [](std::string name, std::string description,
+                        std::vector<OptionSpec> extra) {
+    MethodSpec m{std::move(name), std::move(description), false, true, true, std::move(extra)};
+    m.options.push_back(coordinates_threads_option());
+    m.controls = ControlKind::Cage;
+    m.inputs = {"cage"};
+    return m;
+  };
+  MethodSpec lattice{
+      "lattice",
+      "Free-form deformation with a trivariate Bernstein lattice (Sederberg & Parry 1986): the "
+      "groups select lattice points (i + (l+1)(j + (m+1)k)); degree and box from the session's "
+      "lattice (default 3x3x3 over the mesh's bounding box padded by 5% of its diagonal)",
+      false,
+      true,
+      true,
+      {coordinates_threads_option()}};
+  lattice.controls = ControlKind::Lattice;
+  specs.push_back(std::move(lattice));
+  specs.push_back(cage_method(
+      "mvc",
+      "Mean value coordinates of a cage (3-D: Ju, Schaefer & Warren 2005, closed triangle cages; "
+      "2-D: Floater 2003, planar polygon cages, chosen by the cage's dimension): smooth, defined "
+      "outside the cage too, negative inside non-convex cages",
+      {}));
+  specs.push_back(cage_method(
+      "harmonic",
+      "Harmonic coordinates of a cage (Joshi et al. 2007): one Laplace solve per cage vertex on "
+      "a grid inside the cage, one factorization for all; non-negative, smooth, linear precision "
+      "to the grid's accuracy (reported at precompute)",
+      {{"resolution", "int", "32", {},
+        "grid cells along the longest side of the cage's bounding box, 4 to 256; memory and "
+        "precompute grow with its cube (2-D: square)"}}));
+  specs.push_back(cage_method(
+      "wachspress",
+      "Wachspress coordinates of a convex cage (polygon in 2-D; polyhedron with triangulated "
+      "faces in 3-D): rational, non-negative inside; a cage that is not convex is refused",
+      {}));
+  specs.push_back(cage_method(
+      "barycentric",
+      "Piecewise-linear coordinates over a triangulation (2-D) or tetrahedralization (3-D) of the "
+      "cage's interior made of its own vertices: the baseline, only C0 across elements",
+      {}));
+}
+
+// Methods with a cage: the coordinates of the mesh's vertices in it.
+Result<Coordinates> cage_coordinates(const MethodSpec& spec, const OptionReader& r,
+                                     const Cage& cage, const Eigen::MatrixX3d& points) {
+  DEFORM_ASSIGN_OR_RETURN(const int threads, r.get_int("threads", 0, 256));
+  if (spec.name == "mvc") return mean_value_coordinates(cage, points, threads);
+  if (spec.name == "wachspress") return wachspress_coordinates(cage, points, threads);
+  if (spec.name == "barycentric") return barycentric_coordinates(cage, points, threads);
+  if (spec.name == "harmonic") {
+    HarmonicOptions o;
+    DEFORM_ASSIGN_OR_RETURN(o.resolution, r.get_int("resolution", 4, 256));
+    o.threads = threads;
+    return harmonic_coordinates(cage, points, o);
+  }
+  return internal_error("method '" + spec.name + "' is listed but not built");
+}
+
+Status check_inputs(const MethodSpec& spec, const ModelInputs& inputs) {
+  const bool wants_cage = spec.controls == ControlKind::Cage;
+  if (wants_cage && !inputs.cage) {
+    return invalid_argument("method '" + spec.name +
+                            "' needs a cage: upload one as the auxiliary input 'cage'");
+  }
+  if (!wants_cage && inputs.cage) {
+    return invalid_argument("method '" + spec.name + "' takes no cage (the cage methods: " +
+                            "mvc, harmonic, wachspress, barycentric)");
+  }
+  if (spec.controls != ControlKind::Lattice && inputs.lattice) {
+    return invalid_argument("method '" + spec.name + "' takes no lattice (method lattice does)");
+  }
+  return Status::ok();
+}
+
+Result<std::unique_ptr<Model>> prepare_free_form(const MethodSpec& spec, const OptionReader& r,
+                                                 const Mesh& mesh, const ModelInputs& inputs) {
+  const Eigen::MatrixX3d& points = positions(mesh);
+  if (spec.controls == ControlKind::Lattice) {
+    const LatticeSpec lattice = inputs.lattice.value_or(LatticeSpec{});
+    DEFORM_ASSIGN_OR_RETURN(const int threads, r.get_int("threads", 0, 256));
+    DEFORM_ASSIGN_OR_RETURN(const auto box, lattice_box(lattice, points));
+    DEFORM_RETURN_IF_ERROR(check_coordinate_size(
+        points.rows(), static_cast<Eigen::Index>(lattice.degree[0] + 1) *
+                           (lattice.degree[1] + 1) * (lattice.degree[2] + 1)));
+    DEFORM_ASSIGN_OR_RETURN(Coordinates c,
+                            lattice_coordinates(lattice.degree, box, points, threads));
+    return make_coordinates_model(spec.name, ControlKind::Lattice, points,
+                                  lattice_points(lattice.degree, box), std::move(c));
+  }
+  DEFORM_ASSIGN_OR_RETURN(Cage cage, make_cage(*inputs.cage));
+  DEFORM_RETURN_IF_ERROR(check_coordinate_size(points.rows(), cage.V.rows()));
+  DEFORM_ASSIGN_OR_RETURN(Coordinates c, cage_coordinates(spec, r, cage, points));
+  return make_coordinates_model(spec.name, ControlKind::Cage, points, std::move(cage.V),
+                                std::move(c));
 }
 
 std::vector<MethodSpec> build_specs() {
@@ -148,6 +270,7 @@ std::vector<MethodSpec> build_specs() {
           ordering_option(),
           threads_option(),
       }});
+  add_free_form_specs(specs);
   return specs;
 }
 
@@ -171,9 +294,11 @@ Result<const MethodSpec*> find_method(std::string_view name) {
 }
 
 Result<std::unique_ptr<Model>> prepare_model(std::string_view method, const Mesh& mesh,
-                                             const MethodOptions& options) {
+                                             const MethodOptions& options,
+                                             const ModelInputs& inputs) {
   DEFORM_ASSIGN_OR_RETURN(const MethodSpec* spec, find_method(method));
   DEFORM_ASSIGN_OR_RETURN(const OptionReader r, OptionReader::create(*spec, options));
+  DEFORM_RETURN_IF_ERROR(check_inputs(*spec, inputs));
   if (is_volume(mesh) && !spec->volume) {
     return invalid_argument("method '" + spec->name +
                             "' deforms triangle meshes; this is a tetrahedral mesh");
@@ -182,6 +307,7 @@ Result<std::unique_ptr<Model>> prepare_model(std::string_view method, const Mesh
     return invalid_argument("method '" + spec->name +
                             "' deforms tetrahedral meshes; this is a triangle mesh");
   }
+  if (spec->controls != ControlKind::Vertices) return prepare_free_form(*spec, r, mesh, inputs);
   DEFORM_ASSIGN_OR_RETURN(const CholeskyOptions solver, read_solver(r));
 
   if (spec->name == "laplacian") {

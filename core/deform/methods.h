@@ -8,6 +8,7 @@
 
 #include "common/status.h"
 #include "deform/deformer.h"
+#include "ffd/controls.h"
 #include "mesh/mesh.h"
 
 namespace deform {
@@ -29,6 +30,13 @@ struct MethodSpec {
   bool surface = true;  ///< accepts triangle meshes
   bool volume = false;  ///< accepts tetrahedral meshes
   std::vector<OptionSpec> options;
+  /// What the session's groups select and its targets move (deformer.h).
+  ControlKind controls = ControlKind::Vertices;
+  /// Auxiliary inputs it needs beside the mesh, by role (ModelInputs): "cage".
+  std::vector<std::string> inputs{};
+  /// What drives a solve: "targets" (group targets, every method today). Later families add
+  /// "parameter" (a scalar), "time" (simulation) and "pose" (whole poses).
+  std::vector<std::string> drives{"targets"};
 };
 
 /// Every method built in, in a stable order.
@@ -40,8 +48,10 @@ Result<const MethodSpec*> find_method(std::string_view name);
 /// Builds a Model. Errors: NotFound for an unknown method; InvalidArgument for an unknown
 /// option key, a value that does not parse or is out of range (the message names the key), or
 /// a mesh the method cannot take (a tet mesh for a surface method, degenerate triangles that
-/// make its weights infinite).
+/// make its weights infinite), a missing input the method needs or one it does not take, and
+/// the errors of the control structure's checks (make_cage, check_encloses, lattice_box).
 Result<std::unique_ptr<Model>> prepare_model(std::string_view method, const Mesh& mesh,
-                                             const MethodOptions& options);
+                                             const MethodOptions& options,
+                                             const ModelInputs& inputs = {});
 
 }  // namespace deform

@@ -1,0 +1,1 @@
+// Tests of core/ffd/barycentric (being written).
