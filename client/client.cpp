@@ -127,55 +127,81 @@ void DeformClient::prepare(grpc::ClientContext& context, bool deadline) const {
   if (!options_.token.empty()) context.AddMetadata("authorization", "Bearer " + options_.token);
 }
 
+namespace {
+
+std::size_t upload_size(const MeshUpload& u) {
+  if (u.format != v1::MESH_FORMAT_ARRAYS) return u.bytes.size();
+  return 8 * static_cast<std::size_t>(u.arrays.positions_size()) +
+         4 * static_cast<std::size_t>(u.arrays.triangles_size() + u.arrays.tetrahedra_size());
+}
+
+// Writes one upload in messages of about chunk_bytes; `part(request, arrays)` clears the request
+// and returns where its file bytes go (a string; arrays false) or its arrays (arrays true), as
+// (data, arrays) with the other one null.
+template <class Part>
+bool write_upload(grpc::ClientWriter<v1::CreateSessionRequest>& writer, const MeshUpload& u,
+                  std::size_t chunk_bytes, Part&& part) {
+  v1::CreateSessionRequest request;
+  bool ok = true;
+  if (u.format != v1::MESH_FORMAT_ARRAYS) {
+    for (std::size_t off = 0; ok && off < u.bytes.size(); off += chunk_bytes) {
+      part(request, false).first->assign(u.bytes, off, chunk_bytes);
+      ok = writer.Write(request);
+    }
+    return ok;
+  }
+  // Split the arrays so that every message stays around chunk_bytes.
+  const auto& a = u.arrays;
+  const int per_doubles = static_cast<int>(std::max<std::size_t>(3, chunk_bytes / 8 / 3 * 3));
+  const int per_ids = static_cast<int>(std::max<std::size_t>(12, chunk_bytes / 4 / 12 * 12));
+  auto send = [&](const auto& field, int per, auto target) {
+    for (int off = 0; ok && off < field.size(); off += per) {
+      auto* out = target(part(request, true).second);
+      out->Add(field.begin() + off, field.begin() + std::min(field.size(), off + per));
+      ok = writer.Write(request);
+    }
+  };
+  send(a.positions(), per_doubles, [](v1::MeshArrays* m) { return m->mutable_positions(); });
+  send(a.triangles(), per_ids, [](v1::MeshArrays* m) { return m->mutable_triangles(); });
+  send(a.tetrahedra(), per_ids, [](v1::MeshArrays* m) { return m->mutable_tetrahedra(); });
+  return ok;
+}
+
+}  // namespace
+
 grpc::Status DeformClient::create_session(const MeshUpload& mesh,
                                           const v1::CreateSessionHeader& header,
-                                          v1::CreateSessionResponse* out, std::size_t chunk_bytes) {
+                                          v1::CreateSessionResponse* out, std::size_t chunk_bytes,
+                                          const std::vector<AuxUpload>& inputs) {
   grpc::ClientContext context;
   set_deadline(context);
   auto writer = stub_->CreateSession(&context, out);
   v1::CreateSessionRequest request;
-  *request.mutable_header() = header;
-  request.mutable_header()->set_format(mesh.format);
-  std::size_t total = mesh.bytes.size();
-  if (mesh.format == v1::MESH_FORMAT_ARRAYS) {
-    total =
-        8 * static_cast<std::size_t>(mesh.arrays.positions_size()) +
-        4 * static_cast<std::size_t>(mesh.arrays.triangles_size() + mesh.arrays.tetrahedra_size());
+  v1::CreateSessionHeader* h = request.mutable_header();
+  *h = header;
+  h->set_format(mesh.format);
+  h->set_total_bytes(upload_size(mesh));
+  for (const AuxUpload& in : inputs) {
+    v1::AuxInput* d = h->add_inputs();
+    d->set_role(in.role);
+    d->set_format(in.upload.format);
+    d->set_total_bytes(upload_size(in.upload));
   }
-  request.mutable_header()->set_total_bytes(total);
   bool ok = writer->Write(request);
-  if (mesh.format != v1::MESH_FORMAT_ARRAYS) {
-    for (std::size_t off = 0; ok && off < mesh.bytes.size(); off += chunk_bytes) {
-      request.Clear();
-      request.set_data(mesh.bytes.substr(off, chunk_bytes));
-      ok = writer->Write(request);
-    }
-  } else {
-    // Split the arrays so that every message stays around chunk_bytes.
-    const auto& a = mesh.arrays;
-    const int per_doubles = static_cast<int>(std::max<std::size_t>(3, chunk_bytes / 8 / 3 * 3));
-    const int per_ids = static_cast<int>(std::max<std::size_t>(12, chunk_bytes / 4 / 12 * 12));
-    for (int off = 0; ok && off < a.positions_size(); off += per_doubles) {
-      request.Clear();
-      auto* p = request.mutable_arrays()->mutable_positions();
-      const int end = std::min(a.positions_size(), off + per_doubles);
-      p->Add(a.positions().begin() + off, a.positions().begin() + end);
-      ok = writer->Write(request);
-    }
-    for (int off = 0; ok && off < a.triangles_size(); off += per_ids) {
-      request.Clear();
-      auto* t = request.mutable_arrays()->mutable_triangles();
-      const int end = std::min(a.triangles_size(), off + per_ids);
-      t->Add(a.triangles().begin() + off, a.triangles().begin() + end);
-      ok = writer->Write(request);
-    }
-    for (int off = 0; ok && off < a.tetrahedra_size(); off += per_ids) {
-      request.Clear();
-      auto* t = request.mutable_arrays()->mutable_tetrahedra();
-      const int end = std::min(a.tetrahedra_size(), off + per_ids);
-      t->Add(a.tetrahedra().begin() + off, a.tetrahedra().begin() + end);
-      ok = writer->Write(request);
-    }
+  using Part = std::pair<std::string*, v1::MeshArrays*>;
+  ok = ok && write_upload(*writer, mesh, chunk_bytes, [](v1::CreateSessionRequest& r, bool arrays) {
+         r.Clear();
+         return arrays ? Part{nullptr, r.mutable_arrays()} : Part{r.mutable_data(), nullptr};
+       });
+  for (const AuxUpload& in : inputs) {
+    ok = ok && write_upload(*writer, in.upload, chunk_bytes,
+                            [&in](v1::CreateSessionRequest& r, bool arrays) {
+                              r.Clear();
+                              v1::AuxChunk* a = r.mutable_aux();
+                              a->set_role(in.role);
+                              return arrays ? Part{nullptr, a->mutable_arrays()}
+                                            : Part{a->mutable_data(), nullptr};
+                            });
   }
   writer->WritesDone();
   return writer->Finish();  // a failed Write shows up here with the server's status

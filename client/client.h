@@ -46,6 +46,12 @@ struct MeshUpload {
   v1::MeshArrays arrays;  ///< for MESH_FORMAT_ARRAYS
 };
 
+/// An auxiliary input of a session (CreateSessionHeader.inputs): its role ("cage") and upload.
+struct AuxUpload {
+  std::string role;
+  MeshUpload upload;
+};
+
 /// Reads a mesh file for upload; the format comes from the extension. Errors: NOT_FOUND or
 /// INVALID_ARGUMENT (unknown extension).
 grpc::Status load_upload(const std::string& path, MeshUpload* out);
@@ -60,9 +66,11 @@ class DeformClient {
   /// Uses an existing channel (tests).
   DeformClient(std::shared_ptr<grpc::Channel> channel, const ConnectOptions& options = {});
 
-  /// Uploads in chunks of `chunk_bytes` (1 MiB default) and creates a session.
+  /// Uploads the mesh and then each auxiliary input in chunks of `chunk_bytes` (1 MiB
+  /// default) and creates a session; the header's format, total_bytes and inputs are filled in.
   grpc::Status create_session(const MeshUpload& mesh, const v1::CreateSessionHeader& header,
-                              v1::CreateSessionResponse* out, std::size_t chunk_bytes = 1u << 20);
+                              v1::CreateSessionResponse* out, std::size_t chunk_bytes = 1u << 20,
+                              const std::vector<AuxUpload>& inputs = {});
   grpc::Status set_groups(const std::string& session_id, const std::vector<v1::VertexGroup>& groups,
                           v1::SetGroupsResponse* out);
   grpc::Status get_session(const std::string& session_id, v1::SessionInfo* out);

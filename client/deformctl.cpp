@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <numbers>
 #include <sstream>
@@ -280,15 +281,92 @@ int run_replay(const Common& common, const std::string& scenario_path, const std
   return 0;
 }
 
+// `deformctl create`'s control structure flags.
+struct Controls {
+  std::string cage;
+  std::string lattice;      // "L,M,N"
+  std::string lattice_box;  // "X0,Y0,Z0,X1,Y1,Z1"
+  double lattice_padding = -1;
+};
+
+Result<std::vector<double>> parse_numbers(const std::string& text, std::size_t count,
+                                          const char* flag) {
+  std::vector<double> out;
+  std::stringstream in(text);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    char* end = nullptr;
+    const double v = std::strtod(item.c_str(), &end);
+    if (item.empty() || *end != '\0' || !std::isfinite(v))
+      return invalid_argument(std::string(flag) + ": '" + item + "' is not a number");
+    out.push_back(v);
+  }
+  if (out.size() != count) {
+    return invalid_argument(std::string(flag) + " needs " + std::to_string(count) +
+                            " comma-separated numbers, got " + std::to_string(out.size()));
+  }
+  return out;
+}
+
+// The flags into the header and the inputs to upload.
+Status apply_controls(const Controls& c, v1::CreateSessionHeader& header,
+                      std::vector<AuxUpload>& inputs) {
+  if (!c.cage.empty()) {
+    AuxUpload cage{"cage", {}};
+    if (auto s = load_upload(c.cage, &cage.upload); !s.ok())
+      return invalid_argument("--cage: " + s.error_message());
+    inputs.push_back(std::move(cage));
+  }
+  if (c.lattice.empty() && c.lattice_box.empty() && c.lattice_padding < 0) return Status::ok();
+  v1::Lattice* l = header.mutable_lattice();
+  if (!c.lattice.empty()) {
+    DEFORM_ASSIGN_OR_RETURN(const std::vector<double> d, parse_numbers(c.lattice, 3, "--lattice"));
+    for (double v : d) {
+      if (v != std::floor(v) || v < 1 || v > kMaxLatticeDegree)
+        return invalid_argument("--lattice: degrees are integers from 1 to " +
+                                std::to_string(kMaxLatticeDegree));
+      l->add_degree(static_cast<std::uint32_t>(v));
+    }
+  }
+  if (!c.lattice_box.empty()) {
+    DEFORM_ASSIGN_OR_RETURN(const std::vector<double> b,
+                            parse_numbers(c.lattice_box, 6, "--lattice-box"));
+    v1::BoundingBox* box = l->mutable_box();
+    box->mutable_min()->set_x(b[0]);
+    box->mutable_min()->set_y(b[1]);
+    box->mutable_min()->set_z(b[2]);
+    box->mutable_max()->set_x(b[3]);
+    box->mutable_max()->set_y(b[4]);
+    box->mutable_max()->set_z(b[5]);
+  }
+  if (c.lattice_padding >= 0) l->set_padding(c.lattice_padding);
+  return Status::ok();
+}
+
+void print_controls(const v1::Controls& c) {
+  if (c.kind() == "vertices" || c.kind().empty()) return;
+  std::fprintf(stderr, "controls: %s of %u points", c.kind().c_str(), c.point_count());
+  if (c.kind() == "lattice" && c.lattice().degree_size() == 3) {
+    std::fprintf(stderr, " (degree %u x %u x %u)", c.lattice().degree(0), c.lattice().degree(1),
+                 c.lattice().degree(2));
+  }
+  std::map<std::string, double> figures(c.precompute_figures().begin(),
+                                        c.precompute_figures().end());
+  for (const auto& [name, value] : figures) std::fprintf(stderr, "; %s %.4g", name.c_str(), value);
+  std::fprintf(stderr, "\n");
+}
+
 int run_create(const Common& common, const std::string& mesh_path, const std::string& method,
                const std::vector<std::string>& opt_pairs,
                const std::vector<std::string>& group_specs, const std::string& groups_from,
-               const std::string& label) {
+               const std::string& label, const Controls& controls) {
   auto opts = parse_options(opt_pairs);
   if (!opts.is_ok()) return fail(opts.status());
   MeshUpload upload;
   if (auto s = load_upload(mesh_path, &upload); !s.ok()) return fail(s);
   v1::CreateSessionHeader header;
+  std::vector<AuxUpload> inputs;
+  if (Status s = apply_controls(controls, header, inputs); !s.is_ok()) return fail(s);
   header.set_method(method);
   header.set_label(label.empty() ? mesh_path : label);
   for (const auto& [k, v] : *opts) (*header.mutable_options())[k] = v;
@@ -304,7 +382,7 @@ int run_create(const Common& common, const std::string& mesh_path, const std::st
   }
   DeformClient client(common.connect());
   v1::CreateSessionResponse r;
-  if (auto s = client.create_session(upload, header, &r); !s.ok()) return fail(s);
+  if (auto s = client.create_session(upload, header, &r, 1u << 20, inputs); !s.ok()) return fail(s);
   std::printf("%s\n", r.session_id().c_str());
   std::fprintf(stderr,
                "%u vertices, %u triangles, %u tets; method %s; parse %s ms, validate %s ms, "
@@ -315,6 +393,7 @@ int run_create(const Common& common, const std::string& mesh_path, const std::st
   if (header.groups_size() > 0)
     std::fprintf(stderr, ", factorize %s ms", fmt_ms(r.timings().factorize_ms()).c_str());
   std::fprintf(stderr, "\n");
+  print_controls(r.controls());
   return 0;
 }
 
@@ -368,6 +447,13 @@ int run_methods(const Common& common) {
                 m.description().c_str());
     std::printf("  meshes: %s%s%s\n", m.surface() ? "surface" : "",
                 m.surface() && m.volume() ? ", " : "", m.volume() ? "volume" : "");
+    std::string inputs, drives;
+    for (const auto& i : m.inputs()) inputs += (inputs.empty() ? "" : ", ") + i;
+    for (const auto& d : m.drives()) drives += (drives.empty() ? "" : ", ") + d;
+    std::printf("  groups select: %s%s; driven by: %s\n",
+                m.controls().empty() ? "vertices" : m.controls().c_str(),
+                inputs.empty() ? "" : ("; inputs: " + inputs).c_str(),
+                drives.empty() ? "targets" : drives.c_str());
     for (const auto& o : m.options()) {
       std::string choices;
       for (const auto& c : o.choices()) choices += (choices.empty() ? "" : "|") + c;
@@ -421,7 +507,8 @@ int run_deform(const Common& common, const std::string& scenario_path, int frame
   v1::DeformRequest req;
   req.set_format(upload.format);
   req.set_mesh(upload.bytes);
-  req.set_method(method);
+  req.set_method(scenario_method(*scenario, method));
+  if (auto s = scenario_controls(*scenario, &req); !s.ok()) return fail(s);
   for (const auto& [k, v] : *opts) (*req.mutable_options())[k] = v;
   for (auto& g : scenario_groups(*scenario)) *req.add_groups() = std::move(g);
   // Targets of frame k: every moving group at its newest matrix up to k.
@@ -461,7 +548,7 @@ int run_load_test(const Common& common, const std::string& scenario_path, const 
         stderr, "load: %d sessions of %s, %s, %.0f s (+%.0f s warm-up), method %s\n", o.sessions,
         scenario->name.c_str(),
         o.rate > 0 ? ("open loop at " + fmt_ms(o.rate) + " updates/s each").c_str() : "closed loop",
-        o.duration_s, o.warmup_s, o.method.c_str());
+        o.duration_s, o.warmup_s, scenario_method(*scenario, o.method).c_str());
   }
   auto progress = [&](double t, std::uint64_t frames, std::uint64_t answered, double p50,
                       double p99, std::uint64_t errors) {
@@ -580,7 +667,12 @@ int main(int argc, char** argv) {
   double fps = 0;
   bool keep = false, quiet = false;
   rep->add_option("scenario", scenario, "scenario JSON file")->required();
-  rep->add_option("--method", method, "deformation method")->capture_default_str();
+  // Scenario tools: the scenario's default method unless one is named.
+  std::string scenario_method_name;
+  const char* scenario_method_help =
+      "deformation method (default: arap; mvc for a scenario driven by a cage, lattice for one "
+      "driven by a lattice)";
+  rep->add_option("--method", scenario_method_name, scenario_method_help);
   rep->add_option("--opt", opts, "method option key=value (repeatable)");
   rep->add_option("--iterations", iterations, "iterations per frame (0 = the method's option)");
   rep->add_option("--fps", fps,
@@ -604,6 +696,17 @@ int main(int argc, char** argv) {
                      "vertex group NAME:fixed|handle:IDS, ids like 1,2,10-20 (repeatable)");
   create->add_option("--groups-from", groups_from, "take the groups of a scenario file");
   create->add_option("--label", label, "label shown by `deformctl sessions`");
+  Controls controls;
+  create->add_option("--cage", controls.cage,
+                     "cage of a cage method (mvc, harmonic, wachspress, barycentric): a closed "
+                     "triangle mesh around the mesh, or a planar polygon for a planar mesh")
+      ->check(CLI::ExistingFile);
+  create->add_option("--lattice", controls.lattice,
+                     "lattice of method lattice: degree L,M,N (default 3,3,3)");
+  create->add_option("--lattice-box", controls.lattice_box,
+                     "lattice box X0,Y0,Z0,X1,Y1,Z1 (default: the mesh's bounding box, padded)");
+  create->add_option("--lattice-padding", controls.lattice_padding,
+                     "padding of the default lattice box, a fraction of the diagonal (0.05)");
 
   auto* sessions = app.add_subcommand("sessions", "list the server's sessions");
   bool json_out = false;
@@ -626,7 +729,7 @@ int main(int argc, char** argv) {
   deform->add_option("scenario", scenario, "scenario JSON file (mesh, groups and targets)")
       ->required();
   deform->add_option("--frame", frame, "frame whose targets to use (default: the last)");
-  deform->add_option("--method", method, "deformation method")->capture_default_str();
+  deform->add_option("--method", scenario_method_name, scenario_method_help);
   deform->add_option("--opt", opts, "method option key=value (repeatable)");
   deform->add_option("--iterations", iterations, "iterations (0 = the method's option)");
   deform->add_option("--out", deform_out, "output mesh (.obj, .ply or .drc)")
@@ -652,7 +755,7 @@ int main(int argc, char** argv) {
   load->add_option("--rate", load_options.rate,
                    "updates per second per session (open loop); 0 = closed loop")
       ->capture_default_str();
-  load->add_option("--method", load_options.method, "deformation method")->capture_default_str();
+  load->add_option("--method", load_options.method, scenario_method_help);
   load->add_option("--opt", opts, "method option key=value (repeatable)");
   load->add_option("--iterations", load_options.iterations,
                    "iterations per frame (0 = the method's option)");
@@ -666,9 +769,10 @@ int main(int argc, char** argv) {
 
   if (*demo) return run_demo(common, method, opts, demo_frames, iterations, demo_out);
   if (*rep)
-    return run_replay(common, scenario, method, opts, iterations, fps, codec, out, report, keep,
-                      quiet);
-  if (*create) return run_create(common, mesh_path, method, opts, group_specs, groups_from, label);
+    return run_replay(common, scenario, scenario_method_name, opts, iterations, fps, codec, out,
+                      report, keep, quiet);
+  if (*create)
+    return run_create(common, mesh_path, method, opts, group_specs, groups_from, label, controls);
   if (*sessions) return run_sessions(common, json_out);
   if (*close) {
     DeformClient client(common.connect());
@@ -678,7 +782,8 @@ int main(int argc, char** argv) {
   if (*methods) return run_methods(common);
   if (*health) return run_health(common, health_service);
   if (*info) return run_info(common);
-  if (*deform) return run_deform(common, scenario, frame, method, opts, iterations, deform_out);
+  if (*deform)
+    return run_deform(common, scenario, frame, scenario_method_name, opts, iterations, deform_out);
   if (*metrics) return run_metrics(common, metrics_raw);
   if (*load)
     return run_load_test(common, scenario, load_options, opts, codec, load_report_path, quiet);

@@ -169,7 +169,9 @@ grpc::Status run_load(DeformClient& client, const Scenario& scenario, const Load
   MeshUpload upload;
   if (grpc::Status s = load_upload(scenario.mesh_path, &upload); !s.ok()) return s;
   v1::CreateSessionHeader header;
-  header.set_method(options.method);
+  std::vector<AuxUpload> inputs;
+  if (grpc::Status s = scenario_controls(scenario, &header, &inputs); !s.ok()) return s;
+  header.set_method(scenario_method(scenario, options.method));
   for (const auto& [k, v] : options.options) (*header.mutable_options())[k] = v;
   for (auto& g : scenario_groups(scenario)) *header.add_groups() = std::move(g);
   std::vector<std::string> ids;
@@ -179,7 +181,7 @@ grpc::Status run_load(DeformClient& client, const Scenario& scenario, const Load
   for (int i = 0; i < options.sessions; ++i) {
     header.set_label("load " + scenario.name + " #" + std::to_string(i));
     v1::CreateSessionResponse r;
-    if (grpc::Status s = client.create_session(upload, header, &r); !s.ok()) {
+    if (grpc::Status s = client.create_session(upload, header, &r, 1u << 20, inputs); !s.ok()) {
       close_all();
       return s;
     }
@@ -264,7 +266,7 @@ grpc::Status run_load(DeformClient& client, const Scenario& scenario, const Load
 nlohmann::json load_report(const Scenario& scenario, const LoadOptions& options,
                            const LoadResult& r) {
   return {{"scenario", scenario.name},
-          {"method", options.method},
+          {"method", scenario_method(scenario, options.method)},
           {"iterations_per_frame", options.iterations},
           {"sessions", r.sessions},
           {"vertices", r.vertices},

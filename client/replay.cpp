@@ -86,18 +86,77 @@ v1::HandleUpdate scenario_update(const Scenario& scenario, int k) {
   return u;
 }
 
+namespace {
+
+void lattice_to_wire(const LatticeSpec& spec, v1::Lattice* out) {
+  for (int d : spec.degree) out->add_degree(static_cast<std::uint32_t>(d));
+  if (spec.box) {
+    const auto& [lo, hi] = *spec.box;
+    v1::BoundingBox* b = out->mutable_box();
+    b->mutable_min()->set_x(lo.x());
+    b->mutable_min()->set_y(lo.y());
+    b->mutable_min()->set_z(lo.z());
+    b->mutable_max()->set_x(hi.x());
+    b->mutable_max()->set_y(hi.y());
+    b->mutable_max()->set_z(hi.z());
+  }
+}
+
+}  // namespace
+
+grpc::Status scenario_controls(const Scenario& scenario, v1::CreateSessionHeader* header,
+                               std::vector<AuxUpload>* inputs) {
+  switch (scenario.controls.kind) {
+    case ControlKind::Vertices: return grpc::Status::OK;
+    case ControlKind::Lattice:
+      lattice_to_wire(scenario.controls.lattice, header->mutable_lattice());
+      return grpc::Status::OK;
+    case ControlKind::Cage: {
+      AuxUpload cage{"cage", {}};
+      if (grpc::Status s = load_upload(scenario.controls.cage_path, &cage.upload); !s.ok())
+        return s;
+      inputs->push_back(std::move(cage));
+      return grpc::Status::OK;
+    }
+  }
+  return grpc::Status::OK;
+}
+
+grpc::Status scenario_controls(const Scenario& scenario, v1::DeformRequest* request) {
+  v1::CreateSessionHeader header;
+  std::vector<AuxUpload> inputs;
+  if (grpc::Status s = scenario_controls(scenario, &header, &inputs); !s.ok()) return s;
+  if (header.has_lattice()) *request->mutable_lattice() = header.lattice();
+  for (const AuxUpload& in : inputs) {
+    v1::AuxFile* f = request->add_inputs();
+    f->set_role(in.role);
+    f->set_format(in.upload.format);
+    f->set_data(in.upload.bytes);
+    if (in.upload.format == v1::MESH_FORMAT_ARRAYS) *f->mutable_arrays() = in.upload.arrays;
+  }
+  return grpc::Status::OK;
+}
+
+std::string scenario_method(const Scenario& scenario, const std::string& method) {
+  return method.empty() ? scenario.default_method() : method;
+}
+
 grpc::Status replay(DeformClient& client, const Scenario& scenario, const ReplayOptions& options,
                     ReplayResult* result, const ReplayProgress& progress) {
   const auto wall_start = Clock::now();
   MeshUpload upload;
   if (grpc::Status s = load_upload(scenario.mesh_path, &upload); !s.ok()) return s;
   v1::CreateSessionHeader header;
-  header.set_method(options.method);
+  std::vector<AuxUpload> inputs;
+  if (grpc::Status s = scenario_controls(scenario, &header, &inputs); !s.ok()) return s;
+  header.set_method(scenario_method(scenario, options.method));
   for (const auto& [k, v] : options.options) (*header.mutable_options())[k] = v;
   header.set_label(options.label.empty() ? "replay " + scenario.name : options.label);
   header.set_quantization(options.quantization);
   for (auto& g : scenario_groups(scenario)) *header.add_groups() = std::move(g);
-  if (grpc::Status s = client.create_session(upload, header, &result->created); !s.ok()) return s;
+  if (grpc::Status s = client.create_session(upload, header, &result->created, 1u << 20, inputs);
+      !s.ok())
+    return s;
   result->session_id = result->created.session_id();
   result->vertex_count = static_cast<int>(result->created.vertex_count());
 

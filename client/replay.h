@@ -15,7 +15,7 @@
 namespace deform::client {
 
 struct ReplayOptions {
-  std::string method = "arap";
+  std::string method;  ///< empty: the scenario's default (Scenario::default_method)
   MethodOptions options;
   int iterations = 0;  ///< per frame, iterative methods; 0 = the method's option
   double fps = 0;      ///< 0 = closed loop (as fast as the server answers)
@@ -74,5 +74,15 @@ nlohmann::json replay_report(const Scenario& scenario, const ReplayOptions& opti
 v1::HandleUpdate scenario_update(const Scenario& scenario, int k);
 /// Scenario groups on the wire.
 std::vector<v1::VertexGroup> scenario_groups(const Scenario& scenario);
+
+/// The scenario's control structure for a new session: a lattice into the header, a cage (read
+/// from its file) as the auxiliary input "cage"; nothing for a scenario of vertex groups.
+/// Errors: NOT_FOUND or INVALID_ARGUMENT reading the cage.
+grpc::Status scenario_controls(const Scenario& scenario, v1::CreateSessionHeader* header,
+                               std::vector<AuxUpload>* inputs);
+/// The same for a one-shot Deform request.
+grpc::Status scenario_controls(const Scenario& scenario, v1::DeformRequest* request);
+/// `method`, or the scenario's default method when it is empty.
+std::string scenario_method(const Scenario& scenario, const std::string& method);
 
 }  // namespace deform::client

@@ -1,5 +1,6 @@
 #include "client/scenario.h"
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -24,7 +25,67 @@ Result<const json*> field(const json& obj, const char* key, json::value_t type,
   return &*it;
 }
 
+std::string resolve(const std::string& path, const std::string& base_dir) {
+  std::filesystem::path p = path;
+  if (p.is_relative()) p = std::filesystem::path(base_dir) / p;
+  return p.lexically_normal().string();
+}
+
+Result<Eigen::Vector3d> vec3(const json& obj, const char* key, const std::string& where) {
+  DEFORM_ASSIGN_OR_RETURN(const json* v, field(obj, key, json::value_t::array, where));
+  if (v->size() != 3) return invalid_argument(where + ": '" + key + "' needs 3 numbers");
+  Eigen::Vector3d out;
+  for (int i = 0; i < 3; ++i) {
+    const json& x = (*v)[static_cast<std::size_t>(i)];
+    if (!x.is_number()) return invalid_argument(where + ": '" + key + "' needs 3 numbers");
+    out(i) = x.get<double>();
+  }
+  return out;
+}
+
+// The "controls" object (../shared/scenarios/README.md).
+Result<ScenarioControls> parse_controls(const json& c, const std::string& base_dir) {
+  const std::string where = "scenario: controls";
+  if (!c.is_object()) return invalid_argument(where + " must be an object");
+  ScenarioControls out;
+  DEFORM_ASSIGN_OR_RETURN(const json* kind, field(c, "kind", json::value_t::string, where));
+  if (auto it = c.find("points"); it != c.end() && it->is_number_integer())
+    out.points = it->get<int>();
+  const std::string k = kind->get<std::string>();
+  if (k == "cage") {
+    out.kind = ControlKind::Cage;
+    DEFORM_ASSIGN_OR_RETURN(const json* mesh, field(c, "mesh", json::value_t::string, where));
+    out.cage_path = resolve(mesh->get<std::string>(), base_dir);
+    return out;
+  }
+  if (k != "lattice")
+    return invalid_argument(where + ": kind must be 'cage' or 'lattice', not '" + k + "'");
+  out.kind = ControlKind::Lattice;
+  DEFORM_ASSIGN_OR_RETURN(const Eigen::Vector3d lo, vec3(c, "box_min", where));
+  DEFORM_ASSIGN_OR_RETURN(const Eigen::Vector3d hi, vec3(c, "box_max", where));
+  DEFORM_ASSIGN_OR_RETURN(const Eigen::Vector3d degree, vec3(c, "degree", where));
+  out.lattice.box = std::array<Eigen::Vector3d, 2>{lo, hi};
+  for (int a = 0; a < 3; ++a) {
+    const double d = degree(a);
+    if (d != std::floor(d) || d < 1 || d > kMaxLatticeDegree) {
+      return invalid_argument(where + ": degree entries must be integers from 1 to " +
+                              std::to_string(kMaxLatticeDegree));
+    }
+    out.lattice.degree[static_cast<std::size_t>(a)] = static_cast<int>(d);
+  }
+  return out;
+}
+
 }  // namespace
+
+std::string Scenario::default_method() const {
+  switch (controls.kind) {
+    case ControlKind::Cage: return "mvc";
+    case ControlKind::Lattice: return "lattice";
+    case ControlKind::Vertices: break;
+  }
+  return "arap";
+}
 
 Result<Scenario> parse_scenario(const std::string& json_text, const std::string& base_dir) {
   json doc = json::parse(json_text, nullptr, /*allow_exceptions=*/false, /*ignore_comments=*/true);
@@ -37,11 +98,12 @@ Result<Scenario> parse_scenario(const std::string& json_text, const std::string&
   if (auto it = doc.find("description"); it != doc.end() && it->is_string())
     s.description = it->get<std::string>();
   DEFORM_ASSIGN_OR_RETURN(const json* mesh, field(doc, "mesh", json::value_t::string, "scenario"));
-  std::filesystem::path mesh_path = mesh->get<std::string>();
-  if (mesh_path.is_relative()) mesh_path = std::filesystem::path(base_dir) / mesh_path;
-  s.mesh_path = mesh_path.lexically_normal().string();
+  s.mesh_path = resolve(mesh->get<std::string>(), base_dir);
   if (auto it = doc.find("vertices"); it != doc.end() && it->is_number_integer())
     s.vertices = it->get<int>();
+  if (auto it = doc.find("controls"); it != doc.end()) {
+    DEFORM_ASSIGN_OR_RETURN(s.controls, parse_controls(*it, base_dir));
+  }
 
   DEFORM_ASSIGN_OR_RETURN(const json* groups,
                           field(doc, "groups", json::value_t::array, "scenario"));
@@ -115,6 +177,22 @@ Result<Scenario> load_scenario(const std::string& path) {
   auto s = parse_scenario(text.str(), base);
   if (!s.is_ok()) return s.status().with_context(path);
   return s;
+}
+
+Result<TriangleMesh> load_scenario_cage(const Scenario& scenario) {
+  if (scenario.controls.kind != ControlKind::Cage)
+    return invalid_argument("scenario '" + scenario.name + "' has no cage");
+  DEFORM_ASSIGN_OR_RETURN(Mesh mesh, read_mesh_file(scenario.controls.cage_path));
+  if (is_volume(mesh))
+    return invalid_argument(scenario.controls.cage_path + " is a tetrahedral mesh, not a cage");
+  TriangleMesh cage = std::get<TriangleMesh>(std::move(mesh));
+  if (scenario.controls.points > 0 && cage.vertex_count() != scenario.controls.points) {
+    return invalid_argument("scenario '" + scenario.name + "' declares a cage of " +
+                            std::to_string(scenario.controls.points) + " points but " +
+                            scenario.controls.cage_path + " has " +
+                            std::to_string(cage.vertex_count()));
+  }
+  return cage;
 }
 
 Result<Mesh> load_scenario_mesh(const Scenario& scenario) {

@@ -7,7 +7,9 @@
 #include <vector>
 
 #include "common/status.h"
+#include "deform/deformer.h"
 #include "deform/groups.h"
+#include "ffd/controls.h"
 #include "mesh/mesh.h"
 
 namespace deform {
@@ -17,6 +19,15 @@ struct ScenarioFrame {
   std::vector<std::pair<int, Affine>> moves;
 };
 
+/// The control structure of a scenario driven by control points ("controls"): its groups index
+/// the structure's points instead of the mesh's vertices.
+struct ScenarioControls {
+  ControlKind kind = ControlKind::Vertices;  ///< Vertices: the scenario has no "controls"
+  std::string cage_path;                     ///< kind Cage: resolved as Scenario::mesh_path
+  LatticeSpec lattice;                       ///< kind Lattice: degree and box (always given)
+  int points = 0;                            ///< declared point count (a check), 0 if absent
+};
+
 struct Scenario {
   std::string name;
   std::string description;
@@ -24,15 +35,24 @@ struct Scenario {
   int vertices = 0;       ///< declared vertex count (checked against the mesh)
   std::vector<VertexGroup> groups;
   std::vector<ScenarioFrame> frames;
+  ScenarioControls controls;
+  /// The method a scenario suits by default: "arap" for vertex groups, "mvc" for a cage and
+  /// "lattice" for a lattice.
+  std::string default_method() const;
 };
 
 /// Parses a scenario file. `mesh` is resolved against the scenario file's grandparent folder
 /// unless absolute. Errors: NotFound (no file), InvalidArgument (malformed JSON or a field that
 /// is missing or of the wrong type, named; a frame naming an unknown or fixed group; a matrix
-/// without 12 entries).
+/// without 12 entries; a "controls" object of an unknown kind or without its fields).
 Result<Scenario> load_scenario(const std::string& path);
 /// Parses scenario JSON text; `base_dir` resolves a relative mesh path.
 Result<Scenario> parse_scenario(const std::string& json_text, const std::string& base_dir);
+
+/// Reads the scenario's cage (kind Cage) and checks its point count. Errors from
+/// read_mesh_file; InvalidArgument when the scenario has no cage, the cage is a tetrahedral
+/// mesh, or its count differs from `points`.
+Result<TriangleMesh> load_scenario_cage(const Scenario& scenario);
 
 /// Reads the scenario's mesh and checks its vertex count. Errors from read_mesh_file, or
 /// InvalidArgument when the count differs from `vertices`.

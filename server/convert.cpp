@@ -188,6 +188,69 @@ void method_to_proto(const MethodSpec& spec, v1::Method* out) {
     for (const auto& c : o.choices) w->add_choices(c);
     w->set_description(o.description);
   }
+  out->set_controls(control_kind_name(spec.controls));
+  for (const std::string& i : spec.inputs) out->add_inputs(i);
+  for (const std::string& d : spec.drives) out->add_drives(d);
+}
+
+Result<std::optional<LatticeSpec>> lattice_from_proto(bool present, const v1::Lattice& wire) {
+  if (!present) return std::optional<LatticeSpec>{};
+  LatticeSpec spec;
+  if (wire.degree_size() != 0 && wire.degree_size() != 3) {
+    return invalid_argument("lattice.degree has " + std::to_string(wire.degree_size()) +
+                            " entries; give three (l, m, n) or none");
+  }
+  for (int a = 0; a < wire.degree_size(); ++a) {
+    const std::uint32_t d = wire.degree(a);
+    if (d < 1 || d > static_cast<std::uint32_t>(kMaxLatticeDegree)) {
+      return invalid_argument("lattice.degree[" + std::to_string(a) + "] is " +
+                              std::to_string(d) + "; each degree must be 1 to " +
+                              std::to_string(kMaxLatticeDegree));
+    }
+    spec.degree[static_cast<std::size_t>(a)] = static_cast<int>(d);
+  }
+  if (wire.has_box()) {
+    const v1::Vec3& lo = wire.box().min();
+    const v1::Vec3& hi = wire.box().max();
+    spec.box = std::array<Eigen::Vector3d, 2>{Eigen::Vector3d(lo.x(), lo.y(), lo.z()),
+                                              Eigen::Vector3d(hi.x(), hi.y(), hi.z())};
+  }
+  if (wire.has_padding()) spec.padding = wire.padding();
+  return std::optional<LatticeSpec>(spec);
+}
+
+void lattice_to_proto(const LatticeSpec& spec, v1::Lattice* out) {
+  out->clear_degree();
+  for (int d : spec.degree) out->add_degree(static_cast<std::uint32_t>(d));
+  if (spec.box) {
+    BoundingBox box;
+    box.min = (*spec.box)[0];
+    box.max = (*spec.box)[1];
+    bounding_box_to_proto(box, out->mutable_box());
+  }
+  out->set_padding(spec.padding);
+}
+
+void controls_to_proto(const Model& model, const Eigen::MatrixX3d& control_rest,
+                       const std::optional<LatticeSpec>& lattice, bool with_positions,
+                       v1::Controls* out) {
+  out->set_kind(control_kind_name(model.control_kind()));
+  out->set_point_count(static_cast<std::uint32_t>(model.control_count()));
+  if (model.control_kind() == ControlKind::Lattice) {
+    // The lattice in effect: the given degree, and its box as the model resolved it (its
+    // points' corners), padding included.
+    LatticeSpec effective = lattice.value_or(LatticeSpec{});
+    effective.box = std::array<Eigen::Vector3d, 2>{control_rest.colwise().minCoeff().transpose(),
+                                                   control_rest.colwise().maxCoeff().transpose()};
+    lattice_to_proto(effective, out->mutable_lattice());
+  }
+  if (with_positions && model.control_kind() != ControlKind::Vertices) {
+    out->mutable_rest_positions()->Reserve(static_cast<int>(control_rest.size()));
+    for (Eigen::Index i = 0; i < control_rest.rows(); ++i)
+      for (int c = 0; c < 3; ++c) out->add_rest_positions(control_rest(i, c));
+  }
+  for (const auto& [name, value] : model.precompute_figures())
+    (*out->mutable_precompute_figures())[name] = value;
 }
 
 void bounding_box_to_proto(const BoundingBox& box, v1::BoundingBox* out) {

@@ -4,11 +4,13 @@
 #include <google/protobuf/map.h>
 #include <google/protobuf/repeated_ptr_field.h>
 
+#include <optional>
 #include <vector>
 
 #include "deform/deformer.h"
 #include "deform/groups.h"
 #include "deform/methods.h"
+#include "ffd/controls.h"
 #include "deform/v1/deform.pb.h"
 #include "io/mesh_io.h"
 #include "mesh/mesh.h"
@@ -49,6 +51,18 @@ void options_to_proto(const MethodOptions& options,
                       google::protobuf::Map<std::string, std::string>* out);
 
 void method_to_proto(const MethodSpec& spec, v1::Method* out);
+
+/// The lattice of a request (`present`: the message has one). Errors: InvalidArgument for a
+/// degree list that is not three entries or empty, or a degree out of 1..kMaxLatticeDegree
+/// (the box and padding are checked by lattice_box when the model is built).
+Result<std::optional<LatticeSpec>> lattice_from_proto(bool present, const v1::Lattice& wire);
+void lattice_to_proto(const LatticeSpec& spec, v1::Lattice* out);
+/// What a session's groups select: kind, count, the control points' rest positions (when
+/// `with_positions` and they are not the mesh's vertices), the lattice in effect and the
+/// precomputation's figures.
+void controls_to_proto(const Model& model, const Eigen::MatrixX3d& control_rest,
+                       const std::optional<LatticeSpec>& lattice, bool with_positions,
+                       v1::Controls* out);
 void bounding_box_to_proto(const BoundingBox& box, v1::BoundingBox* out);
 void grid_to_proto(const QuantizationGrid& grid, v1::Grid* out);
 QuantizationGrid grid_from_proto(const v1::Grid& grid);

@@ -6,6 +6,7 @@
 
 #include "server/call_boundary.h"
 #include "server/convert.h"
+#include "server/request_validation.h"
 
 namespace deform::server {
 namespace {
@@ -461,7 +462,8 @@ Status EditReactor::handle(const v1::EditRequest& request) {
       return handle_attach(request.attach());
     case v1::EditRequest::kUpdate: {
       const v1::HandleUpdate& u = request.update();
-      const BoundingBox& bounds = stream_->session()->bounds();
+      DEFORM_RETURN_IF_ERROR(check_drive(u, stream_->session()->method()));
+      const BoundingBox& bounds = stream_->session()->target_bounds();
       return stream_->session()->post_update(
           u.sequence(), u.client_time_ns(),
           [&u, &bounds](const GroupSet& groups, const Eigen::MatrixX3d& rest,

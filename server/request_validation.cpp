@@ -1,5 +1,6 @@
 #include "server/request_validation.h"
 
+#include <algorithm>
 #include <type_traits>
 
 #include "common/timing.h"
@@ -10,20 +11,179 @@
 #include "server/draco_sandbox.h"
 
 namespace deform::server {
-void set_arrays(const v1::MeshArrays& a, SessionSpec& spec) {
+namespace {
+
+template <class Spec>
+void point_at(const v1::MeshArrays& a, Spec& spec) {
   spec.positions = std::span<const double>(a.positions().data(), a.positions().size());
   spec.triangles = std::span<const std::uint32_t>(a.triangles().data(), a.triangles().size());
   spec.tetrahedra = std::span<const std::uint32_t>(a.tetrahedra().data(), a.tetrahedra().size());
 }
 
+std::size_t upload_bytes(std::string_view bytes, std::span<const double> positions,
+                         std::span<const std::uint32_t> triangles,
+                         std::span<const std::uint32_t> tets) {
+  return bytes.size() + 8 * positions.size() + 4 * (triangles.size() + tets.size());
+}
+
+// Reads an upload (a file format: read_mesh, Draco in the sandbox; or raw arrays) within the
+// vertex limit.
+Result<Mesh> read_upload(v1::MeshFormat format, std::string_view bytes,
+                         std::span<const double> positions,
+                         std::span<const std::uint32_t> triangles,
+                         std::span<const std::uint32_t> tets, const LimitOptions& limits) {
+  auto too_many = [&limits](std::size_t n) {
+    return resource_exhausted("the mesh has " + std::to_string(n) +
+                              " vertices; this server accepts at most " +
+                              std::to_string(limits.max_vertices));
+  };
+  Mesh mesh;
+  if (format == v1::MESH_FORMAT_ARRAYS) {
+    if (positions.size() / 3 > limits.max_vertices) return too_many(positions.size() / 3);
+    DEFORM_ASSIGN_OR_RETURN(mesh, mesh_from_arrays(positions, triangles, tets));
+  } else {
+    DEFORM_ASSIGN_OR_RETURN(MeshFormat f, mesh_format_from_proto(format, "format"));
+    ReadLimits read_limits;
+    read_limits.max_vertices = limits.max_vertices;
+    if (f == MeshFormat::Draco) {
+      // Never in this process: see draco_sandbox.h.
+      SandboxLimits sandbox;
+      sandbox.address_space_bytes = limits.draco_memory_bytes;
+      DEFORM_ASSIGN_OR_RETURN(mesh, decode_draco_sandboxed(bytes, read_limits, sandbox));
+    } else {
+      DEFORM_ASSIGN_OR_RETURN(mesh, read_mesh(bytes, f, read_limits));
+    }
+  }
+  if (static_cast<std::size_t>(vertex_count(mesh)) > limits.max_vertices)
+    return too_many(static_cast<std::size_t>(vertex_count(mesh)));
+  return mesh;
+}
+
+bool takes(const MethodSpec& method, const std::string& role) {
+  return std::find(method.inputs.begin(), method.inputs.end(), role) != method.inputs.end();
+}
+
+Status check_role(const MethodSpec& method, const std::string& role) {
+  const std::vector<std::string>& known = known_input_roles();
+  if (std::find(known.begin(), known.end(), role) == known.end()) {
+    std::string list;
+    for (const std::string& k : known) list += (list.empty() ? "" : ", ") + k;
+    return invalid_argument("unknown auxiliary input '" + role + "' (known: " + list + ")");
+  }
+  if (!takes(method, role)) {
+    return invalid_argument("method '" + method.name + "' takes no auxiliary input '" + role +
+                            "'");
+  }
+  return Status::ok();
+}
+
+// Parses the spec's auxiliary inputs for `method`, in the order given.
+Result<std::vector<std::pair<std::string, Mesh>>> parse_inputs(const SessionSpec& spec,
+                                                               const MethodSpec& method,
+                                                               const LimitOptions& limits) {
+  std::vector<std::pair<std::string, Mesh>> out;
+  for (const AuxSpec& a : spec.inputs) {
+    DEFORM_RETURN_IF_ERROR(check_role(method, a.role));
+    for (const auto& [role, mesh] : out)
+      if (role == a.role) return invalid_argument("auxiliary input '" + a.role + "' given twice");
+    Result<Mesh> mesh =
+        read_upload(a.format, a.bytes, a.positions, a.triangles, a.tetrahedra, limits);
+    if (!mesh.is_ok()) return mesh.status().with_context("auxiliary input '" + a.role + "'");
+    if (a.role == "cage" && is_volume(*mesh)) {
+      return invalid_argument("auxiliary input 'cage' is a tetrahedral mesh; a cage is a "
+                              "closed triangle mesh (or a planar polygon)");
+    }
+    out.emplace_back(a.role, std::move(mesh).value());
+  }
+  for (const std::string& role : method.inputs) {
+    const bool given = std::any_of(out.begin(), out.end(),
+                                   [&role](const auto& in) { return in.first == role; });
+    if (!given) {
+      return invalid_argument("method '" + method.name + "' needs the auxiliary input '" + role +
+                              "'");
+    }
+  }
+  return out;
+}
+
+// Control points of the structure the inputs describe, for the memory estimate: 0 for none.
+Eigen::Index control_points(const MethodSpec& method, const ModelInputs& inputs) {
+  if (method.controls == ControlKind::Cage && inputs.cage) return inputs.cage->V.rows();
+  if (method.controls != ControlKind::Lattice) return 0;
+  const LatticeSpec l = inputs.lattice.value_or(LatticeSpec{});
+  return static_cast<Eigen::Index>(l.degree[0] + 1) * (l.degree[1] + 1) * (l.degree[2] + 1);
+}
+
+}  // namespace
+
+void set_arrays(const v1::MeshArrays& a, SessionSpec& spec) { point_at(a, spec); }
+void set_arrays(const v1::MeshArrays& a, AuxSpec& spec) { point_at(a, spec); }
+
+Status check_drive(const v1::HandleUpdate& update, const std::string& method) {
+  const char* drive = nullptr;
+  switch (update.drive_case()) {
+    case v1::HandleUpdate::DRIVE_NOT_SET: return Status::ok();
+    case v1::HandleUpdate::kParameter: drive = "parameter"; break;
+    case v1::HandleUpdate::kPose: drive = "pose"; break;
+  }
+  DEFORM_ASSIGN_OR_RETURN(const MethodSpec* spec, find_method(method));
+  if (std::find(spec->drives.begin(), spec->drives.end(), drive) != spec->drives.end())
+    return Status::ok();
+  std::string drives;
+  for (const std::string& d : spec->drives) drives += (drives.empty() ? "" : ", ") + d;
+  return invalid_argument("update.drive: method '" + method + "' is not driven by a " + drive +
+                          " (it is driven by: " + drives + ")");
+}
+
+const std::vector<std::string>& known_input_roles() {
+  static const std::vector<std::string> roles = [] {
+    std::vector<std::string> r;
+    for (const MethodSpec& m : method_specs())
+      for (const std::string& i : m.inputs)
+        if (std::find(r.begin(), r.end(), i) == r.end()) r.push_back(i);
+    std::sort(r.begin(), r.end());
+    return r;
+  }();
+  return roles;
+}
+
+Status check_declared_inputs(const v1::CreateSessionHeader& header, const MethodSpec& method) {
+  for (int k = 0; k < header.inputs_size(); ++k) {
+    const v1::AuxInput& in = header.inputs(k);
+    DEFORM_RETURN_IF_ERROR(check_role(method, in.role()));
+    for (int j = 0; j < k; ++j) {
+      if (header.inputs(j).role() == in.role())
+        return invalid_argument("auxiliary input '" + in.role() + "' declared twice");
+    }
+    if (in.format() == v1::MESH_FORMAT_UNSPECIFIED)
+      return invalid_argument("auxiliary input '" + in.role() + "': format must be set");
+  }
+  for (const std::string& role : method.inputs) {
+    const bool declared = std::any_of(header.inputs().begin(), header.inputs().end(),
+                                      [&role](const v1::AuxInput& in) { return in.role() == role; });
+    if (!declared) {
+      return invalid_argument("method '" + method.name + "' needs the auxiliary input '" + role +
+                              "': declare it in header.inputs and upload it in aux chunks");
+    }
+  }
+  if (header.has_lattice() && method.controls != ControlKind::Lattice) {
+    return invalid_argument("method '" + method.name + "' takes no lattice (method lattice does)");
+  }
+  return lattice_from_proto(header.has_lattice(), header.lattice()).status();
+}
+
 Status check_create_header(v1::CreateSessionHeader& header, const LimitOptions& limits) {
   if (header.method().empty()) header.set_method("arap");
-  DEFORM_RETURN_IF_ERROR(find_method(header.method()).status());
+  DEFORM_ASSIGN_OR_RETURN(const MethodSpec* method, find_method(header.method()));
+  DEFORM_RETURN_IF_ERROR(check_declared_inputs(header, *method));
   if (header.format() == v1::MESH_FORMAT_UNSPECIFIED) {
     return invalid_argument("CreateSession: header.format must be set");
   }
-  if (header.total_bytes() > limits.max_upload_bytes) {
-    return resource_exhausted("CreateSession: upload of " + std::to_string(header.total_bytes()) +
+  std::uint64_t declared = std::min<std::uint64_t>(header.total_bytes(), limits.max_upload_bytes + 1);
+  for (const v1::AuxInput& in : header.inputs())
+    declared += std::min<std::uint64_t>(in.total_bytes(), limits.max_upload_bytes + 1);
+  if (declared > limits.max_upload_bytes) {
+    return resource_exhausted("CreateSession: upload of " + std::to_string(declared) +
                               " bytes exceeds the limit of " +
                               std::to_string(limits.max_upload_bytes));
   }
@@ -44,32 +204,9 @@ Result<ParsedMesh> parse_mesh(v1::MeshFormat format, std::string_view bytes,
                               bool strict, const ReserveMemory& reserve) {
   ParsedMesh out;
   auto start = Clock::now();
-  if (format == v1::MESH_FORMAT_ARRAYS) {
-    if (positions.size() / 3 > limits.max_vertices) {
-      return resource_exhausted("the mesh has " + std::to_string(positions.size() / 3) +
-                                " vertices; this server accepts at most " +
-                                std::to_string(limits.max_vertices));
-    }
-    DEFORM_ASSIGN_OR_RETURN(out.mesh, mesh_from_arrays(positions, triangles, tets));
-  } else {
-    DEFORM_ASSIGN_OR_RETURN(MeshFormat f, mesh_format_from_proto(format, "format"));
-    ReadLimits read_limits;
-    read_limits.max_vertices = limits.max_vertices;
-    if (f == MeshFormat::Draco) {
-      // Never in this process: see draco_sandbox.h.
-      SandboxLimits sandbox;
-      sandbox.address_space_bytes = limits.draco_memory_bytes;
-      DEFORM_ASSIGN_OR_RETURN(out.mesh, decode_draco_sandboxed(bytes, read_limits, sandbox));
-    } else {
-      DEFORM_ASSIGN_OR_RETURN(out.mesh, read_mesh(bytes, f, read_limits));
-    }
-  }
+  DEFORM_ASSIGN_OR_RETURN(out.mesh,
+                          read_upload(format, bytes, positions, triangles, tets, limits));
   out.parse_ms = ms_since(start);
-  if (static_cast<std::size_t>(vertex_count(out.mesh)) > limits.max_vertices) {
-    return resource_exhausted("the mesh has " + std::to_string(vertex_count(out.mesh)) +
-                              " vertices; this server accepts at most " +
-                              std::to_string(limits.max_vertices));
-  }
   if (reserve) {
     DEFORM_RETURN_IF_ERROR(reserve(
         static_cast<std::size_t>(vertex_count(out.mesh)) * limits.estimated_bytes_per_vertex,
@@ -112,8 +249,9 @@ Result<PreparedSession> prepare_session(const SessionSpec& spec, const ServerOpt
                                         const ReserveMemory& reserve) {
   PreparedSession out;
   if (reserve) {
-    const std::size_t upload = spec.bytes.size() + 8 * spec.positions.size() +
-                               4 * (spec.triangles.size() + spec.tetrahedra.size());
+    std::size_t upload = upload_bytes(spec.bytes, spec.positions, spec.triangles, spec.tetrahedra);
+    for (const AuxSpec& a : spec.inputs)
+      upload += upload_bytes(a.bytes, a.positions, a.triangles, a.tetrahedra);
     DEFORM_RETURN_IF_ERROR(reserve(2 * upload, "parsing the upload"));
   }
   DEFORM_ASSIGN_OR_RETURN(out.parsed,
@@ -126,8 +264,22 @@ Result<PreparedSession> prepare_session(const SessionSpec& spec, const ServerOpt
   DEFORM_ASSIGN_OR_RETURN(
       out.grid,
       QuantizationGrid::for_bounds(bounding_box(positions(out.parsed.mesh)), out.quantization));
+  DEFORM_ASSIGN_OR_RETURN(out.inputs, parse_inputs(spec, *out.method, options.limits));
+  ModelInputs inputs;
+  for (const auto& [role, mesh] : out.inputs)
+    if (role == "cage") inputs.cage = &std::get<TriangleMesh>(mesh);
+  inputs.lattice = spec.lattice;
+  if (reserve) {
+    const double bytes = 8.0 * vertex_count(out.parsed.mesh) *
+                         static_cast<double>(control_points(*out.method, inputs));
+    if (bytes > 0) {
+      DEFORM_RETURN_IF_ERROR(reserve(static_cast<std::size_t>(std::min(bytes, 1e18)),
+                                     "the control structure's coordinates"));
+    }
+  }
   const auto start = Clock::now();
-  DEFORM_ASSIGN_OR_RETURN(out.model, prepare_model(out.method->name, out.parsed.mesh, out.options));
+  DEFORM_ASSIGN_OR_RETURN(out.model,
+                          prepare_model(out.method->name, out.parsed.mesh, out.options, inputs));
   out.precompute_ms = ms_since(start);
   return out;
 }

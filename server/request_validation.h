@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <span>
 #include <string>
 #include <string_view>
@@ -15,6 +16,7 @@
 #include "deform/deformer.h"
 #include "deform/groups.h"
 #include "deform/methods.h"
+#include "ffd/controls.h"
 #include "deform/v1/deform.pb.h"
 #include "mesh/mesh.h"
 #include "mesh/validate.h"
@@ -24,6 +26,17 @@
 namespace deform::server {
 
 namespace v1 = ::deform::v1;
+
+/// An auxiliary input of a new session (CreateSessionHeader.inputs): its role and its upload
+/// (a file's bytes, or raw arrays for MESH_FORMAT_ARRAYS).
+struct AuxSpec {
+  std::string role;
+  v1::MeshFormat format = v1::MESH_FORMAT_UNSPECIFIED;
+  std::string_view bytes;
+  std::span<const double> positions;
+  std::span<const std::uint32_t> triangles;
+  std::span<const std::uint32_t> tetrahedra;
+};
 
 /// What a new session is made of: an upload, or a snapshot being restored.
 struct SessionSpec {
@@ -40,6 +53,8 @@ struct SessionSpec {
   std::string owner;
   std::string id;                   ///< restoring: the session's id; else empty
   std::vector<VertexGroup> groups;  ///< empty: none yet
+  std::vector<AuxSpec> inputs;      ///< auxiliary inputs, by role
+  std::optional<LatticeSpec> lattice;
 };
 
 /// The most iterations one call may ask for (Attach.iterations, DeformRequest.iterations).
@@ -47,6 +62,20 @@ constexpr std::uint32_t kMaxIterationsPerCall = 100000;
 
 /// Points the spec's raw arrays at a MeshArrays message (which must outlive the spec).
 void set_arrays(const v1::MeshArrays& arrays, SessionSpec& spec);
+void set_arrays(const v1::MeshArrays& arrays, AuxSpec& spec);
+
+/// An update's drive (HandleUpdate.drive) against what drives the method (MethodSpec::drives).
+/// Errors: InvalidArgument naming the drive and the method's drives.
+Status check_drive(const v1::HandleUpdate& update, const std::string& method);
+
+/// The roles of auxiliary inputs any method takes (MethodSpec::inputs), sorted.
+const std::vector<std::string>& known_input_roles();
+
+/// CreateSession's checks of the header's declared inputs against the method: each role known,
+/// declared once, taken by the method, with a format; every input the method needs declared;
+/// a lattice only for method lattice (and its degrees, lattice_from_proto). Errors:
+/// InvalidArgument naming the role.
+Status check_declared_inputs(const v1::CreateSessionHeader& header, const MethodSpec& method);
 
 /// CreateSession's checks of its header message, in order: an empty method becomes "arap"
 /// (written into `header`) and must exist; the format must be set; a declared total_bytes must
@@ -83,6 +112,7 @@ Result<ParsedMesh> parse_mesh(v1::MeshFormat format, std::string_view bytes,
 /// method and its effective options, the frame grid and the method's precomputed model.
 struct PreparedSession {
   ParsedMesh parsed;
+  std::vector<std::pair<std::string, Mesh>> inputs;  ///< auxiliary inputs, parsed, by role
   const MethodSpec* method = nullptr;
   MethodOptions options;    ///< effective (every option of the method)
   double quantization = 0;  ///< the grid step as a fraction of the diagonal, in effect
@@ -96,9 +126,12 @@ struct PreparedSession {
 Status check_has_elements(const Mesh& mesh, const MethodSpec& method);
 
 /// Errors: those of parse_mesh, find_method, check_has_elements,
-/// QuantizationGrid::for_bounds and prepare_model.
+/// QuantizationGrid::for_bounds and prepare_model; for the inputs, InvalidArgument naming the
+/// role of one the method does not take, one given twice, one missing, or a cage that is not a
+/// triangle mesh, and the errors of reading it (prefixed with its role).
 /// `reserve`, when given, is asked for the parse's memory (twice the upload's size) before it
-/// starts and for the estimated peak once the vertex count is known (parse_mesh).
+/// starts, for the estimated peak once the vertex count is known (parse_mesh), and for a
+/// control structure's dense coordinates (8 bytes per vertex and control point).
 Result<PreparedSession> prepare_session(const SessionSpec& spec, const ServerOptions& options,
                                         const ReserveMemory& reserve = nullptr);
 

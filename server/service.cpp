@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <map>
 #include <chrono>
 #include <new>
 #include <span>
@@ -193,10 +194,8 @@ class CreateSessionReactor final : public grpc::ServerReadReactor<v1::CreateSess
   }
   // Holds upload_mu_.
   void free_upload_locked() {
-    std::string().swap(data_);
-    std::vector<double>().swap(positions_);
-    std::vector<std::uint32_t>().swap(triangles_);
-    std::vector<std::uint32_t>().swap(tets_);
+    mesh_ = Upload{};
+    inputs_.clear();
     service_.release_bytes(reserved_);
     reserved_ = 0;
   }
@@ -215,6 +214,8 @@ class CreateSessionReactor final : public grpc::ServerReadReactor<v1::CreateSess
         have_header_ = true;
         header_ = r.header();
         DEFORM_RETURN_IF_ERROR(check_create_header(header_, limits));
+        mesh_.format = header_.format();
+        for (const v1::AuxInput& in : header_.inputs()) inputs_[in.role()].format = in.format();
         DEFORM_RETURN_IF_ERROR(service_.sessions().admit());
         DEFORM_ASSIGN_OR_RETURN(upload_slot_, service_.admit_upload());
         return Status::ok();
@@ -222,38 +223,74 @@ class CreateSessionReactor final : public grpc::ServerReadReactor<v1::CreateSess
       case v1::CreateSessionRequest::kData:
         if (!have_header_)
           return invalid_argument("CreateSession: the first message must be the header");
-        if (header_.format() == v1::MESH_FORMAT_ARRAYS) {
-          return invalid_argument(
-              "CreateSession: data chunks sent for format MESH_FORMAT_ARRAYS; send arrays");
-        }
-        received_ += r.data().size();
-        if (received_ > limits.max_upload_bytes) return upload_too_large();
-        DEFORM_RETURN_IF_ERROR(make_room(data_, r.data().size()));
-        data_.append(r.data());
-        return Status::ok();
-      case v1::CreateSessionRequest::kArrays: {
+        return append_data(mesh_, r.data(), "the mesh");
+      case v1::CreateSessionRequest::kArrays:
         if (!have_header_)
           return invalid_argument("CreateSession: the first message must be the header");
-        if (header_.format() != v1::MESH_FORMAT_ARRAYS) {
-          return invalid_argument(
-              "CreateSession: arrays chunks need header.format MESH_FORMAT_ARRAYS");
+        return append_arrays(mesh_, r.arrays(), "the mesh");
+      case v1::CreateSessionRequest::kAux: {
+        if (!have_header_)
+          return invalid_argument("CreateSession: the first message must be the header");
+        const v1::AuxChunk& a = r.aux();
+        auto in = inputs_.find(a.role());
+        if (in == inputs_.end()) {
+          return invalid_argument("CreateSession: aux chunk for input '" + a.role() +
+                                  "', which header.inputs does not declare");
         }
-        const v1::MeshArrays& a = r.arrays();
-        const std::size_t bytes =
-            8 * static_cast<std::size_t>(a.positions_size()) +
-            4 * static_cast<std::size_t>(a.triangles_size() + a.tetrahedra_size());
-        received_ += bytes;
-        if (received_ > limits.max_upload_bytes) return upload_too_large();
-        DEFORM_RETURN_IF_ERROR(make_room(positions_, static_cast<std::size_t>(a.positions_size())));
-        DEFORM_RETURN_IF_ERROR(make_room(triangles_, static_cast<std::size_t>(a.triangles_size())));
-        DEFORM_RETURN_IF_ERROR(make_room(tets_, static_cast<std::size_t>(a.tetrahedra_size())));
-        positions_.insert(positions_.end(), a.positions().begin(), a.positions().end());
-        triangles_.insert(triangles_.end(), a.triangles().begin(), a.triangles().end());
-        tets_.insert(tets_.end(), a.tetrahedra().begin(), a.tetrahedra().end());
+        const std::string what = "auxiliary input '" + a.role() + "'";
+        if (!a.data().empty()) DEFORM_RETURN_IF_ERROR(append_data(in->second, a.data(), what));
+        if (a.has_arrays()) DEFORM_RETURN_IF_ERROR(append_arrays(in->second, a.arrays(), what));
         return Status::ok();
       }
-      default: return invalid_argument("CreateSession: empty message (set header, data or arrays)");
+      default:
+        return invalid_argument("CreateSession: empty message (set header, data, arrays or aux)");
     }
+  }
+
+  // One upload of the call: the mesh, or an auxiliary input.
+  struct Upload {
+    v1::MeshFormat format = v1::MESH_FORMAT_UNSPECIFIED;
+    std::string data;
+    std::vector<double> positions;
+    std::vector<std::uint32_t> triangles;
+    std::vector<std::uint32_t> tets;
+  };
+
+  // Holds upload_mu_.
+  Status append_data(Upload& u, const std::string& chunk, const std::string& what) {
+    if (u.format == v1::MESH_FORMAT_ARRAYS) {
+      return invalid_argument("CreateSession: data chunks sent for " + what +
+                              ", whose format is MESH_FORMAT_ARRAYS; send arrays");
+    }
+    DEFORM_RETURN_IF_ERROR(count_received(chunk.size()));
+    DEFORM_RETURN_IF_ERROR(make_room(u.data, chunk.size()));
+    u.data.append(chunk);
+    return Status::ok();
+  }
+
+  // Holds upload_mu_.
+  Status append_arrays(Upload& u, const v1::MeshArrays& a, const std::string& what) {
+    if (u.format != v1::MESH_FORMAT_ARRAYS) {
+      return invalid_argument("CreateSession: arrays chunks sent for " + what +
+                              ", whose format is not MESH_FORMAT_ARRAYS");
+    }
+    DEFORM_RETURN_IF_ERROR(
+        count_received(8 * static_cast<std::size_t>(a.positions_size()) +
+                       4 * static_cast<std::size_t>(a.triangles_size() + a.tetrahedra_size())));
+    DEFORM_RETURN_IF_ERROR(make_room(u.positions, static_cast<std::size_t>(a.positions_size())));
+    DEFORM_RETURN_IF_ERROR(make_room(u.triangles, static_cast<std::size_t>(a.triangles_size())));
+    DEFORM_RETURN_IF_ERROR(make_room(u.tets, static_cast<std::size_t>(a.tetrahedra_size())));
+    u.positions.insert(u.positions.end(), a.positions().begin(), a.positions().end());
+    u.triangles.insert(u.triangles.end(), a.triangles().begin(), a.triangles().end());
+    u.tets.insert(u.tets.end(), a.tetrahedra().begin(), a.tetrahedra().end());
+    return Status::ok();
+  }
+
+  // Every upload of the call counts towards max_upload_bytes.
+  Status count_received(std::size_t bytes) {
+    received_ += bytes;
+    return received_ > service_.options().limits.max_upload_bytes ? upload_too_large()
+                                                                   : Status::ok();
   }
 
   // Counts `bytes` more of this upload's buffers against the memory budget. Holds upload_mu_.
@@ -282,10 +319,15 @@ class CreateSessionReactor final : public grpc::ServerReadReactor<v1::CreateSess
     std::lock_guard lock(upload_mu_);
     SessionSpec spec;
     spec.format = header_.format();
-    spec.bytes = data_;
-    spec.positions = positions_;
-    spec.triangles = triangles_;
-    spec.tetrahedra = tets_;
+    spec.bytes = mesh_.data;
+    spec.positions = mesh_.positions;
+    spec.triangles = mesh_.triangles;
+    spec.tetrahedra = mesh_.tets;
+    for (const auto& [role, u] : inputs_) {
+      spec.inputs.push_back(AuxSpec{role, u.format, u.data, u.positions, u.triangles, u.tets});
+    }
+    DEFORM_ASSIGN_OR_RETURN(spec.lattice,
+                            lattice_from_proto(header_.has_lattice(), header_.lattice()));
     spec.method = header_.method();
     spec.options = options_from_proto(header_.options());
     spec.label = header_.label();
@@ -322,6 +364,8 @@ class CreateSessionReactor final : public grpc::ServerReadReactor<v1::CreateSess
     options_to_proto(session->options(), response_->mutable_options());
     fill_validation(built.report, response_->mutable_validation());
     grid_to_proto(session->grid(), response_->mutable_grid());
+    controls_to_proto(session->model(), session->control_rest(), session->lattice(), true,
+                      response_->mutable_controls());
     response_->set_memory_bytes(session->memory_bytes());
     spdlog::info(
         "session {} created: {} vertices, method {}, parse {:.1f} ms, precompute {:.1f} ms",
@@ -341,10 +385,8 @@ class CreateSessionReactor final : public grpc::ServerReadReactor<v1::CreateSess
   std::atomic<bool> cancelled_{false};
   std::size_t received_ = 0;
   std::mutex upload_mu_;  // guards the upload state below (take() and build())
-  std::string data_;
-  std::vector<double> positions_;
-  std::vector<std::uint32_t> triangles_;
-  std::vector<std::uint32_t> tets_;
+  Upload mesh_;
+  std::map<std::string, Upload> inputs_;  // auxiliary inputs by role, as the header declares
   Clock::time_point start_;
   double upload_ms_ = 0;
   std::string created_id_;  // set once the session exists and its snapshot is written
@@ -521,6 +563,8 @@ Result<BuiltSession> DeformationService::build_session(const SessionSpec& spec,
   init.implicit_fixed = std::move(parsed.unreferenced);
   init.strict = spec.strict;
   init.owner = spec.owner;
+  init.inputs = std::move(prepared.inputs);
+  init.lattice = spec.lattice;
   DEFORM_ASSIGN_OR_RETURN(out.session, sessions_.create(std::move(init), spec.id));
   held.release();  // the session's own memory counts now; its factorization is admitted below
   if (!spec.groups.empty()) {
@@ -568,6 +612,12 @@ Status DeformationService::persist_mesh(const Session& session) {
   m.set_strict(session.strict());
   m.set_owner(session.owner());
   m.set_created_unix_ms(session.created_unix_ms());
+  for (const auto& [role, mesh] : session.inputs()) {
+    snap::AuxMesh* a = m.add_inputs();
+    a->set_role(role);
+    mesh_to_arrays(mesh, a->mutable_mesh());
+  }
+  if (session.lattice()) lattice_to_proto(*session.lattice(), m.mutable_lattice());
   const Status s = store_->write_mesh(m);
   return s.is_ok() ? s : snapshot_failed(session.id(), s);
 }
@@ -640,6 +690,14 @@ void DeformationService::restore_all() {
         spec.strict = l.mesh.strict();
         spec.owner = l.mesh.owner();
         spec.id = l.session_id;
+        for (const snap::AuxMesh& a : l.mesh.inputs()) {
+          AuxSpec& in = spec.inputs.emplace_back();
+          in.role = a.role();
+          in.format = v1::MESH_FORMAT_ARRAYS;
+          set_arrays(a.mesh(), in);
+        }
+        DEFORM_ASSIGN_OR_RETURN(spec.lattice,
+                                lattice_from_proto(l.mesh.has_lattice(), l.mesh.lattice()));
         if (l.has_state) {
           DEFORM_ASSIGN_OR_RETURN(spec.groups, groups_from_proto(l.state.groups()));
         }
@@ -748,6 +806,15 @@ grpc::ServerUnaryReactor* DeformationService::Deform(grpc::CallbackServerContext
         spec.method = request->method();
         spec.options = options_from_proto(request->options());
         spec.strict = request->strict();
+        for (const v1::AuxFile& a : request->inputs()) {
+          AuxSpec& in = spec.inputs.emplace_back();
+          in.role = a.role();
+          in.format = a.format();
+          in.bytes = a.data();
+          set_arrays(a.arrays(), in);
+        }
+        DEFORM_ASSIGN_OR_RETURN(spec.lattice,
+                                lattice_from_proto(request->has_lattice(), request->lattice()));
         // Held for the whole call: a one-shot Deform's model and factorization are nobody's
         // session, so only this reservation counts them.
         Reservation held(*this);
@@ -759,12 +826,17 @@ grpc::ServerUnaryReactor* DeformationService::Deform(grpc::CallbackServerContext
         DEFORM_ASSIGN_OR_RETURN(std::vector<VertexGroup> wire_groups,
                                 groups_from_proto(request->groups()));
         const Eigen::MatrixX3d& rest = positions(parsed.mesh);
+        const Model& model = *prepared.model;
+        const bool vertices = model.control_kind() == ControlKind::Vertices;
+        const Eigen::MatrixX3d& controls = vertices ? rest : *model.control_rest();
         DEFORM_ASSIGN_OR_RETURN(
-            GroupSet groups, GroupSet::create(std::move(wire_groups), static_cast<int>(rest.rows()),
-                                              parsed.unreferenced));
-        Eigen::MatrixX3d targets = groups.rest_targets(rest);
+            GroupSet groups,
+            GroupSet::create(std::move(wire_groups), model.control_count(),
+                             vertices ? parsed.unreferenced : std::vector<int>{}));
+        Eigen::MatrixX3d targets = groups.rest_targets(controls);
+        const BoundingBox bounds = bounding_box_union(bounding_box(rest), bounding_box(controls));
         DEFORM_RETURN_IF_ERROR(
-            apply_targets(request->targets(), groups, rest, bounding_box(rest), targets));
+            apply_targets(request->targets(), groups, controls, bounds, targets));
         const auto start = Clock::now();
         DEFORM_ASSIGN_OR_RETURN(std::unique_ptr<Deformer> deformer,
                                 prepared.model->factorize(groups.constrained()));
@@ -825,6 +897,8 @@ void session_info(const Session& session, v1::SessionInfo* out) {
   out->set_face_count(static_cast<std::uint32_t>(face_count(session.rest())));
   out->set_tet_count(static_cast<std::uint32_t>(tet_count(session.rest())));
   bounding_box_to_proto(session.bounds(), out->mutable_bounding_box());
+  controls_to_proto(session.model(), session.control_rest(), session.lattice(), false,
+                    out->mutable_controls());
   for (const VertexGroup& g : session.groups()) group_to_proto(g, false, out->add_groups());
   const SessionStats stats = session.stats();
   out->set_last_sequence(stats.last_sequence);

@@ -34,6 +34,10 @@ Session::Session(std::string id, SessionInit init, const SessionContext& context
       grid_(init.grid),
       implicit_fixed_(std::move(init.implicit_fixed)),
       bounds_(bounding_box(positions(rest_))),
+      control_rest_(model_->control_rest() ? model_->control_rest() : &positions(rest_)),
+      target_bounds_(bounding_box_union(bounds_, bounding_box(*control_rest_))),
+      inputs_(std::move(init.inputs)),
+      lattice_(std::move(init.lattice)),
       pool_(context.solver_pool),
       threads_(context.solver_threads),
       timer_(context.timer),
@@ -56,8 +60,12 @@ double Session::idle_seconds() const {
 Result<GroupsResult> Session::set_groups(std::vector<VertexGroup> groups,
                                          const std::function<Status(std::size_t)>& admit) {
   touch();
-  DEFORM_ASSIGN_OR_RETURN(GroupSet set,
-                          GroupSet::create(std::move(groups), vertex_count(), implicit_fixed_));
+  // Unreferenced mesh vertices are held at rest when the groups select mesh vertices; a
+  // control structure moves every vertex through its coordinates.
+  const bool vertices = control_kind() == ControlKind::Vertices;
+  DEFORM_ASSIGN_OR_RETURN(
+      GroupSet set, GroupSet::create(std::move(groups), control_count(),
+                                     vertices ? implicit_fixed_ : std::vector<int>{}));
   const auto start = Clock::now();
   DEFORM_ASSIGN_OR_RETURN(std::unique_ptr<Deformer> deformer, model_->factorize(set.constrained()));
   if (admit) DEFORM_RETURN_IF_ERROR(admit(deformer->memory_bytes()));
@@ -65,10 +73,10 @@ Result<GroupsResult> Session::set_groups(std::vector<VertexGroup> groups,
   result.factorize_ms = ms_since(start);
   metrics_.observe_factorize(result.factorize_ms / 1000.0);
   result.constrained = set.constrained().size();
-  result.free = static_cast<std::size_t>(vertex_count()) - result.constrained;
+  result.free = static_cast<std::size_t>(control_count()) - result.constrained;
 
   auto binding = std::make_shared<Binding>();
-  Eigen::MatrixX3d targets = set.rest_targets(rest_positions());
+  Eigen::MatrixX3d targets = set.rest_targets(control_rest());
   binding->groups = std::move(set);
   binding->factorization_bytes = deformer->memory_bytes();
   binding->deformer = std::move(deformer);

@@ -19,6 +19,7 @@
 #include "common/timing.h"
 #include "deform/deformer.h"
 #include "deform/groups.h"
+#include "ffd/controls.h"
 #include "mesh/mesh.h"
 #include "server/metrics.h"
 #include "server/options.h"
@@ -57,6 +58,9 @@ struct SessionInit {
   std::vector<int> implicit_fixed;  ///< unreferenced vertices: held at rest in every group set
   bool strict = false;              ///< created strict (for snapshots)
   std::string owner;                ///< identity that created it ("" = anonymous)
+  /// Auxiliary inputs as parsed (role, mesh), and the lattice as given: kept for snapshots.
+  std::vector<std::pair<std::string, Mesh>> inputs;
+  std::optional<LatticeSpec> lattice;
 };
 
 /// What a snapshot records of a session's editing state.
@@ -121,6 +125,17 @@ class Session : public std::enable_shared_from_this<Session> {
   const QuantizationGrid& grid() const { return grid_; }
   const BoundingBox& bounds() const { return bounds_; }
   int vertex_count() const { return deform::vertex_count(rest_); }
+  const Model& model() const { return *model_; }
+  /// What the groups select, how many there are and their rest positions (the mesh's vertices
+  /// for ControlKind::Vertices).
+  ControlKind control_kind() const { return model_->control_kind(); }
+  int control_count() const { return model_->control_count(); }
+  const Eigen::MatrixX3d& control_rest() const { return *control_rest_; }
+  /// The box targets are checked against (convert.h apply_targets): the mesh's and the control
+  /// points' rest positions.
+  const BoundingBox& target_bounds() const { return target_bounds_; }
+  const std::vector<std::pair<std::string, Mesh>>& inputs() const { return inputs_; }
+  const std::optional<LatticeSpec>& lattice() const { return lattice_; }
 
   /// Validates and factorizes a new set of groups; targets reset to rest and the attached
   /// stream (if any) gets a keyframe of the new rest state. Runs on the caller's thread.
@@ -149,7 +164,7 @@ class Session : public std::enable_shared_from_this<Session> {
 
   /// Applies an update (newest by arrival wins, whatever its sequence number; frames and
   /// stats report the sequence of the update applied last) and schedules a solve. `apply(groups,
-  /// rest, targets)` writes the update's targets into a copy of the current ones; its errors are
+  /// control_rest, targets)` writes the update's targets into a copy of the current ones; its errors are
   /// returned (NotFound for an unknown group, InvalidArgument...) and change nothing.
   /// FailedPrecondition without groups.
   template <class Apply>
@@ -236,6 +251,10 @@ class Session : public std::enable_shared_from_this<Session> {
   const QuantizationGrid grid_;
   const std::vector<int> implicit_fixed_;
   const BoundingBox bounds_;
+  const Eigen::MatrixX3d* const control_rest_;  // the model's, or the mesh's vertices
+  const BoundingBox target_bounds_;
+  const std::vector<std::pair<std::string, Mesh>> inputs_;
+  const std::optional<LatticeSpec> lattice_;
   ThreadPool& pool_;
   SolverThreads& threads_;
   Timer& timer_;
@@ -323,7 +342,7 @@ Status Session::post_update(std::uint64_t sequence, std::int64_t client_time_ns,
   if (!binding_)
     return failed_precondition("session '" + id_ + "' has no groups; call SetGroups first");
   Eigen::MatrixX3d next = targets_;
-  DEFORM_RETURN_IF_ERROR(apply(binding_->groups, rest_positions(), next));
+  DEFORM_RETURN_IF_ERROR(apply(binding_->groups, control_rest(), next));
   targets_ = std::move(next);
   ++edit_version_;
   ++stats_.updates_received;

@@ -10,4 +10,11 @@ BoundingBox bounding_box(const Eigen::MatrixX3d& V) {
   return b;
 }
 
+BoundingBox bounding_box_union(const BoundingBox& a, const BoundingBox& b) {
+  BoundingBox u;
+  u.min = a.min.cwiseMin(b.min);
+  u.max = a.max.cwiseMax(b.max);
+  return u;
+}
+
 }  // namespace deform

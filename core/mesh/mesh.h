@@ -52,5 +52,7 @@ struct BoundingBox {
   double diagonal() const { return (max - min).norm(); }
 };
 BoundingBox bounding_box(const Eigen::MatrixX3d& V);
+/// The smallest box holding both.
+BoundingBox bounding_box_union(const BoundingBox& a, const BoundingBox& b);
 
 }  // namespace deform
