@@ -194,14 +194,15 @@ grpc::Status DeformClient::create_session(const MeshUpload& mesh,
          return arrays ? Part{nullptr, r.mutable_arrays()} : Part{r.mutable_data(), nullptr};
        });
   for (const AuxUpload& in : inputs) {
-    ok = ok && write_upload(*writer, in.upload, chunk_bytes,
-                            [&in](v1::CreateSessionRequest& r, bool arrays) {
-                              r.Clear();
-                              v1::AuxChunk* a = r.mutable_aux();
-                              a->set_role(in.role);
-                              return arrays ? Part{nullptr, a->mutable_arrays()}
-                                            : Part{a->mutable_data(), nullptr};
-                            });
+    ok =
+        ok &&
+        write_upload(
+            *writer, in.upload, chunk_bytes, [&in](v1::CreateSessionRequest& r, bool arrays) {
+              r.Clear();
+              v1::AuxChunk* a = r.mutable_aux();
+              a->set_role(in.role);
+              return arrays ? Part{nullptr, a->mutable_arrays()} : Part{a->mutable_data(), nullptr};
+            });
   }
   writer->WritesDone();
   return writer->Finish();  // a failed Write shows up here with the server's status

@@ -697,9 +697,10 @@ int main(int argc, char** argv) {
   create->add_option("--groups-from", groups_from, "take the groups of a scenario file");
   create->add_option("--label", label, "label shown by `deformctl sessions`");
   Controls controls;
-  create->add_option("--cage", controls.cage,
-                     "cage of a cage method (mvc, harmonic, wachspress, barycentric): a closed "
-                     "triangle mesh around the mesh, or a planar polygon for a planar mesh")
+  create
+      ->add_option("--cage", controls.cage,
+                   "cage of a cage method (mvc, harmonic, wachspress, barycentric): a closed "
+                   "triangle mesh around the mesh, or a planar polygon for a planar mesh")
       ->check(CLI::ExistingFile);
   create->add_option("--lattice", controls.lattice,
                      "lattice of method lattice: degree L,M,N (default 3,3,3)");

@@ -21,7 +21,7 @@ struct LoadOptions {
   double duration_s = 10;
   double rate = 0;      ///< updates per second per session; 0 = closed loop
   double warmup_s = 1;  ///< measured samples start after this
-  std::string method;  ///< empty: the scenario's default (Scenario::default_method)
+  std::string method;   ///< empty: the scenario's default (Scenario::default_method)
   MethodOptions options;
   int iterations = 0;  ///< per frame; 0 = the method's option
   v1::Codec codec = v1::CODEC_DRACO;

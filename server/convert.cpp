@@ -203,9 +203,8 @@ Result<std::optional<LatticeSpec>> lattice_from_proto(bool present, const v1::La
   for (int a = 0; a < wire.degree_size(); ++a) {
     const std::uint32_t d = wire.degree(a);
     if (d < 1 || d > static_cast<std::uint32_t>(kMaxLatticeDegree)) {
-      return invalid_argument("lattice.degree[" + std::to_string(a) + "] is " +
-                              std::to_string(d) + "; each degree must be 1 to " +
-                              std::to_string(kMaxLatticeDegree));
+      return invalid_argument("lattice.degree[" + std::to_string(a) + "] is " + std::to_string(d) +
+                              "; each degree must be 1 to " + std::to_string(kMaxLatticeDegree));
     }
     spec.degree[static_cast<std::size_t>(a)] = static_cast<int>(d);
   }

@@ -71,8 +71,7 @@ Status check_role(const MethodSpec& method, const std::string& role) {
     return invalid_argument("unknown auxiliary input '" + role + "' (known: " + list + ")");
   }
   if (!takes(method, role)) {
-    return invalid_argument("method '" + method.name + "' takes no auxiliary input '" + role +
-                            "'");
+    return invalid_argument("method '" + method.name + "' takes no auxiliary input '" + role + "'");
   }
   return Status::ok();
 }
@@ -90,14 +89,15 @@ Result<std::vector<std::pair<std::string, Mesh>>> parse_inputs(const SessionSpec
         read_upload(a.format, a.bytes, a.positions, a.triangles, a.tetrahedra, limits);
     if (!mesh.is_ok()) return mesh.status().with_context("auxiliary input '" + a.role + "'");
     if (a.role == "cage" && is_volume(*mesh)) {
-      return invalid_argument("auxiliary input 'cage' is a tetrahedral mesh; a cage is a "
-                              "closed triangle mesh (or a planar polygon)");
+      return invalid_argument(
+          "auxiliary input 'cage' is a tetrahedral mesh; a cage is a "
+          "closed triangle mesh (or a planar polygon)");
     }
     out.emplace_back(a.role, std::move(mesh).value());
   }
   for (const std::string& role : method.inputs) {
-    const bool given = std::any_of(out.begin(), out.end(),
-                                   [&role](const auto& in) { return in.first == role; });
+    const bool given =
+        std::any_of(out.begin(), out.end(), [&role](const auto& in) { return in.first == role; });
     if (!given) {
       return invalid_argument("method '" + method.name + "' needs the auxiliary input '" + role +
                               "'");
@@ -116,8 +116,12 @@ Eigen::Index control_points(const MethodSpec& method, const ModelInputs& inputs)
 
 }  // namespace
 
-void set_arrays(const v1::MeshArrays& a, SessionSpec& spec) { point_at(a, spec); }
-void set_arrays(const v1::MeshArrays& a, AuxSpec& spec) { point_at(a, spec); }
+void set_arrays(const v1::MeshArrays& a, SessionSpec& spec) {
+  point_at(a, spec);
+}
+void set_arrays(const v1::MeshArrays& a, AuxSpec& spec) {
+  point_at(a, spec);
+}
 
 Status check_drive(const v1::HandleUpdate& update, const std::string& method) {
   const char* drive = nullptr;
@@ -159,8 +163,9 @@ Status check_declared_inputs(const v1::CreateSessionHeader& header, const Method
       return invalid_argument("auxiliary input '" + in.role() + "': format must be set");
   }
   for (const std::string& role : method.inputs) {
-    const bool declared = std::any_of(header.inputs().begin(), header.inputs().end(),
-                                      [&role](const v1::AuxInput& in) { return in.role() == role; });
+    const bool declared =
+        std::any_of(header.inputs().begin(), header.inputs().end(),
+                    [&role](const v1::AuxInput& in) { return in.role() == role; });
     if (!declared) {
       return invalid_argument("method '" + method.name + "' needs the auxiliary input '" + role +
                               "': declare it in header.inputs and upload it in aux chunks");
@@ -179,7 +184,8 @@ Status check_create_header(v1::CreateSessionHeader& header, const LimitOptions& 
   if (header.format() == v1::MESH_FORMAT_UNSPECIFIED) {
     return invalid_argument("CreateSession: header.format must be set");
   }
-  std::uint64_t declared = std::min<std::uint64_t>(header.total_bytes(), limits.max_upload_bytes + 1);
+  std::uint64_t declared =
+      std::min<std::uint64_t>(header.total_bytes(), limits.max_upload_bytes + 1);
   for (const v1::AuxInput& in : header.inputs())
     declared += std::min<std::uint64_t>(in.total_bytes(), limits.max_upload_bytes + 1);
   if (declared > limits.max_upload_bytes) {
@@ -204,8 +210,7 @@ Result<ParsedMesh> parse_mesh(v1::MeshFormat format, std::string_view bytes,
                               bool strict, const ReserveMemory& reserve) {
   ParsedMesh out;
   auto start = Clock::now();
-  DEFORM_ASSIGN_OR_RETURN(out.mesh,
-                          read_upload(format, bytes, positions, triangles, tets, limits));
+  DEFORM_ASSIGN_OR_RETURN(out.mesh, read_upload(format, bytes, positions, triangles, tets, limits));
   out.parse_ms = ms_since(start);
   if (reserve) {
     DEFORM_RETURN_IF_ERROR(reserve(

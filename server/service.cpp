@@ -5,8 +5,8 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <map>
 #include <chrono>
+#include <map>
 #include <new>
 #include <span>
 
@@ -290,7 +290,7 @@ class CreateSessionReactor final : public grpc::ServerReadReactor<v1::CreateSess
   Status count_received(std::size_t bytes) {
     received_ += bytes;
     return received_ > service_.options().limits.max_upload_bytes ? upload_too_large()
-                                                                   : Status::ok();
+                                                                  : Status::ok();
   }
 
   // Counts `bytes` more of this upload's buffers against the memory budget. Holds upload_mu_.
@@ -830,9 +830,8 @@ grpc::ServerUnaryReactor* DeformationService::Deform(grpc::CallbackServerContext
         const bool vertices = model.control_kind() == ControlKind::Vertices;
         const Eigen::MatrixX3d& controls = vertices ? rest : *model.control_rest();
         DEFORM_ASSIGN_OR_RETURN(
-            GroupSet groups,
-            GroupSet::create(std::move(wire_groups), model.control_count(),
-                             vertices ? parsed.unreferenced : std::vector<int>{}));
+            GroupSet groups, GroupSet::create(std::move(wire_groups), model.control_count(),
+                                              vertices ? parsed.unreferenced : std::vector<int>{}));
         Eigen::MatrixX3d targets = groups.rest_targets(controls);
         const BoundingBox bounds = bounding_box_union(bounding_box(rest), bounding_box(controls));
         DEFORM_RETURN_IF_ERROR(

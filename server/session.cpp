@@ -63,9 +63,9 @@ Result<GroupsResult> Session::set_groups(std::vector<VertexGroup> groups,
   // Unreferenced mesh vertices are held at rest when the groups select mesh vertices; a
   // control structure moves every vertex through its coordinates.
   const bool vertices = control_kind() == ControlKind::Vertices;
-  DEFORM_ASSIGN_OR_RETURN(
-      GroupSet set, GroupSet::create(std::move(groups), control_count(),
-                                     vertices ? implicit_fixed_ : std::vector<int>{}));
+  DEFORM_ASSIGN_OR_RETURN(GroupSet set,
+                          GroupSet::create(std::move(groups), control_count(),
+                                           vertices ? implicit_fixed_ : std::vector<int>{}));
   const auto start = Clock::now();
   DEFORM_ASSIGN_OR_RETURN(std::unique_ptr<Deformer> deformer, model_->factorize(set.constrained()));
   if (admit) DEFORM_RETURN_IF_ERROR(admit(deformer->memory_bytes()));

@@ -164,8 +164,8 @@ class Session : public std::enable_shared_from_this<Session> {
 
   /// Applies an update (newest by arrival wins, whatever its sequence number; frames and
   /// stats report the sequence of the update applied last) and schedules a solve. `apply(groups,
-  /// control_rest, targets)` writes the update's targets into a copy of the current ones; its errors are
-  /// returned (NotFound for an unknown group, InvalidArgument...) and change nothing.
+  /// control_rest, targets)` writes the update's targets into a copy of the current ones; its
+  /// errors are returned (NotFound for an unknown group, InvalidArgument...) and change nothing.
   /// FailedPrecondition without groups.
   template <class Apply>
   Status post_update(std::uint64_t sequence, std::int64_t client_time_ns, Apply&& apply);

@@ -86,15 +86,17 @@ Result<CholeskyOptions> read_solver(const OptionReader& r) {
 }
 
 OptionSpec coordinates_threads_option() {
-  return {"threads", "int", "0", {},
+  return {"threads",
+          "int",
+          "0",
+          {},
           "threads of the precompute (the coordinates), 0 to 256; 0 = all hardware threads"};
 }
 
 // The free-form family: a control structure moves the mesh through fixed coordinates
 // (ffd/coordinates.h); every mesh type works, since only its vertices matter.
 void add_free_form_specs(std::vector<MethodSpec>& specs) {
-  auto cage_method = [](std::string name, std::string description,
-                        std::vector<OptionSpec> extra) {
+  auto cage_method = [](std::string name, std::string description, std::vector<OptionSpec> extra) {
     MethodSpec m{std::move(name), std::move(description), false, true, true, std::move(extra)};
     m.options.push_back(coordinates_threads_option());
     m.controls = ControlKind::Cage;
@@ -123,7 +125,10 @@ void add_free_form_specs(std::vector<MethodSpec>& specs) {
       "Harmonic coordinates of a cage (Joshi et al. 2007): one Laplace solve per cage vertex on "
       "a grid inside the cage, one factorization for all; non-negative, smooth, linear precision "
       "to the grid's accuracy (reported at precompute)",
-      {{"resolution", "int", "32", {},
+      {{"resolution",
+        "int",
+        "32",
+        {},
         "grid cells along the longest side of the cage's bounding box, 4 to 256; memory and "
         "precompute grow with its cube (2-D: square)"}}));
   specs.push_back(cage_method(
@@ -178,8 +183,8 @@ Result<std::unique_ptr<Model>> prepare_free_form(const MethodSpec& spec, const O
     DEFORM_ASSIGN_OR_RETURN(const int threads, r.get_int("threads", 0, 256));
     DEFORM_ASSIGN_OR_RETURN(const auto box, lattice_box(lattice, points));
     DEFORM_RETURN_IF_ERROR(check_coordinate_size(
-        points.rows(), static_cast<Eigen::Index>(lattice.degree[0] + 1) *
-                           (lattice.degree[1] + 1) * (lattice.degree[2] + 1)));
+        points.rows(), static_cast<Eigen::Index>(lattice.degree[0] + 1) * (lattice.degree[1] + 1) *
+                           (lattice.degree[2] + 1)));
     DEFORM_ASSIGN_OR_RETURN(Coordinates c,
                             lattice_coordinates(lattice.degree, box, points, threads));
     return make_coordinates_model(spec.name, ControlKind::Lattice, points,

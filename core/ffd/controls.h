@@ -60,8 +60,8 @@ constexpr int kMaxLatticeDegree = 16;
 /// Inputs a method may take beside its mesh, by role (MethodSpec::inputs names those it needs).
 /// Pointers are borrowed for the duration of prepare_model().
 struct ModelInputs {
-  const TriangleMesh* cage = nullptr;      ///< role "cage"
-  std::optional<LatticeSpec> lattice;      ///< the lattice of method `lattice` (else its default)
+  const TriangleMesh* cage = nullptr;  ///< role "cage"
+  std::optional<LatticeSpec> lattice;  ///< the lattice of method `lattice` (else its default)
 };
 
 }  // namespace deform

@@ -84,9 +84,9 @@ class CoordinatesDeformer final : public Deformer {
     const bool incremental = changed < moved;
     st->columns.clear();
     for (Eigen::Index c = 0; c < st->next.rows(); ++c) {
-      const Eigen::RowVector3d add =
-          incremental ? Eigen::RowVector3d(st->next.row(c) - st->D.row(c))
-                      : Eigen::RowVector3d(st->next.row(c));
+      const Eigen::RowVector3d add = incremental
+                                         ? Eigen::RowVector3d(st->next.row(c) - st->D.row(c))
+                                         : Eigen::RowVector3d(st->next.row(c));
       if (add.isZero(0)) continue;
       st->changes.row(to_index(st->columns.size())) = add;
       st->columns.push_back(static_cast<int>(c));

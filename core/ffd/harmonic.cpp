@@ -1,6 +1,10 @@
 // Placeholder while this unit is written (replaced in this branch of work).
-#include "ffd/controls.h"
 #include "ffd/harmonic.h"
+
+#include "ffd/controls.h"
 namespace deform {
-Result<Coordinates> harmonic_coordinates(const Cage&, const Eigen::MatrixX3d&, const HarmonicOptions&) { return unimplemented("harmonic"); }
+Result<Coordinates> harmonic_coordinates(const Cage&, const Eigen::MatrixX3d&,
+                                         const HarmonicOptions&) {
+  return unimplemented("harmonic");
+}
 }  // namespace deform

@@ -258,8 +258,65 @@ TEST(Scenario, EverySharedScenarioParsesAndAgreesWithTheJson) {
     // Group sets build from the small meshes' scenarios (the checks of GroupSet::create).
     if (!doc.contains("controls")) {
       EXPECT_TRUE(GroupSet::create(s->groups, s->vertices).is_ok());
+      EXPECT_EQ(s->controls.kind, ControlKind::Vertices);
+      EXPECT_EQ(s->default_method(), "arap");
+      continue;
+    }
+    // The controls as the JSON gives them; a cage's point count as its file has it.
+    const auto& c = doc["controls"];
+    EXPECT_EQ(s->controls.points, c["points"].get<int>());
+    EXPECT_TRUE(GroupSet::create(s->groups, s->controls.points).is_ok());
+    if (c["kind"] == "cage") {
+      EXPECT_EQ(s->controls.kind, ControlKind::Cage);
+      EXPECT_EQ(s->default_method(), "mvc");
+      auto cage = load_scenario_cage(*s);
+      ASSERT_TRUE(cage.is_ok()) << cage.status().to_string();
+      EXPECT_EQ(cage->vertex_count(), s->controls.points);
+    } else {
+      EXPECT_EQ(s->controls.kind, ControlKind::Lattice);
+      EXPECT_EQ(s->default_method(), "lattice");
+      ASSERT_TRUE(s->controls.lattice.box.has_value());
+      for (int a = 0; a < 3; ++a) {
+        EXPECT_EQ(s->controls.lattice.degree[static_cast<std::size_t>(a)],
+                  c["degree"][static_cast<std::size_t>(a)].get<int>());
+        EXPECT_EQ((*s->controls.lattice.box)[0](a),
+                  c["box_min"][static_cast<std::size_t>(a)].get<double>());
+        EXPECT_EQ((*s->controls.lattice.box)[1](a),
+                  c["box_max"][static_cast<std::size_t>(a)].get<double>());
+      }
+      const auto& d = s->controls.lattice.degree;
+      EXPECT_EQ((d[0] + 1) * (d[1] + 1) * (d[2] + 1), s->controls.points);
     }
   }
+}
+
+TEST(Scenario, MalformedControlsAreRefusedNamingTheField) {
+  auto with = [](const std::string& controls) {
+    std::string json = kScenario;
+    json.insert(json.find("\"groups\""), "\"controls\": " + controls + ",\n  ");
+    return parse_scenario(json, "/base");
+  };
+  auto cage = with(R"({"kind": "cage", "mesh": "meshes/cage.obj", "points": 8})");
+  ASSERT_TRUE(cage.is_ok()) << cage.status().to_string();
+  EXPECT_EQ(cage->controls.kind, ControlKind::Cage);
+  EXPECT_EQ(cage->controls.cage_path, "/base/meshes/cage.obj");
+  EXPECT_EQ(cage->controls.points, 8);
+  auto expect_error = [&](const std::string& controls, const std::string& needle) {
+    auto s = with(controls);
+    ASSERT_FALSE(s.is_ok()) << controls;
+    EXPECT_EQ(s.status().code(), ErrorCode::InvalidArgument);
+    EXPECT_NE(s.status().message().find(needle), std::string::npos) << s.status().message();
+  };
+  expect_error(R"({"kind": "sphere"})", "kind must be 'cage' or 'lattice'");
+  expect_error(R"({"kind": "cage"})", "'mesh'");
+  expect_error(R"({"kind": "lattice", "box_min": [0, 0, 0], "box_max": [1, 1, 1]})", "'degree'");
+  expect_error(R"({"kind": "lattice", "box_min": [0, 0], "box_max": [1, 1, 1],
+                  "degree": [1, 1, 1]})",
+               "'box_min' needs 3 numbers");
+  expect_error(R"({"kind": "lattice", "box_min": [0, 0, 0], "box_max": [1, 1, 1],
+                  "degree": [1, 0.5, 1]})",
+               "degree entries must be integers");
+  expect_error(R"([1, 2])", "controls must be an object");
 }
 
 // The declared vertex counts against the meshes themselves (the small meshes only: the 173k and

@@ -14,6 +14,7 @@
 
 #include "client/client.h"
 #include "client/scenario.h"
+#include "core/deform/scenario_replay.h"
 #include "deform/methods.h"
 #include "io/mesh_io.h"
 #include "mesh/primitives.h"
@@ -121,6 +122,123 @@ TEST(Replay, KnightDanceLaplacian) {
 
 TEST(Replay, ArmadilloWaveArap) {
   check_replay("scenarios/armadillo-wave.json", "arap", 1);
+}
+
+// Replays a scenario driven by control points with its default method (or `method`) and returns
+// the final mesh; `result` keeps the rest.
+Eigen::MatrixX3d replay_controls(const Scenario& scenario, const std::string& method,
+                                 client::ReplayResult* result) {
+  testing::Deformd deformd;
+  DeformClient c = connect(deformd);
+  client::ReplayOptions o;
+  o.method = method;
+  const grpc::Status s = client::replay(c, scenario, o, result);
+  EXPECT_TRUE(s.ok()) << client::describe(s) << "\n" << deformd.log();
+  EXPECT_EQ(result->frames.size(), scenario.frames.size());
+  for (const auto& f : result->frames) EXPECT_TRUE(f.checksum_ok) << "frame " << f.frame;
+  return result->final_positions;
+}
+
+// The scenario's control points at its last frame, from their rest positions.
+Eigen::MatrixX3d final_controls(const Scenario& scenario, const Eigen::MatrixX3d& rest) {
+  auto groups = GroupSet::create(scenario.groups, static_cast<int>(rest.rows()));
+  EXPECT_TRUE(groups.is_ok());
+  Eigen::MatrixX3d targets = groups->rest_targets(rest);
+  for (int k = 0; k < static_cast<int>(scenario.frames.size()); ++k)
+    EXPECT_TRUE(apply_frame(scenario, k, *groups, rest, targets).is_ok());
+  Eigen::MatrixX3d C = rest;
+  for (std::size_t r = 0; r < groups->constrained().size(); ++r)
+    C.row(groups->constrained()[r]) = targets.row(static_cast<Eigen::Index>(r));
+  return C;
+}
+
+double grid_error(const Mesh& mesh) {
+  return QuantizationGrid::for_bounds(bounding_box(positions(mesh)), kDefaultQuantization)
+             ->max_error() *
+         (1 + 1e-9);
+}
+
+TEST(Replay, ArmadilloCageBendAgreesWithIndependentMeanValueCoordinates) {
+  // ../shared/reference: the last frame computed by another code (numpy, Ju et al.'s
+  // pseudo-code); mean value coordinates are unique, so the answers agree to rounding, and the
+  // frames to the quantization grid.
+  DEFORM_REQUIRE_SHARED("scenarios/armadillo-cage-bend.json");
+  DEFORM_REQUIRE_SHARED("reference/armadillo-cage-bend.mvc.f64");
+  auto scenario = load_scenario(testing::shared_path("scenarios/armadillo-cage-bend.json"));
+  ASSERT_TRUE(scenario.is_ok()) << scenario.status().to_string();
+  auto mesh = load_scenario_mesh(*scenario);
+  ASSERT_TRUE(mesh.is_ok());
+  client::ReplayResult result;
+  const Eigen::MatrixX3d X = replay_controls(*scenario, "", &result);
+  EXPECT_EQ(result.created.method(), "mvc");
+  EXPECT_EQ(result.created.controls().point_count(), 98u);
+  const Eigen::MatrixX3d R =
+      testing::read_reference("reference/armadillo-cage-bend.mvc.f64", vertex_count(*mesh));
+  const double diag = bounding_box(positions(*mesh)).diagonal();
+  const double diff = (X - R).rowwise().norm().maxCoeff();
+  EXPECT_LE(diff, grid_error(*mesh) + 1e-9 * diag) << "max vertex difference " << diff;
+  EXPECT_GT((R - positions(*mesh)).rowwise().norm().maxCoeff(), 0.05 * diag);  // it bends
+}
+
+TEST(Replay, KnightLatticeTwistAgreesWithTheBernsteinFormula) {
+  // The lattice's map written out here: x = sum_ijk B_i(s) B_j(t) B_k(u) P_ijk.
+  DEFORM_REQUIRE_SHARED("scenarios/knight-lattice-twist.json");
+  auto scenario = load_scenario(testing::shared_path("scenarios/knight-lattice-twist.json"));
+  ASSERT_TRUE(scenario.is_ok()) << scenario.status().to_string();
+  auto mesh = load_scenario_mesh(*scenario);
+  ASSERT_TRUE(mesh.is_ok());
+  const auto& [lo, hi] = *scenario->controls.lattice.box;
+  const auto degree = scenario->controls.lattice.degree;
+  const int nx = degree[0] + 1, ny = degree[1] + 1, nz = degree[2] + 1;
+  Eigen::MatrixX3d points(nx * ny * nz, 3);
+  for (int k = 0; k < nz; ++k)
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i) {
+        const Eigen::Vector3d f(double(i) / degree[0], double(j) / degree[1],
+                                double(k) / degree[2]);
+        points.row(i + nx * (j + ny * k)) = (lo + (hi - lo).cwiseProduct(f)).transpose();
+      }
+  const Eigen::MatrixX3d P = final_controls(*scenario, points);
+  auto bernstein = [](int n, int i, double x) {
+    double c = 1;
+    for (int m = 1; m <= i; ++m) c = c * (n - i + m) / m;
+    return c * std::pow(x, i) * std::pow(1 - x, n - i);
+  };
+  const Eigen::MatrixX3d& rest = positions(*mesh);
+  Eigen::MatrixX3d want = Eigen::MatrixX3d::Zero(rest.rows(), 3);
+  for (Eigen::Index v = 0; v < rest.rows(); ++v) {
+    const Eigen::Vector3d stu = (rest.row(v).transpose() - lo).cwiseQuotient(hi - lo);
+    for (int k = 0; k < nz; ++k)
+      for (int j = 0; j < ny; ++j)
+        for (int i = 0; i < nx; ++i)
+          want.row(v) += bernstein(degree[0], i, stu(0)) * bernstein(degree[1], j, stu(1)) *
+                         bernstein(degree[2], k, stu(2)) * P.row(i + nx * (j + ny * k));
+  }
+  client::ReplayResult result;
+  const Eigen::MatrixX3d X = replay_controls(*scenario, "", &result);
+  EXPECT_EQ(result.created.method(), "lattice");
+  const double diag = bounding_box(rest).diagonal();
+  EXPECT_LE((X - want).rowwise().norm().maxCoeff(), grid_error(*mesh) + 1e-9 * diag);
+  EXPECT_GT((want - rest).rowwise().norm().maxCoeff(), 0.05 * diag);  // it twists
+}
+
+TEST(Replay, Woody2dCageBendWithEveryCoordinateType) {
+  // A planar polygon cage: every cage method takes it; the mesh stays in its plane and, where
+  // the cage does not move (the left side), near its rest positions.
+  DEFORM_REQUIRE_SHARED("scenarios/woody-2d-cage-bend.json");
+  auto scenario = load_scenario(testing::shared_path("scenarios/woody-2d-cage-bend.json"));
+  ASSERT_TRUE(scenario.is_ok()) << scenario.status().to_string();
+  auto mesh = load_scenario_mesh(*scenario);
+  ASSERT_TRUE(mesh.is_ok());
+  const Eigen::MatrixX3d& rest = positions(*mesh);
+  const double diag = bounding_box(rest).diagonal();
+  for (const char* method : {"mvc", "harmonic", "wachspress", "barycentric"}) {
+    client::ReplayResult result;
+    const Eigen::MatrixX3d X = replay_controls(*scenario, method, &result);
+    ASSERT_EQ(X.rows(), rest.rows()) << method;
+    EXPECT_LE(X.col(2).cwiseAbs().maxCoeff(), grid_error(*mesh)) << method;
+    EXPECT_GT((X - rest).rowwise().norm().maxCoeff(), 0.05 * diag) << method;
+  }
 }
 
 TEST(Deformctl, ReplayWritesReportAndMeshAndFailsWithStatusNames) {

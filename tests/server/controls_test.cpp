@@ -20,7 +20,9 @@ namespace v1 = ::deform::v1;
 
 // A sphere of radius 1 about the origin, inside the box cage [-2, 2]^3 (8 points, 12 outward
 // triangles).
-TriangleMesh sphere() { return icosphere(2); }
+TriangleMesh sphere() {
+  return icosphere(2);
+}
 TriangleMesh box_cage() {
   TriangleMesh c = cube_surface();
   c.V = (4.0 * c.V.array() - 2.0).matrix();
@@ -152,9 +154,9 @@ TEST_F(ControlsTest, ALatticeRotatedRigidlyRotatesTheMesh) {
   std::vector<int> all(3 * 4 * 3);
   for (int i = 0; i < static_cast<int>(all.size()); ++i) all[static_cast<std::size_t>(i)] = i;
   v1::CreateSessionResponse r;
-  ASSERT_TRUE(create("lattice", mesh, {}, {group("all", v1::VertexGroup::ROLE_HANDLE, all)}, &r,
-                     &lattice)
-                  .ok());
+  ASSERT_TRUE(
+      create("lattice", mesh, {}, {group("all", v1::VertexGroup::ROLE_HANDLE, all)}, &r, &lattice)
+          .ok());
   EXPECT_EQ(r.controls().kind(), "lattice");
   EXPECT_EQ(r.controls().point_count(), 36u);
   ASSERT_EQ(r.controls().lattice().degree_size(), 3);

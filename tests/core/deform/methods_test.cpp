@@ -9,6 +9,13 @@
 namespace deform {
 namespace {
 
+// The box [-h, h]^3 as a closed outward cage.
+TriangleMesh box_cage(double h) {
+  TriangleMesh c = cube_surface();
+  c.V = (2 * h * c.V.array() - h).matrix();
+  return c;
+}
+
 TEST(Methods, ListsLaplacianAndArapWithTheirOptions) {
   const auto& specs = method_specs();
   ASSERT_GE(specs.size(), 2u);
@@ -27,19 +34,64 @@ TEST(Methods, ListsLaplacianAndArapWithTheirOptions) {
             << m.name << "." << o.name;
       }
     }
-    // Every default parses.
+    // Every default parses (a method with a cage gets a box around the test meshes).
     MethodOptions defaults;
     for (const OptionSpec& o : m.options) defaults[o.name] = o.default_value;
+    const TriangleMesh cage = box_cage(3.0);
+    ModelInputs inputs;
+    if (m.controls == ControlKind::Cage) inputs.cage = &cage;
     if (m.surface) {
-      EXPECT_TRUE(prepare_model(m.name, Mesh{icosphere(1)}, defaults).is_ok()) << m.name;
+      auto model = prepare_model(m.name, Mesh{icosphere(1)}, defaults, inputs);
+      EXPECT_TRUE(model.is_ok()) << m.name << ": " << model.status().to_string();
     }
     if (m.volume) {
-      EXPECT_TRUE(prepare_model(m.name, Mesh{tet_box(2, 2, 2)}, {}).is_ok()) << m.name;
+      auto model = prepare_model(m.name, Mesh{tet_box(2, 2, 2)}, {}, inputs);
+      EXPECT_TRUE(model.is_ok()) << m.name << ": " << model.status().to_string();
     }
   }
   const auto arap = find_method("arap");
   ASSERT_TRUE(arap.is_ok());
   EXPECT_EQ((*arap)->name, "arap");
+}
+
+TEST(Methods, FreeFormMethodsTakeTheirControlStructureAndOthersRefuseIt) {
+  const TriangleMesh cage = box_cage(3.0);
+  ModelInputs with_cage;
+  with_cage.cage = &cage;
+  for (const char* name : {"mvc", "harmonic", "wachspress", "barycentric"}) {
+    auto spec = find_method(name);
+    ASSERT_TRUE(spec.is_ok()) << name;
+    EXPECT_EQ((*spec)->controls, ControlKind::Cage);
+    EXPECT_EQ((*spec)->inputs, std::vector<std::string>{"cage"});
+    auto missing = prepare_model(name, Mesh{icosphere(1)}, {});
+    ASSERT_FALSE(missing.is_ok()) << name;
+    EXPECT_NE(missing.status().message().find("needs a cage"), std::string::npos);
+    auto model = prepare_model(name, Mesh{icosphere(1)}, {}, with_cage);
+    ASSERT_TRUE(model.is_ok()) << name << ": " << model.status().to_string();
+    EXPECT_EQ((*model)->control_kind(), ControlKind::Cage);
+    EXPECT_EQ((*model)->control_count(), 8);
+  }
+  auto arap = prepare_model("arap", Mesh{icosphere(1)}, {}, with_cage);
+  ASSERT_FALSE(arap.is_ok());
+  EXPECT_NE(arap.status().message().find("takes no cage"), std::string::npos);
+  ModelInputs lattice;
+  lattice.lattice = LatticeSpec{};
+  lattice.lattice->degree = {2, 1, 3};
+  EXPECT_FALSE(prepare_model("mvc", Mesh{icosphere(1)}, {}, lattice).is_ok());
+  auto l = prepare_model("lattice", Mesh{icosphere(1)}, {}, lattice);
+  ASSERT_TRUE(l.is_ok()) << l.status().to_string();
+  EXPECT_EQ((*l)->control_kind(), ControlKind::Lattice);
+  EXPECT_EQ((*l)->control_count(), 3 * 2 * 4);
+  // Without a lattice: the default 3 x 3 x 3.
+  auto d = prepare_model("lattice", Mesh{icosphere(1)}, {});
+  ASSERT_TRUE(d.is_ok());
+  EXPECT_EQ((*d)->control_count(), 64);
+  // The vertex methods keep their own vertices as controls.
+  auto a = prepare_model("arap", Mesh{icosphere(1)}, {});
+  ASSERT_TRUE(a.is_ok());
+  EXPECT_EQ((*a)->control_kind(), ControlKind::Vertices);
+  EXPECT_EQ((*a)->control_count(), (*a)->vertex_count());
+  EXPECT_EQ((*a)->control_rest(), nullptr);
 }
 
 TEST(Methods, ListsLseAsADirectSurfaceMethodWithWeightsAndSolverOptions) {

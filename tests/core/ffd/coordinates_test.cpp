@@ -141,8 +141,7 @@ TEST(Coordinates, UnconstrainedControlsStayAtRest) {
   Eigen::MatrixX3d X = f.rest;
   ASSERT_TRUE((*d)->solve(t, X, {}, *state).is_ok());
   // Only column 2 contributes.
-  const Eigen::MatrixX3d want =
-      f.rest + f.W.col(2) * (t.row(0) - f.controls.row(2));
+  const Eigen::MatrixX3d want = f.rest + f.W.col(2) * (t.row(0) - f.controls.row(2));
   EXPECT_LT((X - want).cwiseAbs().maxCoeff(), 1e-12);
 }
 
@@ -196,10 +195,9 @@ TEST(Coordinates, MakeModelChecksShapesAndFiniteness) {
   const Fixture f = fixture(10, 3, 10);
   Coordinates wrong;
   wrong.W = Eigen::MatrixXd::Zero(10, 4);
-  EXPECT_EQ(make_coordinates_model("t", ControlKind::Cage, f.rest, f.controls, wrong)
-                .status()
-                .code(),
-            ErrorCode::InvalidArgument);
+  EXPECT_EQ(
+      make_coordinates_model("t", ControlKind::Cage, f.rest, f.controls, wrong).status().code(),
+      ErrorCode::InvalidArgument);
   Coordinates nan;
   nan.W = f.W;
   nan.W(7, 1) = std::numeric_limits<double>::infinity();
