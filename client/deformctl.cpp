@@ -112,6 +112,26 @@ Status write_result(const std::string& mesh_path, const Eigen::MatrixX3d& X,
   return write_mesh_file(mesh, out_path);
 }
 
+// Writes a control structure at the scenario's last frame: a cage with its file's faces, a
+// lattice as points.
+Status write_controls(const Scenario& scenario, const v1::Controls& controls,
+                      const std::string& out_path) {
+  if (scenario.controls.kind == ControlKind::Vertices)
+    return invalid_argument("--controls-out: scenario '" + scenario.name + "' has no controls");
+  const int n = static_cast<int>(controls.point_count());
+  if (controls.rest_positions_size() != 3 * n)
+    return internal_error("the server did not return the control points' rest positions");
+  Eigen::MatrixX3d rest(n, 3);
+  for (int i = 0; i < n; ++i)
+    for (int c = 0; c < 3; ++c) rest(i, c) = controls.rest_positions(3 * i + c);
+  DEFORM_ASSIGN_OR_RETURN(const Eigen::MatrixX3d C, final_control_positions(scenario, rest));
+  if (scenario.controls.kind == ControlKind::Cage)
+    return write_result(scenario.controls.cage_path, C, out_path);
+  TriangleMesh points;
+  points.V = C;
+  return write_mesh_file(Mesh(points), out_path);
+}
+
 // ---------------------------------------------------------------------------------------------
 
 struct Common {
@@ -235,7 +255,7 @@ int run_demo(const Common& common, const std::string& method,
 int run_replay(const Common& common, const std::string& scenario_path, const std::string& method,
                const std::vector<std::string>& opt_pairs, int iterations, double fps,
                const std::string& codec, const std::string& out, const std::string& report_path,
-               bool keep, bool quiet) {
+               const std::string& controls_out, bool keep, bool quiet) {
   auto scenario = load_scenario(scenario_path);
   if (!scenario.is_ok()) return fail(scenario.status());
   auto opts = parse_options(opt_pairs);
@@ -277,6 +297,12 @@ int run_replay(const Common& common, const std::string& scenario_path, const std
     if (Status st = write_result(scenario->mesh_path, result.final_positions, out); !st.is_ok())
       return fail(st);
     if (!quiet) std::printf("wrote %s\n", out.c_str());
+  }
+  if (!controls_out.empty()) {
+    if (Status st = write_controls(*scenario, result.created.controls(), controls_out);
+        !st.is_ok())
+      return fail(st);
+    if (!quiet) std::printf("wrote %s\n", controls_out.c_str());
   }
   return 0;
 }
@@ -681,6 +707,10 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"draco", "raw"}))
       ->capture_default_str();
   rep->add_option("--out", out, "write the final mesh (.obj or .ply), in the file's vertex order");
+  std::string controls_out;
+  rep->add_option("--controls-out", controls_out,
+                  "write the control structure at the last frame (a cage with its faces, a "
+                  "lattice's points) for scenarios driven by one");
   rep->add_option("--report", report,
                   "write a JSON report (per-frame latency, bytes, solver figures)");
   rep->add_flag("--keep", keep, "keep the session open afterwards");
@@ -771,7 +801,7 @@ int main(int argc, char** argv) {
   if (*demo) return run_demo(common, method, opts, demo_frames, iterations, demo_out);
   if (*rep)
     return run_replay(common, scenario, scenario_method_name, opts, iterations, fps, codec, out,
-                      report, keep, quiet);
+                      report, controls_out, keep, quiet);
   if (*create)
     return run_create(common, mesh_path, method, opts, group_specs, groups_from, label, controls);
   if (*sessions) return run_sessions(common, json_out);

@@ -220,4 +220,17 @@ Status apply_frame(const Scenario& scenario, int k, const GroupSet& groups,
   return Status::ok();
 }
 
+Result<Eigen::MatrixX3d> final_control_positions(const Scenario& scenario,
+                                                 const Eigen::MatrixX3d& rest) {
+  DEFORM_ASSIGN_OR_RETURN(GroupSet groups,
+                          GroupSet::create(scenario.groups, static_cast<int>(rest.rows())));
+  Eigen::MatrixX3d targets = groups.rest_targets(rest);
+  for (int k = 0; k < static_cast<int>(scenario.frames.size()); ++k)
+    DEFORM_RETURN_IF_ERROR(apply_frame(scenario, k, groups, rest, targets));
+  Eigen::MatrixX3d C = rest;
+  for (std::size_t r = 0; r < groups.constrained().size(); ++r)
+    C.row(groups.constrained()[r]) = targets.row(static_cast<Eigen::Index>(r));
+  return C;
+}
+
 }  // namespace deform

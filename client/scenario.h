@@ -64,4 +64,10 @@ Result<Mesh> load_scenario_mesh(const Scenario& scenario);
 Status apply_frame(const Scenario& scenario, int k, const GroupSet& groups,
                    const Eigen::MatrixX3d& rest, Eigen::MatrixX3d& targets);
 
+/// Positions of every control point (the mesh's vertices, or a control structure's points) at
+/// the scenario's last frame: `rest` with the constrained rows at their final targets.
+/// Errors: those of GroupSet::create and apply_frame.
+Result<Eigen::MatrixX3d> final_control_positions(const Scenario& scenario,
+                                                 const Eigen::MatrixX3d& rest);
+
 }  // namespace deform

@@ -139,19 +139,6 @@ Eigen::MatrixX3d replay_controls(const Scenario& scenario, const std::string& me
   return result->final_positions;
 }
 
-// The scenario's control points at its last frame, from their rest positions.
-Eigen::MatrixX3d final_controls(const Scenario& scenario, const Eigen::MatrixX3d& rest) {
-  auto groups = GroupSet::create(scenario.groups, static_cast<int>(rest.rows()));
-  EXPECT_TRUE(groups.is_ok());
-  Eigen::MatrixX3d targets = groups->rest_targets(rest);
-  for (int k = 0; k < static_cast<int>(scenario.frames.size()); ++k)
-    EXPECT_TRUE(apply_frame(scenario, k, *groups, rest, targets).is_ok());
-  Eigen::MatrixX3d C = rest;
-  for (std::size_t r = 0; r < groups->constrained().size(); ++r)
-    C.row(groups->constrained()[r]) = targets.row(static_cast<Eigen::Index>(r));
-  return C;
-}
-
 double grid_error(const Mesh& mesh) {
   return QuantizationGrid::for_bounds(bounding_box(positions(mesh)), kDefaultQuantization)
              ->max_error() *
@@ -198,7 +185,9 @@ TEST(Replay, KnightLatticeTwistAgreesWithTheBernsteinFormula) {
                                 double(k) / degree[2]);
         points.row(i + nx * (j + ny * k)) = (lo + (hi - lo).cwiseProduct(f)).transpose();
       }
-  const Eigen::MatrixX3d P = final_controls(*scenario, points);
+  auto final_points = final_control_positions(*scenario, points);
+  ASSERT_TRUE(final_points.is_ok()) << final_points.status().to_string();
+  const Eigen::MatrixX3d& P = *final_points;
   auto bernstein = [](int n, int i, double x) {
     double c = 1;
     for (int m = 1; m <= i; ++m) c = c * (n - i + m) / m;
