@@ -84,7 +84,11 @@ std::vector<char> inside_cage(const Cage& cage, const Eigen::MatrixX3d& points) 
   for (Eigen::Index i = 0; i < points.rows(); ++i) {
     const Eigen::Vector3d x = points.row(i).transpose();
     const double w = cage.planar() ? winding_2d(cage, x) : winding_3d(cage, x);
-    inside[to_size(i)] = w > 0.5 || (w > 0.25 && on_boundary(cage, x, tol));
+    // On the cage the winding number is the solid (2-D: plane) angle the cage's interior
+    // subtends there over 4 pi (2 pi): one half on a face, less on a convex edge, and as little
+    // as the corner is sharp at a vertex (1/8 at a cube's), so no threshold below one half
+    // catches every point on the cage; the distance test does.
+    inside[to_size(i)] = w > 0.5 || on_boundary(cage, x, tol);
   }
   return inside;
 }
