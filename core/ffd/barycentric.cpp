@@ -217,7 +217,7 @@ Result<Coordinates> barycentric_coordinates(const Cage& cage, const Eigen::Matri
   parallel_blocks(pool.get(), n, kPointBlock, [&](int b, int begin, int end) {
     for (int i = begin; i < end; ++i) {
       const auto [e, l] = locate(elements, points.row(i).transpose(), slack, cage.planar());
-      if (smallest(*e, l) < -kLostTolerance && lost[to_size(b)] < 0) lost[to_size(b)] = i;
+      if (smallest(*e, l) < -kLostTolerance && lost[b] < 0) lost[b] = i;
       // Within the tolerance a point on the cage may come out a hair outside: clamp.
       const Eigen::Vector4d w = l.cwiseMax(0.0);
       const double sum = e->v[3] < 0 ? w.head<3>().sum() : w.sum();

@@ -161,7 +161,7 @@ Result<Coordinates> lattice_coordinates(const std::array<int, 3>& degree,
     pool = std::make_unique<WorkerPool>(threads);
   std::vector<int> outside(to_size((n + kPointBlock - 1) / kPointBlock));
   parallel_blocks(pool.get(), n, kPointBlock, [&](int b, int begin, int end) {
-    outside[to_size(b)] = block_weights(degree, box, points, begin, end, c.W);
+    outside[b] = block_weights(degree, box, points, begin, end, c.W);
   });
   int total = 0;
   for (int o : outside) total += o;
