@@ -43,6 +43,14 @@ FrameRecord record_of(const ReceivedFrame& f, int frame_index, Clock::time_point
   return r;
 }
 
+nlohmann::json controls_report(const v1::Controls& c) {
+  nlohmann::json figures = nlohmann::json::object();
+  for (const auto& [name, value] : c.precompute_figures()) figures[name] = value;
+  return {{"kind", c.kind().empty() ? "vertices" : c.kind()},
+          {"points", c.point_count()},
+          {"precompute_figures", figures}};
+}
+
 }  // namespace
 
 LatencySummary summarize(std::vector<double> v) {
@@ -177,6 +185,7 @@ grpc::Status replay(DeformClient& client, const Scenario& scenario, const Replay
   if (grpc::Status s = EditClient::open(client, attach, &edit); !s.ok()) return s;
 
   const int total = static_cast<int>(scenario.frames.size());
+  const auto stream_start = Clock::now();
   std::vector<Clock::time_point> sent(static_cast<std::size_t>(total));
   ReceivedFrame f;
   auto account = [&](const ReceivedFrame& fr) {
@@ -236,6 +245,7 @@ grpc::Status replay(DeformClient& client, const Scenario& scenario, const Replay
     if (last < static_cast<std::uint64_t>(total)) return edit->finish();
   }
   result->final_positions = edit->positions();
+  result->stream_s = std::chrono::duration<double>(Clock::now() - stream_start).count();
   grpc::Status end = edit->finish();
   if (!end.ok()) return end;
 
@@ -301,6 +311,11 @@ nlohmann::json replay_report(const Scenario& scenario, const ReplayOptions& opti
             {"mean", result.latency.mean}}},
           {"bits_per_vertex", result.bits_per_vertex},
           {"wall_s", result.wall_s},
+          {"stream_s", result.stream_s},
+          {"frames_per_s", result.stream_s > 0 ? static_cast<double>(result.frames.size()) /
+                                                     result.stream_s
+                                               : 0.0},
+          {"controls", controls_report(result.created.controls())},
           {"timings_ms",
            {{"upload", t.upload_ms()},
             {"parse", t.parse_ms()},

@@ -114,6 +114,12 @@ Eigen::Index control_points(const MethodSpec& method, const ModelInputs& inputs)
   return static_cast<Eigen::Index>(l.degree[0] + 1) * (l.degree[1] + 1) * (l.degree[2] + 1);
 }
 
+bool planar_cage(const ModelInputs& inputs) {
+  if (!inputs.cage || inputs.cage->V.rows() == 0) return false;
+  const auto z = inputs.cage->V.col(2);
+  return z.maxCoeff() == z.minCoeff();
+}
+
 }  // namespace
 
 void set_arrays(const v1::MeshArrays& a, SessionSpec& spec) {
@@ -275,11 +281,13 @@ Result<PreparedSession> prepare_session(const SessionSpec& spec, const ServerOpt
     if (role == "cage") inputs.cage = &std::get<TriangleMesh>(mesh);
   inputs.lattice = spec.lattice;
   if (reserve) {
-    const double bytes = 8.0 * vertex_count(out.parsed.mesh) *
-                         static_cast<double>(control_points(*out.method, inputs));
+    DEFORM_ASSIGN_OR_RETURN(
+        const double bytes,
+        estimated_model_bytes(*out.method, out.options, vertex_count(out.parsed.mesh),
+                              control_points(*out.method, inputs), planar_cage(inputs)));
     if (bytes > 0) {
       DEFORM_RETURN_IF_ERROR(reserve(static_cast<std::size_t>(std::min(bytes, 1e18)),
-                                     "the control structure's coordinates"));
+                                     "the control structure's coordinates (and their precomputation)"));
     }
   }
   const auto start = Clock::now();

@@ -298,6 +298,19 @@ Result<const MethodSpec*> find_method(std::string_view name) {
   return not_found("unknown method '" + std::string(name) + "' (known: " + method_names() + ")");
 }
 
+Result<double> estimated_model_bytes(const MethodSpec& spec, const MethodOptions& options,
+                                     Eigen::Index vertices, Eigen::Index controls, bool planar) {
+  if (spec.controls == ControlKind::Vertices) return 0.0;
+  double bytes = 8.0 * static_cast<double>(vertices) * static_cast<double>(controls);
+  if (spec.name == "harmonic") {
+    DEFORM_ASSIGN_OR_RETURN(const OptionReader r, OptionReader::create(spec, options));
+    DEFORM_ASSIGN_OR_RETURN(const int resolution, r.get_int("resolution", 4, 256));
+    const double n = resolution;
+    bytes += planar ? 64 * n * n : 32 * n * n * n * n;
+  }
+  return bytes;
+}
+
 Result<std::unique_ptr<Model>> prepare_model(std::string_view method, const Mesh& mesh,
                                              const MethodOptions& options,
                                              const ModelInputs& inputs) {

@@ -45,6 +45,14 @@ const std::vector<MethodSpec>& method_specs();
 /// The spec of a method. Errors: NotFound naming the method and listing the known ones.
 Result<const MethodSpec*> find_method(std::string_view name);
 
+/// The memory a model of `spec` is expected to hold at its peak beyond the mesh's own
+/// (for the server's admission, before it is built): dense coordinates take 8 bytes per vertex
+/// and control point, and harmonic coordinates' grid factorization about 32 r^4 bytes at
+/// resolution r (r^3 unknowns in 3-D; measured 25 MB at r = 32, 490 MB at r = 64), 64 r^2 for a
+/// planar cage. `planar`: the cage is planar. Errors: the options' (InvalidArgument).
+Result<double> estimated_model_bytes(const MethodSpec& spec, const MethodOptions& options,
+                                     Eigen::Index vertices, Eigen::Index controls, bool planar);
+
 /// Builds a Model. Errors: NotFound for an unknown method; InvalidArgument for an unknown
 /// option key, a value that does not parse or is out of range (the message names the key), or
 /// a mesh the method cannot take (a tet mesh for a surface method, degenerate triangles that
