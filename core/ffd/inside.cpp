@@ -1,4 +1,5 @@
 // inside_cage and check_encloses of controls.h: generalized winding numbers.
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <string>
