@@ -2,10 +2,13 @@
 // Schaefer & Warren 2005, "Mean value coordinates for closed triangular meshes", with the
 // paper's robust evaluation: a point on a cage vertex takes that vertex's weight, a point on a
 // cage triangle the triangle's barycentric coordinates, and triangles whose plane holds the
-// point outside them are skipped), 2-D for a planar polygon cage (Floater 2003, "Mean value
-// coordinates"; a point on an edge interpolates linearly along it). Defined everywhere, outside
-// the cage too (where they stay smooth, partition unity and linear precision hold, and some are
-// negative); negative also inside a cage that is not convex.
+// point outside them are skipped; "on" means within 1e-12 of the cage's diagonal), 2-D for a
+// planar polygon cage (Floater 2003, "Mean value coordinates"; a point on an edge interpolates
+// linearly along it; z is ignored). Defined everywhere, outside the cage too (where they stay
+// smooth, partition unity and linear precision hold, and some are negative); negative also
+// inside a cage that is not convex. The 3-D formula is evaluated without the cancellation of
+// its literal form near the planes of the cage's triangles (mvc.cpp): linear precision to
+// ~1e-14 of the diagonal inside the cage and near it, ~1e-12 a cage size away.
 #pragma once
 
 #include <Eigen/Core>
