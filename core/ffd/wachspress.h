@@ -4,8 +4,11 @@
 // simplicial polytopes: per vertex, the sum over the fan of its incident faces' normals of
 // det(n_a, n_b, n_c) / (h_a h_b h_c), h the point's distance to each face's plane). Rational,
 // non-negative inside, exact on the boundary (linear along edges; on a face, that face's own
-// coordinates). A cage vertex in the middle of a flat face (all its faces coplanar) is not a
-// vertex of the polytope and gets weight 0.
+// coordinates). A cage vertex in the middle of a flat face (all its faces coplanar) or along a
+// straight edge of the polytope, and a polygon vertex collinear with its neighbours, is not a
+// vertex of the polytope and gets weight 0 (triangles merge into faces, and vertices count as
+// collinear, within 1e-10 of the cage's diagonal; a point within 1e-12 of it from a face is on
+// the face).
 #pragma once
 
 #include <Eigen/Core>
