@@ -32,8 +32,9 @@
 // The formula is written once for one point (T = double) and for kLanes points in lockstep
 // (T = Lanes, Eigen packets): the fast path runs points in lanes and leaves those on a vertex
 // or in some triangle's flat band to the one-point path, which treats the special cases. The
-// 43k armadillo in its 98-vertex, 192-triangle cage: 0.29 s on one thread (0.17 s on two),
-// of which a fifth is the selects of the precise formula (bench/bench_ffd.cpp).
+// 43k armadillo in its 98-vertex, 192-triangle cage: 0.31 s on one thread, 0.17 s on two
+// (bench/bench_ffd.cpp, BM_Mvc); the precise formula costs about a fifth more than the literal
+// one.
 #include "ffd/mvc.h"
 
 #include <Eigen/Geometry>
