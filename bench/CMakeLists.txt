@@ -12,6 +12,13 @@ target_compile_definitions(deform_bench_core PRIVATE DEFORM_SHARED_DIR="${deform
 target_link_libraries(deform_bench_core PRIVATE deform_core deform_scenario benchmark::benchmark deform_warnings
   CHOLMOD::CHOLMOD ${CMAKE_DL_LIBS})
 
+# Free-form deformation: cage validation and the cage coordinates' weights (bench_ffd.cpp).
+add_executable(deform_bench_ffd bench_ffd.cpp)
+target_include_directories(deform_bench_ffd PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(deform_bench_ffd PRIVATE DEFORM_SHARED_DIR="${deform_bench_shared}")
+target_link_libraries(deform_bench_ffd PRIVATE deform_core deform_scenario benchmark::benchmark
+  deform_warnings)
+
 # Optional peer benchmark: CGAL's Surface_mesh_deformation against our ARAP in the same process
 # run (bench_cgal.cpp, bench/README.md). Built only when CGAL is installed (Debian:
 # `apt-get install libcgal-dev`; not in scripts/install-deps.sh). CGAL is header-only: the cost
@@ -21,6 +28,9 @@ if(DEFORM_BUILD_PEER_BENCH)
   set(CGAL_DO_NOT_WARN_ABOUT_CMAKE_BUILD_TYPE TRUE)
   find_package(CGAL QUIET)
   if(CGAL_FOUND)
+    # A second find_package(CGAL) in one configure (tests/core/ffd/tests.cmake finds it first)
+    # returns before adding CGAL's module directory to the path.
+    list(APPEND CMAKE_MODULE_PATH ${CGAL_MODULES_DIR})
     include(CGAL_Eigen3_support)
   endif()
   if(CGAL_FOUND AND TARGET CGAL::Eigen3_support)
