@@ -299,8 +299,7 @@ int run_replay(const Common& common, const std::string& scenario_path, const std
     if (!quiet) std::printf("wrote %s\n", out.c_str());
   }
   if (!controls_out.empty()) {
-    if (Status st = write_controls(*scenario, result.created.controls(), controls_out);
-        !st.is_ok())
+    if (Status st = write_controls(*scenario, result.created.controls(), controls_out); !st.is_ok())
       return fail(st);
     if (!quiet) std::printf("wrote %s\n", controls_out.c_str());
   }

@@ -312,9 +312,8 @@ nlohmann::json replay_report(const Scenario& scenario, const ReplayOptions& opti
           {"bits_per_vertex", result.bits_per_vertex},
           {"wall_s", result.wall_s},
           {"stream_s", result.stream_s},
-          {"frames_per_s", result.stream_s > 0 ? static_cast<double>(result.frames.size()) /
-                                                     result.stream_s
-                                               : 0.0},
+          {"frames_per_s",
+           result.stream_s > 0 ? static_cast<double>(result.frames.size()) / result.stream_s : 0.0},
           {"controls", controls_report(result.created.controls())},
           {"timings_ms",
            {{"upload", t.upload_ms()},

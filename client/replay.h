@@ -53,8 +53,8 @@ struct ReplayResult {
   std::uint64_t frames_received = 0;  ///< every frame, including ones that answered nothing new
   std::uint64_t bytes_received = 0;   ///< payload bytes of every frame
   Eigen::MatrixX3d final_positions;   ///< the client's state after the last frame, file order
-  double wall_s = 0;    ///< the whole replay: upload, precompute, frames
-  double stream_s = 0;  ///< first update sent -> last frame decoded
+  double wall_s = 0;                  ///< the whole replay: upload, precompute, frames
+  double stream_s = 0;                ///< first update sent -> last frame decoded
   LatencySummary latency;
   double bits_per_vertex = 0;         ///< mean payload bits per frame / vertex count
   std::uint64_t updates_dropped = 0;  ///< by the server (GetSession at the end)

@@ -286,8 +286,9 @@ Result<PreparedSession> prepare_session(const SessionSpec& spec, const ServerOpt
         estimated_model_bytes(*out.method, out.options, vertex_count(out.parsed.mesh),
                               control_points(*out.method, inputs), planar_cage(inputs)));
     if (bytes > 0) {
-      DEFORM_RETURN_IF_ERROR(reserve(static_cast<std::size_t>(std::min(bytes, 1e18)),
-                                     "the control structure's coordinates (and their precomputation)"));
+      DEFORM_RETURN_IF_ERROR(
+          reserve(static_cast<std::size_t>(std::min(bytes, 1e18)),
+                  "the control structure's coordinates (and their precomputation)"));
     }
   }
   const auto start = Clock::now();
