@@ -3,6 +3,12 @@
 //                                 self-intersection)
 //   BM_Mvc/<case>/threads:<t>     mean value coordinates of the mesh's vertices (W, #V x #cage)
 //   BM_Wachspress/<case>/threads:<t>  Wachspress coordinates of the same
+//   BM_Harmonic/armadillo/resolution:<r>  harmonic coordinates on a grid of r cells along the
+//                                 cage box's longest side; counters factor_bytes,
+//                                 linear_precision_error, unknowns
+//   BM_CageFrame/<method>/threads:<t>  one frame of armadillo-cage-bend: the product of the
+//                                 weights with the moved cage points (41 of 98), cycling through
+//                                 the scenario's frames so that every solve moves them
 // Cases: armadillo (43243 vertices in its 98-vertex, 192-triangle box cage) and woody-2d (694
 // vertices in a 20-point polygon). Counters: ms (wall time per call), points, controls,
 // ns_per_weight (wall time per entry of W).
@@ -14,7 +20,10 @@
 #include <string>
 
 #include "bench/bench_support.h"
+#include "client/scenario.h"
+#include "deform/methods.h"
 #include "ffd/controls.h"
+#include "ffd/harmonic.h"
 #include "ffd/mvc.h"
 #include "ffd/wachspress.h"
 #include "io/mesh_io.h"
@@ -92,6 +101,75 @@ void BM_Wachspress(benchmark::State& state, const std::string& name) {
   run_coordinates(state, name, wachspress_coordinates);
 }
 
+void BM_Harmonic(benchmark::State& state) {
+  const CageCase* c = cage_case("armadillo");
+  if (!c) return state.SkipWithError("shared mesh or cage not available");
+  HarmonicOptions o;
+  o.resolution = static_cast<int>(state.range(0));
+  std::map<std::string, double> figures;
+  for (auto _ : state) {
+    auto coordinates = harmonic_coordinates(c->cage, c->points, o);
+    if (!coordinates.is_ok()) return state.SkipWithError(coordinates.status().to_string().c_str());
+    figures = coordinates->figures;
+    benchmark::DoNotOptimize(coordinates->W.data());
+  }
+  for (const char* key : {"factor_bytes", "linear_precision_error", "unknowns"})
+    if (figures.count(key)) state.counters[key] = figures[key];
+}
+
+// One frame of armadillo-cage-bend with `method`'s model: the targets of scenario frame k
+// (cycling), solved from the previous frame's state as a session does.
+void BM_CageFrame(benchmark::State& state, const std::string& method) {
+  const CageCase* c = cage_case("armadillo");
+  const std::string path = shared_path("scenarios/armadillo-cage-bend.json");
+  if (!c || path.empty()) return state.SkipWithError("shared scenario not available");
+  auto scenario = load_scenario(path);
+  if (!scenario.is_ok()) return state.SkipWithError(scenario.status().to_string().c_str());
+  TriangleMesh mesh;
+  mesh.V = c->points;
+  ModelInputs inputs;
+  inputs.cage = &c->cage_mesh;
+  auto model = prepare_model(method, Mesh(mesh), {}, inputs);
+  if (!model.is_ok()) return state.SkipWithError(model.status().to_string().c_str());
+  auto groups = GroupSet::create(scenario->groups, (*model)->control_count());
+  auto deformer = (*model)->factorize(groups->constrained());
+  if (!deformer.is_ok()) return state.SkipWithError(deformer.status().to_string().c_str());
+  const Eigen::MatrixX3d& rest = *(*model)->control_rest();
+  std::vector<Eigen::MatrixX3d> frames;
+  Eigen::MatrixX3d targets = groups->rest_targets(rest);
+  for (int k = 0; k < static_cast<int>(scenario->frames.size()); ++k) {
+    (void)apply_frame(*scenario, k, *groups, rest, targets);
+    frames.push_back(targets);
+  }
+  auto solve_state = (*deformer)->make_state();
+  SolveOptions options;
+  options.threads = static_cast<int>(state.range(0));
+  Eigen::MatrixX3d X = mesh.V;
+  std::size_t k = 0;
+  for (auto _ : state) {
+    auto r = (*deformer)->solve(frames[k], X, options, *solve_state);
+    if (!r.is_ok()) return state.SkipWithError(r.status().to_string().c_str());
+    k = (k + 1) % frames.size();
+    benchmark::DoNotOptimize(X.data());
+  }
+  state.counters["vertices"] = static_cast<double>(X.rows());
+}
+
+BENCHMARK(BM_Harmonic)
+    ->ArgName("resolution")
+    ->Arg(16)
+    ->Arg(32)
+    ->Arg(48)
+    ->Arg(64)
+    ->Iterations(1)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_CageFrame, mvc, std::string("mvc"))
+    ->ArgName("threads")
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 BENCHMARK_CAPTURE(BM_MakeCage, armadillo, std::string("armadillo"))->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_MakeCage, woody_2d, std::string("woody-2d"))->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Mvc, armadillo, std::string("armadillo"))
