@@ -266,9 +266,64 @@ def frame_stages():
                   "decode (client)", "queue (server)", "source"], rows, sources)
 
 
+def free_form():
+    """The free-form methods on armadillo-cage-bend: weights, a frame, the whole replay."""
+    r = Runs("ffd")
+    rows, sources = [], []
+    ms = lambda b: f"{r.min_med(b)} ms" if r.has(b) else None
+    for bench, what, target in [
+            ("BM_Mvc/armadillo/threads:2/real_time",
+             "mvc weights, 43k vertices x 98-point (192-triangle) cage, 2 threads",
+             "< 300 ms (10x the lectures' 3.3 s for 97k triangles / 98-triangle cage)"),
+            ("BM_Mvc/armadillo/threads:1/real_time", "the same, 1 thread", ""),
+            ("BM_Wachspress/armadillo/threads:2/real_time", "wachspress weights, same cage", ""),
+            ("BM_MakeCage/armadillo", "cage checks (closed, oriented, self-intersection)", ""),
+            ("BM_CageFrame/mvc/threads:2/real_time",
+             "one frame at 43k vertices (41 of 98 points moved), 2 threads",
+             "< 3 ms (lectures: 90 ms)"),
+            ("BM_CageFrame/mvc/threads:1/real_time", "the same, 1 thread", "")]:
+        if ms(bench):
+            rows.append([what, ms(bench), target, r.source(bench)])
+            sources.append("ffd")
+    for src, what, target in [
+            ("replay-armadillo-cage-bend", "armadillo-cage-bend replayed over gRPC (40 frames)",
+             ">= 60 frames/s"),
+            ("load-armadillo-cage-bend", "the same edit, closed loop for 10 s", ">= 60 frames/s"),
+            ("replay-knight-lattice-twist", "knight-lattice-twist (502 vertices, 64 points)", ""),
+            ("replay-woody-2d-cage-bend", "woody-2d-cage-bend (694 vertices, 20-point polygon)", "")]:
+        d = load(src)
+        if d is None:
+            continue
+        sources.append(src)
+        rep, lat = d["report"], d["report"]["latency_ms"]
+        res = (f"{fmt(rep['frames_per_s'])} frames/s, p50 {fmt(lat['p50'])} ms, "
+               f"p99 {fmt(lat['p99'])} ms, {fmt(rep['bits_per_vertex'])} bits/vertex")
+        if "timings_ms" in rep:
+            res += f"; precompute {fmt(rep['timings_ms']['precompute'])} ms"
+        rows.append([what, res, target, f"`{src}`"])
+    return table(["what", "result", "target", "source"], rows, list(dict.fromkeys(sources)))
+
+
+def harmonic_resolution():
+    """Harmonic coordinates' precompute against the grid's resolution (armadillo box cage)."""
+    r = Runs("ffd")
+    rows = []
+    for res in (16, 32, 48, 64):
+        b = f"BM_Harmonic/resolution:{res}/real_time"
+        if not r.has(b):
+            continue
+        c = r.reps[b][0]
+        rows.append([str(res), f"{c['unknowns']:.0f}", r.min_med(b),
+                     fmt(c["factor_bytes"] / 2**20), f"{c['linear_precision_error']:.2g}",
+                     r.source(b)])
+    return table(["resolution", "grid unknowns", "precompute ms (43k vertices)",
+                  "factor MiB", "linear precision error / diagonal", "source"], rows, ["ffd"])
+
+
 TABLES = {"arap-iteration": arap_iteration, "frame-codec": frame_codec,
           "rotation-fit": rotation_fit, "cholesky-fair": cholesky_fair, "peer": peer,
-          "streaming": streaming, "frame-stages": frame_stages}
+          "streaming": streaming, "frame-stages": frame_stages, "free-form": free_form,
+          "harmonic-resolution": harmonic_resolution}
 
 
 def render(text):
