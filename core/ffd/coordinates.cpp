@@ -9,6 +9,7 @@
 #include "common/index.h"
 #include "common/timing.h"
 #include "linalg/worker_pool.h"
+#include "mesh/mesh.h"
 
 namespace deform {
 namespace {
@@ -220,6 +221,14 @@ Result<std::unique_ptr<Model>> make_coordinates_model(std::string method, Contro
   data->control_rest = std::move(control_rest);
   data->figures = std::move(coordinates.figures);
   data->figures["weights_bytes"] = 8.0 * static_cast<double>(W.size());
+  // Every coordinate type reports how well it reproduces the rest mesh (exact types: rounding).
+  if (!data->figures.count("linear_precision_error")) {
+    const double diagonal = bounding_box(rest).diagonal();
+    const CoordinateErrors e =
+        coordinate_errors(W, rest, data->control_rest, diagonal > 0 ? diagonal : 1.0);
+    data->figures["linear_precision_error"] = e.linear_precision;
+    data->figures["partition_of_unity_error"] = e.partition_of_unity;
+  }
   data->W = std::move(W);
   return std::unique_ptr<Model>(std::make_unique<CoordinatesModel>(std::move(data)));
 }

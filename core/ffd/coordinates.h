@@ -46,7 +46,9 @@ CoordinateErrors coordinate_errors(const Eigen::MatrixXd& W, const Eigen::Matrix
                                    const Eigen::MatrixX3d& control_rest, double diagonal);
 
 /// Builds the model. `rest` is the mesh's vertices (#V x 3), `control_rest` the control points
-/// (#controls x 3), `coordinates.W` #V x #controls. The figures get `weights_bytes` added.
+/// (#controls x 3), `coordinates.W` #V x #controls. The figures get `weights_bytes` added, and
+/// `linear_precision_error` and `partition_of_unity_error` (coordinate_errors on the mesh, a
+/// fraction of its bounding-box diagonal) when the method did not measure them.
 /// Errors: InvalidArgument for shapes that do not match or non-finite weights (naming the
 /// vertex).
 Result<std::unique_ptr<Model>> make_coordinates_model(std::string method, ControlKind kind,

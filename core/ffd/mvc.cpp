@@ -473,8 +473,8 @@ Result<Coordinates> mean_value_coordinates(const Cage& cage, const Eigen::Matrix
   c.W = cage.planar() ? mvc_2d(cage, points, threads) : mvc_3d(cage, points, threads);
   const double diagonal = bounding_box(points).diagonal();
   const CoordinateErrors e = coordinate_errors(c.W, points, cage.V, diagonal > 0 ? diagonal : 1.0);
-  c.figures["linear_precision"] = e.linear_precision;
-  c.figures["partition_of_unity"] = e.partition_of_unity;
+  c.figures["linear_precision_error"] = e.linear_precision;
+  c.figures["partition_of_unity_error"] = e.partition_of_unity;
   return c;
 }
 

@@ -401,8 +401,8 @@ Result<Coordinates> wachspress_coordinates(const Cage& cage, const Eigen::Matrix
   const double mesh_diagonal = bounding_box(points).diagonal();
   const CoordinateErrors e =
       coordinate_errors(c.W, points, cage.V, mesh_diagonal > 0 ? mesh_diagonal : diagonal);
-  c.figures["linear_precision"] = e.linear_precision;
-  c.figures["partition_of_unity"] = e.partition_of_unity;
+  c.figures["linear_precision_error"] = e.linear_precision;
+  c.figures["partition_of_unity_error"] = e.partition_of_unity;
   return c;
 }
 

@@ -77,5 +77,24 @@ TEST(Allocation, LaplacianSolvesAllocateOnlyTheirReport) {
   }
 }
 
+TEST(Allocation, FreeFormFramesAllocateOnlyTheirReport) {
+  // A lattice (the free-form model every cage method shares too): frames that move every
+  // point from rest, and frames that change one point (the incremental path).
+  const TriangleMesh m = icosphere(5);  // 10242 vertices: several row blocks per thread
+  std::vector<int> all(64);
+  for (int i = 0; i < 64; ++i) all[static_cast<std::size_t>(i)] = i;
+  for (int threads : {1, 2}) {
+    Rig r = make_rig("lattice", m, {}, all);
+    Eigen::MatrixX3d targets = *r.model->control_rest();
+    Eigen::MatrixX3d X = m.V;
+    targets.col(0) *= 1.2;
+    allocations_of(r, targets, X, 1, threads);  // first solve: the pool
+    targets.col(1) *= 0.9;
+    EXPECT_LE(allocations_of(r, targets, X, 1, threads), 1) << threads << " threads, full";
+    targets(5, 2) += 0.1;
+    EXPECT_LE(allocations_of(r, targets, X, 1, threads), 1) << threads << " threads, one point";
+  }
+}
+
 }  // namespace
 }  // namespace deform

@@ -71,6 +71,15 @@ TEST(Coordinates, ModelReportsItsControlStructure) {
   const auto figures = m->precompute_figures();
   EXPECT_EQ(figures.at("linear_precision_error"), 0.5);
   EXPECT_EQ(figures.at("weights_bytes"), 8.0 * 50 * 7);
+  // Measured by the method (kept), or by the model: the fixture's 1e-3 offsets from W C_rest.
+  Coordinates unmeasured;
+  unmeasured.W = f.W;
+  auto m2 = make_coordinates_model("t", ControlKind::Cage, f.rest, f.controls, unmeasured);
+  ASSERT_TRUE(m2.is_ok());
+  const double lp = (*m2)->precompute_figures().at("linear_precision_error");
+  EXPECT_GT(lp, 1e-6);
+  EXPECT_LT(lp, 1e-2);
+  EXPECT_LT((*m2)->precompute_figures().at("partition_of_unity_error"), 1e-14);
   EXPECT_GE(m->memory_bytes(), std::size_t{8} * 50 * 7);
 }
 

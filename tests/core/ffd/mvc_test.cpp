@@ -259,8 +259,8 @@ TEST(Mvc, FiguresAndErrors) {
   Eigen::MatrixX3d P = interior_points(c, 10, 11);
   auto r = mean_value_coordinates(c, P);
   ASSERT_TRUE(r.is_ok());
-  EXPECT_LT(r->figures.at("linear_precision"), 1e-13);
-  EXPECT_LT(r->figures.at("partition_of_unity"), 1e-13);
+  EXPECT_LT(r->figures.at("linear_precision_error"), 1e-13);
+  EXPECT_LT(r->figures.at("partition_of_unity_error"), 1e-13);
   P(3, 1) = std::numeric_limits<double>::infinity();
   auto bad = mean_value_coordinates(c, P);
   EXPECT_EQ(bad.status().code(), ErrorCode::InvalidArgument);

@@ -289,7 +289,7 @@ TEST(Wachspress, TheSharedCages) {
   auto r = wachspress_coordinates(c, P, 0);
   ASSERT_TRUE(r.is_ok()) << r.status().to_string();
   EXPECT_LT((r->W - trilinear(c, box.min, box.max, P)).cwiseAbs().maxCoeff(), 1e-13);
-  EXPECT_LT(r->figures.at("linear_precision"), 1e-13);
+  EXPECT_LT(r->figures.at("linear_precision_error"), 1e-13);
 
   DEFORM_REQUIRE_SHARED("meshes/cages/woody-2d-cage.obj");
   auto woody = read_mesh_file(shared_path("meshes/woody-2d.obj"));
@@ -298,7 +298,7 @@ TEST(Wachspress, TheSharedCages) {
   const Cage w = cage_of(std::get<TriangleMesh>(*woody_cage));
   auto rw = wachspress_coordinates(w, positions(*woody));
   ASSERT_TRUE(rw.is_ok()) << rw.status().to_string();
-  EXPECT_LT(rw->figures.at("linear_precision"), 1e-14);
+  EXPECT_LT(rw->figures.at("linear_precision_error"), 1e-14);
   EXPECT_GE(rw->W.minCoeff(), 0);
   for (int v : {1, 2, 3, 4, 6, 7, 8, 9, 11, 12, 13, 14, 16, 17, 18, 19})  // along the sides
     EXPECT_EQ(rw->W.col(v).cwiseAbs().maxCoeff(), 0) << "woody cage vertex " << v;
