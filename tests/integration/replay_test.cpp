@@ -339,6 +339,56 @@ TEST(Deformctl, LoadTesterReportsLatencyThroughputAndNoErrors) {
   std::filesystem::remove_all(dir);
 }
 
+TEST(Deformctl, EveryToolTakesScenariosDrivenByControlPoints) {
+  // deform (one shot), load and replay --controls-out on a lattice and a cage scenario: each
+  // uploads the controls itself; the one-shot answer equals the streamed one to the grid.
+  DEFORM_REQUIRE_SHARED("scenarios/knight-lattice-twist.json");
+  DEFORM_REQUIRE_SHARED("scenarios/woody-2d-cage-bend.json");
+  testing::Deformd deformd;
+  const std::string dir = testing::temp_dir("deformctl-controls");
+  for (const char* name : {"knight-lattice-twist", "woody-2d-cage-bend"}) {
+    SCOPED_TRACE(name);
+    const std::string scenario = testing::shared_path(std::string("scenarios/") + name + ".json");
+    const std::string ctl = testing::binary_path("deformctl");
+    std::string output;
+    ASSERT_EQ(testing::run_command({ctl, "--server", deformd.address(), "deform", scenario, "--out",
+                                    dir + "/deform.obj"},
+                                   &output),
+              0)
+        << output;
+    ASSERT_EQ(testing::run_command(
+                  {ctl, "--server", deformd.address(), "replay", scenario, "--quiet", "--out",
+                   dir + "/replay.obj", "--controls-out", dir + "/controls.obj"},
+                  &output),
+              0)
+        << output;
+    auto one_shot = read_mesh_file(dir + "/deform.obj");
+    auto streamed = read_mesh_file(dir + "/replay.obj");
+    auto controls = read_mesh_file(dir + "/controls.obj");
+    ASSERT_TRUE(one_shot.is_ok() && streamed.is_ok() && controls.is_ok());
+    auto s = load_scenario(scenario);
+    auto mesh = load_scenario_mesh(*s);
+    ASSERT_TRUE(mesh.is_ok());
+    // OBJ text keeps 9 significant digits; the streamed frame is on the grid.
+    const double tol = grid_error(*mesh) + 1e-8 * bounding_box(positions(*mesh)).diagonal();
+    EXPECT_LE((positions(*one_shot) - positions(*streamed)).rowwise().norm().maxCoeff(), tol);
+    EXPECT_EQ(vertex_count(*controls), s->controls.points);
+    ASSERT_EQ(testing::run_command(
+                  {ctl, "--server", deformd.address(), "load", scenario, "--sessions", "2",
+                   "--duration", "1", "--warmup", "0.2", "--quiet", "--report", dir + "/load.json"},
+                  &output),
+              0)
+        << output;
+    std::ifstream in(dir + "/load.json");
+    const nlohmann::json j = nlohmann::json::parse(in);
+    EXPECT_EQ(j["errors"], 0) << j.dump(2);
+    EXPECT_EQ(j["checksum_failures"], 0);
+    EXPECT_EQ(j["method"], s->default_method());
+    EXPECT_GT(j["updates_answered"].get<double>(), 10.0);
+  }
+  std::filesystem::remove_all(dir);
+}
+
 TEST(Deformd, AClientKilledMidStreamLeavesNoStreamBehind) {
   DEFORM_REQUIRE_SHARED("scenarios/knight-dance.json");
   testing::Deformd deformd;
