@@ -76,6 +76,78 @@ Result<ScenarioControls> parse_controls(const json& c, const std::string& base_d
   return out;
 }
 
+// The "groups" array.
+Result<std::vector<VertexGroup>> parse_groups(const json& doc) {
+  std::vector<VertexGroup> out;
+  DEFORM_ASSIGN_OR_RETURN(const json* groups,
+                          field(doc, "groups", json::value_t::array, "scenario"));
+  for (std::size_t g = 0; g < groups->size(); ++g) {
+    const json& jg = (*groups)[g];
+    const std::string where = "scenario: groups[" + std::to_string(g) + "]";
+    if (!jg.is_object()) return invalid_argument(where + " must be an object");
+    VertexGroup group;
+    DEFORM_ASSIGN_OR_RETURN(const json* gname, field(jg, "name", json::value_t::string, where));
+    group.name = gname->get<std::string>();
+    DEFORM_ASSIGN_OR_RETURN(const json* motion, field(jg, "motion", json::value_t::string, where));
+    const std::string m = motion->get<std::string>();
+    if (m == "fixed") {
+      group.role = GroupRole::Fixed;
+    } else if (m == "moving") {
+      group.role = GroupRole::Handle;
+    } else {
+      return invalid_argument(where + ": motion must be 'fixed' or 'moving', not '" + m + "'");
+    }
+    DEFORM_ASSIGN_OR_RETURN(const json* verts, field(jg, "vertices", json::value_t::array, where));
+    group.vertices.reserve(verts->size());
+    for (const json& v : *verts) {
+      if (!v.is_number_integer()) return invalid_argument(where + ": vertex ids must be integers");
+      group.vertices.push_back(v.get<int>());
+    }
+    out.push_back(std::move(group));
+  }
+
+  return out;
+}
+
+// The "frames" array; each names moving groups of `groups`.
+Result<std::vector<ScenarioFrame>> parse_frames(const json& doc,
+                                                const std::vector<VertexGroup>& groups) {
+  std::vector<ScenarioFrame> out;
+  DEFORM_ASSIGN_OR_RETURN(const json* frames,
+                          field(doc, "frames", json::value_t::array, "scenario"));
+  out.reserve(frames->size());
+  for (std::size_t k = 0; k < frames->size(); ++k) {
+    const json& jf = (*frames)[k];
+    const std::string where = "scenario: frames[" + std::to_string(k) + "]";
+    if (!jf.is_object()) return invalid_argument(where + " must be an object");
+    ScenarioFrame frame;
+    for (const auto& [gname, matrix] : jf.items()) {
+      int g = -1;
+      for (std::size_t i = 0; i < groups.size(); ++i) {
+        if (groups[i].name == gname) g = static_cast<int>(i);
+      }
+      if (g < 0) return invalid_argument(where + ": unknown group '" + gname + "'");
+      if (groups[static_cast<std::size_t>(g)].role != GroupRole::Handle) {
+        return invalid_argument(where + ": group '" + gname + "' is fixed");
+      }
+      if (!matrix.is_array() || matrix.size() != 12) {
+        return invalid_argument(where + ": group '" + gname + "' needs a 3x4 matrix of 12 numbers");
+      }
+      Affine A;
+      for (int i = 0; i < 12; ++i) {
+        if (!matrix[static_cast<std::size_t>(i)].is_number()) {
+          return invalid_argument(where + ": group '" + gname + "' matrix entry " +
+                                  std::to_string(i) + " is not a number");
+        }
+        A(i / 4, i % 4) = matrix[static_cast<std::size_t>(i)].get<double>();
+      }
+      frame.moves.emplace_back(g, A);
+    }
+    out.push_back(std::move(frame));
+  }
+  return out;
+}
+
 }  // namespace
 
 std::string Scenario::default_method() const {
@@ -105,65 +177,8 @@ Result<Scenario> parse_scenario(const std::string& json_text, const std::string&
     DEFORM_ASSIGN_OR_RETURN(s.controls, parse_controls(*it, base_dir));
   }
 
-  DEFORM_ASSIGN_OR_RETURN(const json* groups,
-                          field(doc, "groups", json::value_t::array, "scenario"));
-  for (std::size_t g = 0; g < groups->size(); ++g) {
-    const json& jg = (*groups)[g];
-    const std::string where = "scenario: groups[" + std::to_string(g) + "]";
-    if (!jg.is_object()) return invalid_argument(where + " must be an object");
-    VertexGroup group;
-    DEFORM_ASSIGN_OR_RETURN(const json* gname, field(jg, "name", json::value_t::string, where));
-    group.name = gname->get<std::string>();
-    DEFORM_ASSIGN_OR_RETURN(const json* motion, field(jg, "motion", json::value_t::string, where));
-    const std::string m = motion->get<std::string>();
-    if (m == "fixed") {
-      group.role = GroupRole::Fixed;
-    } else if (m == "moving") {
-      group.role = GroupRole::Handle;
-    } else {
-      return invalid_argument(where + ": motion must be 'fixed' or 'moving', not '" + m + "'");
-    }
-    DEFORM_ASSIGN_OR_RETURN(const json* verts, field(jg, "vertices", json::value_t::array, where));
-    group.vertices.reserve(verts->size());
-    for (const json& v : *verts) {
-      if (!v.is_number_integer()) return invalid_argument(where + ": vertex ids must be integers");
-      group.vertices.push_back(v.get<int>());
-    }
-    s.groups.push_back(std::move(group));
-  }
-
-  DEFORM_ASSIGN_OR_RETURN(const json* frames,
-                          field(doc, "frames", json::value_t::array, "scenario"));
-  s.frames.reserve(frames->size());
-  for (std::size_t k = 0; k < frames->size(); ++k) {
-    const json& jf = (*frames)[k];
-    const std::string where = "scenario: frames[" + std::to_string(k) + "]";
-    if (!jf.is_object()) return invalid_argument(where + " must be an object");
-    ScenarioFrame frame;
-    for (const auto& [gname, matrix] : jf.items()) {
-      int g = -1;
-      for (std::size_t i = 0; i < s.groups.size(); ++i) {
-        if (s.groups[i].name == gname) g = static_cast<int>(i);
-      }
-      if (g < 0) return invalid_argument(where + ": unknown group '" + gname + "'");
-      if (s.groups[static_cast<std::size_t>(g)].role != GroupRole::Handle) {
-        return invalid_argument(where + ": group '" + gname + "' is fixed");
-      }
-      if (!matrix.is_array() || matrix.size() != 12) {
-        return invalid_argument(where + ": group '" + gname + "' needs a 3x4 matrix of 12 numbers");
-      }
-      Affine A;
-      for (int i = 0; i < 12; ++i) {
-        if (!matrix[static_cast<std::size_t>(i)].is_number()) {
-          return invalid_argument(where + ": group '" + gname + "' matrix entry " +
-                                  std::to_string(i) + " is not a number");
-        }
-        A(i / 4, i % 4) = matrix[static_cast<std::size_t>(i)].get<double>();
-      }
-      frame.moves.emplace_back(g, A);
-    }
-    s.frames.push_back(std::move(frame));
-  }
+  DEFORM_ASSIGN_OR_RETURN(s.groups, parse_groups(doc));
+  DEFORM_ASSIGN_OR_RETURN(s.frames, parse_frames(doc, s.groups));
   return s;
 }
 
