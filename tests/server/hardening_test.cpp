@@ -111,7 +111,12 @@ TEST(Hardening, ACancelledDeformReleasesItsSlot) {
   DeformClient impatient = connect(*server, std::chrono::milliseconds(1000));
   v1::DeformResponse out;
   const grpc::Status s = impatient.deform(long_deform(100000), &out);
-  EXPECT_EQ(s.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED) << client::describe(s);
+  // The client's own deadline (DEADLINE_EXCEEDED), or the server's answer when its solve
+  // noticed the deadline first (CANCELLED, "... its deadline passed"): a race either may win.
+  EXPECT_TRUE(s.error_code() == grpc::StatusCode::DEADLINE_EXCEEDED ||
+              (s.error_code() == grpc::StatusCode::CANCELLED &&
+               s.error_message().find("deadline") != std::string::npos))
+      << client::describe(s);
   // The only heavy-work slot comes back: the next one-shot call is served, not queued behind
   // the abandoned solve.
   const auto start = Clock::now();
