@@ -169,6 +169,21 @@ bool write_upload(grpc::ClientWriter<v1::CreateSessionRequest>& writer, const Me
 
 }  // namespace
 
+void lattice_to_wire(const LatticeSpec& spec, v1::Lattice* out) {
+  out->clear_degree();
+  for (int d : spec.degree) out->add_degree(static_cast<std::uint32_t>(d));
+  if (spec.box) {
+    const auto& [lo, hi] = *spec.box;
+    v1::BoundingBox* b = out->mutable_box();
+    b->mutable_min()->set_x(lo.x());
+    b->mutable_min()->set_y(lo.y());
+    b->mutable_min()->set_z(lo.z());
+    b->mutable_max()->set_x(hi.x());
+    b->mutable_max()->set_y(hi.y());
+    b->mutable_max()->set_z(hi.z());
+  }
+}
+
 grpc::Status DeformClient::create_session(const MeshUpload& mesh,
                                           const v1::CreateSessionHeader& header,
                                           v1::CreateSessionResponse* out, std::size_t chunk_bytes,

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "deform/v1/deform.grpc.pb.h"
+#include "ffd/controls.h"
 #include "linalg/worker_pool.h"
 #include "mesh/mesh.h"
 #include "stream/quantization.h"
@@ -57,6 +58,10 @@ struct AuxUpload {
 grpc::Status load_upload(const std::string& path, MeshUpload* out);
 /// Raw arrays of an in-memory mesh.
 MeshUpload upload_from_mesh(const TriangleMesh& mesh);
+/// A lattice (degree, and its box when it has one) as CreateSessionHeader.lattice; the padding
+/// is left unset (the server's default) for the caller to set.
+void lattice_to_wire(const LatticeSpec& spec, v1::Lattice* out);
+
 /// The wire format of a file extension ("obj", ".ply", ...), or UNSPECIFIED.
 v1::MeshFormat mesh_format_from_extension(const std::string& path_or_name);
 

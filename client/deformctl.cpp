@@ -343,27 +343,24 @@ Status apply_controls(const Controls& c, v1::CreateSessionHeader& header,
     inputs.push_back(std::move(cage));
   }
   if (c.lattice.empty() && c.lattice_box.empty() && c.lattice_padding < 0) return Status::ok();
-  v1::Lattice* l = header.mutable_lattice();
+  LatticeSpec spec;
   if (!c.lattice.empty()) {
     DEFORM_ASSIGN_OR_RETURN(const std::vector<double> d, parse_numbers(c.lattice, 3, "--lattice"));
-    for (double v : d) {
-      if (v != std::floor(v) || v < 1 || v > kMaxLatticeDegree)
+    for (std::size_t a = 0; a < 3; ++a) {
+      if (d[a] != std::floor(d[a]) || d[a] < 1 || d[a] > kMaxLatticeDegree)
         return invalid_argument("--lattice: degrees are integers from 1 to " +
                                 std::to_string(kMaxLatticeDegree));
-      l->add_degree(static_cast<std::uint32_t>(v));
+      spec.degree[a] = static_cast<int>(d[a]);
     }
   }
   if (!c.lattice_box.empty()) {
     DEFORM_ASSIGN_OR_RETURN(const std::vector<double> b,
                             parse_numbers(c.lattice_box, 6, "--lattice-box"));
-    v1::BoundingBox* box = l->mutable_box();
-    box->mutable_min()->set_x(b[0]);
-    box->mutable_min()->set_y(b[1]);
-    box->mutable_min()->set_z(b[2]);
-    box->mutable_max()->set_x(b[3]);
-    box->mutable_max()->set_y(b[4]);
-    box->mutable_max()->set_z(b[5]);
+    spec.box = std::array<Eigen::Vector3d, 2>{Eigen::Vector3d(b[0], b[1], b[2]),
+                                              Eigen::Vector3d(b[3], b[4], b[5])};
   }
+  v1::Lattice* l = header.mutable_lattice();
+  lattice_to_wire(spec, l);
   if (c.lattice_padding >= 0) l->set_padding(c.lattice_padding);
   return Status::ok();
 }

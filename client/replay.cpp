@@ -94,24 +94,6 @@ v1::HandleUpdate scenario_update(const Scenario& scenario, int k) {
   return u;
 }
 
-namespace {
-
-void lattice_to_wire(const LatticeSpec& spec, v1::Lattice* out) {
-  for (int d : spec.degree) out->add_degree(static_cast<std::uint32_t>(d));
-  if (spec.box) {
-    const auto& [lo, hi] = *spec.box;
-    v1::BoundingBox* b = out->mutable_box();
-    b->mutable_min()->set_x(lo.x());
-    b->mutable_min()->set_y(lo.y());
-    b->mutable_min()->set_z(lo.z());
-    b->mutable_max()->set_x(hi.x());
-    b->mutable_max()->set_y(hi.y());
-    b->mutable_max()->set_z(hi.z());
-  }
-}
-
-}  // namespace
-
 grpc::Status scenario_controls(const Scenario& scenario, v1::CreateSessionHeader* header,
                                std::vector<AuxUpload>* inputs) {
   switch (scenario.controls.kind) {

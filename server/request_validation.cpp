@@ -110,8 +110,7 @@ Result<std::vector<std::pair<std::string, Mesh>>> parse_inputs(const SessionSpec
 Eigen::Index control_points(const MethodSpec& method, const ModelInputs& inputs) {
   if (method.controls == ControlKind::Cage && inputs.cage) return inputs.cage->V.rows();
   if (method.controls != ControlKind::Lattice) return 0;
-  const LatticeSpec l = inputs.lattice.value_or(LatticeSpec{});
-  return static_cast<Eigen::Index>(l.degree[0] + 1) * (l.degree[1] + 1) * (l.degree[2] + 1);
+  return lattice_point_count(inputs.lattice.value_or(LatticeSpec{}).degree);
 }
 
 bool planar_cage(const ModelInputs& inputs) {

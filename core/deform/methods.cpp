@@ -182,9 +182,8 @@ Result<std::unique_ptr<Model>> prepare_free_form(const MethodSpec& spec, const O
     const LatticeSpec lattice = inputs.lattice.value_or(LatticeSpec{});
     DEFORM_ASSIGN_OR_RETURN(const int threads, r.get_int("threads", 0, 256));
     DEFORM_ASSIGN_OR_RETURN(const auto box, lattice_box(lattice, points));
-    DEFORM_RETURN_IF_ERROR(check_coordinate_size(
-        points.rows(), static_cast<Eigen::Index>(lattice.degree[0] + 1) * (lattice.degree[1] + 1) *
-                           (lattice.degree[2] + 1)));
+    DEFORM_RETURN_IF_ERROR(
+        check_coordinate_size(points.rows(), lattice_point_count(lattice.degree)));
     DEFORM_ASSIGN_OR_RETURN(Coordinates c,
                             lattice_coordinates(lattice.degree, box, points, threads));
     return make_coordinates_model(spec.name, ControlKind::Lattice, points,

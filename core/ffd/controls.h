@@ -57,6 +57,11 @@ struct LatticeSpec {
 };
 constexpr int kMaxLatticeDegree = 16;
 
+/// (l+1)(m+1)(n+1): the points of a lattice of this degree.
+inline Eigen::Index lattice_point_count(const std::array<int, 3>& degree) {
+  return static_cast<Eigen::Index>(degree[0] + 1) * (degree[1] + 1) * (degree[2] + 1);
+}
+
 /// Inputs a method may take beside its mesh, by role (MethodSpec::inputs names those it needs).
 /// Pointers are borrowed for the duration of prepare_model().
 struct ModelInputs {

@@ -124,8 +124,7 @@ Result<std::array<Eigen::Vector3d, 2>> lattice_box(const LatticeSpec& spec,
 
 Eigen::MatrixX3d lattice_points(const std::array<int, 3>& degree,
                                 const std::array<Eigen::Vector3d, 2>& box) {
-  const Eigen::Index count =
-      static_cast<Eigen::Index>(degree[0] + 1) * (degree[1] + 1) * (degree[2] + 1);
+  const Eigen::Index count = lattice_point_count(degree);
   Eigen::MatrixX3d P(count, 3);
   const Eigen::Vector3d extent = box[1] - box[0];
   Eigen::Index row = 0;
@@ -147,8 +146,7 @@ Result<Coordinates> lattice_coordinates(const std::array<int, 3>& degree,
   DEFORM_RETURN_IF_ERROR(check_degree(degree));
   DEFORM_RETURN_IF_ERROR(check_box(box));
   const int n = static_cast<int>(points.rows());
-  const Eigen::Index controls =
-      static_cast<Eigen::Index>(degree[0] + 1) * (degree[1] + 1) * (degree[2] + 1);
+  const Eigen::Index controls = lattice_point_count(degree);
   Coordinates c;
   try {
     c.W.resize(n, controls);

@@ -193,7 +193,7 @@ TEST_F(ControlsTest, MisusedInputsAreInvalidArgumentNamingTheProblem) {
   // A cage with a flipped triangle.
   TriangleMesh flipped = box_cage();
   std::swap(flipped.F(3, 1), flipped.F(3, 2));
-  expect_invalid(create("mvc", mesh, cage_input(flipped), {}, &r), "cage");
+  expect_invalid(create("mvc", mesh, cage_input(flipped), {}, &r), "not consistently oriented");
   // Groups index the 8 cage points, not the mesh's vertices.
   expect_invalid(create("mvc", mesh, cage_input(box_cage()),
                         {group("far", v1::VertexGroup::ROLE_HANDLE, {8})}, &r),
@@ -294,12 +294,7 @@ TEST(ControlsSnapshot, ACageSessionSurvivesARestartWithItsCage) {
   auto s = start_server(o);
   ASSERT_TRUE(s);
   auto c = connect_to(*s);
-  bool serving = false;
-  for (int i = 0; i < 200 && !serving; ++i) {  // restored in the background
-    c->health("", &serving);
-    if (!serving) std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
-  ASSERT_TRUE(serving);
+  ASSERT_TRUE(wait_until_serving(*c));  // restored in the background
   v1::SessionInfo info;
   ASSERT_TRUE(c->get_session(id, &info).ok());
   EXPECT_EQ(info.controls().kind(), "cage");

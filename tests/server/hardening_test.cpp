@@ -303,12 +303,7 @@ TEST(Hardening, ASnapshotThatCannotBeWrittenIsAnErrorNotASilentLoss) {
   ASSERT_TRUE(server);
   // Restoring an empty folder takes a moment; wait for it.
   DeformClient c = connect(*server);
-  bool serving = false;
-  for (int i = 0; i < 200 && !serving; ++i) {
-    (void)c.health("", &serving);
-    if (!serving) std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  ASSERT_TRUE(serving);
+  ASSERT_TRUE(testing::wait_until_serving(c, 200, std::chrono::milliseconds(10)));
   {
     FileSizeLimit full(64);  // smaller than any snapshot: as on a full disk
     grpc::Status s;

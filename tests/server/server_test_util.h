@@ -4,9 +4,11 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "client/client.h"
@@ -46,6 +48,18 @@ inline std::unique_ptr<client::DeformClient> connect_to(const server::DeformServ
                                                         client::ConnectOptions c = {}) {
   c.address = server.address();
   return std::make_unique<client::DeformClient>(c);
+}
+
+/// Polls the server's health until it answers SERVING (a server restoring its snapshots answers
+/// NOT_SERVING first), for at most `tries` x `every`; true when it did.
+inline bool wait_until_serving(client::DeformClient& c, int tries = 200,
+                               std::chrono::milliseconds every = std::chrono::milliseconds(50)) {
+  bool serving = false;
+  for (int i = 0; i < tries && !serving; ++i) {
+    (void)c.health("", &serving);
+    if (!serving) std::this_thread::sleep_for(every);
+  }
+  return serving;
 }
 
 /// Opens an Edit stream on session `id`; `iterations` 0 keeps the method's option.

@@ -9,6 +9,7 @@
 
 #include "client/client.h"
 #include "server/server.h"
+#include "server/server_test_util.h"
 #include "server/snapshot.h"
 
 namespace deform {
@@ -101,12 +102,7 @@ TEST(SnapshotMessages, AClientAskingForACorruptSessionGetsNoServerPath) {
   co.address = (*s)->address();
   co.timeout = std::chrono::milliseconds(5000);
   client::DeformClient c(co);
-  bool serving = false;
-  for (int i = 0; i < 200 && !serving; ++i) {  // restored in the background: at most 10 s
-    c.health("", &serving);
-    if (!serving) std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
-  ASSERT_TRUE(serving);
+  ASSERT_TRUE(testing::wait_until_serving(c));  // restored in the background: at most 10 s
   v1::SessionInfo info;
   const grpc::Status g = c.get_session("broken-1", &info);
   EXPECT_EQ(g.error_code(), grpc::StatusCode::DATA_LOSS) << g.error_message();

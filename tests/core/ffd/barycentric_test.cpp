@@ -27,17 +27,14 @@ Coordinates coordinates(const Cage& cage, const Eigen::MatrixX3d& points, int th
   return c.is_ok() ? std::move(c).value() : Coordinates{};
 }
 
-double diagonal(const Cage& cage) {
-  return bounding_box(cage.V).diagonal();
-}
-
 TEST(Barycentric, LinearPrecisionAndPartitionOfUnityAreExact) {
   for (const NamedCage& nc : all_cages()) {
-    const Eigen::MatrixX3d points = testing::random_inside(nc.cage, 2000, 1);
+    const Eigen::MatrixX3d points = testing::interior_points(nc.cage, 2000, 1, 0.0);
     const Coordinates c = coordinates(nc.cage, points);
     ASSERT_EQ(c.W.rows(), points.rows()) << nc.name;
     ASSERT_EQ(c.W.cols(), nc.cage.V.rows()) << nc.name;
-    const CoordinateErrors e = coordinate_errors(c.W, points, nc.cage.V, diagonal(nc.cage));
+    const CoordinateErrors e =
+        coordinate_errors(c.W, points, nc.cage.V, testing::cage_diagonal(nc.cage));
     EXPECT_LT(e.linear_precision, 1e-14) << nc.name;
     EXPECT_LT(e.partition_of_unity, 1e-14) << nc.name;
   }
@@ -45,7 +42,7 @@ TEST(Barycentric, LinearPrecisionAndPartitionOfUnityAreExact) {
 
 TEST(Barycentric, NonNegativeWithAtMostOneElementsCornersPerPoint) {
   for (const NamedCage& nc : all_cages()) {
-    const Eigen::MatrixX3d points = testing::random_inside(nc.cage, 2000, 2);
+    const Eigen::MatrixX3d points = testing::interior_points(nc.cage, 2000, 2, 0.0);
     const Coordinates c = coordinates(nc.cage, points);
     EXPECT_GE(c.W.minCoeff(), 0.0) << nc.name;
     const int corners = nc.cage.planar() ? 3 : 4;
@@ -69,7 +66,7 @@ TEST(Barycentric, InterpolatesAtTheCageVertices) {
 TEST(Barycentric, ContinuousAcrossElementFaces) {
   constexpr int kSteps = 4000;
   for (const NamedCage& nc : all_cages()) {
-    const Eigen::MatrixX3d ends = testing::random_inside(nc.cage, 40, 3);
+    const Eigen::MatrixX3d ends = testing::interior_points(nc.cage, 40, 3, 0.0);
     double worst = 0;
     int walks = 0;
     for (int w = 0; w + 1 < ends.rows(); w += 2) {
@@ -83,7 +80,7 @@ TEST(Barycentric, ContinuousAcrossElementFaces) {
       const double step = (ends.row(w + 1) - ends.row(w)).norm() / kSteps;
       for (int s = 0; s < kSteps; ++s) {
         const double change = (c.W.row(s + 1) - c.W.row(s)).cwiseAbs().maxCoeff();
-        worst = std::max(worst, change / step * diagonal(nc.cage));
+        worst = std::max(worst, change / step * testing::cage_diagonal(nc.cage));
       }
     }
     EXPECT_GT(walks, 3) << nc.name;
@@ -112,11 +109,12 @@ TEST(Barycentric, ConcavePolygonIsTriangulatedInside) {
 // degenerate remainder); the ear test treats it as blocking.
 TEST(Barycentric, VertexOnACandidateDiagonalBlocksTheEar) {
   const Cage cage = testing::polygon_cage({{0, 0}, {2, 0}, {2, 3}, {1, 1}, {0, 2}});
-  const Eigen::MatrixX3d points = testing::random_inside(cage, 500, 8);
+  const Eigen::MatrixX3d points = testing::interior_points(cage, 500, 8, 0.0);
   const Coordinates c = coordinates(cage, points);
   EXPECT_EQ(c.figures.at("elements"), 3);
   EXPECT_GE(c.W.minCoeff(), 0.0);
-  EXPECT_LT(coordinate_errors(c.W, points, cage.V, diagonal(cage)).linear_precision, 1e-14);
+  EXPECT_LT(coordinate_errors(c.W, points, cage.V, testing::cage_diagonal(cage)).linear_precision,
+            1e-14);
   const Coordinates at_vertices = coordinates(cage, cage.V);
   EXPECT_LT((at_vertices.W - Eigen::MatrixXd::Identity(5, 5)).cwiseAbs().maxCoeff(), 1e-12);
 }
@@ -124,15 +122,16 @@ TEST(Barycentric, VertexOnACandidateDiagonalBlocksTheEar) {
 TEST(Barycentric, StarShapedFromALaterVertex) {
   // Vertex 0 of the L prism does not see the whole L; another vertex does.
   const Cage cage = testing::l_prism_cage();
-  const Eigen::MatrixX3d points = testing::random_inside(cage, 500, 4);
+  const Eigen::MatrixX3d points = testing::interior_points(cage, 500, 4, 0.0);
   const Coordinates c = coordinates(cage, points);
-  EXPECT_LT(coordinate_errors(c.W, points, cage.V, diagonal(cage)).linear_precision, 1e-14);
+  EXPECT_LT(coordinate_errors(c.W, points, cage.V, testing::cage_diagonal(cage)).linear_precision,
+            1e-14);
   EXPECT_GT(c.figures.at("elements"), 0);
 }
 
 TEST(Barycentric, RefusesACageStarShapedFromNoVertex) {
   const Cage cage = testing::u_prism_cage();
-  const Eigen::MatrixX3d points = testing::random_inside(cage, 10, 5);
+  const Eigen::MatrixX3d points = testing::interior_points(cage, 10, 5, 0.0);
   auto c = barycentric_coordinates(cage, points);
   ASSERT_FALSE(c.is_ok());
   EXPECT_EQ(c.status().code(), ErrorCode::InvalidArgument);
@@ -143,7 +142,7 @@ TEST(Barycentric, RefusesACageStarShapedFromNoVertex) {
 
 TEST(Barycentric, RefusesPointsOutsideTheCage) {
   for (const NamedCage& nc : all_cages()) {
-    Eigen::MatrixX3d points = testing::random_inside(nc.cage, 5, 6);
+    Eigen::MatrixX3d points = testing::interior_points(nc.cage, 5, 6, 0.0);
     points.row(3) = bounding_box(nc.cage.V).max.transpose() + Eigen::RowVector3d(1, 1, 0);
     auto c = barycentric_coordinates(nc.cage, points);
     ASSERT_FALSE(c.is_ok()) << nc.name;
@@ -155,7 +154,7 @@ TEST(Barycentric, RefusesPointsOutsideTheCage) {
 
 TEST(Barycentric, TheSameWeightsWithAnyThreadCount) {
   const Cage cage = testing::octahedron_cage();
-  const Eigen::MatrixX3d points = testing::random_inside(cage, 3000, 7);
+  const Eigen::MatrixX3d points = testing::interior_points(cage, 3000, 7, 0.0);
   EXPECT_EQ(coordinates(cage, points, 1).W, coordinates(cage, points, 3).W);
 }
 
@@ -166,7 +165,7 @@ TEST(Barycentric, ArmadilloInItsBoxCage) {
   ASSERT_EQ(cage.V.rows(), 98);
   ASSERT_EQ(points.rows(), 43243);
   const Coordinates c = coordinates(cage, points);
-  const CoordinateErrors e = coordinate_errors(c.W, points, cage.V, diagonal(cage));
+  const CoordinateErrors e = coordinate_errors(c.W, points, cage.V, testing::cage_diagonal(cage));
   EXPECT_LT(e.linear_precision, 1e-14);
   EXPECT_LT(e.partition_of_unity, 1e-14);
   EXPECT_GE(c.W.minCoeff(), 0.0);

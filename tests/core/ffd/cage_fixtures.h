@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "core/ffd/cage_test_util.h"
 #include "ffd/controls.h"
 #include "io/mesh_io.h"
 #include "mesh/primitives.h"
@@ -59,29 +60,10 @@ inline Cage tetrahedron_cage() {
 
 /// The prism of height `height` over a counter-clockwise polygon (x, y pairs) and its
 /// triangulation (counter-clockwise triples of polygon ids): bottom ids 0..n-1 at z = 0, top
-/// ids n..2n-1.
+/// ids n..2n-1 (extruded(), unchecked).
 inline Cage prism_cage(const std::vector<Eigen::Vector2d>& polygon,
                        const std::vector<Eigen::Vector3i>& triangles, double height) {
-  const int n = static_cast<int>(polygon.size());
-  Cage c;
-  c.V.resize(2 * n, 3);
-  for (int i = 0; i < n; ++i) {
-    c.V.row(i) << polygon[i].x(), polygon[i].y(), 0;
-    c.V.row(n + i) << polygon[i].x(), polygon[i].y(), height;
-  }
-  const int t = static_cast<int>(triangles.size());
-  c.F.resize(2 * t + 2 * n, 3);
-  for (int k = 0; k < t; ++k) {
-    const Eigen::Vector3i& f = triangles[k];
-    c.F.row(k) << f[0], f[2], f[1];                  // bottom, facing -z
-    c.F.row(t + k) << n + f[0], n + f[1], n + f[2];  // top
-  }
-  for (int i = 0; i < n; ++i) {
-    const int j = (i + 1) % n;
-    c.F.row(2 * t + 2 * i) << i, j, n + j;
-    c.F.row(2 * t + 2 * i + 1) << i, n + j, n + i;
-  }
-  return c;
+  return cage_from(extruded(polygon, triangles, 0, height));
 }
 
 /// The L [0,2]^2 minus [1,2]^2, listed from (2,0) (a vertex that does not see the whole L),
@@ -136,27 +118,6 @@ inline std::vector<NamedCage> cages_2d() {
   return {{"square", square_cage()},
           {"concave", concave_polygon_cage()},
           {"collinear-square", collinear_square_cage()}};
-}
-
-/// n points drawn uniformly from the cage's bounding box (z = the cage's for a planar cage)
-/// that lie inside it, seeded.
-inline Eigen::MatrixX3d random_inside(const Cage& cage, int n, unsigned seed) {
-  const BoundingBox box = bounding_box(cage.V);
-  std::mt19937 rng{seed};
-  std::uniform_real_distribution<double> u(0, 1);
-  Eigen::MatrixX3d points(n, 3);
-  int count = 0;
-  while (count < n) {
-    Eigen::MatrixX3d batch(64, 3);
-    for (int i = 0; i < 64; ++i) {
-      for (int a = 0; a < 3; ++a) batch(i, a) = box.min[a] + u(rng) * (box.max[a] - box.min[a]);
-    }
-    const std::vector<char> inside = inside_cage(cage, batch);
-    for (int i = 0; i < 64 && count < n; ++i) {
-      if (inside[static_cast<std::size_t>(i)]) points.row(count++) = batch.row(i);
-    }
-  }
-  return points;
 }
 
 /// The armadillo's box cage of ../shared (closed, outward) as a Cage, or an empty cage when the

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/LU>
 #include <random>
 #include <stdexcept>
 #include <string>
@@ -110,6 +111,23 @@ inline Eigen::MatrixX3d interior_points(const Cage& cage, int count, unsigned se
       if (inside[static_cast<std::size_t>(i)]) P.row(got++) = batch.row(i);
   }
   return P;
+}
+
+/// Barycentric coordinates of the rows of P in the tetrahedron of the first four rows of V.
+inline Eigen::MatrixXd tetrahedron_coordinates(const Eigen::MatrixX3d& V,
+                                               const Eigen::MatrixX3d& P) {
+  Eigen::Matrix4d A;
+  A.topRows<3>() = V.topRows<4>().transpose();
+  A.row(3).setOnes();
+  Eigen::MatrixXd rhs(4, P.rows());
+  rhs.topRows<3>() = P.transpose();
+  rhs.row(3).setOnes();
+  return A.fullPivLu().solve(rhs).transpose();
+}
+
+/// The diagonal of the cage's bounding box.
+inline double cage_diagonal(const Cage& cage) {
+  return bounding_box(cage.V).diagonal();
 }
 
 }  // namespace deform::testing

@@ -37,17 +37,14 @@ Coordinates coordinates(const Cage& cage, const Eigen::MatrixX3d& points, int re
   return c.is_ok() ? std::move(c).value() : Coordinates{};
 }
 
-double diagonal(const Cage& cage) {
-  return bounding_box(cage.V).diagonal();
-}
-
 TEST(Harmonic, PartitionOfUnityAndNonNegative) {
   for (const NamedCage& nc : all_cages()) {
-    const Eigen::MatrixX3d points = testing::random_inside(nc.cage, 1000, 1);
+    const Eigen::MatrixX3d points = testing::interior_points(nc.cage, 1000, 1, 0.0);
     const Coordinates c = coordinates(nc.cage, points, 16);
     ASSERT_EQ(c.W.rows(), points.rows()) << nc.name;
     ASSERT_EQ(c.W.cols(), nc.cage.V.rows()) << nc.name;
-    const CoordinateErrors e = coordinate_errors(c.W, points, nc.cage.V, diagonal(nc.cage));
+    const CoordinateErrors e =
+        coordinate_errors(c.W, points, nc.cage.V, testing::cage_diagonal(nc.cage));
     EXPECT_LT(e.partition_of_unity, 1e-12) << nc.name;
     EXPECT_GE(c.W.minCoeff(), -1e-12) << nc.name;
     EXPECT_LE(c.W.maxCoeff(), 1 + 1e-12) << nc.name;
@@ -63,12 +60,13 @@ TEST(Harmonic, LinearPrecisionIsTheReportedFigureAndConverges) {
                                           {"tetrahedron", testing::tetrahedron_cage()},
                                           {"concave", testing::concave_polygon_cage()}};
   for (const NamedCage& nc : slanted) {
-    const Eigen::MatrixX3d points = testing::random_inside(nc.cage, 1000, 2);
+    const Eigen::MatrixX3d points = testing::interior_points(nc.cage, 1000, 2, 0.0);
     double previous = INFINITY;
     for (int resolution : {8, 16, 32}) {
       const Coordinates c = coordinates(nc.cage, points, resolution);
       const double figure = c.figures.at("linear_precision_error");
-      const CoordinateErrors e = coordinate_errors(c.W, points, nc.cage.V, diagonal(nc.cage));
+      const CoordinateErrors e =
+          coordinate_errors(c.W, points, nc.cage.V, testing::cage_diagonal(nc.cage));
       EXPECT_EQ(e.linear_precision, figure) << nc.name << " at " << resolution;
       EXPECT_LT(figure, 0.75 * previous) << nc.name << " at " << resolution;
       EXPECT_LT(figure, 0.2 / resolution) << nc.name << " at " << resolution;
@@ -86,7 +84,7 @@ TEST(Harmonic, LinearPrecisionIsExactAwayFromTheCage) {
                               {"l-prism", testing::l_prism_cage()},
                               {"square", testing::square_cage()},
                               {"collinear-square", testing::collinear_square_cage()}}) {
-    const Eigen::MatrixX3d points = testing::random_inside(nc.cage, 1000, 3);
+    const Eigen::MatrixX3d points = testing::interior_points(nc.cage, 1000, 3, 0.0);
     for (int resolution : {8, 16, 32}) {
       const Coordinates c = coordinates(nc.cage, points, resolution);
       EXPECT_LT(c.figures.at("linear_precision_error"), 1e-12) << nc.name << " at " << resolution;
@@ -95,7 +93,7 @@ TEST(Harmonic, LinearPrecisionIsExactAwayFromTheCage) {
   // The octahedron |x| + |y| + |z| <= 1 at resolution 16 (h = 1/8): points whose distance to
   // its faces, (1 - |x|_1) / sqrt(3), exceeds a cell's diagonal sqrt(3) h.
   const Cage octahedron = testing::octahedron_cage();
-  const Eigen::MatrixX3d all = testing::random_inside(octahedron, 4000, 4);
+  const Eigen::MatrixX3d all = testing::interior_points(octahedron, 4000, 4, 0.0);
   std::vector<Eigen::Index> deep;
   for (Eigen::Index i = 0; i < all.rows(); ++i)
     if (all.row(i).cwiseAbs().sum() < 1 - 3.0 / 8 - 1e-9) deep.push_back(i);
@@ -163,7 +161,7 @@ TEST(Harmonic, InteriorNodesAreThoseInsideTheCage) {
             nodes.row(i + n[0] * (j + n[1] * k)) =
                 (origin + h * Eigen::Vector3d(i, j, k)).transpose();
       const std::vector<char> inside = inside_cage(nc.cage, nodes);
-      const Eigen::MatrixX3d points = testing::random_inside(nc.cage, 10, 5);
+      const Eigen::MatrixX3d points = testing::interior_points(nc.cage, 10, 5, 0.0);
       const Coordinates c = coordinates(nc.cage, points, resolution);
       EXPECT_EQ(c.figures.at("grid_nodes"), nodes.rows()) << nc.name << " at " << resolution;
       EXPECT_EQ(c.figures.at("interior_nodes"), std::count(inside.begin(), inside.end(), 1))
@@ -174,13 +172,13 @@ TEST(Harmonic, InteriorNodesAreThoseInsideTheCage) {
 
 TEST(Harmonic, TheSameWeightsWithAnyThreadCount) {
   const Cage cage = testing::l_prism_cage();
-  const Eigen::MatrixX3d points = testing::random_inside(cage, 2000, 6);
+  const Eigen::MatrixX3d points = testing::interior_points(cage, 2000, 6, 0.0);
   EXPECT_EQ(coordinates(cage, points, 16, 1).W, coordinates(cage, points, 16, 3).W);
 }
 
 TEST(Harmonic, RefusesResolutionsOutOfRange) {
   const Cage cage = testing::cube_cage();
-  const Eigen::MatrixX3d points = testing::random_inside(cage, 10, 7);
+  const Eigen::MatrixX3d points = testing::interior_points(cage, 10, 7, 0.0);
   for (int resolution : {3, 257, -1}) {
     HarmonicOptions o;
     o.resolution = resolution;
@@ -195,7 +193,7 @@ TEST(Harmonic, RefusesResolutionsOutOfRange) {
 TEST(Harmonic, RefusesAGridOverTwoToTheTwentyFourNodes) {
   // A cube at 256 cells a side: 259^3 = 17.4M nodes.
   const Cage cage = testing::cube_cage();
-  const Eigen::MatrixX3d points = testing::random_inside(cage, 10, 8);
+  const Eigen::MatrixX3d points = testing::interior_points(cage, 10, 8, 0.0);
   auto c = harmonic_coordinates(cage, points, HarmonicOptions{256, 0});
   ASSERT_FALSE(c.is_ok());
   EXPECT_EQ(c.status().code(), ErrorCode::ResourceExhausted);
@@ -204,7 +202,7 @@ TEST(Harmonic, RefusesAGridOverTwoToTheTwentyFourNodes) {
 
 TEST(Harmonic, RefusesPointsOutsideTheCage) {
   for (const NamedCage& nc : all_cages()) {
-    Eigen::MatrixX3d points = testing::random_inside(nc.cage, 5, 9);
+    Eigen::MatrixX3d points = testing::interior_points(nc.cage, 5, 9, 0.0);
     points.row(2) = bounding_box(nc.cage.V).min.transpose() - Eigen::RowVector3d(1, 1, 0);
     HarmonicOptions o;
     o.resolution = 8;

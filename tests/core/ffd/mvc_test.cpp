@@ -192,17 +192,6 @@ TEST(Mvc, OnAPolygonEdgeItIsLinear) {
   }
 }
 
-// Barycentric coordinates of the rows of P in the tetrahedron of the first four rows of V.
-Eigen::MatrixXd tetrahedron_coordinates(const Eigen::MatrixX3d& V, const Eigen::MatrixX3d& P) {
-  Eigen::Matrix4d A;
-  A.topRows<3>() = V.topRows<4>().transpose();
-  A.row(3).setOnes();
-  Eigen::MatrixXd rhs(4, P.rows());
-  rhs.topRows<3>() = P.transpose();
-  rhs.row(3).setOnes();
-  return A.fullPivLu().solve(rhs).transpose();
-}
-
 TEST(Mvc, OnATetrahedronItIsBarycentric) {
   // Four points have one set of coordinates with partition of unity and linear precision: any
   // generalized barycentric coordinates reduce to them, inside the cage and outside.

@@ -209,17 +209,6 @@ TEST(Wachspress, PolygonVerticesAndEdges) {
   EXPECT_LT((wachspress(c, c.V) - bilinear(c.V)).cwiseAbs().maxCoeff(), 1e-15);
 }
 
-// Barycentric coordinates of the rows of P in the tetrahedron of the first four rows of V.
-Eigen::MatrixXd tetrahedron_coordinates(const Eigen::MatrixX3d& V, const Eigen::MatrixX3d& P) {
-  Eigen::Matrix4d A;
-  A.topRows<3>() = V.topRows<4>().transpose();
-  A.row(3).setOnes();
-  Eigen::MatrixXd rhs(4, P.rows());
-  rhs.topRows<3>() = P.transpose();
-  rhs.row(3).setOnes();
-  return A.fullPivLu().solve(rhs).transpose();
-}
-
 TEST(Wachspress, OnATetrahedronItIsBarycentric) {
   const Cage tet = cage_of(tetrahedron_surface());
   const Eigen::MatrixX3d P = interior_points(tet, 300, 5);
