@@ -624,6 +624,9 @@ Status DeformationService::persist_mesh(const Session& session) {
 
 Status DeformationService::persist_state(Session& session, bool only_if_changed) {
   if (!store_) return Status::ok();
+  // Capture and write under the session's store lock: a concurrent writer neither shares the
+  // temporary file nor puts an older state over this one.
+  const auto held = store_->lock(session.id());
   std::optional<EditingState> state = session.editing_state(only_if_changed);
   if (!state) return Status::ok();
   snap::SessionState st;

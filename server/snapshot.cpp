@@ -143,18 +143,29 @@ Status SnapshotStore::read_file(const std::string& name, std::string* payload) c
   return Status::ok();
 }
 
+std::recursive_mutex& SnapshotStore::stripe(const std::string& session_id) {
+  return stripes_[std::hash<std::string>{}(session_id) % stripes_.size()];
+}
+
+std::unique_lock<std::recursive_mutex> SnapshotStore::lock(const std::string& session_id) {
+  return std::unique_lock<std::recursive_mutex>(stripe(session_id));
+}
+
 Status SnapshotStore::write_mesh(const snap::SessionMesh& mesh) {
   if (!valid_id(mesh.session_id())) return internal_error("bad session id for a snapshot");
+  const auto held = lock(mesh.session_id());
   return write_file(mesh.session_id() + ".mesh", mesh.SerializeAsString());
 }
 
 Status SnapshotStore::write_state(const std::string& session_id, const snap::SessionState& state) {
   if (!valid_id(session_id)) return internal_error("bad session id for a snapshot");
+  const auto held = lock(session_id);
   return write_file(session_id + ".state", state.SerializeAsString());
 }
 
 void SnapshotStore::remove(const std::string& session_id) {
   if (!valid_id(session_id)) return;
+  const auto held = lock(session_id);
   ::unlink((dir_ + "/" + session_id + ".mesh").c_str());
   ::unlink((dir_ + "/" + session_id + ".state").c_str());
 }

@@ -3,7 +3,9 @@
 // the payload length and a 64-bit checksum, so a torn or corrupted file is detected on load.
 #pragma once
 
+#include <array>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -26,6 +28,12 @@ class SnapshotStore {
   /// Removes a session's files (closing a session).
   void remove(const std::string& session_id);
 
+  /// Serializes one session's writes: hold it across capturing a session's state and writing
+  /// it, so two writers (a CreateSession and the periodic snapshot) neither share a temporary
+  /// file nor put an older state over a newer one. Writes of other sessions go on in parallel
+  /// (striped by id). The write_* calls take it too (it is recursive).
+  std::unique_lock<std::recursive_mutex> lock(const std::string& session_id);
+
   struct Loaded {
     std::string session_id;
     /// DataLoss naming the session, which of its files (mesh or state) and what is wrong, or
@@ -44,9 +52,11 @@ class SnapshotStore {
  private:
   explicit SnapshotStore(std::string dir) : dir_(std::move(dir)) {}
   Status write_file(const std::string& name, const std::string& payload);
+  std::recursive_mutex& stripe(const std::string& session_id);
   Status read_file(const std::string& name, std::string* payload) const;
 
   std::string dir_;
+  std::array<std::recursive_mutex, 32> stripes_;
 };
 
 }  // namespace deform::server

@@ -6,9 +6,12 @@
 #include <google/protobuf/util/message_differencer.h>
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include "support/temp_dir.h"
 #include "support/test_meshes.h"
@@ -221,6 +224,27 @@ TEST_F(Snapshot, ALeftoverTemporaryFileIsNotASession) {
   const auto l = load_only(*store);
   EXPECT_EQ(l.session_id, "a");
   EXPECT_TRUE(l.status.is_ok()) << l.status.to_string();
+}
+
+TEST_F(Snapshot, ConcurrentWritesOfOneSessionAllSucceed) {
+  // A CreateSession and the periodic snapshot write the same session's state at once; a shared
+  // temporary file made one of them fail its rename (seen as CreateSession UNAVAILABLE).
+  ASSERT_TRUE(store->write_mesh(sample_mesh("busy")).is_ok());
+  std::vector<std::thread> writers;
+  std::atomic<int> failures{0};
+  for (int t = 0; t < 4; ++t) {
+    writers.emplace_back([&] {
+      for (int k = 0; k < 50; ++k) {
+        if (!store->write_state("busy", sample_state()).is_ok()) ++failures;
+        if (!store->write_mesh(sample_mesh("busy")).is_ok()) ++failures;
+      }
+    });
+  }
+  for (auto& w : writers) w.join();
+  EXPECT_EQ(failures.load(), 0);
+  const auto l = load_only(*store);
+  EXPECT_TRUE(l.status.is_ok()) << l.status.to_string();
+  EXPECT_TRUE(l.has_state);
 }
 
 TEST_F(Snapshot, RemoveDeletesBothFiles) {
