@@ -22,6 +22,7 @@
 #include "linalg/ordering.h"
 #include "linalg/worker_pool.h"
 #include "mesh/components.h"
+#include "mesh/triangle_shape.h"
 
 namespace deform {
 namespace {
@@ -167,8 +168,10 @@ Result<std::shared_ptr<SurfaceData>> precompute(const TriangleMesh& file_mesh,
         d->corner[6 * f + k] = v1[k];
         d->corner[6 * f + 3 + k] = v2[k];
       }
+      // A weightless face (no weights, or the uniform fallback) adds nothing to the energy: the
+      // identity sum_k w_k |d_k|^2 = ||C_f||^2 / area holds for cotangent weights only.
       const double area = 0.5 * (p[1] - p[0]).cross(p[2] - p[0]).norm();
-      d->inv_area[f] = 1.0 / area;
+      d->inv_area[f] = weightless_triangle(p[0], p[1], p[2]) ? 0.0 : 1.0 / area;
       // Rest term of the face, counted once per corner vertex (each vertex sums over its faces).
       const double rest_f = w01 * (p[1] - p[0]).squaredNorm() + w02 * (p[2] - p[0]).squaredNorm() +
                             w12 * (p[2] - p[1]).squaredNorm();

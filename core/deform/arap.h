@@ -89,7 +89,7 @@ struct ArapOptions {
 
 /// Precomputes ARAP on a triangle mesh (weights, per-face or per-edge rest tables); for
 /// ArapEnergy::Elements see make_arap_elements_model.
-/// Errors: InvalidArgument for bad ids, non-finite positions, degenerate faces (named), or
+/// Errors: InvalidArgument for bad ids, non-finite positions, repeated ids in a face (named), or
 /// options out of range.
 Result<std::unique_ptr<Model>> make_arap_model(const TriangleMesh& mesh,
                                                const ArapOptions& options);

@@ -18,6 +18,7 @@
 #include "linalg/ordering.h"
 #include "linalg/worker_pool.h"
 #include "mesh/components.h"
+#include "mesh/triangle_shape.h"
 
 namespace deform {
 namespace {
@@ -63,7 +64,8 @@ struct ElementData {
 template <int K>
 using ElementMatrix = Eigen::Matrix<int, Eigen::Dynamic, K>;
 
-// Cotangent weights per element edge, validating the mesh (degenerate elements are refused).
+// Cotangent weights per element edge, validating the mesh (degenerate tets are refused;
+// weightless triangles get no weight).
 Result<Eigen::MatrixXd> element_weights(const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F) {
   DEFORM_ASSIGN_OR_RETURN(Eigen::MatrixX3d C, cotangent_half_weights(V, F));
   return Eigen::MatrixXd(C);
@@ -141,7 +143,11 @@ Result<std::shared_ptr<ElementData<K>>> precompute(const Eigen::MatrixX3d& V,
     } else {
       measure = std::abs((p[1] - p[0]).dot((p[2] - p[0]).cross(p[3] - p[0]))) / 6.0;
     }
-    d->inv_measure[e] = 1.0 / measure;
+    // A weightless triangle (zero weights, or the uniform fallback): the identity behind the
+    // energy's first term holds for cotangent weights only, so the term is left out.
+    bool weightless = false;
+    if constexpr (K == 3) weightless = weightless_triangle(p[0], p[1], p[2]);
+    d->inv_measure[e] = weightless ? 0.0 : 1.0 / measure;
     d->rest[e] = rest;
     d->rest_total += rest;
   }

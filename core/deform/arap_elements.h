@@ -26,7 +26,8 @@
 namespace deform {
 
 /// Precomputes element ARAP on a triangle or tetrahedral mesh (options.energy is ignored).
-/// Errors: InvalidArgument for bad ids, non-finite positions, degenerate elements (named), or
+/// Errors: InvalidArgument for bad ids, non-finite positions, degenerate tetrahedra (named; a
+/// weightless triangle has no weight, cotan_laplacian.h), or
 /// options out of range.
 Result<std::unique_ptr<Model>> make_arap_elements_model(const Mesh& mesh,
                                                         const ArapOptions& options);

@@ -49,7 +49,8 @@ struct LaplacianEditingOptions {
 };
 
 /// Precomputes the operator, delta and L^T L. Errors: InvalidArgument for bad ids, non-finite
-/// positions, degenerate faces (cotan weights; named), or options out of range.
+/// positions, repeated ids in a face (named), or options out of range. Weightless faces
+/// contribute no cotangent weight (cotan_laplacian.h).
 Result<std::unique_ptr<Model>> make_laplacian_editing_model(const TriangleMesh& mesh,
                                                             const LaplacianEditingOptions& options);
 

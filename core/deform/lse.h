@@ -75,11 +75,11 @@ struct LseOptions {
 /// Precomputes LSE on a triangle mesh: L, delta, the per-vertex similarity fits, M and M^T M,
 /// and the fill-reducing order.
 /// @param[in] mesh  #V x 3 positions, #F x 3 triangles.
-/// Errors: InvalidArgument for bad ids, non-finite positions, or degenerate faces (cotan weights
-/// only; named); ResourceExhausted / NumericalFailure when the ordering fails.
-/// The Model's factorize() additionally refuses (InvalidArgument) a connected component whose
-/// constrained vertices are fewer than 3 or collinear at rest (named by its size and first
-/// vertex).
+/// Errors: InvalidArgument for bad ids, non-finite positions, or repeated ids in a face (named;
+/// weightless faces contribute no cotangent weight, cotan_laplacian.h); ResourceExhausted /
+/// NumericalFailure when the ordering fails. The Model's factorize() additionally refuses
+/// (InvalidArgument) a connected component whose constrained vertices are fewer than 3 or collinear
+/// at rest (named by its size and first vertex).
 Result<std::unique_ptr<Model>> make_lse_model(const TriangleMesh& mesh, const LseOptions& options);
 
 }  // namespace deform

@@ -55,7 +55,7 @@ Result<double> estimated_model_bytes(const MethodSpec& spec, const MethodOptions
 
 /// Builds a Model. Errors: NotFound for an unknown method; InvalidArgument for an unknown
 /// option key, a value that does not parse or is out of range (the message names the key), or
-/// a mesh the method cannot take (a tet mesh for a surface method, degenerate triangles that
+/// a mesh the method cannot take (a tet mesh for a surface method, degenerate tetrahedra that
 /// make its weights infinite), a missing input the method needs or one it does not take, and
 /// the errors of the control structure's checks (make_cage, check_encloses, lattice_box).
 Result<std::unique_ptr<Model>> prepare_model(std::string_view method, const Mesh& mesh,

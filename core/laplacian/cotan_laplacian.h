@@ -15,8 +15,12 @@
 // makes L reproduce linear functions exactly at interior vertices of planar meshes. Negative
 // weights do break the maximum principle (an M-matrix property), which no deformer here needs.
 //
-// Degenerate faces (zero area to working precision, |u x v| <= 16 eps max|e|^2) have infinite
-// cotangents and are refused.
+// Weightless faces (mesh/triangle_shape.h: zero area, needles and caps, whose cotangents are
+// infinite or huge) stay in the mesh but contribute no weight; their vertices keep the weights
+// of their other faces, and a vertex all of whose faces are weightless gets uniform weights to
+// the neighbours in those faces (each such face gives each of its two edges at the vertex the
+// half weight 1/2, so an interior edge weighs 1). L then stays PSD and every row of a vertex in
+// a face is non-empty.
 #pragma once
 
 #include <Eigen/Core>
@@ -34,8 +38,9 @@ namespace deform {
 /// @param[in] V  #V x 3 positions
 /// @param[in] F  #F x 3 triangles
 /// @return #F x 3
-/// Errors: InvalidArgument for an id out of range, a repeated id in a face, a non-finite
-/// position, or a degenerate face (named, with its vertices).
+/// Weightless faces get zeros, or the uniform fallback above.
+/// Errors: InvalidArgument for an id out of range, a repeated id in a face or a non-finite
+/// position (named).
 Result<Eigen::MatrixX3d> cotangent_half_weights(const Eigen::MatrixX3d& V,
                                                 const Eigen::MatrixX3i& F);
 

@@ -6,11 +6,13 @@
 
 #include "laplacian/cotan_laplacian.h"
 #include "laplacian/tet_laplacian.h"
+#include "mesh/triangle_shape.h"
 
 namespace deform {
 
 Result<Eigen::VectorXd> mass_matrix(const TriangleMesh& mesh, MassMatrixType type) {
-  // cotangent_half_weights validates the mesh and refuses degenerate faces.
+  // cotangent_half_weights validates the mesh; a weightless face (mesh/triangle_shape.h) has
+  // no meaningful angles, so it takes the barycentric split of its (near-zero) area.
   DEFORM_ASSIGN_OR_RETURN(const Eigen::MatrixX3d C, cotangent_half_weights(mesh.V, mesh.F));
   Eigen::VectorXd M = Eigen::VectorXd::Zero(mesh.vertex_count());
   for (Eigen::Index f = 0; f < mesh.F.rows(); ++f) {
@@ -21,7 +23,7 @@ Result<Eigen::VectorXd> mass_matrix(const TriangleMesh& mesh, MassMatrixType typ
       p[k] = mesh.V.row(v[k]);
     }
     const double area = 0.5 * (p[1] - p[0]).cross(p[2] - p[0]).norm();
-    if (type == MassMatrixType::Barycentric) {
+    if (type == MassMatrixType::Barycentric || weightless_triangle(p[0], p[1], p[2])) {
       for (int k = 0; k < 3; ++k) M[v[k]] += area / 3.0;
       continue;
     }

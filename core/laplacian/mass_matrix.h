@@ -18,7 +18,8 @@ enum class MassMatrixType {
 
 /// Diagonal of the lumped mass matrix M of a triangle mesh: #V, entries >= 0 (0 for a vertex in
 /// no face), summing to the total area.
-/// Errors: InvalidArgument as cotangent_half_weights (bad ids, non-finite, degenerate faces).
+/// Weightless faces (mesh/triangle_shape.h) split their area barycentrically.
+/// Errors: InvalidArgument as cotangent_half_weights (bad ids, repeated ids, non-finite).
 Result<Eigen::VectorXd> mass_matrix(const TriangleMesh& mesh, MassMatrixType type);
 
 /// Diagonal of the barycentric mass matrix of a tet mesh: |volume| / 4 per corner; sums to the

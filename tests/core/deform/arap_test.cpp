@@ -382,6 +382,11 @@ TEST(Arap, TheEnergyHistoryIsBounded) {
   }
 }
 
+TEST(Arap, DeformsMeshesWithDegenerateFaces) {
+  for (const char* energy : {"spokes_and_rims", "spokes", "elements"})
+    expect_finite_on_degenerate_faces("arap", {{"energy", energy}});
+}
+
 TEST(Arap, ConstraintSetsAreCheckedBeforeFactorizing) {
   // Two disjoint spheres; constraining only the first leaves the second undetermined.
   TriangleMesh a = icosphere(1), b = icosphere(1);

@@ -70,16 +70,30 @@ inline std::vector<int> spread_constraints(const TriangleMesh& mesh, int stride,
   return out;
 }
 
-/// `method` refuses the degenerate assets with its default (cotan) weights, saying why, and
-/// accepts them with uniform weights (which use no geometry).
-inline void expect_cotan_weights_refuse_degenerate_faces(const std::string& method) {
+/// `method` with `options` deforms the degenerate assets (zero-area faces get no cotangent
+/// weight, cotan_laplacian.h): a corner handle moved, the result finite and the handle met.
+inline void expect_finite_on_degenerate_faces(const std::string& method,
+                                              const MethodOptions& options = {},
+                                              double handle_tolerance = 1e-6) {
+  std::string label = method;
+  for (const auto& [k, v] : options) label += " " + k + "=" + v;
   for (const auto& a : mesh_assets()) {
     if (!a.degenerate) continue;
-    auto cot = prepare_model(method, Mesh{a.mesh}, {});
-    EXPECT_EQ(cot.status().code(), ErrorCode::InvalidArgument) << method << " " << a.name;
-    EXPECT_NE(cot.status().message().find("degenerate"), std::string::npos);
-    EXPECT_TRUE(prepare_model(method, Mesh{a.mesh}, {{"weights", "uniform"}}).is_ok())
-        << method << " " << a.name;
+    auto model = prepare_model(method, Mesh{a.mesh}, options);
+    ASSERT_TRUE(model.is_ok()) << label << ": " << model.status().message();
+    const int n = a.mesh.vertex_count();
+    const std::vector<int> constrained{0, 1, 2, n - 1};  // 3 non-collinear for lse
+    auto deformer = (*model)->factorize(constrained);
+    ASSERT_TRUE(deformer.is_ok()) << label << ": " << deformer.status().message();
+    Eigen::MatrixX3d targets(4, 3);
+    for (int k = 0; k < 4; ++k) targets.row(k) = a.mesh.V.row(constrained[k]);
+    targets(3, 2) += 0.5;
+    Eigen::MatrixX3d X = a.mesh.V;
+    auto state = (*deformer)->make_state();
+    const auto report = (*deformer)->solve(targets, X, {}, *state);
+    ASSERT_TRUE(report.is_ok()) << label << ": " << report.status().message();
+    EXPECT_TRUE(X.allFinite()) << label;
+    EXPECT_NEAR(X(n - 1, 2), a.mesh.V(n - 1, 2) + 0.5, handle_tolerance) << label;
   }
 }
 

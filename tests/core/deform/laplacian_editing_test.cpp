@@ -145,9 +145,10 @@ TEST(LaplacianEditing, RotatedHandlesDoNotRotateTheDetails) {
   EXPECT_LT(max_row_distance(rows(X, c), rows(rotated, c)), 1e-12);
 }
 
-TEST(LaplacianEditing, RefusesDegenerateFacesWithCotanWeights) {
-  // The umbrella operator has no geometry: it accepts the mesh.
-  expect_cotan_weights_refuse_degenerate_faces("laplacian");
+TEST(LaplacianEditing, DeformsMeshesWithDegenerateFaces) {
+  expect_finite_on_degenerate_faces("laplacian");
+  expect_finite_on_degenerate_faces("laplacian", {{"weights", "uniform"}});
+  expect_finite_on_degenerate_faces("laplacian", {{"constraints", "soft"}}, 1e-3);
 }
 
 TEST(LaplacianEditing, SoftConstraintsNeedAConstrainedVertexPerComponentToo) {

@@ -396,8 +396,9 @@ TEST(Lse, TooFewOrCollinearConstraintsAreRefused) {
   EXPECT_EQ((*model)->factorize({0, 4, 25}).status().code(), ErrorCode::InvalidArgument);
 }
 
-TEST(Lse, RefusesDegenerateFacesWithCotanWeights) {
-  expect_cotan_weights_refuse_degenerate_faces("lse");
+TEST(Lse, DeformsMeshesWithDegenerateFaces) {
+  expect_finite_on_degenerate_faces("lse");
+  expect_finite_on_degenerate_faces("lse", {{"weights", "uniform"}});
 }
 
 TEST(Lse, SolveChecksItsInputsAndIsIndependentOfThreadsAndBackend) {

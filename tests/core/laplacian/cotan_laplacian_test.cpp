@@ -88,15 +88,49 @@ TEST(CotanLaplacian, MatchesLibiglPublishedConstants) {
   EXPECT_NEAR(T.coeff(0, 1), -1.0 / std::sqrt(3.0), 1e-14);
 }
 
-TEST(CotanLaplacian, RefusesDegenerateFacesNamingThem) {
+TEST(CotanLaplacian, WeightlessFacesGiveNoWeightAndTheRestStaysFinite) {
   for (const auto& a : mesh_assets()) {
     if (!a.degenerate) continue;
     const auto L = cotan_laplacian(a.mesh);
-    ASSERT_FALSE(L.is_ok()) << a.name;
-    EXPECT_EQ(L.status().code(), ErrorCode::InvalidArgument);
-    EXPECT_NE(L.status().message().find("face "), std::string::npos) << L.status().message();
-    EXPECT_NE(L.status().message().find("degenerate"), std::string::npos) << L.status().message();
+    ASSERT_TRUE(L.is_ok()) << a.name << ": " << L.status().message();
+    EXPECT_TRUE(Eigen::MatrixXd(*L).allFinite()) << a.name;
   }
+  // Oracle: a square split in two, plus a zero-area triangle (0, 1, 4) with vertex 4 the
+  // midpoint of edge 01. The two good triangles' weights are unchanged by the sliver.
+  TriangleMesh square;
+  square.V.resize(4, 3);
+  square.V << 0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0;
+  square.F.resize(2, 3);
+  square.F << 0, 1, 2, 0, 2, 3;
+  TriangleMesh sliver = square;
+  sliver.V.conservativeResize(5, 3);
+  sliver.V.row(4) << 0.5, 0, 0;
+  sliver.F.conservativeResize(3, 3);
+  sliver.F.row(2) << 0, 4, 1;
+  const Eigen::MatrixXd Ls = Eigen::MatrixXd(*cotan_laplacian(square));
+  const Eigen::MatrixXd Lv = Eigen::MatrixXd(*cotan_laplacian(sliver));
+  // Vertex 4 is in the sliver only: the uniform fallback ties it to 0 and 1 with weight 1/2,
+  // which also adds 1/2 to 0 and 1's diagonals; the rest of the square's block is unchanged.
+  EXPECT_NEAR(Lv(4, 4), 1.0, 1e-15);
+  EXPECT_NEAR(Lv(4, 0), -0.5, 1e-15);
+  EXPECT_NEAR(Lv(4, 1), -0.5, 1e-15);
+  EXPECT_NEAR(Lv(0, 1), Ls(0, 1), 1e-15);  // the sliver's edge 01 weight is dropped
+  EXPECT_NEAR(Lv(2, 3), Ls(2, 3), 1e-15);
+  EXPECT_NEAR(Lv(0, 0), Ls(0, 0) + 0.5, 1e-15);
+  // A needle (apex 1e-10 off the long edge) is weightless too: its half cotangents would be
+  // about 1e10.
+  TriangleMesh needle = square;
+  needle.V.conservativeResize(5, 3);
+  needle.V.row(4) << 0.5, -1e-10, 0;
+  needle.F.conservativeResize(3, 3);
+  needle.F.row(2) << 0, 4, 1;
+  const auto Cn = cotangent_half_weights(needle.V, needle.F);
+  ASSERT_TRUE(Cn.is_ok());
+  EXPECT_EQ(Cn->row(2).cwiseAbs().maxCoeff(), 0.5);  // the fallback at vertex 4 only
+  EXPECT_EQ((*Cn)(2, 1), 0.0);                       // edge (1, 0), opposite vertex 4: no weight
+}
+
+TEST(CotanLaplacian, RefusesBadIdsAndNonFinitePositions) {
   TriangleMesh bad = cube_surface();
   bad.F(3, 1) = 42;
   EXPECT_EQ(cotan_laplacian(bad).status().code(), ErrorCode::InvalidArgument);
