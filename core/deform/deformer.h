@@ -171,7 +171,9 @@ class Model {
   /// message names the component's size and one of its vertices; checked on the mesh graph
   /// before factorizing); NumericalFailure when the factorization breaks down. Methods with a
   /// control structure need no factorization: any subset of the control points (even none or
-  /// all) is a valid constraint set.
+  /// all) is a valid constraint set. The vertex-handle methods built by prepare_model wrap
+  /// their models so that a component without a constrained vertex follows, stays at rest or
+  /// is refused with FailedPrecondition instead (deform/free_components.h).
   virtual Result<std::unique_ptr<Deformer>> factorize(
       const std::vector<int>& constrained) const = 0;
 

@@ -4,9 +4,12 @@
 
 #include <limits>
 #include <string>
+#include <type_traits>
+#include <variant>
 
 #include "deform/arap.h"
 #include "deform/arap_elements.h"
+#include "deform/free_components.h"
 #include "deform/laplacian_editing.h"
 #include "deform/lse.h"
 #include "deform/method_options.h"
@@ -16,6 +19,7 @@
 #include "ffd/lattice.h"
 #include "ffd/mvc.h"
 #include "ffd/wachspress.h"
+#include "mesh/components.h"
 
 namespace deform {
 namespace {
@@ -60,6 +64,18 @@ OptionSpec weights_option(const std::string& note) {
           "Laplacian: cotangent weights, or the uniform umbrella operator (x_i minus the mean of "
           "its neighbours)" +
               note};
+}
+
+// Every vertex-handle method's treatment of components without a constrained vertex.
+OptionSpec free_components_option() {
+  return {"free_components",
+          "enum",
+          "follow",
+          {"follow", "rest", "refuse"},
+          "a connected component with no constrained vertex: follow = moves rigidly with the "
+          "nearest constrained surface (best-fit motion of its 32 nearest vertices there); rest = "
+          "stays at rest; refuse = the groups are refused (FAILED_PRECONDITION naming the "
+          "pieces) (core/deform/free_components.h)"};
 }
 
 // Dense coordinates hold 8 bytes per mesh vertex and control point.
@@ -275,6 +291,7 @@ std::vector<MethodSpec> build_specs() {
           ordering_option(),
           threads_option(),
       }});
+  for (MethodSpec& m : specs) m.options.push_back(free_components_option());
   add_free_form_specs(specs);
   return specs;
 }
@@ -311,6 +328,11 @@ Result<double> estimated_model_bytes(const MethodSpec& spec, const MethodOptions
   return bytes;
 }
 
+namespace {
+Result<std::unique_ptr<Model>> prepare_vertex_model(const MethodSpec* spec, const OptionReader& r,
+                                                    const Mesh& mesh, const MethodOptions& options);
+}  // namespace
+
 Result<std::unique_ptr<Model>> prepare_model(std::string_view method, const Mesh& mesh,
                                              const MethodOptions& options,
                                              const ModelInputs& inputs) {
@@ -326,6 +348,28 @@ Result<std::unique_ptr<Model>> prepare_model(std::string_view method, const Mesh
                             "' deforms tetrahedral meshes; this is a triangle mesh");
   }
   if (spec->controls != ControlKind::Vertices) return prepare_free_form(*spec, r, mesh, inputs);
+  DEFORM_ASSIGN_OR_RETURN(std::unique_ptr<Model> model,
+                          prepare_vertex_model(spec, r, mesh, options));
+  DEFORM_ASSIGN_OR_RETURN(const int free, r.get_enum("free_components"));
+  Components components = std::visit(
+      [](const auto& m) {
+        if constexpr (std::is_same_v<std::decay_t<decltype(m)>, TetMesh>) {
+          return connected_components(m.vertex_count(), m.T);
+        } else {
+          return connected_components(m.vertex_count(), m.F);
+        }
+      },
+      mesh);
+  return with_free_components(std::move(model), std::move(components), positions(mesh),
+                              static_cast<FreeComponents>(free));  // choices in enum order
+}
+
+namespace {
+
+// The vertex-handle methods' models, before free_components wraps them.
+Result<std::unique_ptr<Model>> prepare_vertex_model(const MethodSpec* spec, const OptionReader& r,
+                                                    const Mesh& mesh,
+                                                    const MethodOptions& options) {
   DEFORM_ASSIGN_OR_RETURN(const CholeskyOptions solver, read_solver(r));
 
   if (spec->name == "laplacian") {
@@ -367,5 +411,7 @@ Result<std::unique_ptr<Model>> prepare_model(std::string_view method, const Mesh
   }
   return internal_error("method '" + spec->name + "' is listed but not built");
 }
+
+}  // namespace
 
 }  // namespace deform

@@ -18,4 +18,5 @@ list(APPEND DEFORM_CORE_SOURCES
   deform/lse.cpp
   deform/method_options.cpp
   deform/methods.cpp
+  deform/free_components.cpp
 )

@@ -284,11 +284,15 @@ TEST_F(ServiceTest, BadMeshesAndOptionsAreInvalidArgument) {
     F << two.F, (second.F.array() + n).matrix();
     two.V = V;
     two.F = F;
+    // Accepted by default (the free bar follows); refused with free_components=refuse.
     v1::CreateSessionHeader h;
     for (const auto& g : bar_groups(bar())) *h.add_groups() = g;
+    EXPECT_TRUE(c.create_session(client::upload_from_mesh(two), h, &r).ok());
+    (*h.mutable_options())["free_components"] = "refuse";
     const grpc::Status s = c.create_session(client::upload_from_mesh(two), h, &r);
-    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << client::describe(s);
-    EXPECT_NE(s.error_message().find("component"), std::string::npos) << s.error_message();
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::FAILED_PRECONDITION) << client::describe(s);
+    EXPECT_NE(s.error_message().find("338 vertices starting at vertex 338"), std::string::npos)
+        << s.error_message();
   }
 }
 

@@ -396,12 +396,13 @@ TEST(Arap, ConstraintSetsAreCheckedBeforeFactorizing) {
   m.F.resize(a.F.rows() * 2, 3);
   m.F << a.F, (b.F.array() + static_cast<int>(a.V.rows())).matrix();
   for (const char* energy : kEnergies) {
-    auto model = prepare_model("arap", Mesh{m}, {{"energy", energy}});
+    auto model =
+        prepare_model("arap", Mesh{m}, {{"energy", energy}, {"free_components", "refuse"}});
     ASSERT_TRUE(model.is_ok());
     auto d = (*model)->factorize({0, 3});
     ASSERT_FALSE(d.is_ok());
-    EXPECT_EQ(d.status().code(), ErrorCode::InvalidArgument);
-    EXPECT_NE(d.status().message().find("starting at vertex 42"), std::string::npos)
+    EXPECT_EQ(d.status().code(), ErrorCode::FailedPrecondition);
+    EXPECT_NE(d.status().message().find("42 vertices starting at vertex 42"), std::string::npos)
         << d.status().message();
     EXPECT_EQ((*model)->factorize({}).status().code(), ErrorCode::InvalidArgument);
     std::vector<int> all(static_cast<std::size_t>(m.vertex_count()));

@@ -367,13 +367,13 @@ TriangleMesh two_spheres() {
 
 TEST(Lse, ComponentWithoutConstraintIsRefusedNamingIt) {
   const TriangleMesh m = two_spheres();
-  auto model = prepare_model("lse", Mesh{m}, {});
+  auto model = prepare_model("lse", Mesh{m}, {{"free_components", "refuse"}});
   ASSERT_TRUE(model.is_ok()) << model.status().to_string();
   const auto s = (*model)->factorize({0, 5, 9, 17}).status();  // first sphere only
-  EXPECT_EQ(s.code(), ErrorCode::InvalidArgument);
-  EXPECT_NE(s.message().find("component 1"), std::string::npos) << s.message();
-  EXPECT_NE(s.message().find("42 vertices"), std::string::npos) << s.message();
-  EXPECT_NE(s.message().find("vertex 42"), std::string::npos) << s.message();
+  EXPECT_EQ(s.code(), ErrorCode::FailedPrecondition);
+  EXPECT_NE(s.message().find("1 connected component has"), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("42 vertices starting at vertex 42"), std::string::npos)
+      << s.message();
   EXPECT_TRUE((*model)->factorize({0, 5, 9, 17, 42, 50, 60}).is_ok());
 }
 

@@ -103,7 +103,8 @@ TEST(Methods, ListsLseAsADirectSurfaceMethodWithWeightsAndSolverOptions) {
   EXPECT_FALSE(m.volume);
   std::vector<std::string> names;
   for (const OptionSpec& o : m.options) names.push_back(o.name);
-  EXPECT_EQ(names, (std::vector<std::string>{"weights", "solver", "ordering", "threads"}));
+  EXPECT_EQ(names, (std::vector<std::string>{"weights", "solver", "ordering", "threads",
+                                             "free_components"}));
   EXPECT_EQ(m.options[0].default_value, "cotan");
   EXPECT_EQ(m.options[0].choices, (std::vector<std::string>{"cotan", "uniform"}));
   auto model = prepare_model("lse", Mesh{icosphere(2)}, {{"weights", "uniform"}});

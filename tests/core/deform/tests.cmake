@@ -12,6 +12,7 @@ deform_add_test(deform_core_deform_tests
     core/deform/laplacian_editing_test.cpp
     core/deform/lse_test.cpp
     core/deform/methods_test.cpp
+    core/deform/free_components_test.cpp
     core/deform/arap_cgal_oracle_test.cpp
     core/deform/deformer_allocation_test.cpp
   LIBS deform_core deform_scenario
