@@ -381,6 +381,14 @@ void print_controls(const v1::Controls& c) {
   std::fprintf(stderr, "\n");
 }
 
+// What the server found in the mesh and what it did about it, one line each (stderr).
+void print_validation(const v1::ValidationSummary& v) {
+  std::fprintf(stderr, "validation: %u components, %u boundary loops, %s\n", v.components(),
+               v.boundary_loops(),
+               v.consistently_oriented() ? "consistently oriented" : "not consistently oriented");
+  for (const std::string& w : v.warnings()) std::fprintf(stderr, "  %s\n", w.c_str());
+}
+
 int run_create(const Common& common, const std::string& mesh_path, const std::string& method,
                const std::vector<std::string>& opt_pairs,
                const std::vector<std::string>& group_specs, const std::string& groups_from,
@@ -418,6 +426,7 @@ int run_create(const Common& common, const std::string& mesh_path, const std::st
   if (header.groups_size() > 0)
     std::fprintf(stderr, ", factorize %s ms", fmt_ms(r.timings().factorize_ms()).c_str());
   std::fprintf(stderr, "\n");
+  print_validation(r.validation());
   print_controls(r.controls());
   return 0;
 }

@@ -46,6 +46,9 @@ int main(int argc, char** argv) {
   app.add_option("--max-memory-bytes", options.limits.max_memory_bytes,
                  "memory all sessions may hold together (0 = 60% of RAM)")
       ->capture_default_str();
+  app.add_flag("--strict-meshes", options.limits.strict_meshes,
+               "refuse meshes with defects (degenerate, duplicate or non-manifold faces, "
+               "unreferenced vertices) in every CreateSession and Deform, as their strict does");
   app.add_option("--max-uploads", options.limits.max_concurrent_uploads,
                  "CreateSession uploads open at once (more are RESOURCE_EXHAUSTED)")
       ->capture_default_str();

@@ -29,6 +29,9 @@ struct LimitOptions {
   /// benchmarks' peak RSS growth of an ARAP session is 580-930 B/vertex): a mesh whose
   /// estimate does not fit the budget is refused before its precomputation starts.
   std::size_t estimated_bytes_per_vertex = 1024;
+  /// Every CreateSession and Deform is strict (as if its `strict` were set): meshes with the
+  /// defects mesh/repair.h treats are refused instead (deformd --strict-meshes).
+  bool strict_meshes = false;
 };
 
 struct StreamOptions {

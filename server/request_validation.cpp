@@ -7,6 +7,7 @@
 #include "io/mesh_io.h"
 #include "mesh/components.h"
 #include "mesh/mesh_arrays.h"
+#include "mesh/repair.h"
 #include "server/convert.h"
 #include "server/draco_sandbox.h"
 
@@ -228,7 +229,10 @@ Result<ParsedMesh> parse_mesh(v1::MeshFormat format, std::string_view bytes,
   out.validate_ms = ms_since(start);
   DeformableOptions deformable;
   deformable.allow_unreferenced = !strict;
+  deformable.accept_editable = !strict;
   DEFORM_RETURN_IF_ERROR(check_deformable(out.report, deformable));
+  if (!strict)
+    out.repairs = std::visit([&](auto& m) { return repair_for_editing(m, out.report); }, out.mesh);
   if (out.report.unreferenced_vertices.count > 0) {
     out.unreferenced = std::visit(
         [](const auto& m) {
@@ -265,9 +269,10 @@ Result<PreparedSession> prepare_session(const SessionSpec& spec, const ServerOpt
       upload += upload_bytes(a.bytes, a.positions, a.triangles, a.tetrahedra);
     DEFORM_RETURN_IF_ERROR(reserve(2 * upload, "parsing the upload"));
   }
-  DEFORM_ASSIGN_OR_RETURN(out.parsed,
-                          parse_mesh(spec.format, spec.bytes, spec.positions, spec.triangles,
-                                     spec.tetrahedra, options.limits, spec.strict, reserve));
+  DEFORM_ASSIGN_OR_RETURN(
+      out.parsed,
+      parse_mesh(spec.format, spec.bytes, spec.positions, spec.triangles, spec.tetrahedra,
+                 options.limits, spec.strict || options.limits.strict_meshes, reserve));
   DEFORM_ASSIGN_OR_RETURN(out.method, find_method(spec.method.empty() ? "arap" : spec.method));
   DEFORM_RETURN_IF_ERROR(check_has_elements(out.parsed.mesh, *out.method));
   out.options = effective_options(*out.method, spec.options);

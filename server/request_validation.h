@@ -19,6 +19,7 @@
 #include "deform/v1/deform.pb.h"
 #include "ffd/controls.h"
 #include "mesh/mesh.h"
+#include "mesh/repair.h"
 #include "mesh/validate.h"
 #include "server/options.h"
 #include "stream/quantization.h"
@@ -92,6 +93,9 @@ struct ParsedMesh {
   double validate_ms = 0;
   ValidationReport report;
   std::vector<int> unreferenced;  ///< held at rest (unless strict refused them); sorted
+  /// Unless strict: the defects accepted and their treatments (mesh/repair.h), already
+  /// applied to `mesh` (duplicate faces and faces repeating a vertex dropped).
+  std::vector<Repair> repairs;
 };
 
 /// Reserves `bytes` of the memory budget for work about to start, until the caller's build
@@ -99,7 +103,9 @@ struct ParsedMesh {
 using ReserveMemory = std::function<Status(std::size_t bytes, const char* what)>;
 
 /// Parses (a file format: read_mesh, Draco in the sandbox; or raw arrays) and validates an
-/// uploaded mesh within `limits` (check_deformable; `strict` refuses unreferenced vertices).
+/// uploaded mesh within `limits` (check_deformable). Unless `strict`, the defects repair.h
+/// treats are accepted and treated (ParsedMesh::repairs); `strict` refuses them, and
+/// unreferenced vertices, as InvalidArgument.
 /// `reserve`, when given, is asked for the session's estimated peak (vertices x
 /// limits.estimated_bytes_per_vertex) once the vertex count is known, before validation.
 Result<ParsedMesh> parse_mesh(v1::MeshFormat format, std::string_view bytes,

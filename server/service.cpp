@@ -52,13 +52,15 @@ grpc::ServerUnaryReactor* finish_later(grpc::CallbackServerContext* context,
   return reactor;
 }
 
-void fill_validation(const ValidationReport& r, v1::ValidationSummary* out) {
+void fill_validation(const ValidationReport& r, const std::vector<Repair>& repairs,
+                     v1::ValidationSummary* out) {
   out->set_components(static_cast<std::uint32_t>(r.component_count));
   out->set_boundary_loops(static_cast<std::uint32_t>(r.boundary_loop_count));
   out->set_consistently_oriented(r.consistently_oriented);
   if (r.component_count > 1) {
     out->add_warnings(std::to_string(r.component_count) +
-                      " connected components: each needs at least one constrained vertex");
+                      " connected components: one without a constrained vertex follows the "
+                      "nearest constrained one (method option free_components)");
   }
   if (r.boundary_loop_count > 0)
     out->add_warnings(std::to_string(r.boundary_loop_count) + " boundary loops");
@@ -66,6 +68,17 @@ void fill_validation(const ValidationReport& r, v1::ValidationSummary* out) {
   if (r.unreferenced_vertices.count > 0) {
     out->add_warnings(std::to_string(r.unreferenced_vertices.count) +
                       " unreferenced vertices (in no face) are held at their rest positions");
+  }
+  for (const Repair& repair : repairs) {
+    if (repair.kind == "unreferenced_vertices") continue;  // warned about above
+    out->add_warnings(repair.describe());
+  }
+  for (const Repair& repair : repairs) {
+    v1::Repair* p = out->add_repairs();
+    p->set_kind(repair.kind);
+    p->set_count(static_cast<std::uint32_t>(repair.count));
+    for (int id : repair.first) p->add_first_ids(static_cast<std::uint32_t>(id));
+    p->set_treatment(repair.treatment);
   }
 }
 
@@ -362,7 +375,7 @@ class CreateSessionReactor final : public grpc::ServerReadReactor<v1::CreateSess
     t->set_upload_ms(upload_ms_);
     response_->set_method(session->method());
     options_to_proto(session->options(), response_->mutable_options());
-    fill_validation(built.report, response_->mutable_validation());
+    fill_validation(built.report, built.repairs, response_->mutable_validation());
     grid_to_proto(session->grid(), response_->mutable_grid());
     controls_to_proto(session->model(), session->control_rest(), session->lattice(), true,
                       response_->mutable_controls());
@@ -561,7 +574,7 @@ Result<BuiltSession> DeformationService::build_session(const SessionSpec& spec,
   init.grid = prepared.grid;
   init.quantization = prepared.quantization;
   init.implicit_fixed = std::move(parsed.unreferenced);
-  init.strict = spec.strict;
+  init.strict = spec.strict || options_.limits.strict_meshes;
   init.owner = spec.owner;
   init.inputs = std::move(prepared.inputs);
   init.lattice = spec.lattice;
@@ -578,6 +591,7 @@ Result<BuiltSession> DeformationService::build_session(const SessionSpec& spec,
     out.factorize_ms = g->factorize_ms;
   }
   out.report = std::move(parsed.report);
+  out.repairs = std::move(parsed.repairs);
   return out;
 }
 

@@ -27,6 +27,7 @@ struct BuiltSession {
   std::shared_ptr<Session> session;
   double parse_ms = 0, validate_ms = 0, precompute_ms = 0, factorize_ms = 0;
   ValidationReport report;
+  std::vector<Repair> repairs;  ///< the defects accepted and their treatments (mesh/repair.h)
 };
 
 class DeformationService final : public v1::Deformation::CallbackService {

@@ -7,6 +7,7 @@ target_link_libraries(deform_process_support PRIVATE deform_warnings)
 deform_add_test(deform_server_tests
   SOURCES
     server/service_test.cpp
+    server/defects_test.cpp
     server/streaming_test.cpp
     server/security_test.cpp
     server/status_map_test.cpp

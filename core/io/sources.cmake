@@ -8,4 +8,5 @@ list(APPEND DEFORM_CORE_SOURCES
   io/draco_mesh.cpp
   io/writers.cpp
   mesh/validate.cpp
+  mesh/repair.cpp
 )

@@ -103,21 +103,9 @@ struct Problem {
   std::string list;     // the first ids
 };
 
-std::vector<Problem> problems(const ValidationReport& r, const DeformableOptions& options = {}) {
-  std::vector<Problem> out;
-  auto ids = [&](const IdOffenders& o, const char* elem, const char* what, const char* one,
-                 const char* many) {
-    if (o.empty()) return;
-    const int first = o.first.empty() ? -1 : o.first[0];
-    out.push_back({o.count, std::string(elem) + " " + std::to_string(first) + " " + what,
-                   plural(o.count, one, many), list_ids(o)});
-  };
-  ids(r.non_finite_vertices, "vertex", "has a non-finite coordinate", "non-finite vertex",
-      "non-finite vertices");
-  ids(r.invalid_faces, "face", "references a vertex id outside [0, #V)", "invalid face",
-      "invalid faces");
-  ids(r.invalid_tets, "tetrahedron", "references a vertex id outside [0, #V)",
-      "invalid tetrahedron", "invalid tetrahedra");
+// The triangle-mesh problems that DeformableOptions::accept_editable lets through.
+template <class Ids>
+void surface_problems(const ValidationReport& r, std::vector<Problem>& out, Ids& ids) {
   if (!r.degenerate_faces.empty()) {
     const int first = r.degenerate_faces.first[0];
     const bool repeated =
@@ -138,6 +126,24 @@ std::vector<Problem> problems(const ValidationReport& r, const DeformableOptions
          list_edges(r.non_manifold_edges)});
   ids(r.non_manifold_vertices, "vertex", "is non-manifold (more than one fan of faces)",
       "non-manifold vertex", "non-manifold vertices");
+}
+
+std::vector<Problem> problems(const ValidationReport& r, const DeformableOptions& options = {}) {
+  std::vector<Problem> out;
+  auto ids = [&](const IdOffenders& o, const char* elem, const char* what, const char* one,
+                 const char* many) {
+    if (o.empty()) return;
+    const int first = o.first.empty() ? -1 : o.first[0];
+    out.push_back({o.count, std::string(elem) + " " + std::to_string(first) + " " + what,
+                   plural(o.count, one, many), list_ids(o)});
+  };
+  ids(r.non_finite_vertices, "vertex", "has a non-finite coordinate", "non-finite vertex",
+      "non-finite vertices");
+  ids(r.invalid_faces, "face", "references a vertex id outside [0, #V)", "invalid face",
+      "invalid faces");
+  ids(r.invalid_tets, "tetrahedron", "references a vertex id outside [0, #V)",
+      "invalid tetrahedron", "invalid tetrahedra");
+  if (!options.accept_editable) surface_problems(r, out, ids);
   ids(r.degenerate_tets, "tetrahedron", "is degenerate (zero volume or repeated vertex id)",
       "degenerate tetrahedron", "degenerate tetrahedra");
   ids(r.inverted_tets, "tetrahedron", "is inverted (negative volume)", "inverted tetrahedron",

@@ -125,6 +125,10 @@ struct DeformableOptions {
   /// Unreferenced vertices are not an error (a deformer then keeps them where they are; see
   /// GroupSet's implicit fixed vertices). Scans often carry stray points.
   bool allow_unreferenced = false;
+  /// Degenerate and duplicate faces and non-manifold edges and vertices are not an error: the
+  /// caller applies repair_for_editing (mesh/repair.h), whose treatments make every method's
+  /// mathematics well defined on them. Tetrahedral meshes' defects stay errors.
+  bool accept_editable = false;
 };
 
 /// Ok when the report has none of the problems above (boundaries, several components and
