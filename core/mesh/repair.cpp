@@ -81,12 +81,19 @@ std::vector<Repair> repair_for_editing(TriangleMesh& mesh, const ValidationRepor
   };
   add(from_ids("duplicate_faces", report.duplicate_faces, kDroppedDuplicate));
   add(from_ids("repeated_vertex_faces", report.repeated_vertex_faces, kDroppedRepeated));
-  if (!report.duplicate_faces.empty() || !report.repeated_vertex_faces.empty())
+  // What is kept is described as it is after the drop (a duplicate also makes its edges
+  // non-manifold): the kept faces are validated again.
+  ValidationReport kept;
+  const bool dropped = !report.duplicate_faces.empty() || !report.repeated_vertex_faces.empty();
+  if (dropped) {
     mesh.F = kept_faces(mesh.F, dropped_faces(mesh.F));
+    kept = validate_mesh(mesh);
+  }
+  const ValidationReport& now = dropped ? kept : report;
   add(from_ids("weightless_faces", weightless_faces(mesh), kWeightless));
-  add(from_edges("non_manifold_edges", report.non_manifold_edges, kKeptAsIs));
-  add(from_ids("non_manifold_vertices", report.non_manifold_vertices, kKeptAsIs));
-  add(from_edges("inconsistently_oriented_edges", report.inconsistent_edges, kKeptAsIs));
+  add(from_edges("non_manifold_edges", now.non_manifold_edges, kKeptAsIs));
+  add(from_ids("non_manifold_vertices", now.non_manifold_vertices, kKeptAsIs));
+  add(from_edges("inconsistently_oriented_edges", now.inconsistent_edges, kKeptAsIs));
   add(from_ids("unreferenced_vertices", report.unreferenced_vertices, kUnreferenced));
   return out;
 }

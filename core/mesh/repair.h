@@ -32,7 +32,9 @@ struct Repair {
 };
 
 /// Applies the treatments above to `mesh` (which `report` validated) and lists them, in a
-/// stable order, leaving out the defects not found. Faces keep their relative order.
+/// stable order, leaving out the defects not found. Faces keep their relative order. The kinds
+/// after the drops (weightless faces, non-manifold and inconsistent elements) describe, and
+/// their ids index, the mesh after the drops (it is validated again when a face was dropped).
 std::vector<Repair> repair_for_editing(TriangleMesh& mesh, const ValidationReport& report);
 /// Tetrahedral meshes: lists the unreferenced vertices (nothing is changed).
 std::vector<Repair> repair_for_editing(TetMesh& mesh, const ValidationReport& report);

@@ -5,5 +5,6 @@ deform_add_test(deform_core_mesh_tests
     core/mesh/components_test.cpp
     core/mesh/mesh_arrays_test.cpp
     core/mesh/validate_test.cpp
+    core/mesh/repair_test.cpp
   LIBS deform_core
   LABELS core)
