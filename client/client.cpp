@@ -439,14 +439,16 @@ bool EditClient::apply(const v1::Frame& frame) {
   return true;
 }
 
-grpc::Status EditClient::finish() {
-  {
-    std::lock_guard lock(write_mu_);
-    if (!writes_done_) {
-      stream_->WritesDone();
-      writes_done_ = true;
-    }
+void EditClient::close_writes() {
+  std::lock_guard lock(write_mu_);
+  if (!writes_done_) {
+    stream_->WritesDone();
+    writes_done_ = true;
   }
+}
+
+grpc::Status EditClient::finish() {
+  close_writes();
   v1::EditResponse response;
   while (stream_->Read(&response)) {
     if (response.has_frame()) apply(response.frame());

@@ -142,6 +142,10 @@ class EditClient {
   /// Test hook: flips one coordinate of the state and of its stored copy, as a corrupted
   /// client would; the next delta then fails its checksum.
   void corrupt_state_for_testing();
+  /// Half-closes (no more updates) without reading: the server then ends the stream, and a
+  /// read() blocked on another thread returns false. Safe to call from a thread other than the
+  /// reader's, and more than once.
+  void close_writes();
   /// Half-closes (no more updates), drains remaining frames and returns the final status.
   grpc::Status finish();
   /// Cancels the stream.

@@ -252,10 +252,31 @@ int run_demo(const Common& common, const std::string& method,
   return 0;
 }
 
+// `replay --settle`'s summary line: energies after the last update, and when refining stopped.
+void print_settle(const ReplayOptions& o, const ReplayResult& result) {
+  const SettleSummary s = summarize_settle(result);
+  auto energy = [&](double e) {
+    char buf[64];
+    if (o.reference_energy > 0) {
+      std::snprintf(buf, sizeof buf, "%.7g (%+.3f%%)", e, 100 * (e / o.reference_energy - 1));
+    } else {
+      std::snprintf(buf, sizeof buf, "%.7g", e);
+    }
+    return std::string(buf);
+  };
+  std::printf(
+      "settle %.2f s: energy +250 ms %s, +1 s %s, final %s; %d refinement frames (%d "
+      "iterations), last at +%.0f ms%s\n",
+      o.settle_s, energy(s.energy_at_250ms).c_str(), energy(s.energy_at_1s).c_str(),
+      energy(s.final_energy).c_str(), s.refinement_frames, s.refinement_iterations,
+      s.last_refinement_ms, s.converged ? ", converged" : "");
+}
+
 int run_replay(const Common& common, const std::string& scenario_path, const std::string& method,
                const std::vector<std::string>& opt_pairs, int iterations, double fps,
                const std::string& codec, const std::string& out, const std::string& report_path,
-               const std::string& controls_out, bool keep, bool quiet) {
+               const std::string& controls_out, bool keep, bool quiet, double settle_s,
+               double reference_energy) {
   auto scenario = load_scenario(scenario_path);
   if (!scenario.is_ok()) return fail(scenario.status());
   auto opts = parse_options(opt_pairs);
@@ -267,6 +288,8 @@ int run_replay(const Common& common, const std::string& scenario_path, const std
   o.fps = fps;
   o.codec = parse_codec(codec);
   o.keep_session = keep;
+  o.settle_s = settle_s;
+  o.reference_energy = reference_energy;
   DeformClient client(common.connect());
   ReplayResult result;
   const bool tty = !quiet && isatty(fileno(stderr));
@@ -286,6 +309,7 @@ int run_replay(const Common& common, const std::string& scenario_path, const std
     std::printf("%.1f bits/vertex per frame; %llu updates dropped; wall %.2f s\n",
                 result.bits_per_vertex, static_cast<unsigned long long>(result.updates_dropped),
                 result.wall_s);
+    if (settle_s > 0) print_settle(o, result);
   }
   if (!report_path.empty()) {
     std::ofstream r(report_path);
@@ -712,6 +736,15 @@ int main(int argc, char** argv) {
                   "lattice's points) for scenarios driven by one");
   rep->add_option("--report", report,
                   "write a JSON report (per-frame latency, bytes, solver figures)");
+  double settle_s = 0, reference_energy = 0;
+  rep->add_option("--settle", settle_s,
+                  "after the last update's answer, keep the stream open SECONDS after the last "
+                  "update and record the refinement frames (report: settle, settle_summary)")
+      ->check(CLI::Range(0.0, 3600.0));
+  rep->add_option("--reference-energy", reference_energy,
+                  "the converged energy of the last frame, if known: --settle then reports each "
+                  "energy's relative excess over it")
+      ->check(CLI::NonNegativeNumber);
   rep->add_flag("--keep", keep, "keep the session open afterwards");
   rep->add_flag("--quiet", quiet, "print nothing but errors");
 
@@ -800,7 +833,7 @@ int main(int argc, char** argv) {
   if (*demo) return run_demo(common, method, opts, demo_frames, iterations, demo_out);
   if (*rep)
     return run_replay(common, scenario, scenario_method_name, opts, iterations, fps, codec, out,
-                      report, controls_out, keep, quiet);
+                      report, controls_out, keep, quiet, settle_s, reference_energy);
   if (*create)
     return run_create(common, mesh_path, method, opts, group_specs, groups_from, label, controls);
   if (*sessions) return run_sessions(common, json_out);

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <condition_variable>
+#include <limits>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <numeric>
@@ -51,7 +53,93 @@ nlohmann::json controls_report(const v1::Controls& c) {
           {"precompute_figures", figures}};
 }
 
+// Reads the frames that follow the last update's answer for `seconds` after the last update
+// was sent (`last_sent`): a second thread half-closes the stream at the deadline, so the server
+// ends it and the blocked read returns. Frames decoded after the deadline are not recorded.
+void settle(EditClient& edit, Clock::time_point last_sent, double seconds, ReplayResult* result) {
+  const auto deadline = last_sent + std::chrono::duration_cast<Clock::duration>(
+                                        std::chrono::duration<double>(seconds));
+  std::mutex mu;
+  std::condition_variable cv;
+  bool done = false;
+  std::thread closer([&] {
+    std::unique_lock lock(mu);
+    cv.wait_until(lock, deadline, [&] { return done; });
+    edit.close_writes();
+  });
+  ReceivedFrame f;
+  while (edit.read(&f)) {
+    ++result->frames_received;
+    result->bytes_received += payload_bytes(f.frame);
+    if (f.decoded > deadline) continue;
+    const v1::SolveStats& st = f.frame.stats();
+    result->settle.push_back({ms_between(last_sent, f.decoded), st.energy(),
+                              static_cast<int>(st.iterations()), st.converged(),
+                              f.frame.refinement()});
+  }
+  {
+    std::lock_guard lock(mu);
+    done = true;
+  }
+  cv.notify_one();
+  closer.join();
+}
+
+// The energy of the newest frame decoded by `t_ms` after the last update was sent.
+double energy_at(const ReplayResult& result, double t_ms) {
+  double e = result.frames.empty() ? 0.0 : result.frames.back().energy;
+  for (const SettleRecord& r : result.settle) {
+    if (r.t_ms > t_ms) break;
+    e = r.energy;
+  }
+  return e;
+}
+
+nlohmann::json settle_report(const ReplayOptions& options, const ReplayResult& result) {
+  using nlohmann::json;
+  json frames = json::array();
+  for (const SettleRecord& r : result.settle) {
+    frames.push_back({{"t_ms", r.t_ms},
+                      {"energy", r.energy},
+                      {"iterations", r.iterations},
+                      {"converged", r.converged},
+                      {"refinement", r.refinement}});
+  }
+  const SettleSummary s = summarize_settle(result);
+  json summary = {{"seconds", options.settle_s},
+                  {"energy_at_250ms", s.energy_at_250ms},
+                  {"energy_at_1s", s.energy_at_1s},
+                  {"final_energy", s.final_energy},
+                  {"last_refinement_ms", s.last_refinement_ms},
+                  {"refinement_frames", s.refinement_frames},
+                  {"refinement_iterations", s.refinement_iterations},
+                  {"converged", s.converged}};
+  if (options.reference_energy > 0) {
+    const double ref = options.reference_energy;
+    summary["reference_energy"] = ref;
+    summary["excess_at_250ms"] = s.energy_at_250ms / ref - 1;
+    summary["excess_at_1s"] = s.energy_at_1s / ref - 1;
+    summary["final_excess"] = s.final_energy / ref - 1;
+  }
+  return {{"settle", frames}, {"settle_summary", summary}};
+}
+
 }  // namespace
+
+SettleSummary summarize_settle(const ReplayResult& result) {
+  SettleSummary s;
+  s.energy_at_250ms = energy_at(result, 250);
+  s.energy_at_1s = energy_at(result, 1000);
+  s.final_energy = energy_at(result, std::numeric_limits<double>::infinity());
+  for (const SettleRecord& r : result.settle) {
+    s.converged = r.converged;
+    if (!r.refinement) continue;
+    ++s.refinement_frames;
+    s.refinement_iterations += r.iterations;
+    s.last_refinement_ms = r.t_ms;
+  }
+  return s;
+}
 
 LatencySummary summarize(std::vector<double> v) {
   LatencySummary s;
@@ -244,8 +332,11 @@ grpc::Status replay(DeformClient& client, const Scenario& scenario, const Replay
     sender.join();
     if (last < static_cast<std::uint64_t>(total)) return edit->finish();
   }
-  result->final_positions = edit->positions();
+  // stream_s ends with the last update's answer: settling is not part of the throughput.
   result->stream_s = std::chrono::duration<double>(Clock::now() - stream_start).count();
+  if (options.settle_s > 0 && total > 0)
+    settle(*edit, sent[static_cast<std::size_t>(total) - 1], options.settle_s, result);
+  result->final_positions = edit->positions();
   grpc::Status end = edit->finish();
   if (!end.ok()) return end;
 
@@ -290,37 +381,40 @@ nlohmann::json replay_report(const Scenario& scenario, const ReplayOptions& opti
   json opts = json::object();
   for (const auto& [k, v] : result.created.options()) opts[k] = v;
   const auto& t = result.created.timings();
-  return {{"scenario", scenario.name},
-          {"session_id", result.session_id},
-          {"method", result.created.method()},
-          {"options", opts},
-          {"iterations_per_frame", options.iterations},
-          {"mode", options.fps > 0 ? "open_loop" : "closed_loop"},
-          {"fps", options.fps},
-          {"codec", v1::Codec_Name(options.codec)},
-          {"vertices", result.vertex_count},
-          {"frames", frames},
-          {"frames_received", result.frames_received},
-          {"bytes_received", result.bytes_received},
-          {"updates_dropped", result.updates_dropped},
-          {"latency_ms",
-           {{"p50", result.latency.p50},
-            {"p90", result.latency.p90},
-            {"p99", result.latency.p99},
-            {"max", result.latency.max},
-            {"mean", result.latency.mean}}},
-          {"bits_per_vertex", result.bits_per_vertex},
-          {"wall_s", result.wall_s},
-          {"stream_s", result.stream_s},
-          {"frames_per_s",
-           result.stream_s > 0 ? static_cast<double>(result.frames.size()) / result.stream_s : 0.0},
-          {"controls", controls_report(result.created.controls())},
-          {"timings_ms",
-           {{"upload", t.upload_ms()},
-            {"parse", t.parse_ms()},
-            {"validate", t.validate_ms()},
-            {"precompute", t.precompute_ms()},
-            {"factorize", t.factorize_ms()}}}};
+  json report = {
+      {"scenario", scenario.name},
+      {"session_id", result.session_id},
+      {"method", result.created.method()},
+      {"options", opts},
+      {"iterations_per_frame", options.iterations},
+      {"mode", options.fps > 0 ? "open_loop" : "closed_loop"},
+      {"fps", options.fps},
+      {"codec", v1::Codec_Name(options.codec)},
+      {"vertices", result.vertex_count},
+      {"frames", frames},
+      {"frames_received", result.frames_received},
+      {"bytes_received", result.bytes_received},
+      {"updates_dropped", result.updates_dropped},
+      {"latency_ms",
+       {{"p50", result.latency.p50},
+        {"p90", result.latency.p90},
+        {"p99", result.latency.p99},
+        {"max", result.latency.max},
+        {"mean", result.latency.mean}}},
+      {"bits_per_vertex", result.bits_per_vertex},
+      {"wall_s", result.wall_s},
+      {"stream_s", result.stream_s},
+      {"frames_per_s",
+       result.stream_s > 0 ? static_cast<double>(result.frames.size()) / result.stream_s : 0.0},
+      {"controls", controls_report(result.created.controls())},
+      {"timings_ms",
+       {{"upload", t.upload_ms()},
+        {"parse", t.parse_ms()},
+        {"validate", t.validate_ms()},
+        {"precompute", t.precompute_ms()},
+        {"factorize", t.factorize_ms()}}}};
+  if (options.settle_s > 0) report.update(settle_report(options, result));
+  return report;
 }
 
 }  // namespace deform::client

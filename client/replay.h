@@ -23,6 +23,12 @@ struct ReplayOptions {
   std::string label;
   bool keep_session = false;  ///< leave the session open at the end
   double quantization = 0;    ///< 0 = the server's default
+  /// After the frame answering the last update, keep the stream open this long (seconds) and
+  /// record the refinement frames that arrive (ReplayResult::settle); 0 = close at once.
+  double settle_s = 0;
+  /// The converged energy of the last frame's targets, when known (> 0): the settle summary
+  /// then gives each energy's relative excess over it.
+  double reference_energy = 0;
 };
 
 struct FrameRecord {
@@ -37,6 +43,25 @@ struct FrameRecord {
   int iterations = 0;
   double energy = 0;
   bool checksum_ok = true;
+};
+
+/// A frame that arrived while settling (after the frame answering the last update).
+struct SettleRecord {
+  double t_ms = 0;  ///< last update sent -> this frame decoded
+  double energy = 0;
+  int iterations = 0;  ///< of this frame's solve
+  bool converged = false;
+  bool refinement = false;  ///< marked as a refinement by the server
+};
+
+/// The energy of the newest frame (the last update's answer, or a settle frame) at given times
+/// after the last update was sent.
+struct SettleSummary {
+  double energy_at_250ms = 0, energy_at_1s = 0, final_energy = 0;
+  double last_refinement_ms = 0;  ///< when the newest refinement frame arrived (0: none)
+  int refinement_frames = 0;
+  int refinement_iterations = 0;
+  bool converged = false;  ///< the newest frame said its solve converged
 };
 
 struct LatencySummary {
@@ -58,7 +83,13 @@ struct ReplayResult {
   LatencySummary latency;
   double bits_per_vertex = 0;         ///< mean payload bits per frame / vertex count
   std::uint64_t updates_dropped = 0;  ///< by the server (GetSession at the end)
+  /// Frames after the last update's answer, within ReplayOptions::settle_s; final_positions
+  /// then include them.
+  std::vector<SettleRecord> settle;
 };
+
+/// The settle figures of a replay (the last update's answer as the frame at its latency).
+SettleSummary summarize_settle(const ReplayResult& result);
 
 /// Progress: frames done so far, total.
 using ReplayProgress = std::function<void(int done, int total)>;
@@ -67,7 +98,9 @@ grpc::Status replay(DeformClient& client, const Scenario& scenario, const Replay
                     ReplayResult* result, const ReplayProgress& progress = nullptr);
 
 /// The JSON report: {"scenario","method","frames":[...],"latency_ms":{p50,p90,p99,max,mean},
-/// "bits_per_vertex",...}.
+/// "bits_per_vertex",...}; with settling, "settle":[{t_ms,energy,iterations,converged,
+/// refinement}...] and "settle_summary" (SettleSummary; with a reference energy, each energy's
+/// relative excess over it too).
 nlohmann::json replay_report(const Scenario& scenario, const ReplayOptions& options,
                              const ReplayResult& result);
 

@@ -124,6 +124,42 @@ TEST(Replay, ArmadilloWaveArap) {
   check_replay("scenarios/armadillo-wave.json", "arap", 1);
 }
 
+// Held after the last update, the stream refines: every settle frame is a refinement of the
+// last targets, arrives later than the one before, and has an energy no higher (each ARAP
+// iteration is a pair of exact block minimizations); the refinement ends converged.
+TEST(Replay, SettleRecordsRefinementFramesUntilConverged) {
+  DEFORM_REQUIRE_SHARED("scenarios/knight-dance.json");
+  auto scenario = load_scenario(testing::shared_path("scenarios/knight-dance.json"));
+  ASSERT_TRUE(scenario.is_ok()) << scenario.status().to_string();
+  testing::Deformd deformd({"--refine-delay-ms", "20"});
+  DeformClient c = connect(deformd);
+  client::ReplayOptions o;
+  o.method = "arap";
+  o.iterations = 1;
+  o.settle_s = 3;
+  client::ReplayResult result;
+  const grpc::Status s = client::replay(c, *scenario, o, &result);
+  ASSERT_TRUE(s.ok()) << client::describe(s) << "\n" << deformd.log();
+  ASSERT_EQ(result.frames.size(), scenario->frames.size());
+  ASSERT_FALSE(result.settle.empty());
+  double t = result.frames.back().latency_ms, e = result.frames.back().energy;
+  for (std::size_t k = 0; k < result.settle.size(); ++k) {
+    const client::SettleRecord& r = result.settle[k];
+    EXPECT_TRUE(r.refinement) << "settle frame " << k;
+    EXPECT_GT(r.t_ms, t) << "settle frame " << k;
+    EXPECT_LE(r.energy, e * (1 + 1e-12)) << "settle frame " << k;
+    EXPECT_GT(r.iterations, 0);
+    t = r.t_ms, e = r.energy;
+  }
+  EXPECT_LE(t, 3000.0);
+  EXPECT_TRUE(result.settle.back().converged);
+  const client::SettleSummary sum = client::summarize_settle(result);
+  EXPECT_EQ(sum.final_energy, result.settle.back().energy);
+  EXPECT_LE(sum.energy_at_1s, sum.energy_at_250ms);
+  EXPECT_EQ(sum.refinement_frames, static_cast<int>(result.settle.size()));
+  EXPECT_GT(sum.last_refinement_ms, 0.0);
+}
+
 // Replays a scenario driven by control points with its default method (or `method`) and returns
 // the final mesh; `result` keeps the rest.
 Eigen::MatrixX3d replay_controls(const Scenario& scenario, const std::string& method,
@@ -254,6 +290,21 @@ TEST(Deformctl, ReplayWritesReportAndMeshAndFailsWithStatusNames) {
   auto written = read_mesh_file(out);
   ASSERT_TRUE(written.is_ok()) << written.status().to_string();
   EXPECT_EQ(vertex_count(*written), 502);
+
+  // --settle: the settle array and summary in the report, and the summary line.
+  code = testing::run_command(
+      {testing::binary_path("deformctl"), "--server", deformd.address(), "replay",
+       testing::shared_path("scenarios/knight-dance.json"), "--method", "arap", "--iterations", "1",
+       "--settle", "0.5", "--reference-energy", "0.01", "--report", report},
+      &output);
+  ASSERT_EQ(code, 0) << output;
+  EXPECT_NE(output.find("settle 0.50 s: energy +250 ms"), std::string::npos) << output;
+  std::ifstream settled(report);
+  const nlohmann::json js = nlohmann::json::parse(settled);
+  ASSERT_TRUE(js.contains("settle"));
+  for (const char* key :
+       {"energy_at_250ms", "energy_at_1s", "excess_at_250ms", "last_refinement_ms"})
+    EXPECT_TRUE(js["settle_summary"].contains(key)) << key;
 
   code = testing::run_command(
       {testing::binary_path("deformctl"), "--server", deformd.address(), "replay",
