@@ -10,6 +10,7 @@
 
 #include "common/index.h"
 #include "common/timing.h"
+#include "deform/anderson.h"
 #include "deform/arap_elements.h"
 #include "deform/arap_kernels.h"
 #include "deform/constraint_split.h"
@@ -262,6 +263,14 @@ class ArapState final : public detail::ArapTimedState {
   // a vertex on a face that starts in an earlier part (ArapDeformer::parts).
   std::vector<int> part_begin, part_safe;
 
+  // SolveOptions::accelerate: the acceleration (made by the first accelerated solve), the
+  // targets its history belongs to (valid only while anderson_valid), and the iterate before
+  // the global step and that step's result (3 per internal vertex).
+  std::unique_ptr<AndersonAcceleration> anderson;
+  Eigen::MatrixX3d anderson_T;
+  bool anderson_valid = false;
+  Eigen::VectorXd x_before, x_plain;
+
   WorkerPool* threads(int requested, WorkerPool* lent = nullptr) {
     return pool.get(requested, worthwhile, lent);
   }
@@ -323,6 +332,9 @@ class ArapDeformer final : public Deformer {
 
  private:
   double local_step(ArapState& st, WorkerPool* pool) const;
+  AndersonAcceleration* prepare_anderson(ArapState& st, int window) const;
+  double accelerated_local_step(ArapState& st, AndersonAcceleration& aa, double previous,
+                                WorkerPool* pool) const;
   const std::vector<int>& parts(ArapState& st, int count) const;
   template <class FacePass, class VertexPass>
   void blockwise(ArapState& st, WorkerPool* pool, FacePass&& faces, VertexPass&& vertices) const;
@@ -502,6 +514,43 @@ Status ArapDeformer::global_step(ArapState& st, WorkerPool* pool) const {
   return Status::ok();
 }
 
+// The state's acceleration for a solve with window `window` (0: none, and the history is
+// dropped): its history is kept only from a solve of the same targets.
+AndersonAcceleration* ArapDeformer::prepare_anderson(ArapState& st, int window) const {
+  if (window <= 0) {
+    st.anderson_valid = false;
+    return nullptr;
+  }
+  const Eigen::Index size = 3 * static_cast<Eigen::Index>(data_->n);
+  if (!st.anderson || st.anderson->window() != window) {
+    st.anderson = std::make_unique<AndersonAcceleration>(size, window);
+    st.x_before.resize(size);
+    st.x_plain.resize(size);
+    st.anderson_valid = false;
+  }
+  if (!st.anderson_valid || st.anderson_T != st.T) {
+    st.anderson->reset();
+    st.anderson_T = st.T;
+    st.anderson_valid = true;
+  }
+  return st.anderson.get();
+}
+
+// After a global step from st.x_before to st.x (= G(x_before)): moves st.x to the accelerated
+// iterate and fits its rotations; when that raises the energy above `previous` (the energy of
+// x_before), back to the plain step G(x_before) (Peng et al.'s safeguard). Returns the energy
+// of the iterate kept.
+double ArapDeformer::accelerated_local_step(ArapState& st, AndersonAcceleration& aa,
+                                            double previous, WorkerPool* pool) const {
+  const Eigen::Index size = aa.size();
+  std::copy(st.x.data(), st.x.data() + size, st.x_plain.data());
+  if (!aa.step(st.x_before.data(), st.x_plain.data(), st.x.data())) return local_step(st, pool);
+  const double energy = local_step(st, pool);
+  if (energy <= previous) return energy;
+  std::copy(st.x_plain.data(), st.x_plain.data() + size, st.x.data());
+  return local_step(st, pool);
+}
+
 Result<SolveReport> ArapDeformer::solve(const Eigen::MatrixX3d& targets, Eigen::MatrixX3d& X,
                                         const SolveOptions& options, SolveState& state) const {
   const auto start = Clock::now();
@@ -519,6 +568,7 @@ Result<SolveReport> ArapDeformer::solve(const Eigen::MatrixX3d& targets, Eigen::
   SolveReport report;
   report.energies.reserve(to_size(std::min(iterations, 4096)));
   detail::IterationTest test{d.rest_total > 0 ? d.rest_total : 1.0, tolerance};
+  test.rule = options.stop_rule;
   auto t0 = Clock::now();
   if (!st->has_rotations) {
     if (!X.allFinite()) return invalid_argument("the initial positions X are not finite");
@@ -553,8 +603,10 @@ Result<SolveReport> ArapDeformer::solve(const Eigen::MatrixX3d& targets, Eigen::
   }
   st->timings.local_ms += ms_since(t0);
 
+  AndersonAcceleration* aa = prepare_anderson(*st, options.accelerate);
   report.stop_reason = StopReason::MaxIterations;
   for (int k = 1; k <= iterations; ++k) {
+    if (aa) std::copy(st->x.data(), st->x.data() + aa->size(), st->x_before.data());
     DEFORM_RETURN_IF_ERROR(global_step(*st, pool));
     if (k == iterations && options.defer_last_local_step) {
       st->deferred = true;
@@ -562,11 +614,13 @@ Result<SolveReport> ArapDeformer::solve(const Eigen::MatrixX3d& targets, Eigen::
       break;
     }
     t0 = Clock::now();
-    const double energy = local_step(*st, pool);
+    const double energy =
+        aa ? accelerated_local_step(*st, *aa, test.previous, pool) : local_step(*st, pool);
     st->last_energy = energy;
     st->timings.local_ms += ms_since(t0);
     if (!std::isfinite(energy)) {
       st->has_rotations = false;
+      st->anderson_valid = false;
       return detail::non_finite_energy(k);
     }
     if (detail::stop_after_iteration(k, iterations, energy, options, test, report)) break;
@@ -577,6 +631,7 @@ Result<SolveReport> ArapDeformer::solve(const Eigen::MatrixX3d& targets, Eigen::
   }
   if (!X.allFinite()) {
     st->has_rotations = false;
+    st->anderson_valid = false;
     return numerical_failure("the ARAP solution is not finite");
   }
   detail::finish_iterative_report(test, st->timings, start, report);

@@ -33,6 +33,11 @@
 // stay in the SolveState and warm-start the next solve (a new Deformer starts from a local step
 // on whatever X it is given, e.g. the previous frame). Rotations are fitted with refit_rotation
 // (rotation_fit.h): proper, double precision, never worse than the previous one.
+// SolveOptions::accelerate (spokes and rims, spokes): after each global step, the Anderson
+// extrapolation of the iterates (anderson.h) replaces its result when its local step gives an
+// energy no higher than the previous iterate's (else the plain result is kept, at the cost of
+// one more local step), so the energy still never increases; ~13x fewer iterations to converge
+// on knight-dance's last frame (arap_test.cpp). Costs ~(2 m + 4) x 3 doubles per vertex.
 //
 // Threads: the local step and the right-hand side run on SolveOptions::threads threads (the
 // caller's plus a pool kept in the SolveState), in blocks of a fixed size whose partial energies

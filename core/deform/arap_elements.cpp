@@ -226,6 +226,7 @@ class ElementDeformer final : public Deformer {
     SolveReport report;
     report.energies.reserve(to_size(std::min(iterations, 4096)));
     detail::IterationTest test{d.rest_total > 0 ? d.rest_total : 1.0, tolerance};
+    test.rule = options.stop_rule;
     auto t0 = Clock::now();
     if (!st->has_rotations) {
       if (!X.allFinite()) return invalid_argument("the initial positions X are not finite");

@@ -37,6 +37,19 @@ const char* control_kind_name(ControlKind k);
 /// A method's options as key=value strings, from the wire or the command line.
 using MethodOptions = std::map<std::string, std::string>;
 
+/// How SolveOptions::tolerance is read by iterative methods. With d_k = E_{k-1} - E_k the
+/// energy decrease of iteration k:
+enum class StopRule {
+  /// stop when d_k <= tolerance * E_{k-1}: a relative change per iteration (stops early when
+  /// convergence is slow: a small step is not a small distance to the minimum).
+  RelativeChange,
+  /// stop when d_k * r / (1 - r) <= tolerance * E_k, the estimated energy still to lose at a
+  /// linear rate r, r being the largest of the last three ratios d_i / d_{i-1} within this
+  /// solve (at least three decreases measured; r >= 1 never stops). A change at the energy's
+  /// rounding level stops under either rule.
+  EstimatedExcess,
+};
+
 /// Per-call controls of a solve.
 struct SolveOptions {
   /// Iterative methods: iterations to run at most; 0 means the method's `iterations` option.
@@ -45,6 +58,15 @@ struct SolveOptions {
   /// after iteration k; a negative value means the method's `tolerance` option; 0 disables the
   /// test (exactly max_iterations iterations run).
   double tolerance = -1;
+  StopRule stop_rule = StopRule::RelativeChange;
+  /// Surface ARAP (spokes and rims, spokes): Anderson acceleration of the local-global
+  /// iteration on the positions (anderson.h) with a window of this many iterates, each
+  /// accelerated step kept only when it does not raise the energy (else the plain step), so
+  /// the energy still never increases; 0 = plain iterations (a drag's one iteration per update
+  /// keeps its cost). The history stays in the SolveState across accelerated solves with the
+  /// same targets (refinement in chunks) and is dropped by any other solve. Other methods
+  /// ignore it.
+  int accelerate = 0;
   /// Polled between iterations; returning true ends the solve with StopReason::Cancelled and
   /// the positions of the last completed iteration.
   std::function<bool()> should_stop;

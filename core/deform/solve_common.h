@@ -158,7 +158,24 @@ struct IterationTest {
   double tolerance;  // relative; 0 disables the test
   double previous = 0;
   bool have_previous = false;
+  StopRule rule = StopRule::RelativeChange;
+  double decrease[4] = {0, 0, 0, 0};  // the last energy decreases, newest first (EstimatedExcess)
+  int decreases = 0;                  // how many of them were measured in this solve
 };
+
+/// StopRule::EstimatedExcess: records the decrease d of the newest iteration and says whether
+/// the energy left to lose at the observed linear rate is within tolerance * energy.
+inline bool small_estimated_excess(double d, double energy, IterationTest& test) {
+  for (int i = 3; i > 0; --i) test.decrease[i] = test.decrease[i - 1];
+  test.decrease[0] = d;
+  if (++test.decreases < 4) return false;
+  double rate = 0;
+  for (int i = 0; i < 3; ++i) {
+    if (!(test.decrease[i + 1] > 0)) return false;
+    rate = std::max(rate, test.decrease[i] / test.decrease[i + 1]);
+  }
+  return rate < 1 && d * rate / (1 - rate) <= test.tolerance * energy;
+}
 
 /// After iteration k's local step (of `iterations`), with its finite energy: records it in the
 /// report and says whether to stop, because it converged (relative test, or a change at the
@@ -173,8 +190,11 @@ inline bool stop_after_iteration(int k, int iterations, double energy, const Sol
     report.energies.back() = energy / test.norm;  // bounded: the newest replaces the last
   }
   const double change = std::abs(test.previous - energy);
-  if (test.have_previous && test.tolerance > 0 &&
-      (change <= test.tolerance * test.previous || change <= kEnergyFloor * test.norm)) {
+  const bool small =
+      test.rule == StopRule::EstimatedExcess
+          ? test.have_previous && small_estimated_excess(test.previous - energy, energy, test)
+          : change <= test.tolerance * test.previous;
+  if (test.have_previous && test.tolerance > 0 && (small || change <= kEnergyFloor * test.norm)) {
     report.converged = true;
     report.stop_reason = StopReason::Converged;
     return true;

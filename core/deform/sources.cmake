@@ -11,6 +11,7 @@ list(APPEND DEFORM_CORE_SOURCES
   deform/rotation_fit.cpp
   linalg/worker_pool.cpp
   deform/constraint_split.cpp
+  deform/anderson.cpp
   deform/arap.cpp
   deform/arap_kernels.cpp
   deform/arap_elements.cpp

@@ -9,6 +9,7 @@
 
 #include "common/kernel_isa.h"
 #include "core/deform/deform_test_util.h"
+#include "core/deform/scenario_replay.h"
 #include "deform/rotation_fit.h"
 #include "laplacian/cotan_laplacian.h"
 #include "mesh/primitives.h"
@@ -423,6 +424,120 @@ TEST(Arap, RejectsBadSolveInputs) {
   Rig other = make_rig("arap", m, {}, c);
   EXPECT_EQ(r.deformer->solve(rows(m.V, c), X, {}, *other.state).status().code(),
             ErrorCode::InvalidArgument);
+}
+
+// A hard edit for the convergence tests: knight-dance's last frame (when ../shared is there)
+// and an icosphere whose handles are half turned 90 degrees, half stretched.
+struct Edit {
+  std::string name;
+  TriangleMesh mesh;
+  std::vector<int> constrained;
+  Eigen::MatrixX3d targets;
+};
+
+std::vector<Edit> hard_edits() {
+  std::vector<Edit> out;
+  Edit sphere{"icosphere(3)", icosphere(3), {}, {}};
+  sphere.constrained = spread_constraints(sphere.mesh, 12, 3);
+  sphere.targets = rows(sphere.mesh.V, sphere.constrained);
+  const Eigen::Matrix3d Q = rotation(90, Eigen::Vector3d(1, 0.3, 0));
+  for (Eigen::Index k = 0; k < sphere.targets.rows(); ++k) {
+    if (sphere.targets(k, 1) > 0) {
+      sphere.targets.row(k) = (Q * sphere.targets.row(k).transpose()).transpose().eval();
+    } else {
+      sphere.targets(k, 2) *= 1.5;
+    }
+  }
+  out.push_back(std::move(sphere));
+  const std::string knight = shared_path("scenarios/knight-dance.json");
+  if (knight.empty() || !std::filesystem::exists(knight)) return out;
+  auto sc = load_scenario(knight);
+  auto mesh = sc.is_ok() ? load_scenario_mesh(*sc) : Result<Mesh>(sc.status());
+  if (!mesh.is_ok() || !std::holds_alternative<TriangleMesh>(*mesh)) return out;
+  Edit e{"knight-dance", std::get<TriangleMesh>(*mesh), {}, {}};
+  auto groups = GroupSet::create(sc->groups, e.mesh.vertex_count());
+  if (!groups.is_ok()) return out;
+  e.constrained = groups->constrained();
+  e.targets = groups->rest_targets(e.mesh.V);
+  for (int k = 0; k < static_cast<int>(sc->frames.size()); ++k)
+    EXPECT_TRUE(apply_frame(*sc, k, *groups, e.mesh.V, e.targets).is_ok());
+  out.push_back(std::move(e));
+  return out;
+}
+
+// Solves from rest in chunks of `chunk` iterations, deferring each chunk's last local step as
+// the server does, until converged (at the energy's rounding level) or `budget` iterations;
+// returns every iteration's energy in order.
+std::vector<double> solve_in_chunks(Rig& r, const Eigen::MatrixX3d& targets, Eigen::MatrixX3d& X,
+                                    int accelerate, int chunk, int budget) {
+  std::vector<double> energies;
+  SolveOptions o;
+  o.max_iterations = chunk;
+  o.tolerance = 1e-15;
+  o.threads = 1;
+  o.accelerate = accelerate;
+  o.defer_last_local_step = true;
+  for (int done = 0; done < budget;) {
+    auto rep = r.deformer->solve(targets, X, o, *r.state);
+    EXPECT_TRUE(rep.is_ok()) << rep.status().to_string();
+    if (!rep.is_ok()) break;
+    energies.insert(energies.end(), rep->energies.begin(), rep->energies.end());
+    done += rep->iterations;
+    if (rep->converged) break;
+  }
+  r.deformer->finish_deferred(*r.state, 1);
+  return energies;
+}
+
+TEST(Arap, AcceleratedIterationReachesThePlainConvergedPositionsWithAMonotoneEnergy) {
+  for (const Edit& e : hard_edits()) {
+    Rig plain = make_rig("arap", e.mesh, {}, e.constrained);
+    Rig fast = make_rig("arap", e.mesh, {}, e.constrained);
+    ASSERT_TRUE(plain.deformer && fast.deformer) << e.name;
+    Eigen::MatrixX3d Xp = e.mesh.V, Xa = e.mesh.V;
+    const std::vector<double> ep = solve_in_chunks(plain, e.targets, Xp, 0, 100, 40000);
+    const std::vector<double> ea = solve_in_chunks(fast, e.targets, Xa, 5, 8, 40000);
+    ASSERT_FALSE(ea.empty());
+    for (std::size_t k = 1; k < ea.size(); ++k) {
+      ASSERT_LE(ea[k], ea[k - 1] * (1 + 1e-12) + 1e-15) << e.name << " iteration " << k + 1;
+    }
+    const double rms = rms_over_diagonal(Xa, Xp, e.mesh.V);
+    std::cout << "[ anderson ] " << e.name << ": plain " << ep.size() << " iterations to "
+              << ep.back() << ", accelerated " << ea.size() << " to " << ea.back() << ", rms/diag "
+              << rms << "\n";
+    EXPECT_LT(rms, 1e-4) << e.name;
+    EXPECT_LE(ea.back(), ep.back() * (1 + 1e-6)) << e.name;
+    EXPECT_LT(ea.size(), ep.size() / 2) << e.name << ": acceleration should converge faster";
+    EXPECT_EQ(rows(Xa, e.constrained), e.targets) << e.name;
+  }
+}
+
+// The estimated-excess rule keeps iterating where the relative-change rule stops early: at the
+// same tolerance, it stops closer to the converged energy, within a few times the tolerance.
+TEST(Arap, EstimatedExcessStopsCloserToTheMinimumThanRelativeChange) {
+  for (const Edit& e : hard_edits()) {
+    Rig ref = make_rig("arap", e.mesh, {}, e.constrained);
+    Eigen::MatrixX3d X = e.mesh.V;
+    const double converged = solve_in_chunks(ref, e.targets, X, 0, 100, 40000).back();
+    double excess[2];
+    for (StopRule rule : {StopRule::RelativeChange, StopRule::EstimatedExcess}) {
+      Rig r = make_rig("arap", e.mesh, {}, e.constrained);
+      Eigen::MatrixX3d Y = e.mesh.V;
+      SolveOptions o;
+      o.max_iterations = 40000;
+      o.tolerance = 1e-4;
+      o.threads = 1;
+      o.stop_rule = rule;
+      auto rep = r.deformer->solve(e.targets, Y, o, *r.state);
+      ASSERT_TRUE(rep.is_ok());
+      EXPECT_TRUE(rep->converged) << e.name;
+      excess[static_cast<int>(rule)] = rep->energy / converged - 1;
+    }
+    std::cout << "[ stop     ] " << e.name << ": excess at tolerance 1e-4, relative change "
+              << excess[0] << ", estimated excess " << excess[1] << "\n";
+    EXPECT_LE(excess[1], excess[0]) << e.name;
+    EXPECT_LE(excess[1], 1e-3) << e.name;
+  }
 }
 
 TEST(Arap, ReportsMemory) {

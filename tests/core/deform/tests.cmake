@@ -7,6 +7,7 @@ deform_add_test(deform_core_deform_tests
     core/deform/groups_test.cpp
     core/deform/constraint_split_test.cpp
     core/deform/rotation_fit_test.cpp
+    core/deform/anderson_test.cpp
     core/deform/arap_test.cpp
     core/deform/arap_elements_test.cpp
     core/deform/laplacian_editing_test.cpp
