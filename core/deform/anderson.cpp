@@ -7,10 +7,8 @@ namespace deform {
 AndersonAcceleration::AndersonAcceleration(Eigen::Index size, int window)
     : size_(size),
       window_(window < 1 ? 1 : window),
-      f_prev_(size),
-      g_prev_(size),
-      dF_(size, window_),
-      dG_(size, window_) {}
+      buffer_(static_cast<std::size_t>(size) * (3 + 2 * static_cast<std::size_t>(window_))),
+      gram_(window_, window_) {}
 
 void AndersonAcceleration::reset() {
   count_ = 0;
@@ -20,41 +18,34 @@ void AndersonAcceleration::reset() {
 
 bool AndersonAcceleration::step(const double* x, const double* g, double* out) {
   const Eigen::Map<const Eigen::VectorXd> X(x, size_), G(g, size_);
-  Eigen::Map<Eigen::VectorXd> Out(out, size_);
-  const Eigen::VectorXd f = G - X;
+  Eigen::Map<Eigen::VectorXd> Out(out, size_), f = vec(0), f_prev = vec(1), g_prev = vec(2);
+  Eigen::Map<Eigen::MatrixXd> dF = this->dF(), dG = this->dG();
+  f = G - X;
   if (have_previous_) {
-    dF_.col(next_) = f - f_prev_;
-    dG_.col(next_) = G - g_prev_;
+    const int c = next_;
+    dF.col(c) = f - f_prev;
+    dG.col(c) = G - g_prev;
     next_ = (next_ + 1) % window_;
     if (count_ < window_) ++count_;
+    for (int j = 0; j < count_; ++j) gram_(c, j) = gram_(j, c) = dF.col(j).dot(dF.col(c));
   }
-  f_prev_ = f;
-  g_prev_ = G;
+  f_prev = f;
+  g_prev = G;
   have_previous_ = true;
-  if (count_ == 0) {
-    Out = G;
-    return false;
-  }
-  const auto F = dF_.leftCols(count_);
-  Eigen::MatrixXd A = F.transpose() * F;
+  Out = G;
+  if (count_ == 0) return false;
+  Eigen::MatrixXd A = gram_.topLeftCorner(count_, count_);
   const double trace = A.trace();
-  if (!(trace > 0)) {  // no change between iterates: nothing to extrapolate from
-    Out = G;
-    return false;
-  }
+  if (!(trace > 0)) return false;  // no change between iterates: nothing to extrapolate from
   A.diagonal().array() += 1e-10 * trace;
-  const Eigen::VectorXd theta = A.ldlt().solve(F.transpose() * f);
-  if (!theta.allFinite()) {
-    Out = G;
-    return false;
-  }
-  Out = G - dG_.leftCols(count_) * theta;
+  const Eigen::VectorXd theta = A.ldlt().solve(dF.leftCols(count_).transpose() * f);
+  if (!theta.allFinite()) return false;
+  Out.noalias() -= dG.leftCols(count_) * theta;
   return true;
 }
 
 std::size_t AndersonAcceleration::memory_bytes() const {
-  return sizeof(*this) + sizeof(double) * static_cast<std::size_t>(size_) *
-                             (2 + 2 * static_cast<std::size_t>(window_));
+  return sizeof(*this) + sizeof(double) * (buffer_.capacity() + gram_.size());
 }
 
 }  // namespace deform

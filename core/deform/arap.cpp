@@ -269,7 +269,7 @@ class ArapState final : public detail::ArapTimedState {
   std::unique_ptr<AndersonAcceleration> anderson;
   Eigen::MatrixX3d anderson_T;
   bool anderson_valid = false;
-  Eigen::VectorXd x_before, x_plain;
+  LargeVector<double> x_before, x_plain;
 
   WorkerPool* threads(int requested, WorkerPool* lent = nullptr) {
     return pool.get(requested, worthwhile, lent);

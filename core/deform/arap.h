@@ -37,7 +37,7 @@
 // extrapolation of the iterates (anderson.h) replaces its result when its local step gives an
 // energy no higher than the previous iterate's (else the plain result is kept, at the cost of
 // one more local step), so the energy still never increases; ~13x fewer iterations to converge
-// on knight-dance's last frame (arap_test.cpp). Costs ~(2 m + 4) x 3 doubles per vertex.
+// on knight-dance's last frame (arap_test.cpp). Costs ~(2 m + 5) x 3 doubles per vertex.
 //
 // Threads: the local step and the right-hand side run on SolveOptions::threads threads (the
 // caller's plus a pool kept in the SolveState), in blocks of a fixed size whose partial energies
