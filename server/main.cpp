@@ -75,6 +75,17 @@ int main(int argc, char** argv) {
                  "iterative methods: keep refining once no update came for this long")
       ->capture_default_str()
       ->check(CLI::Range(0, 60'000));
+  app.add_option("--refine-anderson", options.stream.refine_anderson,
+                 "ARAP refinement after the handles stop: Anderson acceleration with this window "
+                 "(0 = plain iterations; the drag's iterations are never accelerated)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 32));
+  app.add_option("--refine-tolerance", options.stream.refine_tolerance,
+                 "refinement stops when the estimated energy still to lose is below this "
+                 "fraction of the energy (negative: the method's tolerance, as a relative change "
+                 "per iteration)")
+      ->capture_default_str()
+      ->check(CLI::Range(-1.0, 1.0));
   app.add_option(
          "--frame-part-vertices", options.stream.frame_part_vertices,
          "split Draco frames into parts of this many vertices, coded in parallel (0 = never)")

@@ -44,6 +44,12 @@ struct StreamOptions {
   int refine_chunk_iterations = 8;
   /// Refinement iterations per target set, at most (then the solve is left as it is).
   int refine_max_iterations = 2000;
+  /// Refinement solves of surface ARAP: Anderson acceleration with this window (iterates
+  /// kept; SolveOptions::accelerate); 0 = plain iterations. Drag solves never accelerate.
+  int refine_anderson = 5;
+  /// Refinement solves: stop when the estimated energy still to lose is below this fraction
+  /// of the energy (StopRule::EstimatedExcess); negative = the method's own tolerance and rule.
+  double refine_tolerance = 1e-5;
   /// Draco frames for clients that accept parts (Attach.accept_parts) are split into one part
   /// per this many vertices (or changed entries), at most frame_max_parts (0 = one per hardware
   /// thread), coded concurrently; 0 never splits.

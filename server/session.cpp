@@ -302,6 +302,20 @@ bool Session::plan_refinement(const SolveJob& job, const SolveReport& report) {
   return refine_now;
 }
 
+namespace {
+
+// A refinement solve (handles at rest) may accelerate and iterate to a tighter stopping rule:
+// its cost is not on a drag's update-to-frame path.
+void set_refinement_options(const StreamOptions& stream, SolveOptions& options) {
+  options.accelerate = stream.refine_anderson;
+  if (stream.refine_tolerance >= 0) {
+    options.tolerance = stream.refine_tolerance;
+    options.stop_rule = StopRule::EstimatedExcess;
+  }
+}
+
+}  // namespace
+
 bool Session::solve_and_publish(SolveJob& job) {
   SolvedState& state = *job.state;
   const Deformer& deformer = *job.binding->deformer;
@@ -320,6 +334,7 @@ bool Session::solve_and_publish(SolveJob& job) {
   // (below), while it travels and the client decodes it: off the update-to-frame path, same
   // positions (deformer.h).
   options.defer_last_local_step = deformer.iterative();
+  if (state.refinement) set_refinement_options(stream_options_, options);
   // A solve for a stream that ended, or while the server stops, ends after its iteration.
   options.should_stop = [this, stream = job.stream.get()] {
     return threads_.stopped() || (stream && stream->closed());
