@@ -227,6 +227,34 @@ void BM_ArapIteration(benchmark::State& state, const char* name, int threads) {
   state.counters["vertices"] = n;
 }
 
+// A refinement chunk as the server runs it once the handles stop: 8 iterations on the same
+// targets, Anderson-accelerated with window m (0 = plain), 2 threads, after the 5 warm-up
+// iterations of BM_ArapIteration. Reported per iteration (a rejected accelerated step costs a
+// second local step).
+void BM_ArapRefinement(benchmark::State& state, const char* name) {
+  const LoadedScenario* s = scenario(name);
+  if (!s) return state.SkipWithError("shared scenario not available");
+  auto model = prepare_model("arap", Mesh{s->mesh}, {});
+  auto d = (*model)->factorize(s->groups->constrained());
+  if (!d.is_ok()) return state.SkipWithError(d.status().to_string().c_str());
+  auto st = (*d)->make_state();
+  Eigen::MatrixX3d X = s->mesh.V;
+  SolveOptions o;
+  o.threads = 2;
+  o.tolerance = 0;
+  o.max_iterations = 5;
+  (void)(*d)->solve(s->mid_targets, X, o, *st);
+  o.max_iterations = 8;
+  o.accelerate = static_cast<int>(state.range(0));
+  double ms = 0;
+  for (auto _ : state) {
+    auto rep = (*d)->solve(s->mid_targets, X, o, *st);
+    if (!rep.is_ok()) return state.SkipWithError(rep.status().to_string().c_str());
+    ms += rep->total_ms;
+  }
+  state.counters["ms_per_iteration"] = ms / (8.0 * static_cast<double>(state.iterations()));
+}
+
 // The peer benchmark's set-up (bench_cgal.cpp) on our side only: a fresh solve state, X at
 // the rest pose, `iterations` iterations to the mid-frame targets (the first fits start from the
 // identity, far from their optimum: more Newton steps than in BM_ArapIteration's converged
@@ -409,6 +437,12 @@ void register_all() {
           ->MinTime(1.0);
     }
     if (n.find("692k") == std::string::npos && n.find("173k") == std::string::npos) {
+      benchmark::RegisterBenchmark(("BM_ArapRefinement/" + n).c_str(), BM_ArapRefinement, name)
+          ->ArgName("anderson")
+          ->Arg(0)
+          ->Arg(5)
+          ->Unit(benchmark::kMillisecond)
+          ->MinTime(1.0);
       benchmark::RegisterBenchmark(("BM_ArapFromRest/" + n).c_str(), BM_ArapFromRest, name)
           ->ArgName("iterations")
           ->Arg(10)
