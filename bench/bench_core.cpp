@@ -230,7 +230,7 @@ void BM_ArapIteration(benchmark::State& state, const char* name, int threads) {
 // A refinement chunk as the server runs it once the handles stop: 8 iterations on the same
 // targets, Anderson-accelerated with window m (0 = plain), 2 threads, after the 5 warm-up
 // iterations of BM_ArapIteration. Reported per iteration (a rejected accelerated step costs a
-// second local step).
+// second local step), and the state's first chunk alone.
 void BM_ArapRefinement(benchmark::State& state, const char* name) {
   const LoadedScenario* s = scenario(name);
   if (!s) return state.SkipWithError("shared scenario not available");
@@ -246,6 +246,10 @@ void BM_ArapRefinement(benchmark::State& state, const char* name) {
   (void)(*d)->solve(s->mid_targets, X, o, *st);
   o.max_iterations = 8;
   o.accelerate = static_cast<int>(state.range(0));
+  // The first chunk of a state (the acceleration's buffers are made and faulted in there).
+  auto first = (*d)->solve(s->mid_targets, X, o, *st);
+  if (!first.is_ok()) return state.SkipWithError(first.status().to_string().c_str());
+  state.counters["first_chunk_ms"] = first->total_ms;
   double ms = 0;
   for (auto _ : state) {
     auto rep = (*d)->solve(s->mid_targets, X, o, *st);
