@@ -97,4 +97,72 @@ Result<int> OptionReader::get_enum(const std::string& name) const {
   return invalid_argument("option '" + name + "': '" + s + "' is not one of " + list(o->choices));
 }
 
+// ---------------------------------------------------------------------------------------------
+
+OptionSpec solver_option() {
+  return {"solver",
+          "enum",
+          "auto",
+          {"auto", "supernodal", "cholmod", "eigen"},
+          "sparse Cholesky backend of the linear system: supernodal (CHOLMOD analysis, own numeric "
+          "factorization), cholmod (CHOLMOD supernodal as is) or eigen (SimplicialLDLT); auto = "
+          "supernodal (core/linalg/sparse_cholesky.h)"};
+}
+
+OptionSpec threads_option() {
+  return {"threads",
+          "int",
+          "0",
+          {},
+          "threads of the precompute and of each factorization, 0 to 256; 0 = all hardware "
+          "threads, 1 = the calling thread only (solves take theirs from the solve request)"};
+}
+
+OptionSpec ordering_option() {
+  return {
+      "ordering",
+      "enum",
+      "auto",
+      {"auto", "amd", "metis"},
+      "fill-reducing ordering of the factorization: auto = amd; metis has a third less fill but "
+      "costs 3-5x longer to compute (not with solver=eigen)"};
+}
+
+// The Laplacian's weights of the methods built on one (laplacian, lse); `note` ends the text.
+OptionSpec weights_option(const std::string& note) {
+  return {"weights",
+          "enum",
+          "cotan",
+          {"cotan", "uniform"},
+          "Laplacian: cotangent weights, or the uniform umbrella operator (x_i minus the mean of "
+          "its neighbours)" +
+              note};
+}
+
+// Every vertex-handle method's treatment of components without a constrained vertex.
+OptionSpec free_components_option() {
+  return {"free_components",
+          "enum",
+          "follow",
+          {"follow", "rest", "refuse"},
+          "a connected component with no constrained vertex: follow = moves rigidly with the "
+          "nearest constrained surface (best-fit motion of its 32 nearest vertices there); rest = "
+          "stays at rest; refuse = the groups are refused (FAILED_PRECONDITION naming the "
+          "pieces) (core/deform/free_components.h)"};
+}
+
+Result<CholeskyOptions> read_solver(const OptionReader& r) {
+  CholeskyOptions o;
+  DEFORM_ASSIGN_OR_RETURN(const int backend, r.get_enum("solver"));
+  DEFORM_ASSIGN_OR_RETURN(const int ordering, r.get_enum("ordering"));
+  o.backend = static_cast<CholeskyBackend>(backend);  // choices listed in enum order
+  o.ordering = static_cast<CholeskyOrdering>(ordering);
+  DEFORM_ASSIGN_OR_RETURN(o.threads, r.get_int("threads", 0, 256));
+  if (o.backend == CholeskyBackend::Eigen && o.ordering == CholeskyOrdering::Metis) {
+    return invalid_argument(
+        "option 'ordering': 'metis' needs solver=supernodal or cholmod (eigen orders with amd)");
+  }
+  return o;
+}
+
 }  // namespace deform

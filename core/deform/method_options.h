@@ -9,6 +9,7 @@
 #include "common/status.h"
 #include "deform/deformer.h"
 #include "deform/methods.h"
+#include "linalg/sparse_cholesky.h"
 
 namespace deform {
 
@@ -36,5 +37,22 @@ class OptionReader {
   const MethodSpec* spec_;
   const MethodOptions* options_;
 };
+
+// Options shared by several methods, one definition each.
+
+/// "solver": the sparse Cholesky backend (read_solver).
+OptionSpec solver_option();
+/// "ordering": the fill-reducing ordering (read_solver).
+OptionSpec ordering_option();
+/// "threads" of the precompute and of each factorization (read_solver).
+OptionSpec threads_option();
+/// "weights": cotan or uniform Laplacian; `note` ends the description.
+OptionSpec weights_option(const std::string& note);
+/// "free_components": follow, rest or refuse (added by the registry to every method whose spec
+/// sets free_components).
+OptionSpec free_components_option();
+/// The CholeskyOptions of the solver, ordering and threads options. Errors: InvalidArgument for
+/// ordering=metis with solver=eigen.
+Result<CholeskyOptions> read_solver(const OptionReader& r);
 
 }  // namespace deform

@@ -1,5 +1,5 @@
-// The registry of methods.h. Adding a method: a spec in method_specs() and a branch in
-// prepare_model() that reads its options with OptionReader.
+// The registry of methods.h: the methods of core/deform and core/ffd, one line each in
+// build_specs().
 #include "deform/methods.h"
 
 #include <limits>
@@ -26,58 +26,6 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-OptionSpec solver_option() {
-  return {"solver",
-          "enum",
-          "auto",
-          {"auto", "supernodal", "cholmod", "eigen"},
-          "sparse Cholesky backend of the linear system: supernodal (CHOLMOD analysis, own numeric "
-          "factorization), cholmod (CHOLMOD supernodal as is) or eigen (SimplicialLDLT); auto = "
-          "supernodal (core/linalg/sparse_cholesky.h)"};
-}
-
-OptionSpec threads_option() {
-  return {"threads",
-          "int",
-          "0",
-          {},
-          "threads of the precompute and of each factorization, 0 to 256; 0 = all hardware "
-          "threads, 1 = the calling thread only (solves take theirs from the solve request)"};
-}
-
-OptionSpec ordering_option() {
-  return {
-      "ordering",
-      "enum",
-      "auto",
-      {"auto", "amd", "metis"},
-      "fill-reducing ordering of the factorization: auto = amd; metis has a third less fill but "
-      "costs 3-5x longer to compute (not with solver=eigen)"};
-}
-
-// The Laplacian's weights of the methods built on one (laplacian, lse); `note` ends the text.
-OptionSpec weights_option(const std::string& note) {
-  return {"weights",
-          "enum",
-          "cotan",
-          {"cotan", "uniform"},
-          "Laplacian: cotangent weights, or the uniform umbrella operator (x_i minus the mean of "
-          "its neighbours)" +
-              note};
-}
-
-// Every vertex-handle method's treatment of components without a constrained vertex.
-OptionSpec free_components_option() {
-  return {"free_components",
-          "enum",
-          "follow",
-          {"follow", "rest", "refuse"},
-          "a connected component with no constrained vertex: follow = moves rigidly with the "
-          "nearest constrained surface (best-fit motion of its 32 nearest vertices there); rest = "
-          "stays at rest; refuse = the groups are refused (FAILED_PRECONDITION naming the "
-          "pieces) (core/deform/free_components.h)"};
-}
-
 // Dense coordinates hold 8 bytes per mesh vertex and control point.
 Status check_coordinate_size(Eigen::Index points, Eigen::Index controls) {
   if (static_cast<double>(points) * static_cast<double>(controls) <= kMaxCoordinateEntries)
@@ -85,20 +33,6 @@ Status check_coordinate_size(Eigen::Index points, Eigen::Index controls) {
   return resource_exhausted("the coordinates of " + std::to_string(points) + " vertices and " +
                             std::to_string(controls) + " control points would need " +
                             std::to_string(8.0 * points * controls / (1 << 30)) + " GiB");
-}
-
-Result<CholeskyOptions> read_solver(const OptionReader& r) {
-  CholeskyOptions o;
-  DEFORM_ASSIGN_OR_RETURN(const int backend, r.get_enum("solver"));
-  DEFORM_ASSIGN_OR_RETURN(const int ordering, r.get_enum("ordering"));
-  o.backend = static_cast<CholeskyBackend>(backend);  // choices listed in enum order
-  o.ordering = static_cast<CholeskyOrdering>(ordering);
-  DEFORM_ASSIGN_OR_RETURN(o.threads, r.get_int("threads", 0, 256));
-  if (o.backend == CholeskyBackend::Eigen && o.ordering == CholeskyOrdering::Metis) {
-    return invalid_argument(
-        "option 'ordering': 'metis' needs solver=supernodal or cholmod (eigen orders with amd)");
-  }
-  return o;
 }
 
 OptionSpec coordinates_threads_option() {
@@ -111,12 +45,17 @@ OptionSpec coordinates_threads_option() {
 
 // The free-form family: a control structure moves the mesh through fixed coordinates
 // (ffd/coordinates.h); every mesh type works, since only its vertices matter.
+Result<std::unique_ptr<Model>> prepare_free_form(const MethodSpec& spec, const OptionReader& r,
+                                                 const Mesh& mesh, const MethodOptions&,
+                                                 const ModelInputs& inputs);
+
 void add_free_form_specs(std::vector<MethodSpec>& specs) {
   auto cage_method = [](std::string name, std::string description, std::vector<OptionSpec> extra) {
     MethodSpec m{std::move(name), std::move(description), false, true, true, std::move(extra)};
     m.options.push_back(coordinates_threads_option());
     m.controls = ControlKind::Cage;
     m.inputs = {"cage"};
+    m.prepare = prepare_free_form;
     return m;
   };
   MethodSpec lattice{
@@ -129,6 +68,7 @@ void add_free_form_specs(std::vector<MethodSpec>& specs) {
       true,
       {coordinates_threads_option()}};
   lattice.controls = ControlKind::Lattice;
+  lattice.prepare = prepare_free_form;
   specs.push_back(std::move(lattice));
   specs.push_back(cage_method(
       "mvc",
@@ -191,8 +131,10 @@ Status check_inputs(const MethodSpec& spec, const ModelInputs& inputs) {
   return Status::ok();
 }
 
+
 Result<std::unique_ptr<Model>> prepare_free_form(const MethodSpec& spec, const OptionReader& r,
-                                                 const Mesh& mesh, const ModelInputs& inputs) {
+                                                 const Mesh& mesh, const MethodOptions&,
+                                                 const ModelInputs& inputs) {
   const Eigen::MatrixX3d& points = positions(mesh);
   if (spec.controls == ControlKind::Lattice) {
     const LatticeSpec lattice = inputs.lattice.value_or(LatticeSpec{});
@@ -212,9 +154,57 @@ Result<std::unique_ptr<Model>> prepare_free_form(const MethodSpec& spec, const O
                                 std::move(c));
 }
 
-std::vector<MethodSpec> build_specs() {
-  std::vector<MethodSpec> specs;
-  specs.push_back(MethodSpec{
+// ---------------------------------------------------------------------------------------------
+// The vertex-handle methods of core/deform.
+
+Result<std::unique_ptr<Model>> prepare_laplacian(const MethodSpec&, const OptionReader& r,
+                                                 const Mesh& mesh, const MethodOptions&,
+                                                 const ModelInputs&) {
+  LaplacianEditingOptions o;
+  DEFORM_ASSIGN_OR_RETURN(o.solver, read_solver(r));
+  DEFORM_ASSIGN_OR_RETURN(const int weights, r.get_enum("weights"));
+  DEFORM_ASSIGN_OR_RETURN(const int constraints, r.get_enum("constraints"));
+  DEFORM_ASSIGN_OR_RETURN(o.soft_weight, r.get_double("soft_weight", 0.0, true, kInf));
+  o.weights = weights == 0 ? LaplacianWeights::Cotan : LaplacianWeights::Uniform;
+  o.constraints = constraints == 0 ? ConstraintMode::Hard : ConstraintMode::Soft;
+  return make_laplacian_editing_model(std::get<TriangleMesh>(mesh), o);
+}
+
+Result<std::unique_ptr<Model>> prepare_lse(const MethodSpec&, const OptionReader& r,
+                                           const Mesh& mesh, const MethodOptions&,
+                                           const ModelInputs&) {
+  LseOptions o;
+  DEFORM_ASSIGN_OR_RETURN(o.solver, read_solver(r));
+  DEFORM_ASSIGN_OR_RETURN(const int weights, r.get_enum("weights"));
+  o.weights = weights == 0 ? LaplacianWeights::Cotan : LaplacianWeights::Uniform;
+  return make_lse_model(std::get<TriangleMesh>(mesh), o);
+}
+
+Result<std::unique_ptr<Model>> prepare_arap(const MethodSpec&, const OptionReader& r,
+                                            const Mesh& mesh, const MethodOptions& options,
+                                            const ModelInputs&) {
+  ArapOptions o;
+  DEFORM_ASSIGN_OR_RETURN(o.solver, read_solver(r));
+  DEFORM_ASSIGN_OR_RETURN(const int energy, r.get_enum("energy"));
+  DEFORM_ASSIGN_OR_RETURN(o.iterations, r.get_int("iterations", 1, 100000));
+  DEFORM_ASSIGN_OR_RETURN(o.tolerance, r.get_double("tolerance", 0.0, false, kInf));
+  const bool automatic = energy == 0;
+  o.energy = energy <= 1   ? ArapEnergy::SpokesAndRims
+             : energy == 2 ? ArapEnergy::Spokes
+                           : ArapEnergy::Elements;
+  if (is_volume(mesh)) {
+    if (!automatic && o.energy != ArapEnergy::Elements) {
+      return invalid_argument("option 'energy': '" + options.at("energy") +
+                              "' is for triangle meshes; tetrahedral meshes use 'elements'");
+    }
+    o.energy = ArapEnergy::Elements;
+    return make_arap_elements_model(mesh, o);
+  }
+  return make_arap_model(std::get<TriangleMesh>(mesh), o);
+}
+
+MethodSpec laplacian_spec() {
+  MethodSpec m{
       "laplacian",
       "Laplacian editing on differential coordinates (Lipman et al. 2004; Sorkine et al. 2004 "
       "without implicit rotations): keeps L x close to the rest L p; one linear solve; details do "
@@ -239,8 +229,14 @@ std::vector<MethodSpec> build_specs() {
           solver_option(),
           ordering_option(),
           threads_option(),
-      }});
-  specs.push_back(MethodSpec{
+      }};
+  m.prepare = prepare_laplacian;
+  m.free_components = true;
+  return m;
+}
+
+MethodSpec arap_spec() {
+  MethodSpec m{
       "arap",
       "As-rigid-as-possible deformation (Sorkine & Alexa 2007): alternates best-fit rotations "
       "(per vertex, or per element) and a global linear solve; energy never increases; "
@@ -272,8 +268,14 @@ std::vector<MethodSpec> build_specs() {
           solver_option(),
           ordering_option(),
           threads_option(),
-      }});
-  specs.push_back(MethodSpec{
+      }};
+  m.prepare = prepare_arap;
+  m.free_components = true;
+  return m;
+}
+
+MethodSpec lse_spec() {
+  MethodSpec m{
       "lse",
       "Laplacian surface editing with implicit transformations (Sorkine et al. 2004): each "
       "vertex's differential coordinate follows the linearized similarity s I + [h]x that best "
@@ -289,9 +291,21 @@ std::vector<MethodSpec> build_specs() {
           solver_option(),
           ordering_option(),
           threads_option(),
-      }});
-  for (MethodSpec& m : specs) m.options.push_back(free_components_option());
+      }};
+  m.prepare = prepare_lse;
+  m.free_components = true;
+  return m;
+}
+
+// One line per method (family): the order is the listing's.
+std::vector<MethodSpec> build_specs() {
+  std::vector<MethodSpec> specs;
+  specs.push_back(laplacian_spec());
+  specs.push_back(arap_spec());
+  specs.push_back(lse_spec());
   add_free_form_specs(specs);
+  for (MethodSpec& m : specs)
+    if (m.free_components) m.options.push_back(free_components_option());
   return specs;
 }
 
@@ -327,11 +341,6 @@ Result<double> estimated_model_bytes(const MethodSpec& spec, const MethodOptions
   return bytes;
 }
 
-namespace {
-Result<std::unique_ptr<Model>> prepare_vertex_model(const MethodSpec* spec, const OptionReader& r,
-                                                    const Mesh& mesh, const MethodOptions& options);
-}  // namespace
-
 Result<std::unique_ptr<Model>> prepare_model(std::string_view method, const Mesh& mesh,
                                              const MethodOptions& options,
                                              const ModelInputs& inputs) {
@@ -346,9 +355,10 @@ Result<std::unique_ptr<Model>> prepare_model(std::string_view method, const Mesh
     return invalid_argument("method '" + spec->name +
                             "' deforms tetrahedral meshes; this is a triangle mesh");
   }
-  if (spec->controls != ControlKind::Vertices) return prepare_free_form(*spec, r, mesh, inputs);
+  if (!spec->prepare) return internal_error("method '" + spec->name + "' is listed but not built");
   DEFORM_ASSIGN_OR_RETURN(std::unique_ptr<Model> model,
-                          prepare_vertex_model(spec, r, mesh, options));
+                          spec->prepare(*spec, r, mesh, options, inputs));
+  if (!spec->free_components) return model;
   DEFORM_ASSIGN_OR_RETURN(const int free, r.get_enum("free_components"));
   Components components = std::visit(
       [](const auto& m) {
@@ -362,55 +372,5 @@ Result<std::unique_ptr<Model>> prepare_model(std::string_view method, const Mesh
   return with_free_components(std::move(model), std::move(components), positions(mesh),
                               static_cast<FreeComponents>(free));  // choices in enum order
 }
-
-namespace {
-
-// The vertex-handle methods' models, before free_components wraps them.
-Result<std::unique_ptr<Model>> prepare_vertex_model(const MethodSpec* spec, const OptionReader& r,
-                                                    const Mesh& mesh,
-                                                    const MethodOptions& options) {
-  DEFORM_ASSIGN_OR_RETURN(const CholeskyOptions solver, read_solver(r));
-
-  if (spec->name == "laplacian") {
-    LaplacianEditingOptions o;
-    DEFORM_ASSIGN_OR_RETURN(const int weights, r.get_enum("weights"));
-    DEFORM_ASSIGN_OR_RETURN(const int constraints, r.get_enum("constraints"));
-    DEFORM_ASSIGN_OR_RETURN(o.soft_weight, r.get_double("soft_weight", 0.0, true, kInf));
-    o.weights = weights == 0 ? LaplacianWeights::Cotan : LaplacianWeights::Uniform;
-    o.constraints = constraints == 0 ? ConstraintMode::Hard : ConstraintMode::Soft;
-    o.solver = solver;
-    return make_laplacian_editing_model(std::get<TriangleMesh>(mesh), o);
-  }
-  if (spec->name == "lse") {
-    LseOptions o;
-    DEFORM_ASSIGN_OR_RETURN(const int weights, r.get_enum("weights"));
-    o.weights = weights == 0 ? LaplacianWeights::Cotan : LaplacianWeights::Uniform;
-    o.solver = solver;
-    return make_lse_model(std::get<TriangleMesh>(mesh), o);
-  }
-  if (spec->name == "arap") {
-    ArapOptions o;
-    DEFORM_ASSIGN_OR_RETURN(const int energy, r.get_enum("energy"));
-    DEFORM_ASSIGN_OR_RETURN(o.iterations, r.get_int("iterations", 1, 100000));
-    DEFORM_ASSIGN_OR_RETURN(o.tolerance, r.get_double("tolerance", 0.0, false, kInf));
-    const bool automatic = energy == 0;
-    o.energy = energy <= 1   ? ArapEnergy::SpokesAndRims
-               : energy == 2 ? ArapEnergy::Spokes
-                             : ArapEnergy::Elements;
-    o.solver = solver;
-    if (is_volume(mesh)) {
-      if (!automatic && o.energy != ArapEnergy::Elements) {
-        return invalid_argument("option 'energy': '" + options.at("energy") +
-                                "' is for triangle meshes; tetrahedral meshes use 'elements'");
-      }
-      o.energy = ArapEnergy::Elements;
-      return make_arap_elements_model(mesh, o);
-    }
-    return make_arap_model(std::get<TriangleMesh>(mesh), o);
-  }
-  return internal_error("method '" + spec->name + "' is listed but not built");
-}
-
-}  // namespace
 
 }  // namespace deform

@@ -1,7 +1,12 @@
 // The registry of deformation methods: what the server offers, with its options, and the one
 // entry point that builds a Model from a method name, a mesh and options.
+//
+// Adding a method: its folder under core/ defines a function returning its MethodSpec (options,
+// flags and `prepare`, which reads the options with OptionReader and builds the Model), and
+// build_specs() in methods.cpp gets one line calling it.
 #pragma once
 
+#include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -22,6 +27,16 @@ struct OptionSpec {
   std::string description;           ///< meaning, units, range
 };
 
+class OptionReader;
+struct MethodSpec;
+
+/// Builds a method's model. Called by prepare_model after the mesh type (surface/volume) and
+/// the inputs were checked against the spec; `r` reads the spec's options from `options`.
+using PrepareModel = Result<std::unique_ptr<Model>> (*)(const MethodSpec& spec,
+                                                        const OptionReader& r, const Mesh& mesh,
+                                                        const MethodOptions& options,
+                                                        const ModelInputs& inputs);
+
 /// A method, as listed to clients (`deformctl methods`).
 struct MethodSpec {
   std::string name;  ///< short and lowercase: "arap", "laplacian"
@@ -37,6 +52,12 @@ struct MethodSpec {
   /// What drives a solve: "targets" (group targets, every method today). Later families add
   /// "parameter" (a scalar), "time" (simulation) and "pose" (whole poses).
   std::vector<std::string> drives{"targets"};
+  /// Builds the model (never null for a listed method).
+  PrepareModel prepare = nullptr;
+  /// Vertex-handle methods: takes the free_components option (free_components.h), and
+  /// prepare_model wraps the model so components without a constrained vertex follow, rest or
+  /// are refused.
+  bool free_components = false;
 };
 
 /// Every method built in, in a stable order.
