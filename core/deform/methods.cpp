@@ -131,7 +131,6 @@ Status check_inputs(const MethodSpec& spec, const ModelInputs& inputs) {
   return Status::ok();
 }
 
-
 Result<std::unique_ptr<Model>> prepare_free_form(const MethodSpec& spec, const OptionReader& r,
                                                  const Mesh& mesh, const MethodOptions&,
                                                  const ModelInputs& inputs) {
