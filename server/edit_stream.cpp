@@ -11,6 +11,9 @@
 namespace deform::server {
 namespace {
 
+// Vertices on which the first keyframe picks its Draco predictor.
+constexpr int kPredictorSample = 8192;
+
 double ms_between(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double, std::milli>(b - a).count();
 }
@@ -93,7 +96,11 @@ void EditStream::publish(std::shared_ptr<const SolvedState> state) {
     if (finishing_) return;
     pending_ = std::move(state);
     lagging = check_lag_locked(Clock::now());
-    if (lagging.is_ok()) drain_here = maybe_drain_locked(/*here=*/true);
+    // A keyframe (the stream's first frame, or one after a reset) costs several deltas: it is
+    // encoded on another solver thread, so that the session's next solve (a drag's first
+    // update, queued right behind the attach) does not wait for it.
+    const bool keyframe = need_keyframe_ || !base_;
+    if (lagging.is_ok()) drain_here = maybe_drain_locked(/*here=*/!keyframe);
   }
   if (!lagging.is_ok()) {
     service_.metrics().count_stream_cutoff();
@@ -230,16 +237,19 @@ Status EditStream::encode(const SolvedState& state, const Bases& bases, v1::Edit
     const int parts = parts_for(static_cast<std::size_t>(n));
     WorkerPool* pool = codec_pool(parts);
     if (predict_difference_ < 0) {
-      // First keyframe: pick the Draco predictor that suits this mesh's vertex order.
+      // First keyframe: pick the Draco predictor that suits this mesh's vertex order, on a
+      // prefix of the vertices (the order's locality shows there as well as in the whole; two
+      // full encodes made the first frame of a stream three times as slow as a keyframe).
+      const int sample = std::min(n, kPredictorSample);
       o.predict_difference = true;
-      DEFORM_ASSIGN_OR_RETURN(auto with,
-                              encode_draco_points_parts(state.q.data(), n, parts, o, pool));
+      DEFORM_ASSIGN_OR_RETURN(auto with, encode_draco_points_parts(state.q.data(), sample, 1, o,
+                                                                   nullptr));
       o.predict_difference = false;
-      DEFORM_ASSIGN_OR_RETURN(auto without,
-                              encode_draco_points_parts(state.q.data(), n, parts, o, pool));
+      DEFORM_ASSIGN_OR_RETURN(auto without, encode_draco_points_parts(state.q.data(), sample, 1,
+                                                                      o, nullptr));
       predict_difference_ = total_size(with) <= total_size(without) ? 1 : 0;
-      set_payload(frame, predict_difference_ ? std::move(with) : std::move(without));
-    } else {
+    }
+    {
       o.predict_difference = predict_difference_ == 1;
       DEFORM_ASSIGN_OR_RETURN(auto payload,
                               encode_draco_points_parts(state.q.data(), n, parts, o, pool));

@@ -75,7 +75,8 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::Range(10, 3'600'000));
   app.add_option("--refine-delay-ms", options.stream.refine_delay_ms,
-                 "iterative methods: keep refining once no update came for this long")
+                 "iterative methods: keep refining once no update came for this long (an update "
+                 "that comes during a refinement ends it after the current iteration)")
       ->capture_default_str()
       ->check(CLI::Range(0, 60'000));
   app.add_option("--refine-anderson", options.stream.refine_anderson,

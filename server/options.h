@@ -41,8 +41,10 @@ struct StreamOptions {
   /// with RESOURCE_EXHAUSTED (the client stopped reading).
   int max_lag_ms = 10'000;
   /// Iterative methods: when no update arrives for this long after a solve that did not
-  /// converge, the server keeps iterating and streams refinement frames.
-  int refine_delay_ms = 100;
+  /// converge, the server keeps iterating and streams refinement frames. Longer than the gap
+  /// between a 60 Hz drag's updates; a refinement that starts in a slower drag's pause ends at
+  /// the next update after at most one iteration (Session::superseded).
+  int refine_delay_ms = 30;
   /// Iterations per refinement frame.
   int refine_chunk_iterations = 8;
   /// Refinement iterations per target set, at most (then the solve is left as it is).

@@ -220,6 +220,11 @@ void Session::refine(std::uint64_t epoch) {
   transition_locked(SolveEvent::RefineDue);
 }
 
+bool Session::superseded(std::uint64_t epoch) const {
+  std::lock_guard lock(mu_);
+  return epoch != epoch_;
+}
+
 void Session::defer_refinement(std::uint64_t epoch) {
   std::weak_ptr<Session> weak = weak_from_this();
   timer_.after(std::chrono::milliseconds(std::max(1, stream_options_.refine_delay_ms)),
@@ -335,9 +340,13 @@ bool Session::solve_and_publish(SolveJob& job) {
   // positions (deformer.h).
   options.defer_last_local_step = deformer.iterative();
   if (state.refinement) set_refinement_options(stream_options_, options);
-  // A solve for a stream that ended, or while the server stops, ends after its iteration.
-  options.should_stop = [this, stream = job.stream.get()] {
-    return threads_.stopped() || (stream && stream->closed());
+  // A solve for a stream that ended, or while the server stops, ends after its iteration; so
+  // does a refinement once newer targets came in (a drag resumed): they go first, from the
+  // positions it reached, instead of waiting for the rest of its chunk.
+  options.should_stop = [this, stream = job.stream.get(), refinement = state.refinement,
+                         epoch = job.epoch] {
+    return threads_.stopped() || (stream && stream->closed()) ||
+           (refinement && superseded(epoch));
   };
   Result<SolveReport> report = [&] {
     SolverThreads::Lease cores = threads_.acquire();
@@ -354,6 +363,10 @@ bool Session::solve_and_publish(SolveJob& job) {
   }
   state.report = std::move(report).value();
   metrics_.observe_solve(state.report.total_ms / 1000.0, state.report.iterations);
+  if (state.refinement && state.report.stop_reason == StopReason::Cancelled &&
+      superseded(job.epoch)) {
+    return false;  // its frame would only delay the newer targets' (solved next, from here)
+  }
   const bool refine_now = plan_refinement(job, state.report);
   const int clamped = grid_.quantize(X_, state.q);
   if (clamped > 0) {

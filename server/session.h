@@ -236,6 +236,8 @@ class Session : public std::enable_shared_from_this<Session> {
   // Called by the timer: starts a refinement solve if nothing changed since `epoch`.
   void refine(std::uint64_t epoch);
   // Re-arms the refinement timer for `epoch` (refine_delay_ms, at least 1 ms).
+  /// Newer targets arrived since `epoch` was taken.
+  bool superseded(std::uint64_t epoch) const;
   void defer_refinement(std::uint64_t epoch);
 
   const std::string id_;

@@ -303,6 +303,35 @@ TEST_F(StreamingTest, HeldHandlesRefineToTheConvergedSolution) {
                                << " diagonals from the converged one";
 }
 
+// A refinement that would run for many seconds in one chunk (plain iterations, no tolerance).
+class LongRefinementTest : public StreamingTest {
+ protected:
+  LongRefinementTest() { mesh_ = cylinder(32, 100, 0.2, 2.0); }
+  void configure(server::ServerOptions& o) override {
+    o.stream.refine_chunk_iterations = 100000;
+    o.stream.refine_anderson = 0;
+    o.stream.refine_tolerance = 0;
+  }
+};
+
+TEST_F(LongRefinementTest, AnUpdateCutsTheRefinementInProgressShort) {
+  const std::string id = create("arap", {{"tolerance", "0"}});
+  auto edit = attach(id, 1);
+  ASSERT_TRUE(edit->send(update(1, drag(5, 20))));
+  ReceivedFrame f = wait_for(*edit, 1);
+  EXPECT_FALSE(f.frame.refinement());
+  // Past the 20 ms refinement delay: the long chunk is running.
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  ASSERT_TRUE(edit->send(update(2, drag(6, 20))));
+  ASSERT_TRUE(edit->read(&f));
+  // The chunk ended at the new update: the next frame is its solve, not the old targets'
+  // refinement (which, run to its end, would have come first, seconds later).
+  EXPECT_EQ(f.frame.sequence(), 2u);
+  EXPECT_FALSE(f.frame.refinement());
+  EXPECT_TRUE(f.checksum_ok);
+  edit->cancel();
+}
+
 TEST_F(StreamingTest, AClientThatStopsReadingGetsTwoFramesThenIsCutOff) {
   const std::string id = create("laplacian");
   auto edit = attach(id);
