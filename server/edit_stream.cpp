@@ -242,11 +242,11 @@ Status EditStream::encode(const SolvedState& state, const Bases& bases, v1::Edit
       // full encodes made the first frame of a stream three times as slow as a keyframe).
       const int sample = std::min(n, kPredictorSample);
       o.predict_difference = true;
-      DEFORM_ASSIGN_OR_RETURN(auto with, encode_draco_points_parts(state.q.data(), sample, 1, o,
-                                                                   nullptr));
+      DEFORM_ASSIGN_OR_RETURN(auto with,
+                              encode_draco_points_parts(state.q.data(), sample, 1, o, nullptr));
       o.predict_difference = false;
-      DEFORM_ASSIGN_OR_RETURN(auto without, encode_draco_points_parts(state.q.data(), sample, 1,
-                                                                      o, nullptr));
+      DEFORM_ASSIGN_OR_RETURN(auto without,
+                              encode_draco_points_parts(state.q.data(), sample, 1, o, nullptr));
       predict_difference_ = total_size(with) <= total_size(without) ? 1 : 0;
     }
     {

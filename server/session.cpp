@@ -345,8 +345,7 @@ bool Session::solve_and_publish(SolveJob& job) {
   // positions it reached, instead of waiting for the rest of its chunk.
   options.should_stop = [this, stream = job.stream.get(), refinement = state.refinement,
                          epoch = job.epoch] {
-    return threads_.stopped() || (stream && stream->closed()) ||
-           (refinement && superseded(epoch));
+    return threads_.stopped() || (stream && stream->closed()) || (refinement && superseded(epoch));
   };
   Result<SolveReport> report = [&] {
     SolverThreads::Lease cores = threads_.acquire();
