@@ -175,6 +175,10 @@ void EditStream::drain() {
     }
     need_keyframe_ = false;
   }
+  // The backlog is gone once the state is taken: a session that held back its next solve goes
+  // on now, while this frame is encoded and written. (Outside our lock: the session locks
+  // itself first and then calls into this stream.)
+  session_->stream_ready();
   v1::EditResponse message;
   v1::Frame::Kind kind = v1::Frame::KIND_KEYFRAME;
   const Status s = encode(*state, bases, message, &kind);
@@ -207,10 +211,6 @@ void EditStream::drain() {
                                          : counters_.sparse)++;
   out_ = std::move(message);
   reactor_->StartWrite(&out_);
-  lock.unlock();
-  // The backlog is gone: a session that held back its next solve may go on. (Outside our
-  // lock: the session locks itself first and then calls into this stream.)
-  session_->stream_ready();
 }
 
 Status EditStream::encode(const SolvedState& state, const Bases& bases, v1::EditResponse& out,

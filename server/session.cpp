@@ -220,6 +220,12 @@ void Session::refine(std::uint64_t epoch) {
   transition_locked(SolveEvent::RefineDue);
 }
 
+namespace {
+bool same_targets(const Eigen::MatrixX3d& a, const Eigen::MatrixX3d& b) {
+  return a.rows() == b.rows() && a == b;
+}
+}  // namespace
+
 bool Session::superseded(std::uint64_t epoch) const {
   std::lock_guard lock(mu_);
   return epoch != epoch_;
@@ -332,6 +338,16 @@ bool Session::solve_and_publish(SolveJob& job) {
     X_ = rest_positions();
     solve_state_ = deformer.make_state();
     solved_generation_ = job.binding->generation;
+    // The rest pose is the exact solution of rest targets, for every method.
+    X_targets_ = job.binding->groups.rest_targets(control_rest());
+    X_report_ = SolveReport{};
+    X_report_.converged = true;
+  }
+  if (!state.refinement && same_targets(job.targets, X_targets_)) {
+    // Already solved (a new stream's first frame, a keyframe request, an update that moved
+    // nothing): publish X_ as it is, without a solve for the next update to queue behind.
+    state.report = X_report_;
+    return publish_solved(job, plan_refinement(job, state.report), /*deferred=*/false);
   }
   SolveOptions options;
   options.max_iterations = job.iterations;
@@ -361,12 +377,19 @@ bool Session::solve_and_publish(SolveJob& job) {
     return false;
   }
   state.report = std::move(report).value();
+  X_targets_ = job.targets;
+  X_report_ = state.report;
   metrics_.observe_solve(state.report.total_ms / 1000.0, state.report.iterations);
   if (state.refinement && state.report.stop_reason == StopReason::Cancelled &&
       superseded(job.epoch)) {
     return false;  // its frame would only delay the newer targets' (solved next, from here)
   }
-  const bool refine_now = plan_refinement(job, state.report);
+  return publish_solved(job, plan_refinement(job, state.report), options.defer_last_local_step);
+}
+
+bool Session::publish_solved(SolveJob& job, bool refine_now, bool deferred) {
+  SolvedState& state = *job.state;
+  const Deformer& deformer = *job.binding->deformer;
   const int clamped = grid_.quantize(X_, state.q);
   if (clamped > 0) {
     solved_generation_ = 0;
@@ -381,7 +404,7 @@ bool Session::solve_and_publish(SolveJob& job) {
     if (binding_->generation == job.binding->generation) solved_targets_ = std::move(job.targets);
   }
   if (clamped == 0 && job.stream) job.stream->publish(std::move(job.state));
-  if (options.defer_last_local_step && solved_generation_ != 0) {
+  if (deferred && solved_generation_ != 0) {
     // On this thread only: the client decoding the frame just written wants the other core.
     SolverThreads::Lease counted = threads_.acquire(/*single_thread=*/true);
     (void)deformer.finish_deferred(*solve_state_, 1);

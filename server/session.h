@@ -237,6 +237,9 @@ class Session : public std::enable_shared_from_this<Session> {
   void refine(std::uint64_t epoch);
   // Re-arms the refinement timer for `epoch` (refine_delay_ms, at least 1 ms).
   /// Newer targets arrived since `epoch` was taken.
+  /// Quantizes X_ into the job's state and publishes it (after a solve, or for targets X_
+  /// already solves); `deferred`: finish the solve's deferred local step afterwards.
+  bool publish_solved(SolveJob& job, bool refine_now, bool deferred);
   bool superseded(std::uint64_t epoch) const;
   void defer_refinement(std::uint64_t epoch);
 
@@ -295,6 +298,8 @@ class Session : public std::enable_shared_from_this<Session> {
 
   // Solver-only state: touched only by the (single) running solve task.
   Eigen::MatrixX3d X_;
+  Eigen::MatrixX3d X_targets_;  ///< the targets X_ solves
+  SolveReport X_report_;        ///< the solve that gave X_
   std::unique_ptr<SolveState> solve_state_;
   std::uint64_t solved_generation_ = 0;
 };
