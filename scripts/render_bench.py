@@ -320,10 +320,35 @@ def harmonic_resolution():
                   "factor MiB", "linear precision error / diagonal", "source"], rows, ["ffd"])
 
 
+def time_to_quality():
+    """Held after the last update (deformctl replay --settle): the streamed energy against the
+    converged one, and the first frame of a fresh stream against the median frame."""
+    rows, sources = [], []
+    for src, label in [("settle-armadillo-wave", "Anderson (default)"),
+                       ("settle-armadillo-wave-plain", "plain iterations")]:
+        d = load(src)
+        if d is None:
+            continue
+        sources.append(src)
+        rep = d["report"]
+        s = rep["settle_summary"]
+        first = rep["settle"][0]["t_ms"] if rep.get("settle") else None
+        pct = lambda x: "—" if x is None else f"{100 * x:+.3g}%"
+        frames = rep["frames"]
+        rows.append([label, fmt(first), pct(s.get("excess_at_250ms")), pct(s.get("excess_at_1s")),
+                     pct(s.get("final_excess")), str(s.get("refinement_iterations")),
+                     f"{fmt(frames[0]['latency_ms'])} / {fmt(statistics.median(f['latency_ms'] for f in frames))}",
+                     f"`{src}`"])
+    return table(["armadillo-wave, held", "first refinement frame, ms after the last update",
+                  "energy above converged at +250 ms", "at +1 s", "final",
+                  "refinement iterations", "frame 0 / median frame latency, ms", "source"],
+                 rows, sources)
+
+
 TABLES = {"arap-iteration": arap_iteration, "frame-codec": frame_codec,
           "rotation-fit": rotation_fit, "cholesky-fair": cholesky_fair, "peer": peer,
           "streaming": streaming, "frame-stages": frame_stages, "free-form": free_form,
-          "harmonic-resolution": harmonic_resolution}
+          "harmonic-resolution": harmonic_resolution, "time-to-quality": time_to_quality}
 
 
 def render(text):
