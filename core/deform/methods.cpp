@@ -7,6 +7,7 @@
 #include <type_traits>
 #include <variant>
 
+#include "arap2d/arap2d.h"
 #include "deform/arap.h"
 #include "deform/arap_elements.h"
 #include "deform/free_components.h"
@@ -302,6 +303,7 @@ std::vector<MethodSpec> build_specs() {
   specs.push_back(laplacian_spec());
   specs.push_back(arap_spec());
   specs.push_back(lse_spec());
+  specs.push_back(arap2d_spec());
   add_free_form_specs(specs);
   for (MethodSpec& m : specs)
     if (m.free_components) m.options.push_back(free_components_option());

@@ -1,0 +1,266 @@
+#include "arap2d/arap2d.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "client/scenario.h"
+#include "deform/groups.h"
+#include "deform/methods.h"
+#include "io/mesh_io.h"
+#include "mesh/primitives.h"
+#include "support/test_meshes.h"
+
+namespace deform {
+namespace {
+
+using testing::shared_path;
+
+struct Rig {
+  std::unique_ptr<Model> model;
+  std::unique_ptr<Deformer> deformer;
+  std::unique_ptr<SolveState> state;
+};
+
+Rig rig(const std::string& method, const TriangleMesh& mesh, const std::vector<int>& constrained) {
+  Rig r;
+  auto model = prepare_model(method, mesh, {});
+  EXPECT_TRUE(model.is_ok()) << model.status().to_string();
+  if (!model.is_ok()) return r;
+  r.model = std::move(model).value();
+  auto d = r.model->factorize(constrained);
+  EXPECT_TRUE(d.is_ok()) << d.status().to_string();
+  if (!d.is_ok()) return r;
+  r.deformer = std::move(d).value();
+  r.state = r.deformer->make_state();
+  return r;
+}
+
+Result<SolveReport> solve(Rig& r, const Eigen::MatrixX3d& targets, Eigen::MatrixX3d& X) {
+  return r.deformer->solve(targets, X, SolveOptions{}, *r.state);
+}
+
+Eigen::MatrixX3d rows_of(const Eigen::MatrixX3d& V, const std::vector<int>& ids) {
+  Eigen::MatrixX3d out(static_cast<Eigen::Index>(ids.size()), 3);
+  for (std::size_t k = 0; k < ids.size(); ++k)
+    out.row(static_cast<Eigen::Index>(k)) = V.row(ids[k]);
+  return out;
+}
+
+// A rotation about z by `angle` and a translation in x, y.
+Eigen::Matrix3d rotation_z(double angle) {
+  return Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+}
+
+// Twice the signed area of triangle f in the xy plane.
+double signed_area2(const Eigen::MatrixX3d& X, const Eigen::Vector3i& f) {
+  const Eigen::Vector2d a = X.row(f[0]).head<2>(), b = X.row(f[1]).head<2>(),
+                        c = X.row(f[2]).head<2>();
+  const Eigen::Vector2d u = b - a, w = c - a;
+  return u.x() * w.y() - u.y() * w.x();
+}
+
+// How far triangle f of X is from a rotated and translated copy of its rest shape P:
+// min over R, t of sum_k |x_k - R p_k - t|^2 (2-D Procrustes without scale), divided by the rest
+// triangle's sum_k |p_k - centroid|^2.
+double rigidity_error(const Eigen::MatrixX3d& P, const Eigen::MatrixX3d& X,
+                      const Eigen::Vector3i& f) {
+  Eigen::Vector2d cp = Eigen::Vector2d::Zero(), cx = Eigen::Vector2d::Zero();
+  for (int k = 0; k < 3; ++k) cp += P.row(f[k]).head<2>(), cx += X.row(f[k]).head<2>();
+  cp /= 3, cx /= 3;
+  double pp = 0, xx = 0, a = 0, b = 0;
+  for (int k = 0; k < 3; ++k) {
+    const Eigen::Vector2d p = P.row(f[k]).head<2>().transpose() - cp;
+    const Eigen::Vector2d x = X.row(f[k]).head<2>().transpose() - cx;
+    pp += p.squaredNorm(), xx += x.squaredNorm();
+    a += p.dot(x), b += p.x() * x.y() - p.y() * x.x();
+  }
+  return std::max(0.0, pp + xx - 2 * std::hypot(a, b)) / pp;
+}
+
+// Every 7th vertex of a grid plus two corners: handles over the whole mesh.
+std::vector<int> spread(int n) {
+  std::vector<int> c;
+  for (int v = 0; v < n; v += 7) c.push_back(v);
+  if (c.back() != n - 1) c.push_back(n - 1);
+  return c;
+}
+
+TriangleMesh jittered_planar_grid() {
+  TriangleMesh m = grid(12, 9, 3.0, 2.0);
+  std::mt19937 rng{0};
+  std::uniform_real_distribution<double> u(-0.06, 0.06);
+  for (Eigen::Index v = 0; v < m.V.rows(); ++v) m.V(v, 0) += u(rng), m.V(v, 1) += u(rng);
+  m.V.col(2).setConstant(0.75);  // any plane z = const
+  return m;
+}
+
+TEST(Arap2d, HandlesAtRestGiveTheRestMesh) {
+  const TriangleMesh m = jittered_planar_grid();
+  const std::vector<int> c = spread(m.vertex_count());
+  Rig r = rig("arap2d", m, c);
+  ASSERT_TRUE(r.deformer);
+  Eigen::MatrixX3d X = Eigen::MatrixX3d::Zero(m.vertex_count(), 3);
+  auto rep = solve(r, rows_of(m.V, c), X);
+  ASSERT_TRUE(rep.is_ok()) << rep.status().to_string();
+  EXPECT_LT((X - m.V).cwiseAbs().maxCoeff(), 1e-12);
+  ASSERT_EQ(rep->energies.size(), 2u);
+  EXPECT_LT(rep->energies[0], 1e-25);
+  EXPECT_LT(rep->energies[1], 1e-25);
+  EXPECT_EQ(rep->stop_reason, StopReason::Direct);
+}
+
+// Handles (every constrained vertex) moved by one in-plane rigid motion move the shape by it.
+void expect_rigid_motion_reproduced(const std::string& name, const TriangleMesh& m,
+                                    const std::vector<int>& c) {
+  Rig r = rig("arap2d", m, c);
+  ASSERT_TRUE(r.deformer) << name;
+  const double diagonal = bounding_box(m.V).diagonal();
+  std::mt19937 rng{1};
+  std::uniform_real_distribution<double> angle(-3.0, 3.0), shift(-diagonal, diagonal);
+  for (int trial = 0; trial < 3; ++trial) {
+    const Eigen::Matrix3d R = rotation_z(angle(rng));
+    const Eigen::RowVector3d t(shift(rng), shift(rng), 0.0);
+    const Eigen::MatrixX3d moved = (m.V * R.transpose()).rowwise() + t;
+    Eigen::MatrixX3d X = m.V;
+    auto rep = solve(r, rows_of(moved, c), X);
+    ASSERT_TRUE(rep.is_ok()) << rep.status().to_string();
+    EXPECT_LT((X - moved).rowwise().norm().maxCoeff(), 1e-10 * diagonal)
+        << name << " trial " << trial;
+    EXPECT_LT(rep->energies[0], 1e-20) << name;
+    EXPECT_LT(rep->energies[1], 1e-20) << name;
+  }
+}
+
+TEST(Arap2d, RigidMotionOfTheHandlesMovesTheShapeRigidly) {
+  const TriangleMesh g = jittered_planar_grid();
+  expect_rigid_motion_reproduced("grid", g, {0, g.vertex_count() - 1});
+  expect_rigid_motion_reproduced("grid, spread", g, spread(g.vertex_count()));
+  for (const char* rel : {"meshes/woody-2d.obj", "meshes/alligator-2d.obj"}) {
+    const std::string path = shared_path(rel);
+    if (path.empty()) continue;
+    auto mesh = read_mesh_file(path);
+    ASSERT_TRUE(mesh.is_ok()) << mesh.status().to_string();
+    const TriangleMesh& m = std::get<TriangleMesh>(*mesh);
+    expect_rigid_motion_reproduced(rel, m, {0, m.vertex_count() / 2, m.vertex_count() - 1});
+  }
+}
+
+// A uniform scaling of the handles: step 1 is invariant under similarities (E1 = 0), step 2
+// restores the triangles' rest sizes, so it cannot follow (E2 > 0).
+TEST(Arap2d, SimilarityIsExactInStepOneOnly) {
+  const TriangleMesh m = jittered_planar_grid();
+  const std::vector<int> c = {0, 12, m.vertex_count() - 13, m.vertex_count() - 1};  // corners
+  Rig r = rig("arap2d", m, c);
+  ASSERT_TRUE(r.deformer);
+  const Eigen::RowVector3d centre(1.5, 1.0, 0.0);
+  Eigen::MatrixX3d scaled = ((m.V.rowwise() - centre) * 1.5 * rotation_z(0.4).transpose());
+  scaled = scaled.rowwise() + centre;
+  scaled.col(2).setConstant(0.75);
+  Eigen::MatrixX3d X = m.V;
+  auto rep = solve(r, rows_of(scaled, c), X);
+  ASSERT_TRUE(rep.is_ok()) << rep.status().to_string();
+  EXPECT_LT(rep->energies[0], 1e-20);
+  EXPECT_GT(rep->energies[1], 1e-3);
+  EXPECT_EQ(rep->energy, rep->energies[1]);
+}
+
+TEST(Arap2d, NonPlanarMeshIsRefused) {
+  for (const TriangleMesh& m : {cube_surface(), [] {
+                                  TriangleMesh g = grid(4, 4);
+                                  g.V(7, 2) = 1e-6;  // one vertex off the plane
+                                  return g;
+                                }()}) {
+    auto model = prepare_model("arap2d", m, {});
+    ASSERT_FALSE(model.is_ok());
+    EXPECT_EQ(model.status().code(), ErrorCode::InvalidArgument);
+    EXPECT_NE(model.status().message().find("planar"), std::string::npos)
+        << model.status().message();
+  }
+}
+
+TEST(Arap2d, TargetOffThePlaneIsRefused) {
+  const TriangleMesh m = jittered_planar_grid();
+  const std::vector<int> c = spread(m.vertex_count());
+  Rig r = rig("arap2d", m, c);
+  ASSERT_TRUE(r.deformer);
+  Eigen::MatrixX3d targets = rows_of(m.V, c);
+  targets(1, 2) += 0.1;
+  Eigen::MatrixX3d X = m.V;
+  auto rep = solve(r, targets, X);
+  ASSERT_FALSE(rep.is_ok());
+  EXPECT_EQ(rep.status().code(), ErrorCode::InvalidArgument);
+  EXPECT_NE(rep.status().message().find("vertex " + std::to_string(c[1])), std::string::npos)
+      << rep.status().message();
+}
+
+TEST(Arap2d, OneConstrainedVertexPerComponentIsRefused) {
+  const TriangleMesh m = jittered_planar_grid();
+  auto model = prepare_model("arap2d", m, {});
+  ASSERT_TRUE(model.is_ok());
+  auto d = (*model)->factorize({5});
+  ASSERT_FALSE(d.is_ok());
+  EXPECT_EQ(d.status().code(), ErrorCode::InvalidArgument);
+  EXPECT_NE(d.status().message().find("at least 2"), std::string::npos) << d.status().message();
+}
+
+// The scenario woody-2d-drag replayed with arap2d and with the plain (cotangent, hard)
+// Laplacian: arap2d flips no triangle in any frame, and at the last frame its triangles are
+// closer to rotated copies of their rest shapes: on average, at the worst triangle, and for most
+// triangles. Not for every one: the hand is only translated, which the Laplacian (details keep
+// their rest orientation) matches exactly next to it, while arap2d rotates the arm and the
+// triangles between it and the hard-constrained, unrotated hand vertices shear (measured: 957
+// of 1267 closer; the worst of the others, next to hand vertex 42, 0.49 against 0.004).
+TEST(Arap2d, WoodyDragStaysRigidAndUnflipped) {
+  DEFORM_REQUIRE_SHARED("scenarios/woody-2d-drag.json");
+  auto sc = load_scenario(shared_path("scenarios/woody-2d-drag.json"));
+  ASSERT_TRUE(sc.is_ok()) << sc.status().to_string();
+  auto mesh = load_scenario_mesh(*sc);
+  ASSERT_TRUE(mesh.is_ok()) << mesh.status().to_string();
+  const TriangleMesh& m = std::get<TriangleMesh>(*mesh);
+  auto groups = GroupSet::create(sc->groups, m.vertex_count());
+  ASSERT_TRUE(groups.is_ok()) << groups.status().to_string();
+  Rig arap = rig("arap2d", m, groups->constrained());
+  Rig lap = rig("laplacian", m, groups->constrained());
+  ASSERT_TRUE(arap.deformer && lap.deformer);
+  Eigen::MatrixX3d targets = groups->rest_targets(m.V);
+  Eigen::MatrixX3d X = m.V, Y = m.V;
+  int flips = 0, lap_flips = 0;
+  for (int k = 0; k < static_cast<int>(sc->frames.size()); ++k) {
+    ASSERT_TRUE(apply_frame(*sc, k, *groups, m.V, targets).is_ok());
+    auto rep = solve(arap, targets, X);
+    ASSERT_TRUE(rep.is_ok()) << rep.status().to_string();
+    ASSERT_TRUE(solve(lap, targets, Y).is_ok());
+    for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
+      const double rest = signed_area2(m.V, m.F.row(f));
+      flips += signed_area2(X, m.F.row(f)) * rest <= 0;
+      lap_flips += signed_area2(Y, m.F.row(f)) * rest <= 0;
+    }
+  }
+  EXPECT_EQ(flips, 0);
+  // Final frame: per-triangle distance to a rotation of the rest shape.
+  int closer = 0;
+  double sum = 0, lap_sum = 0, worst = 0, lap_worst = 0;
+  for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
+    const double e = rigidity_error(m.V, X, m.F.row(f));
+    const double el = rigidity_error(m.V, Y, m.F.row(f));
+    closer += e < el;
+    sum += e, lap_sum += el;
+    worst = std::max(worst, e), lap_worst = std::max(lap_worst, el);
+  }
+  std::cout << "woody-2d-drag, last frame: arap2d closer to a rotation than laplacian on " << closer
+            << " of " << m.F.rows() << " triangles; mean error " << sum / m.F.rows() << " vs "
+            << lap_sum / m.F.rows() << ", max " << worst << " vs " << lap_worst
+            << "; flipped triangle-frames " << flips << " vs " << lap_flips << "\n";
+  EXPECT_LT(sum, lap_sum);
+  EXPECT_LT(worst, lap_worst);
+  EXPECT_GT(2 * closer, m.F.rows());
+}
+
+}  // namespace
+}  // namespace deform
