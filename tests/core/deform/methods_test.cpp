@@ -41,7 +41,9 @@ TEST(Methods, ListsLaplacianAndArapWithTheirOptions) {
     ModelInputs inputs;
     if (m.controls == ControlKind::Cage) inputs.cage = &cage;
     if (m.surface) {
-      auto model = prepare_model(m.name, Mesh{icosphere(1)}, defaults, inputs);
+      // arap2d takes planar meshes only (arap2d.h).
+      const TriangleMesh mesh = m.name == "arap2d" ? grid(3, 3) : icosphere(1);
+      auto model = prepare_model(m.name, Mesh{mesh}, defaults, inputs);
       EXPECT_TRUE(model.is_ok()) << m.name << ": " << model.status().to_string();
     }
     if (m.volume) {
