@@ -320,10 +320,43 @@ def harmonic_resolution():
                   "factor MiB", "linear precision error / diagonal", "source"], rows, ["ffd"])
 
 
+def arap2d():
+    """arap2d on woody-2d-drag: the core per-frame solve and precompute, and the gRPC replay."""
+    r = Runs("arap2d")
+    rows, sources = [], []
+    frame = "BM_Arap2dFrame/woody-2d-drag"
+    if r.has(frame):
+        sources.append("arap2d")
+        rows.append(["per-frame solve, woody-2d (694 vertices, 1267 triangles), us",
+                     f"{r.min_med(frame)} us ({fmt(1e6 / r.med(frame))} frames/s at the median; "
+                     f"per-triangle passes {fmt(1e3 * r.med(frame, 'local_ms'))} us, "
+                     f"back-substitutions {fmt(1e3 * r.med(frame, 'global_ms'))} us)",
+                     ">= 500 frames/s", r.source(frame)])
+    pre = "BM_Arap2dPrecompute/woody-2d-drag"
+    if r.has(pre):
+        sources.append("arap2d")
+        rows.append(["precompute: model + both factorizations, ms",
+                     f"{r.min_med(pre)} ms ({fmt(r.med(pre, 'model_ms'))} + "
+                     f"{fmt(r.med(pre, 'factorize_ms'))})", "", r.source(pre)])
+    for src, what in [("replay-woody-2d-drag-arap2d", "woody-2d-drag replayed over gRPC (30 frames)"),
+                      ("load-woody-2d-drag-arap2d", "the same edit, closed loop for 10 s")]:
+        d = load(src)
+        if d is None:
+            continue
+        sources.append(src)
+        rep, lat = d["report"], d["report"]["latency_ms"]
+        res = (f"{fmt(rep['frames_per_s'])} frames/s, p50 {fmt(lat['p50'])} ms, "
+               f"p99 {fmt(lat['p99'])} ms, {fmt(rep['bits_per_vertex'])} bits/vertex")
+        if "timings_ms" in rep:
+            res += f"; precompute {fmt(rep['timings_ms']['precompute'])} ms"
+        rows.append([what, res, ">= 500 frames/s", f"`{src}`"])
+    return table(["what", "result", "target", "source"], rows, list(dict.fromkeys(sources)))
+
+
 TABLES = {"arap-iteration": arap_iteration, "frame-codec": frame_codec,
           "rotation-fit": rotation_fit, "cholesky-fair": cholesky_fair, "peer": peer,
           "streaming": streaming, "frame-stages": frame_stages, "free-form": free_form,
-          "harmonic-resolution": harmonic_resolution}
+          "harmonic-resolution": harmonic_resolution, "arap2d": arap2d}
 
 
 def render(text):

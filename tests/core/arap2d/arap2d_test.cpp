@@ -212,10 +212,11 @@ TEST(Arap2d, OneConstrainedVertexPerComponentIsRefused) {
 // The scenario woody-2d-drag replayed with arap2d and with the plain (cotangent, hard)
 // Laplacian: arap2d flips no triangle in any frame, and at the last frame its triangles are
 // closer to rotated copies of their rest shapes: on average, at the worst triangle, and for most
-// triangles. Not for every one: the hand is only translated, which the Laplacian (details keep
-// their rest orientation) matches exactly next to it, while arap2d rotates the arm and the
-// triangles between it and the hard-constrained, unrotated hand vertices shear (measured: 957
-// of 1267 closer; the worst of the others, next to hand vertex 42, 0.49 against 0.004).
+// triangles. Not for every one: the hand is only translated and the feet are fixed, so both
+// keep their rest orientation, which the Laplacian (details never rotate) matches exactly next to
+// them, while arap2d rotates the arm and legs and the triangles between those and the
+// hard-constrained, unrotated vertices shear (measured: 957 of 1267 closer; the worst of the
+// others, next to hand vertex 42, 0.49 against 0.004).
 TEST(Arap2d, WoodyDragStaysRigidAndUnflipped) {
   DEFORM_REQUIRE_SHARED("scenarios/woody-2d-drag.json");
   auto sc = load_scenario(shared_path("scenarios/woody-2d-drag.json"));
