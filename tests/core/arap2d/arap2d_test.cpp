@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "client/scenario.h"
+#include "core/deform/deform_test_util.h"
 #include "deform/groups.h"
 #include "deform/methods.h"
 #include "io/mesh_io.h"
@@ -19,42 +20,10 @@
 namespace deform {
 namespace {
 
-using testing::shared_path;
-
-struct Rig {
-  std::unique_ptr<Model> model;
-  std::unique_ptr<Deformer> deformer;
-  std::unique_ptr<SolveState> state;
-};
-
-Rig rig(const std::string& method, const TriangleMesh& mesh, const std::vector<int>& constrained) {
-  Rig r;
-  auto model = prepare_model(method, mesh, {});
-  EXPECT_TRUE(model.is_ok()) << model.status().to_string();
-  if (!model.is_ok()) return r;
-  r.model = std::move(model).value();
-  auto d = r.model->factorize(constrained);
-  EXPECT_TRUE(d.is_ok()) << d.status().to_string();
-  if (!d.is_ok()) return r;
-  r.deformer = std::move(d).value();
-  r.state = r.deformer->make_state();
-  return r;
-}
+using namespace deform::testing;
 
 Result<SolveReport> solve(Rig& r, const Eigen::MatrixX3d& targets, Eigen::MatrixX3d& X) {
   return r.deformer->solve(targets, X, SolveOptions{}, *r.state);
-}
-
-Eigen::MatrixX3d rows_of(const Eigen::MatrixX3d& V, const std::vector<int>& ids) {
-  Eigen::MatrixX3d out(static_cast<Eigen::Index>(ids.size()), 3);
-  for (std::size_t k = 0; k < ids.size(); ++k)
-    out.row(static_cast<Eigen::Index>(k)) = V.row(ids[k]);
-  return out;
-}
-
-// A rotation about z by `angle` and a translation in x, y.
-Eigen::Matrix3d rotation_z(double angle) {
-  return Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitZ()).toRotationMatrix();
 }
 
 // Twice the signed area of triangle f in the xy plane.
@@ -103,10 +72,10 @@ TriangleMesh jittered_planar_grid() {
 TEST(Arap2d, HandlesAtRestGiveTheRestMesh) {
   const TriangleMesh m = jittered_planar_grid();
   const std::vector<int> c = spread(m.vertex_count());
-  Rig r = rig("arap2d", m, c);
+  Rig r = make_rig("arap2d", m, {}, c);
   ASSERT_TRUE(r.deformer);
   Eigen::MatrixX3d X = Eigen::MatrixX3d::Zero(m.vertex_count(), 3);
-  auto rep = solve(r, rows_of(m.V, c), X);
+  auto rep = solve(r, rows(m.V, c), X);
   ASSERT_TRUE(rep.is_ok()) << rep.status().to_string();
   EXPECT_LT((X - m.V).cwiseAbs().maxCoeff(), 1e-12);
   ASSERT_EQ(rep->energies.size(), 2u);
@@ -118,20 +87,19 @@ TEST(Arap2d, HandlesAtRestGiveTheRestMesh) {
 // Handles (every constrained vertex) moved by one in-plane rigid motion move the shape by it.
 void expect_rigid_motion_reproduced(const std::string& name, const TriangleMesh& m,
                                     const std::vector<int>& c) {
-  Rig r = rig("arap2d", m, c);
+  Rig r = make_rig("arap2d", m, {}, c);
   ASSERT_TRUE(r.deformer) << name;
   const double diagonal = bounding_box(m.V).diagonal();
   std::mt19937 rng{1};
-  std::uniform_real_distribution<double> angle(-3.0, 3.0), shift(-diagonal, diagonal);
+  std::uniform_real_distribution<double> angle(-170.0, 170.0),
+      shift(-diagonal, diagonal);  // degrees
   for (int trial = 0; trial < 3; ++trial) {
-    const Eigen::Matrix3d R = rotation_z(angle(rng));
-    const Eigen::RowVector3d t(shift(rng), shift(rng), 0.0);
-    const Eigen::MatrixX3d moved = (m.V * R.transpose()).rowwise() + t;
+    const Eigen::Matrix3d R = rotation(angle(rng), Eigen::Vector3d::UnitZ());
+    const Eigen::MatrixX3d moved = transform(m.V, R, Eigen::Vector3d(shift(rng), shift(rng), 0.0));
     Eigen::MatrixX3d X = m.V;
-    auto rep = solve(r, rows_of(moved, c), X);
+    auto rep = solve(r, rows(moved, c), X);
     ASSERT_TRUE(rep.is_ok()) << rep.status().to_string();
-    EXPECT_LT((X - moved).rowwise().norm().maxCoeff(), 1e-10 * diagonal)
-        << name << " trial " << trial;
+    EXPECT_LT(max_row_distance(X, moved), 1e-10 * diagonal) << name << " trial " << trial;
     EXPECT_LT(rep->energies[0], 1e-20) << name;
     EXPECT_LT(rep->energies[1], 1e-20) << name;
   }
@@ -156,14 +124,15 @@ TEST(Arap2d, RigidMotionOfTheHandlesMovesTheShapeRigidly) {
 TEST(Arap2d, SimilarityIsExactInStepOneOnly) {
   const TriangleMesh m = jittered_planar_grid();
   const std::vector<int> c = {0, 12, m.vertex_count() - 13, m.vertex_count() - 1};  // corners
-  Rig r = rig("arap2d", m, c);
+  Rig r = make_rig("arap2d", m, {}, c);
   ASSERT_TRUE(r.deformer);
   const Eigen::RowVector3d centre(1.5, 1.0, 0.0);
-  Eigen::MatrixX3d scaled = ((m.V.rowwise() - centre) * 1.5 * rotation_z(0.4).transpose());
+  Eigen::MatrixX3d scaled =
+      ((m.V.rowwise() - centre) * 1.5 * rotation(23, Eigen::Vector3d::UnitZ()).transpose());
   scaled = scaled.rowwise() + centre;
   scaled.col(2).setConstant(0.75);
   Eigen::MatrixX3d X = m.V;
-  auto rep = solve(r, rows_of(scaled, c), X);
+  auto rep = solve(r, rows(scaled, c), X);
   ASSERT_TRUE(rep.is_ok()) << rep.status().to_string();
   EXPECT_LT(rep->energies[0], 1e-20);
   EXPECT_GT(rep->energies[1], 1e-3);
@@ -187,9 +156,9 @@ TEST(Arap2d, NonPlanarMeshIsRefused) {
 TEST(Arap2d, TargetOffThePlaneIsRefused) {
   const TriangleMesh m = jittered_planar_grid();
   const std::vector<int> c = spread(m.vertex_count());
-  Rig r = rig("arap2d", m, c);
+  Rig r = make_rig("arap2d", m, {}, c);
   ASSERT_TRUE(r.deformer);
-  Eigen::MatrixX3d targets = rows_of(m.V, c);
+  Eigen::MatrixX3d targets = rows(m.V, c);
   targets(1, 2) += 0.1;
   Eigen::MatrixX3d X = m.V;
   auto rep = solve(r, targets, X);
@@ -226,8 +195,8 @@ TEST(Arap2d, WoodyDragStaysRigidAndUnflipped) {
   const TriangleMesh& m = std::get<TriangleMesh>(*mesh);
   auto groups = GroupSet::create(sc->groups, m.vertex_count());
   ASSERT_TRUE(groups.is_ok()) << groups.status().to_string();
-  Rig arap = rig("arap2d", m, groups->constrained());
-  Rig lap = rig("laplacian", m, groups->constrained());
+  Rig arap = make_rig("arap2d", m, {}, groups->constrained());
+  Rig lap = make_rig("laplacian", m, {}, groups->constrained());
   ASSERT_TRUE(arap.deformer && lap.deformer);
   Eigen::MatrixX3d targets = groups->rest_targets(m.V);
   Eigen::MatrixX3d X = m.V, Y = m.V;
