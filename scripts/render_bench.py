@@ -266,6 +266,16 @@ def frame_stages():
                   "decode (client)", "queue (server)", "source"], rows, sources)
 
 
+def replay_result(rep):
+    """A deformctl replay or load report in one cell: rate, latency, size, precompute."""
+    lat = rep["latency_ms"]
+    res = (f"{fmt(rep['frames_per_s'])} frames/s, p50 {fmt(lat['p50'])} ms, "
+           f"p99 {fmt(lat['p99'])} ms, {fmt(rep['bits_per_vertex'])} bits/vertex")
+    if "timings_ms" in rep:
+        res += f"; precompute {fmt(rep['timings_ms']['precompute'])} ms"
+    return res
+
+
 def free_form():
     """The free-form methods on armadillo-cage-bend: weights, a frame, the whole replay."""
     r = Runs("ffd")
@@ -295,12 +305,7 @@ def free_form():
         if d is None:
             continue
         sources.append(src)
-        rep, lat = d["report"], d["report"]["latency_ms"]
-        res = (f"{fmt(rep['frames_per_s'])} frames/s, p50 {fmt(lat['p50'])} ms, "
-               f"p99 {fmt(lat['p99'])} ms, {fmt(rep['bits_per_vertex'])} bits/vertex")
-        if "timings_ms" in rep:
-            res += f"; precompute {fmt(rep['timings_ms']['precompute'])} ms"
-        rows.append([what, res, target, f"`{src}`"])
+        rows.append([what, replay_result(d["report"]), target, f"`{src}`"])
     return table(["what", "result", "target", "source"], rows, list(dict.fromkeys(sources)))
 
 
@@ -344,12 +349,7 @@ def arap2d():
         if d is None:
             continue
         sources.append(src)
-        rep, lat = d["report"], d["report"]["latency_ms"]
-        res = (f"{fmt(rep['frames_per_s'])} frames/s, p50 {fmt(lat['p50'])} ms, "
-               f"p99 {fmt(lat['p99'])} ms, {fmt(rep['bits_per_vertex'])} bits/vertex")
-        if "timings_ms" in rep:
-            res += f"; precompute {fmt(rep['timings_ms']['precompute'])} ms"
-        rows.append([what, res, ">= 500 frames/s", f"`{src}`"])
+        rows.append([what, replay_result(d["report"]), ">= 500 frames/s", f"`{src}`"])
     return table(["what", "result", "target", "source"], rows, list(dict.fromkeys(sources)))
 
 
