@@ -332,7 +332,7 @@ def arap2d():
     frame = "BM_Arap2dFrame/woody-2d-drag"
     if r.has(frame):
         sources.append("arap2d")
-        rows.append(["per-frame solve, woody-2d (694 vertices, 1267 triangles), us",
+        rows.append(["per-frame solve, woody-2d (694 vertices, 1267 triangles)",
                      f"{r.min_med(frame)} us ({fmt(1e6 / r.med(frame))} frames/s at the median; "
                      f"per-triangle passes {fmt(1e3 * r.med(frame, 'local_ms'))} us, "
                      f"back-substitutions {fmt(1e3 * r.med(frame, 'global_ms'))} us)",
@@ -340,7 +340,7 @@ def arap2d():
     pre = "BM_Arap2dPrecompute/woody-2d-drag"
     if r.has(pre):
         sources.append("arap2d")
-        rows.append(["precompute: model + both factorizations, ms",
+        rows.append(["precompute: model + both factorizations",
                      f"{r.min_med(pre)} ms ({fmt(r.med(pre, 'model_ms'))} + "
                      f"{fmt(r.med(pre, 'factorize_ms'))})", "", r.source(pre)])
     for src, what in [("replay-woody-2d-drag-arap2d", "woody-2d-drag replayed over gRPC (30 frames)"),
