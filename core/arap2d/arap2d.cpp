@@ -220,9 +220,16 @@ class Arap2dDeformer final : public Deformer {
     if (!std::isfinite(e1) || !std::isfinite(e2))
       return numerical_failure("the arap2d energies are not finite");
 
-    SolveReport report = detail::direct_report(global_ms, e2, d.norm, start);
+    // direct_report's fields, with both steps' energies (one allocation).
+    SolveReport report;
+    report.iterations = 1;
     report.energies = {e1 / d.norm, e2 / d.norm};
+    report.energy = report.energies[1];
+    report.converged = true;
+    report.stop_reason = StopReason::Direct;
     report.local_ms = local_ms;
+    report.global_ms = global_ms;
+    report.total_ms = ms_since(start);
     return report;
   }
 

@@ -77,6 +77,17 @@ TEST(Allocation, LaplacianSolvesAllocateOnlyTheirReport) {
   }
 }
 
+TEST(Allocation, Arap2dFramesAllocateOnlyTheirReport) {
+  const TriangleMesh m = grid(20, 20);
+  const std::vector<int> c = spread_constraints(m, 9, 3);
+  Eigen::MatrixX3d targets = rows(m.V, c);
+  targets.col(0) *= 1.3;
+  Rig r = make_rig("arap2d", m, {}, c);
+  Eigen::MatrixX3d X = m.V;
+  allocations_of(r, targets, X, 1, 1);
+  EXPECT_LE(allocations_of(r, targets, X, 1, 1), 1) << "the report's two energies";
+}
+
 TEST(Allocation, FreeFormFramesAllocateOnlyTheirReport) {
   // A lattice (the free-form model every cage method shares too): frames that move every
   // point from rest, and frames that change one point (the incremental path).
