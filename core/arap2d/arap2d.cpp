@@ -3,6 +3,7 @@
 #include <Eigen/SparseCore>
 #include <array>
 #include <cmath>
+#include <complex>
 #include <string>
 #include <vector>
 
@@ -339,7 +340,8 @@ Result<std::unique_ptr<Model>> make_arap2d_model(const TriangleMesh& mesh,
   }
   d->P = mesh.V.leftCols<2>();
 
-  std::vector<Eigen::Triplet<double>> g, l;
+  std::vector<Eigen::Triplet<std::complex<double>>> g;  // step 1 by vertex pair: s + i r
+  std::vector<Eigen::Triplet<double>> l;
   Eigen::MatrixX3i kept(mesh.F.rows(), 3);
   Eigen::Index m = 0;
   double norm = 0;
@@ -348,6 +350,7 @@ Result<std::unique_ptr<Model>> make_arap2d_model(const TriangleMesh& mesh,
     if (weightless_triangle(mesh.V.row(f[0]), mesh.V.row(f[1]), mesh.V.row(f[2]))) continue;
     kept.row(m++) = f.transpose();
     Face t;
+    std::complex<double> block[3][3] = {};
     const Eigen::Vector2d centroid =
         (d->P.row(f[0]) + d->P.row(f[1]) + d->P.row(f[2])).transpose() / 3;
     for (int k = 0; k < 3; ++k) {
@@ -365,21 +368,15 @@ Result<std::unique_ptr<Model>> make_arap2d_model(const TriangleMesh& mesh,
       t.e[to_size(2 * k + 1)] = edge.y();
       norm += edge.squaredNorm();
 
-      // Step 1, corner k: r = v_a + C_b v_b + C_c v_c with 2x2 blocks of the form
-      // alpha I + beta R90, so that E1 gains sum over block pairs of C_i^T C_j.
+      // Step 1, corner k: r = v_a + C_b v_b + C_c v_c with 2x2 blocks C = alpha I + beta R90;
+      // E1 gains C_p^T C_q = (a_p a_q + b_p b_q) I + (a_p b_q - b_p a_q) R90 between corners
+      // p and q, which the face's block (below) sums as s + i r.
       const double x = t.x[to_size(k)], y = t.y[to_size(k)];
-      const int ids[3] = {f[k], f[(k + 1) % 3], f[(k + 2) % 3]};
       const double alpha[3] = {1.0, x - 1.0, -x}, beta[3] = {0.0, y, -y};
       for (int p = 0; p < 3; ++p) {
         for (int q = 0; q < 3; ++q) {
-          // (a_p I + b_p R90)^T (a_q I + b_q R90) = (a_p a_q + b_p b_q) I + (a_p b_q - b_p a_q) R90
-          const double s = alpha[p] * alpha[q] + beta[p] * beta[q];
-          const double r = alpha[p] * beta[q] - beta[p] * alpha[q];
-          const int rp = 2 * ids[p], cq = 2 * ids[q];
-          g.emplace_back(rp, cq, s);
-          g.emplace_back(rp + 1, cq + 1, s);
-          g.emplace_back(rp, cq + 1, -r);
-          g.emplace_back(rp + 1, cq, r);
+          block[(k + p) % 3][(k + q) % 3] += std::complex<double>(
+              alpha[p] * alpha[q] + beta[p] * beta[q], alpha[p] * beta[q] - beta[p] * alpha[q]);
         }
       }
       // Step 2, edge k.
@@ -389,12 +386,31 @@ Result<std::unique_ptr<Model>> make_arap2d_model(const TriangleMesh& mesh,
       l.emplace_back(a, b, -1.0);
       l.emplace_back(b, a, -1.0);
     }
+    for (int p = 0; p < 3; ++p)
+      for (int q = 0; q < 3; ++q) g.emplace_back(f[p], f[q], block[p][q]);
     d->faces.push_back(t);
   }
   kept.conservativeResize(m, 3);
   d->norm = norm > 0 ? norm : 1.0;
+  // Step 1 in scalars: vertex pair (p, q) with s + i r is the 2x2 block s I + r R90 of G.
+  Eigen::SparseMatrix<std::complex<double>> C(d->n, d->n);
+  C.setFromTriplets(g.begin(), g.end());
   d->G.resize(2 * d->n, 2 * d->n);
-  d->G.setFromTriplets(g.begin(), g.end());
+  Eigen::VectorXi per_column(2 * d->n);
+  for (Eigen::Index q = 0; q < d->n; ++q)
+    per_column[2 * q] = per_column[2 * q + 1] =
+        2 * (C.outerIndexPtr()[q + 1] - C.outerIndexPtr()[q]);
+  d->G.reserve(per_column);
+  for (Eigen::Index q = 0; q < d->n; ++q) {
+    for (Eigen::SparseMatrix<std::complex<double>>::InnerIterator it(C, q); it; ++it) {
+      const Eigen::Index p = it.row();
+      d->G.insert(2 * p, 2 * q) = it.value().real();
+      d->G.insert(2 * p + 1, 2 * q) = it.value().imag();
+      d->G.insert(2 * p, 2 * q + 1) = -it.value().imag();
+      d->G.insert(2 * p + 1, 2 * q + 1) = it.value().real();
+    }
+  }
+  d->G.makeCompressed();
   d->L.resize(d->n, d->n);
   d->L.setFromTriplets(l.begin(), l.end());
   d->components = connected_components(d->n, kept);
