@@ -168,6 +168,26 @@ TEST(Arap2d, TargetOffThePlaneIsRefused) {
       << rep.status().message();
 }
 
+// A piece with no constrained vertex follows the rest (free_components=follow, the default):
+// a rigid motion of the other piece's handles moves both rigidly.
+TEST(Arap2d, FreeComponentFollowsARigidMotion) {
+  const TriangleMesh a = grid(4, 4);
+  TriangleMesh m;
+  m.V.resize(2 * a.V.rows(), 3);
+  m.V << a.V, a.V.rowwise() + Eigen::RowVector3d(1.5, 0.2, 0.0);
+  m.F.resize(2 * a.F.rows(), 3);
+  m.F << a.F, a.F.array() + static_cast<int>(a.V.rows());
+  const std::vector<int> c = {0, a.vertex_count() - 1};  // opposite corners of the first piece
+  Rig r = make_rig("arap2d", m, {}, c);
+  ASSERT_TRUE(r.deformer);
+  const Eigen::MatrixX3d moved =
+      transform(m.V, rotation(35, Eigen::Vector3d::UnitZ()), Eigen::Vector3d(0.3, -0.7, 0.0));
+  Eigen::MatrixX3d X = m.V;
+  auto rep = solve(r, rows(moved, c), X);
+  ASSERT_TRUE(rep.is_ok()) << rep.status().to_string();
+  EXPECT_LT(max_row_distance(X, moved), 1e-10);
+}
+
 TEST(Arap2d, OneConstrainedVertexPerComponentIsRefused) {
   const TriangleMesh m = jittered_planar_grid();
   auto model = prepare_model("arap2d", m, {});
