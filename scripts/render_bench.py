@@ -266,6 +266,16 @@ def frame_stages():
                   "decode (client)", "queue (server)", "source"], rows, sources)
 
 
+def replay_result(rep):
+    """A deformctl replay or load report in one cell: rate, latency, size, precompute."""
+    lat = rep["latency_ms"]
+    res = (f"{fmt(rep['frames_per_s'])} frames/s, p50 {fmt(lat['p50'])} ms, "
+           f"p99 {fmt(lat['p99'])} ms, {fmt(rep['bits_per_vertex'])} bits/vertex")
+    if "timings_ms" in rep:
+        res += f"; precompute {fmt(rep['timings_ms']['precompute'])} ms"
+    return res
+
+
 def free_form():
     """The free-form methods on armadillo-cage-bend: weights, a frame, the whole replay."""
     r = Runs("ffd")
@@ -295,12 +305,7 @@ def free_form():
         if d is None:
             continue
         sources.append(src)
-        rep, lat = d["report"], d["report"]["latency_ms"]
-        res = (f"{fmt(rep['frames_per_s'])} frames/s, p50 {fmt(lat['p50'])} ms, "
-               f"p99 {fmt(lat['p99'])} ms, {fmt(rep['bits_per_vertex'])} bits/vertex")
-        if "timings_ms" in rep:
-            res += f"; precompute {fmt(rep['timings_ms']['precompute'])} ms"
-        rows.append([what, res, target, f"`{src}`"])
+        rows.append([what, replay_result(d["report"]), target, f"`{src}`"])
     return table(["what", "result", "target", "source"], rows, list(dict.fromkeys(sources)))
 
 
@@ -345,10 +350,39 @@ def time_to_quality():
                  rows, sources)
 
 
+def arap2d():
+    """arap2d on woody-2d-drag: the core per-frame solve and precompute, and the gRPC replay."""
+    r = Runs("arap2d")
+    rows, sources = [], []
+    frame = "BM_Arap2dFrame/woody-2d-drag"
+    if r.has(frame):
+        sources.append("arap2d")
+        rows.append(["per-frame solve, woody-2d (694 vertices, 1267 triangles)",
+                     f"{r.min_med(frame)} us ({fmt(1e6 / r.med(frame))} frames/s at the median; "
+                     f"per-triangle passes {fmt(1e3 * r.med(frame, 'local_ms'))} us, "
+                     f"back-substitutions {fmt(1e3 * r.med(frame, 'global_ms'))} us)",
+                     ">= 500 frames/s", r.source(frame)])
+    pre = "BM_Arap2dPrecompute/woody-2d-drag"
+    if r.has(pre):
+        sources.append("arap2d")
+        rows.append(["precompute: model + both factorizations",
+                     f"{r.min_med(pre)} ms ({fmt(r.med(pre, 'model_ms'))} + "
+                     f"{fmt(r.med(pre, 'factorize_ms'))})", "", r.source(pre)])
+    for src, what in [("replay-woody-2d-drag-arap2d", "woody-2d-drag replayed over gRPC (30 frames)"),
+                      ("load-woody-2d-drag-arap2d", "the same edit, closed loop for 10 s")]:
+        d = load(src)
+        if d is None:
+            continue
+        sources.append(src)
+        rows.append([what, replay_result(d["report"]), ">= 500 frames/s", f"`{src}`"])
+    return table(["what", "result", "target", "source"], rows, list(dict.fromkeys(sources)))
+
+
 TABLES = {"arap-iteration": arap_iteration, "frame-codec": frame_codec,
           "rotation-fit": rotation_fit, "cholesky-fair": cholesky_fair, "peer": peer,
           "streaming": streaming, "frame-stages": frame_stages, "free-form": free_form,
-          "harmonic-resolution": harmonic_resolution, "time-to-quality": time_to_quality}
+          "harmonic-resolution": harmonic_resolution, "time-to-quality": time_to_quality,
+          "arap2d": arap2d}
 
 
 def render(text):
