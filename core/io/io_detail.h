@@ -5,6 +5,7 @@
 #pragma once
 
 #include <algorithm>
+#include <charconv>
 #include <climits>
 #include <cstddef>
 #include <cstdint>
@@ -13,33 +14,87 @@
 #include <vector>
 
 #include "common/status.h"
+#include "io/asset.h"
 #include "io/mesh_io.h"
 #include "mesh/mesh.h"
 
 namespace deform::detail {
 
-Result<Mesh> read_obj(std::string_view bytes, const ReadLimits& limits);
-Result<Mesh> read_off(std::string_view bytes, const ReadLimits& limits);
-Result<Mesh> read_ply(std::string_view bytes, const ReadLimits& limits);
+/// The polygon formats' readers also append the file's faces, before triangulation, to
+/// `polygons` when it is not null (read_mesh_asset); read_obj then also fills `layout` when it
+/// is not null.
+Result<Mesh> read_obj(std::string_view bytes, const ReadLimits& limits,
+                      PolygonList* polygons = nullptr, ObjLayout* layout = nullptr);
+Result<Mesh> read_off(std::string_view bytes, const ReadLimits& limits,
+                      PolygonList* polygons = nullptr);
+Result<Mesh> read_ply(std::string_view bytes, const ReadLimits& limits,
+                      PolygonList* polygons = nullptr);
 Result<Mesh> read_stl(std::string_view bytes, const ReadLimits& limits);
 Result<Mesh> read_medit(std::string_view bytes, const ReadLimits& limits);
 Result<Mesh> read_draco(std::string_view bytes, const ReadLimits& limits);
 
-/// Writers take a mesh already checked by write_mesh (ids in range, finite coordinates).
+/// The faces the polygon writers put out: the rows of a #F x 3 triangle matrix, or polygons.
+class FaceView {
+ public:
+  FaceView(const Eigen::MatrixX3i& F) : F_(&F) {}  // NOLINT(google-explicit-constructor)
+  FaceView(const PolygonList& P) : P_(&P) {}       // NOLINT(google-explicit-constructor)
+  Eigen::Index size() const { return F_ ? F_->rows() : static_cast<Eigen::Index>(P_->size()); }
+  int corner_count(Eigen::Index f) const {
+    return F_ ? 3 : P_->corner_count(static_cast<std::size_t>(f));
+  }
+  /// Corner k of face f.
+  int id(Eigen::Index f, int k) const {
+    return F_ ? (*F_)(f, k) : P_->ids[P_->offsets[static_cast<std::size_t>(f)] + k];
+  }
+  int max_corner_count() const {
+    int m = 0;
+    for (Eigen::Index f = 0; f < size(); ++f) m = std::max(m, corner_count(f));
+    return m;
+  }
+
+ private:
+  const Eigen::MatrixX3i* F_ = nullptr;
+  const PolygonList* P_ = nullptr;
+};
+
+/// Writers take a mesh already checked by check_writable (ids in range, finite coordinates).
 /// @param[in] V  #V x 3 positions
-/// @param[in] F  #F x 3 triangles
+/// @param[in] F  the faces: triangles, or (OBJ, OFF, PLY) polygons. PLY lists corners as
+///               `list uchar int vertex_indices`, `list int int` when a face has more than 255
 /// @param[in] T  #T x 4 tetrahedra (MEDIT only; empty for a surface)
-std::string write_obj(const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F,
-                      const WriteOptions& options);
-std::string write_off(const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F,
-                      const WriteOptions& options);
-std::string write_ply(const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F,
-                      const WriteOptions& options);
+std::string write_obj(const Eigen::MatrixX3d& V, const FaceView& F, const WriteOptions& options);
+std::string write_off(const Eigen::MatrixX3d& V, const FaceView& F, const WriteOptions& options);
+std::string write_ply(const Eigen::MatrixX3d& V, const FaceView& F, const WriteOptions& options);
 std::string write_medit(const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F,
                         const Eigen::MatrixX4i& T, const WriteOptions& options);
 std::string write_stl(const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F);
 Result<std::string> write_draco(const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F,
                                 const WriteOptions& options);
+
+/// Finite coordinates and face (and, when T is not null, tetrahedron) ids in range: what every
+/// writer needs. Errors: InvalidArgument naming the vertex, face or tetrahedron.
+Status check_writable(const Eigen::MatrixX3d& V, const FaceView& F, const Eigen::MatrixX4i* T);
+/// WriteOptions::precision within 1..17 when `format` is a text format. Errors: InvalidArgument.
+Status check_precision(MeshFormat format, const WriteOptions& options);
+/// read_mesh, and with `polygons` and `layout` (either may be null) what read_mesh_asset needs
+/// (the polygon formats fill `polygons`, OBJ also `layout`).
+Result<Mesh> read_any(std::string_view bytes, MeshFormat format, const ReadLimits& limits,
+                      PolygonList* polygons, ObjLayout* layout);
+/// Writes `bytes` to `path` atomically, as write_mesh_file documents (temporary file in the same
+/// folder, fsync, rename, fsync of the folder). Errors: as write_mesh_file.
+Status write_file_atomically(const std::string& bytes, const std::string& path);
+/// The whole content of a regular file. Errors: as read_mesh_file's file access.
+Result<std::string> file_contents(const std::string& path);
+
+/// Appends a number as the text writers spell it (std::to_chars): the shortest text that reads
+/// back as the same double when precision >= 17, else `precision` significant digits.
+inline void append_number(std::string& s, double v, int precision) {
+  char buf[64];
+  const auto r = precision >= 17 ? std::to_chars(buf, buf + sizeof buf, v)
+                                 : std::to_chars(buf, buf + sizeof buf, v,
+                                                 std::chars_format::general, precision);
+  s.append(buf, r.ptr);
+}
 
 /// Limits clamped to what an Eigen int index can hold.
 struct EffectiveLimits {
@@ -80,6 +135,12 @@ inline TriangleMesh make_triangle_mesh(const std::vector<double>& xyz,
     m.F(i, 2) = abc[3 * i + 2];
   }
   return m;
+}
+
+/// Appends one face to a polygon list.
+inline void add_polygon(PolygonList& polygons, const std::vector<int>& face) {
+  polygons.ids.insert(polygons.ids.end(), face.begin(), face.end());
+  polygons.offsets.push_back(polygons.ids.size());
 }
 
 /// "file has no vertices" check shared by every reader.

@@ -108,41 +108,12 @@ Result<FileBytes> slurp(const std::string& path) {
   return out;
 }
 
-/// Ids in range and finite coordinates: what every writer needs.
-Status check_writable(const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F,
-                      const Eigen::MatrixX4i* T) {
-  const Eigen::Index nv = V.rows();
-  for (Eigen::Index i = 0; i < nv; ++i)
-    for (int k = 0; k < 3; ++k)
-      if (!std::isfinite(V(i, k)))
-        return invalid_argument("vertex " + std::to_string(i) + " has a non-finite coordinate");
-  for (Eigen::Index i = 0; i < F.rows(); ++i)
-    for (int k = 0; k < 3; ++k)
-      if (F(i, k) < 0 || F(i, k) >= nv)
-        return invalid_argument("face " + std::to_string(i) + " references vertex " +
-                                std::to_string(F(i, k)) + " but the mesh has " +
-                                std::to_string(nv) + " vertices");
-  if (T) {
-    for (Eigen::Index i = 0; i < T->rows(); ++i)
-      for (int k = 0; k < 4; ++k)
-        if ((*T)(i, k) < 0 || (*T)(i, k) >= nv)
-          return invalid_argument("tetrahedron " + std::to_string(i) + " references vertex " +
-                                  std::to_string((*T)(i, k)) + " but the mesh has " +
-                                  std::to_string(nv) + " vertices");
-  }
-  return {};
-}
-
 Result<std::string> write_impl(const Mesh& mesh, MeshFormat format, const WriteOptions& options) {
-  if ((format == MeshFormat::Obj || format == MeshFormat::Off || format == MeshFormat::Ply ||
-       format == MeshFormat::Medit) &&
-      (options.precision < 1 || options.precision > 17))
-    return invalid_argument("WriteOptions::precision is " + std::to_string(options.precision) +
-                            ", expected 1 to 17");
+  DEFORM_RETURN_IF_ERROR(detail::check_precision(format, options));
   const Eigen::MatrixX3d& V = positions(mesh);
   const TetMesh* tm = std::get_if<TetMesh>(&mesh);
-  DEFORM_RETURN_IF_ERROR(
-      check_writable(V, tm ? tm->F : std::get<TriangleMesh>(mesh).F, tm ? &tm->T : nullptr));
+  DEFORM_RETURN_IF_ERROR(detail::check_writable(V, tm ? tm->F : std::get<TriangleMesh>(mesh).F,
+                                                tm ? &tm->T : nullptr));
   // The surface written for a tet mesh by the surface-only formats: F, or T's boundary.
   Eigen::MatrixX3i boundary;
   const Eigen::MatrixX3i* F = tm ? &tm->F : &std::get<TriangleMesh>(mesh).F;
@@ -165,7 +136,46 @@ Result<std::string> write_impl(const Mesh& mesh, MeshFormat format, const WriteO
 Status write_file_impl(const Mesh& mesh, const std::string& path, const WriteOptions& options) {
   DEFORM_ASSIGN_OR_RETURN(const MeshFormat format, mesh_format_from_path(path));
   DEFORM_ASSIGN_OR_RETURN(const std::string bytes, write_mesh(mesh, format, options));
+  return detail::write_file_atomically(bytes, path);
+}
 
+}  // namespace
+
+namespace detail {
+
+Status check_writable(const Eigen::MatrixX3d& V, const FaceView& F, const Eigen::MatrixX4i* T) {
+  const Eigen::Index nv = V.rows();
+  for (Eigen::Index i = 0; i < nv; ++i)
+    for (int k = 0; k < 3; ++k)
+      if (!std::isfinite(V(i, k)))
+        return invalid_argument("vertex " + std::to_string(i) + " has a non-finite coordinate");
+  for (Eigen::Index i = 0; i < F.size(); ++i)
+    for (int k = 0, n = F.corner_count(i); k < n; ++k)
+      if (F.id(i, k) < 0 || F.id(i, k) >= nv)
+        return invalid_argument("face " + std::to_string(i) + " references vertex " +
+                                std::to_string(F.id(i, k)) + " but the mesh has " +
+                                std::to_string(nv) + " vertices");
+  if (T) {
+    for (Eigen::Index i = 0; i < T->rows(); ++i)
+      for (int k = 0; k < 4; ++k)
+        if ((*T)(i, k) < 0 || (*T)(i, k) >= nv)
+          return invalid_argument("tetrahedron " + std::to_string(i) + " references vertex " +
+                                  std::to_string((*T)(i, k)) + " but the mesh has " +
+                                  std::to_string(nv) + " vertices");
+  }
+  return {};
+}
+
+Status check_precision(MeshFormat format, const WriteOptions& options) {
+  if ((format == MeshFormat::Obj || format == MeshFormat::Off || format == MeshFormat::Ply ||
+       format == MeshFormat::Medit) &&
+      (options.precision < 1 || options.precision > 17))
+    return invalid_argument("WriteOptions::precision is " + std::to_string(options.precision) +
+                            ", expected 1 to 17");
+  return {};
+}
+
+Status write_file_atomically(const std::string& bytes, const std::string& path) {
   const std::size_t slash = path.find_last_of('/');
   const std::string dir = slash == std::string::npos ? "."
                           : slash == 0               ? "/"
@@ -220,7 +230,38 @@ Status write_file_impl(const Mesh& mesh, const std::string& path, const WriteOpt
   return {};
 }
 
-}  // namespace
+Result<std::string> file_contents(const std::string& path) {
+  DEFORM_ASSIGN_OR_RETURN(const FileBytes bytes, slurp(path));
+  return std::string(bytes.view());
+}
+
+Result<Mesh> read_any(std::string_view bytes, MeshFormat format, const ReadLimits& limits,
+                      PolygonList* polygons, ObjLayout* layout) {
+  try {
+    if (bytes.empty())
+      return invalid_argument(std::string("empty ") + mesh_format_name(format) + " file");
+    switch (format) {
+      case MeshFormat::Obj: return read_obj(bytes, limits, polygons, layout);
+      case MeshFormat::Off: return read_off(bytes, limits, polygons);
+      case MeshFormat::Ply: return read_ply(bytes, limits, polygons);
+      case MeshFormat::Stl: return read_stl(bytes, limits);
+      case MeshFormat::Medit: return read_medit(bytes, limits);
+      case MeshFormat::Draco: return read_draco(bytes, limits);
+    }
+    return invalid_argument("unknown mesh format");
+  } catch (const std::bad_alloc&) {
+    return resource_exhausted(std::string("out of memory reading a ") + mesh_format_name(format) +
+                              " file of " + std::to_string(bytes.size()) + " bytes");
+  } catch (const std::exception& e) {
+    return internal_error(std::string("reading a ") + mesh_format_name(format) +
+                          " file: " + e.what());
+  } catch (...) {
+    return internal_error(std::string("reading a ") + mesh_format_name(format) +
+                          " file: unknown exception");
+  }
+}
+
+}  // namespace detail
 
 Result<MeshFormat> mesh_format_from_name(std::string_view name) {
   if (!name.empty() && name[0] == '.') name.remove_prefix(1);
@@ -274,28 +315,7 @@ const char* mesh_format_name(MeshFormat f) {
 }
 
 Result<Mesh> read_mesh(std::string_view bytes, MeshFormat format, const ReadLimits& limits) {
-  try {
-    if (bytes.empty())
-      return invalid_argument(std::string("empty ") + mesh_format_name(format) + " file");
-    switch (format) {
-      case MeshFormat::Obj: return detail::read_obj(bytes, limits);
-      case MeshFormat::Off: return detail::read_off(bytes, limits);
-      case MeshFormat::Ply: return detail::read_ply(bytes, limits);
-      case MeshFormat::Stl: return detail::read_stl(bytes, limits);
-      case MeshFormat::Medit: return detail::read_medit(bytes, limits);
-      case MeshFormat::Draco: return detail::read_draco(bytes, limits);
-    }
-    return invalid_argument("unknown mesh format");
-  } catch (const std::bad_alloc&) {
-    return resource_exhausted(std::string("out of memory reading a ") + mesh_format_name(format) +
-                              " file of " + std::to_string(bytes.size()) + " bytes");
-  } catch (const std::exception& e) {
-    return internal_error(std::string("reading a ") + mesh_format_name(format) +
-                          " file: " + e.what());
-  } catch (...) {
-    return internal_error(std::string("reading a ") + mesh_format_name(format) +
-                          " file: unknown exception");
-  }
+  return detail::read_any(bytes, format, limits, nullptr, nullptr);
 }
 
 Result<Mesh> read_mesh_file(const std::string& path, const ReadLimits& limits) {

@@ -1,4 +1,8 @@
-// Wavefront OBJ reader: `v` and `f` (and the old `fo`) statements; everything else ignored.
+// Wavefront OBJ reader: `v` and `f` (and the old `fo`) statements; everything else ignored,
+// except that read_mesh_asset also asks where the `v` and `vn` numbers are and which normal
+// each face corner names.
+#include <array>
+#include <climits>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -17,9 +21,30 @@ struct ForwardReference {
   std::int64_t index;  // 1-based
 };
 
+/// The byte range of a token inside the file.
+ObjLayout::Range range_of(std::string_view token, std::string_view bytes) {
+  const std::size_t b = static_cast<std::size_t>(token.data() - bytes.data());
+  return {b, b + token.size()};
+}
+
+/// The 0-based normal a face corner token ("v/vt/vn", "v//vn") names, given `defined` normals
+/// so far: -1 when it names none or a relative one before the first. Positive indices are
+/// checked against the file's count once it is known.
+std::int64_t corner_normal(std::string_view t, std::int64_t defined) {
+  const std::size_t first = t.find('/');
+  if (first == std::string_view::npos) return -1;
+  const std::size_t second = t.find('/', first + 1);
+  if (second == std::string_view::npos) return -1;
+  std::int64_t idx = 0;
+  if (!parse_int64(t.substr(second + 1), idx) || idx == 0) return -1;
+  if (idx < 0) return -idx > defined ? -1 : defined + idx;
+  return idx > INT_MAX ? -1 : idx - 1;
+}
+
 }  // namespace
 
-Result<Mesh> read_obj(std::string_view bytes, const ReadLimits& limits) {
+Result<Mesh> read_obj(std::string_view bytes, const ReadLimits& limits, PolygonList* polygons,
+                      ObjLayout* layout) {
   const EffectiveLimits lim(limits);
   std::vector<double> xyz;
   std::vector<int> abc;
@@ -48,6 +73,10 @@ Result<Mesh> read_obj(std::string_view bytes, const ReadLimits& limits) {
         const double v = parse_double(t, err);
         if (err != NumberError::None) return coordinate_error(ln, vid, err, t, "coordinate");
         xyz.push_back(v);
+        if (layout) {
+          if (k == 0) layout->v.emplace_back();
+          layout->v.back()[k] = range_of(t, bytes);
+        }
       }
       // A w coordinate or vertex colours may follow; they are ignored.
     } else if (kw == "f" || kw == "fo") {
@@ -80,6 +109,9 @@ Result<Mesh> read_obj(std::string_view bytes, const ReadLimits& limits) {
           forward.push_back({ln, fid, idx});
         }
         poly.push_back(static_cast<int>(idx - 1));
+        if (layout)
+          layout->corner_normals.push_back(
+              static_cast<int>(corner_normal(t, static_cast<std::int64_t>(layout->vn.size()))));
       }
       if (poly.size() < 3)
         return invalid_argument(at_line(ln) + "face " + std::to_string(fid) + " has " +
@@ -88,13 +120,21 @@ Result<Mesh> read_obj(std::string_view bytes, const ReadLimits& limits) {
         return resource_exhausted(at_line(ln) + too_many("triangles",
                                                          abc.size() / 3 + poly.size() - 2,
                                                          lim.max_faces, "max_faces"));
+      if (polygons) add_polygon(*polygons, poly);
       for (std::size_t k = 1; k + 1 < poly.size(); ++k) {
         abc.push_back(poly[0]);
         abc.push_back(poly[k]);
         abc.push_back(poly[k + 1]);
       }
+    } else if (layout && kw == "vn") {
+      std::array<ObjLayout::Range, 3>& n = layout->vn.emplace_back();
+      std::array<ObjLayout::Range, 3> found;
+      int count = 0;
+      for (std::string_view t = tok.next(); !t.empty() && count < 3; t = tok.next())
+        found[count++] = range_of(t, bytes);
+      if (count == 3) n = found;  // otherwise left empty: the statement is kept as it is
     }
-    // vn, vt, vp, g, o, s, usemtl, mtllib, l, p, curves...: ignored.
+    // vn (unless asked for), vt, vp, g, o, s, usemtl, mtllib, l, p, curves...: ignored.
   }
   DEFORM_RETURN_IF_ERROR(lines.status());
 
@@ -106,6 +146,11 @@ Result<Mesh> read_obj(std::string_view bytes, const ReadLimits& limits) {
                               " but the file has " + std::to_string(nv) + " vertices");
   }
   DEFORM_RETURN_IF_ERROR(require_vertices(static_cast<std::size_t>(nv)));
+  if (layout) {
+    const int nn = static_cast<int>(layout->vn.size());
+    for (int& n : layout->corner_normals)
+      if (n >= nn) n = -1;
+  }
   return Mesh(make_triangle_mesh(xyz, abc));
 }
 

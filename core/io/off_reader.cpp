@@ -141,9 +141,10 @@ Status read_polygon(std::string_view line, std::size_t ln, std::uint64_t i, std:
   return {};
 }
 
-// nf polygon lines, each split into a fan of triangles appended to abc.
+// nf polygon lines, each split into a fan of triangles appended to abc (and, when `polygons`
+// is not null, appended to it as it is).
 Status read_faces(LineScanner& lines, std::uint64_t nv, std::uint64_t nf,
-                  const EffectiveLimits& lim, std::vector<int>& abc) {
+                  const EffectiveLimits& lim, std::vector<int>& abc, PolygonList* polygons) {
   std::string_view line;
   std::vector<int> poly;
   for (std::uint64_t i = 0; i < nf; ++i) {
@@ -154,6 +155,7 @@ Status read_faces(LineScanner& lines, std::uint64_t nv, std::uint64_t nf,
     if (abc.size() / 3 + (n - 2) > lim.max_faces)
       return resource_exhausted(
           at_line(ln) + too_many("triangles", abc.size() / 3 + n - 2, lim.max_faces, "max_faces"));
+    if (polygons) add_polygon(*polygons, poly);
     for (std::size_t k = 1; k + 1 < poly.size(); ++k) {
       abc.push_back(poly[0]);
       abc.push_back(poly[k]);
@@ -165,7 +167,7 @@ Status read_faces(LineScanner& lines, std::uint64_t nv, std::uint64_t nf,
 
 }  // namespace
 
-Result<Mesh> read_off(std::string_view bytes, const ReadLimits& limits) {
+Result<Mesh> read_off(std::string_view bytes, const ReadLimits& limits, PolygonList* polygons) {
   const EffectiveLimits lim(limits);
   LineScanner lines(bytes, limits.max_line_length);
   std::string_view line;
@@ -180,7 +182,7 @@ Result<Mesh> read_off(std::string_view bytes, const ReadLimits& limits) {
   reserve_backed(xyz, nv, remaining, 6, 3);  // "0 0 0\n"
   reserve_backed(abc, nf, remaining, 8, 3);  // "3 0 1 2\n"
   DEFORM_RETURN_IF_ERROR(read_vertices(lines, nv, xyz));
-  DEFORM_RETURN_IF_ERROR(read_faces(lines, nv, nf, lim, abc));
+  DEFORM_RETURN_IF_ERROR(read_faces(lines, nv, nf, lim, abc, polygons));
   // Anything after the last face (edges some writers append, blank lines) is ignored.
   return Mesh(make_triangle_mesh(xyz, abc));
 }

@@ -235,6 +235,7 @@ Status assign_roles(Header& h, const EffectiveLimits& lim, Element*& vertex, Ele
 struct Sink {
   std::uint64_t vertex_count = 0;  // declared; face ids are checked against it
   std::size_t max_faces = 0;
+  PolygonList* polygons = nullptr;  // the faces as listed, when asked for
 
   Eigen::MatrixX3d V;
   bool v_direct = false;
@@ -407,9 +408,11 @@ class BinaryParser {
           return resource_exhausted(
               "face " + std::to_string(i) + " at " + offset_str(record_start) + ": " +
               too_many("triangles", sink.triangle_count() + n - 2, sink.max_faces, "max_faces"));
-        if (is_face)
+        if (is_face) {
+          if (sink.polygons) add_polygon(*sink.polygons, poly);
           for (std::size_t k = 1; k + 1 < poly.size(); ++k)
             sink.add_triangle(poly[0], poly[k], poly[k + 1]);
+        }
       }
       if (is_vertex) {
         for (int k = 0; k < 3; ++k) {
@@ -530,6 +533,7 @@ Status parse_ascii(std::string_view bytes, const Header& h, const ReadLimits& li
                                                            sink.triangle_count() + n - 2,
                                                            sink.max_faces, "max_faces"));
         if (is_face) {
+          if (sink.polygons) add_polygon(*sink.polygons, poly);
           for (std::size_t k = 1; k + 1 < poly.size(); ++k)
             sink.add_triangle(poly[0], poly[k], poly[k + 1]);
         }
@@ -546,7 +550,7 @@ Status parse_ascii(std::string_view bytes, const Header& h, const ReadLimits& li
 
 }  // namespace
 
-Result<Mesh> read_ply(std::string_view bytes, const ReadLimits& limits) {
+Result<Mesh> read_ply(std::string_view bytes, const ReadLimits& limits, PolygonList* polygons) {
   const EffectiveLimits lim(limits);
   Header h;
   DEFORM_RETURN_IF_ERROR(parse_header(bytes, limits, h));
@@ -557,6 +561,7 @@ Result<Mesh> read_ply(std::string_view bytes, const ReadLimits& limits) {
   Sink sink;
   sink.vertex_count = vertex->count;
   sink.max_faces = lim.max_faces;
+  sink.polygons = polygons;
   if (h.format == Format::Ascii) {
     DEFORM_RETURN_IF_ERROR(parse_ascii(bytes, h, limits, sink));
   } else {

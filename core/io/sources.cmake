@@ -1,4 +1,5 @@
 list(APPEND DEFORM_CORE_SOURCES
+  io/asset.cpp
   io/mesh_io.cpp
   io/obj_reader.cpp
   io/off_reader.cpp

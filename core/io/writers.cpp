@@ -26,11 +26,7 @@ class TextOut {
     return *this;
   }
   TextOut& num(double v) {
-    char buf[64];
-    const auto r = precision_ >= 17 ? std::to_chars(buf, buf + sizeof buf, v)
-                                    : std::to_chars(buf, buf + sizeof buf, v,
-                                                    std::chars_format::general, precision_);
-    s_.append(buf, r.ptr);
+    append_number(s_, v, precision_);
     return *this;
   }
   TextOut& num(long long v) {
@@ -56,69 +52,75 @@ void put_le(std::string& s, T v) {
   s.append(reinterpret_cast<const char*>(b), sizeof(T));
 }
 
-// The body OFF and ascii PLY share: "x y z" per vertex, then "3 a b c" per triangle.
-void put_vertex_and_face_lines(const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F, TextOut& out) {
+// The body OFF and ascii PLY share: "x y z" per vertex, then "n i0 ... i(n-1)" per face.
+void put_vertex_and_face_lines(const Eigen::MatrixX3d& V, const FaceView& F, TextOut& out) {
   for (Eigen::Index i = 0; i < V.rows(); ++i)
     out.num(V(i, 0)).ch(' ').num(V(i, 1)).ch(' ').num(V(i, 2)).ch('\n');
-  for (Eigen::Index i = 0; i < F.rows(); ++i)
-    out.str("3 ")
-        .num(static_cast<long long>(F(i, 0)))
-        .ch(' ')
-        .num(static_cast<long long>(F(i, 1)))
-        .ch(' ')
-        .num(static_cast<long long>(F(i, 2)))
-        .ch('\n');
+  for (Eigen::Index f = 0; f < F.size(); ++f) {
+    const int n = F.corner_count(f);
+    out.num(static_cast<long long>(n));
+    for (int k = 0; k < n; ++k) out.ch(' ').num(static_cast<long long>(F.id(f, k)));
+    out.ch('\n');
+  }
 }
 
 }  // namespace
 
-std::string write_obj(const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F,
-                      const WriteOptions& options) {
+std::string write_obj(const Eigen::MatrixX3d& V, const FaceView& F, const WriteOptions& options) {
   TextOut out(options.precision);
-  out.reserve(static_cast<std::size_t>(V.rows()) * 40 + static_cast<std::size_t>(F.rows()) * 24);
+  out.reserve(static_cast<std::size_t>(V.rows()) * 40 + static_cast<std::size_t>(F.size()) * 24);
   out.str("# written by deform\n");
   for (Eigen::Index i = 0; i < V.rows(); ++i)
     out.str("v ").num(V(i, 0)).ch(' ').num(V(i, 1)).ch(' ').num(V(i, 2)).ch('\n');
-  for (Eigen::Index i = 0; i < F.rows(); ++i)
-    out.str("f ").num(F(i, 0) + 1LL).ch(' ').num(F(i, 1) + 1LL).ch(' ').num(F(i, 2) + 1LL).ch('\n');
+  for (Eigen::Index f = 0; f < F.size(); ++f) {
+    out.ch('f');
+    for (int k = 0, n = F.corner_count(f); k < n; ++k) out.ch(' ').num(F.id(f, k) + 1LL);
+    out.ch('\n');
+  }
   return out.take();
 }
 
-std::string write_off(const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F,
-                      const WriteOptions& options) {
+std::string write_off(const Eigen::MatrixX3d& V, const FaceView& F, const WriteOptions& options) {
   TextOut out(options.precision);
-  out.reserve(static_cast<std::size_t>(V.rows()) * 40 + static_cast<std::size_t>(F.rows()) * 24);
+  out.reserve(static_cast<std::size_t>(V.rows()) * 40 + static_cast<std::size_t>(F.size()) * 24);
   out.str("OFF\n")
       .num(static_cast<long long>(V.rows()))
       .ch(' ')
-      .num(static_cast<long long>(F.rows()))
+      .num(static_cast<long long>(F.size()))
       .str(" 0\n");
   put_vertex_and_face_lines(V, F, out);
   return out.take();
 }
 
-std::string write_ply(const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F,
-                      const WriteOptions& options) {
+std::string write_ply(const Eigen::MatrixX3d& V, const FaceView& F, const WriteOptions& options) {
+  // A corner count above 255 does not fit the usual uchar count.
+  const bool wide = F.max_corner_count() > 255;
   TextOut out(options.precision);
   out.str("ply\nformat ")
       .str(options.binary ? "binary_little_endian" : "ascii")
       .str(" 1.0\ncomment written by deform\nelement vertex ")
       .num(static_cast<long long>(V.rows()))
       .str("\nproperty double x\nproperty double y\nproperty double z\nelement face ")
-      .num(static_cast<long long>(F.rows()))
-      .str("\nproperty list uchar int vertex_indices\nend_header\n");
+      .num(static_cast<long long>(F.size()))
+      .str(wide ? "\nproperty list int int vertex_indices\nend_header\n"
+                : "\nproperty list uchar int vertex_indices\nend_header\n");
   if (!options.binary) {
     put_vertex_and_face_lines(V, F, out);
     return out.take();
   }
   std::string s = out.take();
   s.reserve(s.size() + static_cast<std::size_t>(V.rows()) * 24 +
-            static_cast<std::size_t>(F.rows()) * 13);
+            static_cast<std::size_t>(F.size()) * 13);
   for (Eigen::Index i = 0; i < V.rows(); ++i)
     for (int k = 0; k < 3; ++k) put_le<double>(s, V(i, k));
-  for (Eigen::Index i = 0; i < F.rows(); ++i) {
-    s.push_back(3);
-    for (int k = 0; k < 3; ++k) put_le<std::int32_t>(s, F(i, k));
+  for (Eigen::Index f = 0; f < F.size(); ++f) {
+    const int n = F.corner_count(f);
+    if (wide) {
+      put_le<std::int32_t>(s, n);
+    } else {
+      s.push_back(static_cast<char>(static_cast<unsigned char>(n)));
+    }
+    for (int k = 0; k < n; ++k) put_le<std::int32_t>(s, F.id(f, k));
   }
   return s;
 }
