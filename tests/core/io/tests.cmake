@@ -2,6 +2,7 @@
 # Draco is linked for the point-cloud fixture in mesh_io_test.cpp.
 deform_add_test(deform_core_io_tests
   SOURCES
+    core/io/asset_test.cpp
     core/io/obj_test.cpp
     core/io/off_test.cpp
     core/io/ply_test.cpp
