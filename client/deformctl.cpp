@@ -18,6 +18,7 @@
 #include "client/metrics_text.h"
 #include "client/replay.h"
 #include "client/scenario.h"
+#include "io/asset.h"
 #include "io/mesh_io.h"
 #include "mesh/primitives.h"
 
@@ -102,14 +103,14 @@ std::string fmt_ms(double v) {
   return b;
 }
 
-// Writes positions with the faces of `mesh_path` (parsed locally) to `out_path`.
+// Writes positions X as the file `mesh_path` (parsed locally) with new positions: its own
+// polygons, and OBJ to OBJ every other line of it with normals recomputed (io/asset.h).
 Status write_result(const std::string& mesh_path, const Eigen::MatrixX3d& X,
                     const std::string& out_path) {
-  DEFORM_ASSIGN_OR_RETURN(Mesh mesh, read_mesh_file(mesh_path));
-  if (vertex_count(mesh) != X.rows())
+  DEFORM_ASSIGN_OR_RETURN(const MeshAsset asset, read_mesh_asset_file(mesh_path));
+  if (vertex_count(asset.mesh) != X.rows())
     return internal_error("vertex count mismatch writing the result");
-  std::visit([&X](auto& m) { m.V = X; }, mesh);
-  return write_mesh_file(mesh, out_path);
+  return write_mesh_asset_file(asset, X, out_path);
 }
 
 // Writes a control structure at the scenario's last frame: a cage with its file's faces, a
@@ -735,7 +736,11 @@ int main(int argc, char** argv) {
   rep->add_option("--codec", codec, "frame codec")
       ->check(CLI::IsMember({"draco", "raw"}))
       ->capture_default_str();
-  rep->add_option("--out", out, "write the final mesh (.obj or .ply), in the file's vertex order");
+  rep->add_option("--out", out,
+                  "write the final mesh (.obj .off .ply .stl .mesh .drc) as the scenario's mesh "
+                  "file with new positions: its own polygons (OBJ, OFF, PLY); OBJ to OBJ keeps "
+                  "every line (texture coordinates, groups, materials) but v and vn, whose "
+                  "normals are recomputed");
   std::string controls_out;
   rep->add_option("--controls-out", controls_out,
                   "write the control structure at the last frame (a cage with its faces, a "
@@ -801,7 +806,11 @@ int main(int argc, char** argv) {
   deform->add_option("--method", scenario_method_name, scenario_method_help);
   deform->add_option("--opt", opts, "method option key=value (repeatable)");
   deform->add_option("--iterations", iterations, "iterations (0 = the method's option)");
-  deform->add_option("--out", deform_out, "output mesh (.obj, .ply or .drc)")
+  deform
+      ->add_option("--out", deform_out,
+                   "output mesh (.obj .off .ply .stl .mesh .drc), written by the server as "
+                   "replay --out writes it: the file's own polygons, and OBJ to OBJ every line "
+                   "but v and vn")
       ->capture_default_str();
 
   auto* metrics = app.add_subcommand("metrics", "summarize the server's Prometheus metrics");

@@ -10,6 +10,7 @@
 #include <new>
 #include <span>
 
+#include "io/asset.h"
 #include "io/frame_codec.h"
 #include "io/mesh_io.h"
 #include "mesh/components.h"
@@ -891,9 +892,21 @@ grpc::ServerUnaryReactor* DeformationService::Deform(grpc::CallbackServerContext
         if (request->output_format() != v1::MESH_FORMAT_UNSPECIFIED) {
           DEFORM_ASSIGN_OR_RETURN(
               MeshFormat f, mesh_format_from_proto(request->output_format(), "output_format"));
-          Mesh deformed = parsed.mesh;
-          std::visit([&X](auto& m) { m.V = X; }, deformed);
-          DEFORM_ASSIGN_OR_RETURN(std::string bytes, write_mesh(deformed, f));
+          // An uploaded polygon file is written back as itself with new positions (its
+          // polygons; OBJ to OBJ every line but v and vn): io/asset.h. Other uploads (Draco is
+          // decoded only in the sandbox) write the triangulation.
+          std::string bytes;
+          const v1::MeshFormat in = request->format();
+          if (in == v1::MESH_FORMAT_OBJ || in == v1::MESH_FORMAT_OFF || in == v1::MESH_FORMAT_PLY) {
+            DEFORM_ASSIGN_OR_RETURN(MeshFormat source, mesh_format_from_proto(in, "format"));
+            DEFORM_ASSIGN_OR_RETURN(const MeshAsset asset,
+                                    read_mesh_asset(request->mesh(), source));
+            DEFORM_ASSIGN_OR_RETURN(bytes, write_mesh_asset(asset, X, f));
+          } else {
+            Mesh deformed = parsed.mesh;
+            std::visit([&X](auto& m) { m.V = X; }, deformed);
+            DEFORM_ASSIGN_OR_RETURN(bytes, write_mesh(deformed, f));
+          }
           response->set_mesh(std::move(bytes));
         }
         return Status::ok();
