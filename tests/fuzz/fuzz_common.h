@@ -6,14 +6,40 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
+#include <string>
 #include <string_view>
 #include <variant>
 
 #include "finding.h"
+#include "io/asset.h"
 #include "io/mesh_io.h"
 #include "mesh/validate.h"
 
 namespace deform::fuzz {
+
+/// The same bytes as an asset (io/asset.h): the same triangulation, polygons whose fans are
+/// its triangles, and written back in their own format with their positions, the same polygons
+/// and positions again.
+inline void check_asset(std::string_view bytes, MeshFormat format, const ReadLimits& limits,
+                        const Mesh& mesh) {
+  const Result<MeshAsset> asset = read_mesh_asset(bytes, format, limits);
+  if (!asset.is_ok()) finding("read_mesh accepts what read_mesh_asset refuses");
+  const auto& m = std::get<TriangleMesh>(mesh);
+  const auto& a = std::get<TriangleMesh>(asset->mesh);
+  if (a.V != m.V || a.F != m.F) finding("an asset's triangulation is not read_mesh's");
+  std::size_t fans = 0;
+  for (std::size_t p = 0; p < asset->polygons.size(); ++p)
+    fans += static_cast<std::size_t>(asset->polygons.corner_count(p) - 2);
+  if (fans != static_cast<std::size_t>(m.F.rows()))
+    finding("an asset's polygons do not make its triangles");
+  const Result<std::string> again = write_mesh_asset(*asset, m.V, format);
+  if (!again.is_ok()) finding("an asset that was read cannot be written");
+  const Result<MeshAsset> back = read_mesh_asset(*again, format, limits);
+  if (!back.is_ok()) finding("an asset written back cannot be read");
+  if (std::get<TriangleMesh>(back->mesh).V != m.V || back->polygons.ids != asset->polygons.ids ||
+      back->polygons.offsets != asset->polygons.offsets)
+    finding("an asset written back is not the same mesh");
+}
 
 inline int read_one(const std::uint8_t* data, std::size_t size, MeshFormat format) {
   ReadLimits limits;
@@ -47,6 +73,8 @@ inline int read_one(const std::uint8_t* data, std::size_t size, MeshFormat forma
   // What was read can be written again.
   if (!write_mesh(mesh, format == MeshFormat::Medit ? MeshFormat::Medit : MeshFormat::Obj).is_ok())
     finding("a mesh that was read cannot be written");
+  if (format == MeshFormat::Obj || format == MeshFormat::Off || format == MeshFormat::Ply)
+    check_asset(std::string_view(reinterpret_cast<const char*>(data), size), format, limits, mesh);
   return 0;
 }
 
