@@ -1,8 +1,13 @@
-// Mesh assets: reading a file's polygons and OBJ layout, and writing it back with new positions.
+// Mesh assets: reading a file's polygons and layout, and writing it back with new positions.
 #include "io/asset.h"
 
 #include <Eigen/Geometry>
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <cstring>
 #include <exception>
+#include <iterator>
 #include <new>
 #include <string>
 #include <utility>
@@ -18,35 +23,31 @@ bool holds_polygons(MeshFormat f) {
 
 /// One stretch of the source to replace by a number.
 struct Replacement {
-  ObjLayout::Range range;
+  SourceLayout::Range range;
   double value;
 };
 
-/// The OBJ source with its `v` numbers replaced by V and its `vn` numbers by the recomputed
-/// normals (rows of zero length keep their text).
-std::string rewrite_obj(const MeshAsset& asset, const Eigen::MatrixX3d& V,
-                        const WriteOptions& options) {
-  const Eigen::MatrixX3d N = mesh_asset_normals(asset, V);
-  // Both lists are in file order; merged, the replacements are too.
+/// A text source with its vertex coordinates replaced by V and (OBJ) its `vn` numbers by the
+/// recomputed normals (rows of zero length keep their text).
+std::string rewrite_text(const MeshAsset& asset, const Eigen::MatrixX3d& V,
+                         const WriteOptions& options) {
+  const Eigen::MatrixX3d N =
+      asset.format == MeshFormat::Obj ? mesh_asset_normals(asset, V) : Eigen::MatrixX3d();
   std::vector<Replacement> edits;
-  edits.reserve(3 * (asset.obj.v.size() + asset.obj.vn.size()));
-  std::size_t iv = 0, in = 0;
-  const std::size_t nv = asset.obj.v.size(), nn = asset.obj.vn.size();
-  while (iv < nv || in < nn) {
-    const bool take_v =
-        in == nn || (iv < nv && asset.obj.v[iv][0].begin < asset.obj.vn[in][0].begin);
-    if (take_v) {
-      for (int k = 0; k < 3; ++k)
-        edits.push_back({asset.obj.v[iv][k], V(static_cast<Eigen::Index>(iv), k)});
-      ++iv;
-      continue;
-    }
-    const auto& r = asset.obj.vn[in];
-    const Eigen::Index row = static_cast<Eigen::Index>(in);
+  edits.reserve(3 * (asset.layout.v.size() + asset.layout.vn.size()));
+  for (std::size_t i = 0; i < asset.layout.v.size(); ++i)
+    for (int k = 0; k < 3; ++k)
+      edits.push_back({asset.layout.v[i][k], V(static_cast<Eigen::Index>(i), k)});
+  for (std::size_t j = 0; j < asset.layout.vn.size(); ++j) {
+    const auto& r = asset.layout.vn[j];
+    const Eigen::Index row = static_cast<Eigen::Index>(j);
     if (r[0].end > r[0].begin && N.row(row).squaredNorm() > 0)
       for (int k = 0; k < 3; ++k) edits.push_back({r[k], N(row, k)});
-    ++in;
   }
+  // In file order (a PLY may list z before x): the ranges are disjoint tokens.
+  std::sort(edits.begin(), edits.end(), [](const Replacement& a, const Replacement& b) {
+    return a.range.begin < b.range.begin;
+  });
   const std::string& src = asset.source;
   std::string out;
   out.reserve(src.size() + src.size() / 4);
@@ -57,6 +58,33 @@ std::string rewrite_obj(const MeshAsset& asset, const Eigen::MatrixX3d& V,
     at = e.range.end;
   }
   out.append(src, at, std::string::npos);
+  return out;
+}
+
+template <class T>
+void store(char* at, T value, bool big_endian) {
+  unsigned char b[sizeof(T)];
+  std::memcpy(b, &value, sizeof(T));
+  if (big_endian != (std::endian::native == std::endian::big))
+    std::reverse(std::begin(b), std::end(b));
+  std::memcpy(at, b, sizeof(T));
+}
+
+/// A binary PLY source with each vertex's float32 or float64 x, y, z fields overwritten by V.
+std::string rewrite_binary(const MeshAsset& asset, const Eigen::MatrixX3d& V) {
+  std::string out = asset.source;
+  const SourceLayout& L = asset.layout;
+  for (std::size_t i = 0; i < L.v.size(); ++i) {
+    for (int k = 0; k < 3; ++k) {
+      char* at = out.data() + L.v[i][k].begin;
+      const double x = V(static_cast<Eigen::Index>(i), k);
+      if (L.v_fields[k] == SourceLayout::Field::Float32) {
+        store<float>(at, static_cast<float>(x), L.big_endian);
+      } else {
+        store<double>(at, x, L.big_endian);
+      }
+    }
+  }
   return out;
 }
 
@@ -75,11 +103,23 @@ Result<std::string> write_impl(const MeshAsset& asset, const Eigen::MatrixX3d& V
   }
   DEFORM_RETURN_IF_ERROR(detail::check_precision(format, options));
   DEFORM_RETURN_IF_ERROR(detail::check_writable(V, asset.polygons, nullptr));
-  if (asset.format == MeshFormat::Obj && format == MeshFormat::Obj) {
-    if (asset.obj.v.size() != static_cast<std::size_t>(nv) ||
-        asset.obj.corner_normals.size() != asset.polygons.ids.size())
+  // The same format, a layout of every vertex: the file itself with new numbers.
+  if (asset.format == format && asset.layout.v.size() == static_cast<std::size_t>(nv)) {
+    if (format == MeshFormat::Obj &&
+        asset.layout.corner_normals.size() != asset.polygons.ids.size())
       return internal_error("the OBJ asset's layout does not match its mesh");
-    return rewrite_obj(asset, V, options);
+    const bool binary = asset.layout.v_fields[0] != SourceLayout::Field::Text;
+    if (binary) {
+      // A float32 field holds what a float holds: refuse only what it cannot hold at all.
+      for (Eigen::Index i = 0; i < nv; ++i)
+        for (int k = 0; k < 3; ++k)
+          if (asset.layout.v_fields[k] == SourceLayout::Field::Float32 &&
+              !std::isfinite(static_cast<float>(V(i, k))))
+            return invalid_argument("vertex " + std::to_string(i) +
+                                    " does not fit the file's float32 coordinates");
+      return rewrite_binary(asset, V);
+    }
+    return rewrite_text(asset, V, options);
   }
   switch (format) {
     case MeshFormat::Obj: return detail::write_obj(V, asset.polygons, options);
@@ -97,12 +137,11 @@ Result<MeshAsset> read_mesh_asset(std::string_view bytes, MeshFormat format,
   try {
     MeshAsset asset;
     asset.format = format;
-    const bool obj = format == MeshFormat::Obj;
+    const bool polygons = holds_polygons(format);
     DEFORM_ASSIGN_OR_RETURN(
-        asset.mesh,
-        detail::read_any(bytes, format, limits, holds_polygons(format) ? &asset.polygons : nullptr,
-                         obj ? &asset.obj : nullptr));
-    if (obj) asset.source = std::string(bytes);
+        asset.mesh, detail::read_any(bytes, format, limits, polygons ? &asset.polygons : nullptr,
+                                     polygons ? &asset.layout : nullptr));
+    if (polygons) asset.source = std::string(bytes);
     return asset;
   } catch (const std::bad_alloc&) {
     return resource_exhausted(std::string("out of memory reading a ") + mesh_format_name(format) +
@@ -154,7 +193,7 @@ Eigen::MatrixX3d polygon_vector_areas(const Eigen::MatrixX3d& V, const PolygonLi
 }
 
 Eigen::MatrixX3d mesh_asset_normals(const MeshAsset& asset, const Eigen::MatrixX3d& V) {
-  const ObjLayout& obj = asset.obj;
+  const SourceLayout& obj = asset.layout;
   const PolygonList& P = asset.polygons;
   const Eigen::Index count = static_cast<Eigen::Index>(obj.vn.size());
   Eigen::MatrixX3d N = Eigen::MatrixX3d::Zero(count, 3);

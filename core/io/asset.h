@@ -10,6 +10,11 @@
 //    colours, stay); a `vn` gets a recomputed unit normal (mesh_asset_normals). Texture
 //    coordinates, `f` lines with their v/vt/vn triples, groups, objects, materials, smoothing
 //    groups, comments and line endings are untouched.
+//  - OFF to OFF and PLY to PLY: every byte except each vertex's x, y and z (so colours, normals,
+//    PLY's other properties and elements, comments stay as they were; a PLY's normals are not
+//    recomputed). A binary PLY keeps its encoding and field types: float32 coordinates get the
+//    new positions rounded to float32. A binary PLY with integer coordinates is written as the
+//    next case.
 //  - OBJ, OFF or PLY in, OBJ, OFF or PLY out otherwise: the file's polygons, in file order, with
 //    the new positions; nothing else of the file (texture coordinates, normals, colours, PLY's
 //    other properties) is carried.
@@ -19,6 +24,7 @@
 
 #include <array>
 #include <cstddef>
+#include <cstdint>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -38,18 +44,23 @@ struct PolygonList {
   int corner_count(std::size_t p) const { return static_cast<int>(offsets[p + 1] - offsets[p]); }
 };
 
-/// Where an OBJ file's numbers to replace are: byte ranges into MeshAsset::source.
-struct ObjLayout {
+/// Where a file's numbers to replace are: byte ranges into MeshAsset::source.
+struct SourceLayout {
   struct Range {
     std::size_t begin = 0;
     std::size_t end = 0;  ///< one past the last byte
   };
-  /// One per `v` statement, in file order: its x, y and z tokens.
+  /// How a vertex coordinate is stored: a text token (OBJ, OFF, ascii PLY) or a binary PLY field.
+  enum class Field : std::uint8_t { Text, Float32, Float64 };
+  /// One per vertex record, in file order: where its x, y and z are. Empty when the file
+  /// cannot be rewritten in place (a binary PLY with integer coordinates).
   std::vector<std::array<Range, 3>> v;
-  /// One per `vn` statement, in file order: its three tokens (empty ranges when the statement
-  /// has fewer than three: it is then kept as it is).
+  std::array<Field, 3> v_fields{Field::Text, Field::Text, Field::Text};  ///< x, y, z
+  bool big_endian = false;  ///< binary PLY fields' byte order
+  /// OBJ: one per `vn` statement, in file order: its three tokens (empty ranges when the
+  /// statement has fewer than three: it is then kept as it is).
   std::vector<std::array<Range, 3>> vn;
-  /// One per face corner, parallel to PolygonList::ids: the 0-based `vn` the corner names
+  /// OBJ: one per face corner, parallel to PolygonList::ids: the 0-based `vn` the corner names
   /// (`v/vt/vn`, `v//vn`; negative indices resolved), or -1 when it names none or one the file
   /// does not have.
   std::vector<int> corner_normals;
@@ -60,8 +71,8 @@ struct MeshAsset {
   MeshFormat format = MeshFormat::Obj;  ///< the file's format
   Mesh mesh;                            ///< what read_mesh gives for the same bytes
   PolygonList polygons;  ///< OBJ, OFF, PLY: the faces before triangulation; otherwise empty
-  std::string source;    ///< OBJ: the whole file; otherwise empty
-  ObjLayout obj;         ///< OBJ: where its `v` and `vn` numbers are
+  std::string source;    ///< OBJ, OFF, PLY: the whole file; otherwise empty
+  SourceLayout layout;   ///< OBJ, OFF, PLY: where its vertex (and OBJ `vn`) numbers are
 };
 
 /// Parses a mesh file as an asset. The triangulation is read_mesh's (same checks, same
@@ -76,7 +87,8 @@ Result<MeshAsset> read_mesh_asset_file(const std::string& path, const ReadLimits
 /// @param[in] asset    as read_mesh_asset gave it
 /// @param[in] V        #V x 3 new positions in the file's vertex order
 /// @param[in] format   the output format
-/// @param[in] options  as write_mesh (precision also for OBJ `v` and `vn` numbers)
+/// @param[in] options  as write_mesh (precision also for the numbers written into a text file;
+///                     `binary` is not used when a PLY is rewritten: it keeps its encoding)
 /// Errors: InvalidArgument (V's row count is not the asset's vertex count, a non-finite
 /// coordinate, an option out of range), ResourceExhausted (out of memory), Internal (the Draco
 /// encoder failed).

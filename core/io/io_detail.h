@@ -21,14 +21,14 @@
 namespace deform::detail {
 
 /// The polygon formats' readers also append the file's faces, before triangulation, to
-/// `polygons` when it is not null (read_mesh_asset); read_obj then also fills `layout` when it
-/// is not null.
+/// `polygons`, and record where its numbers are in `layout`, when they are not null
+/// (read_mesh_asset).
 Result<Mesh> read_obj(std::string_view bytes, const ReadLimits& limits,
-                      PolygonList* polygons = nullptr, ObjLayout* layout = nullptr);
+                      PolygonList* polygons = nullptr, SourceLayout* layout = nullptr);
 Result<Mesh> read_off(std::string_view bytes, const ReadLimits& limits,
-                      PolygonList* polygons = nullptr);
+                      PolygonList* polygons = nullptr, SourceLayout* layout = nullptr);
 Result<Mesh> read_ply(std::string_view bytes, const ReadLimits& limits,
-                      PolygonList* polygons = nullptr);
+                      PolygonList* polygons = nullptr, SourceLayout* layout = nullptr);
 Result<Mesh> read_stl(std::string_view bytes, const ReadLimits& limits);
 Result<Mesh> read_medit(std::string_view bytes, const ReadLimits& limits);
 Result<Mesh> read_draco(std::string_view bytes, const ReadLimits& limits);
@@ -77,9 +77,9 @@ Status check_writable(const Eigen::MatrixX3d& V, const FaceView& F, const Eigen:
 /// WriteOptions::precision within 1..17 when `format` is a text format. Errors: InvalidArgument.
 Status check_precision(MeshFormat format, const WriteOptions& options);
 /// read_mesh, and with `polygons` and `layout` (either may be null) what read_mesh_asset needs
-/// (the polygon formats fill `polygons`, OBJ also `layout`).
+/// (the polygon formats fill them).
 Result<Mesh> read_any(std::string_view bytes, MeshFormat format, const ReadLimits& limits,
-                      PolygonList* polygons, ObjLayout* layout);
+                      PolygonList* polygons, SourceLayout* layout);
 /// Writes `bytes` to `path` atomically, as write_mesh_file documents (temporary file in the same
 /// folder, fsync, rename, fsync of the folder). Errors: as write_mesh_file.
 Status write_file_atomically(const std::string& bytes, const std::string& path);
@@ -135,6 +135,12 @@ inline TriangleMesh make_triangle_mesh(const std::vector<double>& xyz,
     m.F(i, 2) = abc[3 * i + 2];
   }
   return m;
+}
+
+/// The byte range of a token (a view into `bytes`) inside `bytes`.
+inline SourceLayout::Range range_in(std::string_view token, std::string_view bytes) {
+  const std::size_t b = static_cast<std::size_t>(token.data() - bytes.data());
+  return {b, b + token.size()};
 }
 
 /// Appends one face to a polygon list.

@@ -236,14 +236,14 @@ Result<std::string> file_contents(const std::string& path) {
 }
 
 Result<Mesh> read_any(std::string_view bytes, MeshFormat format, const ReadLimits& limits,
-                      PolygonList* polygons, ObjLayout* layout) {
+                      PolygonList* polygons, SourceLayout* layout) {
   try {
     if (bytes.empty())
       return invalid_argument(std::string("empty ") + mesh_format_name(format) + " file");
     switch (format) {
       case MeshFormat::Obj: return read_obj(bytes, limits, polygons, layout);
-      case MeshFormat::Off: return read_off(bytes, limits, polygons);
-      case MeshFormat::Ply: return read_ply(bytes, limits, polygons);
+      case MeshFormat::Off: return read_off(bytes, limits, polygons, layout);
+      case MeshFormat::Ply: return read_ply(bytes, limits, polygons, layout);
       case MeshFormat::Stl: return read_stl(bytes, limits);
       case MeshFormat::Medit: return read_medit(bytes, limits);
       case MeshFormat::Draco: return read_draco(bytes, limits);

@@ -21,12 +21,6 @@ struct ForwardReference {
   std::int64_t index;  // 1-based
 };
 
-/// The byte range of a token inside the file.
-ObjLayout::Range range_of(std::string_view token, std::string_view bytes) {
-  const std::size_t b = static_cast<std::size_t>(token.data() - bytes.data());
-  return {b, b + token.size()};
-}
-
 /// The 0-based normal a face corner token ("v/vt/vn", "v//vn") names, given `defined` normals
 /// so far: -1 when it names none or a relative one before the first. Positive indices are
 /// checked against the file's count once it is known.
@@ -44,7 +38,7 @@ std::int64_t corner_normal(std::string_view t, std::int64_t defined) {
 }  // namespace
 
 Result<Mesh> read_obj(std::string_view bytes, const ReadLimits& limits, PolygonList* polygons,
-                      ObjLayout* layout) {
+                      SourceLayout* layout) {
   const EffectiveLimits lim(limits);
   std::vector<double> xyz;
   std::vector<int> abc;
@@ -75,7 +69,7 @@ Result<Mesh> read_obj(std::string_view bytes, const ReadLimits& limits, PolygonL
         xyz.push_back(v);
         if (layout) {
           if (k == 0) layout->v.emplace_back();
-          layout->v.back()[k] = range_of(t, bytes);
+          layout->v.back()[k] = range_in(t, bytes);
         }
       }
       // A w coordinate or vertex colours may follow; they are ignored.
@@ -127,11 +121,11 @@ Result<Mesh> read_obj(std::string_view bytes, const ReadLimits& limits, PolygonL
         abc.push_back(poly[k + 1]);
       }
     } else if (layout && kw == "vn") {
-      std::array<ObjLayout::Range, 3>& n = layout->vn.emplace_back();
-      std::array<ObjLayout::Range, 3> found;
+      std::array<SourceLayout::Range, 3>& n = layout->vn.emplace_back();
+      std::array<SourceLayout::Range, 3> found;
       int count = 0;
       for (std::string_view t = tok.next(); !t.empty() && count < 3; t = tok.next())
-        found[count++] = range_of(t, bytes);
+        found[count++] = range_in(t, bytes);
       if (count == 3) n = found;  // otherwise left empty: the statement is kept as it is
     }
     // vn (unless asked for), vt, vp, g, o, s, usemtl, mtllib, l, p, curves...: ignored.

@@ -85,8 +85,10 @@ Status next_record(LineScanner& lines, std::string_view& line, const char* what,
   return {};
 }
 
-// nv vertex lines, three coordinates each (anything after them ignored), appended to xyz.
-Status read_vertices(LineScanner& lines, std::uint64_t nv, std::vector<double>& xyz) {
+// nv vertex lines, three coordinates each (anything after them ignored), appended to xyz; with
+// `layout`, where their tokens are in `bytes`.
+Status read_vertices(LineScanner& lines, std::uint64_t nv, std::vector<double>& xyz,
+                     std::string_view bytes, SourceLayout* layout) {
   std::string_view line;
   for (std::uint64_t i = 0; i < nv; ++i) {
     DEFORM_RETURN_IF_ERROR(next_record(lines, line, "vertices", nv, i));
@@ -101,6 +103,10 @@ Status read_vertices(LineScanner& lines, std::uint64_t nv, std::vector<double>& 
       const double v = parse_double(t, err);
       if (err != NumberError::None) return coordinate_error(ln, i, err, t, "coordinate");
       xyz.push_back(v);
+      if (layout) {
+        if (k == 0) layout->v.emplace_back();
+        layout->v.back()[k] = range_in(t, bytes);
+      }
     }
   }
   return {};
@@ -167,7 +173,8 @@ Status read_faces(LineScanner& lines, std::uint64_t nv, std::uint64_t nf,
 
 }  // namespace
 
-Result<Mesh> read_off(std::string_view bytes, const ReadLimits& limits, PolygonList* polygons) {
+Result<Mesh> read_off(std::string_view bytes, const ReadLimits& limits, PolygonList* polygons,
+                      SourceLayout* layout) {
   const EffectiveLimits lim(limits);
   LineScanner lines(bytes, limits.max_line_length);
   std::string_view line;
@@ -181,7 +188,7 @@ Result<Mesh> read_off(std::string_view bytes, const ReadLimits& limits, PolygonL
   const std::size_t remaining = bytes.size() - lines.offset();
   reserve_backed(xyz, nv, remaining, 6, 3);  // "0 0 0\n"
   reserve_backed(abc, nf, remaining, 8, 3);  // "3 0 1 2\n"
-  DEFORM_RETURN_IF_ERROR(read_vertices(lines, nv, xyz));
+  DEFORM_RETURN_IF_ERROR(read_vertices(lines, nv, xyz, bytes, layout));
   DEFORM_RETURN_IF_ERROR(read_faces(lines, nv, nf, lim, abc, polygons));
   // Anything after the last face (edges some writers append, blank lines) is ignored.
   return Mesh(make_triangle_mesh(xyz, abc));

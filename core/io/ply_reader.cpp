@@ -236,6 +236,12 @@ struct Sink {
   std::uint64_t vertex_count = 0;  // declared; face ids are checked against it
   std::size_t max_faces = 0;
   PolygonList* polygons = nullptr;  // the faces as listed, when asked for
+  SourceLayout* layout = nullptr;   // where each vertex's x, y, z are, when asked for
+
+  /// Records where the x, y, z of the next vertex record are.
+  void locate(const SourceLayout::Range (&where)[3]) {
+    if (layout) layout->v.push_back({where[0], where[1], where[2]});
+  }
 
   Eigen::MatrixX3d V;
   bool v_direct = false;
@@ -365,12 +371,15 @@ class BinaryParser {
     for (std::uint64_t i = 0; i < e.count; ++i) {
       const std::size_t record_start = pos_;
       double xyz[3] = {0, 0, 0};
+      SourceLayout::Range where[3];
       for (const Property& pr : e.props) {
         if (!pr.is_list) {
           const std::size_t sz = type_size(pr.type);
           if (!fixed && size_ - pos_ < sz) return truncated(e, i, record_start);
-          if (pr.role != Role::Skip)
+          if (pr.role != Role::Skip) {
             xyz[static_cast<int>(pr.role) - 1] = load_as_double(p_ + pos_, pr.type, swap_);
+            where[static_cast<int>(pr.role) - 1] = {pos_, pos_ + sz};
+          }
           pos_ += sz;
           continue;
         }
@@ -420,6 +429,7 @@ class BinaryParser {
             return invalid_argument("vertex " + std::to_string(i) + " at " +
                                     offset_str(record_start) + " has a non-finite coordinate");
         }
+        sink.locate(where);
         if (sink.v_direct) {
           const Eigen::Index r = static_cast<Eigen::Index>(i);
           sink.V(r, 0) = xyz[0];
@@ -477,6 +487,7 @@ Status parse_ascii(std::string_view bytes, const Header& h, const ReadLimits& li
       const std::size_t ln = lines.line_number();
       Tokens tok(line);
       double xyz[3] = {0, 0, 0};
+      SourceLayout::Range where[3];
       auto missing = [&](const Property& p) {
         return invalid_argument(at_line(ln) + e.name + " " + std::to_string(i) +
                                 ": missing value for property " + p.name);
@@ -490,6 +501,7 @@ Status parse_ascii(std::string_view bytes, const Header& h, const ReadLimits& li
           const double v = parse_double(t, err);
           if (err != NumberError::None) return coordinate_error(ln, i, err, t, p.name + " value");
           xyz[static_cast<int>(p.role) - 1] = v;
+          where[static_cast<int>(p.role) - 1] = range_in(t, bytes);
           continue;
         }
         const std::string_view ct = tok.next();
@@ -542,15 +554,35 @@ Status parse_ascii(std::string_view bytes, const Header& h, const ReadLimits& li
         return invalid_argument(at_line(ln) + e.name + " " + std::to_string(i) +
                                 " has more values than its " + std::to_string(e.props.size()) +
                                 " properties");
-      if (is_vertex) sink.xyz.insert(sink.xyz.end(), xyz, xyz + 3);
+      if (is_vertex) {
+        sink.xyz.insert(sink.xyz.end(), xyz, xyz + 3);
+        sink.locate(where);
+      }
     }
   }
   return {};
 }
 
+/// Whether a PLY's vertex coordinates can take new positions in place, and how they are stored:
+/// float32 or float64 properties, as text tokens or binary fields. Integer coordinates cannot
+/// (nor, in ascii, could a reader that trusts the declared type read "0.25" back).
+bool describe_fields(const Header& h, const Element& vertex, SourceLayout& layout) {
+  layout.big_endian = h.format == Format::BinaryBig;
+  for (const Property& p : vertex.props) {
+    if (p.role == Role::Skip) continue;
+    if (p.type != Type::Float32 && p.type != Type::Float64) return false;
+    layout.v_fields[static_cast<int>(p.role) - 1] =
+        h.format == Format::Ascii ? SourceLayout::Field::Text
+        : p.type == Type::Float32 ? SourceLayout::Field::Float32
+                                  : SourceLayout::Field::Float64;
+  }
+  return true;
+}
+
 }  // namespace
 
-Result<Mesh> read_ply(std::string_view bytes, const ReadLimits& limits, PolygonList* polygons) {
+Result<Mesh> read_ply(std::string_view bytes, const ReadLimits& limits, PolygonList* polygons,
+                      SourceLayout* layout) {
   const EffectiveLimits lim(limits);
   Header h;
   DEFORM_RETURN_IF_ERROR(parse_header(bytes, limits, h));
@@ -562,6 +594,7 @@ Result<Mesh> read_ply(std::string_view bytes, const ReadLimits& limits, PolygonL
   sink.vertex_count = vertex->count;
   sink.max_faces = lim.max_faces;
   sink.polygons = polygons;
+  if (layout && describe_fields(h, *vertex, *layout)) sink.layout = layout;
   if (h.format == Format::Ascii) {
     DEFORM_RETURN_IF_ERROR(parse_ascii(bytes, h, limits, sink));
   } else {

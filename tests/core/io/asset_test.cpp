@@ -6,11 +6,13 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <string>
 
 #include "core/io/asset_test_util.h"
+#include "core/io/reader_test_util.h"
 #include "io/mesh_io.h"
 #include "support/temp_dir.h"
 #include "support/test_meshes.h"
@@ -257,6 +259,165 @@ TEST(MeshAsset, RigidMotionRotatesTheNormals) {
     }
     EXPECT_LT((M.row(j) - N.row(j) * R.transpose()).norm(), 1e-12) << "vn " << j;
   }
+}
+
+/// The bytes of `a` outside the given ranges equal those of `b` (same size), in order.
+::testing::AssertionResult same_outside(const std::string& a, const std::string& b,
+                                        const std::vector<std::array<SourceLayout::Range, 3>>& v) {
+  if (a.size() != b.size()) return ::testing::AssertionFailure() << "sizes differ";
+  std::vector<bool> inside(a.size(), false);
+  for (const auto& r : v)
+    for (const auto& x : r)
+      for (std::size_t i = x.begin; i < x.end; ++i) inside[i] = true;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    if (!inside[i] && a[i] != b[i]) return ::testing::AssertionFailure() << "byte " << i;
+  return ::testing::AssertionSuccess();
+}
+
+/// `text` with the given ranges cut out.
+std::string without(const std::string& text,
+                    const std::vector<std::array<SourceLayout::Range, 3>>& v) {
+  std::vector<SourceLayout::Range> cuts;
+  for (const auto& r : v) cuts.insert(cuts.end(), r.begin(), r.end());
+  std::sort(cuts.begin(), cuts.end(), [](auto a, auto b) { return a.begin < b.begin; });
+  std::string out;
+  std::size_t at = 0;
+  for (const auto& c : cuts) {
+    out.append(text, at, c.begin - at);
+    at = c.end;
+  }
+  return out.append(text, at, std::string::npos);
+}
+
+TEST(MeshAsset, OffAndAsciiPlyKeepEverythingButTheCoordinates) {
+  const PolygonMesh m = mixed_prism();
+  const Eigen::MatrixX3d X = deformed(m.V, 19);
+  // COFF: colours after each vertex and after each face's ids, comments, CRLF line ends.
+  std::string off = "COFF\r\n# a coloured prism\r\n" + std::to_string(m.V.rows()) + " " +
+                    std::to_string(m.P.size()) + " 0\r\n";
+  char b[160];
+  for (Eigen::Index i = 0; i < m.V.rows(); ++i) {
+    std::snprintf(b, sizeof b, "  %.17g\t%.17g %.17g 0.1 0.2 0.3 1\r\n", m.V(i, 0), m.V(i, 1),
+                  m.V(i, 2));
+    off += b;
+  }
+  for (std::size_t p = 0; p < m.P.size(); ++p) {
+    off += std::to_string(m.P.corner_count(p));
+    for (std::size_t c = m.P.offsets[p]; c < m.P.offsets[p + 1]; ++c)
+      off.append(" ").append(std::to_string(m.P.ids[c]));
+    off += " 255 0 0\r\n";
+  }
+  // PLY: coordinates listed z, x, y among normals and colours, an extra element after faces.
+  std::string ply = "ply\nformat ascii 1.0\ncomment made by a test\nelement vertex " +
+                    std::to_string(m.V.rows()) +
+                    "\nproperty float nx\nproperty double z\nproperty uchar red\n"
+                    "property double x\nproperty double y\nelement face " +
+                    std::to_string(m.P.size()) +
+                    "\nproperty list uchar int vertex_indices\nproperty uchar flags\n"
+                    "element note 1\nproperty int id\nend_header\n";
+  for (Eigen::Index i = 0; i < m.V.rows(); ++i) {
+    std::snprintf(b, sizeof b, "0.5 %.17g 200 %.17g %.17g\n", m.V(i, 2), m.V(i, 0), m.V(i, 1));
+    ply += b;
+  }
+  for (std::size_t p = 0; p < m.P.size(); ++p) {
+    ply += std::to_string(m.P.corner_count(p));
+    for (std::size_t c = m.P.offsets[p]; c < m.P.offsets[p + 1]; ++c)
+      ply.append(" ").append(std::to_string(m.P.ids[c]));
+    ply += " 7\n";
+  }
+  ply += "42\n";
+  for (const auto& [text, format] : {std::pair{off, MeshFormat::Off}, {ply, MeshFormat::Ply}}) {
+    auto asset = read_mesh_asset(text, format);
+    ASSERT_TRUE(asset.is_ok()) << asset.status().to_string();
+    auto bytes = write_mesh_asset(*asset, X, format);
+    ASSERT_TRUE(bytes.is_ok()) << bytes.status().to_string();
+    const auto before = testing::split_lines(text);
+    const auto after = testing::split_lines(*bytes);
+    ASSERT_EQ(before.size(), after.size());
+    // Every line but the vertex lines is the same; vertex lines keep everything but x y z.
+    auto back = read_mesh_asset(*bytes, format);
+    ASSERT_TRUE(back.is_ok()) << back.status().to_string();
+    EXPECT_EQ(positions(back->mesh), X) << mesh_format_name(format);
+    EXPECT_TRUE(same_polygons(back->polygons, m.P));
+    std::size_t changed = 0;
+    for (std::size_t i = 0; i < before.size(); ++i) changed += before[i] != after[i];
+    EXPECT_EQ(changed, static_cast<std::size_t>(m.V.rows())) << mesh_format_name(format);
+    // Outside the coordinates nothing changed.
+    EXPECT_EQ(without(text, asset->layout.v), without(*bytes, back->layout.v));
+  }
+}
+
+TEST(MeshAsset, BinaryPlyKeepsItsEncodingFieldTypesAndOtherProperties) {
+  const PolygonMesh m = mixed_prism();
+  const Eigen::MatrixX3d X = deformed(m.V, 23);
+  for (bool big : {false, true}) {
+    // float32 y, float64 x and z, uchar colours between them, uint face counts, an extra
+    // property after the face list.
+    std::string ply = std::string("ply\nformat ") +
+                      (big ? "binary_big_endian" : "binary_little_endian") +
+                      " 1.0\nelement vertex " + std::to_string(m.V.rows()) +
+                      "\nproperty double x\nproperty uchar red\nproperty float y\n"
+                      "property double z\nproperty uchar alpha\nelement face " +
+                      std::to_string(m.P.size()) +
+                      "\nproperty list uint int vertex_indices\nproperty float quality\n"
+                      "end_header\n";
+    for (Eigen::Index i = 0; i < m.V.rows(); ++i) {
+      testing::put<double>(ply, m.V(i, 0), big);
+      testing::put<std::uint8_t>(ply, static_cast<std::uint8_t>(10 + i), big);
+      testing::put<float>(ply, static_cast<float>(m.V(i, 1)), big);
+      testing::put<double>(ply, m.V(i, 2), big);
+      testing::put<std::uint8_t>(ply, 255, big);
+    }
+    for (std::size_t p = 0; p < m.P.size(); ++p) {
+      testing::put<std::uint32_t>(ply, static_cast<std::uint32_t>(m.P.corner_count(p)), big);
+      for (std::size_t c = m.P.offsets[p]; c < m.P.offsets[p + 1]; ++c)
+        testing::put<std::int32_t>(ply, m.P.ids[c], big);
+      testing::put<float>(ply, 0.25f * static_cast<float>(p), big);
+    }
+    auto asset = read_mesh_asset(ply, MeshFormat::Ply);
+    ASSERT_TRUE(asset.is_ok()) << asset.status().to_string();
+    WriteOptions ascii;
+    ascii.binary = false;  // ignored PLY to PLY: the file keeps its own encoding
+    auto bytes = write_mesh_asset(*asset, X, MeshFormat::Ply, ascii);
+    ASSERT_TRUE(bytes.is_ok()) << bytes.status().to_string();
+    EXPECT_TRUE(same_outside(ply, *bytes, asset->layout.v)) << (big ? "big" : "little");
+    auto back = read_mesh_asset(*bytes, MeshFormat::Ply);
+    ASSERT_TRUE(back.is_ok()) << back.status().to_string();
+    EXPECT_TRUE(same_polygons(back->polygons, m.P));
+    const Eigen::MatrixX3d& Y = positions(back->mesh);
+    for (Eigen::Index i = 0; i < X.rows(); ++i) {
+      EXPECT_EQ(Y(i, 0), X(i, 0));
+      EXPECT_EQ(Y(i, 1), static_cast<double>(static_cast<float>(X(i, 1))));  // a float32 field
+      EXPECT_EQ(Y(i, 2), X(i, 2));
+    }
+  }
+  // Integer coordinates cannot hold new positions: the polygons are written in a new file.
+  std::string ints =
+      "ply\nformat ascii 1.0\nelement vertex 4\nproperty int x\n"
+      "property int y\nproperty int z\nelement face 1\n"
+      "property list uchar int vertex_indices\nend_header\n"
+      "0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n";
+  std::string binary_ints =
+      "ply\nformat binary_little_endian 1.0\nelement vertex 4\n"
+      "property int x\nproperty int y\nproperty int z\nelement face 1\n"
+      "property list uchar int vertex_indices\nend_header\n";
+  for (int v : {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0}) testing::put<std::int32_t>(binary_ints, v);
+  testing::put<std::uint8_t>(binary_ints, 4);
+  for (int v : {0, 1, 2, 3}) testing::put<std::int32_t>(binary_ints, v);
+  auto asset = read_mesh_asset(binary_ints, MeshFormat::Ply);
+  ASSERT_TRUE(asset.is_ok()) << asset.status().to_string();
+  EXPECT_TRUE(asset->layout.v.empty());
+  const Eigen::MatrixX3d Z = deformed(positions(asset->mesh), 29);
+  auto bytes = write_mesh_asset(*asset, Z, MeshFormat::Ply);
+  ASSERT_TRUE(bytes.is_ok());
+  auto back = read_mesh_asset(*bytes, MeshFormat::Ply);
+  ASSERT_TRUE(back.is_ok());
+  EXPECT_EQ(positions(back->mesh), Z);
+  EXPECT_EQ(back->polygons.ids, asset->polygons.ids);
+  // The same in ascii: an int property must not be given "0.25".
+  auto text = read_mesh_asset(ints, MeshFormat::Ply);
+  ASSERT_TRUE(text.is_ok());
+  EXPECT_TRUE(text->layout.v.empty());
 }
 
 TEST(MeshAsset, ErrorsNameWhatIsWrong) {
