@@ -301,12 +301,7 @@ TEST(MeshAsset, OffAndAsciiPlyKeepEverythingButTheCoordinates) {
                   m.V(i, 2));
     off += b;
   }
-  for (std::size_t p = 0; p < m.P.size(); ++p) {
-    off += std::to_string(m.P.corner_count(p));
-    for (std::size_t c = m.P.offsets[p]; c < m.P.offsets[p + 1]; ++c)
-      off.append(" ").append(std::to_string(m.P.ids[c]));
-    off += " 255 0 0\r\n";
-  }
+  off += testing::face_lines(m.P, " 255 0 0\r\n");
   // PLY: coordinates listed z, x, y among normals and colours, an extra element after faces.
   std::string ply = "ply\nformat ascii 1.0\ncomment made by a test\nelement vertex " +
                     std::to_string(m.V.rows()) +
@@ -319,13 +314,7 @@ TEST(MeshAsset, OffAndAsciiPlyKeepEverythingButTheCoordinates) {
     std::snprintf(b, sizeof b, "0.5 %.17g 200 %.17g %.17g\n", m.V(i, 2), m.V(i, 0), m.V(i, 1));
     ply += b;
   }
-  for (std::size_t p = 0; p < m.P.size(); ++p) {
-    ply += std::to_string(m.P.corner_count(p));
-    for (std::size_t c = m.P.offsets[p]; c < m.P.offsets[p + 1]; ++c)
-      ply.append(" ").append(std::to_string(m.P.ids[c]));
-    ply += " 7\n";
-  }
-  ply += "42\n";
+  ply += testing::face_lines(m.P, " 7\n") + "42\n";
   for (const auto& [text, format] : {std::pair{off, MeshFormat::Off}, {ply, MeshFormat::Ply}}) {
     auto asset = read_mesh_asset(text, format);
     ASSERT_TRUE(asset.is_ok()) << asset.status().to_string();

@@ -114,6 +114,18 @@ inline std::string obj_asset_text(const PolygonMesh& m, const std::string& eol =
   return s;
 }
 
+/// One "n i0 ... i(n-1)<tail>" line per polygon (OFF's and PLY's face records), 0-based ids.
+inline std::string face_lines(const PolygonList& P, std::string_view tail = "\n") {
+  std::string s;
+  for (std::size_t p = 0; p < P.size(); ++p) {
+    s += std::to_string(P.corner_count(p));
+    for (std::size_t c = P.offsets[p]; c < P.offsets[p + 1]; ++c)
+      s.append(" ").append(std::to_string(P.ids[c]));
+    s.append(tail);
+  }
+  return s;
+}
+
 /// OFF text of `m` (positions at full precision).
 inline std::string off_text(const PolygonMesh& m) {
   std::string s = "OFF\n";
@@ -124,13 +136,7 @@ inline std::string off_text(const PolygonMesh& m) {
     std::snprintf(b, sizeof b, "%.17g %.17g %.17g\n", m.V(i, 0), m.V(i, 1), m.V(i, 2));
     s += b;
   }
-  for (std::size_t p = 0; p < m.P.size(); ++p) {
-    s += std::to_string(m.P.corner_count(p));
-    for (std::size_t c = m.P.offsets[p]; c < m.P.offsets[p + 1]; ++c)
-      s.append(" ").append(std::to_string(m.P.ids[c]));
-    s += "\n";
-  }
-  return s;
+  return s + face_lines(m.P);
 }
 
 /// Ascii PLY text of `m` with float64 positions.
