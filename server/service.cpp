@@ -899,8 +899,10 @@ grpc::ServerUnaryReactor* DeformationService::Deform(grpc::CallbackServerContext
           const v1::MeshFormat in = request->format();
           if (in == v1::MESH_FORMAT_OBJ || in == v1::MESH_FORMAT_OFF || in == v1::MESH_FORMAT_PLY) {
             DEFORM_ASSIGN_OR_RETURN(MeshFormat source, mesh_format_from_proto(in, "format"));
+            ReadLimits read_limits;  // those the upload was parsed with
+            read_limits.max_vertices = options_.limits.max_vertices;
             DEFORM_ASSIGN_OR_RETURN(const MeshAsset asset,
-                                    read_mesh_asset(request->mesh(), source));
+                                    read_mesh_asset(request->mesh(), source, read_limits));
             DEFORM_ASSIGN_OR_RETURN(bytes, write_mesh_asset(asset, X, f));
           } else {
             Mesh deformed = parsed.mesh;
