@@ -85,8 +85,10 @@ Status next_record(LineScanner& lines, std::string_view& line, const char* what,
   return {};
 }
 
-// nv vertex lines, three coordinates each (anything after them ignored), appended to xyz.
-Status read_vertices(LineScanner& lines, std::uint64_t nv, std::vector<double>& xyz) {
+// nv vertex lines, three coordinates each (anything after them ignored), appended to xyz; with
+// `layout`, where their tokens are in `bytes`.
+Status read_vertices(LineScanner& lines, std::uint64_t nv, std::vector<double>& xyz,
+                     std::string_view bytes, SourceLayout* layout) {
   std::string_view line;
   for (std::uint64_t i = 0; i < nv; ++i) {
     DEFORM_RETURN_IF_ERROR(next_record(lines, line, "vertices", nv, i));
@@ -101,6 +103,10 @@ Status read_vertices(LineScanner& lines, std::uint64_t nv, std::vector<double>& 
       const double v = parse_double(t, err);
       if (err != NumberError::None) return coordinate_error(ln, i, err, t, "coordinate");
       xyz.push_back(v);
+      if (layout) {
+        if (k == 0) layout->v.emplace_back();
+        layout->v.back()[k] = range_in(t, bytes);
+      }
     }
   }
   return {};
@@ -141,9 +147,10 @@ Status read_polygon(std::string_view line, std::size_t ln, std::uint64_t i, std:
   return {};
 }
 
-// nf polygon lines, each split into a fan of triangles appended to abc.
+// nf polygon lines, each split into a fan of triangles appended to abc (and, when `polygons`
+// is not null, appended to it as it is).
 Status read_faces(LineScanner& lines, std::uint64_t nv, std::uint64_t nf,
-                  const EffectiveLimits& lim, std::vector<int>& abc) {
+                  const EffectiveLimits& lim, std::vector<int>& abc, PolygonList* polygons) {
   std::string_view line;
   std::vector<int> poly;
   for (std::uint64_t i = 0; i < nf; ++i) {
@@ -154,6 +161,7 @@ Status read_faces(LineScanner& lines, std::uint64_t nv, std::uint64_t nf,
     if (abc.size() / 3 + (n - 2) > lim.max_faces)
       return resource_exhausted(
           at_line(ln) + too_many("triangles", abc.size() / 3 + n - 2, lim.max_faces, "max_faces"));
+    if (polygons) add_polygon(*polygons, poly);
     for (std::size_t k = 1; k + 1 < poly.size(); ++k) {
       abc.push_back(poly[0]);
       abc.push_back(poly[k]);
@@ -165,7 +173,8 @@ Status read_faces(LineScanner& lines, std::uint64_t nv, std::uint64_t nf,
 
 }  // namespace
 
-Result<Mesh> read_off(std::string_view bytes, const ReadLimits& limits) {
+Result<Mesh> read_off(std::string_view bytes, const ReadLimits& limits, PolygonList* polygons,
+                      SourceLayout* layout) {
   const EffectiveLimits lim(limits);
   LineScanner lines(bytes, limits.max_line_length);
   std::string_view line;
@@ -179,8 +188,8 @@ Result<Mesh> read_off(std::string_view bytes, const ReadLimits& limits) {
   const std::size_t remaining = bytes.size() - lines.offset();
   reserve_backed(xyz, nv, remaining, 6, 3);  // "0 0 0\n"
   reserve_backed(abc, nf, remaining, 8, 3);  // "3 0 1 2\n"
-  DEFORM_RETURN_IF_ERROR(read_vertices(lines, nv, xyz));
-  DEFORM_RETURN_IF_ERROR(read_faces(lines, nv, nf, lim, abc));
+  DEFORM_RETURN_IF_ERROR(read_vertices(lines, nv, xyz, bytes, layout));
+  DEFORM_RETURN_IF_ERROR(read_faces(lines, nv, nf, lim, abc, polygons));
   // Anything after the last face (edges some writers append, blank lines) is ignored.
   return Mesh(make_triangle_mesh(xyz, abc));
 }
