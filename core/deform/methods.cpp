@@ -20,6 +20,7 @@
 #include "ffd/mvc.h"
 #include "ffd/wachspress.h"
 #include "mesh/components.h"
+#include "multiscale/multiscale.h"
 
 namespace deform {
 namespace {
@@ -303,6 +304,7 @@ std::vector<MethodSpec> build_specs() {
   specs.push_back(arap_spec());
   specs.push_back(lse_spec());
   add_free_form_specs(specs);
+  specs.push_back(multiscale_spec(specs));
   for (MethodSpec& m : specs)
     if (m.free_components) m.options.push_back(free_components_option());
   return specs;
