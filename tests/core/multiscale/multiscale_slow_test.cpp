@@ -1,0 +1,20 @@
+// The detail figure on armadillo-wave (43k vertices, 60 frames; label "slow").
+#include <gtest/gtest.h>
+
+#include "core/multiscale/detail_change.h"
+
+namespace deform {
+namespace {
+
+using namespace deform::testing;
+
+TEST(MultiscaleSlow, KeepsDetailBetterThanLaplacianEditingOnArmadilloWave) {
+  expect_keeps_detail_better("scenarios/armadillo-wave.json", {});
+}
+
+TEST(MultiscaleSlow, KeepsDetailBetterThanLaplacianEditingOnArmadilloWaveWithAnArapBase) {
+  expect_keeps_detail_better("scenarios/armadillo-wave.json", {{"base", "arap"}});
+}
+
+}  // namespace
+}  // namespace deform

@@ -1,0 +1,203 @@
+#include "multiscale/multiscale.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <utility>
+
+#include "core/deform/deform_test_util.h"
+#include "core/multiscale/detail_change.h"
+#include "mesh/primitives.h"
+#include "support/test_meshes.h"
+
+namespace deform {
+namespace {
+
+using namespace deform::testing;
+
+const char* kBases[] = {"laplacian", "lse", "arap"};
+
+Result<SolveReport> run(Rig& r, const Eigen::MatrixX3d& targets, Eigen::MatrixX3d& X,
+                        int iterations = 0, double tolerance = -1) {
+  SolveOptions o;
+  o.max_iterations = iterations;
+  o.tolerance = tolerance;
+  o.threads = 1;
+  return r.deformer->solve(targets, X, o, *r.state);
+}
+
+TEST(Multiscale, IsListedWithEveryVertexMethodAsBase) {
+  auto spec = find_method("multiscale");
+  ASSERT_TRUE(spec.is_ok());
+  const OptionSpec& base = (*spec)->options.front();
+  EXPECT_EQ(base.name, "base");
+  EXPECT_EQ(base.choices, (std::vector<std::string>{"laplacian", "arap", "lse"}));
+  EXPECT_TRUE((*spec)->free_components);
+  for (const char* key : {"scale", "energy", "iterations", "constraints", "weights", "solver"}) {
+    EXPECT_TRUE(std::any_of((*spec)->options.begin(), (*spec)->options.end(),
+                            [&](const OptionSpec& o) { return o.name == key; }))
+        << key;
+  }
+}
+
+TEST(Multiscale, HandlesAtRestGiveTheRestMesh) {
+  for (const char* base : kBases) {
+    for (const auto* a : good_meshes()) {
+      const std::vector<int> c = spread_constraints(a->mesh, 5, 0);
+      Rig r = make_rig("multiscale", a->mesh, {{"base", base}}, c);
+      ASSERT_TRUE(r.deformer) << a->name << " " << base;
+      Eigen::MatrixX3d X = Eigen::MatrixX3d::Zero(a->mesh.vertex_count(), 3);
+      auto rep = run(r, rows(a->mesh.V, c), X);
+      ASSERT_TRUE(rep.is_ok()) << rep.status().to_string();
+      EXPECT_LT(max_row_distance(X, a->mesh.V), 1e-10 * bounding_box(a->mesh.V).diagonal())
+          << a->name << " base=" << base;
+      EXPECT_EQ(r.deformer->iterative(), std::string(base) == "arap");
+    }
+  }
+}
+
+TEST(Multiscale, TranslatingEveryHandleTranslatesTheMesh) {
+  const Eigen::Vector3d t(0.4, -1.5, 2.0);
+  for (const char* base : kBases) {
+    for (const auto* a : good_meshes()) {
+      const std::vector<int> c = spread_constraints(a->mesh, 4, 1);
+      Rig r = make_rig("multiscale", a->mesh, {{"base", base}}, c);
+      ASSERT_TRUE(r.deformer);
+      const Eigen::MatrixX3d moved = transform(a->mesh.V, Eigen::Matrix3d::Identity(), t);
+      Eigen::MatrixX3d X = a->mesh.V;
+      ASSERT_TRUE(run(r, rows(moved, c), X, 1).is_ok());
+      EXPECT_LT(max_row_distance(X, moved), 1e-10 * bounding_box(a->mesh.V).diagonal())
+          << a->name << " base=" << base;
+    }
+  }
+}
+
+TEST(Multiscale, RigidMotionOfEveryHandleGivesThatRigidMotionWithARigidBase) {
+  // The ARAP base converges to the rigid motion of its rest pose; its frames rotate with it
+  // and the details follow.
+  int tested = 0;
+  for (const auto* a : good_meshes()) {
+    for (unsigned seed = 0; seed < 2; ++seed) {
+      const Eigen::Matrix3d Q = rotation(35.0 + 40.0 * seed, Eigen::Vector3d(1.0, 2.0, -0.5 + seed));
+      const Eigen::Vector3d t(1.0, -2.0, 0.5);
+      const std::vector<int> c = spread_constraints(a->mesh, 6, seed);
+      Rig r = make_rig("multiscale", a->mesh, {{"base", "arap"}}, c);
+      ASSERT_TRUE(r.deformer);
+      const Eigen::MatrixX3d rigid = transform(a->mesh.V, Q, t);
+      Eigen::MatrixX3d X = a->mesh.V;
+      auto rep = run(r, rows(rigid, c), X, 1000, 0);
+      ASSERT_TRUE(rep.is_ok()) << rep.status().to_string();
+      EXPECT_LT(max_row_distance(X, rigid), 1e-9 * bounding_box(a->mesh.V).diagonal())
+          << a->name << ", seed " << seed << ", iterations " << rep->iterations;
+      ++tested;
+    }
+  }
+  EXPECT_GT(tested, 8);
+}
+
+TEST(Multiscale, ScaleZeroIsTheBaseMethod) {
+  for (const char* base : kBases) {
+    for (const auto* a : good_meshes()) {
+      const std::vector<int> c = spread_constraints(a->mesh, 5, 2);
+      Rig ms = make_rig("multiscale", a->mesh, {{"base", base}, {"scale", "0"}}, c);
+      Rig plain = make_rig(base, a->mesh, {}, c);
+      ASSERT_TRUE(ms.deformer && plain.deformer);
+      Eigen::MatrixX3d targets = rows(a->mesh.V, c);
+      targets.row(0) += Eigen::RowVector3d(0.2, 0.1, -0.3);
+      Eigen::MatrixX3d X = a->mesh.V, Y = a->mesh.V;
+      ASSERT_TRUE(run(ms, targets, X, 5).is_ok());
+      ASSERT_TRUE(run(plain, targets, Y, 5).is_ok());
+      EXPECT_LT(max_row_distance(X, Y), 1e-12 * bounding_box(a->mesh.V).diagonal())
+          << a->name << " base=" << base;
+    }
+  }
+}
+
+TEST(Multiscale, TheBaseLeavesOutTheFineFeaturesAndKeepsTheHeldVertices) {
+  // A bumpy sphere: the icosphere with a radial pattern of wavelength ~0.5 (about 5 edges). Its
+  // base at scale 3 (features below ~19 edges left out) loses most of the pattern: its signed
+  // mean curvature and its radii spread much less around their means (the smoothing also
+  // shrinks the sphere a little: that is in the details too).
+  TriangleMesh m = icosphere(4);
+  for (int v = 0; v < m.vertex_count(); ++v) {
+    const Eigen::Vector3d p = m.V.row(v).transpose();
+    m.V.row(v) *= 1.0 + 0.03 * std::sin(12 * p.x()) * std::sin(12 * p.y()) * std::sin(12 * p.z());
+  }
+  auto A = smoothing_operator(m, 3.0);
+  ASSERT_TRUE(A.is_ok()) << A.status().to_string();
+  const std::vector<int> held = {0, 100, 2000};
+  auto B = smooth_base(*A, m.V, held);
+  ASSERT_TRUE(B.is_ok()) << B.status().to_string();
+  for (int v : held) EXPECT_EQ(B->row(v), m.V.row(v));
+  auto spread = [&](const Eigen::MatrixX3d& X) {
+    const std::vector<double> H = signed_mean_curvature(m, X);
+    const Eigen::Map<const Eigen::VectorXd> h(H.data(), m.vertex_count());
+    const Eigen::VectorXd r = X.rowwise().norm();
+    auto deviation = [](const Eigen::VectorXd& x) {
+      return std::sqrt((x.array() - x.mean()).square().mean());
+    };
+    return std::pair{deviation(h), deviation(r)};
+  };
+  const auto [h_mesh, r_mesh] = spread(m.V);
+  const auto [h_base, r_base] = spread(*B);
+  EXPECT_LT(h_base, 0.2 * h_mesh);
+  EXPECT_LT(r_base, 0.3 * r_mesh);
+  // Scale 0 is the identity: the base is the surface.
+  auto I = smoothing_operator(m, 0.0);
+  ASSERT_TRUE(I.is_ok());
+  EXPECT_EQ(*smooth_base(*I, m.V, held), m.V);
+}
+
+TEST(Multiscale, OptionsAreCheckedAgainstTheBase) {
+  const TriangleMesh m = icosphere(1);
+  auto wrong = prepare_model("multiscale", m, {{"base", "laplacian"}, {"energy", "spokes"}});
+  ASSERT_EQ(wrong.status().code(), ErrorCode::InvalidArgument);
+  EXPECT_NE(wrong.status().message().find("'energy'"), std::string::npos);
+  EXPECT_NE(wrong.status().message().find("base=laplacian"), std::string::npos)
+      << wrong.status().message();
+  auto bad_value = prepare_model("multiscale", m, {{"base", "arap"}, {"iterations", "0"}});
+  ASSERT_EQ(bad_value.status().code(), ErrorCode::InvalidArgument);
+  EXPECT_NE(bad_value.status().message().find("iterations"), std::string::npos);
+  EXPECT_EQ(prepare_model("multiscale", m, {{"scale", "-1"}}).status().code(),
+            ErrorCode::InvalidArgument);
+  EXPECT_EQ(prepare_model("multiscale", m, {{"base", "mvc"}}).status().code(),
+            ErrorCode::InvalidArgument);
+  EXPECT_TRUE(prepare_model("multiscale", m, {{"base", "arap"}, {"iterations", "3"}}).is_ok());
+  auto model = prepare_model("multiscale", m, {});
+  ASSERT_TRUE(model.is_ok());
+  EXPECT_EQ((*model)->factorize({}).status().code(), ErrorCode::InvalidArgument);
+}
+
+TEST(Multiscale, DeformsMeshesWithDegenerateFaces) {
+  expect_finite_on_degenerate_faces("multiscale");
+}
+
+TEST(Multiscale, PassesIterationControlsToTheBase) {
+  const TriangleMesh m = icosphere(2);
+  const std::vector<int> c = spread_constraints(m, 7, 3);
+  Rig r = make_rig("multiscale", m, {{"base", "arap"}}, c);
+  ASSERT_TRUE(r.deformer);
+  Eigen::MatrixX3d targets = rows(m.V, c);
+  targets.row(0) += Eigen::RowVector3d(0.3, 0, 0);
+  Eigen::MatrixX3d X = m.V;
+  auto rep = run(r, targets, X, 3, 0);
+  ASSERT_TRUE(rep.is_ok());
+  EXPECT_EQ(rep->iterations, 3);
+  EXPECT_EQ(rep->stop_reason, StopReason::MaxIterations);
+  for (std::size_t k = 1; k < rep->energies.size(); ++k)
+    EXPECT_LE(rep->energies[k], rep->energies[k - 1] * (1 + 1e-12));
+  // Warm start across solves: the base continues where it stopped.
+  auto again = run(r, targets, X, 3, 0);
+  ASSERT_TRUE(again.is_ok());
+  EXPECT_LE(again->energies.front(), rep->energies.back() * (1 + 1e-12));
+}
+
+TEST(Multiscale, KeepsDetailBetterThanLaplacianEditingOnCamelheadNod) {
+  // At scale 1: on this 11k mesh the figure of larger scales is dominated by a few vertices
+  // (95% of it from 1% of them at scale 4, where it is 0.81 against Laplacian editing's 0.30).
+  expect_keeps_detail_better("scenarios/camelhead-nod.json", {{"scale", "1"}});
+}
+
+}  // namespace
+}  // namespace deform
