@@ -169,9 +169,14 @@ Result<std::unique_ptr<Model>> prepare_multiscale(const MethodSpec& spec, const 
   DEFORM_ASSIGN_OR_RETURN(const MethodSpec* b, find_method(o.base));
   for (const auto& [key, value] : options) {
     if (key == "free_components" || key == "base" || key == "scale") continue;
+    // Clients may send every listed option with its default: only a value that differs from
+    // the default asks for something the base does not take.
+    const auto listed = std::find_if(spec.options.begin(), spec.options.end(),
+                                     [&](const OptionSpec& s) { return s.name == key; });
+    const bool is_default = listed != spec.options.end() && listed->default_value == value;
     if (lists_option(*b, key)) {
       o.base_options[key] = value;
-    } else if (!own_option(key)) {
+    } else if (!own_option(key) && !is_default) {
       std::string valid;
       for (const OptionSpec& s : b->options)
         if (s.name != "free_components") valid += (valid.empty() ? "" : ", ") + s.name;

@@ -66,7 +66,7 @@ Result<Eigen::MatrixX3d> smooth_base(const Eigen::SparseMatrix<double>& A,
 
 /// The method's registry entry: options `base` (the vertex-handle surface methods of `bases`,
 /// default the first), `scale`, and every option of those methods (passed to the base when it
-/// lists it, refused naming the base otherwise).
+/// lists it; a value other than the listed default is refused naming the base otherwise).
 MethodSpec multiscale_spec(const std::vector<MethodSpec>& bases);
 
 }  // namespace deform

@@ -156,6 +156,8 @@ TEST(Multiscale, OptionsAreCheckedAgainstTheBase) {
   EXPECT_NE(wrong.status().message().find("'energy'"), std::string::npos);
   EXPECT_NE(wrong.status().message().find("base=laplacian"), std::string::npos)
       << wrong.status().message();
+  // The listed default of an option the base does not take is accepted (clients send them all).
+  EXPECT_TRUE(prepare_model("multiscale", m, {{"base", "laplacian"}, {"energy", "auto"}}).is_ok());
   auto bad_value = prepare_model("multiscale", m, {{"base", "arap"}, {"iterations", "0"}});
   ASSERT_EQ(bad_value.status().code(), ErrorCode::InvalidArgument);
   EXPECT_NE(bad_value.status().message().find("iterations"), std::string::npos);
