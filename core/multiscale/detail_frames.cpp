@@ -10,20 +10,24 @@
 namespace deform {
 namespace {
 
+// Row i of a #V x 3 column-major matrix.
+inline Eigen::Vector3d row(const double* Y, Eigen::Index n, int i) {
+  return {Y[i], Y[n + i], Y[2 * n + i]};
+}
+
 // The unit area-weighted normal of vertex i on Y; false when it is degenerate.
 bool vertex_normal(const DetailEncoding& enc, const Eigen::MatrixX3d& Y, int i,
                    Eigen::Vector3d& n) {
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   double scale = 0;
-  const Eigen::Vector3d yi = Y.row(i).transpose();
+  const double* y = Y.data();
+  const Eigen::Index rows = Y.rows();
+  const Eigen::Vector3d yi = row(y, rows, i);
   for (int p = enc.face_start[i]; p < enc.face_start[i + 1]; ++p) {
-    const int f = enc.faces[p];
-    int c = 0;
-    while (enc.F(f, c) != i) ++c;
-    const Eigen::Vector3d ej = Y.row(enc.F(f, (c + 1) % 3)).transpose() - yi;
-    const Eigen::Vector3d ek = Y.row(enc.F(f, (c + 2) % 3)).transpose() - yi;
+    const Eigen::Vector3d ej = row(y, rows, enc.ring[2 * p]) - yi;
+    const Eigen::Vector3d ek = row(y, rows, enc.ring[2 * p + 1]) - yi;
     sum += ej.cross(ek);
-    scale += ej.norm() * ek.norm();
+    scale += std::sqrt(ej.squaredNorm() * ek.squaredNorm());
   }
   const double length = sum.norm();
   if (!(length > kDegenerateFrame * scale)) return false;
@@ -43,7 +47,8 @@ bool tangent(const Eigen::Vector3d& e, const Eigen::Vector3d& n, Eigen::Vector3d
 }  // namespace
 
 std::size_t DetailEncoding::memory_bytes() const {
-  return sizeof(*this) + (face_start.capacity() + faces.capacity() + reference.capacity()) * 4 +
+  return sizeof(*this) +
+         (face_start.capacity() + faces.capacity() + ring.capacity() + reference.capacity()) * 4 +
          static_cast<std::size_t>(F.size()) * 4 +
          static_cast<std::size_t>(local.size() + offset.size()) * 8;
 }
@@ -76,9 +81,16 @@ Result<DetailEncoding> encode_details(const Eigen::MatrixX3d& P, const Eigen::Ma
   }
   for (int v = 0; v < n; ++v) enc.face_start[v + 1] += enc.face_start[v];
   enc.faces.resize(static_cast<std::size_t>(enc.face_start[n]));
+  enc.ring.resize(2 * enc.faces.size());
   std::vector<int> fill(enc.face_start.begin(), enc.face_start.end() - 1);
-  for (int f = 0; f < F.rows(); ++f)
-    for (int c = 0; c < 3; ++c) enc.faces[fill[F(f, c)]++] = f;
+  for (int f = 0; f < F.rows(); ++f) {
+    for (int c = 0; c < 3; ++c) {
+      const int p = fill[F(f, c)]++;
+      enc.faces[p] = f;
+      enc.ring[2 * p] = F(f, (c + 1) % 3);
+      enc.ring[2 * p + 1] = F(f, (c + 2) % 3);
+    }
+  }
 
   enc.offset = P - B;
   enc.local.setZero(n, 3);
@@ -117,24 +129,24 @@ int decode_details(const DetailEncoding& enc, const Eigen::MatrixX3d& Bd, Eigen:
   if (X.rows() != n) X.resize(n, 3);
   constexpr int kBlock = 2048;
   std::atomic<int> degenerate_total{0};
+  const double *b = Bd.data(), *offset = enc.offset.data(), *local = enc.local.data();
+  double* out = X.data();
   parallel_blocks(pool, n, kBlock, [&](int, int begin, int end) {
     int degenerate = 0;
     for (int i = begin; i < end; ++i) {
       const int r = enc.reference[i];
-      if (r < 0) {
-        X.row(i) = Bd.row(i) + enc.offset.row(i);
-        continue;
-      }
+      const Eigen::Vector3d bi = row(b, n, i);
+      Eigen::Vector3d x;
       Eigen::Vector3d nrm, t;
-      if (!vertex_normal(enc, Bd, i, nrm) ||
-          !tangent((Bd.row(r) - Bd.row(i)).transpose(), nrm, t)) {
-        X.row(i) = Bd.row(i) + enc.offset.row(i);
+      if (r < 0) {
+        x = bi + row(offset, n, i);
+      } else if (!vertex_normal(enc, Bd, i, nrm) || !tangent(row(b, n, r) - bi, nrm, t)) {
+        x = bi + row(offset, n, i);
         ++degenerate;
-        continue;
+      } else {
+        x = bi + local[i] * t + local[n + i] * nrm.cross(t) + local[2 * n + i] * nrm;
       }
-      const Eigen::Vector3d s = nrm.cross(t);
-      X.row(i) = Bd.row(i) + enc.local(i, 0) * t.transpose() + enc.local(i, 1) * s.transpose() +
-                 enc.local(i, 2) * nrm.transpose();
+      out[i] = x.x(), out[n + i] = x.y(), out[2 * n + i] = x.z();
     }
     if (degenerate > 0) degenerate_total.fetch_add(degenerate, std::memory_order_relaxed);
   });

@@ -44,8 +44,9 @@ inline constexpr double kDegenerateTangent = 1e-6;
 /// The details of P over B and what decoding needs. Immutable once made.
 struct DetailEncoding {
   int vertex_count = 0;
-  /// Faces around each vertex: faces[face_start[i] .. face_start[i+1]).
-  std::vector<int> face_start, faces;
+  /// Faces around each vertex: faces[face_start[i] .. face_start[i+1]); for each such entry p
+  /// the face's other two corners in its own cyclic order from i: ring[2p], ring[2p+1].
+  std::vector<int> face_start, faces, ring;
   Eigen::MatrixX3i F;  ///< #F x 3, the triangles
   /// Per vertex: its reference neighbour, or -1 when the detail is a global offset (degenerate
   /// rest frame) or zero.
