@@ -51,8 +51,8 @@ struct DetailEncoding {
   /// Per vertex: its reference neighbour, or -1 when the detail is a global offset (degenerate
   /// rest frame) or zero.
   std::vector<int> reference;
-  Eigen::MatrixX3d local;   ///< #V x 3: d_i = (t, s, n) coordinates of p_i - b_i (0 where -1)
-  Eigen::MatrixX3d offset;  ///< #V x 3: p_i - b_i in global coordinates
+  Eigen::MatrixX3d local;      ///< #V x 3: d_i = (t, s, n) coordinates of p_i - b_i (0 where -1)
+  Eigen::MatrixX3d offset;     ///< #V x 3: p_i - b_i in global coordinates
   int degenerate_at_rest = 0;  ///< vertices with a nonzero offset and no rest frame
 
   std::size_t memory_bytes() const;

@@ -31,10 +31,10 @@ struct MultiscaleData {
   Components components;
 
   std::size_t memory_bytes() const {
-    return sizeof(*this) +
-           static_cast<std::size_t>(A.nonZeros()) * (sizeof(double) + sizeof(int)) +
-           static_cast<std::size_t>(mesh.V.size()) * 8 + static_cast<std::size_t>(mesh.F.size()) * 4 +
-           boundary.capacity() + components.label.capacity() * sizeof(int);
+    return sizeof(*this) + static_cast<std::size_t>(A.nonZeros()) * (sizeof(double) + sizeof(int)) +
+           static_cast<std::size_t>(mesh.V.size()) * 8 +
+           static_cast<std::size_t>(mesh.F.size()) * 4 + boundary.capacity() +
+           components.label.capacity() * sizeof(int);
   }
 };
 
@@ -131,8 +131,8 @@ class MultiscaleModel final : public Model {
     DEFORM_ASSIGN_OR_RETURN(std::unique_ptr<Deformer> base, base_model->factorize(constrained));
     DEFORM_ASSIGN_OR_RETURN(DetailEncoding details, encode_details(d.mesh.V, B, d.mesh.F));
     return std::unique_ptr<Deformer>(new MultiscaleDeformer(data_, constrained, std::move(B),
-                                                            std::move(base_model),
-                                                            std::move(base), std::move(details)));
+                                                            std::move(base_model), std::move(base),
+                                                            std::move(details)));
   }
 
  private:
@@ -192,8 +192,8 @@ Result<std::unique_ptr<Model>> prepare_multiscale(const MethodSpec& spec, const 
 Result<std::unique_ptr<Model>> make_multiscale_model(const TriangleMesh& mesh,
                                                      const MultiscaleOptions& options) {
   if (!(options.scale >= 0) || !std::isfinite(options.scale))
-    return invalid_argument("scale must be finite and >= 0 (got " +
-                            std::to_string(options.scale) + ")");
+    return invalid_argument("scale must be finite and >= 0 (got " + std::to_string(options.scale) +
+                            ")");
   DEFORM_ASSIGN_OR_RETURN(const MethodSpec* base, find_method(options.base));
   if (!can_be_base(*base)) {
     return invalid_argument("base '" + options.base +
@@ -220,8 +220,9 @@ Result<std::unique_ptr<Model>> make_multiscale_model(const TriangleMesh& mesh,
   d->boundary.assign(static_cast<std::size_t>(n), 0);
   for (int i = 0; i < n; ++i)
     for (int p = adjacency.offsets[i]; p < adjacency.offsets[i + 1]; ++p)
-      if (faces_per_entry[static_cast<std::size_t>(p)] + 
-              faces_per_entry[static_cast<std::size_t>(adjacency.find(adjacency.neighbors[p], i))] ==
+      if (faces_per_entry[static_cast<std::size_t>(p)] +
+              faces_per_entry[static_cast<std::size_t>(
+                  adjacency.find(adjacency.neighbors[p], i))] ==
           1)
         d->boundary[static_cast<std::size_t>(i)] = 1;
   d->components = connected_components(n, mesh.F);
@@ -288,10 +289,7 @@ MethodSpec multiscale_spec(const std::vector<MethodSpec>& bases) {
       true,
       true,
       false,
-      {{"base",
-        "enum",
-        names.empty() ? "" : names.front(),
-        names,
+      {{"base", "enum", names.empty() ? "" : names.front(), names,
         "the method that edits the base surface; the options below that it lists are passed to "
         "it"},
        {"scale",
@@ -312,8 +310,8 @@ MethodSpec multiscale_spec(const std::vector<MethodSpec>& bases) {
       for (const MethodSpec& other : bases)
         if (can_be_base(other) && lists_option(other, o.name))
           takers += (takers.empty() ? "" : "|") + other.name;
-      copy.description = (own_option(o.name) ? "this method and base=" : "base=") + takers +
-                         ": " + o.description;
+      copy.description =
+          (own_option(o.name) ? "this method and base=" : "base=") + takers + ": " + o.description;
       spec.options.push_back(std::move(copy));
     }
   }

@@ -15,7 +15,6 @@
 #include <vector>
 
 #include "core/deform/scenario_replay.h"
-
 #include "laplacian/cotan_laplacian.h"
 #include "laplacian/mass_matrix.h"
 #include "mesh/mesh.h"

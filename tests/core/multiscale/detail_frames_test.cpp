@@ -45,7 +45,8 @@ TEST(DetailFrames, ARigidMotionOfTheBaseMovesTheSurfaceByThatMotion) {
       const Eigen::MatrixX3d B = noisy_base(a->mesh, 0.03, seed);
       auto enc = encode_details(a->mesh.V, B, a->mesh.F);
       ASSERT_TRUE(enc.is_ok());
-      const Eigen::Matrix3d Q = rotation(40.0 + 50.0 * seed, Eigen::Vector3d(1.0, -2.0, 0.5 + seed));
+      const Eigen::Matrix3d Q =
+          rotation(40.0 + 50.0 * seed, Eigen::Vector3d(1.0, -2.0, 0.5 + seed));
       const Eigen::Vector3d t(3.0, -1.0, 2.0);
       Eigen::MatrixX3d X;
       EXPECT_EQ(decode_details(*enc, transform(B, Q, t), X), 0);

@@ -79,7 +79,8 @@ TEST(Multiscale, RigidMotionOfEveryHandleGivesThatRigidMotionWithARigidBase) {
   int tested = 0;
   for (const auto* a : good_meshes()) {
     for (unsigned seed = 0; seed < 2; ++seed) {
-      const Eigen::Matrix3d Q = rotation(35.0 + 40.0 * seed, Eigen::Vector3d(1.0, 2.0, -0.5 + seed));
+      const Eigen::Matrix3d Q =
+          rotation(35.0 + 40.0 * seed, Eigen::Vector3d(1.0, 2.0, -0.5 + seed));
       const Eigen::Vector3d t(1.0, -2.0, 0.5);
       const std::vector<int> c = spread_constraints(a->mesh, 6, seed);
       Rig r = make_rig("multiscale", a->mesh, {{"base", "arap"}}, c);
