@@ -32,7 +32,17 @@ TEST(Multiscale, IsListedWithEveryVertexMethodAsBase) {
   ASSERT_TRUE(spec.is_ok());
   const OptionSpec& base = (*spec)->options.front();
   EXPECT_EQ(base.name, "base");
-  EXPECT_EQ(base.choices, (std::vector<std::string>{"laplacian", "arap", "lse"}));
+  // Every vertex-handle surface method listed before it (arap2d too: a planar mesh's base is
+  // planar).
+  std::vector<std::string> expected;
+  for (const MethodSpec& m : method_specs()) {
+    if (m.name == "multiscale") break;
+    if (m.controls == ControlKind::Vertices && m.surface && m.free_components)
+      expected.push_back(m.name);
+  }
+  EXPECT_EQ(base.choices, expected);
+  EXPECT_EQ(std::vector<std::string>(base.choices.begin(), base.choices.begin() + 3),
+            (std::vector<std::string>{"laplacian", "arap", "lse"}));
   EXPECT_TRUE((*spec)->free_components);
   for (const char* key : {"scale", "energy", "iterations", "constraints", "weights", "solver"}) {
     EXPECT_TRUE(std::any_of((*spec)->options.begin(), (*spec)->options.end(),
