@@ -413,7 +413,7 @@ void print_validation(const v1::ValidationSummary& v) {
 int run_create(const Common& common, const std::string& mesh_path, const std::string& method,
                const std::vector<std::string>& opt_pairs,
                const std::vector<std::string>& group_specs, const std::string& groups_from,
-               const std::string& label, const Controls& controls) {
+               const std::string& label, const Controls& controls, bool strict) {
   auto opts = parse_options(opt_pairs);
   if (!opts.is_ok()) return fail(opts.status());
   MeshUpload upload;
@@ -423,6 +423,7 @@ int run_create(const Common& common, const std::string& mesh_path, const std::st
   if (Status s = apply_controls(controls, header, inputs); !s.is_ok()) return fail(s);
   header.set_method(method);
   header.set_label(label.empty() ? mesh_path : label);
+  header.set_strict(strict);
   for (const auto& [k, v] : *opts) (*header.mutable_options())[k] = v;
   for (const auto& spec : group_specs) {
     auto g = parse_group(spec);
@@ -764,6 +765,10 @@ int main(int argc, char** argv) {
                      "vertex group NAME:fixed|handle:IDS, ids like 1,2,10-20 (repeatable)");
   create->add_option("--groups-from", groups_from, "take the groups of a scenario file");
   create->add_option("--label", label, "label shown by `deformctl sessions`");
+  bool strict = false;
+  create->add_flag("--strict", strict,
+                   "refuse a mesh with defects (duplicate or degenerate faces, non-manifold "
+                   "elements, stray vertices...) instead of treating them (README, Definitions)");
   Controls controls;
   create
       ->add_option("--cage", controls.cage,
@@ -841,7 +846,8 @@ int main(int argc, char** argv) {
     return run_replay(common, scenario, scenario_method_name, opts, iterations, fps, codec, out,
                       report, controls_out, keep, quiet, settle_s, reference_energy);
   if (*create)
-    return run_create(common, mesh_path, method, opts, group_specs, groups_from, label, controls);
+    return run_create(common, mesh_path, method, opts, group_specs, groups_from, label, controls,
+                      strict);
   if (*sessions) return run_sessions(common, json_out);
   if (*close) {
     DeformClient client(common.connect());

@@ -25,7 +25,7 @@ deform_add_test(deform_server_tests
 add_dependencies(deform_server_tests deformd-decode)
 
 deform_add_test(deform_integration_tests
-  SOURCES integration/replay_test.cpp
+  SOURCES integration/replay_test.cpp integration/deformctl_create_test.cpp
   LIBS deform_client deform_process_support
   LABELS integration)
 # The end-to-end tests run the real binaries.
