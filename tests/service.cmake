@@ -25,11 +25,20 @@ deform_add_test(deform_server_tests
 add_dependencies(deform_server_tests deformd-decode)
 
 deform_add_test(deform_integration_tests
-  SOURCES integration/replay_test.cpp integration/deformctl_create_test.cpp
+  SOURCES integration/replay_test.cpp integration/every_method_test.cpp
+          integration/deformctl_create_test.cpp
   LIBS deform_client deform_process_support
   LABELS integration)
 # The end-to-end tests run the real binaries.
 add_dependencies(deform_integration_tests deformd deformctl)
+# every_method_test.cpp on the scenarios and meshes above 100k vertices (armadillo-173k and
+# -692k; minutes): label "slow", run by `scripts/test.sh --slow`.
+deform_add_test(deform_integration_slow_tests
+  SOURCES integration/every_method_test.cpp
+  LIBS deform_client deform_process_support
+  LABELS slow)
+target_compile_definitions(deform_integration_slow_tests PRIVATE DEFORM_EVERY_METHOD_LARGE)
+add_dependencies(deform_integration_slow_tests deformd)
 
 # The Python client (Debian's python3-grpcio) against a real deformd.
 if(TARGET deform_python_stubs AND EXISTS /usr/bin/python3)

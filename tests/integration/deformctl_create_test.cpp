@@ -19,9 +19,15 @@ TEST(DeformctlCreate, StrictRefusesAMeshTheServerWouldOtherwiseRepair) {
   const std::string mesh = dir.path() + "/duplicate-face.obj";
   std::ofstream(mesh) << "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\n"
                          "f 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\nf 1 3 2\n";
-  const std::vector<std::string> create = {testing::binary_path("deformctl"), "--server",
-                                           deformd.address(), "create", mesh, "--group",
-                                           "base:fixed:0-1", "--group", "tip:handle:3"};
+  const std::vector<std::string> create = {testing::binary_path("deformctl"),
+                                           "--server",
+                                           deformd.address(),
+                                           "create",
+                                           mesh,
+                                           "--group",
+                                           "base:fixed:0-1",
+                                           "--group",
+                                           "tip:handle:3"};
   std::string output;
   ASSERT_EQ(testing::run_command(create, &output), 0) << output;
   EXPECT_NE(output.find("duplicate"), std::string::npos) << output;
