@@ -15,6 +15,7 @@ include(${CMAKE_CURRENT_SOURCE_DIR}/io/sources.cmake)
 include(${CMAKE_CURRENT_SOURCE_DIR}/stream/sources.cmake)
 include(${CMAKE_CURRENT_SOURCE_DIR}/deform/sources.cmake)
 include(${CMAKE_CURRENT_SOURCE_DIR}/ffd/sources.cmake)
+include(${CMAKE_CURRENT_SOURCE_DIR}/vgl/sources.cmake)
 
 # linalg/sparse_cholesky.cpp calls BLAS/LAPACK (dgemm, dpotrf, dtrsm) directly. Generic: the
 # libblas.so.3 / liblapack.so.3 that CHOLMOD links too (Debian alternatives -> OpenBLAS), so that

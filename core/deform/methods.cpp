@@ -20,6 +20,7 @@
 #include "ffd/mvc.h"
 #include "ffd/wachspress.h"
 #include "mesh/components.h"
+#include "vgl/vgl.h"
 
 namespace deform {
 namespace {
@@ -302,6 +303,7 @@ std::vector<MethodSpec> build_specs() {
   specs.push_back(laplacian_spec());
   specs.push_back(arap_spec());
   specs.push_back(lse_spec());
+  specs.push_back(vgl_method_spec());
   add_free_form_specs(specs);
   for (MethodSpec& m : specs)
     if (m.free_components) m.options.push_back(free_components_option());
