@@ -36,7 +36,7 @@ struct VglData {
   // M = [L_s ; sqrt(beta) L_g], (n + N) x N: E(x, R) = |M x - R Delta|^2, row r rotated by the
   // rotation of point (r < n ? r : r - n).
   Eigen::SparseMatrix<double> M;
-  Eigen::SparseMatrix<double, Eigen::RowMajor> Mrows;  // the same, by rows (the residual)
+  Eigen::SparseMatrix<double, Eigen::RowMajor> Mrows;  // the same, by rows (the energy)
   Eigen::MatrixX3d Delta;                              // M p
   Eigen::SparseMatrix<double> A;                       // M^T M, full symmetric storage
   double rest_energy = 0;                              // |Delta|^2
@@ -65,7 +65,7 @@ class VglState final : public SolveState {
   Eigen::MatrixX3d X;         // N x 3: the last solution of every graph point
   Eigen::MatrixX3d Y;         // (n + N) x 3: R Delta
   Eigen::MatrixX3d B;         // #unconstrained x 3: right-hand side, then solution
-  Eigen::MatrixX3d residual;  // (n + N) x 3
+  std::vector<double> partial;  // per-block sums of the energy
   Eigen::MatrixX3d last_targets;
   double last_energy = -1;
   bool pending_fit = false;  // the last global step's local step was deferred
@@ -100,7 +100,7 @@ class VglDeformer final : public Deformer {
         s->R[9 * to_size(i) + 8] = 1.0;
     s->X = d.graph.P;
     s->Y.setZero(d.n + d.N, 3);
-    s->residual.setZero(d.n + d.N, 3);
+    s->partial.reserve(to_size((d.n + d.N) / kBlock + 1));
     s->B.setZero(solver_.rows(), 3);
     s->workspace = solver_.make_workspace();
     return s;
@@ -124,7 +124,8 @@ class VglDeformer final : public Deformer {
  private:
   void local_step(VglState& st, WorkerPool* pool) const;
   RowMatrix3d global_rotation(const Eigen::MatrixX3d& targets, bool& rigid) const;
-  double energy(VglState& st) const;
+  double energy(VglState& st, WorkerPool* pool) const;
+  void right_hand_side(VglState& st, WorkerPool* pool) const;
 
   std::shared_ptr<const VglData> data_;
   ConstraintSplit split_;
@@ -176,12 +177,45 @@ RowMatrix3d VglDeformer::global_rotation(const Eigen::MatrixX3d& targets, bool& 
   return R;
 }
 
-// |M x - R Delta|^2 with st.Y = R Delta.
-double VglDeformer::energy(VglState& st) const {
+// |M x - R Delta|^2 with st.Y = R Delta, summed per block in block order (the same with any
+// pool).
+double VglDeformer::energy(VglState& st, WorkerPool* pool) const {
   const VglData& d = *data_;
-  st.residual.noalias() = d.Mrows * st.X;
-  st.residual -= st.Y;
-  return st.residual.squaredNorm();
+  const int rows = d.n + d.N;
+  const int blocks = (rows + kBlock - 1) / kBlock;
+  st.partial.assign(to_size(blocks), 0.0);
+  parallel_blocks(pool, rows, kBlock, [&](int b, int begin, int end) {
+    double sum = 0;
+    for (int r = begin; r < end; ++r) {
+      Eigen::RowVector3d e = -st.Y.row(r);
+      for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(d.Mrows, r); it; ++it)
+        e += it.value() * st.X.row(it.col());
+      sum += e.squaredNorm();
+    }
+    st.partial[to_size(b)] = sum;
+  });
+  double e = 0;
+  for (double x : st.partial) e += x;
+  return e;
+}
+
+// B = (M^T R Delta)_u, row blocks on the pool: Y = R Delta first, then the rows of M^T.
+void VglDeformer::right_hand_side(VglState& st, WorkerPool* pool) const {
+  const VglData& d = *data_;
+  parallel_blocks(pool, d.n + d.N, kBlock, [&](int, int begin, int end) {
+    for (int r = begin; r < end; ++r) {
+      const Eigen::Map<const RowMatrix3d> Ri(st.R.data() + 9 * to_size(d.point_of_row(r)));
+      st.Y.row(r).noalias() = (Ri * d.Delta.row(r).transpose()).transpose();
+    }
+  });
+  parallel_blocks(pool, static_cast<int>(Mt_u_.rows()), kBlock, [&](int, int begin, int end) {
+    for (int r = begin; r < end; ++r) {
+      Eigen::RowVector3d b = Eigen::RowVector3d::Zero();
+      for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(Mt_u_, r); it; ++it)
+        b += it.value() * st.Y.row(it.col());
+      st.B.row(r) = b;
+    }
+  });
 }
 
 Result<SolveReport> VglDeformer::solve(const Eigen::MatrixX3d& targets, Eigen::MatrixX3d& X,
@@ -217,15 +251,10 @@ Result<SolveReport> VglDeformer::solve(const Eigen::MatrixX3d& targets, Eigen::M
   double previous = same_targets ? st->last_energy : -1;
   st->last_targets = targets;
 
-  const int nrows = d.n + d.N;
   for (int k = 1; k <= iterations; ++k) {
     // Global step: B = (M^T R Delta)_u - A_uc t, then A_uu x_u = B.
     const auto t0 = Clock::now();
-    for (int r = 0; r < nrows; ++r) {
-      const Eigen::Map<const RowMatrix3d> Ri(st->R.data() + 9 * to_size(d.point_of_row(r)));
-      st->Y.row(r).noalias() = (Ri * d.Delta.row(r).transpose()).transpose();
-    }
-    st->B.noalias() = Mt_u_ * st->Y;
+    right_hand_side(*st, pool);
     coupling_.subtract_from(targets, st->B);
     DEFORM_RETURN_IF_ERROR(solver_.solve(st->B, st->B, st->workspace, pool));
     for (std::size_t r = 0; r < split_.unconstrained.size(); ++r)
@@ -233,7 +262,7 @@ Result<SolveReport> VglDeformer::solve(const Eigen::MatrixX3d& targets, Eigen::M
     for (std::size_t c = 0; c < split_.constrained.size(); ++c)
       st->X.row(split_.constrained[c]) = targets.row(static_cast<Eigen::Index>(c));
     if (!st->X.allFinite()) return numerical_failure("the VGL solution is not finite");
-    const double e = energy(*st);
+    const double e = energy(*st, pool);
     global_ms += ms_since(t0);
     const double normalized = d.rest_energy > 0 ? e / d.rest_energy : e;
     report.iterations = k;
@@ -430,9 +459,9 @@ MethodSpec vgl_method_spec() {
       "vgl",
       "Volumetric graph Laplacian (Zhou et al. 2005): the Laplacian energy of the surface and of "
       "a graph inside it (an inner shell and a lattice, joined to the surface), solved with the "
-      "constraints; details rotate by local/global fits started from the constrained vertices' "
-      "global rotation (rigid motions exact); resists volume loss on large bends; closed "
-      "surfaces only",
+      "constraints; details rotate by local/global rotation fits warm-started across solves "
+      "(rigid motions of the handles are exact); resists the volume loss and folds of surface "
+      "Laplacian editing on large bends; closed surfaces only",
       true,
       true,
       false,
@@ -455,17 +484,18 @@ MethodSpec vgl_method_spec() {
            "weights of the graph Laplacian's edges: 1, or spacing / edge length"},
           {"graph_weight",
            "double",
-           "1",
+           "3",
            {},
            "weight of the graph term relative to the surface term (per row, after normalizing "
            "by the mean diagonals), > 0 and <= 1e6 (the inner points are determined by the "
            "graph term alone)"},
           {"iterations",
            "int",
-           "2",
+           "1",
            {},
-           "local/global iterations per solve, 1 to 100000; SolveOptions.max_iterations "
-           "overrides"},
+           "local/global iterations per solve (rotations are warm-started across solves, and "
+           "refinement iterates on when the handles stop), 1 to 100000; SolveOptions."
+           "max_iterations overrides"},
           {"tolerance",
            "double",
            "1e-4",

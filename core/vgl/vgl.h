@@ -9,7 +9,7 @@
 // Laplacian ((L_g x)_i = x_i - sum_j w_ij x_j / sum_j w_ij, weights per `edge_weights`) and
 // g = L_g p, R_i a rotation per graph point, and the constrained vertices eliminated
 // (x_c = targets). beta = graph_weight * mean diag(L_s^T L_s) / mean diag(L_g^T L_g) (so that
-// graph_weight is unitless and 1 weighs both terms alike per row).
+// graph_weight is unitless and 1 weighs both terms alike per row; default 3).
 //
 // Rotations of the detail (the paper rotates the differential coordinates by local transforms
 // propagated from the handles; this is a local/global variant that is exact for rigid motions
@@ -59,8 +59,8 @@ struct VglOptions {
   double shell_offset = 0.5;
   GraphEdgeWeights edge_weights = GraphEdgeWeights::Uniform;
   /// beta's factor (above), > 0 (the inner points appear in the graph term only).
-  double graph_weight = 1.0;
-  int iterations = 2;       ///< local/global iterations per solve, >= 1
+  double graph_weight = 3.0;
+  int iterations = 1;       ///< local/global iterations per solve, >= 1
   double tolerance = 1e-4;  ///< relative energy change to stop at, >= 0; 0 disables
   CholeskyOptions solver;
 };

@@ -7,3 +7,9 @@ deform_add_test(deform_core_vgl_tests
     core/vgl/vgl_test.cpp
   LIBS deform_core deform_scenario
   LABELS core)
+
+# The armadillo-wave measurement (three replays of 43k vertices): label "slow".
+deform_add_test(deform_core_vgl_slow_tests
+  SOURCES core/vgl/vgl_armadillo_slow_test.cpp
+  LIBS deform_core deform_scenario
+  LABELS slow)
