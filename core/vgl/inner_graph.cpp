@@ -37,8 +37,8 @@ class RayCrossings {
     lo_ = box.min.tail<2>();
     const Eigen::Vector2d extent = (box.max - box.min).tail<2>();
     bins_ = std::max(1, static_cast<int>(std::sqrt(static_cast<double>(F_.rows()) / 2)));
-    cell_ = Eigen::Vector2d(std::max(extent.x(), 1e-300) / bins_,
-                            std::max(extent.y(), 1e-300) / bins_);
+    cell_ =
+        Eigen::Vector2d(std::max(extent.x(), 1e-300) / bins_, std::max(extent.y(), 1e-300) / bins_);
     start_.assign(to_size(bins_) * to_size(bins_) + 1, 0);
     for (int pass = 0; pass < 2; ++pass) {
       if (pass == 1) {
@@ -214,8 +214,8 @@ Result<VolumetricGraph> volumetric_graph(const TriangleMesh& mesh,
                                          const InnerGraphOptions& options) {
   const double h = options.spacing;
   if (!(h > 0) || !std::isfinite(h)) {
-    return invalid_argument("the lattice spacing must be finite and > 0 (got " +
-                            std::to_string(h) + ")");
+    return invalid_argument("the lattice spacing must be finite and > 0 (got " + std::to_string(h) +
+                            ")");
   }
   if (!(options.offset > 0 && options.offset <= 2)) {
     return invalid_argument("the shell offset must be in (0, 2] spacings (got " +
@@ -300,8 +300,8 @@ Result<VolumetricGraph> volumetric_graph(const TriangleMesh& mesh,
     dims[a] = std::max(1, static_cast<int>(std::ceil((box.max[a] - o[a]) / h)));
   const long long nodes = static_cast<long long>(dims.x()) * dims.y() * dims.z();
   if (nodes > 50'000'000) {
-    return invalid_argument("the lattice spacing " + std::to_string(h) +
-                            " gives " + std::to_string(nodes) +
+    return invalid_argument("the lattice spacing " + std::to_string(h) + " gives " +
+                            std::to_string(nodes) +
                             " lattice nodes over the bounding box (at most 5e7): use a larger one");
   }
   std::vector<int> node_point(static_cast<std::size_t>(nodes), -1);
@@ -374,8 +374,7 @@ Result<VolumetricGraph> volumetric_graph(const TriangleMesh& mesh,
            j <= static_cast<int>(std::ceil(rel.y() + kShellRadius)); ++j)
         for (int i = static_cast<int>(std::floor(rel.x() - kShellRadius));
              i <= static_cast<int>(std::ceil(rel.x() + kShellRadius)); ++i) {
-          if (i < 0 || j < 0 || k < 0 || i >= dims.x() || j >= dims.y() || k >= dims.z())
-            continue;
+          if (i < 0 || j < 0 || k < 0 || i >= dims.x() || j >= dims.y() || k >= dims.z()) continue;
           const int t = node_point[node_index(i, j, k)];
           if (t >= 0 && (pts[to_size(t)] - ps).squaredNorm() <= r2) try_edge(s, t);
         }
@@ -431,7 +430,8 @@ Result<VolumetricGraph> volumetric_graph(const TriangleMesh& mesh,
     for (int p = surface.offsets[i]; p < surface.offsets[i + 1]; ++p)
       if (surface.neighbors[to_size(p)] > i) edges.emplace_back(i, surface.neighbors[to_size(p)]);
   for (const auto& [a, b] : inner)
-    if (id[to_size(a)] >= 0 && id[to_size(b)] >= 0) edges.emplace_back(id[to_size(a)], id[to_size(b)]);
+    if (id[to_size(a)] >= 0 && id[to_size(b)] >= 0)
+      edges.emplace_back(id[to_size(a)], id[to_size(b)]);
   build_adjacency(next, std::move(edges), g.P, options.weights, h, g);
   return g;
 }

@@ -42,7 +42,7 @@ enum class GraphEdgeWeights {
 };
 
 struct InnerGraphOptions {
-  double spacing = 0;  ///< h, > 0, absolute units (vgl.h derives it from the diagonal)
+  double spacing = 0;   ///< h, > 0, absolute units (vgl.h derives it from the diagonal)
   double offset = 0.5;  ///< the inner shell's inward offset, in units of h, in (0, 2]
   GraphEdgeWeights weights = GraphEdgeWeights::Uniform;
 };
@@ -50,13 +50,13 @@ struct InnerGraphOptions {
 /// The graph: points 0 .. #surface-1 are the surface's vertices (same ids), then the shell
 /// points, then the lattice points.
 struct VolumetricGraph {
-  Eigen::MatrixX3d P;        ///< #N x 3 rest positions of every graph point
-  int surface = 0;           ///< #V: surface vertices
-  int shell = 0;             ///< inner shell points
-  int lattice = 0;           ///< lattice points
-  VertexAdjacency adjacency; ///< surface edges and inner edges, symmetric
-  std::vector<double> w;     ///< per adjacency entry, symmetric
-  int inner_edges() const;   ///< edges with an inner endpoint
+  Eigen::MatrixX3d P;         ///< #N x 3 rest positions of every graph point
+  int surface = 0;            ///< #V: surface vertices
+  int shell = 0;              ///< inner shell points
+  int lattice = 0;            ///< lattice points
+  VertexAdjacency adjacency;  ///< surface edges and inner edges, symmetric
+  std::vector<double> w;      ///< per adjacency entry, symmetric
+  int inner_edges() const;    ///< edges with an inner endpoint
 };
 
 /// The boundary loops of a triangle mesh (connected components of the edges used by one face),

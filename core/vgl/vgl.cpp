@@ -61,10 +61,10 @@ struct VglData {
 class VglState final : public SolveState {
  public:
   const void* owner = nullptr;
-  std::vector<double> R;  // 9 per graph point, row-major
-  Eigen::MatrixX3d X;         // N x 3: the last solution of every graph point
-  Eigen::MatrixX3d Y;         // (n + N) x 3: R Delta
-  Eigen::MatrixX3d B;         // #unconstrained x 3: right-hand side, then solution
+  std::vector<double> R;        // 9 per graph point, row-major
+  Eigen::MatrixX3d X;           // N x 3: the last solution of every graph point
+  Eigen::MatrixX3d Y;           // (n + N) x 3: R Delta
+  Eigen::MatrixX3d B;           // #unconstrained x 3: right-hand side, then solution
   std::vector<double> partial;  // per-block sums of the energy
   Eigen::MatrixX3d last_targets;
   double last_energy = -1;
@@ -96,8 +96,8 @@ class VglDeformer final : public Deformer {
     auto s = std::make_unique<VglState>();
     s->owner = this;
     s->R.assign(9 * to_size(d.N), 0.0);
-    for (int i = 0; i < d.N; ++i) s->R[9 * to_size(i)] = s->R[9 * to_size(i) + 4] =
-        s->R[9 * to_size(i) + 8] = 1.0;
+    for (int i = 0; i < d.N; ++i)
+      s->R[9 * to_size(i)] = s->R[9 * to_size(i) + 4] = s->R[9 * to_size(i) + 8] = 1.0;
     s->X = d.graph.P;
     s->Y.setZero(d.n + d.N, 3);
     s->partial.reserve(to_size((d.n + d.N) / kBlock + 1));
@@ -225,8 +225,7 @@ Result<SolveReport> VglDeformer::solve(const Eigen::MatrixX3d& targets, Eigen::M
   auto* st = detail::own_state<VglState>(state, this);
   if (!st) return detail::foreign_state();
   DEFORM_RETURN_IF_ERROR(check_solve_inputs(targets, X));
-  WorkerPool* pool =
-      st->pool.get(options.threads, parallel_worthwhile(d.N, kBlock), options.pool);
+  WorkerPool* pool = st->pool.get(options.threads, parallel_worthwhile(d.N, kBlock), options.pool);
   const int iterations = options.max_iterations > 0 ? options.max_iterations : d.options.iterations;
   const double tolerance = options.tolerance >= 0 ? options.tolerance : d.options.tolerance;
   SolveReport report;
@@ -326,8 +325,8 @@ class VglModel final : public Model {
     Mt_u.reserve(Mt.nonZeros());
     for (std::size_t r = 0; r < split.unconstrained.size(); ++r) {
       Mt_u.startVec(static_cast<Eigen::Index>(r));
-      for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(
-               Mt, split.unconstrained[r]);
+      for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(Mt,
+                                                                          split.unconstrained[r]);
            it; ++it)
         Mt_u.insertBack(static_cast<Eigen::Index>(r), it.col()) = it.value();
     }
@@ -378,9 +377,8 @@ Result<std::unique_ptr<Model>> prepare_vgl(const MethodSpec&, const OptionReader
   DEFORM_ASSIGN_OR_RETURN(const int weights, r.get_enum("edge_weights"));
   DEFORM_ASSIGN_OR_RETURN(o.graph_weight, r.get_double("graph_weight", 0.0, true, 1e6));
   DEFORM_ASSIGN_OR_RETURN(o.iterations, r.get_int("iterations", 1, 100000));
-  DEFORM_ASSIGN_OR_RETURN(o.tolerance,
-                          r.get_double("tolerance", 0.0, false,
-                                       std::numeric_limits<double>::infinity()));
+  DEFORM_ASSIGN_OR_RETURN(
+      o.tolerance, r.get_double("tolerance", 0.0, false, std::numeric_limits<double>::infinity()));
   o.edge_weights = weights == 0 ? GraphEdgeWeights::Uniform : GraphEdgeWeights::InverseDistance;
   return make_vgl_model(std::get<TriangleMesh>(mesh), o);
 }

@@ -2,7 +2,6 @@
 
 #include <gtest/gtest.h>
 
-
 #include "core/deform/deform_test_util.h"
 #include "io/mesh_io.h"
 #include "mesh/primitives.h"
@@ -96,8 +95,7 @@ TEST(Vgl, PrecomputeReportsTheGraph) {
   const auto f = (*model)->precompute_figures();
   ASSERT_TRUE(f.count("graph_points") && f.count("shell_points") && f.count("lattice_points") &&
               f.count("inner_edges") && f.count("graph_build_ms"));
-  EXPECT_EQ(f.at("graph_points"),
-            s.vertex_count() + f.at("shell_points") + f.at("lattice_points"));
+  EXPECT_EQ(f.at("graph_points"), s.vertex_count() + f.at("shell_points") + f.at("lattice_points"));
   EXPECT_GT(f.at("lattice_points"), 100);
   EXPECT_GT(f.at("inner_edges"), f.at("lattice_points"));
   EXPECT_GE(f.at("graph_build_ms"), 0);
