@@ -71,6 +71,32 @@ TEST(Vgl, RigidMotionOfAllHandlesIsReproduced) {
   }
 }
 
+// Deferring each solve's last local step (deformer.h) changes no later positions.
+TEST(Vgl, DeferredLocalStepGivesTheSamePositions) {
+  const TriangleMesh& m = find_asset("torus")->mesh;
+  const std::vector<int> c = spread_constraints(m, 11, 2);
+  Rig r = make_rig("vgl", m, {{"lattice_spacing", "0.05"}}, c);
+  ASSERT_TRUE(r.deformer);
+  auto deferred = r.deformer->make_state();
+  Eigen::MatrixX3d X = m.V, Y = m.V;
+  for (int frame = 1; frame <= 4; ++frame) {
+    Eigen::MatrixX3d targets = rows(m.V, c);
+    for (Eigen::Index k = 0; k < targets.rows(); ++k)
+      if (targets(k, 0) > 0) targets(k, 2) += 0.1 * frame * targets(k, 0);
+    SolveOptions plain, defer;
+    defer.defer_last_local_step = true;
+    ASSERT_TRUE(r.deformer->solve(targets, X, plain, *r.state).is_ok());
+    auto rep = r.deformer->solve(targets, Y, defer, *deferred);
+    ASSERT_TRUE(rep.is_ok());
+    EXPECT_EQ(X, Y) << "frame " << frame;
+    // Even frames: the pending fit runs now, once; odd frames: the next solve runs it.
+    if (frame % 2 == 0) {
+      EXPECT_GE(r.deformer->finish_deferred(*deferred, 1), 0);
+      EXPECT_LT(r.deformer->finish_deferred(*deferred, 1), 0);  // nothing pending any more
+    }
+  }
+}
+
 TEST(Vgl, OpenSurfaceIsRefusedNamingItsBoundaryLoops) {
   auto model = prepare_model("vgl", Mesh{grid(5, 3)}, {});
   ASSERT_FALSE(model.is_ok());
