@@ -22,6 +22,7 @@
 #include "ffd/wachspress.h"
 #include "mesh/components.h"
 #include "multiscale/multiscale.h"
+#include "vgl/vgl.h"
 
 namespace deform {
 namespace {
@@ -305,6 +306,7 @@ std::vector<MethodSpec> build_specs() {
   specs.push_back(arap_spec());
   specs.push_back(lse_spec());
   specs.push_back(arap2d_spec());
+  specs.push_back(vgl_method_spec());
   add_free_form_specs(specs);
   specs.push_back(multiscale_spec(specs));
   for (MethodSpec& m : specs)
