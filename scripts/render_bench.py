@@ -378,11 +378,27 @@ def arap2d():
     return table(["what", "result", "target", "source"], rows, list(dict.fromkeys(sources)))
 
 
+def method_replays():
+    """armadillo-wave replayed over gRPC with each vertex method of issue 15, against laplacian
+    on the same server in the same session."""
+    rows, sources = [], []
+    for method, target in [("laplacian", ""), ("multiscale", ">= 30 frames/s"),
+                           ("vgl", ">= 30 frames/s")]:
+        src = f"replay-armadillo-wave-{method}"
+        d = load(src)
+        if d is None:
+            continue
+        sources.append(src)
+        rows.append([f"`{method}`", replay_result(d["report"]), target, f"`{src}`"])
+    return table(["method", "armadillo-wave replayed (60 frames, default options)", "target",
+                  "source"], rows, sources)
+
+
 TABLES = {"arap-iteration": arap_iteration, "frame-codec": frame_codec,
           "rotation-fit": rotation_fit, "cholesky-fair": cholesky_fair, "peer": peer,
           "streaming": streaming, "frame-stages": frame_stages, "free-form": free_form,
           "harmonic-resolution": harmonic_resolution, "time-to-quality": time_to_quality,
-          "arap2d": arap2d}
+          "arap2d": arap2d, "method-replays": method_replays}
 
 
 def render(text):
