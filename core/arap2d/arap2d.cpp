@@ -431,6 +431,7 @@ MethodSpec arap2d_spec() {
       {solver_option(), ordering_option(), threads_option()}};
   m.prepare = prepare_arap2d;
   m.free_components = true;
+  m.mesh_requirements = {"planar"};
   return m;
 }
 

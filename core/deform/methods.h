@@ -52,6 +52,9 @@ struct MethodSpec {
   /// What drives a solve: "targets" (group targets, every method today). Later families add
   /// "parameter" (a scalar), "time" (simulation) and "pose" (whole poses).
   std::vector<std::string> drives{"targets"};
+  /// What it needs of a surface beyond triangles (prepare refuses other meshes with
+  /// InvalidArgument): "planar" (every vertex at one z), "closed" (no boundary edge).
+  std::vector<std::string> mesh_requirements{};
   /// Builds the model (never null for a listed method).
   PrepareModel prepare = nullptr;
   /// Vertex-handle methods: takes the free_components option (free_components.h), and

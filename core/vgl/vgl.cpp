@@ -505,6 +505,7 @@ MethodSpec vgl_method_spec() {
       }};
   m.prepare = prepare_vgl;
   m.free_components = true;
+  m.mesh_requirements = {"closed"};
   return m;
 }
 

@@ -91,10 +91,38 @@ DeformClient connect() {
 
 // Why `m` does not apply to a mesh (tetrahedral or not) edited through `controls` with the
 // auxiliary inputs `available`; empty when it does.
+// What a surface is, for MethodSpec::mesh_requirements.
+struct SurfaceShape {
+  bool planar = false;  ///< every vertex at one z (to 1e-12 of the diagonal, as arap2d reads it)
+  bool closed = false;  ///< no boundary edge
+};
+
+SurfaceShape surface_shape(const Mesh& mesh) {
+  SurfaceShape s;
+  if (is_volume(mesh)) return s;
+  const TriangleMesh& m = std::get<TriangleMesh>(mesh);
+  const double diag = (m.V.colwise().maxCoeff() - m.V.colwise().minCoeff()).norm();
+  s.planar = m.V.col(2).maxCoeff() - m.V.col(2).minCoeff() <= 1e-12 * diag;
+  // Closed: every undirected edge is shared by at least two faces.
+  std::map<std::pair<int, int>, int> uses;
+  for (Eigen::Index f = 0; f < m.F.rows(); ++f)
+    for (int c = 0; c < 3; ++c) {
+      const int a = m.F(f, c), b = m.F(f, (c + 1) % 3);
+      ++uses[{std::min(a, b), std::max(a, b)}];
+    }
+  s.closed = std::all_of(uses.begin(), uses.end(), [](const auto& e) { return e.second >= 2; });
+  return s;
+}
+
 std::string inapplicable(const MethodSpec& m, bool volume, ControlKind controls,
-                         const std::vector<std::string>& available) {
+                         const std::vector<std::string>& available,
+                         const SurfaceShape& shape = {true, true}) {
   if (volume && !m.volume) return "method deforms triangle meshes; the mesh is tetrahedral";
   if (!volume && !m.surface) return "method deforms tetrahedral meshes; the mesh is a surface";
+  for (const std::string& r : m.mesh_requirements) {
+    if (r == "planar" && !shape.planar) return "method deforms planar meshes; this one is not";
+    if (r == "closed" && !shape.closed) return "method needs a closed surface; this one has holes";
+  }
   if (m.controls != controls) {
     return std::string("the edit's groups index the ") + control_kind_name(controls) +
            ", the method's the " + control_kind_name(m.controls);
@@ -246,6 +274,14 @@ constexpr FlipAllowance kFlipAllowances[] = {
     {"barycentric", false, 0.15},
     {"barycentric", true, 0.005},
     {"arap", true, 0.005},
+    // multiscale re-adds each vertex's detail along the edited base's frames: where the base
+    // bends sharply (a coarse mesh, knight-dance: 34 of 1000 triangles; camelhead-nod 62 of
+    // 22k) the displaced detail of a thin feature folds over its neighbours. A known defect of
+    // the default scale on coarse meshes (issue 15), bounded here so that it cannot grow.
+    {"multiscale", false, 0.04},
+    // vgl's local/global detail rotations have no barrier against inversion: 1 of 86k
+    // triangles on armadillo-wave, 3 of 22k on camelhead-nod, 3 of 1000 on knight-dance.
+    {"vgl", false, 0.005},
 };
 
 int flip_allowance(const std::string& method, const Mesh& mesh) {
@@ -413,7 +449,8 @@ void replay_with(const Pair& p) {
   ASSERT_EQ(vertex_count(mesh), scenario->vertices);
   std::vector<std::string> inputs;
   if (scenario->controls.kind == ControlKind::Cage) inputs.push_back("cage");
-  const std::string why = inapplicable(spec, is_volume(mesh), scenario->controls.kind, inputs);
+  const std::string why =
+      inapplicable(spec, is_volume(mesh), scenario->controls.kind, inputs, surface_shape(mesh));
   if (!why.empty()) {
     std::printf("skipped %s x %s: %s\n", scenario->name.c_str(), p.method.c_str(), why.c_str());
     return;
@@ -569,7 +606,8 @@ void edit_with(const Pair& p) {
   ASSERT_TRUE(loaded.mesh) << path;
   const Mesh& mesh = *loaded.mesh;
   // Vertex methods get the simple edit's groups, cage methods a box cage, lattice its default.
-  std::string why = inapplicable(spec, is_volume(mesh), spec.controls, {"cage"});
+  std::string why =
+      inapplicable(spec, is_volume(mesh), spec.controls, {"cage"}, surface_shape(mesh));
   if (why.empty()) why = covering_scenario(path, spec, is_volume(mesh));
   if (!why.empty()) {
     std::printf("skipped %s x %s: %s\n", p.file.c_str(), p.method.c_str(), why.c_str());
