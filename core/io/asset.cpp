@@ -160,15 +160,7 @@ Result<MeshAsset> read_mesh_asset_file(const std::string& path, const ReadLimits
 
 Result<std::string> write_mesh_asset(const MeshAsset& asset, const Eigen::MatrixX3d& V,
                                      MeshFormat format, const WriteOptions& options) {
-  try {
-    return write_impl(asset, V, format, options);
-  } catch (const std::bad_alloc&) {
-    return resource_exhausted(std::string("out of memory writing a ") + mesh_format_name(format) +
-                              " file");
-  } catch (const std::exception& e) {
-    return internal_error(std::string("writing a ") + mesh_format_name(format) +
-                          " file: " + e.what());
-  }
+  return detail::guarded_write(format, [&] { return write_impl(asset, V, format, options); });
 }
 
 Status write_mesh_asset_file(const MeshAsset& asset, const Eigen::MatrixX3d& V,

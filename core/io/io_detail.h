@@ -9,6 +9,8 @@
 #include <climits>
 #include <cstddef>
 #include <cstdint>
+#include <exception>
+#include <new>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -159,6 +161,22 @@ inline std::string too_many(const char* what, std::uint64_t count, std::size_t l
                             const char* limit_name) {
   return std::to_string(count) + " " + what + " is more than the limit of " +
          std::to_string(limit) + " (ReadLimits::" + limit_name + ")";
+}
+
+/// Runs a writer, turning its exceptions into errors that name the format (`write` returns
+/// Result<std::string>): out of memory is ResourceExhausted, anything else Internal.
+template <class Write>
+Result<std::string> guarded_write(MeshFormat format, Write&& write) {
+  const std::string what = std::string(" a ") + mesh_format_name(format) + " file";
+  try {
+    return write();
+  } catch (const std::bad_alloc&) {
+    return resource_exhausted("out of memory writing" + what);
+  } catch (const std::exception& e) {
+    return internal_error("writing" + what + ": " + e.what());
+  } catch (...) {
+    return internal_error("writing" + what + ": unknown exception");
+  }
 }
 
 }  // namespace deform::detail

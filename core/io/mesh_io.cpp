@@ -333,18 +333,7 @@ Result<Mesh> read_mesh_file(const std::string& path, const ReadLimits& limits) {
 }
 
 Result<std::string> write_mesh(const Mesh& mesh, MeshFormat format, const WriteOptions& options) {
-  try {
-    return write_impl(mesh, format, options);
-  } catch (const std::bad_alloc&) {
-    return resource_exhausted(std::string("out of memory writing a ") + mesh_format_name(format) +
-                              " file");
-  } catch (const std::exception& e) {
-    return internal_error(std::string("writing a ") + mesh_format_name(format) +
-                          " file: " + e.what());
-  } catch (...) {
-    return internal_error(std::string("writing a ") + mesh_format_name(format) +
-                          " file: unknown exception");
-  }
+  return detail::guarded_write(format, [&] { return write_impl(mesh, format, options); });
 }
 
 Status write_mesh_file(const Mesh& mesh, const std::string& path, const WriteOptions& options) {

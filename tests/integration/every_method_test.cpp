@@ -54,6 +54,7 @@
 #include "stream/quantization.h"
 #include "support/process.h"
 #include "support/test_meshes.h"
+#include "vgl/inner_graph.h"
 
 namespace deform {
 namespace {
@@ -94,7 +95,7 @@ DeformClient connect() {
 // What a surface is, for MethodSpec::mesh_requirements.
 struct SurfaceShape {
   bool planar = false;  ///< every vertex at one z (to 1e-12 of the diagonal, as arap2d reads it)
-  bool closed = false;  ///< no boundary edge
+  bool closed = false;  ///< no boundary loop (vgl/inner_graph.h)
 };
 
 SurfaceShape surface_shape(const Mesh& mesh) {
@@ -103,14 +104,7 @@ SurfaceShape surface_shape(const Mesh& mesh) {
   const TriangleMesh& m = std::get<TriangleMesh>(mesh);
   const double diag = (m.V.colwise().maxCoeff() - m.V.colwise().minCoeff()).norm();
   s.planar = m.V.col(2).maxCoeff() - m.V.col(2).minCoeff() <= 1e-12 * diag;
-  // Closed: every undirected edge is shared by at least two faces.
-  std::map<std::pair<int, int>, int> uses;
-  for (Eigen::Index f = 0; f < m.F.rows(); ++f)
-    for (int c = 0; c < 3; ++c) {
-      const int a = m.F(f, c), b = m.F(f, (c + 1) % 3);
-      ++uses[{std::min(a, b), std::max(a, b)}];
-    }
-  s.closed = std::all_of(uses.begin(), uses.end(), [](const auto& e) { return e.second >= 2; });
+  s.closed = boundary_loops(m).empty();  // what vgl refuses
   return s;
 }
 
