@@ -50,8 +50,25 @@ enum class StopRule {
   EstimatedExcess,
 };
 
+/// What else drives a solve, for methods whose MethodSpec::drives names more than "targets"
+/// (the wire's HandleUpdate.drive; "time" is the server's clock for simulated sessions).
+/// A method ignores the kinds it is not driven by (the server refuses them before solving).
+struct Drive {
+  enum class Kind {
+    None,       ///< targets alone
+    Parameter,  ///< "parameter": a scalar (e.g. an interpolation's t in [0, 1])
+    Pose,       ///< "pose": a whole pose of an auxiliary source mesh (#source vertices x 3)
+    Time,       ///< "time": advance a simulation by `parameter` seconds
+  };
+  Kind kind = Kind::None;
+  double parameter = 0;
+  const Eigen::MatrixX3d* pose = nullptr;  ///< Pose: not owned, valid during the solve
+};
+
 /// Per-call controls of a solve.
 struct SolveOptions {
+  /// What drives this solve beside the targets (Drive::Kind::None for handle-driven methods).
+  Drive drive;
   /// Iterative methods: iterations to run at most; 0 means the method's `iterations` option.
   int max_iterations = 0;
   /// Iterative methods: stop when |E_{k-1} - E_k| <= tolerance * E_{k-1}, E_k being the energy

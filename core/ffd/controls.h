@@ -6,6 +6,7 @@
 #include <Eigen/Core>
 #include <array>
 #include <optional>
+#include <utility>
 #include <vector>
 
 #include "common/status.h"
@@ -66,6 +67,13 @@ inline Eigen::Index lattice_point_count(const std::array<int, 3>& degree) {
 /// Pointers are borrowed for the duration of prepare_model().
 struct ModelInputs {
   const TriangleMesh* cage = nullptr;  ///< role "cage"
+  /// Shape-to-shape methods' inputs (proto AuxInput roles): "target" (a shape to fit),
+  /// "source_rest" (the reference pose of a source to transfer from), "pose" (a second pose),
+  /// "markers" (vertex pairs, one "i j" per line: session-mesh vertex, aux-mesh vertex).
+  const TriangleMesh* target = nullptr;
+  const TriangleMesh* source_rest = nullptr;
+  const TriangleMesh* pose = nullptr;
+  const std::vector<std::pair<int, int>>* markers = nullptr;
   std::optional<LatticeSpec> lattice;  ///< the lattice of method `lattice` (else its default)
 };
 
