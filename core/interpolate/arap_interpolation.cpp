@@ -360,6 +360,7 @@ InterpolationScratch ArapInterpolation::make_scratch() const {
   s.b.setZero(data_->n, 3);
   s.free.setZero(to_index(data_->split.unconstrained.size()), 3);
   s.pinned.setZero(to_index(data_->split.constrained.size()), 3);
+  s.rotations.assign(9 * to_size(data_->elements), 0.0);
   if (data_->solver) s.workspace = data_->solver->make_workspace();
   return s;
 }
@@ -381,6 +382,8 @@ Result<SolveReport> ArapInterpolation::shape(double t, Eigen::MatrixX3d& X,
   for (Eigen::Index e = 0; e < d.elements; ++e) {
     if (!d.kept[e]) continue;
     const Eigen::Matrix3d R = axis_rotation(&d.axis[3 * to_size(e)], t * d.angle[e]);
+    Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(&scratch.rotations[9 * to_size(e)]) =
+        R;
     for (int k = 0; k < c; ++k) {
       const std::size_t at = 3 * to_size(e * c + k);
       const Eigen::Vector3d v((1 - t) * d.h[at] + t * d.s[at],
@@ -434,7 +437,8 @@ Result<SolveReport> ArapInterpolation::shape(double t, Eigen::MatrixX3d& X,
     }
     const Eigen::Matrix3d Se = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(
         &d.S[9 * to_size(e)]);
-    Eigen::Matrix3d M = axis_rotation(&d.axis[3 * to_size(e)], t * d.angle[e]) *
+    Eigen::Matrix3d M = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(
+                            &scratch.rotations[9 * to_size(e)]) *
                         ((1 - t) * Eigen::Matrix3d::Identity() + t * Se);
     if (c == 3) {
       const Eigen::Vector3d nh(d.normal[3 * to_size(e)], d.normal[3 * to_size(e) + 1],

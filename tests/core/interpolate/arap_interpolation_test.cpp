@@ -401,6 +401,36 @@ TEST(ArapInterpolation, KnightDanceInterpolatesWithoutFolds) {
   EXPECT_GT(min_ratio, 0.2);
 }
 
+// Two poses of woody-2d 90 degrees apart: its woody-2d-drag pose (the project's arap2d, the
+// right hand dragged up) turned by 90 degrees in its plane. Linear vertex interpolation shrinks
+// the triangles to about half their area half-way, and further where the drag adds to the turn
+// (measured: 0.25 of the rest area at the worst); the interpolation keeps every triangle above
+// 0.5 of its rest area (measured 0.82). Reports the smallest area ratio over t for both.
+TEST(ArapInterpolation, WoodyQuarterTurnKeepsItsTriangles) {
+  DEFORM_REQUIRE_SHARED("scenarios/woody-2d-drag.json");
+  const Replay rep = replay_scenario("scenarios/woody-2d-drag.json", "arap2d", {}, 1, 0);
+  ASSERT_TRUE(rep.error.empty()) << rep.error;
+  const TriangleMesh& m = rep.mesh;
+  const Eigen::Vector3d c = m.V.colwise().mean();
+  const Eigen::Matrix3d quarter = rotation(90, Eigen::Vector3d::UnitZ());
+  const Eigen::MatrixX3d Q = transform(rep.X, quarter, c - quarter * c);
+  Frames f = precompute(m, Q);
+  double arap = 1e300, linear = 1e300;
+  for (int k = 0; k <= 20; ++k) {
+    const double t = k / 20.0;
+    const Eigen::MatrixX3d X = at(f, t), L = (1 - t) * m.V + t * Q;
+    for (Eigen::Index e = 0; e < m.F.rows(); ++e) {
+      const double rest = tri_cross(m.V, m.F, e).z();
+      arap = std::min(arap, tri_cross(X, m.F, e).z() / rest);
+      linear = std::min(linear, tri_cross(L, m.F, e).z() / rest);
+    }
+  }
+  std::printf("woody-2d quarter turn: min triangle area ratio over t %.3f (linear %.3f)\n", arap,
+              linear);
+  EXPECT_GT(arap, 0.5);
+  EXPECT_LT(linear, 0.55);
+}
+
 // A real tet mesh: octopus-tet bent by the project's element ARAP (its lowest tenth fixed, its
 // highest tenth turned by 70 degrees about the vertical axis and lifted); no tet inverts along t.
 TEST(ArapInterpolation, OctopusTetsStayPositive) {
