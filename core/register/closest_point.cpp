@@ -3,6 +3,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <string>
 
 #include "common/index.h"
@@ -46,9 +47,8 @@ Result<TriangleBvh> TriangleBvh::build(const TriangleMesh& mesh) {
   if (mesh.F.rows() == 0)
     return invalid_argument("closest points need a mesh with triangles (this one has none)");
   TriangleBvh t;
-  t.V_ = mesh.V;
-  t.F_ = mesh.F;
   const Eigen::Index m = mesh.F.rows();
+  t.faces_ = m;
   t.normals_.resize(to_size(m));
   std::vector<Eigen::Vector3d> centroid(to_size(m));
   for (Eigen::Index f = 0; f < m; ++f) {
@@ -103,15 +103,28 @@ Result<TriangleBvh> TriangleBvh::build(const TriangleMesh& mesh) {
     stack.push_back({left, job.first, half});
     stack.push_back({left + 1, job.first + half, job.count - half});
   }
+  t.slot_.resize(to_size(m));
+  t.corners_.resize(to_size(m));
+  for (Eigen::Index k = 0; k < m; ++k) {
+    const int f = t.order_[to_size(k)];
+    t.slot_[to_size(f)] = static_cast<int>(k);
+    Corners& c = t.corners_[to_size(k)];
+    c.a = mesh.V.row(mesh.F(f, 0)), c.b = mesh.V.row(mesh.F(f, 1)), c.c = mesh.V.row(mesh.F(f, 2));
+    c.centre = centroid[to_size(f)];
+    c.radius = std::sqrt(std::max({(c.a - c.centre).squaredNorm(), (c.b - c.centre).squaredNorm(),
+                                   (c.c - c.centre).squaredNorm()}));
+  }
   return t;
 }
 
-void TriangleBvh::test_face(const Eigen::Vector3d& p, int f, SurfacePoint& best) const {
-  const Eigen::Vector3d a = V_.row(F_(f, 0)), b = V_.row(F_(f, 1)), c = V_.row(F_(f, 2));
-  const Eigen::Vector3d l = closest_on_triangle(p, a, b, c);
-  const Eigen::Vector3d q = l[0] * a + l[1] * b + l[2] * c;
+void TriangleBvh::test_face(const Eigen::Vector3d& p, int slot, SurfacePoint& best) const {
+  const Corners& t = corners_[to_size(slot)];
+  const double gap = (p - t.centre).norm() - t.radius;  // a lower bound of the distance
+  if (gap > 0 && gap * gap >= best.distance2) return;
+  const Eigen::Vector3d l = closest_on_triangle(p, t.a, t.b, t.c);
+  const Eigen::Vector3d q = l[0] * t.a + l[1] * t.b + l[2] * t.c;
   const double d = (q - p).squaredNorm();
-  if (d < best.distance2) best = {q, f, l, d};
+  if (d < best.distance2) best = {q, order_[to_size(slot)], l, d};
 }
 
 void TriangleBvh::search(const Eigen::Vector3d& p, SurfacePoint& best) const {
@@ -125,7 +138,7 @@ void TriangleBvh::search(const Eigen::Vector3d& p, SurfacePoint& best) const {
     const Node& n = nodes_[to_size(stack[to_size(--top)])];
     if (box_distance2(n) >= best.distance2) continue;
     if (n.left < 0) {
-      for (int k = n.first; k < n.first + n.count; ++k) test_face(p, order_[to_size(k)], best);
+      for (int k = n.first; k < n.first + n.count; ++k) test_face(p, k, best);
       continue;
     }
     const double dl = box_distance2(nodes_[to_size(n.left)]);
@@ -145,14 +158,14 @@ SurfacePoint TriangleBvh::closest(const Eigen::Vector3d& p) const { return close
 
 SurfacePoint TriangleBvh::closest(const Eigen::Vector3d& p, int hint) const {
   SurfacePoint best;
-  if (hint >= 0 && hint < F_.rows()) test_face(p, hint, best);
+  if (hint >= 0 && hint < faces_) test_face(p, slot_[to_size(hint)], best);
   search(p, best);
   return best;
 }
 
 std::size_t TriangleBvh::memory_bytes() const {
-  return sizeof(*this) + to_size(V_.size()) * sizeof(double) + to_size(F_.size()) * sizeof(int) +
-         normals_.size() * sizeof(Eigen::Vector3d) + order_.size() * sizeof(int) +
+  return sizeof(*this) + normals_.size() * sizeof(Eigen::Vector3d) +
+         (order_.size() + slot_.size()) * sizeof(int) + corners_.size() * sizeof(Corners) +
          nodes_.size() * sizeof(Node);
 }
 

@@ -28,7 +28,8 @@ struct SurfacePoint {
 
 /// A bounding-box hierarchy over the triangles of a mesh (median splits along the longest axis
 /// of the centroids, at most 4 triangles a leaf). Immutable after build; queries are const and
-/// thread-safe. Memory: ~100 bytes per triangle plus the mesh's positions and faces.
+/// thread-safe. Memory: ~200 bytes per triangle. Each triangle's bounding sphere skips the exact
+/// test of triangles that cannot be nearer than the best found so far.
 class TriangleBvh {
  public:
   /// Errors: InvalidArgument for a mesh without triangles, bad face ids or non-finite
@@ -43,7 +44,7 @@ class TriangleBvh {
 
   /// Unit normal of triangle f (right-handed with its corner order; zero for a degenerate one).
   Eigen::Vector3d face_normal(int f) const { return normals_[static_cast<std::size_t>(f)]; }
-  int face_count() const { return static_cast<int>(F_.rows()); }
+  int face_count() const { return static_cast<int>(faces_); }
   std::size_t memory_bytes() const;
 
  private:
@@ -52,14 +53,21 @@ class TriangleBvh {
     int first = 0, count = 0;  // leaf: triangles order_[first .. first + count)
     int left = -1, right = -1;  // inner node: children
   };
+  // A triangle's corners and bounding sphere (centroid, largest corner distance), stored in
+  // leaf order so that a leaf's triangles are contiguous.
+  struct Corners {
+    Eigen::Vector3d a, b, c, centre;
+    double radius;
+  };
   TriangleBvh() = default;
   void search(const Eigen::Vector3d& p, SurfacePoint& best) const;
-  void test_face(const Eigen::Vector3d& p, int f, SurfacePoint& best) const;
+  void test_face(const Eigen::Vector3d& p, int slot, SurfacePoint& best) const;
 
-  Eigen::MatrixX3d V_;
-  Eigen::MatrixX3i F_;
-  std::vector<Eigen::Vector3d> normals_;
-  std::vector<int> order_;
+  Eigen::Index faces_ = 0;
+  std::vector<Eigen::Vector3d> normals_;  // by face id
+  std::vector<int> order_;                // face id of each slot
+  std::vector<int> slot_;                 // slot of each face id
+  std::vector<Corners> corners_;          // by slot
   std::vector<Node> nodes_;
 };
 

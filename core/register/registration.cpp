@@ -16,6 +16,7 @@
 #include "laplacian/adjacency.h"
 #include "laplacian/mesh_checks.h"
 #include "laplacian/uniform_laplacian.h"
+#include "linalg/worker_pool.h"
 #include "register/closest_point.h"
 
 namespace deform {
@@ -117,7 +118,12 @@ struct Pair {
   Eigen::Vector3d n;  // plane pairs: the target's unit normal
   double w;
   bool plane;
+  bool held;  // a rejected closest point: the vertex held at its incoming position
 };
+
+// Vertices per block of the parallel loops (parallel_blocks, worker_pool.h).
+constexpr int kBlock = 1024;
+
 
 }  // namespace
 
@@ -215,7 +221,8 @@ int Registration::vertex_count() const { return data_->n; }
 const RegistrationOptions& Registration::options() const { return data_->o; }
 std::size_t Registration::memory_bytes() const { return sizeof(*this) + data_->memory_bytes(); }
 
-Result<RegistrationStep> Registration::step(Eigen::MatrixX3d& X, RegistrationState& st) const {
+Result<RegistrationStep> Registration::step(Eigen::MatrixX3d& X, RegistrationState& st,
+                                            WorkerPool* pool) const {
   const auto start = Clock::now();
   const Data& d = *data_;
   const RegistrationOptions& o = d.o;
@@ -238,60 +245,76 @@ Result<RegistrationStep> Registration::step(Eigen::MatrixX3d& X, RegistrationSta
   std::vector<Pair> pairs;
   pairs.reserve(to_size(n) + d.markers.size());
   if (o.matching == Match::Pairs) {
-    for (int i = 0; i < n; ++i) pairs.push_back({i, d.T.row(i), Eigen::Vector3d::Zero(), 1.0, false});
+    for (int i = 0; i < n; ++i)
+      pairs.push_back({i, d.T.row(i), Eigen::Vector3d::Zero(), 1.0, false, false});
   } else if (o.matching == Match::Closest) {
     const bool by_angle = o.max_normal_angle < 180;
     const double min_cos = std::cos(o.max_normal_angle * kPi / 180);
     const Eigen::MatrixX3d N = by_angle ? vertex_normals(X, d.F) : Eigen::MatrixX3d();
     const double max2 = o.max_distance > 0 ? std::pow(o.max_distance * d.diag, 2)
                                            : std::numeric_limits<double>::infinity();
-    for (int i = 0; i < n; ++i) {
-      const SurfacePoint sp = d.bvh->closest(X.row(i).transpose(), st.hints[to_size(i)]);
-      st.hints[to_size(i)] = sp.face;
-      const Eigen::Vector3d nt = d.bvh->face_normal(sp.face);
-      bool reject = sp.distance2 > max2;
-      if (by_angle && !reject) {
-        const Eigen::Vector3d nv = N.row(i);
-        reject = nv.squaredNorm() > 0 && nt.squaredNorm() > 0 && nv.dot(nt) < min_cos;
+    std::vector<SurfacePoint> found(to_size(n));
+    std::vector<char> reject(to_size(n), 0);
+    parallel_blocks(pool, n, kBlock, [&](int, int begin, int end) {
+      for (int i = begin; i < end; ++i) {
+        const SurfacePoint sp = d.bvh->closest(X.row(i).transpose(), st.hints[to_size(i)]);
+        st.hints[to_size(i)] = sp.face;
+        bool r = sp.distance2 > max2;
+        if (by_angle && !r) {
+          const Eigen::Vector3d nv = N.row(i), nt = d.bvh->face_normal(sp.face);
+          r = nv.squaredNorm() > 0 && nt.squaredNorm() > 0 && nv.dot(nt) < min_cos;
+        }
+        found[to_size(i)] = sp;
+        reject[to_size(i)] = r;
       }
-      if (reject) {
+    });
+    for (int i = 0; i < n; ++i) {
+      if (reject[to_size(i)]) {
+        // Held where it is, with the weight of a match (header).
         ++out.rejected;
+        pairs.push_back({i, X.row(i), Eigen::Vector3d::Zero(), 1.0, false, true});
         continue;
       }
-      pairs.push_back({i, sp.point, nt, 1.0, o.point_to_plane && nt.squaredNorm() > 0});
+      const Eigen::Vector3d nt = d.bvh->face_normal(found[to_size(i)].face);
+      pairs.push_back({i, found[to_size(i)].point, nt, 1.0,
+                       o.point_to_plane && nt.squaredNorm() > 0, false});
     }
   }
   for (const auto& [i, j] : d.markers)
-    pairs.push_back({i, d.T.row(j), Eigen::Vector3d::Zero(), o.marker_weight, false});
-  out.matched = static_cast<int>(pairs.size());
+    pairs.push_back({i, d.T.row(j), Eigen::Vector3d::Zero(), o.marker_weight, false, false});
+  out.matched = static_cast<int>(pairs.size()) - out.rejected;
 
   // The regularizer's right-hand side (divided by lambda) and, for arap, the local step.
   Eigen::MatrixX3d r(n, 3);
   std::vector<Eigen::Matrix3d> R;
   const bool keep_definite = o.regularizer == Reg::Laplacian || o.regularizer == Reg::Arap;
+  const VertexAdjacency& a = d.adjacency;
   switch (o.regularizer) {
     case Reg::TikhonovInitial: r = d.X0; break;
     case Reg::TikhonovPrevious: r = X; break;
     case Reg::Laplacian: r = d.Ktr; break;
     case Reg::Arap: {
       R.resize(to_size(n));
-      const VertexAdjacency& a = d.adjacency;
-      for (int i = 0; i < n; ++i) {
-        Eigen::Matrix3d S = Eigen::Matrix3d::Zero();
-        for (int p = a.offsets[to_size(i)]; p < a.offsets[to_size(i) + 1]; ++p) {
-          const int j = a.neighbors[to_size(p)];
-          S += (X.row(i) - X.row(j)).transpose() * (d.X0.row(i) - d.X0.row(j));
+      parallel_blocks(pool, n, kBlock, [&](int, int begin, int end) {
+        for (int i = begin; i < end; ++i) {
+          Eigen::Matrix3d S = Eigen::Matrix3d::Zero();
+          for (int p = a.offsets[to_size(i)]; p < a.offsets[to_size(i) + 1]; ++p) {
+            const int j = a.neighbors[to_size(p)];
+            S += (X.row(i) - X.row(j)).transpose() * (d.X0.row(i) - d.X0.row(j));
+          }
+          R[to_size(i)] = fit_rotation(S);
         }
-        R[to_size(i)] = fit_rotation(S);
-      }
-      for (int i = 0; i < n; ++i) {
-        Eigen::Vector3d b = Eigen::Vector3d::Zero();
-        for (int p = a.offsets[to_size(i)]; p < a.offsets[to_size(i) + 1]; ++p) {
-          const int j = a.neighbors[to_size(p)];
-          b += (R[to_size(i)] + R[to_size(j)]) * (d.X0.row(i) - d.X0.row(j)).transpose();
+      });
+      parallel_blocks(pool, n, kBlock, [&](int, int begin, int end) {
+        for (int i = begin; i < end; ++i) {
+          Eigen::Vector3d b = Eigen::Vector3d::Zero();
+          for (int p = a.offsets[to_size(i)]; p < a.offsets[to_size(i) + 1]; ++p) {
+            const int j = a.neighbors[to_size(p)];
+            b += (R[to_size(i)] + R[to_size(j)]) * (d.X0.row(i) - d.X0.row(j)).transpose();
+          }
+          r.row(i) = b.transpose();
         }
-        r.row(i) = b.transpose();
-      }
+      });
       break;
     }
   }
@@ -375,7 +398,7 @@ Result<RegistrationStep> Registration::step(Eigen::MatrixX3d& X, RegistrationSta
     const Eigen::Vector3d e = Xn.row(q.i).transpose() - q.c;
     const double m = q.plane ? std::abs(e.dot(q.n)) : e.norm();
     matching += q.w * m * m;
-    distance += m;
+    if (!q.held) distance += m;
   }
   double reg = 0;
   switch (o.regularizer) {
@@ -383,14 +406,20 @@ Result<RegistrationStep> Registration::step(Eigen::MatrixX3d& X, RegistrationSta
     case Reg::TikhonovPrevious: reg = (Xn - r).squaredNorm(); break;
     case Reg::Laplacian: reg = (d.U * Xn - d.delta).squaredNorm(); break;
     case Reg::Arap: {
-      const VertexAdjacency& a = d.adjacency;
-      for (int i = 0; i < n; ++i)
-        for (int p = a.offsets[to_size(i)]; p < a.offsets[to_size(i) + 1]; ++p) {
-          const int j = a.neighbors[to_size(p)];
-          reg += ((Xn.row(i) - Xn.row(j)).transpose() -
+      // Partial sums per block, added in block order: the same total for any thread count.
+      std::vector<double> partial(to_size((n + kBlock - 1) / kBlock), 0.0);
+      parallel_blocks(pool, n, kBlock, [&](int, int begin, int end) {
+        double e = 0;
+        for (int i = begin; i < end; ++i)
+          for (int p = a.offsets[to_size(i)]; p < a.offsets[to_size(i) + 1]; ++p) {
+            const int j = a.neighbors[to_size(p)];
+            e += ((Xn.row(i) - Xn.row(j)).transpose() -
                   R[to_size(i)] * (d.X0.row(i) - d.X0.row(j)).transpose())
                      .squaredNorm();
-        }
+          }
+        partial[to_size(begin / kBlock)] = e;
+      });
+      for (double e : partial) reg += e;
       break;
     }
   }
@@ -399,7 +428,7 @@ Result<RegistrationStep> Registration::step(Eigen::MatrixX3d& X, RegistrationSta
   out.matching = matching / norm;
   out.regularizer = lambda * reg / norm;
   out.total = out.matching + out.regularizer;
-  out.mean_distance = pairs.empty() ? 0 : distance / static_cast<double>(pairs.size()) / d.diag;
+  out.mean_distance = out.matched == 0 ? 0 : distance / out.matched / d.diag;
   if (!std::isfinite(out.total))
     return numerical_failure("register: the energy of outer iteration " +
                              std::to_string(out.iteration) + " is not finite");
@@ -438,6 +467,7 @@ class RegistrationSolveState final : public SolveState {
   explicit RegistrationSolveState(RegistrationState s) : st(std::move(s)) {}
   const void* owner = nullptr;
   RegistrationState st;
+  StatePool pool;
 };
 
 class RegistrationDeformer final : public Deformer {
@@ -471,7 +501,9 @@ class RegistrationDeformer final : public Deformer {
     report.stop_reason = StopReason::MaxIterations;
     const double tol = reg_->options().tolerance;
     for (int k = 0; k < count; ++k) {
-      DEFORM_ASSIGN_OR_RETURN(const RegistrationStep step, reg_->step(X, s->st));
+      WorkerPool* pool = s->pool.get(options.threads,
+                                     parallel_worthwhile(vertex_count(), kBlock), options.pool);
+      DEFORM_ASSIGN_OR_RETURN(const RegistrationStep step, reg_->step(X, s->st, pool));
       report.iterations = k + 1;
       report.local_ms += step.local_ms;
       report.global_ms += step.global_ms;

@@ -15,7 +15,11 @@
 //            diagonal (0: never), or when the angle between x's area-weighted vertex normal and
 //            the target triangle's normal exceeds max_normal_angle degrees (180: never);
 //            m_i = |x_i - c_i|^2 (point to point) or ((x_i - c_i) . n_i)^2 with n_i the target
-//            triangle's unit normal (point_to_plane), mu = 1.
+//            triangle's unit normal (point_to_plane), mu = 1. A rejected vertex is held at its
+//            incoming position instead (c_i = x^{k-1}_i, point to point, mu = 1: counted in
+//            the matching energy, not in the matched pairs or their mean distance), so that
+//            the system's matrix does not depend on which pairs are rejected: point to point,
+//            it is factorized once per weight of the schedule.
 //   Markers, when given, are added to pairs and closest too (mu = marker_weight).
 // Regularizers (option `regularizer`), all as squared distances per vertex or edge, so that
 // lambda is unit-free:
@@ -36,14 +40,15 @@
 // with the correspondences (and, for arap, the rotations) fixed, so at a fixed weight and
 // without a change of the rejected set, the reported total never increases (point to point:
 // the closest points, the rotations and the positions are each block minimizers of one energy;
+// a vertex that changes between matched and held changes that energy;
 // point to plane does not have that property: its closest points minimize the point distance).
 // Converged: past the schedule, the total changes by at most tolerance x the previous total, or
 // by at most 1e-14 (the normalized total's rounding level: a fit that reaches zero converges).
 //
 // Each outer iteration factorizes (lambda_k K + M) (K the regularizer's matrix, M the matching
-// weights), unless lambda and the weights are those of the previous iteration (pairs and
-// markers within a stage, closest points without a change of the rejected set): point to point,
-// one #V x #V factor for the three coordinates; point to plane, a 3#V x 3#V one.
+// weights), unless lambda and the weights are those of the previous iteration (point to point:
+// every iteration of a stage after its first): one #V x #V factor for the three coordinates;
+// point to plane, a 3#V x 3#V one, every iteration (the normals change).
 //
 // Reported per outer iteration (RegistrationStep, and SolveReport::energies as 4 values per
 // iteration in this order): the matching term, lambda_k R, the mean distance of the matched
@@ -65,6 +70,8 @@
 #include "mesh/mesh.h"
 
 namespace deform {
+
+class WorkerPool;
 
 struct RegistrationOptions {
   enum class Matching { Closest, Pairs, Markers };
@@ -137,10 +144,13 @@ class Registration {
   RegistrationState make_state() const;
   /// One outer iteration from X (the incoming positions, x^{k-1}); k = state.iterations, which
   /// it increments; the step is appended to state.history.
-  /// @param[in,out] X  #V x 3
+  /// @param[in,out] X     #V x 3
+  /// @param[in]     pool  optional: the closest points, rotations and energy in blocks over its
+  ///                      threads (the same result for any thread count, bit for bit)
   /// Errors: InvalidArgument for a wrong shape, non-finite positions or a foreign state;
   /// NumericalFailure when the system cannot be factorized or the result is not finite.
-  Result<RegistrationStep> step(Eigen::MatrixX3d& X, RegistrationState& state) const;
+  Result<RegistrationStep> step(Eigen::MatrixX3d& X, RegistrationState& state,
+                                WorkerPool* pool = nullptr) const;
 
   /// lambda_k of the schedule.
   double stiffness(int k) const;

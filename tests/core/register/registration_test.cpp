@@ -14,6 +14,7 @@
 #include "core/deform/deform_test_util.h"
 #include "core/deform/scenario_replay.h"
 #include "deform/method_options.h"
+#include "linalg/worker_pool.h"
 #include "mesh/primitives.h"
 #include "register/closest_point.h"
 #include "support/test_meshes.h"
@@ -274,6 +275,30 @@ TEST(Registration, KnightToItsDancedSmoothedPose) {
               r.steps.empty() ? 0.0 : r.steps.back().ms);
   EXPECT_LT(after, before / 5);
   EXPECT_LT(moved_after, moved_before);
+}
+
+// The parallel loops (closest points, rotations, the energy in blocks) give the same
+// positions and energies with two threads as with one, bit for bit (10242 vertices: enough
+// blocks to use the pool).
+TEST(Registration, ThreadsGiveTheSameResult) {
+  const TriangleMesh m = lumpy(5);
+  TriangleMesh target = lumpy(4);
+  target.V = warp(target.V);
+  RegistrationOptions o;
+  o.stages = 2;
+  o.stage_iterations = 2;
+  auto reg = Registration::precompute(m, target, nullptr, o);
+  ASSERT_TRUE(reg.is_ok()) << reg.status().to_string();
+  WorkerPool pool(2);
+  RegistrationState one = reg->make_state(), two = reg->make_state();
+  Eigen::MatrixX3d X1 = m.V, X2 = m.V;
+  for (int k = 0; k < 4; ++k) {
+    auto a = reg->step(X1, one), b = reg->step(X2, two, &pool);
+    ASSERT_TRUE(a.is_ok() && b.is_ok());
+    EXPECT_EQ(a->total, b->total) << "iteration " << k;
+    EXPECT_EQ(a->rejected, b->rejected) << "iteration " << k;
+    EXPECT_EQ((X1 - X2).cwiseAbs().maxCoeff(), 0) << "iteration " << k;
+  }
 }
 
 // Point to plane converges on a translated copy too (the plane distance is what it fits).

@@ -8,3 +8,10 @@ deform_add_test(deform_core_register_tests
     core/register/registration_test.cpp
   LIBS deform_core deform_scenario
   LABELS core)
+
+# The 43k-vertex timing (armadillo): label "slow", out of scripts/test.sh's default run.
+deform_add_test(deform_core_register_slow_tests
+  SOURCES
+    core/register/registration_slow_test.cpp
+  LIBS deform_core
+  LABELS slow)
