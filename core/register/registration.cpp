@@ -16,6 +16,7 @@
 #include "laplacian/adjacency.h"
 #include "laplacian/mesh_checks.h"
 #include "laplacian/uniform_laplacian.h"
+#include "linalg/ordering.h"
 #include "linalg/worker_pool.h"
 #include "register/closest_point.h"
 
@@ -47,6 +48,9 @@ struct Registration::Data {
   Eigen::SparseMatrix<double> U;  // laplacian: the umbrella operator
   Eigen::MatrixX3d delta;         // laplacian: U x0
   Eigen::MatrixX3d Ktr;           // laplacian: U^T U x0 (the right-hand side / lambda)
+  // arap, point to point: the fill-reducing order of the mesh graph (the system's pattern),
+  // computed once instead of at every factorization; empty otherwise.
+  std::vector<int> order;
 
   std::size_t memory_bytes() const {
     auto sparse = [](const Eigen::SparseMatrix<double>& A) {
@@ -57,7 +61,8 @@ struct Registration::Data {
            to_size(X0.size() + T.size() + delta.size() + Ktr.size()) * sizeof(double) +
            to_size(F.size()) * sizeof(int) + (bvh ? bvh->memory_bytes() : 0) +
            markers.size() * sizeof(std::pair<int, int>) +
-           (adjacency.offsets.size() + adjacency.neighbors.size()) * sizeof(int) + sparse(K) +
+           (adjacency.offsets.size() + adjacency.neighbors.size() + order.size()) * sizeof(int) +
+           sparse(K) +
            sparse(U);
   }
 };
@@ -194,6 +199,11 @@ Result<Registration> Registration::precompute(const TriangleMesh& mesh,
     }
     case Reg::Arap: {
       d->K = 2 * uniform_laplacian(d->adjacency);
+      if (!o.point_to_plane && o.solver.backend != CholeskyBackend::Eigen) {
+        auto order = fill_reducing_order(d->adjacency, o.solver.ordering);
+        if (!order.is_ok()) return order.status().with_context("register: ordering");
+        d->order = std::move(order).value();
+      }
       break;
     }
   }
@@ -335,7 +345,7 @@ Result<RegistrationStep> Registration::step(Eigen::MatrixX3d& X, RegistrationSta
     if (!reuse) {
       Eigen::SparseMatrix<double> A = lambda * d.K;
       for (int i = 0; i < n; ++i) A.coeffRef(i, i) += mu[to_size(i)] + eps;
-      auto f = SparseCholesky::factorize(A, o.solver);
+      auto f = SparseCholesky::factorize(A, o.solver, d.order.empty() ? nullptr : &d.order);
       if (!f.is_ok()) return f.status().with_context("register: outer iteration " + std::to_string(out.iteration));
       st.factor.emplace(std::move(f).value());
       st.workspace = st.factor->make_workspace();
