@@ -43,14 +43,14 @@ struct ArapInterpolation::Data {
   // Per element and corner k: vol g_k and vol S g_k (g_k the gradient of corner k's hat
   // function), 3 doubles each, corners per element.
   std::vector<double> h, s;
-  std::vector<double> grad;    // g_k, same layout (the energy)
-  std::vector<double> S;       // 9 per element, row-major
-  std::vector<double> normal;  // triangles: unit rest normal, 3 per element
-  std::vector<double> axis;    // 3 per element
-  std::vector<double> angle;   // phi_e
-  Eigen::MatrixX3d P, Q;       // the two poses
-  Components components;       // of the kept elements
-  std::vector<int> pinned;     // per component, its smallest vertex
+  std::vector<double> grad;                   // g_k, same layout (the energy)
+  std::vector<double> S;                      // 9 per element, row-major
+  std::vector<double> normal;                 // triangles: unit rest normal, 3 per element
+  std::vector<double> axis;                   // 3 per element
+  std::vector<double> angle;                  // phi_e
+  Eigen::MatrixX3d P, Q;                      // the two poses
+  Components components;                      // of the kept elements
+  std::vector<int> pinned;                    // per component, its smallest vertex
   std::vector<Eigen::Vector3d> mean0, mean1;  // per component, its vertex mean in each pose
   std::vector<int> size;                      // per component
   ConstraintSplit split;
@@ -64,11 +64,9 @@ struct ArapInterpolation::Data {
     const std::size_t doubles = weight.size() + h.size() + s.size() + grad.size() + S.size() +
                                 normal.size() + axis.size() + angle.size() +
                                 to_size(P.size() + Q.size()) + 3 * (mean0.size() + mean1.size());
-    const std::size_t ints =
-        ids.size() + components.label.size() + pinned.size() + size.size();
+    const std::size_t ints = ids.size() + components.label.size() + pinned.size() + size.size();
     return sizeof(*this) + doubles * sizeof(double) + ints * sizeof(int) + kept.size() +
-           split.memory_bytes() + coupling.memory_bytes() +
-           (solver ? solver->memory_bytes() : 0);
+           split.memory_bytes() + coupling.memory_bytes() + (solver ? solver->memory_bytes() : 0);
   }
 };
 
@@ -371,8 +369,7 @@ Result<SolveReport> ArapInterpolation::shape(double t, Eigen::MatrixX3d& X,
   const Data& d = *data_;
   if (scratch.owner != data_.get())
     return invalid_argument("the interpolation scratch was not made by this interpolation");
-  if (!std::isfinite(t))
-    return invalid_argument("the interpolation parameter t is not finite");
+  if (!std::isfinite(t)) return invalid_argument("the interpolation parameter t is not finite");
   const int c = d.corners;
 
   // Local pass: each element's interpolated map applied to its corner gradients,
@@ -416,8 +413,8 @@ Result<SolveReport> ArapInterpolation::shape(double t, Eigen::MatrixX3d& X,
     std::vector<Eigen::Vector3d> shift(to_size(d.components.count), Eigen::Vector3d::Zero());
     for (int v = 0; v < d.n; ++v) shift[to_size(d.components.label[to_size(v)])] -= X.row(v);
     for (int l = 0; l < d.components.count; ++l) {
-      shift[to_size(l)] = shift[to_size(l)] / d.size[to_size(l)] +
-                          (1 - t) * d.mean0[to_size(l)] + t * d.mean1[to_size(l)];
+      shift[to_size(l)] = shift[to_size(l)] / d.size[to_size(l)] + (1 - t) * d.mean0[to_size(l)] +
+                          t * d.mean1[to_size(l)];
     }
     for (int v = 0; v < d.n; ++v)
       X.row(v) += shift[to_size(d.components.label[to_size(v)])].transpose();
@@ -435,8 +432,8 @@ Result<SolveReport> ArapInterpolation::shape(double t, Eigen::MatrixX3d& X,
       G += X.row(d.ids[to_size(e * c + k)]).transpose() *
            Eigen::RowVector3d(d.grad[at], d.grad[at + 1], d.grad[at + 2]);
     }
-    const Eigen::Matrix3d Se = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(
-        &d.S[9 * to_size(e)]);
+    const Eigen::Matrix3d Se =
+        Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(&d.S[9 * to_size(e)]);
     Eigen::Matrix3d M = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(
                             &scratch.rotations[9 * to_size(e)]) *
                         ((1 - t) * Eigen::Matrix3d::Identity() + t * Se);
@@ -454,21 +451,24 @@ Result<SolveReport> ArapInterpolation::shape(double t, Eigen::MatrixX3d& X,
   return report;
 }
 
-int ArapInterpolation::vertex_count() const { return data_->n; }
-int ArapInterpolation::element_count() const { return static_cast<int>(data_->elements); }
-const std::vector<double>& ArapInterpolation::rotation_angles() const { return data_->angle; }
+int ArapInterpolation::vertex_count() const {
+  return data_->n;
+}
+int ArapInterpolation::element_count() const {
+  return static_cast<int>(data_->elements);
+}
+const std::vector<double>& ArapInterpolation::rotation_angles() const {
+  return data_->angle;
+}
 std::size_t ArapInterpolation::memory_bytes() const {
   return sizeof(*this) + data_->memory_bytes();
 }
 
 std::map<std::string, double> ArapInterpolation::figures() const {
   const Data& d = *data_;
-  return {{"elements_flipped", d.flipped},
-          {"elements_long_way", d.long_way},
-          {"elements_skipped", d.skipped},
-          {"max_angle_degrees", d.max_angle * 180 / kPi},
-          {"precompute_ms", d.precompute_ms},
-          {"factorize_ms", d.factorize_ms}};
+  return {{"elements_flipped", d.flipped},    {"elements_long_way", d.long_way},
+          {"elements_skipped", d.skipped},    {"max_angle_degrees", d.max_angle * 180 / kPi},
+          {"precompute_ms", d.precompute_ms}, {"factorize_ms", d.factorize_ms}};
 }
 
 Result<std::vector<Eigen::MatrixX3d>> interpolate_shapes(const Mesh& pose0,
@@ -539,11 +539,10 @@ class InterpolationModel final : public Model {
   std::size_t memory_bytes() const override { return sizeof(*this) + ip_->memory_bytes(); }
   Result<std::unique_ptr<Deformer>> factorize(const std::vector<int>& constrained) const override {
     if (!constrained.empty()) {
-      return invalid_argument(
-          "method 'interpolate' takes no constrained vertices (got " +
-          std::to_string(constrained.size()) +
-          ", the first " + std::to_string(constrained.front()) +
-          "): its shape follows the parameter t alone; remove the groups");
+      return invalid_argument("method 'interpolate' takes no constrained vertices (got " +
+                              std::to_string(constrained.size()) + ", the first " +
+                              std::to_string(constrained.front()) +
+                              "): its shape follows the parameter t alone; remove the groups");
     }
     return std::unique_ptr<Deformer>(new InterpolationDeformer(ip_));
   }
@@ -578,8 +577,8 @@ Result<std::unique_ptr<Model>> prepare_interpolate(const MethodSpec&, const Opti
   InterpolationOptions o;
   DEFORM_ASSIGN_OR_RETURN(o.solver, read_solver(r));
   DEFORM_ASSIGN_OR_RETURN(const int anchor, r.get_enum("anchor"));
-  o.anchor = anchor == 0 ? InterpolationOptions::Anchor::Centroid
-                         : InterpolationOptions::Anchor::Vertex;
+  o.anchor =
+      anchor == 0 ? InterpolationOptions::Anchor::Centroid : InterpolationOptions::Anchor::Vertex;
   return make_interpolation_model(mesh, inputs.pose->V, o);
 }
 

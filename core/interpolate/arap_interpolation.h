@@ -80,9 +80,9 @@ struct InterpolationOptions {
 /// time).
 struct InterpolationScratch {
   const void* owner = nullptr;
-  Eigen::MatrixX3d b;       ///< right-hand side over every vertex
-  Eigen::MatrixX3d free;    ///< its unconstrained rows, then their solution
-  Eigen::MatrixX3d pinned;  ///< the pinned vertices' positions at t
+  Eigen::MatrixX3d b;             ///< right-hand side over every vertex
+  Eigen::MatrixX3d free;          ///< its unconstrained rows, then their solution
+  Eigen::MatrixX3d pinned;        ///< the pinned vertices' positions at t
   std::vector<double> rotations;  ///< R_e(t) per element, row-major (the energy reuses them)
   CholeskyWorkspace workspace;
 };

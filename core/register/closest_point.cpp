@@ -37,7 +37,7 @@ Eigen::Vector3d closest_on_triangle(const Eigen::Vector3d& p, const Eigen::Vecto
     const double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
     return {0, 1 - w, w};
   }
-  const double denom = va + vb + vc;  // the face's region
+  const double denom = va + vb + vc;   // the face's region
   if (!(denom > 0)) return {1, 0, 0};  // collinear corners that no edge test caught
   return {va / denom, vb / denom, vc / denom};
 }
@@ -154,7 +154,9 @@ void TriangleBvh::search(const Eigen::Vector3d& p, SurfacePoint& best) const {
   }
 }
 
-SurfacePoint TriangleBvh::closest(const Eigen::Vector3d& p) const { return closest(p, -1); }
+SurfacePoint TriangleBvh::closest(const Eigen::Vector3d& p) const {
+  return closest(p, -1);
+}
 
 SurfacePoint TriangleBvh::closest(const Eigen::Vector3d& p, int hint) const {
   SurfacePoint best;

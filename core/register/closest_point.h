@@ -50,7 +50,7 @@ class TriangleBvh {
  private:
   struct Node {
     Eigen::Vector3d lo, hi;
-    int first = 0, count = 0;  // leaf: triangles order_[first .. first + count)
+    int first = 0, count = 0;   // leaf: triangles order_[first .. first + count)
     int left = -1, right = -1;  // inner node: children
   };
   // A triangle's corners and bounding sphere (centroid, largest corner distance), stored in

@@ -62,8 +62,7 @@ struct Registration::Data {
            to_size(F.size()) * sizeof(int) + (bvh ? bvh->memory_bytes() : 0) +
            markers.size() * sizeof(std::pair<int, int>) +
            (adjacency.offsets.size() + adjacency.neighbors.size() + order.size()) * sizeof(int) +
-           sparse(K) +
-           sparse(U);
+           sparse(K) + sparse(U);
   }
 };
 
@@ -74,12 +73,14 @@ using Data = Registration::Data;
 Status check_options(const RegistrationOptions& o) {
   auto positive = [](double v) { return std::isfinite(v) && v > 0; };
   if (!positive(o.stiffness))
-    return invalid_argument("stiffness must be finite and > 0 (got " + std::to_string(o.stiffness) + ")");
+    return invalid_argument("stiffness must be finite and > 0 (got " + std::to_string(o.stiffness) +
+                            ")");
   if (!positive(o.stiffness_final)) {
     return invalid_argument("stiffness_final must be finite and > 0 (got " +
                             std::to_string(o.stiffness_final) + ")");
   }
-  if (o.stages < 1) return invalid_argument("stages must be >= 1 (got " + std::to_string(o.stages) + ")");
+  if (o.stages < 1)
+    return invalid_argument("stages must be >= 1 (got " + std::to_string(o.stages) + ")");
   if (o.stage_iterations < 1) {
     return invalid_argument("stage_iterations must be >= 1 (got " +
                             std::to_string(o.stage_iterations) + ")");
@@ -97,7 +98,8 @@ Status check_options(const RegistrationOptions& o) {
                             std::to_string(o.marker_weight) + ")");
   }
   if (!(o.tolerance >= 0) || !std::isfinite(o.tolerance))
-    return invalid_argument("tolerance must be finite and >= 0 (got " + std::to_string(o.tolerance) + ")");
+    return invalid_argument("tolerance must be finite and >= 0 (got " +
+                            std::to_string(o.tolerance) + ")");
   return Status::ok();
 }
 
@@ -129,7 +131,6 @@ struct Pair {
 // Vertices per block of the parallel loops (parallel_blocks, worker_pool.h).
 constexpr int kBlock = 1024;
 
-
 }  // namespace
 
 Registration::Registration(std::unique_ptr<const Data> data) : data_(std::move(data)) {}
@@ -137,8 +138,7 @@ Registration::Registration(Registration&&) noexcept = default;
 Registration& Registration::operator=(Registration&&) noexcept = default;
 Registration::~Registration() = default;
 
-Result<Registration> Registration::precompute(const TriangleMesh& mesh,
-                                              const TriangleMesh& target,
+Result<Registration> Registration::precompute(const TriangleMesh& mesh, const TriangleMesh& target,
                                               const Markers* markers,
                                               const RegistrationOptions& o) {
   DEFORM_RETURN_IF_ERROR(check_options(o));
@@ -226,10 +226,18 @@ double Registration::stiffness(int k) const {
   return o.stiffness * std::pow(o.stiffness_final / o.stiffness, double(s) / (o.stages - 1));
 }
 
-int Registration::schedule_length() const { return data_->o.stages * data_->o.stage_iterations; }
-int Registration::vertex_count() const { return data_->n; }
-const RegistrationOptions& Registration::options() const { return data_->o; }
-std::size_t Registration::memory_bytes() const { return sizeof(*this) + data_->memory_bytes(); }
+int Registration::schedule_length() const {
+  return data_->o.stages * data_->o.stage_iterations;
+}
+int Registration::vertex_count() const {
+  return data_->n;
+}
+const RegistrationOptions& Registration::options() const {
+  return data_->o;
+}
+std::size_t Registration::memory_bytes() const {
+  return sizeof(*this) + data_->memory_bytes();
+}
 
 Result<RegistrationStep> Registration::step(Eigen::MatrixX3d& X, RegistrationState& st,
                                             WorkerPool* pool) const {
@@ -286,8 +294,8 @@ Result<RegistrationStep> Registration::step(Eigen::MatrixX3d& X, RegistrationSta
         continue;
       }
       const Eigen::Vector3d nt = d.bvh->face_normal(found[to_size(i)].face);
-      pairs.push_back({i, found[to_size(i)].point, nt, 1.0,
-                       o.point_to_plane && nt.squaredNorm() > 0, false});
+      pairs.push_back(
+          {i, found[to_size(i)].point, nt, 1.0, o.point_to_plane && nt.squaredNorm() > 0, false});
     }
   }
   for (const auto& [i, j] : d.markers)
@@ -346,7 +354,9 @@ Result<RegistrationStep> Registration::step(Eigen::MatrixX3d& X, RegistrationSta
       Eigen::SparseMatrix<double> A = lambda * d.K;
       for (int i = 0; i < n; ++i) A.coeffRef(i, i) += mu[to_size(i)] + eps;
       auto f = SparseCholesky::factorize(A, o.solver, d.order.empty() ? nullptr : &d.order);
-      if (!f.is_ok()) return f.status().with_context("register: outer iteration " + std::to_string(out.iteration));
+      if (!f.is_ok())
+        return f.status().with_context("register: outer iteration " +
+                                       std::to_string(out.iteration));
       st.factor.emplace(std::move(f).value());
       st.workspace = st.factor->make_workspace();
       st.factor_stiffness = lambda;
@@ -386,7 +396,8 @@ Result<RegistrationStep> Registration::step(Eigen::MatrixX3d& X, RegistrationSta
     Eigen::SparseMatrix<double> A(3 * n, 3 * n);
     A.setFromTriplets(trip.begin(), trip.end());
     auto f = SparseCholesky::factorize(A, o.solver);
-    if (!f.is_ok()) return f.status().with_context("register: outer iteration " + std::to_string(out.iteration));
+    if (!f.is_ok())
+      return f.status().with_context("register: outer iteration " + std::to_string(out.iteration));
     st.factor.emplace(std::move(f).value());
     st.workspace = st.factor->make_workspace();
     st.factor_stiffness = -1;  // never reused: the normals change every iteration
@@ -511,14 +522,15 @@ class RegistrationDeformer final : public Deformer {
     report.stop_reason = StopReason::MaxIterations;
     const double tol = reg_->options().tolerance;
     for (int k = 0; k < count; ++k) {
-      WorkerPool* pool = s->pool.get(options.threads,
-                                     parallel_worthwhile(vertex_count(), kBlock), options.pool);
+      WorkerPool* pool =
+          s->pool.get(options.threads, parallel_worthwhile(vertex_count(), kBlock), options.pool);
       DEFORM_ASSIGN_OR_RETURN(const RegistrationStep step, reg_->step(X, s->st, pool));
       report.iterations = k + 1;
       report.local_ms += step.local_ms;
       report.global_ms += step.global_ms;
       // Bounded like every report: past kEnergyHistory the newest iteration replaces the last.
-      if (report.energies.size() + 4 > kEnergyHistory) report.energies.resize(report.energies.size() - 4);
+      if (report.energies.size() + 4 > kEnergyHistory)
+        report.energies.resize(report.energies.size() - 4);
       for (double e : {step.matching, step.regularizer, step.mean_distance, step.total})
         report.energies.push_back(e);
       report.energy = step.total;
@@ -622,27 +634,48 @@ MethodSpec register_spec() {
       true,
       true,
       false,
-      {{"matching", "enum", "closest", {"closest", "pairs", "markers"},
+      {{"matching",
+        "enum",
+        "closest",
+        {"closest", "pairs", "markers"},
         "closest: closest points on the target's triangles, every outer iteration; pairs: "
         "vertex i -> target vertex i (same count); markers: the input 'markers' only"},
-       {"point_to_plane", "bool", "false", {},
+       {"point_to_plane",
+        "bool",
+        "false",
+        {},
         "closest points: penalize the distance along the target's normal only"},
-       {"regularizer", "enum", "arap", {"arap", "laplacian", "tikhonov_initial", "tikhonov_previous"},
+       {"regularizer",
+        "enum",
+        "arap",
+        {"arap", "laplacian", "tikhonov_initial", "tikhonov_previous"},
         "arap (uniform weights), laplacian (the rest's differential coordinates), "
         "tikhonov_initial |x - x0|^2, tikhonov_previous |x - x_prev|^2"},
        {"stiffness", "double", "1", {}, "the regularizer's weight in the first stage, > 0"},
-       {"stiffness_final", "double", "0.01", {},
+       {"stiffness_final",
+        "double",
+        "0.01",
+        {},
         "the weight of the last stage and after, > 0 (geometric steps in between)"},
        {"stages", "int", "5", {}, "weights in the schedule, 1 to 1000"},
        {"stage_iterations", "int", "4", {}, "outer iterations per weight, 1 to 100000"},
-       {"max_distance", "double", "0.1", {},
+       {"max_distance",
+        "double",
+        "0.1",
+        {},
         "reject closest points farther than this times the mesh's bounding-box diagonal; 0 = "
         "never"},
-       {"max_normal_angle", "double", "90", {},
+       {"max_normal_angle",
+        "double",
+        "90",
+        {},
         "reject closest points whose normals differ by more than this many degrees, (0, 180]; "
         "180 = never"},
        {"marker_weight", "double", "1", {}, "weight of each marker pair, > 0"},
-       {"tolerance", "double", "1e-6", {},
+       {"tolerance",
+        "double",
+        "1e-6",
+        {},
         "past the schedule, converged when the total changes by at most this relative; >= 0"},
        solver_option(),
        ordering_option(),

@@ -79,14 +79,14 @@ struct RegistrationOptions {
   Matching matching = Matching::Closest;
   bool point_to_plane = false;  ///< closest points: the distance along the target's normal
   Regularizer regularizer = Regularizer::Arap;
-  double stiffness = 1.0;        ///< lambda of the first stage, > 0
+  double stiffness = 1.0;         ///< lambda of the first stage, > 0
   double stiffness_final = 0.01;  ///< lambda of the last stage and after, > 0
-  int stages = 5;                ///< weights in the schedule, >= 1
-  int stage_iterations = 4;      ///< outer iterations per weight, >= 1
-  double max_distance = 0.1;     ///< closest-point rejection, x diag; 0 = none; >= 0
-  double max_normal_angle = 90;  ///< closest-point rejection, degrees in (0, 180]; 180 = none
-  double marker_weight = 1;      ///< mu of each marker pair, > 0
-  double tolerance = 1e-6;       ///< relative change of the total that converges; >= 0
+  int stages = 5;                 ///< weights in the schedule, >= 1
+  int stage_iterations = 4;       ///< outer iterations per weight, >= 1
+  double max_distance = 0.1;      ///< closest-point rejection, x diag; 0 = none; >= 0
+  double max_normal_angle = 90;   ///< closest-point rejection, degrees in (0, 180]; 180 = none
+  double marker_weight = 1;       ///< mu of each marker pair, > 0
+  double tolerance = 1e-6;        ///< relative change of the total that converges; >= 0
   CholeskyOptions solver;
 };
 

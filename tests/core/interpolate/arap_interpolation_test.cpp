@@ -104,8 +104,8 @@ TEST(ArapInterpolation, EndpointsReproduceBothPoses) {
     const Eigen::MatrixX3d& P = positions(mesh);
     const Eigen::MatrixX3d Q = warp(P);
     const double diag = bounding_box(P).diagonal();
-    for (auto anchor : {InterpolationOptions::Anchor::Centroid,
-                        InterpolationOptions::Anchor::Vertex}) {
+    for (auto anchor :
+         {InterpolationOptions::Anchor::Centroid, InterpolationOptions::Anchor::Vertex}) {
       Frames f = precompute(mesh, Q, anchor);
       SolveReport r0, r1;
       const Eigen::MatrixX3d X0 = at(f, 0, &r0), X1 = at(f, 1, &r1);
@@ -140,8 +140,8 @@ TEST(ArapInterpolation, RigidPairTurnsByTheFractionOfItsAngle) {
       const Eigen::MatrixX3d Q = transform(P, R, shift);
       const double short_way = degrees <= 180 ? degrees : degrees - 360;
       const std::string label = name + " " + std::to_string(degrees) + " degrees";
-      for (auto anchor : {InterpolationOptions::Anchor::Centroid,
-                          InterpolationOptions::Anchor::Vertex}) {
+      for (auto anchor :
+           {InterpolationOptions::Anchor::Centroid, InterpolationOptions::Anchor::Vertex}) {
         Frames f = precompute(mesh, Q, anchor);
         // The reference point whose path is straight: the centroid, or vertex 0.
         const Eigen::Vector3d p0 = anchor == InterpolationOptions::Anchor::Centroid
@@ -150,8 +150,7 @@ TEST(ArapInterpolation, RigidPairTurnsByTheFractionOfItsAngle) {
         const Eigen::Vector3d q0 = R * p0 + shift;
         for (double t : {0.1, 0.37, 0.5, 0.9}) {
           const Eigen::Matrix3d Rt = rotation(t * short_way, axis);
-          const Eigen::MatrixX3d expected =
-              transform(P, Rt, (1 - t) * p0 + t * q0 - Rt * p0);
+          const Eigen::MatrixX3d expected = transform(P, Rt, (1 - t) * p0 + t * q0 - Rt * p0);
           EXPECT_LT(max_row_distance(at(f, t), expected), 1e-9 * diag)
               << label << " " << anchor_name(anchor) << " t=" << t;
         }
@@ -254,9 +253,9 @@ Eigen::MatrixX3d bend(const Eigen::MatrixX3d& V, double L, double degrees) {
 }
 
 struct BendFigures {
-  double min_ratio = 1e300;         // smallest element size at t over its rest size
+  double min_ratio = 1e300;                 // smallest element size at t over its rest size
   double min_total = 1e300, max_total = 0;  // total area / volume over t, relative to rest
-  double max_reversal = 0;          // the largest step against the endpoints' trend
+  double max_reversal = 0;                  // the largest step against the endpoints' trend
 };
 
 // Frames t = 0, 0.05, ..., 1 of `shapes(t)`: element sizes (signed) and totals.
@@ -312,12 +311,14 @@ TEST(ArapInterpolation, BentBarKeepsItsSizeWhereLinearInterpolationCollapses) {
       const Eigen::MatrixX3d Q = bend(P, 8.0, degrees);
       Frames f = precompute(mesh, Q);
       const BendFigures arap = measure(mesh, [&](double t) { return at(f, t); });
-      const BendFigures linear = measure(mesh, [&](double t) { return ((1 - t) * P + t * Q).eval(); });
+      const BendFigures linear =
+          measure(mesh, [&](double t) { return ((1 - t) * P + t * Q).eval(); });
       const std::string label = name + " " + std::to_string(degrees) + " degrees";
-      std::printf("%s: element size ratio min %.3f (linear %.3f); total %.4f..%.4f (linear "
-                  "%.4f..%.4f)\n",
-                  label.c_str(), arap.min_ratio, linear.min_ratio, arap.min_total, arap.max_total,
-                  linear.min_total, linear.max_total);
+      std::printf(
+          "%s: element size ratio min %.3f (linear %.3f); total %.4f..%.4f (linear "
+          "%.4f..%.4f)\n",
+          label.c_str(), arap.min_ratio, linear.min_ratio, arap.min_total, arap.max_total,
+          linear.min_total, linear.max_total);
       EXPECT_GT(arap.min_ratio, 0.75) << label;
       EXPECT_GT(arap.min_total, 0.99) << label;
       EXPECT_LT(arap.max_total, 1.01) << label;
@@ -395,9 +396,10 @@ TEST(ArapInterpolation, KnightDanceInterpolatesWithoutFolds) {
     for (Eigen::Index e = 0; e < m.F.rows(); ++e)
       min_ratio = std::min(min_ratio, tri_cross(X, m.F, e).norm() / tri_cross(m.V, m.F, e).norm());
   }
-  std::printf("knight-dance: %d vertices, min triangle area ratio over t %.3f, %.3f ms/frame, "
-              "max angle %.1f degrees\n",
-              m.vertex_count(), min_ratio, ms / 21, f.ip.figures().at("max_angle_degrees"));
+  std::printf(
+      "knight-dance: %d vertices, min triangle area ratio over t %.3f, %.3f ms/frame, "
+      "max angle %.1f degrees\n",
+      m.vertex_count(), min_ratio, ms / 21, f.ip.figures().at("max_angle_degrees"));
   EXPECT_GT(min_ratio, 0.2);
 }
 
@@ -451,8 +453,8 @@ TEST(ArapInterpolation, OctopusTetsStayPositive) {
   for (Eigen::Index k = 0; k < targets.rows(); ++k) {
     if (targets(k, 2) < lo + 0.1 * h) continue;
     const Eigen::Vector3d p = targets.row(k);
-    targets.row(k) = (turn * (p - top_centre) + top_centre + Eigen::Vector3d(0.1 * h, 0, 0.1 * h))
-                         .transpose();
+    targets.row(k) =
+        (turn * (p - top_centre) + top_centre + Eigen::Vector3d(0.1 * h, 0, 0.1 * h)).transpose();
   }
   Eigen::MatrixX3d Q = P;
   SolveOptions so;
@@ -495,9 +497,10 @@ TEST(ArapInterpolation, BunnyTetFrameTime) {
     local += r.local_ms, global += r.global_ms;
   }
   std::sort(ms.begin(), ms.end());
-  std::printf("bunny-tet: precompute %.1f ms, frame median %.2f ms (min %.2f, max %.2f; mean "
-              "local %.2f, global %.2f)\n",
-              pre_ms, ms[ms.size() / 2], ms.front(), ms.back(), local / 21, global / 21);
+  std::printf(
+      "bunny-tet: precompute %.1f ms, frame median %.2f ms (min %.2f, max %.2f; mean "
+      "local %.2f, global %.2f)\n",
+      pre_ms, ms[ms.size() / 2], ms.front(), ms.back(), local / 21, global / 21);
   EXPECT_LT(ms[ms.size() / 2], 50);
 }
 

@@ -1,6 +1,6 @@
 // The speed figure: an outer iteration at 43k vertices (armadillo.obj) with the ARAP
-// regularizer and closest points, on a warped copy of the mesh, with two threads. Label "slow" (seconds of
-// precompute and factorizations); run with `ctest -L slow` or the binary itself.
+// regularizer and closest points, on a warped copy of the mesh, with two threads. Label "slow"
+// (seconds of precompute and factorizations); run with `ctest -L slow` or the binary itself.
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -48,18 +48,19 @@ TEST(RegistrationSlow, ArmadilloOuterIterationTime) {
     ASSERT_TRUE(s.is_ok()) << s.status().to_string();
     (s->refactorized ? refactorized : reused).push_back(s->ms);
     local += s->local_ms, global += s->global_ms;
-    std::printf("iteration %d: %.1f ms (local %.1f, global %.1f%s), total %.3e, mean distance "
-                "%.2e x diag, %d rejected\n",
-                k, s->ms, s->local_ms, s->global_ms, s->refactorized ? ", refactorized" : "",
-                s->total, s->mean_distance, s->rejected);
+    std::printf(
+        "iteration %d: %.1f ms (local %.1f, global %.1f%s), total %.3e, mean distance "
+        "%.2e x diag, %d rejected\n",
+        k, s->ms, s->local_ms, s->global_ms, s->refactorized ? ", refactorized" : "", s->total,
+        s->mean_distance, s->rejected);
   }
   ASSERT_FALSE(refactorized.empty());
   std::sort(refactorized.begin(), refactorized.end());
-  std::printf("armadillo %d vertices: median outer iteration %.1f ms with a factorization, "
-              "%.1f ms without (%zu of 8); mean local %.1f ms, global %.1f ms\n",
-              m.vertex_count(), refactorized[refactorized.size() / 2],
-              reused.empty() ? 0.0 : reused[reused.size() / 2], reused.size(), local / 8,
-              global / 8);
+  std::printf(
+      "armadillo %d vertices: median outer iteration %.1f ms with a factorization, "
+      "%.1f ms without (%zu of 8); mean local %.1f ms, global %.1f ms\n",
+      m.vertex_count(), refactorized[refactorized.size() / 2],
+      reused.empty() ? 0.0 : reused[reused.size() / 2], reused.size(), local / 8, global / 8);
   EXPECT_LT(st.history.back().total, st.history.front().total);
 }
 

@@ -150,8 +150,7 @@ TEST(Registration, TikhonovWithExactPairsMeetsTheClosedForm) {
   const Fit initial = run(m, target, fixed_weight(Match::Pairs, Reg::TikhonovInitial, w), 1);
   EXPECT_LT(max_row_distance(initial.X, (w * m.V + target.V) / (w + 1)), 1e-12);
   const Fit previous = run(m, target, fixed_weight(Match::Pairs, Reg::TikhonovPrevious, w), 5);
-  EXPECT_LT(max_row_distance(previous.X,
-                             target.V + std::pow(w / (1 + w), 5) * (m.V - target.V)),
+  EXPECT_LT(max_row_distance(previous.X, target.V + std::pow(w / (1 + w), 5) * (m.V - target.V)),
             1e-12);
 
   const Registration::Markers markers = {{0, 5}, {7, 7}, {20, 3}};
@@ -268,11 +267,12 @@ TEST(Registration, KnightToItsDancedSmoothedPose) {
   const double after = surface_distance(r.X, *bvh).first / diag;
   const double moved_before = (knight.V - rep.X).rowwise().norm().mean() / diag;
   const double moved_after = (r.X - rep.X).rowwise().norm().mean() / diag;
-  std::printf("knight -> danced, split (%d vertices) and smoothed: mean distance to the target "
-              "%.2e -> %.2e x diag; mean distance to the danced vertices %.2e -> %.2e; %.2f "
-              "ms per outer iteration\n",
-              target.vertex_count(), before, after, moved_before, moved_after,
-              r.steps.empty() ? 0.0 : r.steps.back().ms);
+  std::printf(
+      "knight -> danced, split (%d vertices) and smoothed: mean distance to the target "
+      "%.2e -> %.2e x diag; mean distance to the danced vertices %.2e -> %.2e; %.2f "
+      "ms per outer iteration\n",
+      target.vertex_count(), before, after, moved_before, moved_after,
+      r.steps.empty() ? 0.0 : r.steps.back().ms);
   EXPECT_LT(after, before / 5);
   EXPECT_LT(moved_after, moved_before);
 }
@@ -344,13 +344,14 @@ TEST(Registration, MethodSpecAndModel) {
   no_markers.target = &target;
   EXPECT_EQ(prepare({{"matching", "markers"}}, no_markers).status().code(),
             ErrorCode::InvalidArgument);
-  EXPECT_EQ(prepare({{"stiffness", "0"}}, no_markers).status().code(),
-            ErrorCode::InvalidArgument);
+  EXPECT_EQ(prepare({{"stiffness", "0"}}, no_markers).status().code(), ErrorCode::InvalidArgument);
 
   ModelInputs in;
   in.target = &target;
-  auto model = prepare({{"regularizer", "tikhonov_previous"}, {"matching", "pairs"},
-                        {"stages", "1"}, {"stiffness", "1"}},
+  auto model = prepare({{"regularizer", "tikhonov_previous"},
+                        {"matching", "pairs"},
+                        {"stages", "1"},
+                        {"stiffness", "1"}},
                        in);
   ASSERT_TRUE(model.is_ok()) << model.status().to_string();
   EXPECT_EQ((*model)->factorize({3}).status().code(), ErrorCode::InvalidArgument);
