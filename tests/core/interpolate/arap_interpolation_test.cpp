@@ -239,6 +239,25 @@ TEST(ArapInterpolation, SingleElementMatchesTheClosedForm) {
   }
 }
 
+// An element whose orientation flips between the poses (a mirrored tet) is counted, has no
+// proper polar rotation to follow (S gets a negative eigenvalue), and still ends at pose 1.
+TEST(ArapInterpolation, FlippedElementIsCountedAndStillReachesPose1) {
+  TetMesh tet;
+  tet.V.resize(4, 3);
+  tet.V << 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1;
+  tet.T.resize(1, 4);
+  tet.T << 0, 1, 2, 3;
+  Eigen::MatrixX3d Q = tet.V;
+  Q.col(2) *= -1;  // mirrored through z = 0
+  Frames f = precompute(tet, Q);
+  EXPECT_EQ(f.ip.figures().at("elements_flipped"), 1);
+  EXPECT_LT(max_row_distance(at(f, 1), Q), 1e-12);
+  EXPECT_LT(max_row_distance(at(f, 0), tet.V), 1e-12);
+  // Half-way the mirrored direction has shrunk to nothing: the element is flat.
+  const Eigen::MatrixX3d mid = at(f, 0.5);
+  EXPECT_NEAR(tet_det(mid, tet.T, 0), 0, 1e-12);
+}
+
 // A bar bent into an arc of `degrees` (its centre line keeps its length; cross sections stay
 // normal to it), as #V x 3 positions; the bar runs along x over [0, L], centred on y = 0.
 Eigen::MatrixX3d bend(const Eigen::MatrixX3d& V, double L, double degrees) {

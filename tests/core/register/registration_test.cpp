@@ -118,8 +118,9 @@ TEST(Registration, RigidCopyIsRecoveredByEveryRegularizer) {
   }
 }
 
-// A small rigid motion and closest points on the copy (not the vertex pairs): the fit lands on
-// the surface (every vertex within 1e-5 of the diagonal) with the arap regularizer.
+// A small rigid motion and closest points on the copy (not the vertex pairs): with every
+// regularizer and a schedule from 1 down to 1e-4 the fit lands on the surface (every vertex
+// within 1e-4 of the diagonal; arap, which a rigid motion costs nothing, within 1e-5).
 TEST(Registration, ClosestPointsFitARigidlyMovedCopy) {
   const TriangleMesh m = lumpy(2);
   const double diag = bounding_box(m.V).diagonal();
@@ -128,14 +129,19 @@ TEST(Registration, ClosestPointsFitARigidlyMovedCopy) {
                        Eigen::Vector3d(0.02, 0.01, -0.015) * diag);
   auto bvh = TriangleBvh::build(target);
   ASSERT_TRUE(bvh.is_ok());
-  RegistrationOptions o;  // defaults: closest, arap, 5 stages of 4 from 1 to 0.01
-  o.stiffness_final = 1e-4;
-  const Fit r = run(m, target, o, 60);
-  const auto [mean, worst] = surface_distance(r.X, *bvh);
   const auto [mean0, worst0] = surface_distance(m.V, *bvh);
-  std::printf("rigid copy, closest points: mean distance %.2e -> %.2e, max %.2e -> %.2e (x diag)\n",
-              mean0 / diag, mean / diag, worst0 / diag, worst / diag);
-  EXPECT_LT(worst, 1e-5 * diag);
+  for (const auto& [name, reg] : kRegularizers) {
+    RegistrationOptions o;  // closest points, 5 stages of 4, rejection on
+    o.regularizer = reg;
+    o.stiffness_final = 1e-4;
+    const Fit r = run(m, target, o, 60);
+    const auto [mean, worst] = surface_distance(r.X, *bvh);
+    std::printf(
+        "rigid copy, closest points, %s: mean distance %.2e -> %.2e, max %.2e -> %.2e "
+        "(x diag)\n",
+        name.c_str(), mean0 / diag, mean / diag, worst0 / diag, worst / diag);
+    EXPECT_LT(worst, (reg == Reg::Arap ? 1e-5 : 1e-4) * diag) << name;
+  }
 }
 
 // Exact pairs with Tikhonov: the closed forms. To the initial positions at weight w, one outer
