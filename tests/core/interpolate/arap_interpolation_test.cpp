@@ -405,6 +405,9 @@ TEST(ArapInterpolation, KnightDanceInterpolatesWithoutFolds) {
   ASSERT_TRUE(rep.error.empty()) << rep.error;
   const TriangleMesh& m = rep.mesh;
   Frames f = precompute(m, rep.X);
+  const double diag = bounding_box(m.V).diagonal();
+  EXPECT_LT(max_row_distance(at(f, 0), m.V), 1e-9 * diag);
+  EXPECT_LT(max_row_distance(at(f, 1), rep.X), 1e-9 * diag);
   const int end_folds = std::max(folds(m.V, m.F), folds(rep.X, m.F));
   double min_ratio = 1e300, ms = 0;
   for (int k = 0; k <= 20; ++k) {

@@ -241,7 +241,8 @@ TriangleMesh midpoint_split(const TriangleMesh& m) {
 // steps, so that the target has another vertex count and no vertex of the knight on it. The
 // registration (closest points, arap, the default schedule and rejection) brings the mean
 // distance to the target surface down to under a fifth of where it started and the knight's
-// vertices toward where the dance moved them. Reports both distances.
+// vertices toward where the dance moved them (measured: 3.4e-2 -> 1.4e-3 of the diagonal, and
+// 9.3e-2 -> 6.5e-2 to the danced vertices; 3.2e-2 with 51 markers). Reports both distances.
 TEST(Registration, KnightToItsDancedSmoothedPose) {
   DEFORM_REQUIRE_SHARED("scenarios/knight-dance.json");
   const Replay rep = replay_scenario("scenarios/knight-dance.json", "arap", {}, 20, 1e-6);
@@ -281,6 +282,20 @@ TEST(Registration, KnightToItsDancedSmoothedPose) {
       r.steps.empty() ? 0.0 : r.steps.back().ms);
   EXPECT_LT(after, before / 5);
   EXPECT_LT(moved_after, moved_before);
+
+  // With every 10th knight vertex marked to its own (split and smoothed) copy in the target
+  // (the split keeps the original vertices first), the fit follows the dance more closely.
+  Registration::Markers markers;
+  for (int v = 0; v < knight.vertex_count(); v += 10) markers.emplace_back(v, v);
+  const Fit marked = run(knight, target, RegistrationOptions{}, 30, &markers);
+  const double marked_after = surface_distance(marked.X, *bvh).first / diag;
+  const double marked_moved = (marked.X - rep.X).rowwise().norm().mean() / diag;
+  std::printf(
+      "with %zu markers: mean distance to the target %.2e, to the danced vertices %.2e "
+      "x diag\n",
+      markers.size(), marked_after, marked_moved);
+  EXPECT_LT(marked_after, before / 5);
+  EXPECT_LT(marked_moved, moved_after);
 }
 
 // The parallel loops (closest points, rotations, the energy in blocks) give the same
