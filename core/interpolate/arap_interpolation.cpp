@@ -20,6 +20,7 @@
 #include "deform/rotation_fit.h"
 #include "deform/solve_common.h"
 #include "laplacian/mesh_checks.h"
+#include "linalg/worker_pool.h"
 #include "mesh/components.h"
 #include "mesh/triangle_shape.h"
 
@@ -30,6 +31,8 @@ const std::string kMethodName = "interpolate";
 constexpr double kPi = 3.14159265358979323846;
 // A tet carries no frame when |volume| <= this times its longest edge cubed.
 constexpr double kFlatTet = 1e-14;
+// Elements or vertices per block of the parallel loops (parallel_blocks, worker_pool.h).
+constexpr int kBlock = 2048;
 }  // namespace
 
 struct ArapInterpolation::Data {
@@ -37,7 +40,10 @@ struct ArapInterpolation::Data {
   int n = 0;
   int corners = 3;  // 3: triangles, 4: tets
   Eigen::Index elements = 0;
-  std::vector<int> ids;        // corners per element
+  std::vector<int> ids;  // corners per element
+  // The corner slots (e * corners + k) of each vertex's kept elements, ascending:
+  // incidence[incidence_start[v] .. incidence_start[v + 1]).
+  std::vector<int> incidence_start, incidence;
   std::vector<char> kept;      // per element: has a frame
   std::vector<double> weight;  // rest area / volume (0 when not kept)
   // Per element and corner k: vol g_k and vol S g_k (g_k the gradient of corner k's hat
@@ -64,7 +70,8 @@ struct ArapInterpolation::Data {
     const std::size_t doubles = weight.size() + h.size() + s.size() + grad.size() + S.size() +
                                 normal.size() + axis.size() + angle.size() +
                                 to_size(P.size() + Q.size()) + 3 * (mean0.size() + mean1.size());
-    const std::size_t ints = ids.size() + components.label.size() + pinned.size() + size.size();
+    const std::size_t ints = ids.size() + incidence_start.size() + incidence.size() +
+                             components.label.size() + pinned.size() + size.size();
     return sizeof(*this) + doubles * sizeof(double) + ints * sizeof(int) + kept.size() +
            split.memory_bytes() + coupling.memory_bytes() + (solver ? solver->memory_bytes() : 0);
   }
@@ -292,6 +299,21 @@ Result<std::unique_ptr<Data>> build(const Eigen::MatrixX3d& P, const Elements& F
     }
   }
   d->norm = norm > 0 ? norm : 1.0;
+  d->incidence_start.assign(to_size(d->n) + 1, 0);
+  for (Eigen::Index e = 0; e < d->elements; ++e)
+    if (d->kept[e])
+      for (int k = 0; k < c; ++k) ++d->incidence_start[to_size(d->ids[to_size(e * c + k)]) + 1];
+  for (int v = 0; v < d->n; ++v)
+    d->incidence_start[to_size(v) + 1] += d->incidence_start[to_size(v)];
+  d->incidence.resize(to_size(d->incidence_start[to_size(d->n)]));
+  {
+    std::vector<int> fill(d->incidence_start.begin(), d->incidence_start.end() - 1);
+    for (Eigen::Index e = 0; e < d->elements; ++e)
+      if (d->kept[e])
+        for (int k = 0; k < c; ++k)
+          d->incidence[to_size(fill[to_size(d->ids[to_size(e * c + k)])]++)] =
+              static_cast<int>(e * c + k);
+  }
   kept_elements.conservativeResize(kept_count, F.cols());
   d->components = connected_components(d->n, kept_elements);
   choose_rotation_paths(quats, *d);
@@ -359,12 +381,14 @@ InterpolationScratch ArapInterpolation::make_scratch() const {
   s.free.setZero(to_index(data_->split.unconstrained.size()), 3);
   s.pinned.setZero(to_index(data_->split.constrained.size()), 3);
   s.rotations.assign(9 * to_size(data_->elements), 0.0);
+  s.corners.assign(data_->h.size(), 0.0);
   if (data_->solver) s.workspace = data_->solver->make_workspace();
   return s;
 }
 
 Result<SolveReport> ArapInterpolation::shape(double t, Eigen::MatrixX3d& X,
-                                             InterpolationScratch& scratch) const {
+                                             InterpolationScratch& scratch,
+                                             WorkerPool* pool) const {
   const auto start = Clock::now();
   const Data& d = *data_;
   if (scratch.owner != data_.get())
@@ -373,22 +397,34 @@ Result<SolveReport> ArapInterpolation::shape(double t, Eigen::MatrixX3d& X,
   const int c = d.corners;
 
   // Local pass: each element's interpolated map applied to its corner gradients,
-  // b_i = sum_e vol_e A_e(t) g_{e,i} = sum_e R_e(t) ((1 - t) h + t s).
+  // b_i = sum_e vol_e A_e(t) g_{e,i} = sum_e R_e(t) ((1 - t) h + t s): per element into the
+  // corner table, then gathered per vertex in element order (the sums do not depend on the
+  // thread count).
   auto t0 = Clock::now();
-  scratch.b.setZero(d.n, 3);
-  for (Eigen::Index e = 0; e < d.elements; ++e) {
-    if (!d.kept[e]) continue;
-    const Eigen::Matrix3d R = axis_rotation(&d.axis[3 * to_size(e)], t * d.angle[e]);
-    Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(&scratch.rotations[9 * to_size(e)]) =
-        R;
-    for (int k = 0; k < c; ++k) {
-      const std::size_t at = 3 * to_size(e * c + k);
-      const Eigen::Vector3d v((1 - t) * d.h[at] + t * d.s[at],
-                              (1 - t) * d.h[at + 1] + t * d.s[at + 1],
-                              (1 - t) * d.h[at + 2] + t * d.s[at + 2]);
-      scratch.b.row(d.ids[to_size(e * c + k)]) += (R * v).transpose();
+  parallel_blocks(pool, static_cast<int>(d.elements), kBlock, [&](int, int begin, int end) {
+    for (Eigen::Index e = begin; e < end; ++e) {
+      if (!d.kept[e]) continue;
+      const Eigen::Matrix3d R = axis_rotation(&d.axis[3 * to_size(e)], t * d.angle[e]);
+      Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(&scratch.rotations[9 * to_size(e)]) =
+          R;
+      for (int k = 0; k < c; ++k) {
+        const std::size_t at = 3 * to_size(e * c + k);
+        const Eigen::Vector3d v((1 - t) * d.h[at] + t * d.s[at],
+                                (1 - t) * d.h[at + 1] + t * d.s[at + 1],
+                                (1 - t) * d.h[at + 2] + t * d.s[at + 2]);
+        Eigen::Map<Eigen::Vector3d>(&scratch.corners[at]) = R * v;
+      }
     }
-  }
+  });
+  scratch.b.resize(d.n, 3);
+  parallel_blocks(pool, d.n, kBlock, [&](int, int begin, int end) {
+    for (int v = begin; v < end; ++v) {
+      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+      for (int q = d.incidence_start[to_size(v)]; q < d.incidence_start[to_size(v) + 1]; ++q)
+        sum += Eigen::Map<const Eigen::Vector3d>(&scratch.corners[3 * to_size(d.incidence[q])]);
+      scratch.b.row(v) = sum.transpose();
+    }
+  });
   double local_ms = ms_since(t0);
 
   // Global: the pinned vertices on their straight paths, the others from the normal equations.
@@ -402,7 +438,7 @@ Result<SolveReport> ArapInterpolation::shape(double t, Eigen::MatrixX3d& X,
     for (std::size_t r = 0; r < d.split.unconstrained.size(); ++r)
       scratch.free.row(to_index(r)) = scratch.b.row(d.split.unconstrained[r]);
     d.coupling.subtract_from(scratch.pinned, scratch.free);
-    DEFORM_RETURN_IF_ERROR(d.solver->solve(scratch.free, scratch.free, scratch.workspace));
+    DEFORM_RETURN_IF_ERROR(d.solver->solve(scratch.free, scratch.free, scratch.workspace, pool));
   }
   for (std::size_t r = 0; r < d.split.unconstrained.size(); ++r)
     X.row(d.split.unconstrained[r]) = scratch.free.row(to_index(r));
@@ -421,29 +457,36 @@ Result<SolveReport> ArapInterpolation::shape(double t, Eigen::MatrixX3d& X,
   }
   if (!X.allFinite()) return numerical_failure("the interpolated shape is not finite");
 
-  // The energy E(x(t)) (header).
+  // The energy E(x(t)) (header), per block of elements, the blocks added in order.
   t0 = Clock::now();
+  const int blocks = static_cast<int>((d.elements + kBlock - 1) / kBlock);
+  scratch.partial.assign(to_size(blocks), 0.0);
+  parallel_blocks(pool, static_cast<int>(d.elements), kBlock, [&](int b, int begin, int end) {
+    double sum = 0;
+    for (Eigen::Index e = begin; e < end; ++e) {
+      if (!d.kept[e]) continue;
+      Eigen::Matrix3d G = Eigen::Matrix3d::Zero();
+      for (int k = 0; k < c; ++k) {
+        const std::size_t at = 3 * to_size(e * c + k);
+        G += X.row(d.ids[to_size(e * c + k)]).transpose() *
+             Eigen::RowVector3d(d.grad[at], d.grad[at + 1], d.grad[at + 2]);
+      }
+      const Eigen::Matrix3d Se =
+          Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(&d.S[9 * to_size(e)]);
+      Eigen::Matrix3d M = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(
+                              &scratch.rotations[9 * to_size(e)]) *
+                          ((1 - t) * Eigen::Matrix3d::Identity() + t * Se);
+      if (c == 3) {
+        const Eigen::Vector3d nh(d.normal[3 * to_size(e)], d.normal[3 * to_size(e) + 1],
+                                 d.normal[3 * to_size(e) + 2]);
+        M -= (M * nh) * nh.transpose();
+      }
+      sum += d.weight[e] * (G - M).squaredNorm();
+    }
+    scratch.partial[to_size(b)] = sum;
+  });
   double energy = 0;
-  for (Eigen::Index e = 0; e < d.elements; ++e) {
-    if (!d.kept[e]) continue;
-    Eigen::Matrix3d G = Eigen::Matrix3d::Zero();
-    for (int k = 0; k < c; ++k) {
-      const std::size_t at = 3 * to_size(e * c + k);
-      G += X.row(d.ids[to_size(e * c + k)]).transpose() *
-           Eigen::RowVector3d(d.grad[at], d.grad[at + 1], d.grad[at + 2]);
-    }
-    const Eigen::Matrix3d Se =
-        Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(&d.S[9 * to_size(e)]);
-    Eigen::Matrix3d M = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(
-                            &scratch.rotations[9 * to_size(e)]) *
-                        ((1 - t) * Eigen::Matrix3d::Identity() + t * Se);
-    if (c == 3) {
-      const Eigen::Vector3d nh(d.normal[3 * to_size(e)], d.normal[3 * to_size(e) + 1],
-                               d.normal[3 * to_size(e) + 2]);
-      M -= (M * nh) * nh.transpose();
-    }
-    energy += d.weight[e] * (G - M).squaredNorm();
-  }
+  for (double p : scratch.partial) energy += p;
   local_ms += ms_since(t0);
   if (!std::isfinite(energy)) return numerical_failure("the interpolation energy is not finite");
   SolveReport report = detail::direct_report(global_ms, energy, d.norm, start);
@@ -496,6 +539,7 @@ class InterpolationState final : public SolveState {
   explicit InterpolationState(InterpolationScratch s) : scratch(std::move(s)) {}
   const void* owner = nullptr;
   InterpolationScratch scratch;
+  StatePool pool;
 };
 
 class InterpolationDeformer final : public Deformer {
@@ -522,7 +566,9 @@ class InterpolationDeformer final : public Deformer {
           "method 'interpolate' is driven by the parameter t (SolveOptions::drive of kind "
           "Parameter): 0 gives the session's mesh, 1 the pose");
     }
-    return ip_->shape(options.drive.parameter, X, st->scratch);
+    WorkerPool* pool = st->pool.get(
+        options.threads, parallel_worthwhile(ip_->element_count(), kBlock), options.pool);
+    return ip_->shape(options.drive.parameter, X, st->scratch, pool);
   }
 
  private:

@@ -67,6 +67,8 @@
 
 namespace deform {
 
+class WorkerPool;
+
 struct InterpolationOptions {
   enum class Anchor {
     Centroid,  ///< each component's vertex mean follows the straight path (default)
@@ -84,6 +86,8 @@ struct InterpolationScratch {
   Eigen::MatrixX3d free;          ///< its unconstrained rows, then their solution
   Eigen::MatrixX3d pinned;        ///< the pinned vertices' positions at t
   std::vector<double> rotations;  ///< R_e(t) per element, row-major (the energy reuses them)
+  std::vector<double> corners;    ///< R_e(t) ((1 - t) h + t s) per element corner, 3 each
+  std::vector<double> partial;    ///< the energy per block of elements
   CholeskyWorkspace workspace;
 };
 
@@ -114,9 +118,13 @@ class ArapInterpolation {
   /// @param[in]     t  any finite value (0: pose 0, 1: pose 1; outside [0, 1] extrapolates)
   /// @param[out]    X  #V x 3 positions (resized when needed)
   /// @param[in,out] scratch  from make_scratch() of this object
+  /// @param[in]     pool     optional: the element and vertex passes in blocks and the
+  ///                         back-substitution's two halves over its threads (the same result
+  ///                         for any thread count, bit for bit)
   /// Errors: InvalidArgument for a non-finite t or a foreign scratch; NumericalFailure when the
   /// result is not finite.
-  Result<SolveReport> shape(double t, Eigen::MatrixX3d& X, InterpolationScratch& scratch) const;
+  Result<SolveReport> shape(double t, Eigen::MatrixX3d& X, InterpolationScratch& scratch,
+                            WorkerPool* pool = nullptr) const;
 
   int vertex_count() const;
   /// Elements (triangles or tets) of the mesh, those without a frame included.

@@ -18,6 +18,7 @@
 #include "deform/method_options.h"
 #include "deform/methods.h"
 #include "io/mesh_io.h"
+#include "linalg/worker_pool.h"
 #include "mesh/primitives.h"
 #include "support/test_meshes.h"
 
@@ -524,6 +525,33 @@ TEST(ArapInterpolation, BunnyTetFrameTime) {
       "local %.2f, global %.2f)\n",
       pre_ms, ms[ms.size() / 2], ms.front(), ms.back(), local / 21, global / 21);
   EXPECT_LT(ms[ms.size() / 2], 50);
+  WorkerPool pool(2);
+  std::vector<double> two;
+  for (int k = 0; k <= 20; ++k) {
+    Eigen::MatrixX3d X;
+    auto r = f.ip.shape(k / 20.0, X, f.scratch, &pool);
+    ASSERT_TRUE(r.is_ok());
+    two.push_back(r->total_ms);
+  }
+  std::sort(two.begin(), two.end());
+  std::printf("bunny-tet, 2 threads: frame median %.2f ms (min %.2f)\n", two[two.size() / 2],
+              two.front());
+}
+
+// Two threads give what one gives, bit for bit (10368 tets: enough blocks to use the pool).
+TEST(ArapInterpolation, ThreadsGiveTheSameShape) {
+  const TetMesh box = tet_box(12, 12, 12);
+  Frames f = precompute(box, warp(box.V));
+  InterpolationScratch other = f.ip.make_scratch();
+  WorkerPool pool(2);
+  for (double t : {0.3, 0.8}) {
+    Eigen::MatrixX3d one, two;
+    auto a = f.ip.shape(t, one, f.scratch);
+    auto b = f.ip.shape(t, two, other, &pool);
+    ASSERT_TRUE(a.is_ok() && b.is_ok());
+    EXPECT_EQ((one - two).cwiseAbs().maxCoeff(), 0) << "t=" << t;
+    EXPECT_EQ(a->energy, b->energy) << "t=" << t;
+  }
 }
 
 // The registry entry: its spec, its Model's refusals and a solve driven by t.
