@@ -498,7 +498,7 @@ TEST(ArapInterpolation, OctopusTetsStayPositive) {
 
 // bunny-tet.mesh (5433 vertices, 34055 tets) and a warped copy: ms per frame after the one
 // precompute (the target is under 5 ms on this machine; asserted loosely, the machine
-// is shared).
+// is shared, and not under a sanitizer).
 TEST(ArapInterpolation, BunnyTetFrameTime) {
   DEFORM_REQUIRE_SHARED("meshes/bunny-tet.mesh");
   auto read = read_mesh_file(shared_path("meshes/bunny-tet.mesh"));
@@ -524,7 +524,9 @@ TEST(ArapInterpolation, BunnyTetFrameTime) {
       "bunny-tet: precompute %.1f ms, frame median %.2f ms (min %.2f, max %.2f; mean "
       "local %.2f, global %.2f)\n",
       pre_ms, ms[ms.size() / 2], ms.front(), ms.back(), local / 21, global / 21);
+#ifndef DEFORM_SANITIZED  // a sanitizer's instrumentation makes frame times meaningless
   EXPECT_LT(ms[ms.size() / 2], 50);
+#endif
   WorkerPool pool(2);
   std::vector<double> two;
   for (int k = 0; k <= 20; ++k) {
