@@ -8,6 +8,7 @@
 
 #include "common/index.h"
 #include "common/timing.h"
+#include "deform/anderson.h"
 #include "deform/constraint_split.h"
 #include "deform/method_options.h"
 #include "deform/rotation_fit.h"
@@ -58,11 +59,23 @@ struct VglData {
   }
 };
 
+// The growth of the fixed-point residual an accelerated step may cause before it is rejected.
+constexpr double kResidualGrowth = 2;
+
 class VglState final : public SolveState {
  public:
   const void* owner = nullptr;
   std::vector<double> R;        // 9 per graph point, row-major
   Eigen::MatrixX3d X;           // N x 3: the last solution of every graph point
+  Eigen::MatrixX3d X_previous;  // N x 3: the iterate before (stop rule, acceleration)
+  // SolveOptions::accelerate: Anderson acceleration of x <- G(x) on the graph points (made by
+  // the first accelerated solve; its history belongs to last_targets while anderson_valid),
+  // the plain image G(x) of the last accepted iterate and its residual |G(x) - x|.
+  std::unique_ptr<AndersonAcceleration> anderson;
+  bool anderson_valid = false;
+  bool accelerated = false;  // st.X is an accelerated point (not a plain G(x))
+  Eigen::MatrixX3d plain;
+  double plain_residual = 0;
   Eigen::MatrixX3d Y;           // (n + N) x 3: R Delta
   Eigen::MatrixX3d B;           // #unconstrained x 3: right-hand side, then solution
   std::vector<double> partial;  // per-block sums of the energy
@@ -249,10 +262,44 @@ Result<SolveReport> VglDeformer::solve(const Eigen::MatrixX3d& targets, Eigen::M
                             st->last_targets == targets && st->last_energy >= 0;
   double previous = same_targets ? st->last_energy : -1;
   st->last_targets = targets;
+  // StopRule::EstimatedExcess is read on the positions, not on the energy: E(x, R) with R fitted
+  // to the graph's edges is not a Lyapunov function of this iteration (it can rise while the
+  // shape still drifts toward the fixed point, as it does on armadillo-wave, where the energy
+  // stops changing hundreds of iterations before the volume does). With d_k the RMS move of
+  // the graph points in iteration k relative to the diagonal, the solve stops when the
+  // distance still to travel at the observed linear rate, d_k r / (1 - r), is within
+  // `tolerance` of the diagonal.
+  const bool by_positions = options.stop_rule == StopRule::EstimatedExcess;
+  // Anderson acceleration (SolveOptions::accelerate). Its safeguard is on the fixed-point
+  // residual |G(x) - x|, not on the energy (which this iteration does not decrease
+  // monotonically): when an accelerated point's residual exceeds kResidualGrowth times that of
+  // the plain step it came from, the plain image G(x) of that step is taken instead and the
+  // history restarts. On armadillo-wave's settle (window 5) a factor of 1 rejects most steps
+  // (633 iterations against 970 plain), 2 settles in 96, 10 in 103, to the same volume.
+  AndersonAcceleration* aa = nullptr;
+  if (options.accelerate > 0) {
+    const Eigen::Index size = 3 * static_cast<Eigen::Index>(d.N);
+    if (!st->anderson || st->anderson->window() != options.accelerate) {
+      st->anderson = std::make_unique<AndersonAcceleration>(size, options.accelerate);
+      st->anderson_valid = false;
+    }
+    if (!st->anderson_valid || !same_targets) {
+      st->anderson->reset();
+      st->accelerated = false;
+      st->anderson_valid = true;
+    }
+    aa = st->anderson.get();
+  } else {
+    st->anderson_valid = false;
+    st->accelerated = false;
+  }
+  detail::IterationTest moves{1.0, tolerance};
+  const double rms_scale = 1.0 / (d.diagonal * std::sqrt(static_cast<double>(d.N)));
 
   for (int k = 1; k <= iterations; ++k) {
     // Global step: B = (M^T R Delta)_u - A_uc t, then A_uu x_u = B.
     const auto t0 = Clock::now();
+    if (by_positions || aa) st->X_previous = st->X;
     right_hand_side(*st, pool);
     coupling_.subtract_from(targets, st->B);
     DEFORM_RETURN_IF_ERROR(solver_.solve(st->B, st->B, st->workspace, pool));
@@ -261,6 +308,19 @@ Result<SolveReport> VglDeformer::solve(const Eigen::MatrixX3d& targets, Eigen::M
     for (std::size_t c = 0; c < split_.constrained.size(); ++c)
       st->X.row(split_.constrained[c]) = targets.row(static_cast<Eigen::Index>(c));
     if (!st->X.allFinite()) return numerical_failure("the VGL solution is not finite");
+    if (aa) {
+      // st->X = G(x) with x = X_previous.
+      const double residual = (st->X - st->X_previous).norm();
+      if (st->accelerated && residual > kResidualGrowth * st->plain_residual) {
+        st->X = st->plain;  // the plain step the rejected point was accelerated from
+        aa->reset();
+        st->accelerated = false;
+      } else {
+        st->plain = st->X;
+        st->plain_residual = residual;
+        st->accelerated = aa->step(st->X_previous.data(), st->plain.data(), st->X.data());
+      }
+    }
     const double e = energy(*st, pool);
     global_ms += ms_since(t0);
     const double normalized = d.rest_energy > 0 ? e / d.rest_energy : e;
@@ -273,8 +333,12 @@ Result<SolveReport> VglDeformer::solve(const Eigen::MatrixX3d& targets, Eigen::M
     st->last_energy = normalized;
     const bool last = k == iterations;
     const bool converged =
-        previous >= 0 && tolerance > 0 &&
-        (std::abs(previous - normalized) <= tolerance * previous || normalized <= 1e-28);
+        by_positions
+            ? tolerance > 0 && detail::small_estimated_excess(
+                                   (st->X - st->X_previous).norm() * rms_scale, 1.0, moves)
+            : previous >= 0 && tolerance > 0 &&
+                  (std::abs(previous - normalized) <= tolerance * previous ||
+                   normalized <= 1e-28);
     const bool stop = !converged && !last && options.should_stop && options.should_stop();
     // Local step for the next iteration (or solve), unless deferred.
     if ((last || converged || stop) && options.defer_last_local_step) {

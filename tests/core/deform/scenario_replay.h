@@ -25,10 +25,21 @@ struct Replay {
   int frames = 0;
   double seconds = 0;
   std::string error;  ///< non-empty on failure
+  int settle_iterations = 0;  ///< iterations of the settle after the last frame
+  bool settled = false;       ///< the settle converged
+};
+
+/// After the last frame: iterate on, the handles held, as a server's refinement does.
+struct Settle {
+  int max_iterations = 0;  ///< 0: no settle
+  double tolerance = 1e-5;
+  StopRule rule = StopRule::EstimatedExcess;
+  int accelerate = 0;  ///< SolveOptions::accelerate
 };
 
 inline Replay replay_scenario(const std::string& scenario_rel, const std::string& method,
-                              const MethodOptions& options, int max_iterations, double tolerance) {
+                              const MethodOptions& options, int max_iterations, double tolerance,
+                              const Settle& settle = {}) {
   Replay out;
   auto sc = load_scenario(shared_path(scenario_rel));
   if (!sc.is_ok()) return out.error = sc.status().to_string(), out;
@@ -57,6 +68,18 @@ inline Replay replay_scenario(const std::string& scenario_rel, const std::string
     out.energy = rep->energy;
     out.iterations += rep->iterations;
     ++out.frames;
+  }
+  if (settle.max_iterations > 0) {
+    SolveOptions refine;
+    refine.max_iterations = settle.max_iterations;
+    refine.tolerance = settle.tolerance;
+    refine.stop_rule = settle.rule;
+    refine.accelerate = settle.accelerate;
+    auto rep = (*deformer)->solve(targets, out.X, refine, *state);
+    if (!rep.is_ok()) return out.error = rep.status().to_string(), out;
+    out.energy = rep->energy;
+    out.settle_iterations = rep->iterations;
+    out.settled = rep->converged;
   }
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return out;

@@ -53,34 +53,55 @@ struct Measured {
   int folds = 0;
 };
 
-Measured replay_measure(const std::string& method) {
-  const Replay r = replay_scenario("scenarios/armadillo-wave.json", method, {}, 0, -1);
+// Replays armadillo-wave with default options (one iteration per frame for the iterative
+// methods); `settle` > 0 then iterates on with the handles held, as deformd's refinement does
+// after the last update (its defaults: StopRule::EstimatedExcess at 1e-5, Anderson window
+// `accelerate`).
+Measured replay_measure(const std::string& method, int settle = 0, int accelerate = 0) {
+  Settle s;
+  s.max_iterations = settle;
+  s.accelerate = accelerate;
+  const Replay r = replay_scenario("scenarios/armadillo-wave.json", method, {}, 0, -1, s);
   EXPECT_TRUE(r.error.empty()) << method << ": " << r.error;
   if (!r.error.empty()) return {};
   Measured m;
   m.volume_change = volume(r.X, r.mesh.F) / volume(r.mesh.V, r.mesh.F) - 1;
   m.folds = folded_triangles(r.mesh.V, r.X, r.mesh.F);
-  std::printf("armadillo-wave %-9s volume change %+.3f%%, folded triangles %d (%.1f s)\n",
-              method.c_str(), 100 * m.volume_change, m.folds, r.seconds);
-  ::testing::Test::RecordProperty("volume_change_" + method, std::to_string(m.volume_change));
-  ::testing::Test::RecordProperty("folded_" + method, m.folds);
+  const std::string name =
+      method + (settle > 0 ? "_settled" : "") + (accelerate > 0 ? "_anderson" : "");
+  std::printf(
+      "armadillo-wave %-13s volume change %+.3f%%, folded triangles %d (%.1f s; settle: %d "
+      "iterations%s)\n",
+      name.c_str(), 100 * m.volume_change, m.folds, r.seconds, r.settle_iterations,
+      settle > 0 ? (r.settled ? ", converged" : ", not converged") : "");
+  if (settle > 0) {
+    EXPECT_TRUE(r.settled) << name;
+  }
+  ::testing::Test::RecordProperty("volume_change_" + name, std::to_string(m.volume_change));
+  ::testing::Test::RecordProperty("folded_" + name, m.folds);
   return m;
 }
 
-// Default options of each method. vgl changes the volume far less than lse and folds nothing.
-// Plain Laplacian editing is measured and printed, not compared: it leaves the details
-// unrotated, so the raised arm is sheared, and a shear keeps volume (it changes it less than
-// vgl here, but folds triangles).
+// Default options of each method. vgl's answer (settled: its fixed point once the handles
+// are held) changes the volume less than plain Laplacian editing and far less than lse, and
+// folds nothing. Dragged at one iteration per frame its rotations lag behind the bend, and the
+// last frame's volume is further off (printed, bounded loosely) until it settles.
 TEST(VglSlow, ArmadilloWaveKeepsVolumeAndFoldsNothing) {
   DEFORM_REQUIRE_SHARED("scenarios/armadillo-wave.json");
   const Measured vgl = replay_measure("vgl");
+  const Measured settled = replay_measure("vgl", 5000);
+  const Measured anderson = replay_measure("vgl", 5000, 5);
   const Measured lse = replay_measure("lse");
   const Measured lap = replay_measure("laplacian");
+  EXPECT_LT(std::abs(settled.volume_change), std::abs(lap.volume_change));
   EXPECT_LT(std::abs(vgl.volume_change), std::abs(lse.volume_change));
   EXPECT_LT(std::abs(vgl.volume_change), 0.05);
   EXPECT_EQ(vgl.folds, 0);
+  EXPECT_EQ(settled.folds, 0);
+  // The accelerated settle reaches the same fixed point (to the stopping rule's 1e-5).
+  EXPECT_NEAR(anderson.volume_change, settled.volume_change, 1e-3);
+  EXPECT_EQ(anderson.folds, 0);
   EXPECT_GT(lse.folds, 0);  // the comparison is on a bend that does fold a surface method
-  (void)lap;
 }
 
 }  // namespace

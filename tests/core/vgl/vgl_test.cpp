@@ -97,6 +97,42 @@ TEST(Vgl, DeferredLocalStepGivesTheSamePositions) {
   }
 }
 
+// A held pose iterated to its fixed point: plain, and with Anderson acceleration (its residual
+// safeguard), both under StopRule::EstimatedExcess on the positions, reach the same positions;
+// the accelerated one in fewer iterations, and both stop as converged.
+TEST(Vgl, AcceleratedSettleReachesThePlainFixedPoint) {
+  const TriangleMesh& m = find_asset("torus")->mesh;
+  const std::vector<int> c = spread_constraints(m, 11, 2);
+  Rig r = make_rig("vgl", m, {{"lattice_spacing", "0.05"}}, c);
+  ASSERT_TRUE(r.deformer);
+  const double diag = bounding_box(m.V).diagonal();
+  Eigen::MatrixX3d targets = rows(m.V, c);
+  for (Eigen::Index k = 0; k < targets.rows(); ++k)
+    if (targets(k, 0) > 0) targets(k, 2) += 0.6 * targets(k, 0);
+  auto settle = [&](int accelerate, int& iterations) {
+    auto state = r.deformer->make_state();
+    Eigen::MatrixX3d X = m.V;
+    SolveOptions o;
+    o.max_iterations = 20000;
+    o.tolerance = 1e-10;
+    o.stop_rule = StopRule::EstimatedExcess;
+    o.accelerate = accelerate;
+    auto rep = r.deformer->solve(targets, X, o, *state);
+    EXPECT_TRUE(rep.is_ok());
+    EXPECT_TRUE(rep.is_ok() && rep->converged);
+    iterations = rep.is_ok() ? rep->iterations : 0;
+    EXPECT_LT(max_row_distance(rows(X, c), targets), 1e-12 * diag);
+    return X;
+  };
+  int plain_iterations = 0, accelerated_iterations = 0;
+  const Eigen::MatrixX3d plain = settle(0, plain_iterations);
+  const Eigen::MatrixX3d accelerated = settle(5, accelerated_iterations);
+  EXPECT_LT(max_row_distance(plain, accelerated), 1e-6 * diag);
+  EXPECT_LT(accelerated_iterations, plain_iterations);
+  std::printf("torus settle: %d plain iterations, %d accelerated\n", plain_iterations,
+              accelerated_iterations);
+}
+
 TEST(Vgl, OpenSurfaceIsRefusedNamingItsBoundaryLoops) {
   auto model = prepare_model("vgl", Mesh{grid(5, 3)}, {});
   ASSERT_FALSE(model.is_ok());
