@@ -294,7 +294,7 @@ MethodSpec multiscale_spec(const std::vector<MethodSpec>& bases) {
         "it"},
        {"scale",
         "double",
-        "4",
+        "1",
         {},
         "detail scale in mean edge lengths, 0 to 1000: the base minimizes |B - P|^2 + (scale "
         "h)^4 |L B|^2 / m^2 (h mean edge length, m mean vertex area); 0 = no details (the base "

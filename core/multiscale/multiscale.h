@@ -42,8 +42,11 @@ struct MultiscaleOptions {
   std::string base = "laplacian";
   /// The options passed to the base method (each one it lists).
   MethodOptions base_options;
-  /// Detail scale in mean edge lengths, >= 0, finite; 0 = no decomposition.
-  double scale = 4.0;
+  /// Detail scale in mean edge lengths, >= 0, finite; 0 = no decomposition. The default is
+  /// the largest that keeps detail better than plain Laplacian editing on both shared large
+  /// edits (README, "Multi-scale editing"): larger scales put thin creases (camelhead's mouth)
+  /// into large details, whose re-added offsets fold them as the base bends.
+  double scale = 1.0;
   CholeskyOptions solver;  ///< the decomposition's factorization
 };
 

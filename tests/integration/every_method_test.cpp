@@ -269,10 +269,10 @@ constexpr FlipAllowance kFlipAllowances[] = {
     {"barycentric", true, 0.005},
     {"arap", true, 0.005},
     // multiscale re-adds each vertex's detail along the edited base's frames: where the base
-    // bends sharply (a coarse mesh, knight-dance: 34 of 1000 triangles; camelhead-nod 62 of
-    // 22k) the displaced detail of a thin feature folds over its neighbours. A known defect of
-    // the default scale on coarse meshes (issue 15), bounded here so that it cannot grow.
-    {"multiscale", false, 0.04},
+    // bends sharply the displaced detail of a thin feature can fold over its neighbours. At
+    // the default scale 1: 1 of 1000 triangles on knight-dance (at scale 4: 34 of 1000, and 62
+    // of 22k on camelhead-nod).
+    {"multiscale", false, 0.002},
     // vgl's local/global detail rotations have no barrier against inversion: 1 of 86k
     // triangles on armadillo-wave, 3 of 22k on camelhead-nod, 3 of 1000 on knight-dance.
     {"vgl", false, 0.005},

@@ -56,6 +56,20 @@ inline double mean_curvature_change(const TriangleMesh& m, const Eigen::MatrixX3
   return norm > 0 ? std::sqrt(change / norm) : 0;
 }
 
+/// The detail figure of multiscale with `options` on a scenario's last frame, printed and
+/// returned (no comparison: for the scales the defaults are chosen against).
+inline double print_detail_change(const std::string& scenario, const MethodOptions& options) {
+  if (shared_path(scenario).empty()) return 0;
+  const Replay ms = replay_scenario(scenario, "multiscale", options, 0, -1);
+  EXPECT_TRUE(ms.error.empty()) << ms.error;
+  if (!ms.error.empty()) return 0;
+  const double e = mean_curvature_change(ms.mesh, ms.X);
+  std::string label;
+  for (const auto& [k, v] : options) label += " " + k + "=" + v;
+  std::printf("%s: mean curvature change multiscale%s %.4f\n", scenario.c_str(), label.c_str(), e);
+  return e;
+}
+
 // The detail figure of issue 15: on a large edit replayed to its last frame, the change of the
 // signed mean curvature from the rest pose, multiscale against plain Laplacian editing of the
 // full mesh (printed, and recorded as the test's properties "laplacian" and "multiscale").

@@ -16,5 +16,11 @@ TEST(MultiscaleSlow, KeepsDetailBetterThanLaplacianEditingOnArmadilloWaveWithAnA
   expect_keeps_detail_better("scenarios/armadillo-wave.json", {{"base", "arap"}});
 }
 
+TEST(MultiscaleSlow, DetailAtLargerScalesOnArmadilloWave) {
+  print_detail_change("scenarios/armadillo-wave.json", {{"scale", "2"}});
+  print_detail_change("scenarios/armadillo-wave.json", {{"scale", "4"}});
+  print_detail_change("scenarios/armadillo-wave.json", {{"base", "arap"}, {"scale", "4"}});
+}
+
 }  // namespace
 }  // namespace deform

@@ -206,10 +206,13 @@ TEST(Multiscale, PassesIterationControlsToTheBase) {
   EXPECT_LE(again->energies.front(), rep->energies.back() * (1 + 1e-12));
 }
 
+// Default options (scale 1), and with an ARAP base. Larger scales lose here (printed, not
+// asserted): at scale 4, 95% of the figure comes from 1% of the vertices, the mouth's crease.
 TEST(Multiscale, KeepsDetailBetterThanLaplacianEditingOnCamelheadNod) {
-  // At scale 1: on this 11k mesh the figure of larger scales is dominated by a few vertices
-  // (95% of it from 1% of them at scale 4, where it is 0.81 against Laplacian editing's 0.30).
-  expect_keeps_detail_better("scenarios/camelhead-nod.json", {{"scale", "1"}});
+  expect_keeps_detail_better("scenarios/camelhead-nod.json", {});
+  expect_keeps_detail_better("scenarios/camelhead-nod.json", {{"base", "arap"}});
+  print_detail_change("scenarios/camelhead-nod.json", {{"scale", "2"}});
+  print_detail_change("scenarios/camelhead-nod.json", {{"scale", "4"}});
 }
 
 }  // namespace
