@@ -275,6 +275,18 @@ Result<PreparedSession> prepare_session(const SessionSpec& spec, const ServerOpt
   DEFORM_ASSIGN_OR_RETURN(out.method, find_method(spec.method.empty() ? "arap" : spec.method));
   DEFORM_RETURN_IF_ERROR(check_has_elements(out.parsed.mesh, *out.method));
   out.options = effective_options(*out.method, spec.options);
+  if (reserve) {
+    // A method whose peak exceeds the default estimate parse_mesh reserved: the difference.
+    DEFORM_ASSIGN_OR_RETURN(const double per_vertex,
+                            estimated_peak_bytes_per_vertex(*out.method, out.options));
+    const double extra =
+        (per_vertex - static_cast<double>(options.limits.estimated_bytes_per_vertex)) *
+        static_cast<double>(vertex_count(out.parsed.mesh));
+    if (extra > 0) {
+      DEFORM_RETURN_IF_ERROR(reserve(static_cast<std::size_t>(std::min(extra, 1e18)),
+                                     "the method's system (its estimated peak)"));
+    }
+  }
   out.quantization = spec.quantization > 0 ? spec.quantization : options.quantization;
   DEFORM_ASSIGN_OR_RETURN(
       out.grid,

@@ -233,6 +233,7 @@ MethodSpec laplacian_spec() {
           threads_option(),
       }};
   m.prepare = prepare_laplacian;
+  m.peak_bytes_per_vertex = 1900;
   m.free_components = true;
   return m;
 }
@@ -295,6 +296,7 @@ MethodSpec lse_spec() {
           threads_option(),
       }};
   m.prepare = prepare_lse;
+  m.peak_bytes_per_vertex = 11100;  // its 3n x 3n system
   m.free_components = true;
   return m;
 }
@@ -344,6 +346,17 @@ Result<double> estimated_model_bytes(const MethodSpec& spec, const MethodOptions
     bytes += planar ? 64 * n * n : 32 * n * n * n * n;
   }
   return bytes;
+}
+
+Result<double> estimated_peak_bytes_per_vertex(const MethodSpec& spec,
+                                               const MethodOptions& options) {
+  if (spec.name != "multiscale") return spec.peak_bytes_per_vertex;
+  // The decomposition's own (spec.peak_bytes_per_vertex) plus its base method's.
+  DEFORM_RETURN_IF_ERROR(OptionReader::create(spec, options).status());
+  const auto base = options.find("base");
+  const std::string name = base != options.end() ? base->second : "laplacian";
+  DEFORM_ASSIGN_OR_RETURN(const MethodSpec* b, find_method(name));
+  return spec.peak_bytes_per_vertex + b->peak_bytes_per_vertex;
 }
 
 Result<std::unique_ptr<Model>> prepare_model(std::string_view method, const Mesh& mesh,

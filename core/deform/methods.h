@@ -55,6 +55,11 @@ struct MethodSpec {
   /// What it needs of a surface beyond triangles (prepare refuses other meshes with
   /// InvalidArgument): "planar" (every vertex at one z), "closed" (no boundary edge).
   std::vector<std::string> mesh_requirements{};
+  /// A session's peak memory per mesh vertex while it is created with the default options
+  /// (model, factorization and their scratch; measured as deformd's VmHWM growth creating an
+  /// armadillo-wave session of 43k vertices, rounded up), for admission before anything is
+  /// built; 0 = within the server's default estimate (ARAP's, 1.1 KB).
+  double peak_bytes_per_vertex = 0;
   /// Builds the model (never null for a listed method).
   PrepareModel prepare = nullptr;
   /// Vertex-handle methods: takes the free_components option (free_components.h), and
@@ -76,6 +81,12 @@ Result<const MethodSpec*> find_method(std::string_view name);
 /// planar cage. `planar`: the cage is planar. Errors: the options' (InvalidArgument).
 Result<double> estimated_model_bytes(const MethodSpec& spec, const MethodOptions& options,
                                      Eigen::Index vertices, Eigen::Index controls, bool planar);
+
+/// The peak bytes per vertex a session of `spec` with `options` is expected to reach while it
+/// is created (MethodSpec::peak_bytes_per_vertex; multiscale: its own plus its base's); 0 when
+/// within the server's default estimate. Errors: the options' (InvalidArgument).
+Result<double> estimated_peak_bytes_per_vertex(const MethodSpec& spec,
+                                               const MethodOptions& options);
 
 /// Builds a Model. Errors: NotFound for an unknown method; InvalidArgument for an unknown
 /// option key, a value that does not parse or is out of range (the message names the key), or

@@ -316,6 +316,7 @@ MethodSpec multiscale_spec(const std::vector<MethodSpec>& bases) {
     }
   }
   spec.prepare = prepare_multiscale;
+  spec.peak_bytes_per_vertex = 800;  // the decomposition; the base's own comes on top
   spec.free_components = true;
   return spec;
 }

@@ -568,6 +568,7 @@ MethodSpec vgl_method_spec() {
           threads_option(),
       }};
   m.prepare = prepare_vgl;
+  m.peak_bytes_per_vertex = 3700;  // default lattice_spacing; the graph grows as its inverse cube
   m.free_components = true;
   m.mesh_requirements = {"closed"};
   return m;

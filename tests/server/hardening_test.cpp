@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "client/client.h"
+#include "deform/methods.h"
 #include "mesh/primitives.h"
 #include "server/server.h"
 #include "server/server_test_util.h"
@@ -423,6 +424,41 @@ TEST(Hardening, AMeshWhoseEstimateDoesNotFitIsRefusedBeforeItIsBuilt) {
   EXPECT_EQ(d.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << client::describe(d);
   // A mesh that fits is served.
   ASSERT_FALSE(create_bar(c).empty());
+}
+
+// Admission by the method's own estimate (MethodSpec::peak_bytes_per_vertex): a mesh whose
+// ARAP session fits is refused for lse (11 KB per vertex), named as the method's system.
+TEST(Hardening, AMethodWithALargerPeakIsAdmittedByItsOwnEstimate) {
+  server::ServerOptions o;
+  o.limits.max_memory_bytes = 48u << 20;  // 13k vertices: ~13 MB for arap, ~145 MB for lse
+  auto server = start_server(o);
+  ASSERT_TRUE(server);
+  DeformClient c = connect(*server);
+  const TriangleMesh mesh = cylinder(64, 200, 0.2, 2.0);
+  for (const char* method : {"arap", "lse"}) {
+    v1::CreateSessionHeader h;
+    h.set_method(method);
+    for (const auto& g : base_and_top(mesh, 2.0)) *h.add_groups() = g;
+    v1::CreateSessionResponse r;
+    const grpc::Status s = c.create_session(client::upload_from_mesh(mesh), h, &r);
+    if (std::string(method) == "arap") {
+      EXPECT_TRUE(s.ok()) << client::describe(s);
+      if (s.ok()) {
+        EXPECT_TRUE(c.close_session(r.session_id()).ok());
+      }
+    } else {
+      EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << client::describe(s);
+      EXPECT_NE(s.error_message().find("the method's system"), std::string::npos)
+          << s.error_message();
+    }
+  }
+  auto lse = find_method("lse");
+  ASSERT_TRUE(lse.is_ok());
+  EXPECT_GT(*estimated_peak_bytes_per_vertex(**lse, {}), 1024);
+  auto ms = find_method("multiscale");
+  ASSERT_TRUE(ms.is_ok());
+  EXPECT_GT(*estimated_peak_bytes_per_vertex(**ms, {{"base", "lse"}}),
+            *estimated_peak_bytes_per_vertex(**ms, {}));
 }
 
 TEST(Hardening, RefactorizingAfterTheIdleTimeoutPassesTheMemoryBudget) {
