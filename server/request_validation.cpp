@@ -94,6 +94,11 @@ Result<std::vector<std::pair<std::string, Mesh>>> parse_inputs(const SessionSpec
           "auxiliary input 'cage' is a tetrahedral mesh; a cage is a "
           "closed triangle mesh (or a planar polygon)");
     }
+    if (a.role != "cage" && is_volume(*mesh)) {
+      return invalid_argument("auxiliary input '" + a.role +
+                              "' is a tetrahedral mesh; the shape-to-shape methods take "
+                              "triangle meshes");
+    }
     out.emplace_back(a.role, std::move(mesh).value());
   }
   for (const std::string& role : method.inputs) {
@@ -293,8 +298,13 @@ Result<PreparedSession> prepare_session(const SessionSpec& spec, const ServerOpt
       QuantizationGrid::for_bounds(bounding_box(positions(out.parsed.mesh)), out.quantization));
   DEFORM_ASSIGN_OR_RETURN(out.inputs, parse_inputs(spec, *out.method, options.limits));
   ModelInputs inputs;
-  for (const auto& [role, mesh] : out.inputs)
-    if (role == "cage") inputs.cage = &std::get<TriangleMesh>(mesh);
+  for (const auto& [role, mesh] : out.inputs) {
+    const TriangleMesh* triangles = std::get_if<TriangleMesh>(&mesh);
+    if (role == "cage") inputs.cage = triangles;
+    if (role == "target") inputs.target = triangles;
+    if (role == "source_rest") inputs.source_rest = triangles;
+    if (role == "pose") inputs.pose = triangles;
+  }
   inputs.lattice = spec.lattice;
   if (reserve) {
     DEFORM_ASSIGN_OR_RETURN(
