@@ -79,8 +79,8 @@ class ShapeMatchingState final : public SolveState {
   Eigen::MatrixX3d G;
   bool goals_valid = false;
   std::vector<double> R;  // 9 per cluster, row-major: the last fit (warm start)
-  // Scratch: RK4 stages, accelerations, the implicit scheme's per-point terms.
-  Eigen::MatrixX3d X0, V0, Xs, Vs, SX, SV, Acc;
+  // Scratch: RK4's stage and slope sums, the implicit scheme's per-point terms.
+  Eigen::MatrixX3d Xs, Vs, SX, SV, Acc;
   Eigen::MatrixX3d H0;                  // handle positions at the solve's start
   Eigen::MatrixX3d Vc, Vc_next, Bc;     // implicit: per cluster (K x 3)
 };
@@ -160,7 +160,7 @@ class ShapeMatchingDeformer final : public Deformer {
     s->R.assign(9 * d.clusters.size(), 0.0);
     for (std::size_t c = 0; c < d.clusters.size(); ++c)
       s->R[9 * c] = s->R[9 * c + 4] = s->R[9 * c + 8] = 1.0;
-    for (Eigen::MatrixX3d* M : {&s->Acc, &s->X0, &s->V0, &s->Xs, &s->Vs, &s->SX, &s->SV})
+    for (Eigen::MatrixX3d* M : {&s->Acc, &s->Xs, &s->Vs, &s->SX, &s->SV})
       M->setZero(d.n, 3);
     s->H0.setZero(to_index(constrained_.size()), 3);
     const Eigen::Index K = to_index(d.clusters.size());
@@ -385,56 +385,98 @@ class ShapeMatchingDeformer final : public Deformer {
     }
   }
 
-  // a = omega^2 (G - Y) + gravity - damping W over every row (handles' rows are unused).
-  void acceleration(const Eigen::MatrixX3d& Y, const Eigen::MatrixX3d& W,
-                    ShapeMatchingState& st) const {
-    const ShapeMatchingData& d = *data_;
-    st.Acc.noalias() = d.omega2 * (st.G - Y) - d.options.damping * W;
-    if (d.options.gravity != 0) st.Acc.col(1).array() -= d.options.gravity;
-  }
-
   // One substep of length h from fraction f0 to f1 of the interval of length T; st.G holds the
-  // goals of st.X (handles at f0).
+  // goals of st.X (handles at f0). The explicit schemes run one fused pass over the points per
+  // goal evaluation (per coordinate column, contiguous): the step is memory-bound, so every
+  // extra pass over #P x 3 arrays would cost as much as the arithmetic. Handles' rows are
+  // computed like the others and overwritten at the end.
   void step(const Eigen::MatrixX3d& targets, double h, double f0, double f1, double T,
             ShapeMatchingState& st, double& local_ms) const {
     const ShapeMatchingData& d = *data_;
+    const Eigen::Index n = d.n;
+    const double w2 = d.omega2, c = d.options.damping;
+    // The acceleration of coordinate a of a point at (x, v) with goal g.
+    auto accel = [&](int a, double g, double x, double v) {
+      return w2 * (g - x) - c * v - (a == 1 ? d.options.gravity : 0.0);
+    };
     switch (d.options.integrator) {
       case Integrator::ExplicitEuler:
-        acceleration(st.X, st.V, st);
-        st.X += h * st.V;
-        st.V += h * st.Acc;
+        for (int a = 0; a < 3; ++a) {
+          double* x = st.X.col(a).data();
+          double* v = st.V.col(a).data();
+          const double* g = st.G.col(a).data();
+          for (Eigen::Index i = 0; i < n; ++i) {
+            const double acc = accel(a, g[i], x[i], v[i]);
+            x[i] += h * v[i];
+            v[i] += h * acc;
+          }
+        }
         break;
       case Integrator::SymplecticEuler:
-        acceleration(st.X, st.V, st);
-        st.V += h * st.Acc;
-        st.X += h * st.V;
+        for (int a = 0; a < 3; ++a) {
+          double* x = st.X.col(a).data();
+          double* v = st.V.col(a).data();
+          const double* g = st.G.col(a).data();
+          for (Eigen::Index i = 0; i < n; ++i) {
+            v[i] += h * accel(a, g[i], x[i], v[i]);
+            x[i] += h * v[i];
+          }
+        }
         break;
       case Integrator::Rk4: {
-        st.X0 = st.X;
-        st.V0 = st.V;
-        // Stage 1 at (X, V), goals already in G.
-        acceleration(st.X, st.V, st);
-        st.SX = st.V;
-        st.SV = st.Acc;
+        // Stages k = 1..4 at (Xs, Vs): stage 1 at (X, V) (whose goals are in G); the position
+        // slope of a stage is its velocity. SX, SV sum the slopes with weights 1, 2, 2, 1;
+        // X and V stay the step's start until the last stage.
         const double fm = 0.5 * (f0 + f1);
-        const double a[3] = {0.5 * h, 0.5 * h, h};
-        const double f[3] = {fm, fm, f1};
-        const double weight[3] = {2, 2, 1};
+        const double next[3] = {0.5 * h, 0.5 * h, h};  // offset of stages 2, 3, 4
+        const double frac[3] = {fm, fm, f1};
+        for (int a = 0; a < 3; ++a) {
+          const double* x = st.X.col(a).data();
+          const double* v = st.V.col(a).data();
+          const double* g = st.G.col(a).data();
+          double* xs = st.Xs.col(a).data();
+          double* vs = st.Vs.col(a).data();
+          double* sx = st.SX.col(a).data();
+          double* sv = st.SV.col(a).data();
+          for (Eigen::Index i = 0; i < n; ++i) {
+            const double acc = accel(a, g[i], x[i], v[i]);
+            sx[i] = v[i], sv[i] = acc;
+            xs[i] = x[i] + next[0] * v[i];
+            vs[i] = v[i] + next[0] * acc;
+          }
+        }
         for (int k = 0; k < 3; ++k) {
-          // Stage k + 2 at X0 + a_k (previous stage's slope): the position slope of a stage
-          // is its velocity (V0 for stage 1, then Vs), so Xs is formed before Vs is replaced.
-          st.Xs = st.X0 + a[k] * (k == 0 ? st.V0 : st.Vs);
-          st.Vs = st.V0 + a[k] * st.Acc;
-          place_handles(targets, st.H0, f[k], st.Xs);
+          place_handles(targets, st.H0, frac[k], st.Xs);
           const auto tl = Clock::now();
           goals(st.Xs, st);
           local_ms += ms_since(tl);
-          acceleration(st.Xs, st.Vs, st);
-          st.SX += weight[k] * st.Vs;
-          st.SV += weight[k] * st.Acc;
+          const bool last = k == 2;
+          for (int a = 0; a < 3; ++a) {
+            double* x = st.X.col(a).data();
+            double* v = st.V.col(a).data();
+            const double* g = st.G.col(a).data();
+            double* xs = st.Xs.col(a).data();
+            double* vs = st.Vs.col(a).data();
+            double* sx = st.SX.col(a).data();
+            double* sv = st.SV.col(a).data();
+            if (last) {
+              for (Eigen::Index i = 0; i < n; ++i) {
+                const double acc = accel(a, g[i], xs[i], vs[i]);
+                x[i] += (h / 6) * (sx[i] + vs[i]);
+                v[i] += (h / 6) * (sv[i] + acc);
+              }
+            } else {
+              const double o = next[k + 1];
+              for (Eigen::Index i = 0; i < n; ++i) {
+                const double slope_x = vs[i];
+                const double acc = accel(a, g[i], xs[i], slope_x);
+                sx[i] += 2 * slope_x, sv[i] += 2 * acc;
+                xs[i] = x[i] + o * slope_x;
+                vs[i] = v[i] + o * acc;
+              }
+            }
+          }
         }
-        st.X = st.X0 + (h / 6) * st.SX;
-        st.V = st.V0 + (h / 6) * st.SV;
         break;
       }
       case Integrator::ImplicitEuler:
