@@ -40,8 +40,9 @@
 //                     sqrt(1 + alpha) (1.41 per step for alpha = 1; 1.049 for alpha = 0.1,
 //                     i.e. e^476 over 10,000 steps). Hence never the default.
 //   symplectic_euler: v += h a(x_n, v_n); x += h v_{n+1} (the paper's scheme; the default):
-//                     stable for omega h < 2 (always, since alpha <= 1 at h0), energy bounded
-//                     without damping, angular momentum exact when the torques vanish.
+//                     stable for omega h < 2 (always, since alpha <= 1 at h0); undamped, the
+//                     energy oscillates by O(omega h) without drift (-5% to +31% at the default
+//                     alpha over 10,000 steps); angular momentum exact when the torques vanish.
 //   implicit_euler:   backward Euler on the goal spring with the cluster's match frozen over
 //                     the step: the rotation/deformation (R, A, Ã) of step n is kept but the
 //                     centroid term follows x_{n+1}, i.e. g_{n+1} ~ g_n + cm(x_{n+1}) - cm(x_n).
@@ -51,7 +52,9 @@
 //                     stable for the spring (it damps the wobble, by a factor
 //                     1 / sqrt(1 + omega^2 h^2) per step when undamped), first order.
 //   rk4:              classical Runge-Kutta on the ODE (goals evaluated at every stage),
-//                     fourth order; stable for omega h < 2.8, i.e. always at h0.
+//                     fourth order; stable for omega h < 2.8, i.e. always at h0; undamped it
+//                     loses energy by 1 - (omega h)^6 / 72 per step (13% over 10,000 default
+//                     steps). Four goal evaluations per substep.
 // Kinematic handles: the constrained vertices are moved, not simulated: over each solve they go
 // linearly in time from where they were to their targets (pinned when the targets do not
 // move), take part in every match with their masses, and meet their targets exactly at its end.

@@ -106,6 +106,14 @@ double rigidity_error(const Eigen::MatrixX3d& P, const Eigen::MatrixX3d& X) {
 
 const Eigen::MatrixX3d kNoTargets(0, 3);
 
+// Mechanical energy of the ODE: kinetic + omega^2 / 2 sum m |x - g|^2 (the report's energy is
+// that sum over M d^2, M = 1).
+double mechanical_energy(const Sim& s, const SolveReport& r, const ShapeMatchingOptions& o,
+                         double diagonal) {
+  const double h0 = o.time_step / o.substeps;
+  return view(s).kinetic_energy + 0.5 * o.alpha / (h0 * h0) * r.energy * diagonal * diagonal;
+}
+
 TEST(ShapeMatching, RigidPoseWithUniformVelocityStaysRigidEveryIntegrator) {
   const Eigen::MatrixX3d P = icosphere(2).V;
   const Eigen::Matrix3d Q = rotation(40, {1, 2, 3});
@@ -129,6 +137,81 @@ TEST(ShapeMatching, RigidPoseWithUniformVelocityStaysRigidEveryIntegrator) {
     EXPECT_LT(max_row_distance(s.X, expected), 1e-9) << name(i);
     EXPECT_NEAR(view(s).time, time, 1e-12) << name(i);
   }
+}
+
+TEST(ShapeMatching, ABodyAtRestStaysAtRest) {
+  const Eigen::MatrixX3d P = torus(12, 6, 1.0, 0.3).V;
+  for (Integrator i : kAll) {
+    for (MatchMode mode : {MatchMode::Rigid, MatchMode::Linear, MatchMode::Quadratic}) {
+      for (int clusters : {1, 3}) {
+        // The default stiffness: explicit Euler amplifies rounding by (1 + alpha)^(1/2) per step.
+        ShapeMatchingOptions o = undamped(i, ShapeMatchingOptions{}.alpha);
+        o.mode = mode;
+        o.clusters = clusters;
+        Sim s = make_sim(P, o);
+        ASSERT_TRUE(advance(s, kNoTargets, 0.25).is_ok());
+        EXPECT_LT(max_row_distance(s.X, P), 1e-12)
+            << name(i) << " mode " << static_cast<int>(mode) << " clusters " << clusters;
+        EXPECT_LT(view(s).kinetic_energy, 1e-20) << name(i);
+      }
+    }
+  }
+}
+
+// The undamped wobble over 10,000 substeps at the default step and stiffness (alpha 0.1,
+// 240 Hz): mechanical energy (kinetic + the goal spring's) relative to its start.
+std::vector<double> undamped_energy(Integrator i, int steps) {
+  const Eigen::MatrixX3d P = icosphere(1).V;
+  ShapeMatchingOptions o = undamped(i, ShapeMatchingOptions{}.alpha);
+  Sim s = make_sim(P, o);
+  Eigen::MatrixX3d X0 = P;
+  X0.col(0) *= 1.1;  // stretched along x
+  s.X = X0;
+  const double d = bounding_box(P).diagonal();
+  const double h0 = o.time_step / o.substeps;
+  std::vector<double> e;
+  for (int k = 0; k < steps; ++k) {
+    auto r = advance(s, kNoTargets, h0);
+    if (!r.is_ok()) break;
+    e.push_back(mechanical_energy(s, *r, o, d));
+  }
+  const double e0 = e.empty() ? 1.0 : e.front();
+  for (double& x : e) x /= e0;
+  return e;
+}
+
+// Each integrator's known behaviour on the (nearly linear) stretch mode, omega h = sqrt(alpha):
+//  - symplectic Euler conserves a modified energy: the energy oscillates by O(omega h) (here
+//    -5% to +31%) without drift (the last thousand steps' range is the first thousand's);
+//  - RK4 loses energy by |R(i y)|^2 = 1 - y^6 / 72 per step (y = omega h; R its stability
+//    function): (1 - alpha^3 / 72)^10000 = 0.870 after 10,000 steps (measured 0.872);
+//  - backward Euler never gains energy and loses it all;
+//  - explicit Euler gains 1 + alpha per step (|1 + i y|^2), so it is measured over 200 steps.
+TEST(ShapeMatching, UndampedWobbleOverTenThousandDefaultSteps) {
+  const double alpha = ShapeMatchingOptions{}.alpha;
+  const std::vector<double> se = undamped_energy(Integrator::SymplecticEuler, 10000);
+  ASSERT_EQ(se.size(), 10000u);
+  const auto [lo0, hi0] = std::minmax_element(se.begin(), se.begin() + 1000);
+  const auto [lo1, hi1] = std::minmax_element(se.end() - 1000, se.end());
+  EXPECT_GT(*lo0, 0.9);
+  EXPECT_LT(*hi0, 1.35);
+  EXPECT_NEAR(*lo1, *lo0, 0.01);
+  EXPECT_NEAR(*hi1, *hi0, 0.01);
+
+  const std::vector<double> rk = undamped_energy(Integrator::Rk4, 10000);
+  ASSERT_EQ(rk.size(), 10000u);
+  EXPECT_LT(*std::max_element(rk.begin(), rk.end()), 1 + 1e-9);
+  EXPECT_NEAR(rk.back(), std::pow(1 - alpha * alpha * alpha / 72, 9999), 0.01);
+
+  const std::vector<double> ie = undamped_energy(Integrator::ImplicitEuler, 10000);
+  ASSERT_EQ(ie.size(), 10000u);
+  for (std::size_t k = 1; k < ie.size() && ie[k - 1] > 1e-20; ++k)
+    ASSERT_LE(ie[k], ie[k - 1] * (1 + 1e-9)) << "step " << k;
+  EXPECT_LT(ie.back(), 1e-20);
+
+  const std::vector<double> ee = undamped_energy(Integrator::ExplicitEuler, 200);
+  ASSERT_EQ(ee.size(), 200u);
+  EXPECT_NEAR(std::pow(ee[199] / ee[149], 1.0 / 50), 1 + alpha, 0.005);
 }
 
 TEST(ShapeMatching, AlphaOneReachesTheRigidGoalInOneSymplecticStep) {
@@ -188,14 +271,6 @@ TEST(ShapeMatching, LinearMomentumConservedByEveryIntegratorAndMode) {
       }
     }
   }
-}
-
-// Mechanical energy of the ODE: kinetic + omega^2 / 2 sum m |x - g|^2 (the report's energy is
-// that sum over M d^2, M = 1).
-double mechanical_energy(const Sim& s, const SolveReport& r, const ShapeMatchingOptions& o,
-                         double diagonal) {
-  const double h0 = o.time_step / o.substeps;
-  return view(s).kinetic_energy + 0.5 * o.alpha / (h0 * h0) * r.energy * diagonal * diagonal;
 }
 
 TEST(ShapeMatching, ReleasedBodySettlesToARigidMotionOfItsRestShape) {
