@@ -13,7 +13,9 @@
 #include <string>
 #include <vector>
 
+#include "client/scenario.h"
 #include "core/deform/deform_test_util.h"
+#include "deform/groups.h"
 #include "deform/method_options.h"
 #include "io/mesh_io.h"
 #include "mesh/primitives.h"
@@ -754,6 +756,52 @@ TEST(ShapeMatching, KnightSwingsAfterADragAndSettles) {
   EXPECT_LT(v.kinetic_energy, 1e-4 * peak_kinetic);
   EXPECT_NEAR(X.col(0).mean() - P.col(0).mean(), 0.3 * d, 0.02 * d);
   EXPECT_LT(rigidity_error(P, X), 0.01);
+}
+
+// The shared scenarios' drags, one scenario frame per simulated frame (1/60 s) and the last
+// held until 10 s: every frame finite, the handles on their targets, the body within reach of
+// them, and the motion dying down once the drive stops.
+TEST(ShapeMatching, ScenarioDragsRunTenSimulatedSeconds) {
+  const std::vector<std::string> present =
+      present_shared({"scenarios/knight-dance.json", "scenarios/bunny-tet-push.json"});
+  for (const std::string& path : present) {
+    auto sc = load_scenario(shared_path(path));
+    ASSERT_TRUE(sc.is_ok()) << sc.status().to_string();
+    auto mesh = load_scenario_mesh(*sc);
+    ASSERT_TRUE(mesh.is_ok()) << mesh.status().to_string();
+    const Eigen::MatrixX3d& P = positions(*mesh);
+    const double d = bounding_box(P).diagonal();
+    auto groups = GroupSet::create(sc->groups, vertex_count(*mesh));
+    ASSERT_TRUE(groups.is_ok()) << groups.status().to_string();
+    const MethodSpec spec = shape_matching_spec();
+    const MethodOptions options{{"masses", "area"}, {"clusters", "4"}};
+    auto reader = OptionReader::create(spec, options);
+    auto model = spec.prepare(spec, *reader, *mesh, options, {});
+    ASSERT_TRUE(model.is_ok()) << sc->name << ": " << model.status().to_string();
+    auto deformer = (*model)->factorize(groups->constrained());
+    ASSERT_TRUE(deformer.is_ok());
+    auto state = (*deformer)->make_state();
+    Eigen::MatrixX3d X = P, targets = groups->rest_targets(P);
+    const int frames = static_cast<int>(sc->frames.size());
+    double driven_peak = 0, held_last = 0;
+    for (int f = 0; f < 600; ++f) {
+      if (f < frames) {
+        ASSERT_TRUE(apply_frame(*sc, f, *groups, P, targets).is_ok());
+      }
+      auto r = (*deformer)->solve(targets, X, SolveOptions{}, *state);
+      ASSERT_TRUE(r.is_ok()) << sc->name << " frame " << f << ": " << r.status().to_string();
+      ASSERT_TRUE(X.allFinite()) << sc->name << " frame " << f;
+      const std::vector<int>& c = (*deformer)->constrained();
+      for (std::size_t k = 0; k < c.size(); ++k)
+        ASSERT_EQ(X.row(c[k]), targets.row(static_cast<Eigen::Index>(k))) << sc->name;
+      ASSERT_LT(max_row_distance(X, P), 2 * d) << sc->name << " frame " << f;
+      const double ke = simulation_state(*state)->kinetic_energy;
+      if (f < frames) driven_peak = std::max(driven_peak, ke);
+      held_last = ke;
+    }
+    EXPECT_GT(driven_peak, 0) << sc->name;
+    EXPECT_LT(held_last, 1e-2 * driven_peak) << sc->name;
+  }
 }
 
 }  // namespace
