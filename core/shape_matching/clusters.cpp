@@ -30,7 +30,8 @@ Result<std::vector<std::vector<int>>> overlapping_clusters(const Eigen::MatrixX3
                                                            const Eigen::VectorXd& m, int count,
                                                            double overlap) {
   const Eigen::Index n = P.rows();
-  if (count < 1) return invalid_argument("clusters must be >= 1 (got " + std::to_string(count) + ")");
+  if (count < 1)
+    return invalid_argument("clusters must be >= 1 (got " + std::to_string(count) + ")");
   if (!(overlap >= 0) || !std::isfinite(overlap)) {
     return invalid_argument("cluster overlap must be finite and >= 0 (got " +
                             std::to_string(overlap) + ")");

@@ -48,9 +48,9 @@ struct Cluster {
 struct ShapeMatchingData {
   ShapeMatchingOptions options;
   Eigen::Index n = 0;
-  Eigen::MatrixX3d P;       // rest positions
-  Eigen::VectorXd m;        // masses, sum 1
-  Eigen::VectorXd inv_k;    // 1 / (number of clusters holding the point)
+  Eigen::MatrixX3d P;     // rest positions
+  Eigen::VectorXd m;      // masses, sum 1
+  Eigen::VectorXd inv_k;  // 1 / (number of clusters holding the point)
   std::vector<Cluster> clusters;
   std::vector<int> member;  // point id of each member
   std::vector<double> w;    // m / k of each member
@@ -81,8 +81,8 @@ class ShapeMatchingState final : public SolveState {
   std::vector<double> R;  // 9 per cluster, row-major: the last fit (warm start)
   // Scratch: RK4's stage and slope sums, the implicit scheme's per-point terms.
   Eigen::MatrixX3d Xs, Vs, SX, SV, Acc;
-  Eigen::MatrixX3d H0;                  // handle positions at the solve's start
-  Eigen::MatrixX3d Vc, Vc_next, Bc;     // implicit: per cluster (K x 3)
+  Eigen::MatrixX3d H0;               // handle positions at the solve's start
+  Eigen::MatrixX3d Vc, Vc_next, Bc;  // implicit: per cluster (K x 3)
 };
 
 // Pseudo-inverse of a symmetric PSD matrix and the projector on its null space.
@@ -160,8 +160,7 @@ class ShapeMatchingDeformer final : public Deformer {
     s->R.assign(9 * d.clusters.size(), 0.0);
     for (std::size_t c = 0; c < d.clusters.size(); ++c)
       s->R[9 * c] = s->R[9 * c + 4] = s->R[9 * c + 8] = 1.0;
-    for (Eigen::MatrixX3d* M : {&s->Acc, &s->Xs, &s->Vs, &s->SX, &s->SV})
-      M->setZero(d.n, 3);
+    for (Eigen::MatrixX3d* M : {&s->Acc, &s->Xs, &s->Vs, &s->SX, &s->SV}) M->setZero(d.n, 3);
     s->H0.setZero(to_index(constrained_.size()), 3);
     const Eigen::Index K = to_index(d.clusters.size());
     s->Vc.setZero(K, 3);
@@ -192,8 +191,8 @@ class ShapeMatchingDeformer final : public Deformer {
       }
     }
     const Eigen::Index steps =
-        T > 0 ? std::max<Eigen::Index>(1, static_cast<Eigen::Index>(
-                                              std::ceil(T / d.h0 * (1 - 1e-12))))
+        T > 0 ? std::max<Eigen::Index>(1,
+                                       static_cast<Eigen::Index>(std::ceil(T / d.h0 * (1 - 1e-12))))
               : 0;
     if (!st->started) {
       for (Eigen::Index i = 0; i < d.n; ++i) {
@@ -346,7 +345,8 @@ class ShapeMatchingDeformer final : public Deformer {
       }
       Eigen::Matrix3d Tm = Rm;
       if (mode == MatchMode::Linear) {
-        const Eigen::Matrix3d Apq = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(S);
+        const Eigen::Matrix3d Apq =
+            Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(S);
         Eigen::Matrix3d A = Apq * cl.Aqq_pinv + Rm * cl.N;
         const double det = A.determinant();
         if (det > 0 && std::isfinite(det)) Tm = beta * (A / std::cbrt(det)) + (1 - beta) * Rm;
@@ -479,9 +479,7 @@ class ShapeMatchingDeformer final : public Deformer {
         }
         break;
       }
-      case Integrator::ImplicitEuler:
-        implicit_step(targets, h, f0, f1, st);
-        break;
+      case Integrator::ImplicitEuler: implicit_step(targets, h, f0, f1, st); break;
     }
     // Handles: kinematic.
     place_handles(targets, st.H0, f1, st.X);
@@ -595,13 +593,13 @@ class ShapeMatchingModel final : public Model {
     for (std::size_t k = 0; k < constrained.size(); ++k) {
       const int v = constrained[k];
       if (v < 0 || v >= data_->n) {
-        return invalid_argument("constrained vertex " + std::to_string(v) + " is out of range [0, " +
-                                std::to_string(data_->n) + ")");
+        return invalid_argument("constrained vertex " + std::to_string(v) +
+                                " is out of range [0, " + std::to_string(data_->n) + ")");
       }
       if (k > 0 && v <= constrained[k - 1]) {
         return invalid_argument("constrained vertices must be sorted and unique (" +
-                                std::to_string(constrained[k - 1]) + " then " +
-                                std::to_string(v) + ")");
+                                std::to_string(constrained[k - 1]) + " then " + std::to_string(v) +
+                                ")");
       }
     }
     return std::unique_ptr<Deformer>(new ShapeMatchingDeformer(data_, constrained));
@@ -616,7 +614,8 @@ Status check_options(const ShapeMatchingOptions& o) {
     return invalid_argument("shape matching option '" + name + "': " + std::to_string(v) +
                             " is out of range " + range);
   };
-  if (!(o.time_step > 0) || !std::isfinite(o.time_step)) return bad("time_step", o.time_step, "(0, inf)");
+  if (!(o.time_step > 0) || !std::isfinite(o.time_step))
+    return bad("time_step", o.time_step, "(0, inf)");
   if (o.substeps < 1) return bad("substeps", o.substeps, "[1, inf)");
   if (!(o.alpha > 0 && o.alpha <= 1)) return bad("alpha", o.alpha, "(0, 1]");
   if (!(o.beta >= 0 && o.beta <= 1)) return bad("beta", o.beta, "[0, 1]");
@@ -626,8 +625,10 @@ Status check_options(const ShapeMatchingOptions& o) {
   if (!(o.damping >= 0) || !std::isfinite(o.damping)) return bad("damping", o.damping, "[0, inf)");
   if (!std::isfinite(o.gravity)) return bad("gravity", o.gravity, "(-inf, inf)");
   if (o.ground_y && !std::isfinite(*o.ground_y)) return bad("ground_y", *o.ground_y, "(-inf, inf)");
-  if (!(o.restitution >= 0 && o.restitution <= 1)) return bad("restitution", o.restitution, "[0, 1]");
-  if (!(o.friction >= 0) || !std::isfinite(o.friction)) return bad("friction", o.friction, "[0, inf)");
+  if (!(o.restitution >= 0 && o.restitution <= 1))
+    return bad("restitution", o.restitution, "[0, 1]");
+  if (!(o.friction >= 0) || !std::isfinite(o.friction))
+    return bad("friction", o.friction, "[0, inf)");
   return Status::ok();
 }
 
@@ -674,7 +675,8 @@ Result<Eigen::VectorXd> shape_matching_masses(const Mesh& mesh, MassModel model)
     return m;
   }
   if (const auto* t = std::get_if<TetMesh>(&mesh)) {
-    if (t->T.rows() == 0) return invalid_argument("masses=area needs tetrahedra; this mesh has none");
+    if (t->T.rows() == 0)
+      return invalid_argument("masses=area needs tetrahedra; this mesh has none");
     DEFORM_ASSIGN_OR_RETURN(m, mass_matrix(*t));
   } else {
     const auto& s = std::get<TriangleMesh>(mesh);
@@ -702,7 +704,8 @@ Result<std::unique_ptr<Model>> make_shape_matching_model(const Eigen::MatrixX3d&
                             std::to_string(n) + " points");
   }
   for (Eigen::Index i = 0; i < n; ++i) {
-    if (!P.row(i).allFinite()) return invalid_argument("point " + std::to_string(i) + " is not finite");
+    if (!P.row(i).allFinite())
+      return invalid_argument("point " + std::to_string(i) + " is not finite");
     if (!(masses[i] > 0) || !std::isfinite(masses[i])) {
       return invalid_argument("the mass of point " + std::to_string(i) + " (" +
                               std::to_string(masses[i]) + ") is not finite and > 0");
@@ -718,9 +721,8 @@ Result<std::unique_ptr<Model>> make_shape_matching_model(const Eigen::MatrixX3d&
   d->h0 = options.time_step / options.substeps;
   d->omega2 = options.alpha / (d->h0 * d->h0);
 
-  DEFORM_ASSIGN_OR_RETURN(
-      const std::vector<std::vector<int>> groups,
-      overlapping_clusters(P, d->m, options.clusters, options.cluster_overlap));
+  DEFORM_ASSIGN_OR_RETURN(const std::vector<std::vector<int>> groups,
+                          overlapping_clusters(P, d->m, options.clusters, options.cluster_overlap));
   Eigen::VectorXd k = Eigen::VectorXd::Zero(n);
   std::size_t total = 0;
   for (const auto& g : groups) {
@@ -840,41 +842,76 @@ MethodSpec shape_matching_spec() {
            "unless damping > alpha / substep), implicit_euler (backward Euler on the goal "
            "spring with the match frozen over a step: unconditionally stable, dissipative), rk4 "
            "(classical, fourth order)"},
-          {"time_step", "double", "0.0166666666666667", {},
+          {"time_step",
+           "double",
+           "0.0166666666666667",
+           {},
            "seconds of one frame (a solve without a time drive), > 0 and <= 1"},
-          {"substeps", "int", "4", {},
+          {"substeps",
+           "int",
+           "4",
+           {},
            "substeps per frame, 1 to 1000; the nominal substep h0 = time_step / substeps sets the "
            "stiffness omega^2 = alpha / h0^2"},
-          {"alpha", "double", "0.1", {},
+          {"alpha",
+           "double",
+           "0.1",
+           {},
            "stiffness, > 0 and <= 1: the share of the way to the goal one substep's velocity "
            "covers (1: rigid bodies reach their goal in one symplectic step)"},
-          {"beta", "double", "0.5", {},
+          {"beta",
+           "double",
+           "0.5",
+           {},
            "linear and quadratic modes: share of the fitted deformation in the goal (0: rigid "
            "goals), 0 to 1"},
-          {"mode", "enum", "rigid", {"rigid", "linear", "quadratic"},
+          {"mode",
+           "enum",
+           "rigid",
+           {"rigid", "linear", "quadratic"},
            "goal shapes: rigid (rotation and translation), linear (plus a volume-preserving "
            "linear map, beta-blended), quadratic (plus quadratic terms, beta-blended)"},
-          {"clusters", "int", "1", {},
+          {"clusters",
+           "int",
+           "1",
+           {},
            "overlapping regions, each with its own match (k-means on the rest points, grown by "
            "cluster_overlap), 1 to 4096; 1 = the whole body"},
-          {"cluster_overlap", "double", "0.3", {},
+          {"cluster_overlap",
+           "double",
+           "0.3",
+           {},
            "how far clusters reach into their neighbours, relative to the distance to the "
            "nearest centre, 0 to 10 (0: disjoint regions, which fall apart)"},
-          {"masses", "enum", "uniform", {"uniform", "area"},
+          {"masses",
+           "enum",
+           "uniform",
+           {"uniform", "area"},
            "point masses: uniform, or the vertices' lumped areas (volumes for tet meshes); "
            "normalized to a total of 1"},
-          {"damping", "double", "1", {},
+          {"damping",
+           "double",
+           "1",
+           {},
            "drag on the velocities, 1/s, 0 to 1e4 (also slows rigid motion; 0 conserves "
            "momentum)"},
-          {"gravity", "double", "0", {},
-           "acceleration along -y, mesh units per s^2, -1e6 to 1e6"},
+          {"gravity", "double", "0", {}, "acceleration along -y, mesh units per s^2, -1e6 to 1e6"},
           {"ground", "bool", "false", {}, "a ground plane y = const below the body"},
-          {"ground_offset", "double", "0", {},
+          {"ground_offset",
+           "double",
+           "0",
+           {},
            "the ground's distance below the lowest rest vertex, in rest bounding-box diagonals, "
            "-1e6 to 1e6"},
-          {"restitution", "double", "0", {},
+          {"restitution",
+           "double",
+           "0",
+           {},
            "ground: share of the normal velocity kept after a contact, 0 to 1"},
-          {"friction", "double", "0.5", {},
+          {"friction",
+           "double",
+           "0.5",
+           {},
            "ground: Coulomb friction coefficient of the contact impulse, >= 0"},
       }};
   m.prepare = prepare_shape_matching;

@@ -105,10 +105,10 @@ struct ShapeMatchingOptions {
   double alpha = 0.1;           ///< stiffness, (0, 1] (above)
   double beta = 0.5;            ///< linear/quadratic modes: share of the deformation, [0, 1]
   MatchMode mode = MatchMode::Rigid;
-  int clusters = 1;              ///< overlapping regions (clusters.h), >= 1
-  double cluster_overlap = 0.3;  ///< clusters.h's overlap, >= 0
-  double damping = 1.0;          ///< drag, 1/s, >= 0
-  double gravity = 0;            ///< acceleration along -y, mesh units / s^2 (negative: +y)
+  int clusters = 1;                ///< overlapping regions (clusters.h), >= 1
+  double cluster_overlap = 0.3;    ///< clusters.h's overlap, >= 0
+  double damping = 1.0;            ///< drag, 1/s, >= 0
+  double gravity = 0;              ///< acceleration along -y, mesh units / s^2 (negative: +y)
   std::optional<double> ground_y;  ///< the ground plane y = ground_y; none: no ground
   double restitution = 0;          ///< [0, 1]
   double friction = 0.5;           ///< Coulomb coefficient, >= 0
@@ -133,12 +133,12 @@ Result<std::unique_ptr<Model>> make_shape_matching_model(const Eigen::MatrixX3d&
 /// The simulation held by a solve state of a shape matching deformer (positions, velocities,
 /// time), for snapshots and for measuring it.
 struct SimulationView {
-  const Eigen::MatrixX3d* X = nullptr;  ///< #P x 3 positions
-  const Eigen::MatrixX3d* V = nullptr;  ///< #P x 3 velocities (handles: their last motion)
+  const Eigen::MatrixX3d* X = nullptr;      ///< #P x 3 positions
+  const Eigen::MatrixX3d* V = nullptr;      ///< #P x 3 velocities (handles: their last motion)
   const Eigen::VectorXd* masses = nullptr;  ///< #P, summing to 1
   double time = 0;                          ///< seconds simulated so far
-  bool started = false;  ///< false until the first solve (or set_simulation_state)
-  double kinetic_energy = 0;                ///< 1/2 sum m |v|^2 over every point
+  bool started = false;       ///< false until the first solve (or set_simulation_state)
+  double kinetic_energy = 0;  ///< 1/2 sum m |v|^2 over every point
   Eigen::Vector3d momentum = Eigen::Vector3d::Zero();          ///< sum m v
   Eigen::Vector3d angular_momentum = Eigen::Vector3d::Zero();  ///< sum m x cross v (origin)
 };

@@ -331,7 +331,8 @@ TEST(ShapeMatching, FreeFallFollowsTheParabolaToEachIntegratorsOrder) {
       // the offset -g h t / 2 (the sum h^2 (1 + 2 + ... + n)) for symplectic and backward Euler
       // and +g h t / 2 (the sum to n - 1) for explicit Euler.
       double offset = 0;
-      if (i == Integrator::SymplecticEuler || i == Integrator::ImplicitEuler) offset = -g * h * T / 2;
+      if (i == Integrator::SymplecticEuler || i == Integrator::ImplicitEuler)
+        offset = -g * h * T / 2;
       if (i == Integrator::ExplicitEuler) offset = g * h * T / 2;
       const Eigen::MatrixX3d exact = P.rowwise() + Eigen::RowVector3d(0, -g * T * T / 2, 0);
       Eigen::MatrixX3d discrete = exact;
@@ -377,10 +378,10 @@ TEST(ShapeMatching, HarmonicCaseConvergenceOrders) {
     double lo, hi;
   };
   // RK4 on coarser steps: on the fine ones its error meets the rounding floor.
-  for (const Case& c : {Case{Integrator::ExplicitEuler, 4, 0.85, 1.15},
-                        Case{Integrator::SymplecticEuler, 4, 0.85, 1.15},
-                        Case{Integrator::ImplicitEuler, 4, 0.85, 1.15},
-                        Case{Integrator::Rk4, 1, 3.7, 4.3}}) {
+  for (const Case& c :
+       {Case{Integrator::ExplicitEuler, 4, 0.85, 1.15},
+        Case{Integrator::SymplecticEuler, 4, 0.85, 1.15},
+        Case{Integrator::ImplicitEuler, 4, 0.85, 1.15}, Case{Integrator::Rk4, 1, 3.7, 4.3}}) {
     const double e1 = oscillator_error(c.i, c.coarse, T);
     const double e2 = oscillator_error(c.i, 2 * c.coarse, T);
     const double e3 = oscillator_error(c.i, 4 * c.coarse, T);
@@ -500,11 +501,10 @@ TEST(ShapeMatching, GroundFrictionStopsSliding) {
     o.ground_y = 0.0;
     o.friction = k == 0 ? 0.0 : 1.0;
     Sim s = make_sim(P, o);
-    ASSERT_TRUE(set_simulation_state(*s.state, P,
-                                     Eigen::MatrixX3d(Eigen::RowVector3d(1, 0, 0)
-                                                          .replicate(P.rows(), 1)),
-                                     0)
-                    .is_ok());
+    ASSERT_TRUE(
+        set_simulation_state(
+            *s.state, P, Eigen::MatrixX3d(Eigen::RowVector3d(1, 0, 0).replicate(P.rows(), 1)), 0)
+            .is_ok());
     ASSERT_TRUE(advance(s, kNoTargets, 1.0).is_ok());
     slid[k] = s.X.col(0).mean() - P.col(0).mean();
   }
