@@ -3,6 +3,7 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/SparseCore>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -37,12 +38,13 @@ using Matrix39d = Eigen::Matrix<double, 3, 9>;
 // One cluster's rest data; its members are entries [begin, end) of the flat member arrays.
 struct Cluster {
   Eigen::Index begin = 0, end = 0;
-  double W = 0;              // sum of the members' weights
-  Eigen::Matrix3d Aqq_pinv;  // (sum w q q^T)^+
-  Eigen::Matrix3d N;         // I - Aqq^+ Aqq
-  double s = 1;              // rms radius (quadratic basis scale)
-  Matrix9d A9_pinv;          // quadratic: (sum w q̃ q̃^T)^+
-  Matrix9d N9;               // quadratic: I - A9^+ A9
+  double W = 0;                   // sum of the members' weights
+  Eigen::Matrix3d Aqq_pinv;       // (sum w q q^T)^+
+  Eigen::Matrix3d N;              // I - Aqq^+ Aqq
+  double s = 1;                   // rms radius (quadratic basis scale)
+  std::array<double, 6> mean6{};  // quadratic: weighted means of the quadratic monomials
+  Matrix9d A9_pinv;               // quadratic: (sum w q̃ q̃^T)^+
+  Matrix9d N9;                    // quadratic: I - A9^+ A9
 };
 
 struct ShapeMatchingData {
@@ -55,7 +57,6 @@ struct ShapeMatchingData {
   std::vector<int> member;  // point id of each member
   std::vector<double> w;    // m / k of each member
   std::vector<double> q;    // 3 per member: rest offset from the cluster's centroid
-  std::vector<double> qt;   // quadratic mode: 9 per member (centred monomials of q / s)
   double diagonal = 1;
   double h0 = 1.0 / 240;
   double omega2 = 0;  // alpha / h0^2
@@ -63,7 +64,7 @@ struct ShapeMatchingData {
   std::size_t memory_bytes() const {
     return sizeof(*this) + to_size(P.size() + m.size() + inv_k.size()) * sizeof(double) +
            clusters.capacity() * sizeof(Cluster) + member.capacity() * sizeof(int) +
-           (w.capacity() + q.capacity() + qt.capacity()) * sizeof(double);
+           (w.capacity() + q.capacity()) * sizeof(double);
   }
 };
 
@@ -104,11 +105,12 @@ void symmetric_pinv(const Eigen::Matrix<double, D, D>& A, Eigen::Matrix<double, 
   }
 }
 
-// The 9 quadratic monomials of u.
-inline void monomials(const double u[3], double out[9]) {
-  out[0] = u[0], out[1] = u[1], out[2] = u[2];
-  out[3] = u[0] * u[0], out[4] = u[1] * u[1], out[5] = u[2] * u[2];
-  out[6] = u[0] * u[1], out[7] = u[1] * u[2], out[8] = u[2] * u[0];
+// The quadratic monomials (u_x^2, u_y^2, u_z^2, u_x u_y, u_y u_z, u_z u_x) of u = q * is,
+// minus their weighted means mu over the cluster (the quadratic part of the basis q̃).
+inline void quadratic_terms(const double* q, double is, const double* mu, double t[6]) {
+  const double u0 = q[0] * is, u1 = q[1] * is, u2 = q[2] * is;
+  t[0] = u0 * u0 - mu[0], t[1] = u1 * u1 - mu[1], t[2] = u2 * u2 - mu[2];
+  t[3] = u0 * u1 - mu[3], t[4] = u1 * u2 - mu[4], t[5] = u2 * u0 - mu[5];
 }
 
 class ShapeMatchingDeformer final : public Deformer {
@@ -319,26 +321,43 @@ class ShapeMatchingDeformer final : public Deformer {
       refit_rotation(S, R);
       const Eigen::Matrix3d Rm = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(R);
       if (mode == MatchMode::Quadratic) {
-        Matrix39d Apq = Matrix39d::Zero();
-        const double* qt = d.qt.data();
+        // The basis q̃ = (u, centred quadratic monomials of u), u = q / s, formed on the fly
+        // (cheaper than reading 9 stored values per member): its linear block of Ã_pq is S / s.
+        const double is = 1 / cl.s;
+        const double* mu = cl.mean6.data();
+        double A6[18] = {};  // Ã_pq's quadratic columns, row-major 3 x 6
         for (Eigen::Index j = cl.begin; j < cl.end; ++j) {
           const int i = ids[j];
           const double wx = w[j] * x[i], wy = w[j] * y[i], wz = w[j] * z[i];
-          const double* t = qt + 9 * j;
-          for (int k = 0; k < 9; ++k) {
-            Apq(0, k) += wx * t[k];
-            Apq(1, k) += wy * t[k];
-            Apq(2, k) += wz * t[k];
+          double t[6];
+          quadratic_terms(q + 3 * j, is, mu, t);
+          for (int k = 0; k < 6; ++k) {
+            A6[k] += wx * t[k];
+            A6[6 + k] += wy * t[k];
+            A6[12 + k] += wz * t[k];
           }
         }
+        Matrix39d Apq;
+        Apq.leftCols<3>() = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(S) * is;
+        Apq.rightCols<6>() = Eigen::Map<const Eigen::Matrix<double, 3, 6, Eigen::RowMajor>>(A6);
         Matrix39d Rt = Matrix39d::Zero();
         Rt.leftCols<3>() = cl.s * Rm;
         const Matrix39d A = Apq * cl.A9_pinv + Rt * cl.N9;
         const Matrix39d Tq = beta * A + (1 - beta) * Rt;
+        // Tq's linear block applied to u = q / s folded into one 3 x 3 on q.
+        const Eigen::Matrix3d L = Tq.leftCols<3>() * is;
+        const Eigen::Matrix<double, 3, 6> Q = Tq.rightCols<6>();
         for (Eigen::Index j = cl.begin; j < cl.end; ++j) {
           const int i = ids[j];
-          const Eigen::Map<const Eigen::Matrix<double, 9, 1>> t(qt + 9 * j);
-          const Eigen::Vector3d g = Tq * t;
+          const double* qj = q + 3 * j;
+          double t[6];
+          quadratic_terms(qj, is, mu, t);
+          double g[3];
+          for (int r = 0; r < 3; ++r) {
+            g[r] = L(r, 0) * qj[0] + L(r, 1) * qj[1] + L(r, 2) * qj[2] + Q(r, 0) * t[0] +
+                   Q(r, 1) * t[1] + Q(r, 2) * t[2] + Q(r, 3) * t[3] + Q(r, 4) * t[4] +
+                   Q(r, 5) * t[5];
+          }
           accumulate(single, i, g[0] + cx, g[1] + cy, g[2] + cz, gx, gy, gz, d);
         }
         continue;
@@ -733,7 +752,6 @@ Result<std::unique_ptr<Model>> make_shape_matching_model(const Eigen::MatrixX3d&
   d->member.reserve(total);
   d->w.reserve(total);
   d->q.reserve(3 * total);
-  if (options.mode == MatchMode::Quadratic) d->qt.reserve(9 * total);
   for (const auto& g : groups) {
     Cluster cl;
     cl.begin = to_index(d->member.size());
@@ -757,24 +775,19 @@ Result<std::unique_ptr<Model>> make_shape_matching_model(const Eigen::MatrixX3d&
     cl.s = std::sqrt(Aqq.trace() / cl.W);
     if (!(cl.s > 0)) cl.s = 1;
     if (options.mode == MatchMode::Quadratic) {
-      const std::size_t first = d->qt.size();
-      Eigen::Matrix<double, 9, 1> mean = Eigen::Matrix<double, 9, 1>::Zero();
+      const double is = 1 / cl.s;
+      const double zero[6] = {0, 0, 0, 0, 0, 0};
       for (Eigen::Index j = cl.begin; j < cl.end; ++j) {
-        const double u[3] = {d->q[to_size(3 * j)] / cl.s, d->q[to_size(3 * j + 1)] / cl.s,
-                             d->q[to_size(3 * j + 2)] / cl.s};
-        double t[9];
-        monomials(u, t);
-        for (int a = 0; a < 9; ++a) {
-          d->qt.push_back(t[a]);
-          mean[a] += d->w[to_size(j)] * t[a];
-        }
+        double t[6];
+        quadratic_terms(d->q.data() + 3 * j, is, zero, t);
+        for (int a = 0; a < 6; ++a) cl.mean6[to_size(a)] += d->w[to_size(j)] * t[a] / cl.W;
       }
-      mean /= cl.W;
       Matrix9d A9 = Matrix9d::Zero();
       for (Eigen::Index j = cl.begin; j < cl.end; ++j) {
-        Eigen::Map<Eigen::Matrix<double, 9, 1>> t(d->qt.data() + first +
-                                                  to_size(9 * (j - cl.begin)));
-        t -= mean;
+        const double* qj = d->q.data() + 3 * j;
+        Eigen::Matrix<double, 9, 1> t;
+        t.head<3>() = Eigen::Vector3d(qj[0], qj[1], qj[2]) * is;
+        quadratic_terms(qj, is, cl.mean6.data(), t.data() + 3);
         A9 += d->w[to_size(j)] * t * t.transpose();
       }
       symmetric_pinv<9>(A9, cl.A9_pinv, cl.N9);
