@@ -131,7 +131,9 @@ Result<std::unique_ptr<Model>> make_shape_matching_model(const Eigen::MatrixX3d&
                                                          const ShapeMatchingOptions& options);
 
 /// The simulation held by a solve state of a shape matching deformer (positions, velocities,
-/// time), for snapshots and for measuring it.
+/// time), for snapshots and for measuring it. The pointers are into the state: valid while it
+/// lives, their contents changed by its next solve or set_simulation_state; the figures are
+/// computed when the view is made.
 struct SimulationView {
   const Eigen::MatrixX3d* X = nullptr;      ///< #P x 3 positions
   const Eigen::MatrixX3d* V = nullptr;      ///< #P x 3 velocities (handles: their last motion)

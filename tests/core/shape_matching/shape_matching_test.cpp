@@ -716,6 +716,26 @@ TEST(ShapeMatching, ZeroTimePlacesHandlesAndStepsNothing) {
   EXPECT_EQ(s.X.bottomRows(7), P.bottomRows(7));
 }
 
+TEST(ShapeMatching, CancelledBetweenSubsteps) {
+  const Eigen::MatrixX3d P = cube_surface().V;
+  ShapeMatchingOptions o;
+  o.gravity = 9.81;
+  Sim s = make_sim(P, o, {0});
+  SolveOptions so;
+  so.drive.kind = Drive::Kind::Time;
+  so.drive.parameter = 1.0;  // 240 substeps
+  int polls = 0;
+  so.should_stop = [&polls] { return ++polls == 3; };
+  const Eigen::MatrixX3d target = Eigen::RowVector3d(1, 0, 0);
+  auto r = s.deformer->solve(target, s.X, so, *s.state);
+  ASSERT_TRUE(r.is_ok());
+  EXPECT_EQ(r->stop_reason, StopReason::Cancelled);
+  EXPECT_EQ(r->iterations, 3);  // polled before substeps 2, 3 and 4: stopped before the 4th
+  EXPECT_NEAR(view(s).time, 3.0 / 240, 1e-15);
+  // The handle stands where 3/240 of the interval put it (linear from its rest position).
+  EXPECT_LT((s.X.row(0) - Eigen::RowVector3d(3.0 / 240, 0, 0)).norm(), 1e-15);
+}
+
 TEST(ShapeMatching, KnightSwingsAfterADragAndSettles) {
   DEFORM_REQUIRE_SHARED("meshes/knight.off");
   auto mesh = read_mesh_file(shared_path("meshes/knight.off"));
