@@ -31,8 +31,8 @@
 // the velocity that reaches alpha of the way to the goal within one step; with alpha = 1, a body
 // at rest reaches its goal in one symplectic step. Damping is a drag on the absolute velocity
 // (1/s; it slows a moving body too, so momentum is conserved only with damping = 0).
-// Integrators, per substep of length h (h0, or shorter for the last one of a Drive::Time
-// interval that is not a multiple of h0):
+// Integrators, per substep of length h = T / ceil(T / h0) <= h0 (h0 itself for whole frames;
+// an interval T that is not a multiple of h0 is cut into equal shorter substeps):
 //   explicit_euler:   x += h v_n; v += h a(x_n, v_n). Grows the wobble unless damped enough:
 //                     a mode's amplitude changes by sqrt(1 - damping h + omega^2 h^2) per step
 //                     (with the goal frozen), so it needs damping > omega^2 h = alpha / h0 at
@@ -73,8 +73,8 @@
 //    the elapsed fraction of the interval put them).
 //  - SolveReport: iterations = substeps run; energies = the goal energy after each substep
 //    (bounded as kEnergyHistory), energy = the last: E = sum_i m_i |x_i - g_i|^2 / (M d^2),
-//    M the total mass, d the rest bounding-box diagonal (0 exactly on a rigid motion of the
-//    rest shape in rigid mode); stop_reason Direct; local_ms = the matches, global_ms = the
+//    M the total mass, d the rest bounding-box diagonal (0, to rounding, on a rigid motion of
+//    the rest shape in rigid mode); stop_reason Direct; local_ms = the matches, global_ms = the
 //    integration. The kinetic energy and the momenta: simulation_state().
 // Masses are normalized to a total of 1 (only their ratios matter: every force is per mass).
 // Single-threaded: the per-step cost is O(sum of the cluster sizes) with no allocation.
@@ -135,10 +135,11 @@ Result<std::unique_ptr<Model>> make_shape_matching_model(const Eigen::MatrixX3d&
 /// lives, their contents changed by its next solve or set_simulation_state; the figures are
 /// computed when the view is made.
 struct SimulationView {
-  const Eigen::MatrixX3d* X = nullptr;      ///< #P x 3 positions
-  const Eigen::MatrixX3d* V = nullptr;      ///< #P x 3 velocities (handles: their last motion)
-  const Eigen::VectorXd* masses = nullptr;  ///< #P, summing to 1
-  double time = 0;                          ///< seconds simulated so far
+  const Eigen::MatrixX3d* X = nullptr;  ///< #P x 3 positions
+  const Eigen::MatrixX3d* V = nullptr;  ///< #P x 3 velocities (handles: their last motion)
+  const Eigen::VectorXd* masses =
+      nullptr;                ///< #P, summing to 1 (the deformer's: it must outlive its states)
+  double time = 0;            ///< seconds simulated so far
   bool started = false;       ///< false until the first solve (or set_simulation_state)
   double kinetic_energy = 0;  ///< 1/2 sum m |v|^2 over every point
   Eigen::Vector3d momentum = Eigen::Vector3d::Zero();          ///< sum m v
