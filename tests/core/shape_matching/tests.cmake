@@ -8,3 +8,9 @@ deform_add_test(deform_core_shape_matching_tests
     core/shape_matching/clusters_test.cpp
   LIBS deform_core deform_scenario
   LABELS core)
+# allocation_test.cpp replaces the global allocation functions of the whole executable.
+deform_add_test(deform_core_shape_matching_allocation_tests
+  SOURCES
+    core/shape_matching/allocation_test.cpp
+  LIBS deform_core
+  LABELS core)
