@@ -134,9 +134,9 @@ TEST(ShapeMatching, RigidPoseWithUniformVelocityStaysRigidEveryIntegrator) {
       auto r = advance(s, kNoTargets, 1.0 / 60);
       ASSERT_TRUE(r.is_ok()) << name(i) << ": " << r.status().to_string();
       time += 1.0 / 60;
+      const Eigen::MatrixX3d expected = X0.rowwise() + (time * u).transpose();
+      ASSERT_LT(max_row_distance(s.X, expected), 1e-9) << name(i) << " frame " << f;
     }
-    const Eigen::MatrixX3d expected = X0.rowwise() + (time * u).transpose();
-    EXPECT_LT(max_row_distance(s.X, expected), 1e-9) << name(i);
     EXPECT_NEAR(view(s).time, time, 1e-12) << name(i);
   }
 }
@@ -587,8 +587,59 @@ TEST(ShapeMatching, LinearModeReproducesAVolumePreservingLinearMap) {
   o.beta = 1;
   Sim s = make_sim(P, o);
   s.X = X0;
-  ASSERT_TRUE(advance(s, kNoTargets, 0.5).is_ok());
-  EXPECT_LT(max_row_distance(s.X, X0), 1e-9);
+  // Every substep (a deviation would return after multiples of 6 steps at alpha = 1).
+  for (int k = 0; k < 7; ++k) {
+    ASSERT_TRUE(advance(s, kNoTargets, o.time_step / o.substeps).is_ok());
+    EXPECT_LT(max_row_distance(s.X, X0), 1e-9) << "substep " << k;
+  }
+}
+
+// The linear goal is divided by cbrt(det A): a uniformly scaled body is pulled back to its
+// rest volume (a goal that kept the fitted scale would hold it scaled).
+TEST(ShapeMatching, LinearModeRestoresTheVolume) {
+  const Eigen::MatrixX3d P = perturbed(icosphere(2).V, 0.02, 9);
+  ShapeMatchingOptions o;
+  o.mode = MatchMode::Linear;
+  o.beta = 1;
+  o.damping = 5;
+  Sim s = make_sim(P, o);
+  s.X = 1.2 * P;
+  ASSERT_GT(rigidity_error(P, s.X), 0.05);
+  ASSERT_TRUE(advance(s, kNoTargets, 4.0).is_ok());
+  EXPECT_LT(rigidity_error(P, s.X), 1e-4);
+}
+
+// A planar cluster does not span the normal direction: A_qq is singular, and its null space
+// is filled with the rotation, so an in-plane area-preserving stretch (det 1 in the plane) is
+// still a volume-preserving A and is reproduced exactly.
+TEST(ShapeMatching, LinearModeOnAPlanarGridUsesTheRotationAcrossThePlane) {
+  const Eigen::MatrixX3d P = grid(8, 6, 2.0, 1.5).V;  // z = 0
+  Eigen::Matrix3d A = Eigen::Matrix3d::Identity();
+  A(0, 0) = 1.25, A(1, 1) = 0.8, A(0, 1) = 0.2;  // in-plane, det 1
+  const Eigen::MatrixX3d X0 = transform(P, rotation(30, {1, 0, 1}) * A, {0, 0.5, 0});
+  ShapeMatchingOptions o = undamped(Integrator::SymplecticEuler, 1.0);
+  o.mode = MatchMode::Linear;
+  o.beta = 1;
+  Sim s = make_sim(P, o);
+  s.X = X0;
+  const double h0 = o.time_step / o.substeps;
+  // Checked after every substep: at alpha = 1 a deviation would oscillate with a period of
+  // exactly 6 symplectic steps (eigenvalues e^(+-i pi / 3)), back at X0 after multiples of 6.
+  for (int k = 0; k < 7; ++k) {
+    ASSERT_TRUE(advance(s, kNoTargets, h0).is_ok());
+    EXPECT_LT(max_row_distance(s.X, X0), 1e-9) << "substep " << k;
+  }
+  // And a rigid motion of it stays rigid in every mode.
+  for (MatchMode mode : {MatchMode::Rigid, MatchMode::Linear, MatchMode::Quadratic}) {
+    o.mode = mode;
+    Sim r = make_sim(P, o);
+    r.X = transform(P, rotation(70, {0, 1, 1}), {1, 2, 3});
+    const Eigen::MatrixX3d start = r.X;
+    for (int k = 0; k < 7; ++k) {
+      ASSERT_TRUE(advance(r, kNoTargets, h0).is_ok());
+      EXPECT_LT(max_row_distance(r.X, start), 1e-9) << static_cast<int>(mode) << " substep " << k;
+    }
+  }
 }
 
 TEST(ShapeMatching, PointCloudThroughTheRegistryEntry) {
