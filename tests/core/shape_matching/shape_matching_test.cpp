@@ -349,11 +349,14 @@ TEST(ShapeMatching, FreeFallFollowsTheParabolaToEachIntegratorsOrder) {
   }
 }
 
-// One free point at the centre of six pinned handles (+-x, +-y, +-z) in rigid mode: its goal is
-// the centroid (its rest offset q is 0), x / 7 with uniform masses, so it is a harmonic
-// oscillator x'' = -omega_e^2 x, omega_e^2 = (6 / 7) alpha / h0^2, x(t) = a cos(omega_e t).
-// Returns |x(T) - a cos(omega_e T)| for steps of h0 / refine.
-double oscillator_error(Integrator i, int refine, double T) {
+// One free point at the centre of six handles (+-x, +-y, +-z) in rigid mode: its goal is the
+// centroid (its rest offset q is 0), (x + 6 u t) / 7 with uniform masses when the handles move
+// at the velocity u along x, so it is a driven harmonic oscillator
+//   x'' = -omega_e^2 (x - u t),  omega_e^2 = (6 / 7) alpha / h0^2,
+//   x(t) = u t + a cos(omega_e t) - (u / omega_e) sin(omega_e t)  from x = a, x' = 0.
+// The handles moving makes the integrators evaluate them within each step (RK4's stages at
+// t + h / 2 and t + h). Returns |x(T) - the closed form| for steps of h0 / refine.
+double oscillator_error(Integrator i, int refine, double T, double u) {
   Eigen::MatrixX3d P(7, 3);
   P << 0, 0, 0, 1, 0, 0, -1, 0, 0, 0, 1, 0, 0, -1, 0, 0, 0, 1, 0, 0, -1;
   ShapeMatchingOptions o = undamped(i, 0.01);
@@ -361,13 +364,17 @@ double oscillator_error(Integrator i, int refine, double T) {
   Sim s = make_sim(P, o, {1, 2, 3, 4, 5, 6});
   const double a = 0.2;
   s.X(0, 0) = a;
-  const Eigen::MatrixX3d targets = P.bottomRows(6);
   const double h = o.time_step / refine;
   const int n = static_cast<int>(std::lround(T / h));
-  for (int k = 0; k < n; ++k) EXPECT_TRUE(advance(s, targets, h).is_ok());
+  for (int k = 0; k < n; ++k) {
+    Eigen::MatrixX3d targets = P.bottomRows(6);
+    targets.col(0).array() += u * (k + 1) * h;
+    EXPECT_TRUE(advance(s, targets, h).is_ok());
+  }
   const double omega = std::sqrt(6.0 / 7.0 * o.alpha) / o.time_step;
+  const double t = n * h;
   EXPECT_LT(std::abs(s.X(0, 1)) + std::abs(s.X(0, 2)), 1e-14);
-  return std::abs(s.X(0, 0) - a * std::cos(omega * n * h));
+  return std::abs(s.X(0, 0) - (u * t + a * std::cos(omega * t) - u / omega * std::sin(omega * t)));
 }
 
 TEST(ShapeMatching, HarmonicCaseConvergenceOrders) {
@@ -378,18 +385,22 @@ TEST(ShapeMatching, HarmonicCaseConvergenceOrders) {
     double lo, hi;
   };
   // RK4 on coarser steps: on the fine ones its error meets the rounding floor.
-  for (const Case& c :
-       {Case{Integrator::ExplicitEuler, 4, 0.85, 1.15},
-        Case{Integrator::SymplecticEuler, 4, 0.85, 1.15},
-        Case{Integrator::ImplicitEuler, 4, 0.85, 1.15}, Case{Integrator::Rk4, 1, 3.7, 4.3}}) {
-    const double e1 = oscillator_error(c.i, c.coarse, T);
-    const double e2 = oscillator_error(c.i, 2 * c.coarse, T);
-    const double e3 = oscillator_error(c.i, 4 * c.coarse, T);
-    const double order1 = std::log2(e1 / e2), order2 = std::log2(e2 / e3);
-    EXPECT_GT(order2, c.lo) << name(c.i) << " errors " << e1 << " " << e2 << " " << e3;
-    EXPECT_LT(order2, c.hi) << name(c.i) << " errors " << e1 << " " << e2 << " " << e3;
-    EXPECT_GT(order1, c.lo - 0.2) << name(c.i);
-    RecordProperty(std::string(name(c.i)) + "_order", std::to_string(order2));
+  for (double u : {0.0, 0.5}) {
+    for (const Case& c :
+         {Case{Integrator::ExplicitEuler, 4, 0.85, 1.15},
+          Case{Integrator::SymplecticEuler, 4, 0.85, 1.15},
+          Case{Integrator::ImplicitEuler, 4, 0.85, 1.15}, Case{Integrator::Rk4, 1, 3.7, 4.3}}) {
+      const double e1 = oscillator_error(c.i, c.coarse, T, u);
+      const double e2 = oscillator_error(c.i, 2 * c.coarse, T, u);
+      const double e3 = oscillator_error(c.i, 4 * c.coarse, T, u);
+      const double order1 = std::log2(e1 / e2), order2 = std::log2(e2 / e3);
+      const std::string label = std::string(name(c.i)) + " handle speed " + std::to_string(u);
+      EXPECT_GT(order2, c.lo) << label << " errors " << e1 << " " << e2 << " " << e3;
+      EXPECT_LT(order2, c.hi) << label << " errors " << e1 << " " << e2 << " " << e3;
+      EXPECT_GT(order1, c.lo - 0.2) << label;
+      RecordProperty(std::string(name(c.i)) + (u > 0 ? "_driven" : "") + "_order",
+                     std::to_string(order2));
+    }
   }
 }
 
