@@ -47,12 +47,19 @@ struct Cluster {
   Matrix9d N9;                    // quadratic: I - A9^+ A9
 };
 
+// Points are stored in an internal order: with several clusters, cluster by cluster (each point
+// where its first cluster lists it), so that a cluster's members are contiguous in memory but
+// for its overlap. Every per-point array below is in that order; the API's (the file's) order
+// is to_external[internal] (identity, and `permuted` false, for one cluster).
 struct ShapeMatchingData {
   ShapeMatchingOptions options;
   Eigen::Index n = 0;
-  Eigen::MatrixX3d P;     // rest positions
-  Eigen::VectorXd m;      // masses, sum 1
-  Eigen::VectorXd inv_k;  // 1 / (number of clusters holding the point)
+  bool permuted = false;
+  std::vector<int> to_external, to_internal;
+  Eigen::MatrixX3d P;          // rest positions
+  Eigen::VectorXd m;           // masses, sum 1
+  Eigen::VectorXd m_external;  // the same in the API's order (when permuted)
+  Eigen::VectorXd inv_k;       // 1 / (number of clusters holding the point)
   std::vector<Cluster> clusters;
   std::vector<int> member;  // point id of each member
   std::vector<double> w;    // m / k of each member
@@ -62,20 +69,33 @@ struct ShapeMatchingData {
   double omega2 = 0;  // alpha / h0^2
 
   std::size_t memory_bytes() const {
-    return sizeof(*this) + to_size(P.size() + m.size() + inv_k.size()) * sizeof(double) +
+    return sizeof(*this) +
+           to_size(P.size() + m.size() + m_external.size() + inv_k.size()) * sizeof(double) +
+           (to_external.capacity() + to_internal.capacity()) * sizeof(int) +
            clusters.capacity() * sizeof(Cluster) + member.capacity() * sizeof(int) +
            (w.capacity() + q.capacity()) * sizeof(double);
   }
 };
 
+// Rows of `from` (API order) into `to` (internal order), and back.
+void rows_to_internal(const ShapeMatchingData& d, const Eigen::MatrixX3d& from,
+                      Eigen::MatrixX3d& to) {
+  for (Eigen::Index i = 0; i < d.n; ++i) to.row(i) = from.row(d.to_external[to_size(i)]);
+}
+void rows_to_external(const ShapeMatchingData& d, const Eigen::MatrixX3d& from,
+                      Eigen::MatrixX3d& to) {
+  for (Eigen::Index i = 0; i < d.n; ++i) to.row(d.to_external[to_size(i)]) = from.row(i);
+}
+
 class ShapeMatchingState final : public SolveState {
  public:
   const void* owner = nullptr;
+  const ShapeMatchingData* data = nullptr;
   Eigen::Index n = 0;
   bool started = false;
   double time = 0;
-  Eigen::MatrixX3d X, V;  // the simulation
-  const Eigen::VectorXd* masses = nullptr;
+  Eigen::MatrixX3d X, V;    // the simulation (internal order)
+  Eigen::MatrixX3d Xe, Ve;  // the same in the API's order, when the data is permuted
   // Goals of the current X (valid when goals_valid: reused by the next substep).
   Eigen::MatrixX3d G;
   bool goals_valid = false;
@@ -119,7 +139,10 @@ class ShapeMatchingDeformer final : public Deformer {
       : data_(std::move(data)), constrained_(std::move(constrained)) {
     const ShapeMatchingData& d = *data_;
     is_handle_.assign(to_size(d.n), 0);
-    for (int v : constrained_) is_handle_[to_size(v)] = 1;
+    for (int v : constrained_) {
+      handles_.push_back(d.to_internal[to_size(v)]);
+      is_handle_[to_size(handles_.back())] = 1;
+    }
     for (Eigen::Index i = 0; i < d.n; ++i)
       if (!is_handle_[to_size(i)]) free_.push_back(static_cast<int>(i));
     // The implicit scheme's coupling of cluster centroid velocities through the free points
@@ -146,18 +169,23 @@ class ShapeMatchingDeformer final : public Deformer {
   bool iterative() const override { return false; }
   std::size_t memory_bytes() const override {
     return sizeof(*this) + data_->memory_bytes() +
-           (constrained_.capacity() + free_.capacity()) * sizeof(int) + is_handle_.capacity() +
-           to_size(B_.nonZeros()) * (sizeof(double) + sizeof(int));
+           (constrained_.capacity() + handles_.capacity() + free_.capacity()) * sizeof(int) +
+           is_handle_.capacity() + to_size(B_.nonZeros()) * (sizeof(double) + sizeof(int));
   }
 
   std::unique_ptr<SolveState> make_state() const override {
     const ShapeMatchingData& d = *data_;
     auto s = std::make_unique<ShapeMatchingState>();
     s->owner = this;
+    s->data = &d;
     s->n = d.n;
-    s->masses = &d.m;
     s->X = d.P;
     s->V.setZero(d.n, 3);
+    if (d.permuted) {
+      s->Xe.resize(d.n, 3);
+      rows_to_external(d, d.P, s->Xe);
+      s->Ve.setZero(d.n, 3);
+    }
     s->G.setZero(d.n, 3);
     s->R.assign(9 * d.clusters.size(), 0.0);
     for (std::size_t c = 0; c < d.clusters.size(); ++c)
@@ -203,13 +231,13 @@ class ShapeMatchingDeformer final : public Deformer {
                                   " (the initial positions of the simulation) is not finite");
         }
       }
-      st->X = X;
+      rows_to_internal(d, X, st->X);
       st->V.setZero();
       st->started = true;
       st->goals_valid = false;
     }
     for (std::size_t k = 0; k < constrained_.size(); ++k)
-      st->H0.row(to_index(k)) = st->X.row(constrained_[k]);
+      st->H0.row(to_index(k)) = st->X.row(handles_[k]);
 
     SolveReport report;
     report.stop_reason = StopReason::Direct;
@@ -241,7 +269,7 @@ class ShapeMatchingDeformer final : public Deformer {
     if (done == steps) {
       // The handles on their targets exactly (also for T = 0).
       for (std::size_t k = 0; k < constrained_.size(); ++k)
-        st->X.row(constrained_[k]) = targets.row(to_index(k));
+        st->X.row(handles_[k]) = targets.row(to_index(k));
       st->time = t0 + T;
       if (T == 0) st->goals_valid = false;
     }
@@ -250,7 +278,11 @@ class ShapeMatchingDeformer final : public Deformer {
     local_ms += ms_since(tl);
     const double e = goal_energy(*st);
     record_energy(e, report);
-    X = st->X;
+    rows_to_external(d, st->X, X);
+    if (d.permuted) {
+      st->Xe = X;
+      rows_to_external(d, st->V, st->Ve);
+    }
     if (!X.allFinite() || !st->V.allFinite() || !std::isfinite(e)) {
       return numerical_failure(
           "the shape matching simulation diverged (non-finite positions or velocities after " +
@@ -399,7 +431,7 @@ class ShapeMatchingDeformer final : public Deformer {
                      Eigen::MatrixX3d& Y) const {
     for (std::size_t k = 0; k < constrained_.size(); ++k) {
       const Eigen::Index r = to_index(k);
-      const int v = constrained_[k];
+      const int v = handles_[k];
       for (int a = 0; a < 3; ++a) Y(v, a) = (1 - f) * H0(r, a) + f * targets(r, a);
     }
   }
@@ -504,7 +536,7 @@ class ShapeMatchingDeformer final : public Deformer {
     place_handles(targets, st.H0, f1, st.X);
     if (T > 0) {
       for (std::size_t k = 0; k < constrained_.size(); ++k)
-        st.V.row(constrained_[k]) = (targets.row(to_index(k)) - st.H0.row(to_index(k))) / T;
+        st.V.row(handles_[k]) = (targets.row(to_index(k)) - st.H0.row(to_index(k))) / T;
     }
   }
 
@@ -523,7 +555,7 @@ class ShapeMatchingDeformer final : public Deformer {
     const double df = f1 - f0;
     for (std::size_t k = 0; k < constrained_.size(); ++k) {
       const Eigen::Index r = to_index(k);
-      st.Acc.row(constrained_[k]) = (targets.row(r) - st.H0.row(r)) * (df / h);
+      st.Acc.row(handles_[k]) = (targets.row(r) - st.H0.row(r)) * (df / h);
     }
     // b_c = sum_members w r / W_c (free points' r, handles' velocities).
     const Eigen::Index K = to_index(d.clusters.size());
@@ -588,8 +620,9 @@ class ShapeMatchingDeformer final : public Deformer {
   }
 
   std::shared_ptr<const ShapeMatchingData> data_;
-  std::vector<int> constrained_;
-  std::vector<int> free_;
+  std::vector<int> constrained_;  // API ids, sorted (the rows of targets)
+  std::vector<int> handles_;      // the same points' internal ids, in that order
+  std::vector<int> free_;         // internal ids of the unconstrained points
   std::vector<char> is_handle_;
   Eigen::SparseMatrix<double, Eigen::RowMajor> B_;
 };
@@ -733,15 +766,34 @@ Result<std::unique_ptr<Model>> make_shape_matching_model(const Eigen::MatrixX3d&
   auto d = std::make_shared<ShapeMatchingData>();
   d->options = options;
   d->n = n;
-  d->P = P;
-  d->m = masses / masses.sum();
+  const Eigen::VectorXd m_external = masses / masses.sum();
   const double diagonal = bounding_box(P).diagonal();
   d->diagonal = diagonal > 0 ? diagonal : 1.0;
   d->h0 = options.time_step / options.substeps;
   d->omega2 = options.alpha / (d->h0 * d->h0);
 
-  DEFORM_ASSIGN_OR_RETURN(const std::vector<std::vector<int>> groups,
-                          overlapping_clusters(P, d->m, options.clusters, options.cluster_overlap));
+  DEFORM_ASSIGN_OR_RETURN(
+      std::vector<std::vector<int>> groups,
+      overlapping_clusters(P, m_external, options.clusters, options.cluster_overlap));
+  // The internal order (ShapeMatchingData), and the clusters in it.
+  d->to_internal.assign(to_size(n), -1);
+  for (const auto& g : groups) {
+    for (int i : g) {
+      if (d->to_internal[to_size(i)] >= 0) continue;
+      d->to_internal[to_size(i)] = static_cast<int>(d->to_external.size());
+      d->to_external.push_back(i);
+    }
+  }
+  d->permuted = groups.size() > 1;
+  for (auto& g : groups) {
+    for (int& i : g) i = d->to_internal[to_size(i)];
+    std::sort(g.begin(), g.end());
+  }
+  d->P.resize(n, 3);
+  rows_to_internal(*d, P, d->P);
+  d->m.resize(n);
+  for (Eigen::Index i = 0; i < n; ++i) d->m[i] = m_external[d->to_external[to_size(i)]];
+  if (d->permuted) d->m_external = m_external;
   Eigen::VectorXd k = Eigen::VectorXd::Zero(n);
   std::size_t total = 0;
   for (const auto& g : groups) {
@@ -761,13 +813,13 @@ Result<std::unique_ptr<Model>> make_shape_matching_model(const Eigen::MatrixX3d&
       d->member.push_back(i);
       d->w.push_back(w);
       cl.W += w;
-      c0 += w * P.row(i).transpose();
+      c0 += w * d->P.row(i).transpose();
     }
     cl.end = to_index(d->member.size());
     c0 /= cl.W;
     Eigen::Matrix3d Aqq = Eigen::Matrix3d::Zero();
     for (Eigen::Index j = cl.begin; j < cl.end; ++j) {
-      const Eigen::Vector3d q = P.row(d->member[to_size(j)]).transpose() - c0;
+      const Eigen::Vector3d q = d->P.row(d->member[to_size(j)]).transpose() - c0;
       d->q.insert(d->q.end(), {q.x(), q.y(), q.z()});
       Aqq += d->w[to_size(j)] * q * q.transpose();
     }
@@ -800,15 +852,16 @@ Result<std::unique_ptr<Model>> make_shape_matching_model(const Eigen::MatrixX3d&
 Result<SimulationView> simulation_state(const SolveState& state) {
   const auto* st = dynamic_cast<const ShapeMatchingState*>(&state);
   if (!st) return invalid_argument("the solve state is not a shape matching state");
+  const ShapeMatchingData& d = *st->data;
   SimulationView view;
-  view.X = &st->X;
-  view.V = &st->V;
-  view.masses = st->masses;
+  view.X = d.permuted ? &st->Xe : &st->X;
+  view.V = d.permuted ? &st->Ve : &st->V;
+  view.masses = d.permuted ? &d.m_external : &d.m;
   view.time = st->time;
   view.started = st->started;
-  const Eigen::VectorXd& m = *st->masses;
+  const Eigen::VectorXd& m = *view.masses;
   for (Eigen::Index i = 0; i < st->n; ++i) {
-    const Eigen::Vector3d x = st->X.row(i).transpose(), v = st->V.row(i).transpose();
+    const Eigen::Vector3d x = view.X->row(i).transpose(), v = view.V->row(i).transpose();
     view.kinetic_energy += 0.5 * m[i] * v.squaredNorm();
     view.momentum += m[i] * v;
     view.angular_momentum += m[i] * x.cross(v);
@@ -827,8 +880,10 @@ Status set_simulation_state(SolveState& state, const Eigen::MatrixX3d& X, const 
   }
   if (!X.allFinite() || !V.allFinite() || !std::isfinite(time))
     return invalid_argument("set_simulation_state: positions, velocities and time must be finite");
-  st->X = X;
-  st->V = V;
+  const ShapeMatchingData& d = *st->data;
+  rows_to_internal(d, X, st->X);
+  rows_to_internal(d, V, st->V);
+  if (d.permuted) st->Xe = X, st->Ve = V;
   st->time = time;
   st->started = true;
   st->goals_valid = false;
