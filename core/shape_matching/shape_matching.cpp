@@ -548,8 +548,9 @@ class ShapeMatchingDeformer final : public Deformer {
     const double D = 1 + h * d.options.damping + h * h * w2;
     const double s = h * h * w2 / D;
     // r = (v + h omega^2 (g - x) + h gravity) / D for every row (handles' rows unused); in Acc.
-    st.Acc.noalias() = (st.V + (h * w2) * (st.G - st.X)) / D;
-    if (d.options.gravity != 0) st.Acc.col(1).array() -= h * d.options.gravity / D;
+    const double inv_d = 1 / D;  // one division, not one per entry
+    st.Acc.noalias() = inv_d * (st.V + (h * w2) * (st.G - st.X));
+    if (d.options.gravity != 0) st.Acc.col(1).array() -= h * d.options.gravity * inv_d;
     // Handle velocities over this substep, into their rows of Acc (they enter the cluster
     // means as known values).
     const double df = f1 - f0;
