@@ -145,6 +145,13 @@ class ShapeMatchingDeformer final : public Deformer {
     }
     for (Eigen::Index i = 0; i < d.n; ++i)
       if (!is_handle_[to_size(i)]) free_.push_back(static_cast<int>(i));
+    // Each member's share of its cluster's centroid velocity in the implicit step: 1 / k of
+    // its point, 0 for a handle (whose velocity is prescribed).
+    spread_.resize(d.member.size());
+    for (std::size_t j = 0; j < d.member.size(); ++j) {
+      const int i = d.member[j];
+      spread_[j] = is_handle_[to_size(i)] ? 0.0 : d.inv_k[i];
+    }
     // The implicit scheme's coupling of cluster centroid velocities through the free points
     // they share: B_cd = sum over free i in c and d of w_i / k_i / W_c (rows sum to <= 1).
     const Eigen::Index K = to_index(d.clusters.size());
@@ -170,7 +177,8 @@ class ShapeMatchingDeformer final : public Deformer {
   std::size_t memory_bytes() const override {
     return sizeof(*this) + data_->memory_bytes() +
            (constrained_.capacity() + handles_.capacity() + free_.capacity()) * sizeof(int) +
-           is_handle_.capacity() + to_size(B_.nonZeros()) * (sizeof(double) + sizeof(int));
+           is_handle_.capacity() + spread_.capacity() * sizeof(double) +
+           to_size(B_.nonZeros()) * (sizeof(double) + sizeof(int));
   }
 
   std::unique_ptr<SolveState> make_state() const override {
@@ -560,14 +568,15 @@ class ShapeMatchingDeformer final : public Deformer {
     }
     // b_c = sum_members w r / W_c (free points' r, handles' velocities).
     const Eigen::Index K = to_index(d.clusters.size());
+    const int* member = d.member.data();
     for (Eigen::Index c = 0; c < K; ++c) {
       const Cluster& cl = d.clusters[to_size(c)];
-      double b[3] = {0, 0, 0};
-      for (Eigen::Index j = cl.begin; j < cl.end; ++j) {
-        const int i = d.member[to_size(j)];
-        for (int a = 0; a < 3; ++a) b[a] += d.w[to_size(j)] * st.Acc(i, a);
+      for (int a = 0; a < 3; ++a) {
+        const double* r = st.Acc.col(a).data();
+        double b = 0;
+        for (Eigen::Index j = cl.begin; j < cl.end; ++j) b += d.w[to_size(j)] * r[member[j]];
+        st.Bc(c, a) = b / cl.W;
       }
-      for (int a = 0; a < 3; ++a) st.Bc(c, a) = b[a] / cl.W;
     }
     // V' = b + s B V' (B: free points shared between clusters); Jacobi from b.
     st.Vc = st.Bc;
@@ -586,17 +595,18 @@ class ShapeMatchingDeformer final : public Deformer {
     } else {
       for (Eigen::Index c = 0; c < K; ++c) {
         const Cluster& cl = d.clusters[to_size(c)];
-        for (Eigen::Index j = cl.begin; j < cl.end; ++j) {
-          const int i = d.member[to_size(j)];
-          if (is_handle_[to_size(i)]) continue;
-          const double f = s * d.inv_k[i];
-          for (int a = 0; a < 3; ++a) st.Acc(i, a) += f * st.Vc(c, a);
+        for (int a = 0; a < 3; ++a) {
+          double* r = st.Acc.col(a).data();
+          const double sv = s * st.Vc(c, a);
+          for (Eigen::Index j = cl.begin; j < cl.end; ++j) r[member[j]] += spread_[to_size(j)] * sv;
         }
       }
     }
-    for (int i : free_) {
-      st.V.row(i) = st.Acc.row(i);
-      st.X.row(i) += h * st.Acc.row(i);
+    for (int a = 0; a < 3; ++a) {
+      const double* r = st.Acc.col(a).data();
+      double* x = st.X.col(a).data();
+      double* v = st.V.col(a).data();
+      for (int i : free_) v[i] = r[i], x[i] += h * r[i];
     }
   }
 
@@ -624,6 +634,7 @@ class ShapeMatchingDeformer final : public Deformer {
   std::vector<int> constrained_;  // API ids, sorted (the rows of targets)
   std::vector<int> handles_;      // the same points' internal ids, in that order
   std::vector<int> free_;         // internal ids of the unconstrained points
+  std::vector<double> spread_;    // per cluster member (implicit step, above)
   std::vector<char> is_handle_;
   Eigen::SparseMatrix<double, Eigen::RowMajor> B_;
 };
