@@ -268,10 +268,11 @@ class ShapeMatchingDeformer final : public Deformer {
       local_ms += ms_since(tl);
       if (done > 0) record_energy(goal_energy(*st), report);
       tl = Clock::now();
+      const double stage_matches = local_ms;  // RK4's stage matches count as local time
       step(targets, h, f0, f1, T, *st, local_ms);
       if (d.options.ground_y) collide(*st);
       st->goals_valid = false;
-      global_ms += ms_since(tl);
+      global_ms += ms_since(tl) - (local_ms - stage_matches);
       st->time = t0 + h * static_cast<double>(done + 1);
     }
     if (done == steps) {
