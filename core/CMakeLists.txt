@@ -18,6 +18,7 @@ include(${CMAKE_CURRENT_SOURCE_DIR}/ffd/sources.cmake)
 include(${CMAKE_CURRENT_SOURCE_DIR}/arap2d/sources.cmake)
 include(${CMAKE_CURRENT_SOURCE_DIR}/multiscale/sources.cmake)
 include(${CMAKE_CURRENT_SOURCE_DIR}/vgl/sources.cmake)
+include(${CMAKE_CURRENT_SOURCE_DIR}/transfer/sources.cmake)
 
 # linalg/sparse_cholesky.cpp calls BLAS/LAPACK (dgemm, dpotrf, dtrsm) directly. Generic: the
 # libblas.so.3 / liblapack.so.3 that CHOLMOD links too (Debian alternatives -> OpenBLAS), so that
