@@ -209,15 +209,10 @@ class TransferDeformer final : public Deformer {
     local_ms += ms_since(t0);
     if (!std::isfinite(energy)) return numerical_failure("the transfer energy is not finite");
 
-    SolveReport report;
-    report.iterations = 1;
-    report.energy = std::max(0.0, energy) / static_cast<double>(d.pair_source.size());
-    report.energies.assign(1, report.energy);
-    report.converged = true;
-    report.stop_reason = StopReason::Direct;
+    // Rounding can leave an exact fit's energy a little below zero.
+    SolveReport report = detail::direct_report(global_ms, std::max(0.0, energy),
+                                               static_cast<double>(d.pair_source.size()), start);
     report.local_ms = local_ms;
-    report.global_ms = global_ms;
-    report.total_ms = ms_since(start);
     return report;
   }
 
