@@ -240,6 +240,61 @@ TEST(Transfer, TheResultMinimizesThePapersEnergy) {
   }
 }
 
+TEST(Transfer, MatchesThePapersFullSystemWithNormalVertexUnknowns) {
+  // The oracle: the paper's least squares as written, min ||A x - c|| over the target's
+  // vertices and one normal vertex per target triangle, one row block per pair (so a target
+  // triangle with k sources weighs k times), vertex 0 held at rest; solved densely by QR.
+  // The model eliminates the normal vertices per triangle and pins the translation otherwise;
+  // both agree up to a translation.
+  const TriangleMesh source = blob(3, 15, {1, 1, 1}), target = blob(2, 15, {1.2, 0.9, 1});
+  Markers markers;  // the coarse target's vertices are the fine source's first ones
+  for (int v = 0; v < target.vertex_count(); v += 7) markers.emplace_back(v, v);
+  auto c = marker_correspondence(source, target, markers);
+  ASSERT_TRUE(c.is_ok()) << c.status().to_string();
+  const auto pairs = c->pairs;
+  ASSERT_GT(pairs.size(), 2 * static_cast<std::size_t>(target.face_count()));  // several per target
+  auto model = make_transfer_model(target, source, std::move(c).value());
+  ASSERT_TRUE(model.is_ok()) << model.status().to_string();
+  auto d = (*model)->factorize({});
+  ASSERT_TRUE(d.is_ok());
+  Rig r{std::move(model).value(), std::move(d).value(), nullptr};
+  r.state = r.deformer->make_state();
+  const Eigen::MatrixX3d pose = twisted(source.V);
+  Eigen::MatrixX3d X;
+  ASSERT_TRUE(transfer(r, pose, X).is_ok());
+
+  const Eigen::Index n = target.vertex_count(), m = target.face_count();
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(3 * static_cast<Eigen::Index>(pairs.size()), n + m);
+  Eigen::MatrixXd C(A.rows(), 3);
+  for (std::size_t p = 0; p < pairs.size(); ++p) {
+    const auto [s, t] = pairs[p];
+    const Eigen::Vector3i fs = source.F.row(s), ft = target.F.row(t);
+    const Eigen::Matrix3d S =
+        triangle_frame(pose.row(fs[0]), pose.row(fs[1]), pose.row(fs[2])) *
+        triangle_frame(source.V.row(fs[0]), source.V.row(fs[1]), source.V.row(fs[2])).inverse();
+    const Eigen::Matrix3d Vi =
+        triangle_frame(target.V.row(ft[0]), target.V.row(ft[1]), target.V.row(ft[2])).inverse();
+    // Q = [x2 - x1, x3 - x1, x4 - x1] Vi: column j of Q is sum_i (x_{i+1} - x1) Vi(i, j).
+    const Eigen::Index cols[4] = {ft[0], ft[1], ft[2], n + t};
+    for (int j = 0; j < 3; ++j) {
+      const Eigen::Index row = 3 * static_cast<Eigen::Index>(p) + j;
+      for (int i = 0; i < 3; ++i) {
+        A(row, cols[i + 1]) += Vi(i, j);
+        A(row, cols[0]) -= Vi(i, j);
+      }
+      C.row(row) = S.col(j).transpose();  // coordinate r of column j
+    }
+  }
+  // Hold vertex 0 at rest: move its column to the right-hand side.
+  C -= A.col(0) * target.V.row(0);
+  const Eigen::MatrixXd Y = A.rightCols(n + m - 1).colPivHouseholderQr().solve(C);
+  Eigen::MatrixX3d want(n, 3);
+  want.row(0) = target.V.row(0);
+  want.bottomRows(n - 1) = Y.topRows(n - 1);
+  EXPECT_LT(error_up_to_translation(X, want), 1e-9 * diagonal(want));
+  EXPECT_GT(error_up_to_translation(want, target.V), 1e-2);  // a pose, not the rest shape
+}
+
 TEST(Transfer, HandlesMeetTheirTargetsAndKeepRigidMotionsExact) {
   const TriangleMesh source = blob(3, 9, {1, 1, 1}), target = blob(3, 10, {1.1, 0.9, 1.3});
   const std::vector<int> handles{0, 17, 200, 401};
