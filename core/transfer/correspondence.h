@@ -12,6 +12,10 @@
 // `closest_steps` solves with w_C rising geometrically from 1 to `closest_weight`, c_v
 // recomputed before each from the latest result. The three coordinates share one matrix; it
 // changes with w_C, so each step factorizes anew (the same pattern).
+// Units: E_S and E_I are dimensionless (gradients), E_C is a squared length in the meshes'
+// units, so the weights' balance depends on the scale: the defaults are the paper's, for its
+// horse and camel (../shared/meshes/transfer, camel diagonal 1.4). Scale the meshes to about
+// that size, or w_C by 1 / scale^2, for other data.
 // c_v is the nearest target *vertex* whose normal makes less than 90 degrees with the deformed
 // source vertex's normal (area-weighted vertex normals); a vertex with no such target vertex
 // gets no closest-point term in that step. (The paper takes the closest valid point on the

@@ -19,9 +19,14 @@
 // 3-column back-substitution.
 //
 // Correspondence: with the same triangles in both meshes (equal F), triangle f follows triangle
-// f (option correspondence=auto); otherwise, or with correspondence=markers, the paper's
-// correspondence phase from the marker pairs (auxiliary input "markers": target vertex, source
-// vertex), computed once when the model is built (precompute_figures: correspondence_ms).
+// f (option correspondence=auto; markers, if given, are then not used); otherwise, or with
+// correspondence=markers, the paper's correspondence phase from the marker pairs (auxiliary
+// input "markers": target vertex, source vertex, the order of ModelInputs::markers), computed
+// once when the model is built. precompute_figures(): correspondence_ms (with its parts
+// correspondence_deformation_ms and correspondence_matching_ms; 0 for one to one), pairs,
+// target_triangles_covered, source_triangles_paired, normal_fallbacks and, after the
+// correspondence phase, closest_distance (the deformed source's mean distance to its closest
+// target vertices, in the meshes' units).
 //
 // Translation: E is invariant under translating a connected component of the target. The
 // constrained vertices (handles, optional; any set, also none) meet their targets exactly; in
@@ -37,6 +42,14 @@
 // every linear map of the source. A general linear map of the source is *not* carried exactly
 // onto a different target: its gradients take normals to the deformed normals, not to A n
 // (triangle_frames.h).
+//
+// Model::factorize(constrained): any sorted, unique set of target vertices in range except all
+// of them (InvalidArgument otherwise), the empty set included; NumericalFailure when the
+// factorization fails. Deformer::solve(targets, X, options, state): `targets` has one row per
+// constrained vertex (none for the empty set); options.drive must be Drive::Kind::Pose with a
+// pose of #source V rows. Errors: InvalidArgument for another drive, a pose of the wrong size
+// or with a non-finite vertex (named), wrong target or X shapes (check_solve_inputs);
+// NumericalFailure when the result is not finite.
 //
 // SolveReport: iterations = 1, StopReason::Direct; energy = E / #pairs at the solution (the mean
 // squared Frobenius residual per pair, dimensionless); local_ms = source gradients, right-hand
