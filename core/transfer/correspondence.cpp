@@ -109,8 +109,9 @@ Status check_options(const CorrespondenceOptions& o) {
 Status check_markers(const TriangleMesh& source, const TriangleMesh& target,
                      const std::vector<std::pair<int, int>>& markers) {
   if (markers.empty())
-    return invalid_argument("the correspondence of meshes of different connectivity needs "
-                            "markers (target vertex, source vertex pairs); none were given");
+    return invalid_argument(
+        "the correspondence of meshes of different connectivity needs "
+        "markers (target vertex, source vertex pairs); none were given");
   std::vector<int> marked(to_size(source.vertex_count()), -1);
   for (std::size_t k = 0; k < markers.size(); ++k) {
     const auto [t, s] = markers[k];
@@ -224,9 +225,9 @@ Result<TriangleCorrespondence> marker_correspondence(
   ts = {};
   ti = {};
   const Eigen::SparseMatrix<double> AIt = AI.transpose();
-  Eigen::SparseMatrix<double> K0 = Eigen::SparseMatrix<double>(AS.transpose() * AS) *
-                                       options.smoothness_weight +
-                                   Eigen::SparseMatrix<double>(AIt * AI) * options.identity_weight;
+  Eigen::SparseMatrix<double> K0 =
+      Eigen::SparseMatrix<double>(AS.transpose() * AS) * options.smoothness_weight +
+      Eigen::SparseMatrix<double>(AIt * AI) * options.identity_weight;
   // Identity right-hand side: coordinate r of row 3 i + c is I(r, c).
   Eigen::MatrixX3d CI = Eigen::MatrixX3d::Zero(3 * m, 3);
   for (Eigen::Index i = 0; i < m; ++i)
@@ -237,9 +238,9 @@ Result<TriangleCorrespondence> marker_correspondence(
   Eigen::MatrixX3d x(N, 3);
   x.topRows(n) = source.V;
   for (Eigen::Index i = 0; i < m; ++i)
-    x.row(n + i) = normal_vertex(source.V.row(KF(i, 0)), source.V.row(KF(i, 1)),
-                                 source.V.row(KF(i, 2)))
-                       .transpose();
+    x.row(n + i) =
+        normal_vertex(source.V.row(KF(i, 0)), source.V.row(KF(i, 1)), source.V.row(KF(i, 2)))
+            .transpose();
 
   const std::vector<int> target_kept = kept_triangles(target);
   const Eigen::MatrixX3i TF = rows_of(target.F, target_kept);
@@ -325,14 +326,14 @@ Result<TriangleCorrespondence> marker_correspondence(
   pairs.reserve(to_size(m + TF.rows()));
   for (Eigen::Index i = 0; i < m; ++i) {
     const Eigen::Vector3d ni = sn.row(i).transpose();
-    const int j = target_grid.nearest(sc.row(i).transpose(),
-                                      [&](int t) { return tn.row(t).dot(ni) > 0; });
+    const int j =
+        target_grid.nearest(sc.row(i).transpose(), [&](int t) { return tn.row(t).dot(ni) > 0; });
     if (j >= 0) pairs.emplace_back(kept[to_size(i)], target_kept[to_size(j)]);
   }
   for (Eigen::Index j = 0; j < TF.rows(); ++j) {
     const Eigen::Vector3d nj = tn.row(j).transpose();
-    int i = source_grid.nearest(tc.row(j).transpose(),
-                                [&](int s) { return sn.row(s).dot(nj) > 0; });
+    int i =
+        source_grid.nearest(tc.row(j).transpose(), [&](int s) { return sn.row(s).dot(nj) > 0; });
     if (i < 0) {
       i = source_grid.nearest(tc.row(j).transpose());
       ++out.normal_fallbacks;

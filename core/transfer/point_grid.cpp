@@ -47,7 +47,8 @@ PointGrid::PointGrid(const Eigen::MatrixX3d& points) : points_(points) {
   for (std::size_t c = 0; c < cell_count; ++c) start_[c + 1] += start_[c];
   ids_.resize(to_size(n));
   std::vector<int> next(start_.begin(), start_.end() - 1);
-  for (Eigen::Index p = 0; p < n; ++p) ids_[to_size(next[to_size(cell[to_size(p)])]++)] = static_cast<int>(p);
+  for (Eigen::Index p = 0; p < n; ++p)
+    ids_[to_size(next[to_size(cell[to_size(p)])]++)] = static_cast<int>(p);
 }
 
 Eigen::Vector3i PointGrid::cell_of(const Eigen::Vector3d& p) const {

@@ -47,8 +47,8 @@ struct TargetTriangle {
 
 struct TransferData {
   TransferOptions options;
-  int n = 0;         // target vertices
-  int source_n = 0;  // source vertices
+  int n = 0;              // target vertices
+  int source_n = 0;       // source vertices
   Eigen::MatrixX3d rest;  // target rest positions
   Eigen::RowVector3d source_mean = Eigen::RowVector3d::Zero();
   std::vector<SourceTriangle> sources;  // the source triangles in some pair
@@ -80,9 +80,8 @@ class TransferState final : public SolveState {
 class TransferDeformer final : public Deformer {
  public:
   TransferDeformer(std::shared_ptr<const TransferData> data, std::vector<int> constrained,
-                   ConstraintSplit split, std::vector<int> handle_row,
-                   std::vector<char> follows, Coupling coupling,
-                   std::optional<SparseCholesky> solver)
+                   ConstraintSplit split, std::vector<int> handle_row, std::vector<char> follows,
+                   Coupling coupling, std::optional<SparseCholesky> solver)
       : data_(std::move(data)),
         constrained_(std::move(constrained)),
         split_(std::move(split)),
@@ -128,8 +127,9 @@ class TransferDeformer final : public Deformer {
     if (!st) return detail::foreign_state();
     const Drive& drive = options.drive;
     if (drive.kind != Drive::Kind::Pose || !drive.pose)
-      return invalid_argument("transfer is driven by source poses: the solve needs a drive of "
-                              "kind pose (a whole source pose)");
+      return invalid_argument(
+          "transfer is driven by source poses: the solve needs a drive of "
+          "kind pose (a whole source pose)");
     const Eigen::MatrixX3d& P = *drive.pose;
     if (P.rows() != d.source_n)
       return invalid_argument("the pose has " + std::to_string(P.rows()) +
@@ -245,8 +245,8 @@ class TransferModel final : public Model {
                                 " is out of range [0, " + std::to_string(d.n) + ")");
       if (k > 0 && v <= constrained[k - 1])
         return invalid_argument("constrained vertices must be sorted and unique (" +
-                                std::to_string(constrained[k - 1]) + " then " +
-                                std::to_string(v) + ")");
+                                std::to_string(constrained[k - 1]) + " then " + std::to_string(v) +
+                                ")");
     }
     if (d.n > 0 && to_index(constrained.size()) == d.n)
       return invalid_argument("every vertex is constrained: nothing is left to transfer");
@@ -278,9 +278,9 @@ class TransferModel final : public Model {
       DEFORM_ASSIGN_OR_RETURN(SparseCholesky s, SparseCholesky::factorize(Auu, d.options.solver));
       solver.emplace(std::move(s));
     }
-    return std::unique_ptr<Deformer>(new TransferDeformer(
-        data_, constrained, std::move(split), std::move(handle_row), std::move(follows),
-        std::move(coupling), std::move(solver)));
+    return std::unique_ptr<Deformer>(new TransferDeformer(data_, constrained, std::move(split),
+                                                          std::move(handle_row), std::move(follows),
+                                                          std::move(coupling), std::move(solver)));
   }
 
  private:
@@ -293,16 +293,16 @@ Result<std::unique_ptr<Model>> prepare_transfer(const MethodSpec&, const OptionR
   const TriangleMesh* target = std::get_if<TriangleMesh>(&mesh);
   if (!target) return invalid_argument("method 'transfer' takes a triangle mesh as its target");
   if (!inputs.source_rest)
-    return invalid_argument("method 'transfer' needs the source's reference mesh: the "
-                            "auxiliary input 'source_rest'");
+    return invalid_argument(
+        "method 'transfer' needs the source's reference mesh: the "
+        "auxiliary input 'source_rest'");
   const TriangleMesh& source = *inputs.source_rest;
   TransferOptions o;
   DEFORM_ASSIGN_OR_RETURN(o.solver, read_solver(r));
   CorrespondenceOptions co;
   co.solver = o.solver;
   DEFORM_ASSIGN_OR_RETURN(const int mode, r.get_enum("correspondence"));
-  DEFORM_ASSIGN_OR_RETURN(co.smoothness_weight,
-                          r.get_double("smoothness_weight", 0, true, 1e12));
+  DEFORM_ASSIGN_OR_RETURN(co.smoothness_weight, r.get_double("smoothness_weight", 0, true, 1e12));
   DEFORM_ASSIGN_OR_RETURN(co.identity_weight, r.get_double("identity_weight", 0, false, 1e12));
   DEFORM_ASSIGN_OR_RETURN(co.closest_weight, r.get_double("closest_weight", 0, true, 1e12));
   DEFORM_ASSIGN_OR_RETURN(co.closest_steps, r.get_int("closest_steps", 0, 100));

@@ -106,14 +106,15 @@ class HorseCamel : public ::testing::Test {
       return;
     }
     s_->deformer = std::move(d).value();
-    std::printf("horse %d V / %d F -> camel %d V / %d F, %zu markers\n",
-                s_->horse.vertex_count(), s_->horse.face_count(), s_->camel.vertex_count(),
-                s_->camel.face_count(), s_->markers.size());
-    std::printf("correspondence %.0f ms (deformation %.0f, matching %.0f), model %.0f ms, "
-                "factorization %.0f ms, %zu pairs, %d normal fallbacks\n",
-                s_->correspondence_ms, s_->correspondence.deformation_ms,
-                s_->correspondence.matching_ms, s_->model_ms, s_->factorize_ms,
-                s_->correspondence.pairs.size(), s_->correspondence.normal_fallbacks);
+    std::printf("horse %d V / %d F -> camel %d V / %d F, %zu markers\n", s_->horse.vertex_count(),
+                s_->horse.face_count(), s_->camel.vertex_count(), s_->camel.face_count(),
+                s_->markers.size());
+    std::printf(
+        "correspondence %.0f ms (deformation %.0f, matching %.0f), model %.0f ms, "
+        "factorization %.0f ms, %zu pairs, %d normal fallbacks\n",
+        s_->correspondence_ms, s_->correspondence.deformation_ms, s_->correspondence.matching_ms,
+        s_->model_ms, s_->factorize_ms, s_->correspondence.pairs.size(),
+        s_->correspondence.normal_fallbacks);
     std::printf("closest-point distance per step (of the camel's diagonal %.3f):",
                 bounding_box(s_->camel.V).diagonal());
     for (double d2 : s_->correspondence.closest_distance) std::printf(" %.4f", d2);
@@ -158,7 +159,10 @@ TEST_F(HorseCamel, EveryCamelTriangleHasASourceAndMarkersCorrespond) {
         break;
       }
     }
-    if (found) ++matched; else unmatched.push_back(h);
+    if (found)
+      ++matched;
+    else
+      unmatched.push_back(h);
   }
   std::printf("markers whose triangles correspond: %d of %zu\n", matched, s.markers.size());
   EXPECT_EQ(matched, static_cast<int>(s.markers.size()));
@@ -171,7 +175,8 @@ std::vector<Eigen::Matrix3d> mapped_gradients(const Shared& s, const Eigen::Matr
                                    Eigen::Matrix3d::Zero());
   std::vector<int> count(sum.size(), 0);
   for (const auto& [src, tgt] : s.correspondence.pairs) {
-    sum[static_cast<std::size_t>(tgt)] += Eigen::Map<const Eigen::Matrix3d>(Q.row(src).eval().data());
+    sum[static_cast<std::size_t>(tgt)] +=
+        Eigen::Map<const Eigen::Matrix3d>(Q.row(src).eval().data());
     ++count[static_cast<std::size_t>(tgt)];
   }
   for (std::size_t t = 0; t < sum.size(); ++t)
@@ -225,10 +230,9 @@ TEST_F(HorseCamel, GallopPosesTransferToTheCamel) {
         if (M.determinant() < kCompressed) ++flipped_compressed;
       }
       // Gradient reproduction: the camel's own gradient (normal vertex from its posed normal).
-      const Eigen::Matrix3d T = triangle_frame(X.row(t[0]), X.row(t[1]), X.row(t[2])) *
-                                triangle_frame(s.camel.V.row(t[0]), s.camel.V.row(t[1]),
-                                               s.camel.V.row(t[2]))
-                                    .inverse();
+      const Eigen::Matrix3d T =
+          triangle_frame(X.row(t[0]), X.row(t[1]), X.row(t[2])) *
+          triangle_frame(s.camel.V.row(t[0]), s.camel.V.row(t[1]), s.camel.V.row(t[2])).inverse();
       residual += (T - M).norm();
       baseline += (Eigen::Matrix3d::Identity() - M).norm();
       ++counted;
@@ -259,15 +263,15 @@ TEST_F(HorseCamel, GallopPosesTransferToTheCamel) {
       cos_sum += cosine;
       if (cosine > 0.5) ++agreeing;
     }
-    std::printf("%s: %.2f / %.2f ms per pose (min / median of 5; back-substitution %.2f), "
-                "energy %.4f, collapsed %d, flipped vs rest %d (horse itself %d), flipped vs "
-                "the horse's turn %d of %d (%d where the horse compresses to det < %.2f, as %d "
-                "horse triangles do); mean |T - S| %.4f (rest pose %.4f); markers moving %d, "
-                "agreeing (cos > 0.5) %d, mean cos %.3f\n",
-                name, ms.front(), ms[ms.size() / 2], last.global_ms, last.energy, collapsed,
-                flipped_rest, horse_flipped, flipped_source, counted, flipped_compressed,
-                kCompressed, horse_compressed, residual, baseline, moving, agreeing,
-                moving ? cos_sum / moving : 0.0);
+    std::printf(
+        "%s: %.2f / %.2f ms per pose (min / median of 5; back-substitution %.2f), "
+        "energy %.4f, collapsed %d, flipped vs rest %d (horse itself %d), flipped vs "
+        "the horse's turn %d of %d (%d where the horse compresses to det < %.2f, as %d "
+        "horse triangles do); mean |T - S| %.4f (rest pose %.4f); markers moving %d, "
+        "agreeing (cos > 0.5) %d, mean cos %.3f\n",
+        name, ms.front(), ms[ms.size() / 2], last.global_ms, last.energy, collapsed, flipped_rest,
+        horse_flipped, flipped_source, counted, flipped_compressed, kCompressed, horse_compressed,
+        residual, baseline, moving, agreeing, moving ? cos_sum / moving : 0.0);
     EXPECT_EQ(collapsed, 0) << name;
     EXPECT_LT(flipped_source, kFlipAllowance * counted) << name;
     EXPECT_LT(residual, 0.5 * baseline) << name;

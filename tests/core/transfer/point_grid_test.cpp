@@ -24,8 +24,7 @@ int brute_nearest(const Eigen::MatrixX3d& P, const Eigen::Vector3d& q,
   return best;
 }
 
-void expect_matches_brute_force(const Eigen::MatrixX3d& P, const std::string& what,
-                                unsigned seed) {
+void expect_matches_brute_force(const Eigen::MatrixX3d& P, const std::string& what, unsigned seed) {
   const PointGrid grid(P);
   std::mt19937 rng{seed};
   std::uniform_real_distribution<double> u(-1.5, 1.5);
@@ -34,7 +33,8 @@ void expect_matches_brute_force(const Eigen::MatrixX3d& P, const std::string& wh
     const Eigen::Vector3d x(u(rng), u(rng), u(rng));
     const int m = mod(rng);
     const auto accept = [m](int id) { return id % m == 0; };
-    EXPECT_EQ(grid.nearest(x), brute_nearest(P, x, {})) << what << " seed " << seed << " query " << q;
+    EXPECT_EQ(grid.nearest(x), brute_nearest(P, x, {}))
+        << what << " seed " << seed << " query " << q;
     double d2 = -1;
     const int got = grid.nearest(x, accept, &d2);
     const int want = brute_nearest(P, x, accept);

@@ -79,13 +79,16 @@ TriangleMesh blob(int level, unsigned seed, const Eigen::Vector3d& stretch) {
   const double a = u(rng), b = u(rng), c = u(rng);
   for (Eigen::Index v = 0; v < m.V.rows(); ++v) {
     const Eigen::Vector3d p = m.V.row(v);
-    const double r = 1 + a * std::sin(3 * p.x()) + b * std::cos(2 * p.y() + p.z()) + c * p.x() * p.z();
+    const double r =
+        1 + a * std::sin(3 * p.x()) + b * std::cos(2 * p.y() + p.z()) + c * p.x() * p.z();
     m.V.row(v) = (r * p).cwiseProduct(stretch).transpose();
   }
   return m;
 }
 
-double diagonal(const Eigen::MatrixX3d& V) { return bounding_box(V).diagonal(); }
+double diagonal(const Eigen::MatrixX3d& V) {
+  return bounding_box(V).diagonal();
+}
 
 // max_v |X_v - Y_v - t| for the best translation t (the mean difference).
 double error_up_to_translation(const Eigen::MatrixX3d& X, const Eigen::MatrixX3d& Y) {
@@ -128,9 +131,9 @@ double brute_energy(const TriangleMesh& target, const TriangleMesh& source,
     std::vector<Eigen::Matrix3d> S;
     for (; i < pairs.size() && pairs[i].second == t; ++i) {
       const Eigen::Vector3i f = source.F.row(pairs[i].first);
-      S.push_back(triangle_frame(P.row(f[0]), P.row(f[1]), P.row(f[2])) *
-                  triangle_frame(source.V.row(f[0]), source.V.row(f[1]), source.V.row(f[2]))
-                      .inverse());
+      S.push_back(
+          triangle_frame(P.row(f[0]), P.row(f[1]), P.row(f[2])) *
+          triangle_frame(source.V.row(f[0]), source.V.row(f[1]), source.V.row(f[2])).inverse());
     }
     const Eigen::Vector3i g = target.F.row(t);
     const Eigen::Matrix3d Vi =
@@ -205,10 +208,12 @@ TEST(Transfer, SelfTransferReproducesAnyPoseAndAnyLinearMap) {
   // reflection) of the source gives that map of the target.
   Eigen::Matrix3d A;
   A << 1.3, 0.4, -0.2, 0.1, 0.7, 0.3, -0.25, 0.2, 1.6;
-  for (const Eigen::Matrix3d& L : {A, Eigen::Matrix3d(A * Eigen::Vector3d(1, -1, 1).asDiagonal())}) {
+  for (const Eigen::Matrix3d& L :
+       {A, Eigen::Matrix3d(A * Eigen::Vector3d(1, -1, 1).asDiagonal())}) {
     const Eigen::MatrixX3d mapped = mesh.V * L.transpose();
     ASSERT_TRUE(transfer(r, mapped, X).is_ok());
-    EXPECT_LT((X - mapped).cwiseAbs().maxCoeff(), 1e-9 * diagonal(mapped)) << "det " << L.determinant();
+    EXPECT_LT((X - mapped).cwiseAbs().maxCoeff(), 1e-9 * diagonal(mapped))
+        << "det " << L.determinant();
   }
 }
 
