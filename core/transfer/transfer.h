@@ -12,8 +12,9 @@
 //   E(x) = sum over pairs ||Q_t(x) - S_s||_F^2       (the paper's section 4; no area weights),
 // the target's fourth vertices included. Each fourth vertex appears in its own triangle's terms
 // only, so it is eliminated per triangle exactly (the Schur complement of the triangle's 4 x 4
-// block leaves k E_t E_t^T on its three corners, E_t = G_top - c g4^T 3 x 3, and E_t Sigma_t^T
-// in b, Sigma_t the sum of its sources' S): the normal equations K x = b are #target V x
+// block leaves k E_t E_t^T on its three corners and E_t Sigma_t^T in b, with E_t =
+// G_top - c g4^T (3 x 3; G_top the first three rows of G, g4 its fourth, c_j = g_j . g4 /
+// |g4|^2) and Sigma_t the sum of its sources' S): the normal equations K x = b are #target V x
 // #target V, with the sparsity of the mesh's edges, and give the paper's solution exactly. A
 // target triangle with k pairs weighs k times (the paper's sum over pairs is
 // k ||Q_t - mean S||^2 plus a constant). K is factorized once per constraint set
