@@ -192,6 +192,15 @@ TEST_F(HorseCamel, GallopPosesTransferToTheCamel) {
   const Shared& s = *s_;
   auto state = s.deformer->make_state();
   const double diag = bounding_box(s.camel.V).diagonal();
+  {
+    // Whatever the correspondence, the horse's reference pose gives the camel's.
+    SolveOptions o;
+    o.drive.kind = Drive::Kind::Pose;
+    o.drive.pose = &s.horse.V;
+    Eigen::MatrixX3d X = Eigen::MatrixX3d::Zero(s.camel.vertex_count(), 3);
+    ASSERT_TRUE(s.deformer->solve(Eigen::MatrixX3d(0, 3), X, o, *state).is_ok());
+    EXPECT_LT((X - s.camel.V).cwiseAbs().maxCoeff(), 1e-9 * diag);
+  }
   for (const char* name : kPoses) {
     const TriangleMesh pose = load(name);
     ASSERT_EQ(pose.F, s.horse.F) << name;

@@ -337,6 +337,30 @@ TEST(Transfer, EachComponentFollowsTheSourcesMeanDisplacement) {
   EXPECT_LT(((X - two.V).rowwise() - t).cwiseAbs().maxCoeff(), 1e-9 * diagonal(two.V));
 }
 
+TEST(Transfer, WeightlessTrianglesTakeNoPart) {
+  // A zero-area triangle (its third corner on the first edge) whose third corner is in no
+  // other triangle: no frame, no term; that vertex is a component of its own and follows the
+  // source's mean displacement, the rest stays exact.
+  TriangleMesh m = blob(2, 16, {1, 1, 1});
+  const int a = m.F(0, 0), b = m.F(0, 1), extra = m.vertex_count();
+  m.V.conservativeResize(extra + 1, 3);
+  m.V.row(extra) = 0.5 * (m.V.row(a) + m.V.row(b));
+  m.F.conservativeResize(m.F.rows() + 1, 3);
+  m.F.row(m.F.rows() - 1) << a, b, extra;
+  Rig r = rig(m, m);
+  ASSERT_TRUE(r.deformer);
+  EXPECT_EQ(r.model->precompute_figures().at("target_triangles_covered"), m.face_count() - 1);
+  Eigen::MatrixX3d X;
+  ASSERT_TRUE(transfer(r, m.V, X).is_ok());
+  EXPECT_LT((X - m.V).cwiseAbs().maxCoeff(), 1e-9 * diagonal(m.V));
+  const Eigen::Matrix3d R = rotation(0.7, {0, 1, 1});
+  const Eigen::MatrixX3d pose = m.V * R.transpose();
+  ASSERT_TRUE(transfer(r, pose, X).is_ok());
+  EXPECT_LT(error_up_to_translation(X.topRows(extra), pose.topRows(extra)), 1e-9 * diagonal(m.V));
+  const Eigen::RowVector3d shift = pose.colwise().mean() - m.V.colwise().mean();
+  EXPECT_LT((X.row(extra) - m.V.row(extra) - shift).norm(), 1e-12);
+}
+
 TEST(Transfer, TheCorrespondencePhaseMatchesAMeshToItself) {
   // The source deformed toward itself, with markers at their own positions, stays at rest
   // (every term is zero there), so each triangle's nearest compatible centroid is its own.
