@@ -46,10 +46,9 @@ struct Rig {
   std::unique_ptr<SolveState> state;
 };
 
-Rig rig(const TriangleMesh& target, const TriangleMesh& source, const Markers* markers = nullptr,
-        const std::vector<int>& constrained = {}, const MethodOptions& options = {}) {
+// A model factorized for `constrained`, and a state (empty members after a failure).
+Rig rig_of(Result<std::unique_ptr<Model>> m, const std::vector<int>& constrained = {}) {
   Rig r;
-  auto m = build(target, source, markers, options);
   EXPECT_TRUE(m.is_ok()) << m.status().to_string();
   if (!m.is_ok()) return r;
   r.model = std::move(m).value();
@@ -59,6 +58,17 @@ Rig rig(const TriangleMesh& target, const TriangleMesh& source, const Markers* m
   r.deformer = std::move(d).value();
   r.state = r.deformer->make_state();
   return r;
+}
+
+// Through the method's spec (prepare), as a session builds it.
+Rig rig(const TriangleMesh& target, const TriangleMesh& source, const Markers* markers = nullptr,
+        const std::vector<int>& constrained = {}, const MethodOptions& options = {}) {
+  return rig_of(build(target, source, markers, options), constrained);
+}
+
+// From a given correspondence (make_transfer_model), without handles.
+Rig rig_from(const TriangleMesh& target, const TriangleMesh& source, TriangleCorrespondence c) {
+  return rig_of(make_transfer_model(target, source, std::move(c)));
 }
 
 Result<SolveReport> transfer(const Rig& r, const Eigen::MatrixX3d& pose, Eigen::MatrixX3d& X,
@@ -222,12 +232,8 @@ TEST(Transfer, TheResultMinimizesThePapersEnergy) {
   auto c = identical_correspondence(source, target);
   ASSERT_TRUE(c.is_ok());
   const auto pairs = c->pairs;
-  auto model = make_transfer_model(target, source, std::move(c).value());
-  ASSERT_TRUE(model.is_ok()) << model.status().to_string();
-  auto d = (*model)->factorize({});
-  ASSERT_TRUE(d.is_ok());
-  Rig r{std::move(model).value(), std::move(d).value(), nullptr};
-  r.state = r.deformer->make_state();
+  const Rig r = rig_from(target, source, std::move(c).value());
+  ASSERT_TRUE(r.deformer);
   const Eigen::MatrixX3d pose = twisted(source.V);
   Eigen::MatrixX3d X;
   auto rep = transfer(r, pose, X);
@@ -258,12 +264,8 @@ TEST(Transfer, MatchesThePapersFullSystemWithNormalVertexUnknowns) {
   ASSERT_TRUE(c.is_ok()) << c.status().to_string();
   const auto pairs = c->pairs;
   ASSERT_GT(pairs.size(), 2 * static_cast<std::size_t>(target.face_count()));  // several per target
-  auto model = make_transfer_model(target, source, std::move(c).value());
-  ASSERT_TRUE(model.is_ok()) << model.status().to_string();
-  auto d = (*model)->factorize({});
-  ASSERT_TRUE(d.is_ok());
-  Rig r{std::move(model).value(), std::move(d).value(), nullptr};
-  r.state = r.deformer->make_state();
+  const Rig r = rig_from(target, source, std::move(c).value());
+  ASSERT_TRUE(r.deformer);
   const Eigen::MatrixX3d pose = twisted(source.V);
   Eigen::MatrixX3d X;
   ASSERT_TRUE(transfer(r, pose, X).is_ok());
