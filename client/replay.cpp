@@ -75,7 +75,8 @@ void settle(EditClient& edit, Clock::time_point last_sent, double seconds, Repla
     const v1::SolveStats& st = f.frame.stats();
     result->settle.push_back({ms_between(last_sent, f.decoded), st.energy(),
                               static_cast<int>(st.iterations()), st.converged(),
-                              f.frame.refinement()});
+                              f.frame.refinement(), st.solve_ms(), st.local_ms(), st.global_ms(),
+                              st.encode_ms()});
   }
   {
     std::lock_guard lock(mu);
@@ -103,7 +104,11 @@ nlohmann::json settle_report(const ReplayOptions& options, const ReplayResult& r
                       {"energy", r.energy},
                       {"iterations", r.iterations},
                       {"converged", r.converged},
-                      {"refinement", r.refinement}});
+                      {"refinement", r.refinement},
+                      {"solve_ms", r.solve_ms},
+                      {"local_ms", r.local_ms},
+                      {"global_ms", r.global_ms},
+                      {"encode_ms", r.encode_ms}});
   }
   const SettleSummary s = summarize_settle(result);
   json summary = {{"seconds", options.settle_s},

@@ -52,6 +52,10 @@ struct SettleRecord {
   int iterations = 0;  ///< of this frame's solve
   bool converged = false;
   bool refinement = false;  ///< marked as a refinement by the server
+  double solve_ms = 0;      ///< the server's: this frame's solve, its local and global steps
+  double local_ms = 0;
+  double global_ms = 0;
+  double encode_ms = 0;
 };
 
 /// The energy of the newest frame (the last update's answer, or a settle frame) at given times
@@ -99,7 +103,7 @@ grpc::Status replay(DeformClient& client, const Scenario& scenario, const Replay
 
 /// The JSON report: {"scenario","method","frames":[...],"latency_ms":{p50,p90,p99,max,mean},
 /// "bits_per_vertex",...}; with settling, "settle":[{t_ms,energy,iterations,converged,
-/// refinement}...] and "settle_summary" (SettleSummary; with a reference energy, each energy's
+/// refinement,solve_ms,local_ms,global_ms,encode_ms}...] and "settle_summary" (SettleSummary; with a reference energy, each energy's
 /// relative excess over it too).
 nlohmann::json replay_report(const Scenario& scenario, const ReplayOptions& options,
                              const ReplayResult& result);

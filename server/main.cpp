@@ -79,6 +79,10 @@ int main(int argc, char** argv) {
                  "that comes during a refinement ends it after the current iteration)")
       ->capture_default_str()
       ->check(CLI::Range(0, 60'000));
+  app.add_option("--refine-chunk-iterations", options.stream.refine_chunk_iterations,
+                 "iterations per refinement frame")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 10'000));
   app.add_option("--refine-anderson", options.stream.refine_anderson,
                  "ARAP refinement after the handles stop: Anderson acceleration with this window "
                  "(0 = plain iterations; the drag's iterations are never accelerated)")

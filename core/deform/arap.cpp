@@ -272,6 +272,10 @@ class ArapState final : public detail::ArapTimedState {
   std::unique_ptr<AndersonAcceleration> anderson;
   Eigen::MatrixX3d anderson_T;
   bool anderson_valid = false;
+  // The pending (deferred) local step belongs to an accelerated iteration from x_before: it is
+  // run as that iteration's accelerated step (its pair recorded in the history), so deferring
+  // changes no accelerated iterate either.
+  bool deferred_accelerated = false;
   LargeVector<double> x_before, x_plain;
 
   WorkerPool* threads(int requested, WorkerPool* lent = nullptr) {
@@ -522,6 +526,7 @@ Status ArapDeformer::global_step(ArapState& st, WorkerPool* pool) const {
 AndersonAcceleration* ArapDeformer::prepare_anderson(ArapState& st, int window) const {
   if (window <= 0) {
     st.anderson_valid = false;
+    st.deferred_accelerated = false;
     return nullptr;
   }
   const Eigen::Index size = 3 * static_cast<Eigen::Index>(data_->n);
@@ -535,6 +540,7 @@ AndersonAcceleration* ArapDeformer::prepare_anderson(ArapState& st, int window) 
     st.anderson->reset();
     st.anderson_T = st.T;
     st.anderson_valid = true;
+    st.deferred_accelerated = false;  // its pair belongs to other targets
   }
   return st.anderson.get();
 }
@@ -595,12 +601,17 @@ Result<SolveReport> ArapDeformer::solve(const Eigen::MatrixX3d& targets, Eigen::
     st->has_rotations = true;
     st->deferred = false;
   } else if (st->deferred) {
-    // The previous solve's last local step, deferred: fit the rotations of its result now.
-    // Its energy belongs to the previous targets: reported when this solve ends deferred too,
-    // but not a base for this solve's tolerance test (as in an undeferred run).
-    test.previous = local_step(*st, pool);
+    // The previous solve's last local step, deferred: fit the rotations of its result now
+    // (accelerated, when it was an accelerated iteration of these same targets). Its energy
+    // belongs to the previous targets: reported when this solve ends deferred too, but not a
+    // base for this solve's tolerance test (as in an undeferred run).
+    AndersonAcceleration* pending = prepare_anderson(*st, options.accelerate);
+    test.previous = pending && st->deferred_accelerated
+                        ? accelerated_local_step(*st, *pending, st->last_energy, pool)
+                        : local_step(*st, pool);
     st->last_energy = test.previous;
     st->deferred = false;
+    st->deferred_accelerated = false;
   } else {
     test.previous = st->last_energy;  // reported if this solve ends deferred after one iteration
   }
@@ -613,6 +624,7 @@ Result<SolveReport> ArapDeformer::solve(const Eigen::MatrixX3d& targets, Eigen::
     DEFORM_RETURN_IF_ERROR(global_step(*st, pool));
     if (k == iterations && options.defer_last_local_step) {
       st->deferred = true;
+      st->deferred_accelerated = aa != nullptr;
       report.iterations = k;
       break;
     }
@@ -644,8 +656,13 @@ Result<SolveReport> ArapDeformer::solve(const Eigen::MatrixX3d& targets, Eigen::
 double ArapDeformer::finish_deferred(SolveState& state, int threads) const {
   auto* st = detail::own_state<ArapState>(state, this);
   if (!st || !st->deferred || !st->has_rotations) return -1;
-  const double energy = local_step(*st, st->threads(threads));
+  WorkerPool* pool = st->threads(threads);
+  const double energy =
+      st->deferred_accelerated && st->anderson && st->anderson_valid
+          ? accelerated_local_step(*st, *st->anderson, st->last_energy, pool)
+          : local_step(*st, pool);
   st->deferred = false;
+  st->deferred_accelerated = false;
   st->last_energy = energy;
   if (!std::isfinite(energy)) {
     st->has_rotations = false;  // the next solve starts again from its X

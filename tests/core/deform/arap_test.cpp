@@ -326,6 +326,65 @@ TEST(Arap, DeferringTheLastLocalStepGivesExactlyTheSamePositions) {
   }
 }
 
+// An accelerated refinement in chunks (as deformd's: accelerate, each chunk's last local step
+// deferred and finished while its frame travels, or by the next chunk) iterates exactly as
+// the undeferred one: the deferred step is that iteration's accelerated step, its pair kept in
+// the history. (A deferred chunk returns its last global step's positions, before that step's
+// acceleration; the iterates after it are the same.) (When it was a plain fit with its pair dropped, armadillo-wave's settle took
+// 32 iterations to reach +1.1% of the converged energy instead of 24 to +1.0%.)
+TEST(Arap, DeferringInAcceleratedChunksGivesTheUndeferredIterates) {
+  const TriangleMesh m = icosphere(3);
+  const std::vector<int> c = spread_constraints(m, 8, 5);
+  Eigen::MatrixX3d targets = rows(m.V, c);
+  for (Eigen::Index k = 0; k < targets.rows(); ++k)
+    if (targets(k, 2) > 0.3) targets.row(k) += Eigen::RowVector3d(0.6, 0, 0.3);
+  Rig plain = make_rig("arap", m, {}, c);
+  Rig finished = make_rig("arap", m, {}, c);
+  Rig lazy = make_rig("arap", m, {}, c);
+  Eigen::MatrixX3d Xp = m.V, Xf = m.V, Xl = m.V;
+  // The drag's solve first (not accelerated), then 6 accelerated chunks of 4 iterations.
+  for (Rig* r : {&plain, &finished, &lazy}) {
+    Eigen::MatrixX3d& X = r == &plain ? Xp : r == &finished ? Xf : Xl;
+    ASSERT_TRUE(run(*r, targets, X, 1).is_ok());
+  }
+  SolveOptions o;
+  o.max_iterations = 4;
+  o.tolerance = 0;
+  o.threads = 1;
+  o.accelerate = 5;
+  SolveOptions deferred = o;
+  deferred.defer_last_local_step = true;
+  int accelerated_differs = 0;
+  for (int chunk = 1; chunk <= 6; ++chunk) {
+    auto p = plain.deformer->solve(targets, Xp, o, *plain.state);
+    auto f = finished.deformer->solve(targets, Xf, deferred, *finished.state);
+    auto l = lazy.deformer->solve(targets, Xl, deferred, *lazy.state);
+    ASSERT_TRUE(p.is_ok() && f.is_ok() && l.is_ok());
+    // The iterations before the deferred one report the same energies.
+    ASSERT_EQ(f->energies.size(), 3u);
+    ASSERT_EQ(l->energies.size(), 3u);
+    for (std::size_t k = 0; k < 3; ++k) {
+      EXPECT_EQ(f->energies[k], p->energies[k]) << "chunk " << chunk << " iteration " << k;
+      EXPECT_EQ(l->energies[k], p->energies[k]) << "chunk " << chunk << " iteration " << k;
+    }
+    EXPECT_DOUBLE_EQ(finished.deformer->finish_deferred(*finished.state, 1), p->energy);
+    accelerated_differs += p->energies.size() > 1;
+  }
+  // A last chunk undeferred: the same positions.
+  ASSERT_TRUE(finished.deformer->solve(targets, Xf, o, *finished.state).is_ok());
+  ASSERT_TRUE(lazy.deformer->solve(targets, Xl, o, *lazy.state).is_ok());
+  ASSERT_TRUE(plain.deformer->solve(targets, Xp, o, *plain.state).is_ok());
+  EXPECT_EQ(Xf, Xp);
+  EXPECT_EQ(Xl, Xp);
+  // The chunks did accelerate (the plain iteration would reach other positions).
+  Rig unaccelerated = make_rig("arap", m, {}, c);
+  Eigen::MatrixX3d Xu = m.V;
+  ASSERT_TRUE(run(unaccelerated, targets, Xu, 1).is_ok());
+  ASSERT_TRUE(run(unaccelerated, targets, Xu, 28).is_ok());
+  EXPECT_GT(max_row_distance(Xu, Xp), 1e-9);
+  EXPECT_GT(accelerated_differs, 0);
+}
+
 TEST(Arap, IterationControlsAndCancellation) {
   const TriangleMesh m = icosphere(2);
   const std::vector<int> c = spread_constraints(m, 6, 6);
