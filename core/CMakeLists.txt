@@ -18,6 +18,8 @@ include(${CMAKE_CURRENT_SOURCE_DIR}/ffd/sources.cmake)
 include(${CMAKE_CURRENT_SOURCE_DIR}/arap2d/sources.cmake)
 include(${CMAKE_CURRENT_SOURCE_DIR}/multiscale/sources.cmake)
 include(${CMAKE_CURRENT_SOURCE_DIR}/vgl/sources.cmake)
+include(${CMAKE_CURRENT_SOURCE_DIR}/shape_matching/sources.cmake)
+include(${CMAKE_CURRENT_SOURCE_DIR}/transfer/sources.cmake)
 include(${CMAKE_CURRENT_SOURCE_DIR}/interpolate/sources.cmake)
 include(${CMAKE_CURRENT_SOURCE_DIR}/register/sources.cmake)
 

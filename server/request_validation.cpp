@@ -94,6 +94,11 @@ Result<std::vector<std::pair<std::string, Mesh>>> parse_inputs(const SessionSpec
           "auxiliary input 'cage' is a tetrahedral mesh; a cage is a "
           "closed triangle mesh (or a planar polygon)");
     }
+    if (a.role != "cage" && is_volume(*mesh)) {
+      return invalid_argument("auxiliary input '" + a.role +
+                              "' is a tetrahedral mesh; the shape-to-shape methods take "
+                              "triangle meshes");
+    }
     out.emplace_back(a.role, std::move(mesh).value());
   }
   for (const std::string& role : method.inputs) {
@@ -275,14 +280,31 @@ Result<PreparedSession> prepare_session(const SessionSpec& spec, const ServerOpt
   DEFORM_ASSIGN_OR_RETURN(out.method, find_method(spec.method.empty() ? "arap" : spec.method));
   DEFORM_RETURN_IF_ERROR(check_has_elements(out.parsed.mesh, *out.method));
   out.options = effective_options(*out.method, spec.options);
+  if (reserve) {
+    // A method whose peak exceeds the default estimate parse_mesh reserved: the difference.
+    DEFORM_ASSIGN_OR_RETURN(const double per_vertex,
+                            estimated_peak_bytes_per_vertex(*out.method, out.options));
+    const double extra =
+        (per_vertex - static_cast<double>(options.limits.estimated_bytes_per_vertex)) *
+        static_cast<double>(vertex_count(out.parsed.mesh));
+    if (extra > 0) {
+      DEFORM_RETURN_IF_ERROR(reserve(static_cast<std::size_t>(std::min(extra, 1e18)),
+                                     "the method's system (its estimated peak)"));
+    }
+  }
   out.quantization = spec.quantization > 0 ? spec.quantization : options.quantization;
   DEFORM_ASSIGN_OR_RETURN(
       out.grid,
       QuantizationGrid::for_bounds(bounding_box(positions(out.parsed.mesh)), out.quantization));
   DEFORM_ASSIGN_OR_RETURN(out.inputs, parse_inputs(spec, *out.method, options.limits));
   ModelInputs inputs;
-  for (const auto& [role, mesh] : out.inputs)
-    if (role == "cage") inputs.cage = &std::get<TriangleMesh>(mesh);
+  for (const auto& [role, mesh] : out.inputs) {
+    const TriangleMesh* triangles = std::get_if<TriangleMesh>(&mesh);
+    if (role == "cage") inputs.cage = triangles;
+    if (role == "target") inputs.target = triangles;
+    if (role == "source_rest") inputs.source_rest = triangles;
+    if (role == "pose") inputs.pose = triangles;
+  }
   inputs.lattice = spec.lattice;
   if (reserve) {
     DEFORM_ASSIGN_OR_RETURN(
