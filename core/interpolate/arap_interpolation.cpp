@@ -23,6 +23,7 @@
 #include "linalg/worker_pool.h"
 #include "mesh/components.h"
 #include "mesh/triangle_shape.h"
+#include "transfer/triangle_frames.h"
 
 namespace deform {
 
@@ -81,16 +82,12 @@ namespace {
 
 using Data = ArapInterpolation::Data;
 
-// Rows of an element's edge matrix: corner k - corner 0 for k = 1..corners-1, then (triangles)
-// Sumner's scaled normal (e1 x e2) / sqrt(|e1 x e2|) (zero for a degenerate triangle).
+// An element's edge matrix: corner k - corner 0 for k = 1..corners-1; a triangle's third column
+// is Sumner's scaled normal (transfer/triangle_frames.h; zero for a degenerate triangle).
 Eigen::Matrix3d edge_matrix(const Eigen::MatrixX3d& V, const int* f, int corners) {
+  if (corners == 3) return triangle_frame(V.row(f[0]), V.row(f[1]), V.row(f[2]));
   Eigen::Matrix3d E;
-  for (int k = 1; k < corners; ++k) E.col(k - 1) = (V.row(f[k]) - V.row(f[0])).transpose();
-  if (corners == 3) {
-    const Eigen::Vector3d c = E.col(0).cross(E.col(1));
-    const double l = std::sqrt(c.norm());
-    E.col(2) = l > 0 ? Eigen::Vector3d(c / l) : Eigen::Vector3d::Zero();
-  }
+  for (int k = 1; k < 4; ++k) E.col(k - 1) = (V.row(f[k]) - V.row(f[0])).transpose();
   return E;
 }
 
