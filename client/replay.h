@@ -103,8 +103,8 @@ grpc::Status replay(DeformClient& client, const Scenario& scenario, const Replay
 
 /// The JSON report: {"scenario","method","frames":[...],"latency_ms":{p50,p90,p99,max,mean},
 /// "bits_per_vertex",...}; with settling, "settle":[{t_ms,energy,iterations,converged,
-/// refinement,solve_ms,local_ms,global_ms,encode_ms}...] and "settle_summary" (SettleSummary; with a reference energy, each energy's
-/// relative excess over it too).
+/// refinement,solve_ms,local_ms,global_ms,encode_ms}...] and "settle_summary" (SettleSummary; with
+/// a reference energy, each energy's relative excess over it too).
 nlohmann::json replay_report(const Scenario& scenario, const ReplayOptions& options,
                              const ReplayResult& result);
 

@@ -657,10 +657,9 @@ double ArapDeformer::finish_deferred(SolveState& state, int threads) const {
   auto* st = detail::own_state<ArapState>(state, this);
   if (!st || !st->deferred || !st->has_rotations) return -1;
   WorkerPool* pool = st->threads(threads);
-  const double energy =
-      st->deferred_accelerated && st->anderson && st->anderson_valid
-          ? accelerated_local_step(*st, *st->anderson, st->last_energy, pool)
-          : local_step(*st, pool);
+  const double energy = st->deferred_accelerated && st->anderson && st->anderson_valid
+                            ? accelerated_local_step(*st, *st->anderson, st->last_energy, pool)
+                            : local_step(*st, pool);
   st->deferred = false;
   st->deferred_accelerated = false;
   st->last_energy = energy;

@@ -337,8 +337,7 @@ Result<SolveReport> VglDeformer::solve(const Eigen::MatrixX3d& targets, Eigen::M
             ? tolerance > 0 && detail::small_estimated_excess(
                                    (st->X - st->X_previous).norm() * rms_scale, 1.0, moves)
             : previous >= 0 && tolerance > 0 &&
-                  (std::abs(previous - normalized) <= tolerance * previous ||
-                   normalized <= 1e-28);
+                  (std::abs(previous - normalized) <= tolerance * previous || normalized <= 1e-28);
     const bool stop = !converged && !last && options.should_stop && options.should_stop();
     // Local step for the next iteration (or solve), unless deferred.
     if ((last || converged || stop) && options.defer_last_local_step) {

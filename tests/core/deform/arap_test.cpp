@@ -330,8 +330,9 @@ TEST(Arap, DeferringTheLastLocalStepGivesExactlyTheSamePositions) {
 // deferred and finished while its frame travels, or by the next chunk) iterates exactly as
 // the undeferred one: the deferred step is that iteration's accelerated step, its pair kept in
 // the history. (A deferred chunk returns its last global step's positions, before that step's
-// acceleration; the iterates after it are the same.) (When it was a plain fit with its pair dropped, armadillo-wave's settle took
-// 32 iterations to reach +1.1% of the converged energy instead of 24 to +1.0%.)
+// acceleration; the iterates after it are the same.) (When it was a plain fit with its pair
+// dropped, armadillo-wave's settle took 32 iterations to reach +1.1% of the converged energy
+// instead of 24 to +1.0%.)
 TEST(Arap, DeferringInAcceleratedChunksGivesTheUndeferredIterates) {
   const TriangleMesh m = icosphere(3);
   const std::vector<int> c = spread_constraints(m, 8, 5);

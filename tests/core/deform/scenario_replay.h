@@ -24,7 +24,7 @@ struct Replay {
   int iterations = 0;  ///< total over all frames
   int frames = 0;
   double seconds = 0;
-  std::string error;  ///< non-empty on failure
+  std::string error;          ///< non-empty on failure
   int settle_iterations = 0;  ///< iterations of the settle after the last frame
   bool settled = false;       ///< the settle converged
 };
