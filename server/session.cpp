@@ -75,6 +75,8 @@ Result<GroupsResult> Session::set_groups(std::vector<VertexGroup> groups,
   result.constrained = set.constrained().size();
   result.free = static_cast<std::size_t>(control_count()) - result.constrained;
 
+  std::unique_ptr<SolveState> prepared = deformer->make_state();
+  const Deformer* prepared_for = deformer.get();
   auto binding = std::make_shared<Binding>();
   Eigen::MatrixX3d targets = set.rest_targets(control_rest());
   binding->groups = std::move(set);
@@ -84,6 +86,8 @@ Result<GroupsResult> Session::set_groups(std::vector<VertexGroup> groups,
     std::lock_guard lock(mu_);
     binding->generation = next_generation_++;
     binding_ = std::move(binding);
+    prepared_state_ = std::move(prepared);
+    prepared_for_ = prepared_for;
     solved_targets_ = targets;
     targets_ = std::move(targets);
     ++edit_version_;
@@ -336,7 +340,14 @@ bool Session::solve_and_publish(SolveJob& job) {
 
   if (job.binding->generation != solved_generation_) {
     X_ = rest_positions();
-    solve_state_ = deformer.make_state();
+    std::unique_ptr<SolveState> prepared;
+    {
+      std::lock_guard lock(mu_);
+      if (prepared_for_ == &deformer) prepared = std::move(prepared_state_);
+      prepared_state_.reset();
+      prepared_for_ = nullptr;
+    }
+    solve_state_ = prepared ? std::move(prepared) : deformer.make_state();
     solved_generation_ = job.binding->generation;
     // The rest pose is the exact solution of rest targets, for every method.
     X_targets_ = job.binding->groups.rest_targets(control_rest());
@@ -467,6 +478,8 @@ std::size_t Session::release_factorization() {
   released->factorization_bytes = binding_->factorization_bytes;
   binding_ = std::move(released);
   solve_state_.reset();
+  prepared_state_.reset();
+  prepared_for_ = nullptr;
   solved_generation_ = 0;  // the next solve starts from rest: the warm start went with it
   return freed;
 }

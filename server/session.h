@@ -302,6 +302,11 @@ class Session : public std::enable_shared_from_this<Session> {
   SolveReport X_report_;        ///< the solve that gave X_
   std::unique_ptr<SolveState> solve_state_;
   std::uint64_t solved_generation_ = 0;
+  // A solve state made by set_groups on its caller's thread for the new binding's deformer
+  // (allocating one for 43k vertices takes ~20 ms: made on the solver thread, it held up the
+  // first update of a fresh stream); taken by the first solve of that binding. Under mu_.
+  std::unique_ptr<SolveState> prepared_state_;
+  const Deformer* prepared_for_ = nullptr;
 };
 
 /// All sessions of the server.
