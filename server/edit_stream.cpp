@@ -472,14 +472,15 @@ Status EditReactor::handle(const v1::EditRequest& request) {
       return handle_attach(request.attach());
     case v1::EditRequest::kUpdate: {
       const v1::HandleUpdate& u = request.update();
-      DEFORM_RETURN_IF_ERROR(check_drive(u, stream_->session()->method()));
+      DEFORM_ASSIGN_OR_RETURN(SessionDrive drive, read_drive(u, stream_->session()->method()));
       const BoundingBox& bounds = stream_->session()->target_bounds();
       return stream_->session()->post_update(
           u.sequence(), u.client_time_ns(),
           [&u, &bounds](const GroupSet& groups, const Eigen::MatrixX3d& rest,
                         Eigen::MatrixX3d& targets) {
             return apply_targets(u.targets(), groups, rest, bounds, targets);
-          });
+          },
+          std::move(drive));
     }
     case v1::EditRequest::kAck:
       stream_->on_ack(request.ack().frame_id(), request.ack().checksum());

@@ -1,6 +1,7 @@
 #include "server/request_validation.h"
 
 #include <algorithm>
+#include <cmath>
 #include <type_traits>
 
 #include "common/timing.h"
@@ -10,6 +11,7 @@
 #include "mesh/repair.h"
 #include "server/convert.h"
 #include "server/draco_sandbox.h"
+#include "server/drive.h"
 
 namespace deform::server {
 namespace {
@@ -61,7 +63,10 @@ Result<Mesh> read_upload(v1::MeshFormat format, std::string_view bytes,
 }
 
 bool takes(const MethodSpec& method, const std::string& role) {
-  return std::find(method.inputs.begin(), method.inputs.end(), role) != method.inputs.end();
+  auto in = [&role](const std::vector<std::string>& v) {
+    return std::find(v.begin(), v.end(), role) != v.end();
+  };
+  return in(method.inputs) || in(method.optional_inputs);
 }
 
 Status check_role(const MethodSpec& method, const std::string& role) {
@@ -84,6 +89,12 @@ Result<std::vector<std::pair<std::string, Mesh>>> parse_inputs(const SessionSpec
   std::vector<std::pair<std::string, Mesh>> out;
   for (const AuxSpec& a : spec.inputs) {
     DEFORM_RETURN_IF_ERROR(check_role(method, a.role));
+    if (a.role == "markers") {
+      // Vertex pairs, not a mesh: core takes them (ModelInputs::markers), the wire not yet.
+      return invalid_argument(
+          "auxiliary input 'markers' cannot be uploaded to this server yet; method '" +
+          method.name + "' runs without it");
+    }
     for (const auto& [role, mesh] : out)
       if (role == a.role) return invalid_argument("auxiliary input '" + a.role + "' given twice");
     Result<Mesh> mesh =
@@ -134,28 +145,51 @@ void set_arrays(const v1::MeshArrays& a, AuxSpec& spec) {
   point_at(a, spec);
 }
 
-Status check_drive(const v1::HandleUpdate& update, const std::string& method) {
-  const char* drive = nullptr;
-  switch (update.drive_case()) {
-    case v1::HandleUpdate::DRIVE_NOT_SET: return Status::ok();
-    case v1::HandleUpdate::kParameter: drive = "parameter"; break;
-    case v1::HandleUpdate::kPose: drive = "pose"; break;
-  }
+Result<SessionDrive> read_drive(bool has_parameter, double parameter, const v1::Positions* pose,
+                                const std::string& method) {
+  SessionDrive out;
+  if (!has_parameter && !pose) return out;
+  const char* drive = has_parameter ? "parameter" : "pose";
   DEFORM_ASSIGN_OR_RETURN(const MethodSpec* spec, find_method(method));
-  if (std::find(spec->drives.begin(), spec->drives.end(), drive) != spec->drives.end())
-    return Status::ok();
-  std::string drives;
-  for (const std::string& d : spec->drives) drives += (drives.empty() ? "" : ", ") + d;
-  return invalid_argument("update.drive: method '" + method + "' is not driven by a " + drive +
-                          " (it is driven by: " + drives + ")");
+  if (std::find(spec->drives.begin(), spec->drives.end(), drive) == spec->drives.end()) {
+    std::string drives;
+    for (const std::string& d : spec->drives) drives += (drives.empty() ? "" : ", ") + d;
+    return invalid_argument("drive: method '" + method + "' is not driven by a " + drive +
+                            " (it is driven by: " + drives + ")");
+  }
+  if (has_parameter) {
+    if (!std::isfinite(parameter)) return invalid_argument("drive.parameter is not finite");
+    out.kind = Drive::Kind::Parameter;
+    out.parameter = parameter;
+    return out;
+  }
+  const int n = pose->xyz_size();
+  if (n == 0 || n % 3 != 0) {
+    return invalid_argument("drive.pose has " + std::to_string(n) +
+                            " numbers; give 3 per vertex of the source");
+  }
+  auto P = std::make_shared<Eigen::MatrixX3d>(n / 3, 3);
+  for (int i = 0; i < n / 3; ++i) {
+    for (int c = 0; c < 3; ++c) {
+      const double v = pose->xyz(3 * i + c);
+      if (!std::isfinite(v))
+        return invalid_argument("drive.pose: vertex " + std::to_string(i) + " is not finite");
+      (*P)(i, c) = v;
+    }
+  }
+  out.kind = Drive::Kind::Pose;
+  out.pose = std::move(P);
+  return out;
 }
 
 const std::vector<std::string>& known_input_roles() {
   static const std::vector<std::string> roles = [] {
     std::vector<std::string> r;
-    for (const MethodSpec& m : method_specs())
-      for (const std::string& i : m.inputs)
-        if (std::find(r.begin(), r.end(), i) == r.end()) r.push_back(i);
+    for (const MethodSpec& m : method_specs()) {
+      for (const auto* list : {&m.inputs, &m.optional_inputs})
+        for (const std::string& i : *list)
+          if (std::find(r.begin(), r.end(), i) == r.end()) r.push_back(i);
+    }
     std::sort(r.begin(), r.end());
     return r;
   }();

@@ -65,9 +65,7 @@ constexpr std::uint32_t kMaxIterationsPerCall = 100000;
 void set_arrays(const v1::MeshArrays& arrays, SessionSpec& spec);
 void set_arrays(const v1::MeshArrays& arrays, AuxSpec& spec);
 
-/// An update's drive (HandleUpdate.drive) against what drives the method (MethodSpec::drives).
-/// Errors: InvalidArgument naming the drive and the method's drives.
-Status check_drive(const v1::HandleUpdate& update, const std::string& method);
+// An update's drive: server/drive.h (read_drive).
 
 /// The roles of auxiliary inputs any method takes (MethodSpec::inputs), sorted.
 const std::vector<std::string>& known_input_roles();

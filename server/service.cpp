@@ -581,7 +581,11 @@ Result<BuiltSession> DeformationService::build_session(const SessionSpec& spec,
   init.lattice = spec.lattice;
   DEFORM_ASSIGN_OR_RETURN(out.session, sessions_.create(std::move(init), spec.id));
   held.release();  // the session's own memory counts now; its factorization is admitted below
-  if (!spec.groups.empty()) {
+  // A method not driven by group targets (interpolate, register, transfer) is bound to its
+  // groups at once, even to none: its streams need no SetGroups first.
+  const auto& drives = prepared.method->drives;
+  const bool by_targets = std::find(drives.begin(), drives.end(), "targets") != drives.end();
+  if (!spec.groups.empty() || !by_targets) {
     Result<GroupsResult> g = out.session->set_groups(spec.groups, [this](std::size_t bytes) {
       return admit_memory(bytes, "the factorization");
     });
@@ -860,8 +864,11 @@ grpc::ServerUnaryReactor* DeformationService::Deform(grpc::CallbackServerContext
         const double factorize_ms = ms_since(start);
         Eigen::MatrixX3d X = rest;
         auto state = deformer->make_state();
+        DEFORM_ASSIGN_OR_RETURN(const SessionDrive drive,
+                                read_drive(*request, prepared.method->name));
         SolveOptions solve_options;
         solve_options.max_iterations = static_cast<int>(request->iterations());
+        solve_options.drive = drive.view();
         // The solve ends when the call does: cancelled by the client, past its deadline, or cut
         // off by the server's shutdown.
         solve_options.should_stop = [this, context] {

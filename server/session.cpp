@@ -255,6 +255,7 @@ std::optional<Session::SolveJob> Session::take_job_locked() {
   SolveJob job;
   job.binding = binding_;
   job.targets = targets_;
+  job.drive = drive_;
   job.stream = stream_;
   job.iterations =
       refinement ? std::max(iterations_, stream_options_.refine_chunk_iterations) : iterations_;
@@ -293,6 +294,7 @@ void Session::forget_failed_targets(const SolveJob& job) {
   std::lock_guard lock(mu_);
   if (binding_->generation != job.binding->generation) return;
   targets_ = solved_targets_;
+  if (job.drive == drive_) drive_ = X_drive_;  // unless a newer drive came meanwhile
   ++edit_version_;
   ++epoch_;
 }
@@ -351,10 +353,11 @@ bool Session::solve_and_publish(SolveJob& job) {
     solved_generation_ = job.binding->generation;
     // The rest pose is the exact solution of rest targets, for every method.
     X_targets_ = job.binding->groups.rest_targets(control_rest());
+    X_drive_ = SessionDrive{};
     X_report_ = SolveReport{};
     X_report_.converged = true;
   }
-  if (!state.refinement && same_targets(job.targets, X_targets_)) {
+  if (!state.refinement && same_targets(job.targets, X_targets_) && job.drive == X_drive_) {
     // Already solved (a new stream's first frame, a keyframe request, an update that moved
     // nothing): publish X_ as it is, without a solve for the next update to queue behind.
     state.report = X_report_;
@@ -362,6 +365,7 @@ bool Session::solve_and_publish(SolveJob& job) {
   }
   SolveOptions options;
   options.max_iterations = job.iterations;
+  options.drive = job.drive.view();
   // The rotation fit of the result runs after the frame is handed to the stream and encoded
   // (below), while it travels and the client decodes it: off the update-to-frame path, same
   // positions (deformer.h).
@@ -389,6 +393,7 @@ bool Session::solve_and_publish(SolveJob& job) {
   }
   state.report = std::move(report).value();
   X_targets_ = job.targets;
+  X_drive_ = job.drive;
   X_report_ = state.report;
   metrics_.observe_solve(state.report.total_ms / 1000.0, state.report.iterations);
   if (state.refinement && state.report.stop_reason == StopReason::Cancelled &&

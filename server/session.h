@@ -21,6 +21,7 @@
 #include "deform/groups.h"
 #include "ffd/controls.h"
 #include "mesh/mesh.h"
+#include "server/drive.h"
 #include "server/metrics.h"
 #include "server/options.h"
 #include "server/solve_stage.h"
@@ -166,9 +167,11 @@ class Session : public std::enable_shared_from_this<Session> {
   /// stats report the sequence of the update applied last) and schedules a solve. `apply(groups,
   /// control_rest, targets)` writes the update's targets into a copy of the current ones; its
   /// errors are returned (NotFound for an unknown group, InvalidArgument...) and change nothing.
-  /// FailedPrecondition without groups.
+  /// FailedPrecondition without groups. A `drive` other than None replaces the session's (an
+  /// update without one keeps it).
   template <class Apply>
-  Status post_update(std::uint64_t sequence, std::int64_t client_time_ns, Apply&& apply);
+  Status post_update(std::uint64_t sequence, std::int64_t client_time_ns, Apply&& apply,
+                     SessionDrive drive = {});
   /// Schedules a solve of the current targets even if nothing changed (a fresh keyframe).
   void request_solve();
   /// The editing state, for a snapshot; `only_if_changed` returns nothing when it is the same as
@@ -209,6 +212,7 @@ class Session : public std::enable_shared_from_this<Session> {
   struct SolveJob {
     std::shared_ptr<const Binding> binding;
     Eigen::MatrixX3d targets;
+    SessionDrive drive;
     std::shared_ptr<EditStream> stream;
     std::shared_ptr<SolvedState> state;
     int iterations = 0;
@@ -280,6 +284,7 @@ class Session : public std::enable_shared_from_this<Session> {
   std::shared_ptr<const Binding> binding_;
   std::uint64_t next_generation_ = 1;
   Eigen::MatrixX3d targets_;         ///< newest targets, binding_->groups order
+  SessionDrive drive_;               ///< newest drive (HandleUpdate.drive); kept until replaced
   Eigen::MatrixX3d solved_targets_;  ///< targets of the newest successful solve (or rest)
   Pending pending_;
   Status ended_;                ///< set by end_stream(): the session is closed or the server stops
@@ -299,6 +304,7 @@ class Session : public std::enable_shared_from_this<Session> {
   // Solver-only state: touched only by the (single) running solve task.
   Eigen::MatrixX3d X_;
   Eigen::MatrixX3d X_targets_;  ///< the targets X_ solves
+  SessionDrive X_drive_;        ///< and the drive
   SolveReport X_report_;        ///< the solve that gave X_
   std::unique_ptr<SolveState> solve_state_;
   std::uint64_t solved_generation_ = 0;
@@ -348,7 +354,8 @@ class SessionManager {
 // ---------------------------------------------------------------------------------------------
 
 template <class Apply>
-Status Session::post_update(std::uint64_t sequence, std::int64_t client_time_ns, Apply&& apply) {
+Status Session::post_update(std::uint64_t sequence, std::int64_t client_time_ns, Apply&& apply,
+                            SessionDrive drive) {
   touch();
   std::lock_guard lock(mu_);
   if (!binding_)
@@ -356,6 +363,7 @@ Status Session::post_update(std::uint64_t sequence, std::int64_t client_time_ns,
   Eigen::MatrixX3d next = targets_;
   DEFORM_RETURN_IF_ERROR(apply(binding_->groups, control_rest(), next));
   targets_ = std::move(next);
+  if (drive.kind != Drive::Kind::None) drive_ = std::move(drive);
   ++edit_version_;
   ++stats_.updates_received;
   metrics_.count_update(pending_.client_update);

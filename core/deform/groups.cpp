@@ -10,7 +10,6 @@ namespace deform {
 
 Result<GroupSet> GroupSet::create(std::vector<VertexGroup> groups, int vertex_count,
                                   const std::vector<int>& implicit_fixed) {
-  if (groups.empty()) return invalid_argument("no vertex groups given");
   std::vector<int> owner(to_size(vertex_count), -1);
   std::unordered_set<std::string> names;
   std::size_t total = 0;

@@ -32,8 +32,9 @@ class GroupSet {
  public:
   /// Errors (all InvalidArgument, naming the group and the vertex): an empty or repeated group
   /// name, an empty group, a vertex id out of range, a vertex listed twice in one group or in
-  /// two groups, no group at all. A set with only fixed groups is allowed (it reproduces the
-  /// rest mesh).
+  /// two groups. A set with only fixed groups is allowed (it reproduces the rest mesh), and so
+  /// is the empty set (no constrained point: the methods not driven by targets, and the
+  /// free-form ones; the vertex-handle methods refuse it when they factorize).
   /// @param[in] implicit_fixed  vertices held at rest although in no group (a mesh's
   ///            unreferenced vertices); constrained unless a group lists them. Sorted.
   static Result<GroupSet> create(std::vector<VertexGroup> groups, int vertex_count,

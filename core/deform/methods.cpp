@@ -2,6 +2,7 @@
 // build_specs().
 #include "deform/methods.h"
 
+#include <algorithm>
 #include <limits>
 #include <string>
 #include <type_traits>
@@ -20,8 +21,12 @@
 #include "ffd/lattice.h"
 #include "ffd/mvc.h"
 #include "ffd/wachspress.h"
+#include "interpolate/arap_interpolation.h"
 #include "mesh/components.h"
 #include "multiscale/multiscale.h"
+#include "register/registration.h"
+#include "shape_matching/shape_matching.h"
+#include "transfer/transfer.h"
 #include "vgl/vgl.h"
 
 namespace deform {
@@ -130,6 +135,23 @@ Status check_inputs(const MethodSpec& spec, const ModelInputs& inputs) {
   }
   if (spec.controls != ControlKind::Lattice && inputs.lattice) {
     return invalid_argument("method '" + spec.name + "' takes no lattice (method lattice does)");
+  }
+  // The shape-to-shape inputs, by role: needed (MethodSpec::inputs), taken when given
+  // (optional_inputs) or refused.
+  const std::pair<const char*, bool> roles[] = {{"target", inputs.target != nullptr},
+                                                {"source_rest", inputs.source_rest != nullptr},
+                                                {"pose", inputs.pose != nullptr},
+                                                {"markers", inputs.markers != nullptr}};
+  for (const auto& [role, given] : roles) {
+    auto listed = [role = std::string(role)](const std::vector<std::string>& v) {
+      return std::find(v.begin(), v.end(), role) != v.end();
+    };
+    if (listed(spec.inputs) && !given) {
+      return invalid_argument("method '" + spec.name + "' needs the auxiliary input '" + role +
+                              "'");
+    }
+    if (given && !listed(spec.inputs) && !listed(spec.optional_inputs))
+      return invalid_argument("method '" + spec.name + "' takes no auxiliary input '" + role + "'");
   }
   return Status::ok();
 }
@@ -311,6 +333,10 @@ std::vector<MethodSpec> build_specs() {
   specs.push_back(vgl_method_spec());
   add_free_form_specs(specs);
   specs.push_back(multiscale_spec(specs));
+  specs.push_back(shape_matching_spec());
+  specs.push_back(interpolate_spec());
+  specs.push_back(register_spec());
+  specs.push_back(transfer_spec());
   for (MethodSpec& m : specs)
     if (m.free_components) m.options.push_back(free_components_option());
   return specs;
@@ -364,7 +390,6 @@ Result<std::unique_ptr<Model>> prepare_model(std::string_view method, const Mesh
                                              const ModelInputs& inputs) {
   DEFORM_ASSIGN_OR_RETURN(const MethodSpec* spec, find_method(method));
   DEFORM_ASSIGN_OR_RETURN(const OptionReader r, OptionReader::create(*spec, options));
-  DEFORM_RETURN_IF_ERROR(check_inputs(*spec, inputs));
   if (is_volume(mesh) && !spec->volume) {
     return invalid_argument("method '" + spec->name +
                             "' deforms triangle meshes; this is a tetrahedral mesh");
@@ -373,6 +398,7 @@ Result<std::unique_ptr<Model>> prepare_model(std::string_view method, const Mesh
     return invalid_argument("method '" + spec->name +
                             "' deforms tetrahedral meshes; this is a triangle mesh");
   }
+  DEFORM_RETURN_IF_ERROR(check_inputs(*spec, inputs));
   if (!spec->prepare) return internal_error("method '" + spec->name + "' is listed but not built");
   DEFORM_ASSIGN_OR_RETURN(std::unique_ptr<Model> model,
                           spec->prepare(*spec, r, mesh, options, inputs));

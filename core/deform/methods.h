@@ -47,8 +47,11 @@ struct MethodSpec {
   std::vector<OptionSpec> options;
   /// What the session's groups select and its targets move (deformer.h).
   ControlKind controls = ControlKind::Vertices;
-  /// Auxiliary inputs it needs beside the mesh, by role (ModelInputs): "cage".
+  /// Auxiliary inputs it needs beside the mesh, by role (ModelInputs): "cage", "target",
+  /// "source_rest", "pose".
   std::vector<std::string> inputs{};
+  /// Auxiliary inputs it takes when given ("markers").
+  std::vector<std::string> optional_inputs{};
   /// What drives a solve: "targets" (group targets, every method today). Later families add
   /// "parameter" (a scalar), "time" (simulation) and "pose" (whole poses).
   std::vector<std::string> drives{"targets"};

@@ -463,7 +463,8 @@ MethodSpec transfer_spec() {
        solver_option(),
        ordering_option(),
        threads_option()}};
-  m.inputs = {"source_rest", "markers"};
+  m.inputs = {"source_rest"};
+  m.optional_inputs = {"markers"};
   m.drives = {"pose"};
   m.prepare = prepare_transfer;
   return m;

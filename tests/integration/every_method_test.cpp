@@ -127,6 +127,8 @@ std::string inapplicable(const MethodSpec& m, bool volume, ControlKind controls,
   }
   if (std::find(m.drives.begin(), m.drives.end(), "targets") == m.drives.end())
     return "method is not driven by group targets";
+  if (std::find(m.drives.begin(), m.drives.end(), "time") != m.drives.end())
+    return "method is simulated (a solve is a frame of dynamics; its own tests check the physics)";
   return "";
 }
 

@@ -5,6 +5,7 @@
 // a clear INVALID_ARGUMENT. The coordinates themselves are tested in tests/core/ffd.
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <filesystem>
 #include <thread>
 
@@ -180,8 +181,11 @@ TEST_F(ControlsTest, MisusedInputsAreInvalidArgumentNamingTheProblem) {
   expect_invalid(create("mvc", mesh, {}, {}, &r), "needs the auxiliary input 'cage'");
   expect_invalid(create("arap", mesh, cage_input(box_cage()), {}, &r),
                  "takes no auxiliary input 'cage'");
+  expect_invalid(create("mvc", mesh, {client::AuxUpload{"texture", obj(mesh)}}, {}, &r),
+                 "unknown auxiliary input 'texture'");
   expect_invalid(create("mvc", mesh, {client::AuxUpload{"target", obj(mesh)}}, {}, &r),
-                 "unknown auxiliary input 'target'");
+                 "takes no auxiliary input 'target'");
+  expect_invalid(create("interpolate", mesh, {}, {}, &r), "needs the auxiliary input 'pose'");
   v1::Lattice lattice;
   expect_invalid(create("arap", mesh, {}, {}, &r, &lattice), "takes no lattice");
   lattice.add_degree(2);
@@ -261,6 +265,77 @@ TEST_F(ControlsTest, DeformTakesTheCageInOneCall) {
     for (int c = 0; c < 3; ++c)
       err = std::max(err, std::abs(out.positions(3 * i + c) - mesh.V(i, c) - (c == 0 ? -0.75 : 0)));
   EXPECT_LT(err, 1e-12);
+}
+
+// The shape-to-shape family over the wire: interpolate between the mesh and a pose (an
+// auxiliary input) driven by a parameter. With pose 1 the mesh turned by 90 degrees about z
+// (about its centroid, the origin), the shape at t is the mesh turned by t * 90 degrees.
+TEST_F(ControlsTest, DeformInterpolatesToThePoseDrivenByAParameter) {
+  const TriangleMesh mesh = sphere();
+  TriangleMesh turned = mesh;
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ()).matrix();
+  turned.V = mesh.V * R.transpose();
+  for (double t : {0.0, 0.5, 1.0}) {
+    v1::DeformRequest req;
+    req.set_format(v1::MESH_FORMAT_OBJ);
+    req.set_mesh(obj(mesh).bytes);
+    req.set_method("interpolate");
+    v1::AuxFile* pose = req.add_inputs();
+    pose->set_role("pose");
+    pose->set_format(v1::MESH_FORMAT_OBJ);
+    pose->set_data(obj(turned).bytes);
+    req.set_parameter(t);
+    v1::DeformResponse out;
+    const grpc::Status s = client_->deform(req, &out);
+    ASSERT_TRUE(s.ok()) << s.error_message();
+    ASSERT_EQ(out.positions_size(), 3 * mesh.vertex_count());
+    const Eigen::Matrix3d Rt = Eigen::AngleAxisd(t * M_PI / 2, Eigen::Vector3d::UnitZ()).matrix();
+    double err = 0;
+    for (int i = 0; i < mesh.vertex_count(); ++i) {
+      const Eigen::Vector3d want = Rt * mesh.V.row(i).transpose();
+      for (int c = 0; c < 3; ++c) err = std::max(err, std::abs(out.positions(3 * i + c) - want(c)));
+    }
+    EXPECT_LT(err, 1e-9) << "t = " << t;
+  }
+  // Without its drive the method says what it needs; with a pose drive it is refused.
+  v1::DeformRequest wrong;
+  wrong.set_format(v1::MESH_FORMAT_OBJ);
+  wrong.set_mesh(obj(mesh).bytes);
+  wrong.set_method("interpolate");
+  v1::AuxFile* pose = wrong.add_inputs();
+  pose->set_role("pose");
+  pose->set_format(v1::MESH_FORMAT_OBJ);
+  pose->set_data(obj(turned).bytes);
+  for (int k = 0; k < 3; ++k) wrong.mutable_pose()->add_xyz(0);
+  v1::DeformResponse out;
+  const grpc::Status s = client_->deform(wrong, &out);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(s.error_message().find("not driven by a pose"), std::string::npos) << s.error_message();
+}
+
+// Deformation transfer over the wire: the session's mesh is the target, the source's rest an
+// auxiliary input, and each update's pose drive a whole source pose. Source and target are the
+// same sphere (identical connectivity): a pose that is a rigid motion of the source moves the
+// target by that motion (up to the translation the transfer pins, here none: the motion keeps
+// the centroid).
+TEST_F(ControlsTest, TransferCarriesASourcePoseStreamedAsTheDrive) {
+  const TriangleMesh mesh = sphere();
+  v1::CreateSessionHeader h;
+  h.set_method("transfer");
+  v1::CreateSessionResponse r;
+  const grpc::Status created = client_->create_session(
+      obj(mesh), h, &r, 1u << 20, {client::AuxUpload{"source_rest", obj(mesh)}});
+  ASSERT_TRUE(created.ok()) << created.error_message();
+  const Eigen::Matrix3d R =
+      Eigen::AngleAxisd(0.8, Eigen::Vector3d(1, 2, 0.5).normalized()).matrix();
+  const Eigen::MatrixX3d posed = mesh.V * R.transpose();
+  v1::HandleUpdate u;
+  u.set_sequence(1);
+  for (int i = 0; i < mesh.vertex_count(); ++i)
+    for (int c = 0; c < 3; ++c) u.mutable_pose()->add_xyz(posed(i, c));
+  const Eigen::MatrixX3d X = frame_after(r.session_id(), u);
+  ASSERT_EQ(X.rows(), mesh.vertex_count());
+  EXPECT_LT((X - posed).cwiseAbs().maxCoeff(), 2 * r.grid().step());
 }
 
 TEST(ControlsSnapshot, ACageSessionSurvivesARestartWithItsCage) {

@@ -46,7 +46,10 @@ TEST(GroupSet, AnOverflowingTransformIsRefusedAndChangesNothing) {
 
 TEST(GroupSet, RejectsOverlapsDuplicatesAndOutOfRange) {
   const int n = 10;
-  EXPECT_FALSE(GroupSet::create({}, n).is_ok());
+  // No group at all is an empty constraint set (for the methods that take one).
+  auto none = GroupSet::create({}, n);
+  ASSERT_TRUE(none.is_ok());
+  EXPECT_TRUE(none->constrained().empty());
   EXPECT_FALSE(GroupSet::create({{"a", GroupRole::Fixed, {}}}, n).is_ok());
   EXPECT_FALSE(GroupSet::create({{"a", GroupRole::Fixed, {1, 1}}}, n).is_ok());
   EXPECT_FALSE(GroupSet::create({{"a", GroupRole::Fixed, {10}}}, n).is_ok());

@@ -43,10 +43,17 @@ TEST(Methods, ListsLaplacianAndArapWithTheirOptions) {
     if (m.surface) {
       // arap2d takes planar meshes only (arap2d.h).
       const TriangleMesh mesh = m.name == "arap2d" ? grid(3, 3) : icosphere(1);
+      // The shape-to-shape inputs: the mesh itself (same connectivity, any shape would do).
+      auto needs = [&m](const char* role) {
+        return std::find(m.inputs.begin(), m.inputs.end(), role) != m.inputs.end();
+      };
+      if (needs("target")) inputs.target = &mesh;
+      if (needs("source_rest")) inputs.source_rest = &mesh;
+      if (needs("pose")) inputs.pose = &mesh;
       auto model = prepare_model(m.name, Mesh{mesh}, defaults, inputs);
       EXPECT_TRUE(model.is_ok()) << m.name << ": " << model.status().to_string();
     }
-    if (m.volume) {
+    if (m.volume && m.inputs.empty()) {
       auto model = prepare_model(m.name, Mesh{tet_box(2, 2, 2)}, {}, inputs);
       EXPECT_TRUE(model.is_ok()) << m.name << ": " << model.status().to_string();
     }
@@ -164,6 +171,25 @@ TEST(Methods, ArapOnTetMeshesUsesElements) {
   EXPECT_EQ(s.code(), ErrorCode::InvalidArgument);
   EXPECT_NE(s.message().find("elements"), std::string::npos) << s.message();
   EXPECT_TRUE(prepare_model("arap", Mesh{icosphere(1)}, {{"energy", "elements"}}).is_ok());
+}
+
+// A shape-to-shape input is refused by the methods that do not take it, and missing ones are
+// named by the methods that need them.
+TEST(Methods, ShapeInputsAreNeededByTheirMethodsAndRefusedByOthers) {
+  const TriangleMesh mesh = icosphere(1);
+  ModelInputs pose;
+  pose.pose = &mesh;
+  const Status refused = prepare_model("arap", Mesh{mesh}, {}, pose).status();
+  EXPECT_EQ(refused.code(), ErrorCode::InvalidArgument);
+  EXPECT_NE(refused.message().find("takes no auxiliary input 'pose'"), std::string::npos)
+      << refused.message();
+  for (const char* method : {"interpolate", "register", "transfer"}) {
+    const Status missing = prepare_model(method, Mesh{mesh}, {}, {}).status();
+    EXPECT_EQ(missing.code(), ErrorCode::InvalidArgument) << method;
+    EXPECT_NE(missing.message().find("needs the auxiliary input"), std::string::npos)
+        << missing.message();
+  }
+  EXPECT_TRUE(prepare_model("interpolate", Mesh{mesh}, {}, pose).is_ok());
 }
 
 TEST(Methods, SurfaceMethodsRefuseTetMeshes) {
