@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <numbers>
@@ -334,8 +335,9 @@ int run_replay(const Common& common, const std::string& scenario_path, const std
 // `deformctl create`'s control structure flags.
 struct Controls {
   std::string cage;
-  std::string lattice;      // "L,M,N"
-  std::string lattice_box;  // "X0,Y0,Z0,X1,Y1,Z1"
+  std::vector<std::string> inputs;  // ROLE:FILE
+  std::string lattice;              // "L,M,N"
+  std::string lattice_box;          // "X0,Y0,Z0,X1,Y1,Z1"
   double lattice_padding = -1;
 };
 
@@ -358,6 +360,21 @@ Result<std::vector<double>> parse_numbers(const std::string& text, std::size_t c
   return out;
 }
 
+// `--input ROLE:FILE` flags into auxiliary inputs.
+Result<std::vector<AuxUpload>> load_inputs(const std::vector<std::string>& specs) {
+  std::vector<AuxUpload> out;
+  for (const std::string& spec : specs) {
+    const auto colon = spec.find(':');
+    if (colon == std::string::npos || colon == 0 || colon + 1 == spec.size())
+      return invalid_argument("--input '" + spec + "': give ROLE:FILE (e.g. pose:bent.obj)");
+    AuxUpload in{spec.substr(0, colon), {}};
+    if (auto s = load_upload(spec.substr(colon + 1), &in.upload); !s.ok())
+      return invalid_argument("--input " + in.role + ": " + s.error_message());
+    out.push_back(std::move(in));
+  }
+  return out;
+}
+
 // The flags into the header and the inputs to upload.
 Status apply_controls(const Controls& c, v1::CreateSessionHeader& header,
                       std::vector<AuxUpload>& inputs) {
@@ -367,6 +384,8 @@ Status apply_controls(const Controls& c, v1::CreateSessionHeader& header,
       return invalid_argument("--cage: " + s.error_message());
     inputs.push_back(std::move(cage));
   }
+  DEFORM_ASSIGN_OR_RETURN(std::vector<AuxUpload> more, load_inputs(c.inputs));
+  for (AuxUpload& in : more) inputs.push_back(std::move(in));
   if (c.lattice.empty() && c.lattice_box.empty() && c.lattice_padding < 0) return Status::ok();
   LatticeSpec spec;
   if (!c.lattice.empty()) {
@@ -589,6 +608,57 @@ int run_deform(const Common& common, const std::string& scenario_path, int frame
   return 0;
 }
 
+// `deformctl shape`: one Deform call on a mesh file with auxiliary inputs and a drive, for the
+// shape-to-shape methods (interpolate, register, transfer).
+struct ShapeCall {
+  std::string mesh, method, out = "shaped.obj", pose;
+  std::vector<std::string> inputs, opts;
+  double parameter = std::numeric_limits<double>::quiet_NaN();
+  int iterations = 0;
+};
+
+int run_shape(const Common& common, const ShapeCall& c) {
+  auto opts = parse_options(c.opts);
+  if (!opts.is_ok()) return fail(opts.status());
+  auto inputs = load_inputs(c.inputs);
+  if (!inputs.is_ok()) return fail(inputs.status());
+  MeshUpload upload;
+  if (auto s = load_upload(c.mesh, &upload); !s.ok()) return fail(s);
+  v1::DeformRequest req;
+  req.set_format(upload.format);
+  req.set_mesh(upload.bytes);
+  req.set_method(c.method);
+  for (const auto& [k, v] : *opts) (*req.mutable_options())[k] = v;
+  for (const AuxUpload& in : *inputs) {
+    v1::AuxFile* a = req.add_inputs();
+    a->set_role(in.role);
+    a->set_format(in.upload.format);
+    a->set_data(in.upload.bytes);
+  }
+  if (!std::isnan(c.parameter) && !c.pose.empty())
+    return fail(invalid_argument("give --parameter or --pose, not both"));
+  if (!std::isnan(c.parameter)) req.set_parameter(c.parameter);
+  if (!c.pose.empty()) {
+    auto pose = read_mesh_file(c.pose);
+    if (!pose.is_ok()) return fail(pose.status().with_context("--pose"));
+    const Eigen::MatrixX3d& P = positions(*pose);
+    for (Eigen::Index i = 0; i < P.rows(); ++i)
+      for (int k = 0; k < 3; ++k) req.mutable_pose()->add_xyz(P(i, k));
+  }
+  req.set_iterations(static_cast<std::uint32_t>(c.iterations));
+  req.set_output_format(mesh_format_from_extension(c.out));
+  DeformClient client(common.connect());
+  v1::DeformResponse r;
+  if (auto s = client.deform(req, &r); !s.ok()) return fail(s);
+  std::ofstream f(c.out, std::ios::binary);
+  f << r.mesh();
+  if (!f) return fail(internal_error("cannot write '" + c.out + "'"));
+  std::printf("%s: %d vertices, %u iterations, energy %.6g, solve %s ms; wrote %s\n",
+              c.method.c_str(), r.positions_size() / 3, r.stats().iterations(), r.stats().energy(),
+              fmt_ms(r.stats().solve_ms()).c_str(), c.out.c_str());
+  return 0;
+}
+
 int run_load_test(const Common& common, const std::string& scenario_path, const LoadOptions& base,
                   const std::vector<std::string>& opt_pairs, const std::string& codec,
                   const std::string& report_path, bool quiet) {
@@ -775,6 +845,9 @@ int main(int argc, char** argv) {
                    "refuse a mesh with defects (duplicate or degenerate faces, non-manifold "
                    "elements, stray vertices...) instead of treating them (README, Definitions)");
   Controls controls;
+  create->add_option("--input", controls.inputs,
+                     "auxiliary input ROLE:FILE of a shape-to-shape method (pose, target, "
+                     "source_rest; repeatable)");
   create
       ->add_option("--cage", controls.cage,
                    "cage of a cage method (mvc, harmonic, wachspress, barycentric): a closed "
@@ -816,6 +889,25 @@ int main(int argc, char** argv) {
                    "output mesh (.obj .off .ply .stl .mesh .drc), written by the server as "
                    "replay --out writes it: the file's own polygons, and OBJ to OBJ every line "
                    "but v and vn")
+      ->capture_default_str();
+
+  auto* shape = app.add_subcommand(
+      "shape",
+      "one-shot Deform of a mesh file with auxiliary inputs and a drive: the shape-to-shape "
+      "methods (interpolate --input pose:B.obj --parameter T; register --input target:B.obj "
+      "--parameter N; transfer --input source_rest:S.obj --pose S_posed.obj)");
+  ShapeCall shape_call;
+  shape->add_option("mesh", shape_call.mesh, "mesh file (the session's mesh)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  shape->add_option("--method", shape_call.method, "method (deformctl methods)")->required();
+  shape->add_option("--input", shape_call.inputs, "auxiliary input ROLE:FILE (repeatable)");
+  shape->add_option("--parameter", shape_call.parameter, "drive: a parameter");
+  shape->add_option("--pose", shape_call.pose, "drive: a whole pose, from a mesh file's positions")
+      ->check(CLI::ExistingFile);
+  shape->add_option("--opt", shape_call.opts, "method option key=value (repeatable)");
+  shape->add_option("--iterations", shape_call.iterations, "iterations (0 = the method's)");
+  shape->add_option("--out", shape_call.out, "output mesh (.obj .off .ply .stl .drc)")
       ->capture_default_str();
 
   auto* metrics = app.add_subcommand("metrics", "summarize the server's Prometheus metrics");
@@ -868,6 +960,7 @@ int main(int argc, char** argv) {
   if (*info) return run_info(common);
   if (*deform)
     return run_deform(common, scenario, frame, scenario_method_name, opts, iterations, deform_out);
+  if (*shape) return run_shape(common, shape_call);
   if (*metrics) return run_metrics(common, metrics_raw);
   if (*load)
     return run_load_test(common, scenario, load_options, opts, codec, load_report_path, quiet);
