@@ -55,4 +55,8 @@ BoundingBox bounding_box(const Eigen::MatrixX3d& V);
 /// The smallest box holding both.
 BoundingBox bounding_box_union(const BoundingBox& a, const BoundingBox& b);
 
+/// Unit area-weighted vertex normals of positions X over triangles F (each vertex: the sum of
+/// its triangles' (b - a) x (c - a), normalized); zero for a vertex in no triangle with area.
+Eigen::MatrixX3d vertex_normals(const Eigen::MatrixX3d& X, const Eigen::MatrixX3i& F);
+
 }  // namespace deform

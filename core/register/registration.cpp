@@ -103,21 +103,6 @@ Status check_options(const RegistrationOptions& o) {
   return Status::ok();
 }
 
-// Area-weighted vertex normals of positions X (unit; zero for a vertex in no triangle with area).
-Eigen::MatrixX3d vertex_normals(const Eigen::MatrixX3d& X, const Eigen::MatrixX3i& F) {
-  Eigen::MatrixX3d N = Eigen::MatrixX3d::Zero(X.rows(), 3);
-  for (Eigen::Index f = 0; f < F.rows(); ++f) {
-    const Eigen::Vector3d a = X.row(F(f, 0)), b = X.row(F(f, 1)), c = X.row(F(f, 2));
-    const Eigen::RowVector3d n = (b - a).cross(c - a).transpose();
-    for (int k = 0; k < 3; ++k) N.row(F(f, k)) += n;
-  }
-  for (Eigen::Index v = 0; v < N.rows(); ++v) {
-    const double l = N.row(v).norm();
-    if (l > 0) N.row(v) /= l;
-  }
-  return N;
-}
-
 // One matched pair of an outer iteration.
 struct Pair {
   int i;

@@ -37,21 +37,6 @@ Eigen::MatrixX3i rows_of(const Eigen::MatrixX3i& F, const std::vector<int>& ids)
   return out;
 }
 
-// Unit area-weighted vertex normals of positions X over triangles F (zero where no triangle).
-Eigen::MatrixX3d vertex_normals(const Eigen::MatrixX3d& X, const Eigen::MatrixX3i& F) {
-  Eigen::MatrixX3d N = Eigen::MatrixX3d::Zero(X.rows(), 3);
-  for (Eigen::Index f = 0; f < F.rows(); ++f) {
-    const Eigen::Vector3d a = X.row(F(f, 0)), b = X.row(F(f, 1)), c = X.row(F(f, 2));
-    const Eigen::RowVector3d n = (b - a).cross(c - a).transpose();
-    for (int k = 0; k < 3; ++k) N.row(F(f, k)) += n;
-  }
-  for (Eigen::Index v = 0; v < N.rows(); ++v) {
-    const double len = N.row(v).norm();
-    if (len > 0) N.row(v) /= len;
-  }
-  return N;
-}
-
 // Centroids and unit normals (zero for a collapsed triangle) of triangles F of X.
 void centroids_normals(const Eigen::MatrixX3d& X, const Eigen::MatrixX3i& F, Eigen::MatrixX3d& C,
                        Eigen::MatrixX3d& N) {

@@ -192,5 +192,26 @@ TEST(MeshArrays, IdsOutOfRangeAreRefusedNamingTheElement) {
       << message_of(r);
 }
 
+// vertex_normals (mesh.h): on a unit sphere they approach the positions; a rotation turns them
+// with it; a vertex in no triangle gets zero.
+TEST(VertexNormals, FollowTheSurfaceAndItsRotation) {
+  const TriangleMesh m = icosphere(3);
+  const Eigen::MatrixX3d N = vertex_normals(m.V, m.F);
+  double worst = 0;
+  for (Eigen::Index v = 0; v < m.V.rows(); ++v)
+    worst = std::max(worst, (N.row(v) - m.V.row(v).normalized()).norm());
+  EXPECT_LT(worst, 0.02);
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(0.9, Eigen::Vector3d(1, 2, 3).normalized()).matrix();
+  const Eigen::MatrixX3d NR = vertex_normals(m.V * R.transpose(), m.F);
+  EXPECT_LT((NR - N * R.transpose()).cwiseAbs().maxCoeff(), 1e-12);
+  Eigen::MatrixX3d V(4, 3);
+  V << 0, 0, 0, 1, 0, 0, 0, 1, 0, 5, 5, 5;
+  Eigen::MatrixX3i F(1, 3);
+  F << 0, 1, 2;
+  const Eigen::MatrixX3d L = vertex_normals(V, F);
+  EXPECT_EQ(L.row(0), Eigen::RowVector3d(0, 0, 1));
+  EXPECT_EQ(L.row(3), Eigen::RowVector3d(0, 0, 0));
+}
+
 }  // namespace
 }  // namespace deform
