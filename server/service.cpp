@@ -654,6 +654,14 @@ Status DeformationService::persist_state(Session& session, bool only_if_changed)
   for (Eigen::Index r = 0; r < state->targets.rows(); ++r)
     for (int c = 0; c < 3; ++c) st.add_targets(state->targets(r, c));
   st.set_last_sequence(state->last_sequence);
+  if (state->drive.kind == Drive::Kind::Parameter) st.set_parameter(state->drive.parameter);
+  if (state->drive.kind == Drive::Kind::Pose) {
+    const Eigen::MatrixX3d& P = *state->drive.pose;
+    auto* xyz = st.mutable_pose()->mutable_xyz();
+    xyz->Reserve(static_cast<int>(P.size()));
+    for (Eigen::Index r = 0; r < P.rows(); ++r)
+      for (int c = 0; c < 3; ++c) xyz->Add(P(r, c));
+  }
   st.set_saved_unix_ms(std::chrono::duration_cast<std::chrono::milliseconds>(
                            std::chrono::system_clock::now().time_since_epoch())
                            .count());
@@ -724,12 +732,14 @@ void DeformationService::restore_all() {
           DEFORM_ASSIGN_OR_RETURN(spec.groups, groups_from_proto(l.state.groups()));
         }
         DEFORM_ASSIGN_OR_RETURN(BuiltSession built, build_session(spec));
-        if (l.has_state && !spec.groups.empty()) {
+        if (l.has_state && built.session->has_groups()) {
           const auto& t = l.state.targets();
           Eigen::MatrixX3d targets(t.size() / 3, 3);
           for (int r = 0; r < targets.rows(); ++r)
             for (int c = 0; c < 3; ++c) targets(r, c) = t[3 * r + c];
-          DEFORM_RETURN_IF_ERROR(built.session->restore(targets, l.state.last_sequence()));
+          DEFORM_ASSIGN_OR_RETURN(SessionDrive drive, read_drive(l.state, spec.method));
+          DEFORM_RETURN_IF_ERROR(
+              built.session->restore(targets, l.state.last_sequence(), std::move(drive)));
         }
         return Status::ok();
       });

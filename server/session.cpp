@@ -164,11 +164,13 @@ std::optional<EditingState> Session::editing_state(bool only_if_changed) {
     s.groups = binding_->groups.groups();
     s.targets = targets_;
   }
+  s.drive = drive_;
   s.last_sequence = stats_.last_sequence;
   return s;
 }
 
-Status Session::restore(const Eigen::MatrixX3d& targets, std::uint64_t last_sequence) {
+Status Session::restore(const Eigen::MatrixX3d& targets, std::uint64_t last_sequence,
+                        SessionDrive drive) {
   std::lock_guard lock(mu_);
   if (!binding_) return invalid_argument("no groups to restore targets for");
   if (targets.rows() != targets_.rows()) {
@@ -179,6 +181,7 @@ Status Session::restore(const Eigen::MatrixX3d& targets, std::uint64_t last_sequ
   if (!targets.allFinite()) return invalid_argument("the snapshot holds non-finite targets");
   targets_ = targets;
   solved_targets_ = targets;
+  drive_ = std::move(drive);
   stats_.last_sequence = last_sequence;
   pending_.sequence = last_sequence;
   ++epoch_;

@@ -69,6 +69,7 @@ struct EditingState {
   std::vector<VertexGroup> groups;  ///< empty: no groups
   Eigen::MatrixX3d targets;         ///< #constrained x 3
   std::uint64_t last_sequence = 0;
+  SessionDrive drive;  ///< the newest drive (None: none came)
 };
 
 struct GroupsResult {
@@ -179,7 +180,8 @@ class Session : public std::enable_shared_from_this<Session> {
   std::optional<EditingState> editing_state(bool only_if_changed);
   /// Restores targets and sequence from a snapshot (after set_groups). Errors: InvalidArgument
   /// when the targets do not match the groups.
-  Status restore(const Eigen::MatrixX3d& targets, std::uint64_t last_sequence);
+  Status restore(const Eigen::MatrixX3d& targets, std::uint64_t last_sequence,
+                 SessionDrive drive = {});
   /// The attached stream took its waiting state: a solve held back for it may run.
   void stream_ready();
   /// Frees the factorization (kept: mesh, model, groups, targets); the next solve

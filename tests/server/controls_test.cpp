@@ -384,5 +384,57 @@ TEST(ControlsSnapshot, ACageSessionSurvivesARestartWithItsCage) {
   EXPECT_TRUE(s->shutdown(std::chrono::milliseconds(500)));
 }
 
+// A session driven by a parameter keeps its drive across a restart: interpolate at t = 0.5,
+// restarted from its snapshot, streams the same halfway shape (not pose 0).
+TEST(ControlsSnapshot, AnInterpolationSurvivesARestartWithItsParameter) {
+  TempDir dir("drive-snapshot");
+  server::ServerOptions o;
+  o.solver_threads = 1;
+  o.data_dir = dir.path();
+  const TriangleMesh mesh = sphere();
+  TriangleMesh turned = mesh;
+  turned.V = mesh.V * Eigen::AngleAxisd(1.2, Eigen::Vector3d::UnitY()).matrix().transpose();
+  std::string id;
+  Eigen::MatrixX3d before;
+  {
+    auto s = start_server(o);
+    ASSERT_TRUE(s);
+    auto c = connect_to(*s);
+    v1::CreateSessionHeader h;
+    h.set_method("interpolate");
+    v1::CreateSessionResponse r;
+    ASSERT_TRUE(
+        c->create_session(obj(mesh), h, &r, 1u << 20, {client::AuxUpload{"pose", obj(turned)}})
+            .ok());
+    id = r.session_id();
+    std::unique_ptr<EditClient> edit;
+    ASSERT_TRUE(open_edit(*c, id, &edit).ok());
+    v1::HandleUpdate u;
+    u.set_sequence(1);
+    u.set_parameter(0.5);
+    ASSERT_TRUE(edit->send(u));
+    ReceivedFrame f;
+    while (edit->read(&f) && f.frame.sequence() < 1) {
+    }
+    before = edit->positions();
+    edit->cancel();
+    EXPECT_TRUE(s->shutdown(std::chrono::milliseconds(500)));
+  }
+  ASSERT_EQ(before.rows(), mesh.vertex_count());
+  EXPECT_GT((before - mesh.V).cwiseAbs().maxCoeff(), 0.1);  // it did move
+  auto s = start_server(o);
+  ASSERT_TRUE(s);
+  auto c = connect_to(*s);
+  ASSERT_TRUE(wait_until_serving(*c));
+  std::unique_ptr<EditClient> edit;
+  ASSERT_TRUE(open_edit(*c, id, &edit).ok());
+  EXPECT_EQ(edit->attached().last_sequence(), 1u);
+  ReceivedFrame f;
+  ASSERT_TRUE(edit->read(&f));
+  EXPECT_EQ(edit->positions(), before);
+  edit->cancel();
+  EXPECT_TRUE(s->shutdown(std::chrono::milliseconds(500)));
+}
+
 }  // namespace
 }  // namespace deform::testing
