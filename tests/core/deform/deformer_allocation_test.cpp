@@ -1,33 +1,10 @@
-// "Nothing is allocated per iteration": counts operator new calls (this test executable
-// replaces the global allocation functions) across solves of different lengths.
+// "Nothing is allocated per iteration": counts operator new calls (tests/support/counting_new.cpp
+// replaces this executable's global allocation functions) across solves of different lengths.
 #include <gtest/gtest.h>
-
-#include <atomic>
-#include <cstdlib>
-#include <new>
 
 #include "core/deform/deform_test_util.h"
 #include "mesh/primitives.h"
-
-namespace {
-std::atomic<long> g_allocations{0};
-}  // namespace
-
-// GCC flags free() in a replaced operator delete as mismatched with the replaced operator new
-// (which does call malloc): a false positive.
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-void* operator new(std::size_t n) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept {
-  std::free(p);
-}
-void operator delete(void* p, std::size_t) noexcept {
-  std::free(p);
-}
+#include "support/counting_new.h"
 
 namespace deform {
 namespace {
@@ -40,9 +17,9 @@ long allocations_of(Rig& r, const Eigen::MatrixX3d& targets, Eigen::MatrixX3d& X
   o.max_iterations = iterations;
   o.tolerance = 0;
   o.threads = threads;
-  const long before = g_allocations.load();
+  const long before = deform::testing::allocation_count();
   const auto rep = r.deformer->solve(targets, X, o, *r.state);
-  const long after = g_allocations.load();
+  const long after = deform::testing::allocation_count();
   EXPECT_TRUE(rep.is_ok());
   return after - before;
 }

@@ -1,7 +1,8 @@
 # Tests for core/deform: groups, constraint elimination, rotation fitting, the deformers and
 # their registry. Fast (generated meshes plus the small real meshes); the long CGAL-oracle
 # replays are in deform_core_deform_slow_tests (label "slow").
-# deformer_allocation_test.cpp replaces the global allocation functions of the whole executable.
+# support/counting_new.cpp (for deformer_allocation_test.cpp) replaces the global allocation
+# functions of the whole executable.
 deform_add_test(deform_core_deform_tests
   SOURCES
     core/deform/groups_test.cpp
@@ -16,6 +17,7 @@ deform_add_test(deform_core_deform_tests
     core/deform/free_components_test.cpp
     core/deform/arap_cgal_oracle_test.cpp
     core/deform/deformer_allocation_test.cpp
+    support/counting_new.cpp
   LIBS deform_core deform_scenario
   LABELS core)
 

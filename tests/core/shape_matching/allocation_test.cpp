@@ -1,35 +1,13 @@
-// "No allocation per step": counts operator new calls (this test executable replaces the
-// global allocation functions) across shape matching solves of 4 and of 400 substeps.
+// "No allocation per step": counts operator new calls (tests/support/counting_new.cpp replaces
+// this executable's global allocation functions) across shape matching solves of 4 and 400
+// substeps.
 #include <gtest/gtest.h>
 
-#include <atomic>
-#include <cstdlib>
-#include <new>
 #include <string>
 
 #include "mesh/primitives.h"
 #include "shape_matching/shape_matching.h"
-
-namespace {
-std::atomic<long> g_allocations{0};
-}  // namespace
-
-// GCC flags free() in a replaced operator delete as mismatched with the replaced operator new
-// (which does call malloc): a false positive.
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-void* operator new(std::size_t n) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept {
-  std::free(p);
-}
-void operator delete(void* p, std::size_t) noexcept {
-  std::free(p);
-}
-#pragma GCC diagnostic pop
+#include "support/counting_new.h"
 
 namespace deform {
 namespace {
@@ -63,9 +41,9 @@ TEST(ShapeMatchingAllocation, SubstepsAllocateNothing) {
           SolveOptions so;
           so.drive.kind = Drive::Kind::Time;
           so.drive.parameter = seconds;
-          const long before = g_allocations.load();
+          const long before = deform::testing::allocation_count();
           EXPECT_TRUE((*deformer)->solve(targets, X, so, *state).is_ok()) << label;
-          return g_allocations.load() - before;
+          return deform::testing::allocation_count() - before;
         };
         solve(1.0 / 60);
         const long a4 = solve(1.0 / 60);      // 4 substeps

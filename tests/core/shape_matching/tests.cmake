@@ -8,9 +8,11 @@ deform_add_test(deform_core_shape_matching_tests
     core/shape_matching/clusters_test.cpp
   LIBS deform_core deform_scenario
   LABELS core)
-# allocation_test.cpp replaces the global allocation functions of the whole executable.
+# support/counting_new.cpp (for allocation_test.cpp) replaces the global allocation functions of
+# the whole executable.
 deform_add_test(deform_core_shape_matching_allocation_tests
   SOURCES
     core/shape_matching/allocation_test.cpp
+    support/counting_new.cpp
   LIBS deform_core
   LABELS core)
