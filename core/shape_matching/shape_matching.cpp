@@ -909,8 +909,9 @@ MethodSpec shape_matching_spec() {
       "Meshless deformation based on shape matching (Müller et al. 2005): the vertices move in "
       "time, pulled toward goals from the best rigid (or linear, quadratic) match of the rest "
       "shape to the current points, per overlapping cluster; handles are kinematic; choice of "
-      "integrator; driven by time (one frame of time_step seconds per solve otherwise); point "
-      "clouds accepted",
+      "integrator; driven by time (one frame of time_step seconds per solve otherwise); the "
+      "core takes point clouds (meshes without faces), uploads still need triangles or "
+      "tetrahedra",
       false,
       true,
       true,
