@@ -13,7 +13,9 @@ void* counted(std::size_t n) noexcept {
 }
 }  // namespace
 
-long deform::testing::allocation_count() { return g_allocations.load(); }
+long deform::testing::allocation_count() {
+  return g_allocations.load();
+}
 
 // GCC flags free() in a replaced operator delete as mismatched with the replaced operator new
 // (which does call malloc): a false positive. The nothrow forms are replaced too: the library
@@ -25,8 +27,16 @@ void* operator new(std::size_t n) {
   if (void* p = counted(n)) return p;
   throw std::bad_alloc();
 }
-void* operator new(std::size_t n, const std::nothrow_t&) noexcept { return counted(n); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete(void* p, const std::nothrow_t&) noexcept { std::free(p); }
+void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
+  return counted(n);
+}
+void operator delete(void* p) noexcept {
+  std::free(p);
+}
+void operator delete(void* p, std::size_t) noexcept {
+  std::free(p);
+}
+void operator delete(void* p, const std::nothrow_t&) noexcept {
+  std::free(p);
+}
 #pragma GCC diagnostic pop
