@@ -275,7 +275,8 @@ TEST_F(ControlsTest, DeformInterpolatesToThePoseDrivenByAParameter) {
   TriangleMesh turned = mesh;
   const Eigen::Matrix3d R = Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ()).matrix();
   turned.V = mesh.V * R.transpose();
-  for (double t : {0.0, 0.5, 1.0}) {
+  // The mesh and its pose as one Deform request, without a drive yet.
+  auto request = [&] {
     v1::DeformRequest req;
     req.set_format(v1::MESH_FORMAT_OBJ);
     req.set_mesh(obj(mesh).bytes);
@@ -284,6 +285,10 @@ TEST_F(ControlsTest, DeformInterpolatesToThePoseDrivenByAParameter) {
     pose->set_role("pose");
     pose->set_format(v1::MESH_FORMAT_OBJ);
     pose->set_data(obj(turned).bytes);
+    return req;
+  };
+  for (double t : {0.0, 0.5, 1.0}) {
+    v1::DeformRequest req = request();
     req.set_parameter(t);
     v1::DeformResponse out;
     const grpc::Status s = client_->deform(req, &out);
@@ -297,17 +302,11 @@ TEST_F(ControlsTest, DeformInterpolatesToThePoseDrivenByAParameter) {
     }
     EXPECT_LT(err, 1e-9) << "t = " << t;
   }
-  // Without its drive the method says what it needs; with a pose drive it is refused.
-  v1::DeformRequest wrong;
-  wrong.set_format(v1::MESH_FORMAT_OBJ);
-  wrong.set_mesh(obj(mesh).bytes);
-  wrong.set_method("interpolate");
-  v1::AuxFile* pose = wrong.add_inputs();
-  pose->set_role("pose");
-  pose->set_format(v1::MESH_FORMAT_OBJ);
-  pose->set_data(obj(turned).bytes);
-  for (int k = 0; k < 3; ++k) wrong.mutable_pose()->add_xyz(0);
+  // Without its drive the call is refused; so is a drive the method does not take (a pose).
   v1::DeformResponse out;
+  EXPECT_EQ(client_->deform(request(), &out).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  v1::DeformRequest wrong = request();
+  for (int k = 0; k < 3; ++k) wrong.mutable_pose()->add_xyz(0);
   const grpc::Status s = client_->deform(wrong, &out);
   EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   EXPECT_NE(s.error_message().find("not driven by a pose"), std::string::npos) << s.error_message();

@@ -27,11 +27,10 @@ struct Rig {
   std::unique_ptr<SolveState> state;
 };
 
-/// A model of `mesh` (a TriangleMesh or a TetMesh) factorized for `constrained`, and a state.
-inline Rig make_rig(const std::string& method, const Mesh& mesh, const MethodOptions& options,
-                    const std::vector<int>& constrained) {
+/// `model` (a built Model, or the error building it) factorized for `constrained`, and a state
+/// (empty members after a failure, which is reported as a test failure).
+inline Rig rig_of(Result<std::unique_ptr<Model>> model, const std::vector<int>& constrained = {}) {
   Rig r;
-  auto model = prepare_model(method, mesh, options);
   EXPECT_TRUE(model.is_ok()) << model.status().to_string();
   if (!model.is_ok()) return r;
   r.model = std::move(model).value();
@@ -43,9 +42,12 @@ inline Rig make_rig(const std::string& method, const Mesh& mesh, const MethodOpt
   return r;
 }
 
-/// Every `stride`-th vertex (from a seeded offset), plus vertices 0, n/3 and 2n/3 (so that a rigid
-/// motion of the handles is determined), plus the smallest vertex of every component that got
-/// none; never every vertex.
+/// A model of `mesh` (a TriangleMesh or a TetMesh) factorized for `constrained`, and a state.
+inline Rig make_rig(const std::string& method, const Mesh& mesh, const MethodOptions& options,
+                    const std::vector<int>& constrained) {
+  return rig_of(prepare_model(method, mesh, options), constrained);
+}
+
 inline std::vector<int> spread_constraints(const TriangleMesh& mesh, int stride, unsigned seed) {
   const int n = mesh.vertex_count();
   std::mt19937 rng{seed};

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "common/timing.h"
+#include "core/deform/deform_test_util.h"
 #include "deform/method_options.h"
 #include "io/mesh_io.h"
 #include "mesh/primitives.h"
@@ -38,26 +39,6 @@ Result<std::unique_ptr<Model>> build(const TriangleMesh& target, const TriangleM
   in.source_rest = &source;
   in.markers = markers;
   return spec.prepare(spec, r, Mesh{target}, options, in);
-}
-
-struct Rig {
-  std::unique_ptr<Model> model;
-  std::unique_ptr<Deformer> deformer;
-  std::unique_ptr<SolveState> state;
-};
-
-// A model factorized for `constrained`, and a state (empty members after a failure).
-Rig rig_of(Result<std::unique_ptr<Model>> m, const std::vector<int>& constrained = {}) {
-  Rig r;
-  EXPECT_TRUE(m.is_ok()) << m.status().to_string();
-  if (!m.is_ok()) return r;
-  r.model = std::move(m).value();
-  auto d = r.model->factorize(constrained);
-  EXPECT_TRUE(d.is_ok()) << d.status().to_string();
-  if (!d.is_ok()) return r;
-  r.deformer = std::move(d).value();
-  r.state = r.deformer->make_state();
-  return r;
 }
 
 // Through the method's spec (prepare), as a session builds it.
