@@ -347,6 +347,12 @@ bool EditClient::request_keyframe() {
   return write(request);
 }
 
+bool EditClient::control_simulation(v1::SimulationControl::Action action) {
+  v1::EditRequest request;
+  request.mutable_simulation()->set_action(action);
+  return write(request);
+}
+
 void EditClient::corrupt_state_for_testing() {
   if (state_.empty()) return;
   state_[0] += 1;

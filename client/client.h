@@ -134,6 +134,8 @@ class EditClient {
   bool send(const v1::HandleUpdate& update);
   /// Asks for a keyframe.
   bool request_keyframe();
+  /// Simulated sessions: pause, resume, step or reset the clock (an error ends the stream).
+  bool control_simulation(v1::SimulationControl::Action action);
   /// Blocks for the next frame, applies it to the state and acknowledges it. Returns false at
   /// the end of the stream (then finish() tells why). A frame that cannot be decoded or whose
   /// checksum does not match sets checksum_ok = false (the server answers the Ack with a

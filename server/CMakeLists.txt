@@ -8,6 +8,7 @@ add_library(deform_server STATIC
   server.cpp
   service.cpp
   session.cpp
+  sim_clock.cpp
   solve_stage.cpp
   solver_threads.cpp
   status_map.cpp

@@ -174,6 +174,32 @@ void options_to_proto(const MethodOptions& options,
   for (const auto& [k, v] : options) (*out)[k] = v;
 }
 
+Result<ClockEvent> clock_event_from_proto(const v1::SimulationControl& control) {
+  switch (control.action()) {
+    case v1::SimulationControl::ACTION_PAUSE: return ClockEvent::Pause;
+    case v1::SimulationControl::ACTION_RESUME: return ClockEvent::Resume;
+    case v1::SimulationControl::ACTION_STEP: return ClockEvent::Step;
+    case v1::SimulationControl::ACTION_RESET: return ClockEvent::Reset;
+    default:
+      return invalid_argument("simulation.action " + std::to_string(control.action()) +
+                              " is not one of PAUSE, RESUME, STEP, RESET");
+  }
+}
+
+void simulation_to_proto(const SimulationInfo& info, v1::Simulation* out) {
+  switch (info.clock) {
+    case ClockState::Running: out->set_clock(v1::Simulation::CLOCK_STATE_RUNNING); break;
+    case ClockState::Paused: out->set_clock(v1::Simulation::CLOCK_STATE_PAUSED); break;
+    default: out->set_clock(v1::Simulation::CLOCK_STATE_DETACHED); break;
+  }
+  out->set_simulated_seconds(info.simulated_seconds);
+  out->set_frames(info.frames);
+  out->set_frames_late(info.frames_late);
+  out->set_frames_dropped(info.frames_dropped);
+  out->set_frame_seconds(info.frame_seconds);
+  out->set_time_scale(info.time_scale);
+}
+
 void method_to_proto(const MethodSpec& spec, v1::Method* out) {
   out->set_name(spec.name);
   out->set_description(spec.description);

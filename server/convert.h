@@ -14,6 +14,8 @@
 #include "ffd/controls.h"
 #include "io/mesh_io.h"
 #include "mesh/mesh.h"
+#include "server/session.h"
+#include "server/sim_clock.h"
 #include "stream/quantization.h"
 
 namespace deform::server {
@@ -67,6 +69,11 @@ void bounding_box_to_proto(const BoundingBox& box, v1::BoundingBox* out);
 void grid_to_proto(const QuantizationGrid& grid, v1::Grid* out);
 QuantizationGrid grid_from_proto(const v1::Grid& grid);
 void solve_report_to_proto(const SolveReport& report, v1::SolveStats* out);
+
+/// SimulationControl.action as a clock event. Errors: InvalidArgument for an unset action.
+Result<ClockEvent> clock_event_from_proto(const v1::SimulationControl& control);
+/// A simulated session's clock (GetSession).
+void simulation_to_proto(const SimulationInfo& info, v1::Simulation* out);
 /// The mesh as raw arrays (positions, triangles, tetrahedra).
 void mesh_to_arrays(const Mesh& mesh, v1::MeshArrays* out);
 

@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <cmath>
 
 #include "server/call_boundary.h"
 #include "server/convert.h"
@@ -203,8 +204,7 @@ void EditStream::drain() {
                                                                           : "delta_sparse",
                                     f.stats().encode_ms() / 1000.0, payload_bytes);
   unacked_.push_back(Sent{f.frame_id(), std::make_shared<const GridState>(state->q), f.checksum(),
-                          Clock::now(), state->update_received,
-                          !state->refinement && state->sequence > 0});
+                          Clock::now(), state->update_received, state->answers_update});
   counters_.bytes += payload_bytes;
   (kind == v1::Frame::KIND_KEYFRAME      ? counters_.keyframes
    : kind == v1::Frame::KIND_DELTA_DENSE ? counters_.dense
@@ -328,6 +328,13 @@ Status EditStream::encode(const SolvedState& state, const Bases& bases, v1::Edit
   v1::SolveStats* stats = frame->mutable_stats();
   solve_report_to_proto(state.report, stats);
   stats->set_queue_ms(state.queue_ms);
+  if (const std::optional<StepPlan>& sim = state.simulation) {
+    stats->set_simulated_seconds(sim->simulated);
+    stats->set_simulated_frames(static_cast<std::uint32_t>(sim->frames));
+    stats->set_late_ms(sim->late_ms);
+    stats->set_frames_late(sim->late);
+    stats->set_frames_dropped(sim->dropped);
+  }
   stats->set_encode_ms(ms_between(start, Clock::now()));
   return Status::ok();
 }
@@ -489,8 +496,13 @@ Status EditReactor::handle(const v1::EditRequest& request) {
       stream_->force_keyframe();
       stream_->session()->request_solve();
       return Status::ok();
+    case v1::EditRequest::kSimulation: {
+      DEFORM_ASSIGN_OR_RETURN(ClockEvent event, clock_event_from_proto(request.simulation()));
+      return stream_->session()->control_simulation(event);
+    }
     default:
-      return invalid_argument("empty EditRequest: set attach, update, ack or request_keyframe");
+      return invalid_argument(
+          "empty EditRequest: set attach, update, ack, request_keyframe or simulation");
   }
 }
 
@@ -506,6 +518,17 @@ Status EditReactor::handle_attach(const v1::Attach& attach) {
   if (codec != v1::CODEC_UNSPECIFIED && codec != v1::CODEC_DRACO &&
       codec != v1::CODEC_RAW_FLOAT32) {
     return invalid_argument("attach.codec " + std::to_string(codec) + " is not supported");
+  }
+  if (!std::isfinite(attach.time_scale()) || attach.time_scale() < 0 ||
+      attach.time_scale() > kMaxTimeScale) {
+    return invalid_argument("attach.time_scale must be between 0 (real time) and " +
+                            std::to_string(static_cast<int>(kMaxTimeScale)));
+  }
+  if ((attach.time_scale() != 0 || attach.paused()) && !session->simulated()) {
+    return invalid_argument(
+        "attach.time_scale and attach.paused apply to simulated sessions; "
+        "method '" +
+        session->method() + "' is not driven by time");
   }
   if (attach.iterations() > kMaxIterationsPerCall) {
     return invalid_argument("attach.iterations is too large (at most " +
@@ -531,7 +554,8 @@ Status EditReactor::handle_attach(const v1::Attach& attach) {
   stream_->write_first(std::move(hello));
 
   DEFORM_ASSIGN_OR_RETURN(std::shared_ptr<EditStream> previous,
-                          session->attach(stream_, static_cast<int>(attach.iterations()), ticket));
+                          session->attach(stream_, static_cast<int>(attach.iterations()), ticket,
+                                          SimulationStart{attach.time_scale(), attach.paused()}));
   if (previous)
     previous->finish(cancelled("another stream attached to session '" + session->id() + "'"));
   attached_ = true;

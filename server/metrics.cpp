@@ -309,6 +309,17 @@ struct Metrics::Impl {
           .Help("Session snapshots (--data-dir) that could not be written")
           .Register(*registry);
   prometheus::Counter& snapshot_failures = snapshot_failure_family.Add({});
+  prometheus::Family<prometheus::Counter>& simulation_family =
+      prometheus::BuildCounter()
+          .Name("deform_simulation_frames_total")
+          .Help(
+              "Frames of simulated time of simulated sessions: integrated (each on its own or "
+              "caught up by a later step), late (not delivered on their own), dropped (skipped "
+              "to keep real time)")
+          .Register(*registry);
+  prometheus::Counter& sim_integrated = simulation_family.Add({{"outcome", "integrated"}});
+  prometheus::Counter& sim_late = simulation_family.Add({{"outcome", "late"}});
+  prometheus::Counter& sim_dropped = simulation_family.Add({{"outcome", "dropped"}});
 
   std::mutex mu;  // Family::Add is thread-safe; this only guards the maps of labelled children
   std::map<std::string, Histogram*> encode_by_kind;
@@ -400,6 +411,11 @@ void Metrics::count_checksum_mismatch() {
 }
 void Metrics::count_stream_cutoff() {
   impl_->cutoffs.Increment();
+}
+void Metrics::count_simulation(int integrated, std::uint64_t late, std::uint64_t dropped) {
+  if (integrated > 0) impl_->sim_integrated.Increment(integrated);
+  if (late > 0) impl_->sim_late.Increment(static_cast<double>(late));
+  if (dropped > 0) impl_->sim_dropped.Increment(static_cast<double>(dropped));
 }
 void Metrics::count_snapshot_failure() {
   impl_->snapshot_failures.Increment();

@@ -8,6 +8,7 @@
 // getnameinfo() (SIGSEGV, reproduced here).
 #pragma once
 
+#include <cstdint>
 #include <functional>
 #include <map>
 #include <memory>
@@ -50,6 +51,9 @@ class Metrics {
   void count_stream_cutoff();
   void observe_factorize(double seconds);
   void count_snapshot_failure();
+  /// Simulated sessions: frames of simulated time a step integrated, and the frames that came
+  /// late and were dropped with it (sim_clock.h).
+  void count_simulation(int integrated, std::uint64_t late, std::uint64_t dropped);
 
  private:
   struct Impl;

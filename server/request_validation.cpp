@@ -265,6 +265,18 @@ Result<ParsedMesh> parse_mesh(v1::MeshFormat format, std::string_view bytes,
   start = Clock::now();
   out.report = std::visit([](const auto& m) { return validate_mesh(m); }, out.mesh);
   out.validate_ms = ms_since(start);
+  // A point cloud (no element at all) has no unreferenced vertex to hold: its points are what
+  // a meshless method moves; methods that need elements refuse it (check_has_elements).
+  const bool cloud = std::visit(
+      [](const auto& m) {
+        if constexpr (std::is_same_v<std::decay_t<decltype(m)>, TetMesh>) {
+          return m.T.rows() == 0;
+        } else {
+          return m.F.rows() == 0;
+        }
+      },
+      out.mesh);
+  if (cloud) out.report.unreferenced_vertices = {};
   DeformableOptions deformable;
   deformable.allow_unreferenced = !strict;
   deformable.accept_editable = !strict;
@@ -289,7 +301,7 @@ Status check_has_elements(const Mesh& mesh, const MethodSpec& method) {
   const bool tets = std::holds_alternative<TetMesh>(mesh);
   const Eigen::Index elements =
       tets ? std::get<TetMesh>(mesh).T.rows() : std::get<TriangleMesh>(mesh).F.rows();
-  if (elements > 0) return Status::ok();
+  if (elements > 0 || (method.point_clouds && !tets)) return Status::ok();
   const char* needs = method.surface && method.volume ? "triangles or tetrahedra"
                       : method.volume                 ? "tetrahedra"
                                                       : "triangles";

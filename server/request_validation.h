@@ -60,6 +60,9 @@ struct SessionSpec {
 
 /// The most iterations one call may ask for (Attach.iterations, DeformRequest.iterations).
 constexpr std::uint32_t kMaxIterationsPerCall = 100000;
+/// The fastest a simulated session's clock may run (Attach.time_scale: simulated seconds per
+/// wall second).
+constexpr double kMaxTimeScale = 1000;
 
 /// Points the spec's raw arrays at a MeshArrays message (which must outlive the spec).
 void set_arrays(const v1::MeshArrays& arrays, SessionSpec& spec);

@@ -409,6 +409,28 @@ class CreateSessionReactor final : public grpc::ServerReadReactor<v1::CreateSess
   std::size_t reserved_ = 0;  // upload buffer bytes counted against the memory budget
 };
 
+// Gives a restored simulated session the body and clock of its snapshot.
+Status restore_simulation(const snap::SimulationState& wire, Session& session) {
+  const int n = session.vertex_count();
+  if (wire.positions_size() != 3 * n || wire.velocities_size() != 3 * n) {
+    return invalid_argument("the snapshot's simulation has " +
+                            std::to_string(wire.positions_size()) + " coordinates for " +
+                            std::to_string(n) + " vertices");
+  }
+  auto body = std::make_shared<SimulationFrame>();
+  body->X.resize(n, 3);
+  body->V.resize(n, 3);
+  for (int r = 0; r < n; ++r) {
+    for (int c = 0; c < 3; ++c) {
+      body->X(r, c) = wire.positions(3 * r + c);
+      body->V(r, c) = wire.velocities(3 * r + c);
+    }
+  }
+  const std::optional<SimulationInfo> clock = session.simulation();
+  body->time = clock ? static_cast<double>(wire.frames()) * clock->frame_seconds : 0;
+  return session.restore_simulation(std::move(body), wire.frames(), wire.paused());
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------
@@ -430,7 +452,8 @@ DeformationService::DeformationService(const ServerOptions& options, bool tokens
                 SessionContext{solver_pool_, solver_threads_, timer_, metrics_, options.stream,
                                [this](std::size_t bytes) {
                                  return admit_memory(bytes, "refactorizing the session");
-                               }}),
+                               },
+                               /*keep_simulation=*/!options.data_dir.empty()}),
       solver_pool_(options.solver_threads ? options.solver_threads
                                           : std::max(1u, std::thread::hardware_concurrency()),
                    "solver"),
@@ -662,6 +685,20 @@ Status DeformationService::persist_state(Session& session, bool only_if_changed)
     for (Eigen::Index r = 0; r < P.rows(); ++r)
       for (int c = 0; c < 3; ++c) xyz->Add(P(r, c));
   }
+  if (state->simulation) {
+    snap::SimulationState* sim = st.mutable_simulation();
+    const SimulationFrame& body = *state->simulation;
+    sim->mutable_positions()->Reserve(static_cast<int>(body.X.size()));
+    sim->mutable_velocities()->Reserve(static_cast<int>(body.V.size()));
+    for (Eigen::Index r = 0; r < body.X.rows(); ++r) {
+      for (int c = 0; c < 3; ++c) {
+        sim->add_positions(body.X(r, c));
+        sim->add_velocities(body.V(r, c));
+      }
+    }
+    sim->set_frames(state->simulation_frames);
+    sim->set_paused(state->simulation_paused);
+  }
   st.set_saved_unix_ms(std::chrono::duration_cast<std::chrono::milliseconds>(
                            std::chrono::system_clock::now().time_since_epoch())
                            .count());
@@ -740,6 +777,9 @@ void DeformationService::restore_all() {
           DEFORM_ASSIGN_OR_RETURN(SessionDrive drive, read_drive(l.state, spec.method));
           DEFORM_RETURN_IF_ERROR(
               built.session->restore(targets, l.state.last_sequence(), std::move(drive)));
+          if (l.state.has_simulation()) {
+            DEFORM_RETURN_IF_ERROR(restore_simulation(l.state.simulation(), *built.session));
+          }
         }
         return Status::ok();
       });
@@ -956,6 +996,8 @@ void session_info(const Session& session, v1::SessionInfo* out) {
   out->set_memory_bytes(session.memory_bytes());
   out->set_idle_seconds(session.idle_seconds());
   grid_to_proto(session.grid(), out->mutable_grid());
+  if (const std::optional<SimulationInfo> sim = session.simulation())
+    simulation_to_proto(*sim, out->mutable_simulation());
 }
 
 grpc::ServerUnaryReactor* DeformationService::GetSession(grpc::CallbackServerContext* context,

@@ -6,10 +6,31 @@
 #include <random>
 #include <sstream>
 
+#include "deform/methods.h"
 #include "server/edit_stream.h"
 
 namespace deform::server {
 namespace {
+
+// Whether `method` is driven by "time" (a simulation stepped by the session itself).
+bool driven_by_time(const std::string& method) {
+  const Result<const MethodSpec*> spec = find_method(method);
+  if (!spec.is_ok()) return false;
+  const auto& drives = spec.value()->drives;
+  return std::find(drives.begin(), drives.end(), "time") != drives.end();
+}
+
+// Simulated seconds per frame: the method's time_step option (the effective options hold it).
+double frame_seconds(const MethodOptions& options) {
+  const auto it = options.find("time_step");
+  if (it == options.end()) return 1.0 / 60;
+  try {
+    const double dt = std::stod(it->second);
+    return dt > 0 ? dt : 1.0 / 60;
+  } catch (...) {
+    return 1.0 / 60;  // the method refused the session already if it were malformed
+  }
+}
 
 std::int64_t now_ns() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch())
@@ -43,7 +64,10 @@ Session::Session(std::string id, SessionInit init, const SessionContext& context
       timer_(context.timer),
       metrics_(context.metrics),
       stream_options_(context.stream),
-      admit_factorization_(context.admit_factorization) {
+      admit_factorization_(context.admit_factorization),
+      simulated_(driven_by_time(method_)),
+      keep_simulation_(context.keep_simulation) {
+  if (simulated_) clock_.emplace(SimulationClock::Config{frame_seconds(options_), 1, 8});
   touch();
 }
 
@@ -116,7 +140,8 @@ std::uint64_t Session::attach_ticket() {
 }
 
 Result<std::shared_ptr<EditStream>> Session::attach(const std::shared_ptr<EditStream>& stream,
-                                                    int iterations, std::uint64_t ticket) {
+                                                    int iterations, std::uint64_t ticket,
+                                                    SimulationStart simulation) {
   touch();
   std::lock_guard lock(mu_);
   if (!ended_.is_ok()) return ended_;
@@ -129,13 +154,25 @@ Result<std::shared_ptr<EditStream>> Session::attach(const std::shared_ptr<EditSt
   iterations_ = iterations;
   ++epoch_;
   pending_.since = Clock::now();
+  if (clock_) {
+    // The first frame shows the body as it is; the clock's frames follow from there.
+    clock_->set_time_scale(simulation.time_scale, pending_.since);
+    clock_->on(ClockEvent::Attached, pending_.since);
+    if (simulation.paused) clock_->on(ClockEvent::Pause, pending_.since);
+    ++tick_generation_;  // a tick armed for the previous stream is void
+  }
   transition_locked(SolveEvent::TargetsChanged);  // the new stream starts with a frame of them
   return previous;
 }
 
 void Session::detach(const EditStream* stream) {
   std::lock_guard lock(mu_);
-  if (stream_.get() == stream) stream_.reset();
+  if (stream_.get() != stream) return;
+  stream_.reset();
+  if (clock_) {
+    clock_->on(ClockEvent::Detached, Clock::now());
+    ++tick_generation_;
+  }
 }
 
 bool Session::editing() const {
@@ -150,6 +187,10 @@ void Session::end_stream(const Status& reason) {
     ended_ = reason;  // a stream attaching after this (it raced the close) is refused
     stream = std::move(stream_);
     stream_.reset();
+    if (clock_) {
+      clock_->on(ClockEvent::Detached, Clock::now());
+      ++tick_generation_;
+    }
   }
   if (stream) stream->finish(reason);
 }
@@ -166,6 +207,12 @@ std::optional<EditingState> Session::editing_state(bool only_if_changed) {
   }
   s.drive = drive_;
   s.last_sequence = stats_.last_sequence;
+  if (clock_) {
+    s.simulation = simulation_copy_;
+    s.simulation_frames = clock_->frames();
+    s.simulation_paused =
+        clock_->state() == ClockState::Paused || clock_->state() == ClockState::DetachedPaused;
+  }
   return s;
 }
 
@@ -187,6 +234,90 @@ Status Session::restore(const Eigen::MatrixX3d& targets, std::uint64_t last_sequ
   ++epoch_;
   if (stream_) transition_locked(SolveEvent::TargetsChanged);
   return Status::ok();
+}
+
+Status Session::restore_simulation(std::shared_ptr<const SimulationFrame> body,
+                                   std::uint64_t frames, bool paused) {
+  std::lock_guard lock(mu_);
+  if (!clock_) return invalid_argument("method '" + method_ + "' holds no simulation");
+  if (body) {
+    if (body->X.rows() != vertex_count() || body->V.rows() != vertex_count())
+      return invalid_argument("the snapshot's simulation has " + std::to_string(body->X.rows()) +
+                              " points for " + std::to_string(vertex_count()) + " vertices");
+    if (!body->X.allFinite() || !body->V.allFinite())
+      return invalid_argument("the snapshot's simulation is not finite");
+  }
+  restored_simulation_ = body;
+  simulation_copy_ = std::move(body);
+  clock_->restore(frames, paused);
+  return Status::ok();
+}
+
+Status Session::control_simulation(ClockEvent event) {
+  std::lock_guard lock(mu_);
+  if (!clock_) {
+    return failed_precondition("session '" + id_ + "' uses method '" + method_ +
+                               "', which is not simulated (not driven by time)");
+  }
+  const auto now = Clock::now();
+  if (!stream_ || !clock_->on(event, now)) {
+    return failed_precondition(std::string("the simulation cannot ") + clock_event_name(event) +
+                               " while its clock is " + clock_state_name(clock_->state()));
+  }
+  ++tick_generation_;  // a tick armed before this event is void
+  switch (event) {
+    case ClockEvent::Resume: arm_tick_locked(); break;
+    case ClockEvent::Reset:
+      reset_pending_ = true;
+      if (binding_) {
+        targets_ = binding_->groups.rest_targets(control_rest());
+        solved_targets_ = targets_;
+      }
+      simulation_copy_.reset();
+      ++edit_version_;
+      ++epoch_;
+      [[fallthrough]];
+    case ClockEvent::Step:
+      if (!pending_.client_update) pending_.since = now;
+      transition_locked(SolveEvent::TargetsChanged);
+      break;
+    default: break;  // Pause: no frame; Attached and Detached do not come from clients
+  }
+  return Status::ok();
+}
+
+std::optional<SimulationInfo> Session::simulation() const {
+  std::lock_guard lock(mu_);
+  if (!clock_) return std::nullopt;
+  SimulationInfo info;
+  info.clock = clock_->state();
+  info.simulated_seconds = clock_->simulated_seconds();
+  info.frames = clock_->frames();
+  info.frames_late = clock_->frames_late();
+  info.frames_dropped = clock_->frames_dropped();
+  info.frame_seconds = clock_->config().frame_dt;
+  info.time_scale = clock_->config().time_scale;
+  return info;
+}
+
+void Session::arm_tick_locked() {
+  if (!clock_ || !stream_ || stage_ != SolveStage::Idle) return;
+  const std::optional<Clock::time_point> due = clock_->next_due();
+  if (!due) return;
+  const std::uint64_t generation = ++tick_generation_;
+  std::weak_ptr<Session> weak = weak_from_this();
+  timer_.after(std::max(Clock::duration::zero(), *due - Clock::now()), [weak, generation] {
+    if (auto self = weak.lock()) self->tick(generation);
+  });
+}
+
+void Session::tick(std::uint64_t generation) {
+  std::lock_guard lock(mu_);
+  if (generation != tick_generation_ || !clock_ || clock_->state() != ClockState::Running ||
+      !stream_)
+    return;
+  if (!pending_.client_update) pending_.since = Clock::now();
+  transition_locked(SolveEvent::TargetsChanged);
 }
 
 void Session::stream_ready() {
@@ -248,7 +379,9 @@ void Session::defer_refinement(std::uint64_t epoch) {
 
 std::optional<Session::SolveJob> Session::take_job_locked() {
   const bool refinement = stage_ == SolveStage::QueuedRefine;
-  if (stream_ && stream_->backlogged()) {
+  // A simulation keeps its time whatever the client takes: its newest frame replaces one the
+  // stream still holds (latest wins), so it is never held.
+  if (!clock_ && stream_ && stream_->backlogged()) {
     // The stream still holds an unsent state (its client is slow): solving now would only
     // replace it. The stream calls stream_ready() when it has taken it.
     transition_locked(SolveEvent::TaskHeld);
@@ -268,7 +401,19 @@ std::optional<Session::SolveJob> Session::take_job_locked() {
   job.state->client_time_ns = pending_.client_time_ns;
   job.state->refinement = refinement;
   job.state->update_received = pending_.since;
+  job.state->answers_update =
+      clock_ ? pending_.client_update : !refinement && pending_.sequence > 0;
   pending_.client_update = false;
+  if (clock_) {
+    const std::uint64_t late = clock_->frames_late(), dropped = clock_->frames_dropped();
+    const StepPlan plan = clock_->take(Clock::now());
+    metrics_.count_simulation(plan.frames, plan.late - late, plan.dropped - dropped);
+    job.drive = SessionDrive{Drive::Kind::Time, plan.seconds, nullptr};
+    job.state->simulation = plan;
+    job.reset = std::exchange(reset_pending_, false);
+    job.restore = std::move(restored_simulation_);
+    restored_simulation_.reset();
+  }
   return job;
 }
 
@@ -343,6 +488,8 @@ bool Session::solve_and_publish(SolveJob& job) {
   state.generation = job.binding->generation;
   if (!state.refinement) metrics_.observe_queue(state.queue_ms / 1000.0);
 
+  // A simulation reset, or a snapshot's body, starts from a new solve state below.
+  if (job.reset || job.restore) solved_generation_ = 0;
   if (job.binding->generation != solved_generation_) {
     X_ = rest_positions();
     std::unique_ptr<SolveState> prepared;
@@ -359,8 +506,12 @@ bool Session::solve_and_publish(SolveJob& job) {
     X_drive_ = SessionDrive{};
     X_report_ = SolveReport{};
     X_report_.converged = true;
+    if (job.restore && solve_state_->load_simulation(*job.restore).is_ok()) X_ = job.restore->X;
   }
-  if (!state.refinement && same_targets(job.targets, X_targets_) && job.drive == X_drive_) {
+  // A simulation's frame that integrates no time is answered as a solve of the same drive.
+  const bool same_drive =
+      job.drive.kind == Drive::Kind::Time ? job.drive.parameter == 0 : job.drive == X_drive_;
+  if (!state.refinement && same_targets(job.targets, X_targets_) && same_drive && !job.restore) {
     // Already solved (a new stream's first frame, a keyframe request, an update that moved
     // nothing): publish X_ as it is, without a solve for the next update to queue behind.
     state.report = X_report_;
@@ -398,6 +549,7 @@ bool Session::solve_and_publish(SolveJob& job) {
   X_targets_ = job.targets;
   X_drive_ = job.drive;
   X_report_ = state.report;
+  if (clock_ && keep_simulation_) keep_simulation(state);
   metrics_.observe_solve(state.report.total_ms / 1000.0, state.report.iterations);
   if (state.refinement && state.report.stop_reason == StopReason::Cancelled &&
       superseded(job.epoch)) {
@@ -431,6 +583,15 @@ bool Session::publish_solved(SolveJob& job, bool refine_now, bool deferred) {
   return refine_now;
 }
 
+void Session::keep_simulation(const SolvedState& state) {
+  auto body = std::make_shared<SimulationFrame>();
+  if (!solve_state_->save_simulation(body.get())) return;
+  std::lock_guard lock(mu_);
+  if (state.generation != binding_->generation) return;  // new groups start from rest
+  simulation_copy_ = std::move(body);
+  ++edit_version_;
+}
+
 void Session::solve_task() {
   std::optional<SolveJob> job;
   {
@@ -448,6 +609,7 @@ void Session::solve_task() {
   std::lock_guard lock(mu_);
   transition_locked(refine_now && job->epoch == epoch_ ? SolveEvent::TaskFinishedRefineNext
                                                        : SolveEvent::TaskFinished);
+  arm_tick_locked();  // a simulation's next frame
 }
 
 SessionStats Session::stats() const {
@@ -478,7 +640,8 @@ AckedFrame Session::acked() const {
 
 std::size_t Session::release_factorization() {
   std::lock_guard lock(mu_);
-  if (!binding_ || !binding_->deformer || stream_ || has_task(stage_)) return 0;
+  // A simulation's solve state is its body (positions, velocities): kept.
+  if (clock_ || !binding_ || !binding_->deformer || stream_ || has_task(stage_)) return 0;
   const std::size_t freed = binding_->deformer->memory_bytes();
   auto released = std::make_shared<Binding>();
   released->groups = binding_->groups;

@@ -24,6 +24,7 @@
 #include "server/drive.h"
 #include "server/metrics.h"
 #include "server/options.h"
+#include "server/sim_clock.h"
 #include "server/solve_stage.h"
 #include "server/solver_threads.h"
 #include "server/thread_pool.h"
@@ -45,7 +46,11 @@ struct SolvedState {
   double queue_ms = 0;
   Clock::time_point update_received{};  ///< when the newest included update arrived
   bool refinement = false;
+  /// It includes a client update not answered before (latency is measured for these frames).
+  bool answers_update = false;
   std::uint64_t generation = 0;  ///< groups generation this state was solved with
+  /// Simulated sessions: the simulated time this solve integrated (SolveStats' simulation).
+  std::optional<StepPlan> simulation;
 };
 
 struct SessionInit {
@@ -70,6 +75,24 @@ struct EditingState {
   Eigen::MatrixX3d targets;         ///< #constrained x 3
   std::uint64_t last_sequence = 0;
   SessionDrive drive;  ///< the newest drive (None: none came)
+  /// Simulated sessions: the body after the newest step (null before the first), its clock.
+  std::shared_ptr<const SimulationFrame> simulation;
+  std::uint64_t simulation_frames = 0;
+  bool simulation_paused = false;
+};
+
+/// A simulated session's clock, as GetSession shows it.
+struct SimulationInfo {
+  ClockState clock = ClockState::Detached;
+  double simulated_seconds = 0;
+  std::uint64_t frames = 0, frames_late = 0, frames_dropped = 0;
+  double frame_seconds = 0, time_scale = 1;
+};
+
+/// How a stream starts a simulated session's clock (Attach.time_scale, Attach.paused).
+struct SimulationStart {
+  double time_scale = 0;  ///< 0 = 1 (real time)
+  bool paused = false;
 };
 
 struct GroupsResult {
@@ -105,6 +128,8 @@ struct SessionContext {
   /// Asked before a factorization released while idle is built again (the memory budget);
   /// null admits everything.
   std::function<Status(std::size_t bytes)> admit_factorization = nullptr;
+  /// Simulated sessions keep a copy of their body after every step, for snapshots.
+  bool keep_simulation = false;
 };
 
 class Session : public std::enable_shared_from_this<Session> {
@@ -156,7 +181,8 @@ class Session : public std::enable_shared_from_this<Session> {
   /// got here: it is not attached and is returned itself. Errors: FailedPrecondition when the
   /// session has no groups yet.
   Result<std::shared_ptr<EditStream>> attach(const std::shared_ptr<EditStream>& stream,
-                                             int iterations, std::uint64_t ticket);
+                                             int iterations, std::uint64_t ticket,
+                                             SimulationStart simulation = {});
   /// Detaches `stream` if it is the attached one.
   void detach(const EditStream* stream);
   bool editing() const;
@@ -175,6 +201,19 @@ class Session : public std::enable_shared_from_this<Session> {
                      SessionDrive drive = {});
   /// Schedules a solve of the current targets even if nothing changed (a fresh keyframe).
   void request_solve();
+
+  /// A method driven by "time" (MethodSpec::drives): once a stream attaches, the session steps
+  /// itself at the method's time_step, scaled by the stream's time_scale (sim_clock.h).
+  bool simulated() const { return simulated_; }
+  /// Pause, resume, step or reset the simulation (SimulationControl). Errors:
+  /// FailedPrecondition for a session that is not simulated or has no stream attached.
+  Status control_simulation(ClockEvent event);
+  /// The clock of a simulated session (nothing for others).
+  std::optional<SimulationInfo> simulation() const;
+  /// Restores a snapshot's simulation (after restore()): the first solve continues from `body`.
+  /// Errors: InvalidArgument when the body does not match the mesh.
+  Status restore_simulation(std::shared_ptr<const SimulationFrame> body, std::uint64_t frames,
+                            bool paused);
   /// The editing state, for a snapshot; `only_if_changed` returns nothing when it is the same as
   /// at the previous call (clearing the mark either way).
   std::optional<EditingState> editing_state(bool only_if_changed);
@@ -219,6 +258,8 @@ class Session : public std::enable_shared_from_this<Session> {
     std::shared_ptr<SolvedState> state;
     int iterations = 0;
     std::uint64_t epoch = 0;
+    bool reset = false;  ///< simulated: start from rest (SimulationControl RESET)
+    std::shared_ptr<const SimulationFrame> restore;  ///< simulated: continue from a snapshot
   };
 
   // Moves the solve stage (the one place it changes) and queues a solve task when told to.
@@ -248,6 +289,15 @@ class Session : public std::enable_shared_from_this<Session> {
   bool publish_solved(SolveJob& job, bool refine_now, bool deferred);
   bool superseded(std::uint64_t epoch) const;
   void defer_refinement(std::uint64_t epoch);
+  // Simulated sessions: arms the timer for the clock's next frame when nothing is queued or
+  // running (a finishing solve arms it otherwise). Holds mu_.
+  void arm_tick_locked();
+  // Called by the timer: a frame is due (if `generation` is still the armed one).
+  void tick(std::uint64_t generation);
+  // Simulated sessions: makes the job's solve state start from rest or from a snapshot, and
+  // keeps a copy of the body after a step.
+  void prepare_simulation(SolveJob& job);
+  void keep_simulation(const SolvedState& state);
 
   const std::string id_;
   const std::string owner_;
@@ -272,6 +322,8 @@ class Session : public std::enable_shared_from_this<Session> {
   Metrics& metrics_;
   const StreamOptions stream_options_;
   const std::function<Status(std::size_t)> admit_factorization_;
+  const bool simulated_;
+  const bool keep_simulation_;
 
   // The targets not yet taken by a solve: what the next frame will answer.
   struct Pending {
@@ -293,6 +345,14 @@ class Session : public std::enable_shared_from_this<Session> {
   std::uint64_t epoch_ = 0;     ///< bumped whenever the targets or groups change
   int refined_iterations_ = 0;  ///< refinement iterations spent on the current targets
   std::uint64_t next_frame_id_ = 1;
+  // Simulated sessions (simulated_): the clock, the armed tick's generation (a tick that is not
+  // the newest armed is ignored), a reset or a snapshot's body for the next solve, and the body
+  // after the newest step (keep_simulation_).
+  std::optional<SimulationClock> clock_;
+  std::uint64_t tick_generation_ = 0;
+  bool reset_pending_ = false;
+  std::shared_ptr<const SimulationFrame> restored_simulation_;
+  std::shared_ptr<const SimulationFrame> simulation_copy_;
   AckedFrame acked_;
   std::uint64_t edit_version_ = 0;      ///< bumped whenever the editing state changes
   std::uint64_t snapshot_version_ = 0;  ///< edit_version_ at the last editing_state(true)
@@ -379,7 +439,10 @@ Status Session::post_update(std::uint64_t sequence, std::int64_t client_time_ns,
   stats_.last_sequence = sequence;
   pending_.client_time_ns = client_time_ns;
   pending_.since = Clock::now();
-  transition_locked(SolveEvent::TargetsChanged);
+  // A running simulation takes the newest targets at its next frame (their latency counts from
+  // now); otherwise they are solved at once.
+  if (!clock_ || clock_->state() != ClockState::Running)
+    transition_locked(SolveEvent::TargetsChanged);
   return Status::ok();
 }
 

@@ -13,6 +13,8 @@ deform_add_test(deform_server_tests
     server/status_map_test.cpp
     server/snapshot_test.cpp
     server/solve_stage_test.cpp
+    server/sim_clock_test.cpp
+    server/simulation_test.cpp
     server/solver_threads_test.cpp
     server/call_boundary_test.cpp
     server/hardening_test.cpp

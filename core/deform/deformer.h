@@ -131,9 +131,24 @@ struct SolveReport {
 /// Mutable per-caller state of solves on one Deformer: warm-start data (ARAP rotations) and
 /// scratch buffers, so that nothing is allocated per iteration. Made by Deformer::make_state();
 /// one state must not be used by two solves at once.
+/// The body of a method driven by "time" (a simulation): positions and velocities of every
+/// point, in the mesh's vertex order, and the simulated seconds so far.
+struct SimulationFrame {
+  Eigen::MatrixX3d X, V;
+  double time = 0;
+};
+
 class SolveState {
  public:
   virtual ~SolveState() = default;
+  /// Methods driven by "time": copies the simulation into *out and returns true (false before
+  /// the first solve, and for every other method). For snapshots of a simulated session.
+  virtual bool save_simulation(SimulationFrame* out) const { return false; }
+  /// Methods driven by "time": replaces the simulation (restoring a snapshot); the next solve
+  /// continues from it. Others: InvalidArgument.
+  virtual Status load_simulation(const SimulationFrame& in) {
+    return invalid_argument("this method holds no simulation");
+  }
 };
 
 /// A method bound to a mesh and a constraint set: factorized, immutable, thread-safe.

@@ -58,6 +58,9 @@ struct MethodSpec {
   /// What it needs of a surface beyond triangles (prepare refuses other meshes with
   /// InvalidArgument): "planar" (every vertex at one z), "closed" (no boundary edge).
   std::vector<std::string> mesh_requirements{};
+  /// Accepts a mesh without elements: a point cloud (a TriangleMesh without faces; meshless
+  /// methods). Every other method refuses one.
+  bool point_clouds = false;
   /// A session's peak memory per mesh vertex while it is created with the default options
   /// (model, factorization and their scratch; measured as deformd's VmHWM growth creating an
   /// armadillo-wave session of 43k vertices, rounded up), for admission before anything is

@@ -61,7 +61,6 @@ Result<Mesh> mesh_from_arrays(std::span<const double> positions,
     m.F = F.rows() > 0 ? std::move(F) : boundary_faces(m.T);
     return Mesh(std::move(m));
   }
-  if (F.rows() == 0) return invalid_argument("the mesh has no triangles");
   TriangleMesh m;
   m.V = std::move(V);
   m.F = std::move(F);

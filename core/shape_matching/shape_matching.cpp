@@ -104,6 +104,9 @@ class ShapeMatchingState final : public SolveState {
   Eigen::MatrixX3d Xs, Vs, SX, SV, Acc;
   Eigen::MatrixX3d H0;               // handle positions at the solve's start
   Eigen::MatrixX3d Vc, Vc_next, Bc;  // implicit: per cluster (K x 3)
+
+  bool save_simulation(SimulationFrame* out) const override;
+  Status load_simulation(const SimulationFrame& in) override;
 };
 
 // Pseudo-inverse of a symmetric PSD matrix and the projector on its null space.
@@ -903,6 +906,19 @@ Status set_simulation_state(SolveState& state, const Eigen::MatrixX3d& X, const 
   return Status::ok();
 }
 
+bool ShapeMatchingState::save_simulation(SimulationFrame* out) const {
+  if (!started) return false;
+  const bool permuted = data->permuted;
+  out->X = permuted ? Xe : X;
+  out->V = permuted ? Ve : V;
+  out->time = time;
+  return true;
+}
+
+Status ShapeMatchingState::load_simulation(const SimulationFrame& in) {
+  return set_simulation_state(*this, in.X, in.V, in.time);
+}
+
 MethodSpec shape_matching_spec() {
   MethodSpec m{
       "shape_matching",
@@ -998,6 +1014,7 @@ MethodSpec shape_matching_spec() {
       }};
   m.prepare = prepare_shape_matching;
   m.drives = {"targets", "time"};
+  m.point_clouds = true;
   return m;
 }
 

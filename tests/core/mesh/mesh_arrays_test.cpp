@@ -137,15 +137,18 @@ TEST(MeshArrays, LengthsThatAreNotAMultipleAreRefused) {
       << message_of(r);
 }
 
-TEST(MeshArrays, EmptyMeshesAreRefused) {
+TEST(MeshArrays, EmptyMeshesAreRefusedAndPositionsAloneAreAPointCloud) {
   const std::vector<std::uint32_t> f{0, 1, 2};
   auto r = mesh_from_arrays({}, f, {});
   EXPECT_EQ(r.status().code(), ErrorCode::InvalidArgument);
   EXPECT_NE(message_of(r).find("no vertices"), std::string::npos) << message_of(r);
   const std::vector<double> p(9, 0.0);
   r = mesh_from_arrays(p, {}, {});
-  EXPECT_EQ(r.status().code(), ErrorCode::InvalidArgument);
-  EXPECT_NE(message_of(r).find("no triangles"), std::string::npos) << message_of(r);
+  ASSERT_TRUE(r.is_ok()) << message_of(r);
+  const auto* cloud = std::get_if<TriangleMesh>(&*r);
+  ASSERT_NE(cloud, nullptr);
+  EXPECT_EQ(cloud->V.rows(), 3);
+  EXPECT_EQ(cloud->F.rows(), 0);
 }
 
 TEST(MeshArrays, NonFiniteCoordinatesAreRefusedNamingTheVertex) {
