@@ -9,7 +9,7 @@ if(DEFORM_CORE_ONLY)
 endif()
 
 # deform_client: the client library (DeformClient, EditClient, scenario replay).
-add_library(deform_client STATIC client.cpp load.cpp metrics_text.cpp replay.cpp)
+add_library(deform_client STATIC client.cpp load.cpp metrics_text.cpp replay.cpp simulate.cpp)
 target_include_directories(deform_client PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(deform_client
   PUBLIC deform_core deform_scenario deform_proto gRPC::grpc++ nlohmann_json::nlohmann_json

@@ -19,6 +19,7 @@
 #include "client/metrics_text.h"
 #include "client/replay.h"
 #include "client/scenario.h"
+#include "client/simulate.h"
 #include "io/asset.h"
 #include "io/mesh_io.h"
 #include "mesh/primitives.h"
@@ -659,6 +660,53 @@ int run_shape(const Common& common, const ShapeCall& c) {
   return 0;
 }
 
+int run_simulate(const Common& common, const std::string& scenario_path, SimulateOptions o,
+                 const std::vector<std::string>& opt_pairs, const std::string& integrator,
+                 const std::string& codec, const std::string& report_path, const std::string& out,
+                 bool quiet) {
+  auto scenario = load_scenario(scenario_path);
+  if (!scenario.is_ok()) return fail(scenario.status());
+  auto opts = parse_options(opt_pairs);
+  if (!opts.is_ok()) return fail(opts.status());
+  o.options = *opts;
+  if (!integrator.empty()) o.options["integrator"] = integrator;
+  o.codec = parse_codec(codec);
+  DeformClient client(common.connect());
+  if (!quiet) {
+    std::fprintf(stderr, "simulate %s: %zu drag frames at %.0f/s, method %s\n",
+                 scenario->name.c_str(), scenario->frames.size(), o.drag_fps, o.method.c_str());
+  }
+  SimulateResult r;
+  if (const grpc::Status s = simulate(client, *scenario, o, &r); !s.ok()) return fail(s);
+  if (!quiet) {
+    const auto opt = r.created.options();
+    std::printf("%s: %d points, integrator %s, session %s\n", scenario->name.c_str(),
+                r.vertex_count, opt.count("integrator") ? opt.at("integrator").c_str() : "?",
+                r.session_id.c_str());
+    std::printf(
+        "%.2f s simulated in %.2f s (x%.3f), %zu frames received (%.1f/s); %llu frames late, %llu "
+        "dropped\n",
+        r.simulated_s, r.wall_s, r.wall_s > 0 ? r.simulated_s / r.wall_s : 0.0, r.frames.size(),
+        r.wall_s > 0 ? static_cast<double>(r.frames.size()) / r.wall_s : 0.0,
+        static_cast<unsigned long long>(r.frames_late),
+        static_cast<unsigned long long>(r.frames_dropped));
+    std::printf("update latency ms: p50 %s  p99 %s  max %s\n", fmt_ms(r.update_latency.p50).c_str(),
+                fmt_ms(r.update_latency.p99).c_str(), fmt_ms(r.update_latency.max).c_str());
+  }
+  if (!report_path.empty()) {
+    std::ofstream f(report_path);
+    f << simulate_report(*scenario, o, r).dump(2) << "\n";
+    if (!f) return fail(internal_error("cannot write report '" + report_path + "'"));
+    if (!quiet) std::printf("wrote %s\n", report_path.c_str());
+  }
+  if (!out.empty()) {
+    if (Status st = write_result(scenario->mesh_path, r.final_positions, out); !st.is_ok())
+      return fail(st);
+    if (!quiet) std::printf("wrote %s\n", out.c_str());
+  }
+  return 0;
+}
+
 int run_load_test(const Common& common, const std::string& scenario_path, const LoadOptions& base,
                   const std::vector<std::string>& opt_pairs, const std::string& codec,
                   const std::string& report_path, bool quiet) {
@@ -703,6 +751,12 @@ int run_load_test(const Common& common, const std::string& scenario_path, const 
               fmt_ms(r.latency.max).c_str());
   std::printf("%.0f bytes/frame, %.1f bits/vertex; client CPU %.0f%% of one core\n",
               r.bytes_per_frame, r.bits_per_vertex, r.client_cpu_percent);
+  if (r.simulated) {
+    std::printf("simulation: x%.3f real time, %llu frames integrated, %llu late, %llu dropped\n",
+                r.real_time_factor, static_cast<unsigned long long>(r.simulated_frames),
+                static_cast<unsigned long long>(r.frames_late),
+                static_cast<unsigned long long>(r.frames_dropped));
+  }
   for (const auto& m : r.error_messages) std::fprintf(stderr, "error: %s\n", m.c_str());
   if (!report_path.empty()) {
     std::ofstream out(report_path);
@@ -910,6 +964,37 @@ int main(int argc, char** argv) {
   shape->add_option("--out", shape_call.out, "output mesh (.obj .off .ply .stl .drc)")
       ->capture_default_str();
 
+  auto* sim = app.add_subcommand(
+      "simulate",
+      "play a scenario's drag on a simulated session (shape_matching): the server steps it in "
+      "time and streams every frame; records them for --duration");
+  SimulateOptions sim_options;
+  std::string integrator, sim_report, sim_out;
+  sim->add_option("scenario", scenario, "scenario JSON file (mesh, groups and the drag)")
+      ->required();
+  sim->add_option("--duration", sim_options.duration_s,
+                  "wall seconds to record from the attach (0 = the drag plus 2 s)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 86400.0));
+  sim->add_option("--integrator", integrator,
+                  "explicit_euler, symplectic_euler, implicit_euler or rk4 (default: the "
+                  "method's, symplectic_euler)");
+  sim->add_option("--fps", sim_options.drag_fps, "drag rate: scenario frames sent per second")
+      ->capture_default_str()
+      ->check(CLI::Range(0.1, 1000.0));
+  sim->add_option("--time-scale", sim_options.time_scale,
+                  "simulated seconds per wall second (0 = 1, real time)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1000.0));
+  sim->add_option("--method", sim_options.method, "a method driven by time")->capture_default_str();
+  sim->add_option("--opt", opts, "method option key=value (repeatable), e.g. alpha=0.2");
+  sim->add_option("--codec", codec, "frame codec")
+      ->check(CLI::IsMember({"draco", "raw"}))
+      ->capture_default_str();
+  sim->add_option("--report", sim_report, "write a JSON report (every frame's figures)");
+  sim->add_option("--out", sim_out, "write the last frame's mesh (.obj .off .ply .stl .drc)");
+  sim->add_flag("--quiet", quiet, "print nothing but errors");
+
   auto* metrics = app.add_subcommand("metrics", "summarize the server's Prometheus metrics");
   bool metrics_raw = false;
   metrics->add_flag("--raw", metrics_raw, "print the Prometheus text as served");
@@ -961,6 +1046,9 @@ int main(int argc, char** argv) {
   if (*deform)
     return run_deform(common, scenario, frame, scenario_method_name, opts, iterations, deform_out);
   if (*shape) return run_shape(common, shape_call);
+  if (*sim)
+    return run_simulate(common, scenario, sim_options, opts, integrator, codec, sim_report, sim_out,
+                        quiet);
   if (*metrics) return run_metrics(common, metrics_raw);
   if (*load)
     return run_load_test(common, scenario, load_options, opts, codec, load_report_path, quiet);

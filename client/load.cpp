@@ -170,10 +170,9 @@ grpc::Status run_load(DeformClient& client, const Scenario& scenario, const Load
   if (grpc::Status s = load_upload(scenario.mesh_path, &upload); !s.ok()) return s;
   v1::CreateSessionHeader header;
   std::vector<AuxUpload> inputs;
-  if (grpc::Status s = scenario_controls(scenario, &header, &inputs); !s.ok()) return s;
-  header.set_method(scenario_method(scenario, options.method));
-  for (const auto& [k, v] : options.options) (*header.mutable_options())[k] = v;
-  for (auto& g : scenario_groups(scenario)) *header.add_groups() = std::move(g);
+  if (grpc::Status s = scenario_header(scenario, options.method, options.options, &header, &inputs);
+      !s.ok())
+    return s;
   std::vector<std::string> ids;
   auto close_all = [&] {
     for (const auto& id : ids) (void)client.close_session(id);
@@ -230,9 +229,21 @@ grpc::Status run_load(DeformClient& client, const Scenario& scenario, const Load
   for (auto& t : threads) t.join();
 
   std::uint64_t dropped = 0;
+  double simulated_s = 0;
   for (const auto& id : ids) {
     v1::SessionInfo info;
-    if (client.get_session(id, &info).ok()) dropped += info.updates_dropped();
+    if (!client.get_session(id, &info).ok()) continue;
+    dropped += info.updates_dropped();
+    if (!info.has_simulation()) continue;
+    result->simulated = true;
+    result->simulated_frames += info.simulation().frames();
+    result->frames_late += info.simulation().frames_late();
+    result->frames_dropped += info.simulation().frames_dropped();
+    simulated_s += info.simulation().simulated_seconds();
+  }
+  if (result->simulated) {
+    result->real_time_factor =
+        simulated_s / (static_cast<double>(ids.size()) * seconds(stop_at - start));
   }
   close_all();
 
@@ -292,7 +303,12 @@ nlohmann::json load_report(const Scenario& scenario, const LoadOptions& options,
           {"errors", r.errors},
           {"error_messages", r.error_messages},
           {"client_cpu_percent", r.client_cpu_percent},
-          {"setup_s", r.setup_s}};
+          {"setup_s", r.setup_s},
+          {"simulation", r.simulated ? nlohmann::json{{"frames", r.simulated_frames},
+                                                      {"frames_late", r.frames_late},
+                                                      {"frames_dropped", r.frames_dropped},
+                                                      {"real_time_factor", r.real_time_factor}}
+                                     : nlohmann::json(nullptr)}};
 }
 
 }  // namespace deform::client

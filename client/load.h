@@ -45,6 +45,12 @@ struct LoadResult {
   double bits_per_vertex = 0;
   double client_cpu_percent = 0;  ///< of one core, user + system, over the measured window
   double setup_s = 0;
+  /// Simulated sessions (GetSession at the end, summed over the sessions): frames of simulated
+  /// time integrated, late and dropped, and the simulated seconds per second of streaming
+  /// (warm-up included; 1 = every session kept real time).
+  bool simulated = false;
+  std::uint64_t simulated_frames = 0, frames_late = 0, frames_dropped = 0;
+  double real_time_factor = 0;
 };
 
 /// Progress every second: elapsed seconds, frames so far, errors so far.

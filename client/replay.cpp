@@ -220,6 +220,16 @@ grpc::Status scenario_controls(const Scenario& scenario, v1::DeformRequest* requ
   return grpc::Status::OK;
 }
 
+grpc::Status scenario_header(const Scenario& scenario, const std::string& method,
+                             const MethodOptions& options, v1::CreateSessionHeader* header,
+                             std::vector<AuxUpload>* inputs) {
+  if (grpc::Status s = scenario_controls(scenario, header, inputs); !s.ok()) return s;
+  header->set_method(scenario_method(scenario, method));
+  for (const auto& [k, v] : options) (*header->mutable_options())[k] = v;
+  for (auto& g : scenario_groups(scenario)) *header->add_groups() = std::move(g);
+  return grpc::Status::OK;
+}
+
 std::string scenario_method(const Scenario& scenario, const std::string& method) {
   return method.empty() ? scenario.default_method() : method;
 }
@@ -231,12 +241,11 @@ grpc::Status replay(DeformClient& client, const Scenario& scenario, const Replay
   if (grpc::Status s = load_upload(scenario.mesh_path, &upload); !s.ok()) return s;
   v1::CreateSessionHeader header;
   std::vector<AuxUpload> inputs;
-  if (grpc::Status s = scenario_controls(scenario, &header, &inputs); !s.ok()) return s;
-  header.set_method(scenario_method(scenario, options.method));
-  for (const auto& [k, v] : options.options) (*header.mutable_options())[k] = v;
+  if (grpc::Status s = scenario_header(scenario, options.method, options.options, &header, &inputs);
+      !s.ok())
+    return s;
   header.set_label(options.label.empty() ? "replay " + scenario.name : options.label);
   header.set_quantization(options.quantization);
-  for (auto& g : scenario_groups(scenario)) *header.add_groups() = std::move(g);
   if (grpc::Status s = client.create_session(upload, header, &result->created, 1u << 20, inputs);
       !s.ok())
     return s;

@@ -120,6 +120,11 @@ grpc::Status scenario_controls(const Scenario& scenario, v1::CreateSessionHeader
                                std::vector<AuxUpload>* inputs);
 /// The same for a one-shot Deform request.
 grpc::Status scenario_controls(const Scenario& scenario, v1::DeformRequest* request);
+/// The CreateSession header of a scenario's session: its method (`method`, or the scenario's
+/// default), options, groups and control structure (into *inputs).
+grpc::Status scenario_header(const Scenario& scenario, const std::string& method,
+                             const MethodOptions& options, v1::CreateSessionHeader* header,
+                             std::vector<AuxUpload>* inputs);
 /// `method`, or the scenario's default method when it is empty.
 std::string scenario_method(const Scenario& scenario, const std::string& method);
 
