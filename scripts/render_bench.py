@@ -394,11 +394,60 @@ def method_replays():
                   "source"], rows, sources)
 
 
+SIM_SCENARIOS = [("knight-dance", "knight (502 points)"),
+                 ("bunny-tet-push", "bunny-tet (5.4k points)"),
+                 ("armadillo-wave", "armadillo (43k points)")]
+INTEGRATORS = ["explicit_euler", "symplectic_euler", "implicit_euler", "rk4"]
+
+
+def simulation():
+    """shape_matching: core frames per second per integrator (against one ARAP iteration in the
+    same run), and simulated sessions streamed end to end."""
+    r = Runs("shape-matching")
+    rows, sources = [], []
+    for scen, label in SIM_SCENARIOS:
+        cells = []
+        for integ in INTEGRATORS:
+            b = f"BM_ShapeMatchingFrame/{scen}/{integ}"
+            med = r.med(b)
+            cells.append(f"{fmt(1e3 / med)} (x{fmt(r.med(b, 'real_time_x'))})" if med else "—")
+        base = r.med(f"BM_ArapFrame/{scen}")
+        if any(c != "—" for c in cells):
+            sources.append("shape-matching")
+            rows.append([label] + cells + [f"{fmt(1e3 / base)}" if base else "—"])
+    out = table(["core, frames/s (x real time)"] + [f"`{i}`" for i in INTEGRATORS] +
+                ["ARAP iteration, frames/s"], rows, list(dict.fromkeys(sources)))
+    rows, sources = [], []
+    d = load("simulate-armadillo-wave")
+    if d is not None:
+        sources.append("simulate-armadillo-wave")
+        rep = d["report"]
+        rows.append(["armadillo-wave dragged on a simulated session (`deformctl simulate`, 6 s)",
+                     f"{fmt(rep['frames_per_s'])} frames/s received, x{fmt(rep['real_time_factor'])}"
+                     f" real time, {rep['frames_late']} of {rep['simulated_frames']} frames late, "
+                     f"{rep['frames_dropped']} dropped; step p50 {fmt(rep['step_ms']['p50'])} ms; "
+                     f"update latency p50 {fmt(rep['update_latency_ms']['p50'])} ms, p99 "
+                     f"{fmt(rep['update_latency_ms']['p99'])} ms; {fmt(rep['bits_per_vertex'])} "
+                     "bits/vertex", ">= 60 frames/s", "`simulate-armadillo-wave`"])
+    d = load("load-knight-32-simulated")
+    if d is not None:
+        sources.append("load-knight-32-simulated")
+        rep, sim = d["report"], d["report"]["simulation"]
+        rows.append([f"{rep['sessions']} simulated knight-dance sessions, closed loop "
+                     f"({fmt(rep['duration_s'])} s)",
+                     f"{fmt(rep['frames_per_s'])} frames/s, x{sim['real_time_factor']:.3f} real time, "
+                     f"{sim['frames_late']} of {sim['frames']} frames late, "
+                     f"{sim['frames_dropped']} dropped; update latency p50 "
+                     f"{fmt(rep['latency_ms']['p50'])} ms, p99 {fmt(rep['latency_ms']['p99'])} ms",
+                     "real time", "`load-knight-32-simulated`"])
+    return out + "\n" + table(["what", "result", "target", "source"], rows, sources)
+
+
 TABLES = {"arap-iteration": arap_iteration, "frame-codec": frame_codec,
           "rotation-fit": rotation_fit, "cholesky-fair": cholesky_fair, "peer": peer,
           "streaming": streaming, "frame-stages": frame_stages, "free-form": free_form,
           "harmonic-resolution": harmonic_resolution, "time-to-quality": time_to_quality,
-          "arap2d": arap2d, "method-replays": method_replays}
+          "arap2d": arap2d, "method-replays": method_replays, "simulation": simulation}
 
 
 def render(text):
