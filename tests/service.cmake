@@ -61,3 +61,9 @@ deform_add_test(deform_server_process_tests
 add_executable(deformd-decode-seccomp-probe server/draco_seccomp_probe.cpp)
 target_link_libraries(deformd-decode-seccomp-probe PRIVATE deform_server deform_warnings)
 add_dependencies(deform_server_process_tests deformd deformd-decode deformd-decode-seccomp-probe)
+
+# docker/Dockerfile's runtime stage against the built binaries (no Docker engine here): every
+# copied file exists and every shared library they load comes from an installed package.
+add_test(NAME docker_image_libraries
+         COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/check_docker.py ${CMAKE_BINARY_DIR})
+set_tests_properties(docker_image_libraries PROPERTIES LABELS integration TIMEOUT 120)
