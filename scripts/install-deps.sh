@@ -12,6 +12,11 @@ set -euo pipefail
 #   prometheus-cpp-dev  the /metrics endpoint
 #   libseccomp-dev      system-call filter of the sandboxed Draco decoder child (server/draco_sandbox.cpp)
 #   libssl-dev          SHA-256 and CRYPTO_memcmp: constant-time bearer token checks (server/auth.cpp)
+#   pybind11-dev        deformclient._codec, the frame decoder of the Python client (client/python/ext)
+#   python3-dev         Python headers for that extension
+#   python3-numpy       the Python client's positions and grid states are numpy arrays
+#   python3-pip         installs client/python (offline: --no-index --no-build-isolation)
+#   python3-setuptools  the build backend of client/python/pyproject.toml
 packages=(
   build-essential cmake ninja-build ccache pkg-config git
   libeigen3-dev libsuitesparse-dev libopenblas-dev
@@ -20,6 +25,7 @@ packages=(
   nlohmann-json3-dev libcli11-dev prometheus-cpp-dev libssl-dev libseccomp-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-grpcio python3-protobuf openssl
+  pybind11-dev python3-dev python3-numpy python3-pip python3-setuptools
 )
 if [[ -n "${DEFORM_EXTRA_PACKAGES:-}" ]]; then
   read -r -a extra <<<"${DEFORM_EXTRA_PACKAGES}"
