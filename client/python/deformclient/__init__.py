@@ -1,28 +1,41 @@
 """Python client of deformd (deform.v1), for scripts.
 
-Uses Debian's python3-grpcio and python3-protobuf and stubs generated at build time into
-build/python (put that folder and client/python on PYTHONPATH). Frames are requested in the raw
-float32 codec, so no Draco decoder is needed.
+Installed from client/python (see its README.md), it runs with Debian's /usr/bin/python3 and
+its python3-grpcio, python3-protobuf and python3-numpy. Positions are numpy arrays; Edit
+frames arrive Draco-coded (6-16 bits per vertex, as deformctl gets them) and are decoded by the
+project's own decoder (the deformclient._codec extension) into the exact integer state the
+server holds, checked against every frame's checksum; raw float32 frames stay an option.
 
-    from deformclient import Client
-    client = Client("127.0.0.1:50051")
-    positions = client.deform("bar.obj", groups=[("base", "fixed", [0, 1, 2]),
-                                                 ("top", "handle", [40, 41])],
-                              targets={"top": translation(0.3, 0, 0)})
+    from deformclient import Client, translation
+    with Client("127.0.0.1:50051") as client:
+        result = client.deform("bar.obj", groups=[("base", "fixed", [0, 1, 2]),
+                                                  ("top", "handle", [40, 41])],
+                               targets={"top": translation(0.3, 0, 0)})
+        print(result.positions.shape)   # (vertex_count, 3) float64
+
+Responses are Records (attributes named as the proto's fields, enums by name, see
+deformclient._records); a failed call raises DeformError with the gRPC status code's name.
 """
 
 from __future__ import annotations
 
-import array
 import os
-from typing import Dict, Iterable, List, Optional, Sequence, Tuple
+import queue
+from dataclasses import dataclass
+from typing import Dict, Iterable, List, Optional, Sequence, Tuple, Union
 
 import grpc
+import numpy as np
 
 from deform.v1 import deform_pb2 as pb
 from deform.v1 import deform_pb2_grpc as pb_grpc
 
-__all__ = ["Client", "EditSession", "DeformError", "translation", "FORMATS"]
+from . import _health_pb2 as health_pb
+from ._records import Record, enum_name, packed_doubles, to_record
+from .frames import Frame, GridState
+
+__all__ = ["Client", "EditSession", "DeformError", "Affine", "translation", "affine", "Frame",
+           "GridState", "Record", "FORMATS", "CODECS"]
 
 FORMATS = {
     "obj": pb.MESH_FORMAT_OBJ,
@@ -32,8 +45,10 @@ FORMATS = {
     "mesh": pb.MESH_FORMAT_MEDIT,
     "drc": pb.MESH_FORMAT_DRACO,
 }
+# Frame codecs by the names deformctl's --codec takes.
+CODECS = {"draco": pb.CODEC_DRACO, "raw": pb.CODEC_RAW_FLOAT32}
 
-Group = Tuple[str, str, Sequence[int]]  # (name, "fixed" | "handle", vertex ids)
+Group = Tuple[str, str, Sequence[int]]  # (name, "fixed" | "handle", control point ids)
 
 
 class DeformError(Exception):
@@ -45,17 +60,40 @@ class DeformError(Exception):
         self.code = code
         self.message = message
 
-
-def _raise(e: grpc.RpcError):
-    raise DeformError(e.code().name, e.details()) from None
-
-
-def translation(dx: float, dy: float, dz: float) -> List[float]:
-    """A row-major 3x4 affine matrix that translates."""
-    return [1, 0, 0, dx, 0, 1, 0, dy, 0, 0, 1, dz]
+    @classmethod
+    def from_rpc(cls, error: grpc.RpcError) -> "DeformError":
+        """The DeformError of a failed gRPC call."""
+        return cls(error.code().name, error.details() or "")
 
 
-def _groups(groups: Iterable[Group]):
+@dataclass(frozen=True)
+class Affine:
+    """A group target as a row-major 3x4 affine matrix [R | t] (12 numbers): the group's
+    targets are R * rest + t."""
+
+    m: Tuple[float, ...]
+
+
+def affine(matrix) -> Affine:
+    """An Affine from 12 numbers (row-major 3x4), a 3x4 or a 4x4 matrix (last row dropped)."""
+    m = np.asarray(matrix, dtype=np.float64)
+    if m.shape == (4, 4):
+        m = m[:3]
+    m = m.ravel()
+    if m.size != 12:
+        raise ValueError(f"an affine target needs 12 numbers (3x4), got {m.size}")
+    return Affine(tuple(float(v) for v in m))
+
+
+def translation(dx: float, dy: float, dz: float) -> Affine:
+    """The Affine target that translates a group's rest positions by (dx, dy, dz)."""
+    return Affine((1.0, 0.0, 0.0, float(dx), 0.0, 1.0, 0.0, float(dy), 0.0, 0.0, 1.0, float(dz)))
+
+
+Target = Union[Affine, np.ndarray, Sequence[float], Sequence[Sequence[float]]]
+
+
+def _groups(groups: Iterable[Group]) -> List["pb.VertexGroup"]:
     out = []
     for name, role, vertices in groups:
         if role not in ("fixed", "handle"):
@@ -63,60 +101,124 @@ def _groups(groups: Iterable[Group]):
         out.append(pb.VertexGroup(
             name=name,
             role=pb.VertexGroup.ROLE_FIXED if role == "fixed" else pb.VertexGroup.ROLE_HANDLE,
-            vertices=list(vertices)))
+            vertices=np.asarray(vertices, dtype=np.uint32).tolist()))
     return out
 
 
-def _targets(targets: Dict[str, Sequence[float]]):
+def _targets(targets: Dict[str, Target]) -> List["pb.GroupTarget"]:
+    """Affine values are matrices; anything else is explicit positions (x y z per vertex of the
+    group, flat or one row per vertex)."""
     out = []
     for name, value in targets.items():
-        value = list(value)
-        if len(value) == 12:
-            out.append(pb.GroupTarget(group=name, affine=pb.Affine(m=value)))
+        if isinstance(value, Affine):
+            out.append(pb.GroupTarget(group=name, affine=pb.Affine(m=value.m)))
         else:
-            out.append(pb.GroupTarget(group=name, positions=pb.Positions(xyz=value)))
+            xyz = np.asarray(value, dtype=np.float64).ravel()
+            out.append(pb.GroupTarget(group=name, positions=pb.Positions(xyz=xyz.tolist())))
     return out
 
 
-def _read(path: str) -> Tuple[int, bytes]:
+def _read_mesh(path: str) -> Tuple[int, bytes]:
     ext = os.path.splitext(path)[1].lstrip(".").lower()
     if ext not in FORMATS:
-        raise ValueError(f"cannot tell the mesh format of {path!r}")
+        raise ValueError(f"cannot tell the mesh format of {path!r} (use .{', .'.join(FORMATS)})")
     with open(path, "rb") as f:
         return FORMATS[ext], f.read()
 
 
-class Client:
-    """A connection to deformd."""
+def _read_pem(path: Optional[str]) -> Optional[bytes]:
+    if not path:
+        return None
+    with open(path, "rb") as f:
+        return f.read()
 
-    def __init__(self, address: str = "127.0.0.1:50051", timeout: float = 120.0):
+
+class Client:
+    """A connection to deformd. Every call raises DeformError when it fails."""
+
+    def __init__(self, address: str = "127.0.0.1:50051", *, timeout: float = 30.0,
+                 token: Optional[str] = None, tls_ca: Optional[str] = None,
+                 tls_cert: Optional[str] = None, tls_key: Optional[str] = None,
+                 tls_server_name: Optional[str] = None, max_receive_bytes: int = 256 << 20):
+        """Connects as deformctl does (client/client.h, ConnectOptions).
+
+        timeout: deadline of unary calls, seconds. token: sent as 'authorization: Bearer TOKEN'
+        on every call (default: $DEFORM_TOKEN). tls_ca: PEM file of the CA that signed the
+        server's certificate: connect with TLS (tls_cert alone: TLS with the system's roots).
+        tls_cert, tls_key: PEM client certificate and key (mutual TLS). tls_server_name: the
+        name to check in the server's certificate instead of the address's host.
+        """
         self.timeout = timeout
-        self.channel = grpc.insecure_channel(
-            address, options=[("grpc.max_receive_message_length", 256 << 20)])
+        if token is None:
+            token = os.environ.get("DEFORM_TOKEN", "")
+        # Metadata rather than call credentials: gRPC drops those on insecure channels.
+        self._metadata = (("authorization", f"Bearer {token}"),) if token else ()
+        options = [("grpc.max_receive_message_length", max_receive_bytes),
+                   ("grpc.keepalive_time_ms", 60_000)]
+        if tls_ca or tls_cert:
+            if bool(tls_cert) != bool(tls_key):
+                raise ValueError("tls_cert and tls_key go together")
+            credentials = grpc.ssl_channel_credentials(root_certificates=_read_pem(tls_ca),
+                                                       private_key=_read_pem(tls_key),
+                                                       certificate_chain=_read_pem(tls_cert))
+            if tls_server_name:
+                options.append(("grpc.ssl_target_name_override", tls_server_name))
+            self.channel = grpc.secure_channel(address, credentials, options=options)
+        else:
+            self.channel = grpc.insecure_channel(address, options=options)
         self.stub = pb_grpc.DeformationStub(self.channel)
+        # Deform's answer as bytes, so that its positions become one np.frombuffer.
+        self._deform_raw = self.channel.unary_unary(
+            "/deform.v1.Deformation/Deform", request_serializer=pb.DeformRequest.SerializeToString,
+            response_deserializer=None)
+        self._health_check = self.channel.unary_unary(
+            "/grpc.health.v1.Health/Check",
+            request_serializer=health_pb.HealthCheckRequest.SerializeToString,
+            response_deserializer=health_pb.HealthCheckResponse.FromString)
 
     def close(self):
+        """Closes the channel."""
         self.channel.close()
 
-    def __enter__(self):
+    def __enter__(self) -> "Client":
         return self
 
     def __exit__(self, *exc):
         self.close()
 
-    def methods(self) -> List[pb.Method]:
+    def _call(self, method, request):
         try:
-            return list(self.stub.ListMethods(pb.ListMethodsRequest(), timeout=self.timeout).methods)
+            return method(request, timeout=self.timeout, metadata=self._metadata)
         except grpc.RpcError as e:
-            _raise(e)
+            raise DeformError.from_rpc(e) from None
+
+    def health(self, service: str = "") -> str:
+        """The grpc.health.v1 status of `service` ("" = the whole server): "serving",
+        "not_serving" (e.g. while snapshots are restored), "service_unknown" or "unknown"."""
+        r = self._call(self._health_check, health_pb.HealthCheckRequest(service=service))
+        return enum_name(health_pb.HealthCheckResponse.ServingStatus.DESCRIPTOR, r.status)
+
+    def info(self) -> Record:
+        """The server's version and limits (ServerInfo: version, draco_version,
+        max_message_bytes, max_sessions, solver_threads, snapshot_failures, ...)."""
+        return to_record(self._call(self.stub.GetServerInfo, pb.GetServerInfoRequest()))
+
+    def methods(self) -> List[Record]:
+        """The methods the server offers (Method: name, description, iterative, options,
+        controls, inputs, drives)."""
+        return to_record(self._call(self.stub.ListMethods, pb.ListMethodsRequest())).methods
 
     def create_session(self, path: str, method: str = "arap", options: Optional[Dict[str, str]] = None,
-                       groups: Iterable[Group] = (), label: str = "",
-                       chunk_bytes: int = 1 << 20) -> pb.CreateSessionResponse:
-        """Uploads a mesh file in chunks and creates a session (with groups, if given)."""
-        fmt, data = _read(path)
+                       groups: Iterable[Group] = (), label: str = "", quantization: float = 0.0,
+                       strict: bool = False, chunk_bytes: int = 1 << 20) -> Record:
+        """Uploads a mesh file in chunks and creates a session (with groups, if given).
+        quantization: frame grid step as a fraction of the bounding-box diagonal (0 = the
+        server's default). Returns the CreateSessionResponse (session_id, vertex_count,
+        grid, validation, timings, ...)."""
+        fmt, data = _read_mesh(path)
         header = pb.CreateSessionHeader(format=fmt, total_bytes=len(data), method=method,
                                         options=options or {}, label=label or path,
+                                        quantization=quantization, strict=strict,
                                         groups=_groups(groups))
 
         def requests():
@@ -124,108 +226,207 @@ class Client:
             for off in range(0, len(data), chunk_bytes):
                 yield pb.CreateSessionRequest(data=data[off:off + chunk_bytes])
 
-        try:
-            return self.stub.CreateSession(requests(), timeout=self.timeout)
-        except grpc.RpcError as e:
-            _raise(e)
+        return to_record(self._call(self.stub.CreateSession, requests()))
 
-    def set_groups(self, session_id: str, groups: Iterable[Group]) -> pb.SetGroupsResponse:
-        try:
-            return self.stub.SetGroups(pb.SetGroupsRequest(session_id=session_id, groups=_groups(groups)),
-                                       timeout=self.timeout)
-        except grpc.RpcError as e:
-            _raise(e)
+    def set_groups(self, session_id: str, groups: Iterable[Group]) -> Record:
+        """Replaces the session's groups and factorizes (SetGroupsResponse)."""
+        request = pb.SetGroupsRequest(session_id=session_id, groups=_groups(groups))
+        return to_record(self._call(self.stub.SetGroups, request))
 
-    def session(self, session_id: str) -> pb.SessionInfo:
-        try:
-            return self.stub.GetSession(pb.GetSessionRequest(session_id=session_id), timeout=self.timeout)
-        except grpc.RpcError as e:
-            _raise(e)
+    def session(self, session_id: str) -> Record:
+        """One session (SessionInfo; state "ready", "factorized" or "editing")."""
+        return to_record(self._call(self.stub.GetSession, pb.GetSessionRequest(session_id=session_id)))
 
-    def sessions(self) -> List[pb.SessionInfo]:
-        try:
-            return list(self.stub.ListSessions(pb.ListSessionsRequest(), timeout=self.timeout).sessions)
-        except grpc.RpcError as e:
-            _raise(e)
+    def sessions(self) -> List[Record]:
+        """The caller's sessions (SessionInfo each)."""
+        return to_record(self._call(self.stub.ListSessions, pb.ListSessionsRequest())).sessions
 
     def close_session(self, session_id: str):
-        try:
-            self.stub.CloseSession(pb.CloseSessionRequest(session_id=session_id), timeout=self.timeout)
-        except grpc.RpcError as e:
-            _raise(e)
+        """Closes a session."""
+        self._call(self.stub.CloseSession, pb.CloseSessionRequest(session_id=session_id))
 
-    def deform(self, path: str, groups: Iterable[Group], targets: Dict[str, Sequence[float]],
+    def deform(self, path: str, groups: Iterable[Group], targets: Dict[str, Target],
                method: str = "arap", options: Optional[Dict[str, str]] = None,
-               iterations: int = 0) -> List[Tuple[float, float, float]]:
-        """One shot: the deformed positions, in the file's vertex order."""
-        fmt, data = _read(path)
+               iterations: int = 0, output_format: Optional[str] = None,
+               parameter: Optional[float] = None) -> Record:
+        """One shot: uploads the mesh file with groups and targets and returns a Record with
+        `positions` (float64, one row per vertex, in the file's vertex order), `stats`,
+        `timings` and `mesh`: the deformed mesh as a file (faces included) when
+        output_format ("obj", "ply" or "drc") is given, else b"". parameter: the drive of
+        methods driven by one (ListMethods: drives)."""
+        fmt, data = _read_mesh(path)
         request = pb.DeformRequest(format=fmt, mesh=data, method=method, options=options or {},
                                    groups=_groups(groups), targets=_targets(targets),
                                    iterations=iterations)
-        try:
-            r = self.stub.Deform(request, timeout=self.timeout)
-        except grpc.RpcError as e:
-            _raise(e)
-        p = r.positions
-        return [(p[i], p[i + 1], p[i + 2]) for i in range(0, len(p), 3)]
+        if output_format:
+            if output_format not in FORMATS:
+                raise ValueError(f"unknown output format {output_format!r}")
+            request.output_format = FORMATS[output_format]
+        if parameter is not None:
+            request.parameter = parameter
+        raw = self._call(self._deform_raw, request)
+        response = pb.DeformResponse.FromString(raw)
+        positions = packed_doubles(raw, pb.DeformResponse.POSITIONS_FIELD_NUMBER)
+        if positions is None:  # not packed (another encoder): the parsed field
+            positions = np.array(response.positions, dtype=np.float64)
+        result = to_record(pb.DeformResponse(stats=response.stats, timings=response.timings,
+                                             mesh=response.mesh))
+        result.positions = positions.reshape(-1, 3).copy()  # writable, owned by the caller
+        return result
 
-    def edit(self, session_id: str, iterations: int = 0) -> "EditSession":
-        """Opens an Edit stream (raw float32 frames)."""
-        return EditSession(self, session_id, iterations)
+    def edit(self, session_id: str, *, codec: str = "draco", iterations: int = 0,
+             resume: Optional[Tuple[int, np.ndarray]] = None) -> "EditSession":
+        """Opens an Edit stream on a session with groups and waits for the server's `attached`
+        answer. codec: "draco" (decoded here into the exact grid state) or "raw" (float32 per
+        coordinate). iterations: per frame for iterative methods (0 = the method's option).
+        resume: (frame_id, state) of an earlier stream (EditSession.resume_point()) to
+        continue with deltas when the server still holds it."""
+        return EditSession(self, session_id, codec=codec, iterations=iterations, resume=resume)
 
 
 class EditSession:
-    """An Edit stream: `update()` sends targets and returns the positions of the first frame
-    that includes them."""
+    """An Edit stream. update() sends targets and returns the first frame that includes them;
+    read() returns the next frame (refinements too). Every frame is applied to `grid` (the
+    exact integer state) and acknowledged, which returns flow-control credit to the server.
+    As a context manager it ends the stream on exit; an error raised inside the block is
+    raised once, and the stream is cancelled."""
 
-    def __init__(self, client: Client, session_id: str, iterations: int = 0):
-        import queue
+    def __init__(self, client: Client, session_id: str, *, codec: str = "draco",
+                 iterations: int = 0, resume: Optional[Tuple[int, np.ndarray]] = None):
+        """Opens the stream (see Client.edit)."""
+        if codec not in CODECS:
+            raise ValueError(f"codec must be one of {', '.join(CODECS)}")
         self._outbox: "queue.Queue" = queue.Queue()
-        self._outbox.put(pb.EditRequest(attach=pb.Attach(session_id=session_id, codec=pb.CODEC_RAW_FLOAT32,
-                                                         iterations=iterations)))
-        self._responses = client.stub.Edit(iter(self._outbox.get, None))
         self._sequence = 0
-        try:
-            first = next(self._responses)
-        except grpc.RpcError as e:
-            _raise(e)
-        if not first.HasField("attached"):
-            raise DeformError("INTERNAL", "the server did not answer attach")
-        self.attached = first.attached
-        self.last_frame: Optional[pb.Frame] = None
+        self._closed = False   # writes done (no more updates or acks)
+        self._failed = False   # an error was raised already: close() does not raise it again
+        attach = pb.Attach(session_id=session_id, codec=CODECS[codec], iterations=iterations,
+                           accept_parts=True)  # GridState decodes payload_parts
+        if resume is not None and resume[0] > 0:
+            attach.resume_frame_id = resume[0]
+            attach.resume_checksum = GridState.checksum_of(resume[1])
+        self._outbox.put(pb.EditRequest(attach=attach))
+        # Streams carry no deadline: they live as long as the user edits.
+        self._responses = client.stub.Edit(iter(self._outbox.get, None), metadata=client._metadata)
+        first = self._next()
+        if first is None or first.WhichOneof("kind") != "attached":
+            self.cancel()
+            raise DeformError("INTERNAL", "the server did not answer attach with 'attached'")
+        self.attached = to_record(first.attached)
+        grid = first.attached.grid
+        self.grid = GridState(first.attached.vertex_count,
+                              (grid.origin.x, grid.origin.y, grid.origin.z), grid.step)
+        if resume is not None and first.attached.resumed:
+            self.grid.resume(resume[0], resume[1])
+        self.last_frame: Optional[Frame] = None
 
-    def update(self, targets: Dict[str, Sequence[float]]) -> List[Tuple[float, float, float]]:
-        self._sequence += 1
-        self._outbox.put(pb.EditRequest(update=pb.HandleUpdate(sequence=self._sequence,
-                                                               targets=_targets(targets))))
+    def _next(self):
+        """The next response, None at the end of the stream; raises DeformError (once)."""
         try:
-            for response in self._responses:
-                if not response.HasField("frame"):
-                    continue
-                # Every frame is acknowledged: the Ack returns flow-control credit. Raw float32
-                # frames cannot be checked here, so the server's checksum is echoed.
-                self._outbox.put(pb.EditRequest(ack=pb.Ack(frame_id=response.frame.frame_id,
-                                                           checksum=response.frame.checksum)))
-                if response.frame.sequence >= self._sequence:
-                    self.last_frame = response.frame
-                    values = array.array("f")
-                    values.frombytes(response.frame.payload)
-                    return [(values[i], values[i + 1], values[i + 2]) for i in range(0, len(values), 3)]
+            return next(self._responses)
+        except StopIteration:
+            return None
         except grpc.RpcError as e:
-            _raise(e)
-        raise DeformError("UNAVAILABLE", "the stream ended")
+            self._failed = True
+            self._closed = True
+            self._outbox.put(None)
+            raise DeformError.from_rpc(e) from None
+
+    def send(self, targets: Optional[Dict[str, Target]] = None, *, parameter: Optional[float] = None,
+             pose=None, client_time_ns: int = 0) -> int:
+        """Sends an update without waiting for its frame and returns its sequence number.
+        targets: by group name, Affine or explicit positions (groups not listed keep theirs);
+        parameter / pose: the drive of methods driven by one (ListMethods: drives)."""
+        if self._closed:
+            raise DeformError("FAILED_PRECONDITION", "the Edit stream is closed")
+        self._sequence += 1
+        update = pb.HandleUpdate(sequence=self._sequence, targets=_targets(targets or {}),
+                                 client_time_ns=client_time_ns)
+        if parameter is not None:
+            update.parameter = parameter
+        elif pose is not None:
+            update.pose.xyz.extend(np.asarray(pose, dtype=np.float64).ravel().tolist())
+        self._outbox.put(pb.EditRequest(update=update))
+        return self._sequence
+
+    def update(self, targets: Optional[Dict[str, Target]] = None, **drive) -> Frame:
+        """Sends an update (as send()) and returns the first frame that includes it with a
+        matching checksum (frames in between are applied and acknowledged too)."""
+        sequence = self.send(targets, **drive)
+        while True:
+            frame = self.read()
+            if frame is None:
+                self._failed = True
+                raise DeformError("UNAVAILABLE", "the Edit stream ended before the update's frame")
+            if frame.sequence >= sequence and frame.checksum_ok:
+                return frame
+
+    def read(self) -> Optional[Frame]:
+        """Blocks for the next frame, applies and acknowledges it; None at the end of the
+        stream. A frame whose checksum does not match is acknowledged with another checksum,
+        so the server sends a keyframe next (Frame.checksum_ok tells)."""
+        while True:
+            response = self._next()
+            if response is None:
+                return None
+            if response.WhichOneof("kind") == "frame":
+                break
+        message = response.frame
+        ok = self.grid.apply(message)
+        if not self._closed:
+            checksum = message.checksum if ok else message.checksum ^ 0xFFFFFFFFFFFFFFFF
+            self._outbox.put(pb.EditRequest(ack=pb.Ack(frame_id=message.frame_id, checksum=checksum)))
+        self.last_frame = self.grid.frame(message, ok)
+        return self.last_frame
+
+    def request_keyframe(self):
+        """Asks the server for a keyframe."""
+        if not self._closed:
+            self._outbox.put(pb.EditRequest(request_keyframe=True))
+
+    @property
+    def state(self) -> np.ndarray:
+        """The integer state after the newest applied frame (int32, one row per vertex)."""
+        return self.grid.state
+
+    @property
+    def positions(self) -> np.ndarray:
+        """The newest state as positions: origin + step * q (float64, one row per vertex)."""
+        return self.grid.origin + self.grid.step * self.grid.state
+
+    def resume_point(self) -> Tuple[int, np.ndarray]:
+        """(frame id, state) of the newest applied frame, for Client.edit(resume=...)."""
+        return self.grid.last_frame_id, self.grid.state
 
     def close(self):
-        self._outbox.put(None)
+        """Ends the stream: no more updates; frames still coming are applied, then the
+        server's final status is checked (raises DeformError unless it is OK or an error was
+        raised already)."""
+        if not self._closed:
+            self._closed = True
+            self._outbox.put(None)
+        if self._failed:
+            return
         try:
-            for _ in self._responses:
-                pass
+            for response in self._responses:
+                if response.WhichOneof("kind") == "frame":
+                    self.grid.apply(response.frame)
         except grpc.RpcError as e:
-            if e.code() != grpc.StatusCode.CANCELLED:
-                _raise(e)
+            self._failed = True
+            raise DeformError.from_rpc(e) from None
 
-    def __enter__(self):
+    def cancel(self):
+        """Cancels the stream at once (no status is checked)."""
+        self._closed = True
+        self._failed = True
+        self._outbox.put(None)
+        self._responses.cancel()
+
+    def __enter__(self) -> "EditSession":
         return self
 
-    def __exit__(self, *exc):
-        self.close()
+    def __exit__(self, exc_type, exc, tb):
+        if exc_type is not None:
+            self.cancel()  # the block's own error is the one raised
+        else:
+            self.close()
