@@ -40,12 +40,21 @@ deform_add_test(deform_integration_slow_tests
 target_compile_definitions(deform_integration_slow_tests PRIVATE DEFORM_EVERY_METHOD_LARGE)
 add_dependencies(deform_integration_slow_tests deformd)
 
-# The Python client (Debian's python3-grpcio) against a real deformd.
-if(TARGET deform_python_stubs AND EXISTS /usr/bin/python3)
-  add_test(NAME python_client COMMAND /usr/bin/python3 -m unittest -v test_client
+# The Python client as a user gets it: client/python installed offline (pip, the README's
+# step) into build/python-install, then its tests (real deformd processes) run with only that
+# folder on the path; test_client.py checks that the package and its extension come from it.
+if(TARGET deform_python_stubs AND TARGET deform_python_ext AND EXISTS ${DEFORM_PYTHON})
+  set(deform_py_install ${CMAKE_BINARY_DIR}/python-install)
+  add_test(NAME python_client_install
+    COMMAND ${DEFORM_PYTHON} -m pip install --quiet --no-index --no-deps --no-build-isolation
+            --no-cache-dir --upgrade --target ${deform_py_install} ${PROJECT_SOURCE_DIR}/client/python)
+  set_tests_properties(python_client_install PROPERTIES LABELS integration TIMEOUT 120
+    FIXTURES_SETUP deform_python_installed ENVIRONMENT "DEFORM_BUILD_DIR=${CMAKE_BINARY_DIR}")
+  add_test(NAME python_client COMMAND ${DEFORM_PYTHON} -m unittest -v test_client
            WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/python)
   set_tests_properties(python_client PROPERTIES LABELS integration TIMEOUT 120
-    ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python:${PROJECT_SOURCE_DIR}/client/python;DEFORMD=${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/deformd;DEFORM_SHARED_DIR=${DEFORM_SHARED_DIR}")
+    FIXTURES_REQUIRED deform_python_installed
+    ENVIRONMENT "PYTHONPATH=${deform_py_install};DEFORM_PYTHON_INSTALLED=${deform_py_install};DEFORMD=${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/deformd;DEFORM_SHARED_DIR=${DEFORM_SHARED_DIR}")
 endif()
 
 # Against real child processes: refusals on the headers (no message read) by a deformd whose

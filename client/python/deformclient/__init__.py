@@ -319,6 +319,7 @@ class EditSession:
         if resume is not None and first.attached.resumed:
             self.grid.resume(resume[0], resume[1])
         self.last_frame: Optional[Frame] = None
+        self.checksum_failures = 0  # frames that could not be applied or did not match
 
     def _next(self):
         """The next response, None at the end of the stream; raises DeformError (once)."""
@@ -351,15 +352,28 @@ class EditSession:
 
     def update(self, targets: Optional[Dict[str, Target]] = None, **drive) -> Frame:
         """Sends an update (as send()) and returns the first frame that includes it with a
-        matching checksum (frames in between are applied and acknowledged too)."""
+        matching checksum (frames in between are applied and acknowledged too). When that
+        frame does not match, a keyframe is requested; raises DeformError DATA_LOSS when
+        keyframes do not match either."""
         sequence = self.send(targets, **drive)
+        failed = 0
         while True:
             frame = self.read()
             if frame is None:
                 self._failed = True
                 raise DeformError("UNAVAILABLE", "the Edit stream ended before the update's frame")
-            if frame.sequence >= sequence and frame.checksum_ok:
+            if frame.sequence < sequence:
+                continue
+            if frame.checksum_ok:
                 return frame
+            # The Ack told the server, which then codes a keyframe, but only solves again on
+            # request: without one, a linear method would send nothing more.
+            failed += 1
+            if failed > 2:
+                self.cancel()
+                raise DeformError("DATA_LOSS", f"frame {frame.frame_id}: the decoded state does "
+                                  "not match the server's checksum, keyframes neither")
+            self.request_keyframe()
 
     def read(self) -> Optional[Frame]:
         """Blocks for the next frame, applies and acknowledges it; None at the end of the
@@ -373,6 +387,8 @@ class EditSession:
                 break
         message = response.frame
         ok = self.grid.apply(message)
+        if not ok:
+            self.checksum_failures += 1
         if not self._closed:
             checksum = message.checksum if ok else message.checksum ^ 0xFFFFFFFFFFFFFFFF
             self._outbox.put(pb.EditRequest(ack=pb.Ack(frame_id=message.frame_id, checksum=checksum)))

@@ -34,6 +34,8 @@ class Frame:
     `stats` the server's SolveStats as a Record."""
 
     frame_id: int
+    base_frame_id: int         # deltas: the frame they apply to
+    prediction_frame_id: int   # non-zero: deltas apply to 2 * state(base) - state(this id)
     sequence: int
     kind: str
     codec: str
@@ -42,6 +44,7 @@ class Frame:
     refinement: bool
     vertex_count: int
     payload_bytes: int
+    parts: int                 # Draco point clouds the payload came in (payload_parts or 1)
     client_time_ns: int
     stats: Record
     state: np.ndarray = field(repr=False)
@@ -146,11 +149,13 @@ class GridState:
 
     def frame(self, message, ok: bool) -> Frame:
         """The Frame object of an applied message (ok: what apply() returned)."""
-        return Frame(frame_id=message.frame_id, sequence=message.sequence,
+        return Frame(frame_id=message.frame_id, base_frame_id=message.base_frame_id,
+                     prediction_frame_id=message.prediction_frame_id, sequence=message.sequence,
                      kind=enum_name(pb.Frame.Kind.DESCRIPTOR, message.kind),
                      codec=enum_name(pb.Codec.DESCRIPTOR, message.codec),
                      checksum=message.checksum, checksum_ok=ok, refinement=message.refinement,
                      vertex_count=message.vertex_count,
                      payload_bytes=len(message.payload) + sum(len(p) for p in message.payload_parts),
+                     parts=len(message.payload_parts) or (1 if message.payload else 0),
                      client_time_ns=message.client_time_ns, stats=to_record(message.stats),
                      state=self.state, origin=self.origin, step=self.step)
