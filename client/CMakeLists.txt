@@ -53,11 +53,13 @@ if(DEFORM_GRPC_PYTHON_PLUGIN)
 endif()
 
 # deformclient._codec: the frame decoder for Python (client/python/ext/codec_module.cpp), built
-# for DEFORM_PYTHON (Debian's pybind11-dev and python3-dev).
+# for DEFORM_PYTHON (Debian's pybind11-dev and python3-dev). Not in sanitizer builds: an
+# instrumented module cannot load into the uninstrumented interpreter (the sanitizer's runtime
+# must come first), so the Python tests run in the default build only.
 set(PYBIND11_FINDPYTHON ON)
 set(Python_EXECUTABLE ${DEFORM_PYTHON})
 find_package(pybind11 CONFIG QUIET)
-if(pybind11_FOUND AND TARGET deform_python_stubs)
+if(pybind11_FOUND AND TARGET deform_python_stubs AND NOT DEFORM_SANITIZE)
   pybind11_add_module(deform_python_ext MODULE python/ext/codec_module.cpp)
   set_target_properties(deform_python_ext PROPERTIES OUTPUT_NAME _codec
     LIBRARY_OUTPUT_DIRECTORY ${DEFORM_PY_OUT}/deformclient)
@@ -66,5 +68,6 @@ if(pybind11_FOUND AND TARGET deform_python_stubs)
   target_link_libraries(deform_python_ext PRIVATE deform_core deform_warnings)
   target_link_options(deform_python_ext PRIVATE -Wl,--as-needed)
 else()
-  message(STATUS "deformclient._codec not built (needs pybind11-dev and grpc_python_plugin)")
+  message(STATUS "deformclient._codec not built (needs pybind11-dev and grpc_python_plugin, "
+                 "no DEFORM_SANITIZE)")
 endif()
