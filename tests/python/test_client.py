@@ -2,24 +2,31 @@
 on free loopback ports: one-shot and session calls, Draco Edit streams decoded into the exact
 grid state (checked against every frame's checksum and against a raw stream), errors, and TLS,
 mutual TLS and bearer tokens with certificates made here by openssl."""
-import json
 import os
 import subprocess
 import sys
 import tempfile
-import threading
 import unittest
 
 import numpy as np
 
 import deformclient
-from deformclient import Client, DeformError, affine, translation
+from deformclient import Client, DeformError, load_scenario, translation
 from deformd_process import Deformd
 
 SHARED = os.environ.get("DEFORM_SHARED_DIR", "")
 EXAMPLES = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "client", "python",
                         "examples")
 KNIGHT = os.path.join(SHARED, "scenarios", "knight-dance.json")
+# The groups of write_bar's strip: its left end held, its right end dragged.
+BAR_GROUPS = [("left", "fixed", [0, 11]), ("right", "handle", [10, 21])]
+
+
+def bar_mesh(folder):
+    """write_bar's strip as folder/bar.obj; returns the path."""
+    path = os.path.join(folder, "bar.obj")
+    write_bar(path)
+    return path
 
 
 def write_bar(path, rows=2, columns=10, extra_grid=0):
@@ -44,12 +51,6 @@ def write_bar(path, rows=2, columns=10, extra_grid=0):
                 f.write(f"f {a} {a + 1} {a + extra_grid + 1}\nf {a} {a + extra_grid + 1} {a + extra_grid}\n")
 
 
-def scenario_groups(scenario):
-    """A scenario's groups as the client takes them."""
-    return [(g["name"], "fixed" if g["motion"] == "fixed" else "handle", g["vertices"])
-            for g in scenario["groups"]]
-
-
 class PlainServer(unittest.TestCase):
     """A deformd without TLS or tokens, splitting Draco frames into parts of 64 vertices (so
     that the decoder's parts path runs on small meshes)."""
@@ -59,9 +60,8 @@ class PlainServer(unittest.TestCase):
         cls.server = Deformd("--frame-part-vertices", "64").start()
         cls.address = cls.server.address
         cls.dir = cls.server.dir
-        cls.mesh = os.path.join(cls.dir, "bar.obj")
-        write_bar(cls.mesh)
-        cls.groups = [("left", "fixed", [0, 11]), ("right", "handle", [10, 21])]
+        cls.mesh = bar_mesh(cls.dir)
+        cls.groups = BAR_GROUPS
 
     @classmethod
     def tearDownClass(cls):
@@ -136,14 +136,14 @@ class PlainServer(unittest.TestCase):
         # from the same integers.
         if not os.path.exists(KNIGHT):
             self.skipTest(f"{KNIGHT} is absent")
-        with open(KNIGHT) as f:
-            scenario = json.load(f)
-        mesh = os.path.join(SHARED, scenario["mesh"])
+        scenario = load_scenario(KNIGHT)
+        self.assertEqual(scenario.mesh, os.path.join(os.path.abspath(SHARED), "meshes", "knight.off"))
         with Client(self.address) as c:
-            r = c.create_session(mesh, method="laplacian", groups=scenario_groups(scenario))
+            r = c.create_session(scenario.mesh, method="laplacian", groups=scenario.groups)
+            self.assertEqual(r.vertex_count, scenario.vertices)
             with c.edit(r.session_id) as e:
                 self.assertEqual(e.attached.codec, "draco")
-                frames = [e.update({k: affine(v) for k, v in fr.items()}) for fr in scenario["frames"][:40]]
+                frames = [e.update(targets) for targets in scenario.frames[:40]]
                 final = e.state.copy()
                 self.assertEqual(e.checksum_failures, 0)
             self.assertTrue(all(f.checksum_ok for f in frames))
@@ -223,6 +223,27 @@ class PlainServer(unittest.TestCase):
                 self.assertTrue(e.update({"right": translation(0.0, 0.1, 0.0)}).checksum_ok)
             c.close_session(r.session_id)
 
+    def test_a_new_stream_resumes_from_the_last_state(self):
+        with Client(self.address) as c:
+            r = c.create_session(self.mesh, method="laplacian", groups=self.groups)
+            with c.edit(r.session_id) as e:
+                for k in range(1, 4):
+                    e.update({"right": translation(0.0, 0.01 * k, 0.0)})
+                point = e.resume_point()
+            with c.edit(r.session_id, resume=point) as e:
+                self.assertTrue(e.attached.resumed)
+                self.assertEqual(e.attached.last_sequence, 3)
+                frame = e.update({"right": translation(0.0, 0.05, 0.0)})
+                self.assertNotEqual(frame.kind, "keyframe")  # a delta to the state held here
+                self.assertEqual(frame.base_frame_id, point[0])
+                self.assertTrue(frame.checksum_ok)
+            wrong = point[1].copy()
+            wrong[0, 0] += 1
+            with c.edit(r.session_id, resume=(point[0], wrong)) as e:
+                self.assertFalse(e.attached.resumed)  # the checksum differs: start afresh
+                self.assertTrue(e.update({"right": translation(0.0, 0.06, 0.0)}).checksum_ok)
+            c.close_session(r.session_id)
+
     def test_errors_carry_status_code_names(self):
         with Client(self.address) as c:
             with self.assertRaises(DeformError) as ctx:
@@ -292,9 +313,8 @@ class Security(unittest.TestCase):
                           "--tokens", tokens).start()
         cls.mtls = Deformd("--tls-cert", pem("server.pem"), "--tls-key", pem("server.key"),
                            "--tls-client-ca", pem("ca.pem")).start()
-        cls.mesh = os.path.join(cls.certs, "bar.obj")
-        write_bar(cls.mesh)
-        cls.groups = [("left", "fixed", [0, 11]), ("right", "handle", [10, 21])]
+        cls.mesh = bar_mesh(cls.certs)
+        cls.groups = BAR_GROUPS
 
     @classmethod
     def tearDownClass(cls):
@@ -350,6 +370,21 @@ class Security(unittest.TestCase):
             with self.assertRaises(DeformError) as ctx:
                 wrong_name.info()  # the certificate names deformd.test, not 127.0.0.1
             self.assertEqual(ctx.exception.code, "UNAVAILABLE")
+
+    def test_the_example_takes_tls_and_a_token(self):
+        if not os.path.exists(KNIGHT):
+            self.skipTest(f"{KNIGHT} is absent")
+        command = [sys.executable, os.path.join(EXAMPLES, "deform_once.py"), KNIGHT, "--method", "laplacian",
+                   "--server", self.tls.address, "--tls-ca", self.pem("ca.pem"),
+                   "--tls-server-name", "deformd.test"]
+        env = {k: v for k, v in os.environ.items() if k != "DEFORM_TOKEN"}
+        run = subprocess.run(command + ["--token", self.TOKEN], capture_output=True, text=True,
+                             timeout=60, env=env)
+        self.assertEqual(run.returncode, 0, run.stderr)
+        self.assertIn("502 vertices deformed", run.stdout)
+        run = subprocess.run(command, capture_output=True, text=True, timeout=60, env=env)
+        self.assertEqual(run.returncode, 1)
+        self.assertIn("UNAUTHENTICATED", run.stderr)
 
     def test_mutual_tls_needs_a_client_certificate(self):
         with self.tls_client(self.mtls) as anonymous:

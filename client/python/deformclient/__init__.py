@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import os
 import queue
-from dataclasses import dataclass
 from typing import Dict, Iterable, List, Optional, Sequence, Tuple, Union
 
 import grpc
@@ -33,9 +32,11 @@ from deform.v1 import deform_pb2_grpc as pb_grpc
 from . import _health_pb2 as health_pb
 from ._records import Record, enum_name, packed_doubles, to_record
 from .frames import Frame, GridState
+from .targets import Affine, affine, translation
+from .scenario import Scenario, load_scenario
 
-__all__ = ["Client", "EditSession", "DeformError", "Affine", "translation", "affine", "Frame",
-           "GridState", "Record", "FORMATS", "CODECS"]
+__all__ = ["Client", "EditSession", "add_connection_arguments", "DeformError", "Affine", "translation", "affine", "Frame",
+           "GridState", "Record", "Scenario", "load_scenario", "FORMATS", "CODECS"]
 
 FORMATS = {
     "obj": pb.MESH_FORMAT_OBJ,
@@ -64,30 +65,6 @@ class DeformError(Exception):
     def from_rpc(cls, error: grpc.RpcError) -> "DeformError":
         """The DeformError of a failed gRPC call."""
         return cls(error.code().name, error.details() or "")
-
-
-@dataclass(frozen=True)
-class Affine:
-    """A group target as a row-major 3x4 affine matrix [R | t] (12 numbers): the group's
-    targets are R * rest + t."""
-
-    m: Tuple[float, ...]
-
-
-def affine(matrix) -> Affine:
-    """An Affine from 12 numbers (row-major 3x4), a 3x4 or a 4x4 matrix (last row dropped)."""
-    m = np.asarray(matrix, dtype=np.float64)
-    if m.shape == (4, 4):
-        m = m[:3]
-    m = m.ravel()
-    if m.size != 12:
-        raise ValueError(f"an affine target needs 12 numbers (3x4), got {m.size}")
-    return Affine(tuple(float(v) for v in m))
-
-
-def translation(dx: float, dy: float, dz: float) -> Affine:
-    """The Affine target that translates a group's rest positions by (dx, dy, dz)."""
-    return Affine((1.0, 0.0, 0.0, float(dx), 0.0, 1.0, 0.0, float(dy), 0.0, 0.0, 1.0, float(dz)))
 
 
 Target = Union[Affine, np.ndarray, Sequence[float], Sequence[Sequence[float]]]
@@ -133,8 +110,28 @@ def _read_pem(path: Optional[str]) -> Optional[bytes]:
         return f.read()
 
 
+def add_connection_arguments(parser):
+    """Adds deformctl's connection options to an argparse parser: --server, --timeout, --token
+    (default $DEFORM_TOKEN), --tls-ca, --tls-cert, --tls-key, --tls-server-name; Client.from_arguments
+    connects with what was parsed."""
+    parser.add_argument("--server", default="127.0.0.1:50051", help="server address HOST:PORT")
+    parser.add_argument("--timeout", type=float, default=30.0, help="deadline of unary calls, seconds")
+    parser.add_argument("--token", help="bearer token (default: $DEFORM_TOKEN)")
+    parser.add_argument("--tls-ca", help="PEM CA of the server's certificate: connect with TLS")
+    parser.add_argument("--tls-cert", help="PEM client certificate (mutual TLS)")
+    parser.add_argument("--tls-key", help="PEM key of --tls-cert")
+    parser.add_argument("--tls-server-name", help="name to check in the server's certificate")
+
+
 class Client:
     """A connection to deformd. Every call raises DeformError when it fails."""
+
+    @classmethod
+    def from_arguments(cls, args) -> "Client":
+        """A Client from the options add_connection_arguments added (an argparse Namespace)."""
+        return cls(args.server, timeout=args.timeout, token=args.token, tls_ca=args.tls_ca,
+                   tls_cert=args.tls_cert, tls_key=args.tls_key,
+                   tls_server_name=args.tls_server_name)
 
     def __init__(self, address: str = "127.0.0.1:50051", *, timeout: float = 30.0,
                  token: Optional[str] = None, tls_ca: Optional[str] = None,

@@ -9,12 +9,11 @@ rate).
         --method laplacian --frames 60
 """
 import argparse
-import json
 import os
 import sys
 import time
 
-from deformclient import Client, DeformError, affine
+from deformclient import Client, DeformError, add_connection_arguments, load_scenario
 
 
 def run(client, session_id, frames, codec):
@@ -34,7 +33,7 @@ def run(client, session_id, frames, codec):
         edit.grid.apply = timed_apply  # this instance only: time the decoding alone
         start = time.perf_counter()
         for targets in frames:
-            frame = edit.update({name: affine(m) for name, m in targets.items()})
+            frame = edit.update(targets)
             edit.positions  # what a script would use: float64 positions of the state
             wire_bytes += frame.payload_bytes
         round_trip = time.perf_counter() - start
@@ -45,20 +44,16 @@ def run(client, session_id, frames, codec):
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("scenario")
-    ap.add_argument("--server", default="127.0.0.1:50051")
+    add_connection_arguments(ap)  # --server, --token, --tls-ca, ... as deformctl's
     ap.add_argument("--method", default="laplacian")
     ap.add_argument("--frames", type=int, default=60)
     args = ap.parse_args()
-    with open(args.scenario) as f:
-        sc = json.load(f)
-    mesh = sc["mesh"] if os.path.isabs(sc["mesh"]) else os.path.join(
-        os.path.dirname(os.path.dirname(os.path.abspath(args.scenario))), sc["mesh"])
-    groups = [(g["name"], "fixed" if g["motion"] == "fixed" else "handle", g["vertices"]) for g in sc["groups"]]
-    frames = sc["frames"][:args.frames]
+    sc = load_scenario(args.scenario)
+    frames = sc.frames[:args.frames]
     try:
-        with Client(args.server) as client:
-            session = client.create_session(mesh, method=args.method, groups=groups)
-            print(f"{os.path.basename(mesh)}: {session.vertex_count} vertices, {len(frames)} frames, {args.method}")
+        with Client.from_arguments(args) as client:
+            session = client.create_session(sc.mesh, method=args.method, groups=sc.groups)
+            print(f"{os.path.basename(sc.mesh)}: {session.vertex_count} vertices, {len(frames)} frames, {args.method}")
             for codec in ("draco", "raw"):
                 bits, decode_rate, round_trip = run(client, session.session_id, frames, codec)
                 print(f"  {codec:5}  {bits:5.1f} bits/vertex  decode {decode_rate:7.0f} frames/s  "

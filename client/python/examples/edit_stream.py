@@ -9,22 +9,18 @@ on the wire and the client's decode rate.
 Needs the installed package (client/python/README.md).
 """
 import argparse
-import json
-import os
 import sys
 import time
 
 import numpy as np
 
-from deformclient import Client, DeformError, affine
+from deformclient import Client, DeformError, add_connection_arguments, load_scenario
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("scenario", help="scenario JSON (mesh, groups, frames)")
-    ap.add_argument("--server", default="127.0.0.1:50051")
-    ap.add_argument("--token", help="bearer token (default: $DEFORM_TOKEN)")
-    ap.add_argument("--tls-ca", help="PEM CA of the server's certificate: connect with TLS")
+    add_connection_arguments(ap)  # --server, --token, --tls-ca, ... as deformctl's
     ap.add_argument("--method", default="arap")
     ap.add_argument("--iterations", type=int, default=0, help="per frame (0 = the method's option)")
     ap.add_argument("--codec", default="draco", choices=["draco", "raw"])
@@ -32,20 +28,19 @@ def main():
     ap.add_argument("--out", help="save the last positions as a .npy file")
     args = ap.parse_args()
 
-    with open(args.scenario) as f:
-        sc = json.load(f)
-    mesh = sc["mesh"] if os.path.isabs(sc["mesh"]) else os.path.join(
-        os.path.dirname(os.path.dirname(os.path.abspath(args.scenario))), sc["mesh"])
-    groups = [(g["name"], "fixed" if g["motion"] == "fixed" else "handle", g["vertices"]) for g in sc["groups"]]
-    frames = sc["frames"][:args.frames] if args.frames > 0 else sc["frames"]
+    sc = load_scenario(args.scenario)
+    if sc.controls:
+        print("error: a scenario of control points (cage, lattice): use deformctl replay", file=sys.stderr)
+        return 1
+    frames = sc.frames[:args.frames] if args.frames > 0 else sc.frames
     try:
-        with Client(args.server, token=args.token, tls_ca=args.tls_ca) as client:
-            session = client.create_session(mesh, method=args.method, groups=groups)
+        with Client.from_arguments(args) as client:
+            session = client.create_session(sc.mesh, method=args.method, groups=sc.groups)
             wire_bytes = 0
             start = time.perf_counter()
             with client.edit(session.session_id, codec=args.codec, iterations=args.iterations) as edit:
                 for targets in frames:
-                    frame = edit.update({name: affine(m) for name, m in targets.items()})
+                    frame = edit.update(targets)
                     wire_bytes += frame.payload_bytes
                 positions = edit.positions
             seconds = time.perf_counter() - start
