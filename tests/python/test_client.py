@@ -223,6 +223,24 @@ class PlainServer(unittest.TestCase):
                 self.assertTrue(e.update({"right": translation(0.0, 0.1, 0.0)}).checksum_ok)
             c.close_session(r.session_id)
 
+    def test_refinement_frames_until_a_read_times_out(self):
+        # ARAP at one iteration per drag frame: once the updates stop, the server refines
+        # (frames flagged refinement, handles at rest) until it converges, then sends nothing.
+        with Client(self.address) as c:
+            r = c.create_session(self.mesh, method="arap", groups=self.groups)
+            with c.edit(r.session_id, iterations=1) as e:
+                first = e.update({"right": translation(0.0, 0.3, 0.0)}, timeout=10)
+                refinements = []
+                with self.assertRaises(TimeoutError):
+                    while len(refinements) < 1000:
+                        refinements.append(e.read(timeout=0.5))
+            c.close_session(r.session_id)
+        self.assertGreater(len(refinements), 0)
+        self.assertTrue(all(f.refinement and f.checksum_ok for f in refinements))
+        self.assertGreater(refinements[-1].stats.iterations, 0)
+        self.assertLessEqual(refinements[-1].stats.energy, refinements[0].stats.energy)
+        self.assertEqual(refinements[0].sequence, first.sequence)  # the same targets
+
     def test_a_new_stream_resumes_from_the_last_state(self):
         with Client(self.address) as c:
             r = c.create_session(self.mesh, method="laplacian", groups=self.groups)

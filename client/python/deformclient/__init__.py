@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import os
 import queue
+import threading
+import time
 from typing import Dict, Iterable, List, Optional, Sequence, Tuple, Union
 
 import grpc
@@ -50,6 +52,7 @@ FORMATS = {
 CODECS = {"draco": pb.CODEC_DRACO, "raw": pb.CODEC_RAW_FLOAT32}
 
 Group = Tuple[str, str, Sequence[int]]  # (name, "fixed" | "handle", control point ids)
+_END = object()  # the end of an Edit stream, in EditSession's inbox
 
 
 class DeformError(Exception):
@@ -305,7 +308,14 @@ class EditSession:
         self._outbox.put(pb.EditRequest(attach=attach))
         # Streams carry no deadline: they live as long as the user edits.
         self._responses = client.stub.Edit(iter(self._outbox.get, None), metadata=client._metadata)
-        first = self._next()
+        self._inbox: "queue.Queue" = queue.Queue()
+        self._ended = False  # the end of the stream (or its error) was taken from the inbox
+        threading.Thread(target=self._pump, name="deformclient-edit", daemon=True).start()
+        try:
+            first = self._next(timeout=client.timeout)  # the attach answer, as a unary call's
+        except TimeoutError:
+            self.cancel()
+            raise DeformError("DEADLINE_EXCEEDED", "the server did not answer attach in time") from None
         if first is None or first.WhichOneof("kind") != "attached":
             self.cancel()
             raise DeformError("INTERNAL", "the server did not answer attach with 'attached'")
@@ -318,17 +328,35 @@ class EditSession:
         self.last_frame: Optional[Frame] = None
         self.checksum_failures = 0  # frames that could not be applied or did not match
 
-    def _next(self):
-        """The next response, None at the end of the stream; raises DeformError (once)."""
+    def _pump(self):
+        """Moves the stream's responses into the inbox, on its own thread, so that reads can
+        wait with a timeout; the end of the stream (_END) or its error comes last."""
         try:
-            return next(self._responses)
-        except StopIteration:
-            return None
+            for response in self._responses:
+                self._inbox.put(response)
+            self._inbox.put(_END)
         except grpc.RpcError as e:
+            self._inbox.put(e)
+
+    def _next(self, timeout: Optional[float] = None):
+        """The next response, None at the end of the stream. Raises TimeoutError when none came
+        within `timeout` seconds, DeformError (once) when the stream failed."""
+        if self._ended:
+            return None
+        try:
+            item = self._inbox.get(timeout=timeout)
+        except queue.Empty:
+            raise TimeoutError(f"no answer from the Edit stream within {timeout} s") from None
+        if item is _END:
+            self._ended = True
+            return None
+        if isinstance(item, grpc.RpcError):
+            self._ended = True
             self._failed = True
             self._closed = True
             self._outbox.put(None)
-            raise DeformError.from_rpc(e) from None
+            raise DeformError.from_rpc(item) from None
+        return item
 
     def send(self, targets: Optional[Dict[str, Target]] = None, *, parameter: Optional[float] = None,
              pose=None, client_time_ns: int = 0) -> int:
@@ -347,15 +375,18 @@ class EditSession:
         self._outbox.put(pb.EditRequest(update=update))
         return self._sequence
 
-    def update(self, targets: Optional[Dict[str, Target]] = None, **drive) -> Frame:
-        """Sends an update (as send()) and returns the first frame that includes it with a
-        matching checksum (frames in between are applied and acknowledged too). When that
-        frame does not match, a keyframe is requested; raises DeformError DATA_LOSS when
-        keyframes do not match either."""
+    def update(self, targets: Optional[Dict[str, Target]] = None, *, timeout: Optional[float] = None,
+               **drive) -> Frame:
+        """Sends an update (as send(), which takes the drive keywords) and returns the first
+        frame that includes it with a matching checksum (frames in between are applied and
+        acknowledged too). When that frame does not match, a keyframe is requested; raises
+        DeformError DATA_LOSS when keyframes do not match either, TimeoutError when no such
+        frame came within `timeout` seconds (None: wait)."""
         sequence = self.send(targets, **drive)
+        deadline = None if timeout is None else time.monotonic() + timeout
         failed = 0
         while True:
-            frame = self.read()
+            frame = self.read(None if deadline is None else max(0.0, deadline - time.monotonic()))
             if frame is None:
                 self._failed = True
                 raise DeformError("UNAVAILABLE", "the Edit stream ended before the update's frame")
@@ -372,12 +403,14 @@ class EditSession:
                                   "not match the server's checksum, keyframes neither")
             self.request_keyframe()
 
-    def read(self) -> Optional[Frame]:
+    def read(self, timeout: Optional[float] = None) -> Optional[Frame]:
         """Blocks for the next frame, applies and acknowledges it; None at the end of the
-        stream. A frame whose checksum does not match is acknowledged with another checksum,
-        so the server sends a keyframe next (Frame.checksum_ok tells)."""
+        stream, TimeoutError when no frame came within `timeout` seconds (None: wait; an
+        iterative method's refinement frames stop once it converged). A frame whose checksum
+        does not match is acknowledged with another checksum, so the server sends a keyframe
+        next (Frame.checksum_ok tells)."""
         while True:
-            response = self._next()
+            response = self._next(timeout)
             if response is None:
                 return None
             if response.WhichOneof("kind") == "frame":
@@ -420,13 +453,12 @@ class EditSession:
             self._outbox.put(None)
         if self._failed:
             return
-        try:
-            for response in self._responses:
-                if response.WhichOneof("kind") == "frame":
-                    self.grid.apply(response.frame)
-        except grpc.RpcError as e:
-            self._failed = True
-            raise DeformError.from_rpc(e) from None
+        while True:
+            response = self._next()  # raises the stream's error, if any
+            if response is None:
+                return
+            if response.WhichOneof("kind") == "frame":
+                self.grid.apply(response.frame)
 
     def cancel(self):
         """Cancels the stream at once (no status is checked)."""
