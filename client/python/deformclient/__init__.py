@@ -60,6 +60,7 @@ class DeformError(Exception):
     server's message."""
 
     def __init__(self, code: str, message: str):
+        """An error of status code name `code` with the server's `message`."""
         super().__init__(f"{code}: {message}")
         self.code = code
         self.message = message

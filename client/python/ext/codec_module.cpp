@@ -56,7 +56,9 @@ void check(const deform::Status& s) {
 
 PYBIND11_MODULE(_codec, m) {
   m.doc() = "deformd's Edit frame decoder (Draco point clouds of grid integers) and checksum.";
-  py::register_exception<FrameError>(m, "FrameError", PyExc_ValueError);
+  auto frame_error = py::register_exception<FrameError>(m, "FrameError", PyExc_ValueError);
+  frame_error.attr("__doc__") =
+      "A frame payload that does not decode as the frame says (the core's DataLoss status).";
 
   m.def(
       "decode_points",
