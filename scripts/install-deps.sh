@@ -17,6 +17,7 @@ set -euo pipefail
 #   python3-numpy       the Python client's positions and grid states are numpy arrays
 #   python3-pip         installs client/python (offline: --no-index --no-build-isolation)
 #   python3-setuptools  the build backend of client/python/pyproject.toml
+#   python3-wheel       setuptools 66 needs it to build the wheel that pip installs
 packages=(
   build-essential cmake ninja-build ccache pkg-config git
   libeigen3-dev libsuitesparse-dev libopenblas-dev
@@ -25,7 +26,7 @@ packages=(
   nlohmann-json3-dev libcli11-dev prometheus-cpp-dev libssl-dev libseccomp-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-grpcio python3-protobuf openssl
-  pybind11-dev python3-dev python3-numpy python3-pip python3-setuptools
+  pybind11-dev python3-dev python3-numpy python3-pip python3-setuptools python3-wheel
 )
 if [[ -n "${DEFORM_EXTRA_PACKAGES:-}" ]]; then
   read -r -a extra <<<"${DEFORM_EXTRA_PACKAGES}"

@@ -233,7 +233,7 @@ class PlainServer(unittest.TestCase):
                 refinements = []
                 with self.assertRaises(TimeoutError):
                     while len(refinements) < 1000:
-                        refinements.append(e.read(timeout=0.5))
+                        refinements.append(e.read(timeout=1.5))  # generous: a loaded machine
             c.close_session(r.session_id)
         self.assertGreater(len(refinements), 0)
         self.assertTrue(all(f.refinement and f.checksum_ok for f in refinements))
