@@ -37,8 +37,9 @@ from .frames import Frame, GridState
 from .targets import Affine, affine, translation
 from .scenario import Scenario, load_scenario
 
-__all__ = ["Client", "EditSession", "add_connection_arguments", "DeformError", "Affine", "translation", "affine", "Frame",
-           "GridState", "Record", "Scenario", "load_scenario", "FORMATS", "CODECS"]
+__all__ = ["Client", "EditSession", "DeformError", "add_connection_arguments", "Affine", "affine",
+           "translation", "Frame", "GridState", "Record", "Scenario", "load_scenario", "FORMATS",
+           "CODECS"]
 
 FORMATS = {
     "obj": pb.MESH_FORMAT_OBJ,
@@ -79,10 +80,13 @@ def _groups(groups: Iterable[Group]) -> List["pb.VertexGroup"]:
     for name, role, vertices in groups:
         if role not in ("fixed", "handle"):
             raise ValueError(f"group {name!r}: role must be 'fixed' or 'handle'")
+        ids = np.asarray(vertices, dtype=np.int64).ravel()
+        if ids.size and ids.min() < 0:
+            raise ValueError(f"group {name!r}: ids are 0-based, got {ids.min()}")
         out.append(pb.VertexGroup(
             name=name,
             role=pb.VertexGroup.ROLE_FIXED if role == "fixed" else pb.VertexGroup.ROLE_HANDLE,
-            vertices=np.asarray(vertices, dtype=np.uint32).tolist()))
+            vertices=ids.tolist()))
     return out
 
 
@@ -148,6 +152,7 @@ class Client:
         server's certificate: connect with TLS (tls_cert alone: TLS with the system's roots).
         tls_cert, tls_key: PEM client certificate and key (mutual TLS). tls_server_name: the
         name to check in the server's certificate instead of the address's host.
+        max_receive_bytes: the largest message accepted (keyframes of huge meshes are large).
         """
         self.timeout = timeout
         if token is None:
