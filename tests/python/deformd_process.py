@@ -1,6 +1,8 @@
 """A real deformd for the Python tests: started on a free loopback port (--port-file), with the
-flags a test needs, and stopped with SIGTERM (which must exit 0)."""
+flags a test needs, and stopped with SIGTERM (which must exit 0). Its folder (port file, log)
+is removed after a clean exit and kept, named in the error, otherwise."""
 import os
+import shutil
 import subprocess
 import tempfile
 import time
@@ -48,4 +50,5 @@ class Deformd:
         code = self.proc.wait(timeout=20)
         self.log.close()
         if code != 0:
-            raise AssertionError(f"deformd exited with {code} on SIGTERM")
+            raise AssertionError(f"deformd exited with {code} on SIGTERM (log in {self.dir})")
+        shutil.rmtree(self.dir, ignore_errors=True)

@@ -3,6 +3,7 @@ on free loopback ports: one-shot and session calls, Draco Edit streams decoded i
 grid state (checked against every frame's checksum and against a raw stream), errors, and TLS,
 mutual TLS and bearer tokens with certificates made here by openssl."""
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -338,6 +339,7 @@ class Security(unittest.TestCase):
     def tearDownClass(cls):
         cls.tls.stop()
         cls.mtls.stop()
+        shutil.rmtree(cls.certs, ignore_errors=True)
 
     def pem(self, name):
         return os.path.join(self.certs, name)
