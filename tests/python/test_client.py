@@ -165,6 +165,34 @@ class PlainServer(unittest.TestCase):
             np.testing.assert_array_equal(first.state, final)
             c.close_session(r.session_id)
 
+    def test_a_simulated_session_steps_by_itself_and_obeys_its_controls(self):
+        # shape_matching: attached paused, each step() is exactly one frame of 1/60 s; resumed,
+        # frames come unasked; reset puts every point back at rest.
+        with Client(self.address) as c:
+            r = c.create_session(self.mesh, method="shape_matching", groups=self.groups)
+            rest = None
+            with c.edit(r.session_id, paused=True) as e:
+                rest = e.read().positions.copy()  # the attach frame: the body at rest
+                e.update({"right": translation(0, 0.5, 0)})
+                for k in range(1, 4):
+                    e.step()
+                    f = e.read(timeout=10)
+                    while f.stats.simulated_frames == 0:  # the update's own frame
+                        f = e.read(timeout=10)
+                    self.assertEqual(f.stats.simulated_frames, 1)
+                    self.assertAlmostEqual(f.stats.simulated_seconds, k / 60, places=12)
+                self.assertEqual(c.session(r.session_id).simulation.clock, "paused")
+                e.resume()
+                seen = [e.read(timeout=10).stats.simulated_seconds for _ in range(10)]
+                self.assertGreater(seen[-1], 3 / 60)  # frames arrived without updates
+                self.assertEqual(c.session(r.session_id).simulation.clock, "running")
+                e.reset()
+                f = e.read(timeout=10)
+                while f.stats.simulated_seconds != 0:
+                    f = e.read(timeout=10)
+                np.testing.assert_allclose(f.positions, rest, atol=e.grid.step)
+            c.close_session(r.session_id)
+
     def test_sparse_and_predicted_deltas(self):
         # The strip moves at constant speed while a separate fixed grid holds still: only the
         # strip's vertices change (sparse deltas), and a linear method's constant-speed motion

@@ -281,13 +281,18 @@ class Client:
         return result
 
     def edit(self, session_id: str, *, codec: str = "draco", iterations: int = 0,
-             resume: Optional[Tuple[int, np.ndarray]] = None) -> "EditSession":
+             resume: Optional[Tuple[int, np.ndarray]] = None, time_scale: float = 0.0,
+             paused: bool = False) -> "EditSession":
         """Opens an Edit stream on a session with groups and waits for the server's `attached`
         answer. codec: "draco" (decoded here into the exact grid state) or "raw" (float32 per
         coordinate). iterations: per frame for iterative methods (0 = the method's option).
         resume: (frame_id, state) of an earlier stream (EditSession.resume_point()) to
-        continue with deltas when the server still holds it."""
-        return EditSession(self, session_id, codec=codec, iterations=iterations, resume=resume)
+        continue with deltas when the server still holds it. Simulated sessions (methods driven
+        by "time", e.g. shape_matching) step by themselves once attached: time_scale is simulated
+        seconds per wall second (0 = real time), paused attaches with the clock stopped (see
+        EditSession.step)."""
+        return EditSession(self, session_id, codec=codec, iterations=iterations, resume=resume,
+                           time_scale=time_scale, paused=paused)
 
 
 class EditSession:
@@ -298,7 +303,8 @@ class EditSession:
     raised once, and the stream is cancelled."""
 
     def __init__(self, client: Client, session_id: str, *, codec: str = "draco",
-                 iterations: int = 0, resume: Optional[Tuple[int, np.ndarray]] = None):
+                 iterations: int = 0, resume: Optional[Tuple[int, np.ndarray]] = None,
+                 time_scale: float = 0.0, paused: bool = False):
         """Opens the stream (see Client.edit)."""
         if codec not in CODECS:
             raise ValueError(f"codec must be one of {', '.join(CODECS)}")
@@ -307,7 +313,8 @@ class EditSession:
         self._closed = False   # writes done (no more updates or acks)
         self._failed = False   # an error was raised already: close() does not raise it again
         attach = pb.Attach(session_id=session_id, codec=CODECS[codec], iterations=iterations,
-                           accept_parts=True)  # GridState decodes payload_parts
+                           accept_parts=True,  # GridState decodes payload_parts
+                           time_scale=time_scale, paused=paused)
         if resume is not None and resume[0] > 0:
             attach.resume_frame_id = resume[0]
             attach.resume_checksum = GridState.checksum_of(resume[1])
@@ -435,6 +442,27 @@ class EditSession:
         """Asks the server for a keyframe."""
         if not self._closed:
             self._outbox.put(pb.EditRequest(request_keyframe=True))
+
+    def _simulation(self, action: int):
+        if not self._closed:
+            self._outbox.put(pb.EditRequest(simulation=pb.SimulationControl(action=action)))
+
+    def pause(self):
+        """Simulated sessions: stops the clock (no frames until resume() or step())."""
+        self._simulation(pb.SimulationControl.ACTION_PAUSE)
+
+    def resume(self):
+        """Simulated sessions: runs the clock again, from now."""
+        self._simulation(pb.SimulationControl.ACTION_RESUME)
+
+    def step(self):
+        """Simulated sessions: advances exactly one frame of simulated time (pausing first);
+        its frame follows (read())."""
+        self._simulation(pb.SimulationControl.ACTION_STEP)
+
+    def reset(self):
+        """Simulated sessions: every point, velocity and handle target back at rest, time 0."""
+        self._simulation(pb.SimulationControl.ACTION_RESET)
 
     @property
     def state(self) -> np.ndarray:
