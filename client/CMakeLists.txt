@@ -71,3 +71,6 @@ else()
   message(STATUS "deformclient._codec not built (needs pybind11-dev and grpc_python_plugin, "
                  "no DEFORM_SANITIZE)")
 endif()
+
+# deform-view, the interactive editor (client/viewer), where its GUI libraries are found.
+add_subdirectory(viewer)

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <charconv>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -39,6 +40,31 @@ const char* status_code_name(grpc::StatusCode code) {
 std::string describe(const grpc::Status& status) {
   if (status.ok()) return "OK";
   return std::string(status_code_name(status.error_code())) + ": " + status.error_message();
+}
+
+Result<std::vector<std::uint32_t>> parse_id_list(const std::string& text) {
+  std::vector<std::uint32_t> ids;
+  const auto number = [](std::string_view s, std::uint32_t* v) {
+    const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), *v);
+    return ec == std::errc() && end == s.data() + s.size() && !s.empty();
+  };
+  std::size_t begin = 0;
+  while (begin <= text.size()) {
+    std::size_t end = text.find(',', begin);
+    if (end == std::string::npos) end = text.size();
+    const std::string_view item(text.data() + begin, end - begin);
+    begin = end + 1;
+    if (item.empty()) continue;
+    const std::size_t dash = item.find('-');
+    std::uint32_t a = 0, b = 0;
+    const bool ok = dash == std::string_view::npos
+                        ? number(item, &a) && number(item, &b)
+                        : number(item.substr(0, dash), &a) && number(item.substr(dash + 1), &b);
+    if (!ok || b < a) return invalid_argument("bad id or id range '" + std::string(item) + "'");
+    if (b - a > 100'000'000u) return invalid_argument("id range '" + std::string(item) + "' is too long");
+    for (std::uint64_t v = a; v <= b; ++v) ids.push_back(static_cast<std::uint32_t>(v));
+  }
+  return ids;
 }
 
 v1::MeshFormat mesh_format_from_extension(const std::string& path_or_name) {

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "common/status.h"
 #include "deform/v1/deform.grpc.pb.h"
 #include "ffd/controls.h"
 #include "linalg/worker_pool.h"
@@ -28,6 +29,9 @@ using Clock = std::chrono::steady_clock;
 const char* status_code_name(grpc::StatusCode code);
 /// "INVALID_ARGUMENT: face 3 references vertex 9 ..." (or "OK").
 std::string describe(const grpc::Status& status);
+/// Vertex or control-point ids written as a comma-separated list of ids and inclusive ranges:
+/// "1,2,10-20". Errors: InvalidArgument naming the bad item (not a number, a reversed range).
+Result<std::vector<std::uint32_t>> parse_id_list(const std::string& text);
 
 struct ConnectOptions {
   std::string address = "127.0.0.1:50051";

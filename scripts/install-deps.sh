@@ -18,6 +18,12 @@ set -euo pipefail
 #   python3-pip         installs client/python (offline: --no-index --no-build-isolation)
 #   python3-setuptools  the build backend of client/python/pyproject.toml
 #   python3-wheel       setuptools 66 needs it to build the wheel that pip installs
+#   libglfw3-dev        deform-view's window and input (client/viewer)
+#   libimgui-dev        deform-view's panels (Dear ImGui; its GLFW/OpenGL 3 backends are in its docs)
+#   libegl-dev          deform-view --headless: an OpenGL context without a display (EGL surfaceless)
+#   libegl-mesa0 libgl1-mesa-dri  Mesa's software OpenGL (llvmpipe) behind EGL and GLX, no GPU needed
+#   libpng-dev          deform-view's screenshots (PNG files written and read back by its tests)
+#   xvfb xauth          a virtual X display for deform-view's scripted-session test (xvfb-run)
 packages=(
   build-essential cmake ninja-build ccache pkg-config git
   libeigen3-dev libsuitesparse-dev libopenblas-dev
@@ -27,6 +33,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-grpcio python3-protobuf openssl
   pybind11-dev python3-dev python3-numpy python3-pip python3-setuptools python3-wheel
+  libglfw3-dev libimgui-dev libegl-dev libegl-mesa0 libgl1-mesa-dri libpng-dev xvfb xauth
 )
 if [[ -n "${DEFORM_EXTRA_PACKAGES:-}" ]]; then
   read -r -a extra <<<"${DEFORM_EXTRA_PACKAGES}"
