@@ -16,7 +16,6 @@ if(NOT (glfw3_FOUND AND OpenGL_OpenGL_FOUND AND OpenGL_EGL_FOUND AND PNG_FOUND A
   message(STATUS "deform-view: not built (needs libglfw3-dev, libimgui-dev, libegl-dev, libpng-dev)")
   return()
 endif()
-set(DEFORM_VIEWER ON PARENT_SCOPE)
 
 # No GL: the image files, camera, editor model and script parser (unit-tested without a display).
 add_library(deform_viewer_model STATIC image.cpp camera.cpp editor_model.cpp script.cpp)

@@ -14,6 +14,7 @@
 #include "client/viewer/headless_context.h"
 #include "client/viewer/script_runner.h"
 #include "client/viewer/viewer.h"
+#include "io/mesh_io.h"
 
 namespace {
 
@@ -34,6 +35,7 @@ struct Args {
   std::string method;
   std::vector<std::string> highlights;  // fixed:IDS, handle:IDS
   std::string groups_from;              // a scenario whose groups to highlight
+  std::string fit;                      // a mesh whose bounds frame the camera
 };
 
 int fail(const std::string& message) {
@@ -83,6 +85,11 @@ int run_headless(const Args& args) {
     return fail("--headless needs --script FILE, or a MESH and --screenshot OUT.png");
   if (Status s = viewer.load(args.mesh); !s.is_ok()) return fail(s.to_string());
   if (Status s = apply_highlights(args, viewer); !s.is_ok()) return fail(s.to_string());
+  if (!args.fit.empty()) {
+    auto other = read_mesh_file(args.fit);
+    if (!other.is_ok()) return fail(other.status().to_string());
+    viewer.fit_to(bounding_box(positions(*other)));
+  }
   if (Status s = viewer.screenshot(args.screenshot); !s.is_ok()) return fail(s.to_string());
   std::printf("%s: %dx%d, %d vertices\n", args.screenshot.c_str(), args.width, args.height,
               viewer.vertex_count());
@@ -382,6 +389,9 @@ int main(int argc, char** argv) {
   app.add_option("--highlight", args.highlights, "headless: fixed:IDS or handle:IDS (repeatable)");
   app.add_option("--groups-from", args.groups_from,
                  "headless: highlight the groups of this scenario")
+      ->check(CLI::ExistingFile);
+  app.add_option("--fit", args.fit,
+                 "headless: frame the camera on this mesh's bounds (the rest pose of a pair)")
       ->check(CLI::ExistingFile);
   CLI11_PARSE(app, argc, argv);
   args.connect.timeout = std::chrono::milliseconds(static_cast<long>(args.timeout_s * 1000));

@@ -254,6 +254,11 @@ void Viewer::resize(int width, int height) {
   camera_ = Camera::fit(box_, width_, height_, camera_options_);
 }
 
+void Viewer::fit_to(const BoundingBox& box) {
+  box_ = box;
+  camera_ = Camera::fit(box_, width_, height_, camera_options_);
+}
+
 void Viewer::update() {
   if (!session_ || !loaded()) return;
   Eigen::MatrixX3d X;

@@ -64,6 +64,9 @@ class Viewer {
   /// Turns the camera (degrees, see CameraOptions) or resizes the view; the camera is refit.
   void set_view(double yaw_deg, double pitch_deg);
   void resize(int width, int height);
+  /// Frames the camera on `box` instead of the loaded mesh's bounds (until the next load), so
+  /// that pictures of two poses line up.
+  void fit_to(const BoundingBox& box);
   double yaw() const { return camera_options_.yaw_deg; }
   double pitch() const { return camera_options_.pitch_deg; }
 

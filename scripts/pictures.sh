@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# Draws the README's rest/deformed pair of armadillo-wave with deform-view's headless mode: the
+# scenario replayed by deformctl against a fresh deformd on a free loopback port, then both
+# poses rendered offscreen (EGL, Mesa) with the feet (fixed, blue) and hands (handles, orange)
+# highlighted, into docs/images/armadillo-wave-{rest,deformed}.png.
+#
+#   scripts/pictures.sh [SHARED_DIR]     (default: ../shared, else /work/shared)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+shared=${1:-../shared}
+[[ -d $shared/scenarios || ! -d /work/shared/scenarios ]] || shared=/work/shared
+scenario=$shared/scenarios/armadillo-wave.json
+[[ -f $scenario ]] || { echo "pictures: $scenario not found" >&2; exit 2; }
+DEFORM_JOBS=${DEFORM_JOBS:-1} ./scripts/build.sh deformd deformctl deform-view >&2
+work=$(mktemp -d)
+port=$(python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+./build/bin/deformd --address "127.0.0.1:$port" --metrics-address "" --log-level warn &
+server=$!
+trap 'kill $server 2>/dev/null; wait $server 2>/dev/null; rm -rf "$work"' EXIT
+for _ in $(seq 50); do
+  ./build/bin/deformctl --server "127.0.0.1:$port" health >/dev/null 2>&1 && break
+  sleep 0.1
+done
+./build/bin/deformctl --server "127.0.0.1:$port" replay "$scenario" --quiet --out "$work/deformed.obj"
+mkdir -p docs/images
+# Both framed on the rest pose's bounds, so that the pair lines up.
+view=(--headless --size 480x480 --groups-from "$scenario" --fit "$shared/meshes/armadillo.obj")
+./build/bin/deform-view "${view[@]}" --screenshot docs/images/armadillo-wave-rest.png \
+  "$shared/meshes/armadillo.obj"
+./build/bin/deform-view "${view[@]}" --screenshot docs/images/armadillo-wave-deformed.png \
+  "$work/deformed.obj"
+ls -l docs/images/armadillo-wave-rest.png docs/images/armadillo-wave-deformed.png
