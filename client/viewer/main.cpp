@@ -115,7 +115,21 @@ struct UiState {
   bool pressed = false;  // a mouse drag in the 3-D view is going on
   double press_x = 0, press_y = 0, last_x = 0, last_y = 0;
   int button = 0;
+  std::string shown_address, shown_mesh;  // what the text fields were last synced from
 };
+
+// Fields follow what happened outside them (a script's load or connect).
+void sync_fields(const Viewer& viewer, UiState& ui) {
+  if (viewer.address() != ui.shown_address) {
+    ui.shown_address = viewer.address();
+    if (!ui.shown_address.empty())
+      std::snprintf(ui.address, sizeof ui.address, "%s", ui.shown_address.c_str());
+  }
+  if (viewer.mesh_path() != ui.shown_mesh) {
+    ui.shown_mesh = viewer.mesh_path();
+    std::snprintf(ui.mesh_path, sizeof ui.mesh_path, "%s", ui.shown_mesh.c_str());
+  }
+}
 
 void report(UiState& ui, const Status& s, const std::string& ok_message) {
   ui.message = s.is_ok() ? ok_message : s.to_string();
@@ -204,7 +218,7 @@ void stats_overlay(Viewer& viewer) {
     const StreamStats st = s->stats();
     ImGui::Text("latency    %8.1f ms", st.latency_ms);
     ImGui::Text("frames/s   %8.1f", st.fps);
-    ImGui::Text("bytes/frame%8.0f", st.bytes_per_frame);
+    ImGui::Text("bytes/frame %7.0f", st.bytes_per_frame);
     ImGui::Text("iterations %8d", st.iterations);
     ImGui::Text("energy     %8.3g%s", st.energy, st.converged ? " (converged)" : "");
     ImGui::Text("frames %llu, refinement %llu%s", static_cast<unsigned long long>(st.frames),
@@ -309,6 +323,7 @@ int run_window(const Args& args) {
       report(ui, viewer.set_method(args.method), "method " + args.method);
 
     std::unique_ptr<ScriptRunner> runner;
+    std::string pending_capture;  // screenshot-window PATH of the frame being drawn
     if (!args.script.empty()) {
       auto commands = load_script(args.script);
       if (!commands.is_ok()) {
@@ -316,6 +331,11 @@ int run_window(const Args& args) {
         glfwSetWindowShouldClose(window, GLFW_TRUE);
       } else {
         runner = std::make_unique<ScriptRunner>(std::move(*commands), viewer, args.connect);
+        // Asked for during a step; taken from the back buffer once that frame is drawn.
+        runner->set_window_capture([&pending_capture](const std::string& path) {
+          pending_capture = path;
+          return Status::ok();
+        });
       }
     }
     while (!glfwWindowShouldClose(window)) {
@@ -325,12 +345,19 @@ int run_window(const Args& args) {
       glfwGetWindowSize(window, &win_w, &win_h);
       viewer.resize(fb_w, fb_h);
       viewer.update();
+      if (runner && runner->state() == ScriptRunner::State::Running) {
+        const ScriptRunner::State st = runner->step();
+        if (st == ScriptRunner::State::Failed) code = fail(runner->error());
+        // The window closes after this frame is drawn (and captured, when asked).
+        if (st != ScriptRunner::State::Running) glfwSetWindowShouldClose(window, GLFW_TRUE);
+      }
       ImGui_ImplOpenGL3_NewFrame();
       ImGui_ImplGlfw_NewFrame();
       ImGui::NewFrame();
       ImGui::SetNextWindowPos(ImVec2(10, 10), ImGuiCond_FirstUseEver);
       ImGui::SetNextWindowSize(ImVec2(330, 0), ImGuiCond_FirstUseEver);
       ImGui::Begin("deform-view");
+      sync_fields(viewer, ui);
       connection_panel(args, viewer, ui);
       mesh_panel(viewer, ui);
       method_panel(viewer, ui);
@@ -342,13 +369,12 @@ int run_window(const Args& args) {
       ImGui::Render();
       viewer.draw();
       ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
-      glfwSwapBuffers(window);
-      if (runner) {
-        // After drawing, so that a screenshot command sees what the window shows.
-        const ScriptRunner::State st = runner->step();
-        if (st == ScriptRunner::State::Failed) code = fail(runner->error());
-        if (st != ScriptRunner::State::Running) glfwSetWindowShouldClose(window, GLFW_TRUE);
+      if (!pending_capture.empty()) {
+        const Status st = write_png(read_pixels(fb_w, fb_h), pending_capture);
+        if (!st.is_ok()) code = fail(st.to_string()), glfwSetWindowShouldClose(window, GLFW_TRUE);
+        pending_capture.clear();
       }
+      glfwSwapBuffers(window);
     }
   }
   ImGui_ImplOpenGL3_Shutdown();

@@ -96,6 +96,20 @@ void attribute(GLuint buffer, GLuint location) {
 
 }  // namespace
 
+Image read_pixels(int width, int height) {
+  Image image;
+  image.width = width;
+  image.height = height;
+  image.rgba.resize(static_cast<std::size_t>(width) * height * 4);
+  std::vector<std::uint8_t> rows(image.rgba.size());
+  glPixelStorei(GL_PACK_ALIGNMENT, 1);
+  glReadPixels(0, 0, width, height, GL_RGBA, GL_UNSIGNED_BYTE, rows.data());
+  const std::size_t stride = static_cast<std::size_t>(width) * 4;
+  for (int y = 0; y < height; ++y)
+    std::copy_n(rows.data() + (height - 1 - y) * stride, stride, image.rgba.data() + y * stride);
+  return image;
+}
+
 Result<std::unique_ptr<Renderer>> Renderer::create(const Palette& palette) {
   std::unique_ptr<Renderer> r(new Renderer());
   r->palette_ = palette;
@@ -228,18 +242,7 @@ Result<Image> Renderer::render_image(const Camera& camera) {
   Result<Image> out = internal_error("offscreen framebuffer incomplete");
   if (glCheckFramebufferStatus(GL_FRAMEBUFFER) == GL_FRAMEBUFFER_COMPLETE) {
     draw(camera);
-    Image image;
-    image.width = w;
-    image.height = h;
-    image.rgba.resize(static_cast<std::size_t>(w) * h * 4);
-    std::vector<std::uint8_t> rows(image.rgba.size());
-    glPixelStorei(GL_PACK_ALIGNMENT, 1);
-    glReadPixels(0, 0, w, h, GL_RGBA, GL_UNSIGNED_BYTE, rows.data());
-    // GL's rows start at the bottom.
-    const std::size_t stride = static_cast<std::size_t>(w) * 4;
-    for (int y = 0; y < h; ++y)
-      std::copy_n(rows.data() + (h - 1 - y) * stride, stride, image.rgba.data() + y * stride);
-    out = std::move(image);
+    out = read_pixels(w, h);
   }
   glBindFramebuffer(GL_FRAMEBUFFER, static_cast<GLuint>(previous));
   glDeleteRenderbuffers(1, &color);

@@ -25,6 +25,10 @@ struct Palette {
   std::array<float, 3> handle{1.00f, 0.55f, 0.10f};
 };
 
+/// The pixels of the current read framebuffer's (0, 0, width, height), top row first (GL's
+/// rows start at the bottom).
+Image read_pixels(int width, int height);
+
 class Renderer {
  public:
   /// Compiles the shaders in the current context. Errors: Internal with the compiler's log.

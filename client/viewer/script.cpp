@@ -87,6 +87,7 @@ Status parse_line(const std::vector<std::string>& w, ScriptCommand& c) {
   if (cmd == "connect") return one_arg(Kind::Connect, "connect HOST:PORT");
   if (cmd == "method") return one_arg(Kind::Method, "method NAME");
   if (cmd == "screenshot") return one_arg(Kind::Screenshot, "screenshot PATH.png");
+  if (cmd == "screenshot-window") return one_arg(Kind::WindowShot, "screenshot-window PATH.png");
   if (cmd == "save") return one_arg(Kind::Save, "save PATH");
   if (cmd == "option") {
     DEFORM_RETURN_IF_ERROR(one_arg(Kind::Option, "option KEY=VALUE"));

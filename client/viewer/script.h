@@ -29,6 +29,7 @@ struct ScriptCommand {
     WaitMs,      ///< wait MS
     WaitFrames,  ///< wait frames N (N more frames from the server, at most 30 s)
     Screenshot,  ///< screenshot PATH (.png; the 3-D view without the panels)
+    WindowShot,  ///< screenshot-window PATH (.png; the whole window, panels included)
     Save,        ///< save PATH (.obj, .ply, .drc, ...: the current positions)
     Quit,        ///< quit (the end of the script quits too)
   };

@@ -44,6 +44,11 @@ ScriptRunner::State ScriptRunner::step() {
       state_ = State::Failed;
       error_ = "script line " + std::to_string(c.line) + " '" + c.text + "': " + s.to_string();
     }
+    // A window capture is of the frame drawn next: give it back to the window now.
+    if (c.kind == ScriptCommand::Kind::WindowShot && state_ == State::Running) {
+      if (next_ >= commands_.size()) state_ = State::Done;
+      return state_;
+    }
   }
   return state_;
 }
@@ -82,6 +87,9 @@ Status ScriptRunner::run(const ScriptCommand& c) {
       wait_until_ = client::Clock::now() + kFrameWaitTimeout;
       return Status::ok();
     case Kind::Screenshot: return viewer_.screenshot(c.arg);
+    case Kind::WindowShot:
+      if (!capture_) return failed_precondition("no window to capture (headless)");
+      return capture_(c.arg);
     case Kind::Save: return viewer_.save(c.arg);
     case Kind::Quit: next_ = commands_.size(); return Status::ok();
   }

@@ -3,6 +3,7 @@
 // frames keep arriving while the script waits, as they would for a person.
 #pragma once
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -19,6 +20,12 @@ class ScriptRunner {
   /// timeout) from `base`.
   ScriptRunner(std::vector<ScriptCommand> commands, Viewer& viewer,
                client::ConnectOptions base);
+
+  /// What `screenshot-window PATH` calls: writes the window as shown (none: the command fails,
+  /// as it does headless).
+  void set_window_capture(std::function<Status(const std::string&)> capture) {
+    capture_ = std::move(capture);
+  }
 
   /// Runs what can run now; call once per frame after Viewer::update().
   State step();
@@ -39,6 +46,7 @@ class ScriptRunner {
   bool waiting_ = false;
   client::Clock::time_point wait_until_;
   std::uint64_t wait_frames_ = 0;
+  std::function<Status(const std::string&)> capture_;
 };
 
 }  // namespace deform::view

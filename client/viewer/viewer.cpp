@@ -52,6 +52,7 @@ Status Viewer::load(const std::string& path) {
   asset_ = std::move(asset);
   scenario_ = std::move(scenario);
   mesh_path_ = mesh_path;
+  loaded_path_ = path;
   X_ = deform::positions(asset_->mesh);
   box_ = bounding_box(X_);
   camera_ = Camera::fit(box_, width_, height_, camera_options_);
@@ -97,6 +98,7 @@ Status Viewer::connect(const client::ConnectOptions& options) {
   if (session_) session_->close();
   session_ = std::move(session);
   methods_ = std::move(methods);
+  address_ = options.address;
   bound_version_ = ~0ull;
   // Known method: its defaults become the editable options.
   if (find_method(method_)) return set_method(method_);

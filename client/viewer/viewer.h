@@ -91,7 +91,9 @@ class Viewer {
   RemoteSession* session() { return session_.get(); }
   /// Frames received since the newest update was sent (what `wait frames` counts).
   std::uint64_t frames_since_update() const;
-  const std::string& mesh_path() const { return mesh_path_; }
+  /// The loaded file (a scenario's path when one was loaded) and the server connected to.
+  const std::string& mesh_path() const { return loaded_path_; }
+  const std::string& address() const { return address_; }
   int vertex_count() const { return static_cast<int>(X_.rows()); }
 
  private:
@@ -106,7 +108,9 @@ class Viewer {
   int width_, height_;
   std::optional<MeshAsset> asset_;
   std::optional<Scenario> scenario_;
-  std::string mesh_path_;
+  std::string mesh_path_;    // the mesh file (a scenario's mesh)
+  std::string loaded_path_;  // what load() was given
+  std::string address_;
   BoundingBox box_;
   Eigen::MatrixX3d X_;
   EditorModel model_;

@@ -154,6 +154,7 @@ rotate 45
 wait 250
 wait frames 2
 screenshot out.png
+screenshot-window window.png
 save out.ply
 quit
 )");
@@ -162,7 +163,7 @@ quit
   const std::vector<Kind> kinds = {Kind::Load,        Kind::Connect,   Kind::Method, Kind::Option,
                                    Kind::View,        Kind::SelectBox, Kind::SelectBrush,
                                    Kind::SelectIds,   Kind::Clear,     Kind::Drag,   Kind::Rotate,
-                                   Kind::WaitMs,      Kind::WaitFrames, Kind::Screenshot,
+                                   Kind::WaitMs,      Kind::WaitFrames, Kind::Screenshot, Kind::WindowShot,
                                    Kind::Save,        Kind::Quit};
   ASSERT_EQ(script->size(), kinds.size());
   for (std::size_t k = 0; k < kinds.size(); ++k) EXPECT_EQ((*script)[k].kind, kinds[k]) << k;

@@ -162,10 +162,12 @@ TEST_F(ViewerSession, ScriptedDragInAWindowMovesTheHandlesWhereTheyWereDragged) 
                 "wait 300\n"
                 "screenshot %s\n"
                 "save %s\n"
-                "save %s\n",
+                "save %s\n"
+                "screenshot-window %s\n",
                 mesh_path_.c_str(), deformd.address().c_str(), bottom_row, kWidth, kHeight, kWidth,
                 top_row, dir_.file("rest.png").c_str(), dx, dy, dir_.file("moved.png").c_str(),
-                dir_.file("moved.obj").c_str(), dir_.file("moved.drc").c_str());
+                dir_.file("moved.obj").c_str(), dir_.file("moved.drc").c_str(),
+                dir_.file("window.png").c_str());
   write_text(dir_.file("session.txt"), script);
   std::string output;
   const int code = testing::run_command(
@@ -176,6 +178,7 @@ TEST_F(ViewerSession, ScriptedDragInAWindowMovesTheHandlesWhereTheyWereDragged) 
   ASSERT_EQ(code, 0) << output << "\n" << deformd.log();
   keep_artifact(dir_.file("rest.png"), "session-rest.png");
   keep_artifact(dir_.file("moved.png"), "session-moved.png");
+  keep_artifact(dir_.file("window.png"), "session-window.png");
 
   // The screenshots: the window's size, the bar drawn, its handles in their colour.
   const auto rest = read_png(dir_.file("rest.png"));
@@ -206,6 +209,13 @@ TEST_F(ViewerSession, ScriptedDragInAWindowMovesTheHandlesWhereTheyWereDragged) 
   const Eigen::Vector2d change = centroid(gained, kWidth) - centroid(left, kWidth);
   EXPECT_GT(change.normalized().dot(Eigen::Vector2d(dx, dy).normalized()), 0.7)
       << "changed pixels moved by (" << change.transpose() << ")";
+
+  // The whole window: the same size, with the panels drawn over the view.
+  const auto window = read_png(dir_.file("window.png"));
+  ASSERT_TRUE(window.is_ok()) << window.status().to_string();
+  EXPECT_EQ(window->width, kWidth);
+  EXPECT_EQ(window->height, kHeight);
+  EXPECT_NE(window->rgba, moved->rgba);
 
   // The saved mesh: handles at the targets of the drag, fixed vertices at rest, to the grid.
   EditorModel model(bar_.V);
