@@ -124,6 +124,7 @@ Status Viewer::set_method(const std::string& name) {
       // Back to vertex groups: the mesh's vertices are the selectable points again.
       controls_ = false;
       model_ = EditorModel(deform::positions(asset_->mesh));
+      fit_to(bounding_box(deform::positions(asset_->mesh)));
       renderer_.set_points({}, {});
       refresh_highlight();
     }
@@ -159,6 +160,9 @@ Status Viewer::start_session() {
     for (int i = 0; i < n; ++i)
       for (int k = 0; k < 3; ++k) P(i, k) = c.rest_positions(3 * i + k);
     model_ = EditorModel(P);
+    // Frame the control points too: a lattice's or cage's box is larger than the mesh's.
+    box_ = bounding_box_union(bounding_box(deform::positions(asset_->mesh)), bounding_box(P));
+    camera_ = Camera::fit(box_, width_, height_, camera_options_);
     if (static_cast<int>(pending_roles_.size()) == n) {
       for (Role r : {Role::Fixed, Role::Handle}) {
         std::vector<int> ids;
@@ -169,6 +173,7 @@ Status Viewer::start_session() {
     }
   } else if (controls_) {
     model_ = EditorModel(deform::positions(asset_->mesh));
+    fit_to(bounding_box(deform::positions(asset_->mesh)));
   }
   controls_ = controls;
   refresh_highlight();

@@ -37,7 +37,7 @@ class Viewer {
   const v1::ListMethodsResponse& methods() const { return methods_; }
   /// Chooses the method (by ListMethods name) and resets its options to the defaults; a
   /// free-form method (controls "cage" or "lattice") starts its session at once, since the
-  /// control points to select come from the server. Errors: NotFound (unknown method), and
+  /// control points to select come from the server; the camera then frames them too. Errors: NotFound (unknown method), and
   /// those of start_session.
   Status set_method(const std::string& name);
   const std::string& method() const { return method_; }

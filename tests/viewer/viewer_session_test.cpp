@@ -18,6 +18,7 @@
 #include "stream/quantization.h"
 #include "support/process.h"
 #include "support/temp_dir.h"
+#include "support/test_meshes.h"
 
 namespace deform::view {
 namespace {
@@ -269,6 +270,38 @@ TEST_F(ViewerSession, HeadlessScreenshotDrawsTheMeshWithItsHighlights) {
   EXPECT_GT(f, 0.02);
   EXPECT_LT(f, 0.6);
   EXPECT_GT(fraction(handle_pixels(*image)), 0.0005);
+}
+
+TEST_F(ViewerSession, HeadlessScriptDrivesLatticePointsOfAFreeFormMethod) {
+  // knight-lattice-twist: loading the scenario takes its lattice, its default method and its
+  // groups of lattice points; turning the handle points bends the knight.
+  DEFORM_REQUIRE_SHARED("scenarios/knight-lattice-twist.json");
+  testing::Deformd deformd;
+  const std::string scenario = testing::shared_path("scenarios/knight-lattice-twist.json");
+  write_text(dir_.file("lattice.txt"), "load " + scenario + "\nconnect " + deformd.address() +
+                                           "\nscreenshot " + dir_.file("rest.png") +
+                                           "\nrotate 30\nwait frames 1\nscreenshot " +
+                                           dir_.file("turned.png") + "\nsave " +
+                                           dir_.file("turned.obj") + "\n");
+  std::string output;
+  const int code = testing::run_command({testing::binary_path("deform-view"), "--headless",
+                                         "--size", "240x240", "--script", dir_.file("lattice.txt")},
+                                        &output, std::chrono::seconds(60));
+  ASSERT_EQ(code, 0) << output << "\n" << deformd.log();
+  keep_artifact(dir_.file("turned.png"), "lattice-turned.png");
+  const auto rest = read_png(dir_.file("rest.png"));
+  const auto turned = read_png(dir_.file("turned.png"));
+  ASSERT_TRUE(rest.is_ok() && turned.is_ok());
+  // The handle points are drawn in their colour, and the picture changed.
+  EXPECT_GT(fraction(handle_pixels(*rest)), 0.0002);
+  EXPECT_NE(rest->rgba, turned->rgba);
+  const auto mesh = read_mesh_file(dir_.file("turned.obj"));
+  ASSERT_TRUE(mesh.is_ok()) << mesh.status().to_string();
+  const auto knight = read_mesh_file(testing::shared_path("meshes/knight.off"));
+  ASSERT_TRUE(knight.is_ok());
+  ASSERT_EQ(vertex_count(*mesh), vertex_count(*knight));
+  const double moved = (positions(*mesh) - positions(*knight)).rowwise().norm().maxCoeff();
+  EXPECT_GT(moved, 1e-3 * bounding_box(positions(*knight)).diagonal());
 }
 
 TEST_F(ViewerSession, AFailingScriptLineFailsTheRunNamingTheLine) {
