@@ -13,15 +13,10 @@ scenario=$shared/scenarios/armadillo-wave.json
 [[ -f $scenario ]] || { echo "pictures: $scenario not found" >&2; exit 2; }
 DEFORM_JOBS=${DEFORM_JOBS:-1} ./scripts/build.sh deformd deformctl deform-view >&2
 work=$(mktemp -d)
-port=$(python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
-./build/bin/deformd --address "127.0.0.1:$port" --metrics-address "" --log-level warn &
-server=$!
-trap 'kill $server 2>/dev/null; wait $server 2>/dev/null; rm -rf "$work"' EXIT
-for _ in $(seq 50); do
-  ./build/bin/deformctl --server "127.0.0.1:$port" health >/dev/null 2>&1 && break
-  sleep 0.1
-done
-./build/bin/deformctl --server "127.0.0.1:$port" replay "$scenario" --quiet --out "$work/deformed.obj"
+source scripts/loopback_server.sh
+trap 'stop_loopback_server; rm -rf "$work"' EXIT
+start_loopback_server
+./build/bin/deformctl --server "$LOOPBACK_SERVER" replay "$scenario" --quiet --out "$work/deformed.obj"
 mkdir -p docs/images
 # Both framed on the rest pose's bounds, so that the pair lines up.
 view=(--headless --size 480x480 --groups-from "$scenario" --fit "$shared/meshes/armadillo.obj")
