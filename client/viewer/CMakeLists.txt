@@ -26,7 +26,7 @@ target_link_libraries(deform_viewer_model PUBLIC deform_core deform_client PRIVA
 add_library(deform_viewer STATIC renderer.cpp headless_context.cpp remote_session.cpp viewer.cpp
                                  script_runner.cpp)
 target_link_libraries(deform_viewer PUBLIC deform_viewer_model deform_client
-                      PRIVATE OpenGL::OpenGL OpenGL::EGL deform_warnings)
+                      PRIVATE OpenGL::OpenGL OpenGL::EGL nlohmann_json::nlohmann_json deform_warnings)
 
 # Third-party sources: compiled without the project's warning flags.
 add_library(deform_imgui_backends STATIC ${DEFORM_IMGUI_BACKENDS}/imgui_impl_glfw.cpp

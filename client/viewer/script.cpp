@@ -89,6 +89,7 @@ Status parse_line(const std::vector<std::string>& w, ScriptCommand& c) {
   if (cmd == "screenshot") return one_arg(Kind::Screenshot, "screenshot PATH.png");
   if (cmd == "screenshot-window") return one_arg(Kind::WindowShot, "screenshot-window PATH.png");
   if (cmd == "save") return one_arg(Kind::Save, "save PATH");
+  if (cmd == "stats") return one_arg(Kind::Stats, "stats PATH.json");
   if (cmd == "option") {
     DEFORM_RETURN_IF_ERROR(one_arg(Kind::Option, "option KEY=VALUE"));
     if (c.arg.find('=') == std::string::npos || c.arg.front() == '=')

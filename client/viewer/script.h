@@ -31,6 +31,7 @@ struct ScriptCommand {
     Screenshot,  ///< screenshot PATH (.png; the 3-D view without the panels)
     WindowShot,  ///< screenshot-window PATH (.png; the whole window, panels included)
     Save,        ///< save PATH (.obj, .ply, .drc, ...: the current positions)
+    Stats,       ///< stats PATH (.json: the overlay's figures, StreamStats)
     Quit,        ///< quit (the end of the script quits too)
   };
   Kind kind = Kind::Quit;

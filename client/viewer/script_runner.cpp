@@ -1,12 +1,35 @@
 #include "client/viewer/script_runner.h"
 
 #include <cstdio>
+#include <nlohmann/json.hpp>
+
+#include "io/io_detail.h"
 
 namespace deform::view {
 
 namespace {
 // The longest `wait frames N` may take before the script fails.
 constexpr std::chrono::seconds kFrameWaitTimeout{30};
+// The overlay's figures as JSON, for scripts and tests to check.
+Status write_stats(Viewer& viewer, const std::string& path) {
+  RemoteSession* session = viewer.session();
+  if (!session || !session->has_session()) return failed_precondition("no session");
+  const StreamStats s = session->stats();
+  const nlohmann::json j = {{"frames", s.frames},
+                            {"refinement_frames", s.refinement_frames},
+                            {"bytes", s.bytes},
+                            {"latency_ms", s.latency_ms},
+                            {"fps", s.fps},
+                            {"bytes_per_frame", s.bytes_per_frame},
+                            {"iterations", s.iterations},
+                            {"energy", s.energy},
+                            {"converged", s.converged},
+                            {"refinement", s.refinement},
+                            {"checksum_ok", s.checksum_ok},
+                            {"sequence", s.sequence}};
+  return detail::write_file_atomically(j.dump(2) + "\n", path);
+}
+
 }  // namespace
 
 ScriptRunner::ScriptRunner(std::vector<ScriptCommand> commands, Viewer& viewer,
@@ -91,6 +114,7 @@ Status ScriptRunner::run(const ScriptCommand& c) {
       if (!capture_) return failed_precondition("no window to capture (headless)");
       return capture_(c.arg);
     case Kind::Save: return viewer_.save(c.arg);
+    case Kind::Stats: return write_stats(viewer_, c.arg);
     case Kind::Quit: next_ = commands_.size(); return Status::ok();
   }
   return Status::ok();

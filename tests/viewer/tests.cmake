@@ -6,7 +6,7 @@ deform_add_test(deform_viewer_model_tests
   LABELS client)
 deform_add_test(deform_viewer_session_tests
   SOURCES viewer/viewer_session_test.cpp
-  LIBS deform_viewer_model deform_process_support
+  LIBS deform_viewer_model deform_process_support nlohmann_json::nlohmann_json
   LABELS integration)
 # Screenshots the tests take are kept here.
 target_compile_definitions(deform_viewer_session_tests

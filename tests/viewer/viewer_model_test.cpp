@@ -156,6 +156,7 @@ wait frames 2
 screenshot out.png
 screenshot-window window.png
 save out.ply
+stats stats.json
 quit
 )");
   ASSERT_TRUE(script.is_ok()) << script.status().to_string();
@@ -164,7 +165,7 @@ quit
                                    Kind::View,        Kind::SelectBox, Kind::SelectBrush,
                                    Kind::SelectIds,   Kind::Clear,     Kind::Drag,   Kind::Rotate,
                                    Kind::WaitMs,      Kind::WaitFrames, Kind::Screenshot, Kind::WindowShot,
-                                   Kind::Save,        Kind::Quit};
+                                   Kind::Save,        Kind::Stats,     Kind::Quit};
   ASSERT_EQ(script->size(), kinds.size());
   for (std::size_t k = 0; k < kinds.size(); ++k) EXPECT_EQ((*script)[k].kind, kinds[k]) << k;
   EXPECT_EQ((*script)[0].line, 2);

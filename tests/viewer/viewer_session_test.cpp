@@ -8,6 +8,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 
 #include "client/viewer/camera.h"
 #include "client/viewer/editor_model.h"
@@ -141,7 +142,8 @@ class ViewerSession : public ::testing::Test {
 TEST_F(ViewerSession, ScriptedDragInAWindowMovesTheHandlesWhereTheyWereDragged) {
   const std::string xvfb = find_program("xvfb-run");
   if (xvfb.empty()) GTEST_SKIP() << "xvfb-run not installed (package xvfb, scripts/install-deps.sh)";
-  testing::Deformd deformd;
+  // One iteration per frame and refinement soon after: the overlay then counts refinements.
+  testing::Deformd deformd({"--refine-delay-ms", "20"});
 
   // The boxes a person would draw around the bar's two end rings, in the window's pixels.
   const Camera camera = Camera::fit(bounding_box(bar_.V), kWidth, kHeight, {});
@@ -155,6 +157,7 @@ TEST_F(ViewerSession, ScriptedDragInAWindowMovesTheHandlesWhereTheyWereDragged) 
                 "load %s\n"
                 "connect %s\n"
                 "method arap\n"
+                "option iterations=1\n"
                 "select fixed box 0 %.2f %d %d\n"
                 "select handle box 0 0 %d %.2f\n"
                 "screenshot %s\n"
@@ -164,11 +167,12 @@ TEST_F(ViewerSession, ScriptedDragInAWindowMovesTheHandlesWhereTheyWereDragged) 
                 "screenshot %s\n"
                 "save %s\n"
                 "save %s\n"
-                "screenshot-window %s\n",
+                "screenshot-window %s\n"
+                "stats %s\n",
                 mesh_path_.c_str(), deformd.address().c_str(), bottom_row, kWidth, kHeight, kWidth,
                 top_row, dir_.file("rest.png").c_str(), dx, dy, dir_.file("moved.png").c_str(),
                 dir_.file("moved.obj").c_str(), dir_.file("moved.drc").c_str(),
-                dir_.file("window.png").c_str());
+                dir_.file("window.png").c_str(), dir_.file("stats.json").c_str());
   write_text(dir_.file("session.txt"), script);
   std::string output;
   const int code = testing::run_command(
@@ -217,6 +221,17 @@ TEST_F(ViewerSession, ScriptedDragInAWindowMovesTheHandlesWhereTheyWereDragged) 
   EXPECT_EQ(window->width, kWidth);
   EXPECT_EQ(window->height, kHeight);
   EXPECT_NE(window->rgba, moved->rgba);
+
+  // The overlay's figures: frames arrived, checked, with their costs and the refinements.
+  const nlohmann::json stats = nlohmann::json::parse(testing::read_file(dir_.file("stats.json")));
+  EXPECT_GE(stats["frames"].get<int>(), 2) << stats.dump();
+  EXPECT_GE(stats["refinement_frames"].get<int>(), 1) << stats.dump();
+  EXPECT_TRUE(stats["checksum_ok"].get<bool>()) << stats.dump();
+  EXPECT_GT(stats["latency_ms"].get<double>(), 0) << stats.dump();
+  EXPECT_GT(stats["bytes_per_frame"].get<double>(), 0) << stats.dump();
+  EXPECT_GT(stats["iterations"].get<int>(), 0) << stats.dump();
+  EXPECT_GT(stats["energy"].get<double>(), 0) << stats.dump();
+  EXPECT_EQ(stats["sequence"].get<int>(), 1) << stats.dump();
 
   // The saved mesh: handles at the targets of the drag, fixed vertices at rest, to the grid.
   EditorModel model(bar_.V);
