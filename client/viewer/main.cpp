@@ -115,6 +115,7 @@ struct UiState {
   bool pressed = false;  // a mouse drag in the 3-D view is going on
   double press_x = 0, press_y = 0, last_x = 0, last_y = 0;
   int button = 0;
+  bool on_handle = false;  // Drag tool: the press picked a handle (else the drag orbits)
   std::string shown_address, shown_mesh;  // what the text fields were last synced from
 };
 
@@ -196,7 +197,7 @@ void method_panel(Viewer& viewer, UiState& ui) {
 void tools_panel(Viewer& viewer, UiState& ui) {
   if (!ImGui::CollapsingHeader("Tools", ImGuiTreeNodeFlags_DefaultOpen)) return;
   const char* names[] = {"orbit",        "box: fixed",  "box: handle", "brush: fixed",
-                         "brush: handle", "brush: free", "drag handles (LMB move, RMB turn)"};
+                         "brush: handle", "brush: free", "drag handles (LMB on one moves, RMB turns)"};
   for (int i = 0; i < 7; ++i)
     if (ImGui::RadioButton(names[i], ui.tool == static_cast<Tool>(i))) ui.tool = static_cast<Tool>(i);
   ImGui::SliderFloat("brush px", &ui.brush_radius, 2, 100);
@@ -247,6 +248,9 @@ void handle_mouse(GLFWwindow* window, Viewer& viewer, UiState& ui, double scale)
       ui.button = left ? 0 : 1;
       ui.press_x = ui.last_x = x;
       ui.press_y = ui.last_y = y;
+      // Grab the handles by pressing on one of them (the nearest point within 12 pixels).
+      const int id = viewer.model().pick(viewer.camera(), viewer.points(), x, y, 12);
+      ui.on_handle = id >= 0 && viewer.model().role(id) == Role::Handle;
     }
     return;
   }
@@ -267,9 +271,15 @@ void handle_mouse(GLFWwindow* window, Viewer& viewer, UiState& ui, double scale)
     case Tool::BrushHandle: viewer.select_brush(Role::Handle, x, y, ui.brush_radius); break;
     case Tool::BrushFree: viewer.select_brush(Role::Free, x, y, ui.brush_radius); break;
     case Tool::Drag:
-      // One update per drawn frame at most: the newest position wins on the server anyway.
-      if (dx != 0 || dy != 0)
-        report(ui, ui.button == 0 ? viewer.drag(dx, dy) : viewer.rotate(-0.5 * dx), ui.message);
+      if (dx == 0 && dy == 0) break;
+      // One update per drawn frame at most: the newest target wins on the server anyway.
+      if (ui.button == 1) {
+        report(ui, viewer.rotate(-0.5 * dx), ui.message);
+      } else if (ui.on_handle) {
+        report(ui, viewer.drag(dx, dy), ui.message);
+      } else {
+        viewer.set_view(viewer.yaw() - 0.4 * dx, viewer.pitch() + 0.4 * dy);
+      }
       break;
     default: break;
   }
