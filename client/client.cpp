@@ -61,7 +61,8 @@ Result<std::vector<std::uint32_t>> parse_id_list(const std::string& text) {
                         ? number(item, &a) && number(item, &b)
                         : number(item.substr(0, dash), &a) && number(item.substr(dash + 1), &b);
     if (!ok || b < a) return invalid_argument("bad id or id range '" + std::string(item) + "'");
-    if (b - a > 100'000'000u) return invalid_argument("id range '" + std::string(item) + "' is too long");
+    if (b - a > 100'000'000u)
+      return invalid_argument("id range '" + std::string(item) + "' is too long");
     for (std::uint64_t v = a; v <= b; ++v) ids.push_back(static_cast<std::uint32_t>(v));
   }
   return ids;

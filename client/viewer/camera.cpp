@@ -29,8 +29,8 @@ Camera Camera::fit(const BoundingBox& box, int width, int height, const CameraOp
   // Look-at: forward f, right s, up u (world y projected, or z when looking straight down).
   const Eigen::Vector3d f = -dir;
   const Eigen::Vector3d up = std::abs(dir.y()) > 0.999
-                                ? Eigen::Vector3d(Eigen::Vector3d::UnitZ() * -dir.y())
-                                : Eigen::Vector3d(Eigen::Vector3d::UnitY());
+                                 ? Eigen::Vector3d(Eigen::Vector3d::UnitZ() * -dir.y())
+                                 : Eigen::Vector3d(Eigen::Vector3d::UnitY());
   const Eigen::Vector3d s = f.cross(up).normalized();
   const Eigen::Vector3d u = s.cross(f);
   Eigen::Matrix4d V = Eigen::Matrix4d::Identity();

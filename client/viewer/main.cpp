@@ -111,7 +111,7 @@ struct UiState {
   char token[256] = "";
   char tls_ca[512] = "";
   int iterations = 0;
-  std::string message;  // the newest error or confirmation
+  std::string message;   // the newest error or confirmation
   bool pressed = false;  // a mouse drag in the 3-D view is going on
   double press_x = 0, press_y = 0, last_x = 0, last_y = 0;
   int button = 0;
@@ -187,7 +187,8 @@ void method_panel(Viewer& viewer, UiState& ui) {
                     it == viewer.options().end() ? o.default_value().c_str() : it->second.c_str());
       if (ImGui::InputText(o.name().c_str(), value, sizeof value))
         viewer.set_option(o.name(), value);
-      if (ImGui::IsItemHovered()) ImGui::SetTooltip("%s (%s)", o.description().c_str(), o.type().c_str());
+      if (ImGui::IsItemHovered())
+        ImGui::SetTooltip("%s (%s)", o.description().c_str(), o.type().c_str());
     }
   }
   if (ImGui::InputInt("iterations/frame", &ui.iterations)) viewer.set_iterations(ui.iterations);
@@ -196,10 +197,16 @@ void method_panel(Viewer& viewer, UiState& ui) {
 
 void tools_panel(Viewer& viewer, UiState& ui) {
   if (!ImGui::CollapsingHeader("Tools", ImGuiTreeNodeFlags_DefaultOpen)) return;
-  const char* names[] = {"orbit",        "box: fixed",  "box: handle", "brush: fixed",
-                         "brush: handle", "brush: free", "drag handles (LMB on one moves, RMB turns)"};
+  const char* names[] = {"orbit",
+                         "box: fixed",
+                         "box: handle",
+                         "brush: fixed",
+                         "brush: handle",
+                         "brush: free",
+                         "drag handles (LMB on one moves, RMB turns)"};
   for (int i = 0; i < 7; ++i)
-    if (ImGui::RadioButton(names[i], ui.tool == static_cast<Tool>(i))) ui.tool = static_cast<Tool>(i);
+    if (ImGui::RadioButton(names[i], ui.tool == static_cast<Tool>(i)))
+      ui.tool = static_cast<Tool>(i);
   ImGui::SliderFloat("brush px", &ui.brush_radius, 2, 100);
   ImGui::Text("%s: %zu fixed, %zu handles", viewer.uses_controls() ? "control points" : "vertices",
               viewer.model().ids(Role::Fixed).size(), viewer.model().ids(Role::Handle).size());
@@ -293,8 +300,9 @@ void handle_mouse(GLFWwindow* window, Viewer& viewer, UiState& ui, double scale)
 }
 
 int run_window(const Args& args) {
-  glfwSetErrorCallback(
-      [](int code, const char* what) { std::fprintf(stderr, "deform-view: GLFW %d: %s\n", code, what); });
+  glfwSetErrorCallback([](int code, const char* what) {
+    std::fprintf(stderr, "deform-view: GLFW %d: %s\n", code, what);
+  });
   if (!glfwInit()) return fail("cannot open a window (no display?); try --headless");
   glfwWindowHint(GLFW_CONTEXT_VERSION_MAJOR, 3);
   glfwWindowHint(GLFW_CONTEXT_VERSION_MINOR, 3);
@@ -398,19 +406,24 @@ int run_window(const Args& args) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"deform-view: interactive editor of deformd sessions, scripted sessions and "
-               "headless screenshots"};
+  CLI::App app{
+      "deform-view: interactive editor of deformd sessions, scripted sessions and "
+      "headless screenshots"};
   Args args;
   app.add_option("mesh", args.mesh, "mesh file (.obj .off .ply .stl .mesh .drc) or scenario .json");
-  app.add_option("--server", args.connect.address, "server address HOST:PORT")->capture_default_str();
-  app.add_option("--timeout", args.timeout_s, "deadline of unary calls, seconds")->capture_default_str();
+  app.add_option("--server", args.connect.address, "server address HOST:PORT")
+      ->capture_default_str();
+  app.add_option("--timeout", args.timeout_s, "deadline of unary calls, seconds")
+      ->capture_default_str();
   if (const char* t = std::getenv("DEFORM_TOKEN")) args.connect.token = t;
   app.add_option("--token", args.connect.token, "bearer token (default: $DEFORM_TOKEN)");
-  app.add_option("--tls-ca", args.connect.tls_ca, "PEM CA of the server's certificate: connect with TLS")
+  app.add_option("--tls-ca", args.connect.tls_ca,
+                 "PEM CA of the server's certificate: connect with TLS")
       ->check(CLI::ExistingFile);
   app.add_option("--tls-cert", args.connect.tls_cert, "PEM client certificate (mutual TLS)")
       ->check(CLI::ExistingFile);
-  app.add_option("--tls-key", args.connect.tls_key, "PEM key of --tls-cert")->check(CLI::ExistingFile);
+  app.add_option("--tls-key", args.connect.tls_key, "PEM key of --tls-cert")
+      ->check(CLI::ExistingFile);
   app.add_option("--tls-server-name", args.connect.tls_server_name,
                  "name to check in the server's certificate");
   app.add_flag("--connect", args.connect_at_start, "connect to --server at start");

@@ -26,14 +26,14 @@ struct StreamStats {
   std::uint64_t frames = 0;             ///< frames received on this session's streams
   std::uint64_t refinement_frames = 0;  ///< of which the server marked as refinements
   std::uint64_t bytes = 0;              ///< payload bytes received
-  double latency_ms = 0;  ///< newest frame answering a new update: update sent -> decoded
-  double fps = 0;         ///< frames decoded in the last second
+  double latency_ms = 0;       ///< newest frame answering a new update: update sent -> decoded
+  double fps = 0;              ///< frames decoded in the last second
   double bytes_per_frame = 0;  ///< mean payload over the last second's frames
   int iterations = 0;          ///< the newest frame's solve
   double energy = 0;
   bool converged = false;
-  bool refinement = false;  ///< the newest frame is a refinement (handles unchanged)
-  bool checksum_ok = true;  ///< every frame so far matched the server's checksum
+  bool refinement = false;     ///< the newest frame is a refinement (handles unchanged)
+  bool checksum_ok = true;     ///< every frame so far matched the server's checksum
   std::uint64_t sequence = 0;  ///< newest update the frames include
 };
 
@@ -88,7 +88,7 @@ class RemoteSession {
   StreamStats stats_;
   std::deque<std::pair<client::Clock::time_point, std::size_t>> recent_;  // last second's frames
   std::string stream_error_;
-  std::uint64_t last_sent_ = 0;      // sequence of the newest update sent
+  std::uint64_t last_sent_ = 0;        // sequence of the newest update sent
   std::uint64_t frames_covering_ = 0;  // frames with sequence >= last_sent_
 };
 

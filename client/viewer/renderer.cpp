@@ -63,8 +63,8 @@ Result<unsigned> compile(GLenum type, const char* source) {
 
 void upload(GLuint buffer, const std::vector<float>& data) {
   glBindBuffer(GL_ARRAY_BUFFER, buffer);
-  glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(data.size() * sizeof(float)),
-               data.data(), GL_DYNAMIC_DRAW);
+  glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(data.size() * sizeof(float)), data.data(),
+               GL_DYNAMIC_DRAW);
 }
 
 std::vector<float> to_floats(const Eigen::MatrixX3d& M) {
@@ -186,16 +186,16 @@ void Renderer::set_vertex_roles(const std::vector<Role>& roles) {
 }
 
 void Renderer::upload_colors() {
-  upload(buffers_[2], colors_of(palette_, roles_, static_cast<std::size_t>(vertex_count_),
-                                palette_.surface));
+  upload(buffers_[2],
+         colors_of(palette_, roles_, static_cast<std::size_t>(vertex_count_), palette_.surface));
 }
 
 void Renderer::set_points(const Eigen::MatrixX3d& P, const std::vector<Role>& roles) {
   point_count_ = static_cast<int>(P.rows());
   upload(point_buffers_[0], to_floats(P));
   // Free control points in a neutral light grey, to tell them from the surface.
-  upload(point_buffers_[1], colors_of(palette_, roles, static_cast<std::size_t>(P.rows()),
-                                      {0.92f, 0.92f, 0.92f}));
+  upload(point_buffers_[1],
+         colors_of(palette_, roles, static_cast<std::size_t>(P.rows()), {0.92f, 0.92f, 0.92f}));
 }
 
 void Renderer::draw(const Camera& camera) {

@@ -95,7 +95,9 @@ Status ScriptRunner::run(const ScriptCommand& c) {
     case Kind::SelectBox:
       viewer_.select_box(c.role, c.v[0], c.v[1], c.v[2], c.v[3]);
       return Status::ok();
-    case Kind::SelectBrush: viewer_.select_brush(c.role, c.v[0], c.v[1], c.v[2]); return Status::ok();
+    case Kind::SelectBrush:
+      viewer_.select_brush(c.role, c.v[0], c.v[1], c.v[2]);
+      return Status::ok();
     case Kind::SelectIds: viewer_.select_ids(c.role, c.ids); return Status::ok();
     case Kind::Clear: viewer_.clear(c.role); return Status::ok();
     case Kind::Drag: return viewer_.drag(c.v[0], c.v[1]);

@@ -18,8 +18,7 @@ class ScriptRunner {
 
   /// `connect` commands take their address from the script and everything else (token, TLS,
   /// timeout) from `base`.
-  ScriptRunner(std::vector<ScriptCommand> commands, Viewer& viewer,
-               client::ConnectOptions base);
+  ScriptRunner(std::vector<ScriptCommand> commands, Viewer& viewer, client::ConnectOptions base);
 
   /// What `screenshot-window PATH` calls: writes the window as shown (none: the command fails,
   /// as it does headless).

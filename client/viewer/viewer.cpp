@@ -66,11 +66,11 @@ Status Viewer::load(const std::string& path) {
   if (scenario_) {
     // The scenario's groups as the two selections; they index control points when the
     // scenario has a control structure, applied once the session reports those points.
-    std::vector<Role> roles(static_cast<std::size_t>(
-                                scenario_->controls.kind == ControlKind::Vertices
-                                    ? X_.rows()
-                                    : std::max(scenario_->controls.points, 0)),
-                            Role::Free);
+    std::vector<Role> roles(
+        static_cast<std::size_t>(scenario_->controls.kind == ControlKind::Vertices
+                                     ? X_.rows()
+                                     : std::max(scenario_->controls.points, 0)),
+        Role::Free);
     for (const VertexGroup& g : scenario_->groups)
       for (const int v : g.vertices)
         if (v >= 0 && v < static_cast<int>(roles.size()))
@@ -112,7 +112,8 @@ const v1::Method* Viewer::find_method(const std::string& name) const {
 }
 
 Status Viewer::set_method(const std::string& name) {
-  if (connected() && !find_method(name)) return not_found("the server has no method '" + name + "'");
+  if (connected() && !find_method(name))
+    return not_found("the server has no method '" + name + "'");
   method_ = name;
   options_.clear();
   if (const v1::Method* m = find_method(name)) {
@@ -143,7 +144,8 @@ Status Viewer::start_session() {
   DEFORM_RETURN_IF_ERROR(from_grpc(client::load_upload(mesh_path_, &upload)));
   v1::CreateSessionHeader header;
   std::vector<client::AuxUpload> inputs;
-  if (scenario_) DEFORM_RETURN_IF_ERROR(from_grpc(client::scenario_controls(*scenario_, &header, &inputs)));
+  if (scenario_)
+    DEFORM_RETURN_IF_ERROR(from_grpc(client::scenario_controls(*scenario_, &header, &inputs)));
   header.set_method(method_);
   for (const auto& [k, v] : options_) (*header.mutable_options())[k] = v;
   header.set_label("deform-view " + std::filesystem::path(mesh_path_).filename().string());

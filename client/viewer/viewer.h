@@ -37,8 +37,8 @@ class Viewer {
   const v1::ListMethodsResponse& methods() const { return methods_; }
   /// Chooses the method (by ListMethods name) and resets its options to the defaults; a
   /// free-form method (controls "cage" or "lattice") starts its session at once, since the
-  /// control points to select come from the server; the camera then frames them too. Errors: NotFound (unknown method), and
-  /// those of start_session.
+  /// control points to select come from the server; the camera then frames them too. Errors:
+  /// NotFound (unknown method), and those of start_session.
   Status set_method(const std::string& name);
   const std::string& method() const { return method_; }
   /// Sets a method option (as a string, ListMethods' types) for the next session.
@@ -114,7 +114,7 @@ class Viewer {
   BoundingBox box_;
   Eigen::MatrixX3d X_;
   EditorModel model_;
-  bool controls_ = false;           // the groups select control points (cage, lattice)
+  bool controls_ = false;            // the groups select control points (cage, lattice)
   std::vector<Role> pending_roles_;  // a scenario's selection, kept until its session is made
 
   std::unique_ptr<RemoteSession> session_;

@@ -161,11 +161,11 @@ quit
 )");
   ASSERT_TRUE(script.is_ok()) << script.status().to_string();
   using Kind = ScriptCommand::Kind;
-  const std::vector<Kind> kinds = {Kind::Load,        Kind::Connect,   Kind::Method, Kind::Option,
-                                   Kind::View,        Kind::SelectBox, Kind::SelectBrush,
-                                   Kind::SelectIds,   Kind::Clear,     Kind::Drag,   Kind::Rotate,
-                                   Kind::WaitMs,      Kind::WaitFrames, Kind::Screenshot, Kind::WindowShot,
-                                   Kind::Save,        Kind::Stats,     Kind::Quit};
+  const std::vector<Kind> kinds = {
+      Kind::Load,      Kind::Connect,     Kind::Method,     Kind::Option,     Kind::View,
+      Kind::SelectBox, Kind::SelectBrush, Kind::SelectIds,  Kind::Clear,      Kind::Drag,
+      Kind::Rotate,    Kind::WaitMs,      Kind::WaitFrames, Kind::Screenshot, Kind::WindowShot,
+      Kind::Save,      Kind::Stats,       Kind::Quit};
   ASSERT_EQ(script->size(), kinds.size());
   for (std::size_t k = 0; k < kinds.size(); ++k) EXPECT_EQ((*script)[k].kind, kinds[k]) << k;
   EXPECT_EQ((*script)[0].line, 2);
@@ -178,9 +178,9 @@ quit
 }
 
 TEST(ViewerScript, RefusesBadLinesNamingThem) {
-  for (const char* bad : {"jump 1", "select handle box 1 2 3", "select middle box 1 2 3 4",
-                          "drag 1", "drag x 2", "wait -5", "select fixed ids 5-2",
-                          "select fixed brush 1 2 0", "option noequals", "load"}) {
+  for (const char* bad :
+       {"jump 1", "select handle box 1 2 3", "select middle box 1 2 3 4", "drag 1", "drag x 2",
+        "wait -5", "select fixed ids 5-2", "select fixed brush 1 2 0", "option noequals", "load"}) {
     const auto s = parse_script(std::string("load a.obj\n") + bad + "\n");
     ASSERT_FALSE(s.is_ok()) << bad;
     EXPECT_NE(s.status().message().find("line 2"), std::string::npos) << s.status().message();

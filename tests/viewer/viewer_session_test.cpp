@@ -91,8 +91,8 @@ std::vector<bool> handle_pixels(const Image& image) {
   for (int y = 0; y < image.height; ++y)
     for (int x = 0; x < image.width; ++x) {
       const std::uint8_t* p = image.pixel(x, y);
-      out[static_cast<std::size_t>(y) * image.width + x] = p[0] > 60 && p[0] > p[2] + 50 &&
-                                                           p[0] > p[1] + 25;
+      out[static_cast<std::size_t>(y) * image.width + x] =
+          p[0] > 60 && p[0] > p[2] + 50 && p[0] > p[1] + 25;
     }
   return out;
 }
@@ -102,7 +102,8 @@ Eigen::Vector2d centroid(const std::vector<bool>& mask, int width) {
   Eigen::Vector2d sum = Eigen::Vector2d::Zero();
   double n = 0;
   for (std::size_t i = 0; i < mask.size(); ++i)
-    if (mask[i]) sum += Eigen::Vector2d(static_cast<double>(i % width), static_cast<double>(i / width)), ++n;
+    if (mask[i])
+      sum += Eigen::Vector2d(static_cast<double>(i % width), static_cast<double>(i / width)), ++n;
   return sum / std::max(n, 1.0);
 }
 
@@ -141,7 +142,8 @@ class ViewerSession : public ::testing::Test {
 
 TEST_F(ViewerSession, ScriptedDragInAWindowMovesTheHandlesWhereTheyWereDragged) {
   const std::string xvfb = find_program("xvfb-run");
-  if (xvfb.empty()) GTEST_SKIP() << "xvfb-run not installed (package xvfb, scripts/install-deps.sh)";
+  if (xvfb.empty())
+    GTEST_SKIP() << "xvfb-run not installed (package xvfb, scripts/install-deps.sh)";
   // One iteration per frame and refinement soon after: the overlay then counts refinements.
   testing::Deformd deformd({"--refine-delay-ms", "20"});
 
@@ -252,9 +254,9 @@ TEST_F(ViewerSession, ScriptedDragInAWindowMovesTheHandlesWhereTheyWereDragged) 
   ASSERT_TRUE(saved.is_ok()) << saved.status().to_string();
   const Eigen::MatrixX3d& X = positions(*saved);
   ASSERT_EQ(X.rows(), bar_.V.rows());
-  const double qerr = QuantizationGrid::for_bounds(bounding_box(bar_.V), kDefaultQuantization)
-                          ->max_error() *
-                      (1 + 1e-9);
+  const double qerr =
+      QuantizationGrid::for_bounds(bounding_box(bar_.V), kDefaultQuantization)->max_error() *
+      (1 + 1e-9);
   const std::vector<int> handles = model.ids(Role::Handle);
   for (std::size_t k = 0; k < handles.size(); ++k)
     EXPECT_LE((X.row(handles[k]) - targets.row(static_cast<Eigen::Index>(k))).norm(), qerr)
@@ -272,8 +274,8 @@ TEST_F(ViewerSession, HeadlessScreenshotDrawsTheMeshWithItsHighlights) {
   const std::string out = dir_.file("headless.png");
   std::string output;
   const int code = testing::run_command(
-      {testing::binary_path("deform-view"), "--headless", "--screenshot", out, mesh_path_,
-       "--size", "200x150", "--highlight", "handle:0-15", "--yaw", "30", "--pitch", "15"},
+      {testing::binary_path("deform-view"), "--headless", "--screenshot", out, mesh_path_, "--size",
+       "200x150", "--highlight", "handle:0-15", "--yaw", "30", "--pitch", "15"},
       &output, std::chrono::seconds(30));
   ASSERT_EQ(code, 0) << output;
   keep_artifact(out, "headless.png");
@@ -293,11 +295,10 @@ TEST_F(ViewerSession, HeadlessScriptDrivesLatticePointsOfAFreeFormMethod) {
   DEFORM_REQUIRE_SHARED("scenarios/knight-lattice-twist.json");
   testing::Deformd deformd;
   const std::string scenario = testing::shared_path("scenarios/knight-lattice-twist.json");
-  write_text(dir_.file("lattice.txt"), "load " + scenario + "\nconnect " + deformd.address() +
-                                           "\nscreenshot " + dir_.file("rest.png") +
-                                           "\nrotate 30\nwait frames 1\nscreenshot " +
-                                           dir_.file("turned.png") + "\nsave " +
-                                           dir_.file("turned.obj") + "\n");
+  write_text(dir_.file("lattice.txt"),
+             "load " + scenario + "\nconnect " + deformd.address() + "\nscreenshot " +
+                 dir_.file("rest.png") + "\nrotate 30\nwait frames 1\nscreenshot " +
+                 dir_.file("turned.png") + "\nsave " + dir_.file("turned.obj") + "\n");
   std::string output;
   const int code = testing::run_command({testing::binary_path("deform-view"), "--headless",
                                          "--size", "240x240", "--script", dir_.file("lattice.txt")},
@@ -322,9 +323,9 @@ TEST_F(ViewerSession, HeadlessScriptDrivesLatticePointsOfAFreeFormMethod) {
 TEST_F(ViewerSession, AFailingScriptLineFailsTheRunNamingTheLine) {
   write_text(dir_.file("bad.txt"), "load " + mesh_path_ + "\ndrag 10 0\n");
   std::string output;
-  const int code = testing::run_command({testing::binary_path("deform-view"), "--headless",
-                                         "--script", dir_.file("bad.txt")},
-                                        &output, std::chrono::seconds(30));
+  const int code = testing::run_command(
+      {testing::binary_path("deform-view"), "--headless", "--script", dir_.file("bad.txt")},
+      &output, std::chrono::seconds(30));
   EXPECT_EQ(code, 1) << output;
   EXPECT_NE(output.find("script line 2"), std::string::npos) << output;
   EXPECT_NE(output.find("not connected"), std::string::npos) << output;
