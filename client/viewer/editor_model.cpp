@@ -64,6 +64,17 @@ bool EditorModel::assign(const std::vector<int>& ids, Role role) {
   return changed;
 }
 
+bool EditorModel::assign_all(const std::vector<Role>& roles) {
+  if (static_cast<int>(roles.size()) != point_count()) return false;
+  for (const Role r : {Role::Free, Role::Fixed, Role::Handle}) {
+    std::vector<int> ids;
+    for (int i = 0; i < point_count(); ++i)
+      if (roles[i] == r) ids.push_back(i);
+    assign(ids, r);
+  }
+  return true;
+}
+
 bool EditorModel::clear(Role role) {
   return assign(ids(role), Role::Free);
 }

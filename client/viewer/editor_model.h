@@ -49,6 +49,9 @@ class EditorModel {
   /// range are ignored. Returns whether any role changed; a changed handle set resets the
   /// transform to the identity.
   bool assign(const std::vector<int>& ids, Role role);
+  /// Gives each point the role at its index (a saved or a scenario's selection). Returns
+  /// false, changing nothing, when `roles` does not have point_count() entries.
+  bool assign_all(const std::vector<Role>& roles);
   /// Makes every point of `role` free.
   bool clear(Role role);
 

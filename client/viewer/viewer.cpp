@@ -11,9 +11,23 @@
 namespace deform::view {
 namespace {
 
+// A call's failure as a Status of the nearest category; the message keeps the gRPC code name.
 Status from_grpc(const grpc::Status& s) {
   if (s.ok()) return Status::ok();
-  return unavailable(client::describe(s));
+  std::string m = client::describe(s);
+  switch (s.error_code()) {
+    case grpc::StatusCode::INVALID_ARGUMENT: return invalid_argument(std::move(m));
+    case grpc::StatusCode::FAILED_PRECONDITION: return failed_precondition(std::move(m));
+    case grpc::StatusCode::NOT_FOUND: return not_found(std::move(m));
+    case grpc::StatusCode::RESOURCE_EXHAUSTED: return resource_exhausted(std::move(m));
+    case grpc::StatusCode::CANCELLED:
+    case grpc::StatusCode::DEADLINE_EXCEEDED: return cancelled(std::move(m));
+    case grpc::StatusCode::UNIMPLEMENTED: return unimplemented(std::move(m));
+    case grpc::StatusCode::UNAUTHENTICATED: return unauthenticated(std::move(m));
+    case grpc::StatusCode::PERMISSION_DENIED: return permission_denied(std::move(m));
+    case grpc::StatusCode::UNAVAILABLE: return unavailable(std::move(m));
+    default: return internal_error(std::move(m));
+  }
 }
 
 bool is_scenario(const std::string& path) {
@@ -78,12 +92,7 @@ Status Viewer::load(const std::string& path) {
     pending_roles_ = std::move(roles);
     method_ = scenario_->default_method();
     if (scenario_->controls.kind == ControlKind::Vertices) {
-      for (Role r : {Role::Fixed, Role::Handle}) {
-        std::vector<int> ids;
-        for (int i = 0; i < static_cast<int>(pending_roles_.size()); ++i)
-          if (pending_roles_[i] == r) ids.push_back(i);
-        model_.assign(ids, r);
-      }
+      model_.assign_all(pending_roles_);
       pending_roles_.clear();
     }
   }
@@ -165,14 +174,7 @@ Status Viewer::start_session() {
     // Frame the control points too: a lattice's or cage's box is larger than the mesh's.
     box_ = bounding_box_union(bounding_box(deform::positions(asset_->mesh)), bounding_box(P));
     camera_ = Camera::fit(box_, width_, height_, camera_options_);
-    if (static_cast<int>(pending_roles_.size()) == n) {
-      for (Role r : {Role::Fixed, Role::Handle}) {
-        std::vector<int> ids;
-        for (int i = 0; i < n; ++i)
-          if (pending_roles_[i] == r) ids.push_back(i);
-        model_.assign(ids, r);
-      }
-    }
+    model_.assign_all(pending_roles_);
   } else if (controls_) {
     model_ = EditorModel(deform::positions(asset_->mesh));
     fit_to(bounding_box(deform::positions(asset_->mesh)));

@@ -87,6 +87,15 @@ TEST(EditorModel, RolesAreExclusiveAndNewHandlesStartAtRest) {
   EXPECT_TRUE(model.transform().isIdentity());
   EXPECT_TRUE(model.clear(Role::Fixed));
   EXPECT_TRUE(model.ids(Role::Fixed).empty());
+  // All at once (a scenario's selection), refused when the count is wrong.
+  std::vector<Role> roles(static_cast<std::size_t>(model.point_count()), Role::Free);
+  roles[5] = Role::Fixed;
+  roles[6] = Role::Handle;
+  EXPECT_TRUE(model.assign_all(roles));
+  EXPECT_EQ(model.ids(Role::Fixed), std::vector<int>{5});
+  EXPECT_EQ(model.ids(Role::Handle), std::vector<int>{6});
+  EXPECT_FALSE(model.assign_all({Role::Fixed}));
+  EXPECT_EQ(model.ids(Role::Fixed), std::vector<int>{5});
 }
 
 TEST(EditorModel, DragMovesTheHandleCentroidByThePixelsDragged) {
