@@ -320,6 +320,45 @@ TEST_F(ViewerSession, HeadlessScriptDrivesLatticePointsOfAFreeFormMethod) {
   EXPECT_GT(moved, 1e-3 * bounding_box(positions(*knight)).diagonal());
 }
 
+TEST_F(ViewerSession, ConnectsWithTheBearerTokenItIsGivenAsDeformctlDoes) {
+  // A server that wants a token: refused without it, a whole edit with it (--token, or
+  // $DEFORM_TOKEN, as deformctl takes them).
+  write_text(dir_.file("tokens"), "viewer-0123456789abcdef viewer\n");
+  testing::Deformd deformd({"--tokens", dir_.file("tokens")});
+  // The end rings by id ("select ... ids" as a list).
+  std::string bottom, top;
+  for (int v = 0; v < bar_.vertex_count(); ++v) {
+    if (bar_.V(v, 1) < -0.9) bottom += std::to_string(v) + ",";
+    if (bar_.V(v, 1) > 0.9) top += std::to_string(v) + ",";
+  }
+  write_text(dir_.file("edit.txt"), "load " + mesh_path_ + "\nconnect " + deformd.address() +
+                                        "\nselect fixed ids " + bottom + "\nselect handle ids " +
+                                        top + "\ndrag 20 0\nwait frames 1\nsave " +
+                                        dir_.file("out.ply") + "\n");
+  const std::vector<std::string> run = {testing::binary_path("deform-view"), "--headless",
+                                        "--script", dir_.file("edit.txt")};
+  std::string output;
+  EXPECT_EQ(testing::run_command(run, &output, std::chrono::seconds(30)), 1) << output;
+  EXPECT_NE(output.find("UNAUTHENTICATED"), std::string::npos) << output;
+  std::vector<std::string> with_token = run;
+  with_token.insert(with_token.end(), {"--token", "viewer-0123456789abcdef"});
+  ASSERT_EQ(testing::run_command(with_token, &output, std::chrono::seconds(30)), 0)
+      << output << "\n"
+      << deformd.log();
+  const auto saved = read_mesh_file(dir_.file("out.ply"));
+  ASSERT_TRUE(saved.is_ok()) << saved.status().to_string();
+  ASSERT_EQ(vertex_count(*saved), bar_.vertex_count());
+  // The fixed ring stayed, the handle ring moved.
+  for (int v = 0; v < bar_.vertex_count(); ++v) {
+    const double moved = (positions(*saved).row(v) - bar_.V.row(v)).norm();
+    if (bar_.V(v, 1) < -0.9) {
+      EXPECT_LT(moved, 1e-3) << "fixed vertex " << v;
+    } else if (bar_.V(v, 1) > 0.9) {
+      EXPECT_GT(moved, 1e-2) << "handle vertex " << v;
+    }
+  }
+}
+
 TEST_F(ViewerSession, AFailingScriptLineFailsTheRunNamingTheLine) {
   write_text(dir_.file("bad.txt"), "load " + mesh_path_ + "\ndrag 10 0\n");
   std::string output;
