@@ -130,6 +130,7 @@ class ViewerSession : public ::testing::Test {
   void SetUp() override {
     // Mesa's software rasterizer: the same pixels on every machine, GPU or not.
     setenv("LIBGL_ALWAYS_SOFTWARE", "1", 1);
+    unsetenv("DEFORM_TOKEN");  // the token test decides who has one
     bar_ = standing_bar();
     mesh_path_ = dir_.file("bar.obj");
     ASSERT_TRUE(write_mesh_file(Mesh(bar_), mesh_path_).is_ok());
