@@ -1,5 +1,6 @@
 list(APPEND DEFORM_CORE_SOURCES
   io/asset.cpp
+  io/marker_pairs.cpp
   io/mesh_io.cpp
   io/obj_reader.cpp
   io/off_reader.cpp

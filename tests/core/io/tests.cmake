@@ -8,6 +8,7 @@ deform_add_test(deform_core_io_tests
     core/io/ply_test.cpp
     core/io/stl_test.cpp
     core/io/medit_test.cpp
+    core/io/marker_pairs_test.cpp
     core/io/mesh_io_test.cpp
     core/io/shared_meshes_test.cpp
     core/io/text_scanner_test.cpp
