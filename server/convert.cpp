@@ -191,6 +191,34 @@ void method_to_proto(const MethodSpec& spec, v1::Method* out) {
   out->set_controls(control_kind_name(spec.controls));
   for (const std::string& i : spec.inputs) out->add_inputs(i);
   for (const std::string& d : spec.drives) out->add_drives(d);
+  for (const std::string& i : spec.optional_inputs) out->add_optional_inputs(i);
+}
+
+Result<std::vector<std::pair<int, int>>> markers_from_proto(
+    const google::protobuf::RepeatedPtrField<v1::MarkerPair>& wire) {
+  std::vector<std::pair<int, int>> out;
+  out.reserve(static_cast<std::size_t>(wire.size()));
+  for (int k = 0; k < wire.size(); ++k) {
+    const v1::MarkerPair& m = wire.Get(k);
+    constexpr auto kMax = static_cast<std::uint32_t>(INT32_MAX);
+    if (m.session_vertex() > kMax || m.input_vertex() > kMax) {
+      return invalid_argument("marker " + std::to_string(k) + " (" +
+                              std::to_string(m.session_vertex()) + ", " +
+                              std::to_string(m.input_vertex()) + "): vertex id out of range");
+    }
+    out.emplace_back(static_cast<int>(m.session_vertex()), static_cast<int>(m.input_vertex()));
+  }
+  return out;
+}
+
+void markers_to_proto(const std::vector<std::pair<int, int>>& markers,
+                      google::protobuf::RepeatedPtrField<v1::MarkerPair>* out) {
+  out->Reserve(static_cast<int>(markers.size()));
+  for (const auto& [s, i] : markers) {
+    v1::MarkerPair* m = out->Add();
+    m->set_session_vertex(static_cast<std::uint32_t>(s));
+    m->set_input_vertex(static_cast<std::uint32_t>(i));
+  }
 }
 
 Result<std::optional<LatticeSpec>> lattice_from_proto(bool present, const v1::Lattice& wire) {

@@ -57,6 +57,13 @@ void method_to_proto(const MethodSpec& spec, v1::Method* out);
 /// (the box and padding are checked by lattice_box when the model is built).
 Result<std::optional<LatticeSpec>> lattice_from_proto(bool present, const v1::Lattice& wire);
 void lattice_to_proto(const LatticeSpec& spec, v1::Lattice* out);
+/// Marker pairs (session vertex, input vertex), the order of ModelInputs::markers. Errors:
+/// InvalidArgument for an id above INT32_MAX (naming the pair); the ranges against the meshes
+/// are checked by prepare_session.
+Result<std::vector<std::pair<int, int>>> markers_from_proto(
+    const google::protobuf::RepeatedPtrField<v1::MarkerPair>& wire);
+void markers_to_proto(const std::vector<std::pair<int, int>>& markers,
+                      google::protobuf::RepeatedPtrField<v1::MarkerPair>* out);
 /// What a session's groups select: kind, count, the control points' rest positions (when
 /// `with_positions` and they are not the mesh's vertices), the lattice in effect and the
 /// precomputation's figures.

@@ -62,6 +62,35 @@ Result<Mesh> read_upload(v1::MeshFormat format, std::string_view bytes,
   return mesh;
 }
 
+// Marker pairs are vertex ids, not a mesh: they travel in their own field.
+Status markers_not_an_upload() {
+  return invalid_argument(
+      "'markers' is not an auxiliary upload: give the pairs in the markers field "
+      "(CreateSessionHeader.markers, DeformRequest.markers)");
+}
+
+// Each pair's ids within the session mesh's and the marked input's vertex counts.
+Status check_marker_ranges(const std::vector<std::pair<int, int>>& markers,
+                           const std::string& input_role, int session_vertices,
+                           int input_vertices) {
+  for (std::size_t k = 0; k < markers.size(); ++k) {
+    const auto [s, i] = markers[k];
+    const bool session_ok = s >= 0 && s < session_vertices;
+    if (session_ok && i >= 0 && i < input_vertices) continue;
+    const std::string pair = "marker " + std::to_string(k) + " (" + std::to_string(s) + ", " +
+                             std::to_string(i) + "): ";
+    if (!session_ok) {
+      return invalid_argument(pair + "session vertex " + std::to_string(s) +
+                              " is out of range (the mesh has " +
+                              std::to_string(session_vertices) + " vertices)");
+    }
+    return invalid_argument(pair + "input vertex " + std::to_string(i) +
+                            " is out of range (the auxiliary input '" + input_role + "' has " +
+                            std::to_string(input_vertices) + " vertices)");
+  }
+  return Status::ok();
+}
+
 bool takes(const MethodSpec& method, const std::string& role) {
   auto in = [&role](const std::vector<std::string>& v) {
     return std::find(v.begin(), v.end(), role) != v.end();
@@ -89,12 +118,7 @@ Result<std::vector<std::pair<std::string, Mesh>>> parse_inputs(const SessionSpec
   std::vector<std::pair<std::string, Mesh>> out;
   for (const AuxSpec& a : spec.inputs) {
     DEFORM_RETURN_IF_ERROR(check_role(method, a.role));
-    if (a.role == "markers") {
-      // Vertex pairs, not a mesh: core takes them (ModelInputs::markers), the wire not yet.
-      return invalid_argument(
-          "auxiliary input 'markers' cannot be uploaded to this server yet; method '" +
-          method.name + "' runs without it");
-    }
+    if (a.role == "markers") return markers_not_an_upload();
     for (const auto& [role, mesh] : out)
       if (role == a.role) return invalid_argument("auxiliary input '" + a.role + "' given twice");
     Result<Mesh> mesh =
@@ -196,10 +220,23 @@ const std::vector<std::string>& known_input_roles() {
   return roles;
 }
 
+Status check_markers_taken(const MethodSpec& method, std::size_t count) {
+  if (count == 0 || takes(method, "markers")) return Status::ok();
+  return invalid_argument("method '" + method.name + "' takes no markers (" +
+                          std::to_string(count) + " pairs given; transfer and register do)");
+}
+
+std::string marker_input_role(const MethodSpec& method) {
+  return method.inputs.empty() ? std::string() : method.inputs.front();
+}
+
 Status check_declared_inputs(const v1::CreateSessionHeader& header, const MethodSpec& method) {
+  DEFORM_RETURN_IF_ERROR(
+      check_markers_taken(method, static_cast<std::size_t>(header.markers_size())));
   for (int k = 0; k < header.inputs_size(); ++k) {
     const v1::AuxInput& in = header.inputs(k);
     DEFORM_RETURN_IF_ERROR(check_role(method, in.role()));
+    if (in.role() == "markers") return markers_not_an_upload();
     for (int j = 0; j < k; ++j) {
       if (header.inputs(j).role() == in.role())
         return invalid_argument("auxiliary input '" + in.role() + "' declared twice");
@@ -340,6 +377,18 @@ Result<PreparedSession> prepare_session(const SessionSpec& spec, const ServerOpt
     if (role == "pose") inputs.pose = triangles;
   }
   inputs.lattice = spec.lattice;
+  if (!spec.markers.empty()) {
+    DEFORM_RETURN_IF_ERROR(check_markers_taken(*out.method, spec.markers.size()));
+    const std::string role = marker_input_role(*out.method);
+    const auto marked = std::find_if(out.inputs.begin(), out.inputs.end(),
+                                     [&role](const auto& in) { return in.first == role; });
+    if (marked == out.inputs.end())
+      return internal_error("markers: no input '" + role + "' after parse_inputs");
+    DEFORM_RETURN_IF_ERROR(check_marker_ranges(spec.markers, role,
+                                               vertex_count(out.parsed.mesh),
+                                               vertex_count(marked->second)));
+    inputs.markers = &spec.markers;
+  }
   if (reserve) {
     DEFORM_ASSIGN_OR_RETURN(
         const double bytes,

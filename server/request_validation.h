@@ -56,6 +56,8 @@ struct SessionSpec {
   std::vector<VertexGroup> groups;  ///< empty: none yet
   std::vector<AuxSpec> inputs;      ///< auxiliary inputs, by role
   std::optional<LatticeSpec> lattice;
+  /// Marker pairs (session vertex, input vertex: CreateSessionHeader.markers); empty: none.
+  std::vector<std::pair<int, int>> markers;
 };
 
 /// The most iterations one call may ask for (Attach.iterations, DeformRequest.iterations).
@@ -71,10 +73,19 @@ void set_arrays(const v1::MeshArrays& arrays, AuxSpec& spec);
 const std::vector<std::string>& known_input_roles();
 
 /// CreateSession's checks of the header's declared inputs against the method: each role known,
-/// declared once, taken by the method, with a format; every input the method needs declared;
-/// a lattice only for method lattice (and its degrees, lattice_from_proto). Errors:
-/// InvalidArgument naming the role.
+/// declared once, taken by the method, with a format, and not "markers" (those are
+/// header.markers); every input the method needs declared; markers only for a method that
+/// takes them (check_markers_taken); a lattice only for method lattice (and its degrees,
+/// lattice_from_proto). Errors: InvalidArgument naming the role.
 Status check_declared_inputs(const v1::CreateSessionHeader& header, const MethodSpec& method);
+
+/// InvalidArgument when `count` > 0 marker pairs are given to a method that takes none
+/// (MethodSpec::optional_inputs without "markers").
+Status check_markers_taken(const MethodSpec& method, std::size_t count);
+
+/// The auxiliary input whose vertices the markers' second ids index: the method's required
+/// mesh input (register: "target", transfer: "source_rest"); empty for a method without one.
+std::string marker_input_role(const MethodSpec& method);
 
 /// CreateSession's checks of its header message, in order: an empty method becomes "arap"
 /// (written into `header`) and must exist; the format must be set; a declared total_bytes must
@@ -132,7 +143,9 @@ Status check_has_elements(const Mesh& mesh, const MethodSpec& method);
 /// Errors: those of parse_mesh, find_method, check_has_elements,
 /// QuantizationGrid::for_bounds and prepare_model; for the inputs, InvalidArgument naming the
 /// role of one the method does not take, one given twice, one missing, or a cage that is not a
-/// triangle mesh, and the errors of reading it (prefixed with its role).
+/// triangle mesh, and the errors of reading it (prefixed with its role); for the markers,
+/// InvalidArgument for markers the method does not take or a pair whose session vertex or
+/// input vertex is out of range of its mesh (the pair named, by index and ids).
 /// `reserve`, when given, is asked for the parse's memory (twice the upload's size) before it
 /// starts, for the estimated peak once the vertex count is known (parse_mesh), and for a
 /// control structure's dense coordinates (8 bytes per vertex and control point).

@@ -342,6 +342,7 @@ class CreateSessionReactor final : public grpc::ServerReadReactor<v1::CreateSess
     }
     DEFORM_ASSIGN_OR_RETURN(spec.lattice,
                             lattice_from_proto(header_.has_lattice(), header_.lattice()));
+    DEFORM_ASSIGN_OR_RETURN(spec.markers, markers_from_proto(header_.markers()));
     spec.method = header_.method();
     spec.options = options_from_proto(header_.options());
     spec.label = header_.label();
@@ -352,7 +353,7 @@ class CreateSessionReactor final : public grpc::ServerReadReactor<v1::CreateSess
     DEFORM_ASSIGN_OR_RETURN(BuiltSession built, service_.build_session(spec, &cancelled_));
     free_upload_locked();
     const std::shared_ptr<Session>& session = built.session;
-    Status saved = service_.persist_mesh(*session);
+    Status saved = service_.persist_mesh(*session, spec.markers);
     if (saved.is_ok() && !spec.groups.empty()) saved = service_.persist_state(*session, false);
     if (saved.is_ok() && cancelled_.load()) {
       saved = deform::cancelled("CreateSession was cancelled by the client");
@@ -619,7 +620,8 @@ Status DeformationService::snapshot_failed(const std::string& session_id, const 
                      "''s snapshot to its data directory (see the server's log)");
 }
 
-Status DeformationService::persist_mesh(const Session& session) {
+Status DeformationService::persist_mesh(const Session& session,
+                                        const std::vector<std::pair<int, int>>& markers) {
   if (!store_) return Status::ok();
   snap::SessionMesh m;
   m.set_session_id(session.id());
@@ -637,6 +639,7 @@ Status DeformationService::persist_mesh(const Session& session) {
     mesh_to_arrays(mesh, a->mutable_mesh());
   }
   if (session.lattice()) lattice_to_proto(*session.lattice(), m.mutable_lattice());
+  markers_to_proto(markers, m.mutable_markers());
   const Status s = store_->write_mesh(m);
   return s.is_ok() ? s : snapshot_failed(session.id(), s);
 }
@@ -728,6 +731,7 @@ void DeformationService::restore_all() {
         }
         DEFORM_ASSIGN_OR_RETURN(spec.lattice,
                                 lattice_from_proto(l.mesh.has_lattice(), l.mesh.lattice()));
+        DEFORM_ASSIGN_OR_RETURN(spec.markers, markers_from_proto(l.mesh.markers()));
         if (l.has_state) {
           DEFORM_ASSIGN_OR_RETURN(spec.groups, groups_from_proto(l.state.groups()));
         }
@@ -847,6 +851,7 @@ grpc::ServerUnaryReactor* DeformationService::Deform(grpc::CallbackServerContext
         }
         DEFORM_ASSIGN_OR_RETURN(spec.lattice,
                                 lattice_from_proto(request->has_lattice(), request->lattice()));
+        DEFORM_ASSIGN_OR_RETURN(spec.markers, markers_from_proto(request->markers()));
         // Held for the whole call: a one-shot Deform's model and factorization are nobody's
         // session, so only this reservation counts them.
         Reservation held(*this);

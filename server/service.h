@@ -125,7 +125,9 @@ class DeformationService final : public v1::Deformation::CallbackService {
 
   /// Persistence (no-ops without --data-dir). A failure is logged, counted (metrics,
   /// GetServerInfo) and returned as Unavailable naming the session, not the file.
-  Status persist_mesh(const Session& session);
+  /// persist_mesh also records the marker pairs the session was built with (`markers`, from
+  /// its SessionSpec: the model consumed them and the session does not keep them).
+  Status persist_mesh(const Session& session, const std::vector<std::pair<int, int>>& markers);
   Status persist_state(Session& session, bool only_if_changed);
   void forget(const std::string& session_id);
   /// Closes a session nobody was told about and removes its snapshot.

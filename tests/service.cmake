@@ -20,6 +20,7 @@ deform_add_test(deform_server_tests
     server/metrics_endpoint_test.cpp
     server/snapshot_messages_test.cpp
     server/controls_test.cpp
+    server/shape_sessions_test.cpp
   LIBS deform_server deform_client
   LABELS server)
 add_dependencies(deform_server_tests deformd-decode)

@@ -665,8 +665,8 @@ MethodSpec register_spec() {
        solver_option(),
        ordering_option(),
        threads_option()}};
-  // "markers" is optional (ModelInputs::markers); MethodSpec::inputs lists what is required.
   m.inputs = {"target"};
+  m.optional_inputs = {"markers"};  // (session vertex, target vertex) pairs
   m.drives = {"parameter"};
   m.prepare = prepare_register;
   return m;

@@ -192,9 +192,9 @@ Result<std::unique_ptr<Model>> make_registration_model(const TriangleMesh& mesh,
 /// empty for any other state.
 const std::vector<RegistrationStep>& registration_history(const SolveState& state);
 
-/// The registry entry of method `register`: input "target" (and optionally "markers", which
-/// MethodSpec::inputs cannot list as optional: it names required inputs only), drive
-/// "parameter" (outer iterations per solve), the options above by name.
+/// The registry entry of method `register`: input "target", optional input "markers"
+/// ((session vertex, target vertex) pairs), drive "parameter" (outer iterations per solve), the
+/// options above by name.
 MethodSpec register_spec();
 
 }  // namespace deform
