@@ -15,7 +15,7 @@ target_link_libraries(deform_client
   PUBLIC deform_core deform_scenario deform_proto gRPC::grpc++ nlohmann_json::nlohmann_json
   PRIVATE deform_warnings)
 
-add_executable(deformctl deformctl.cpp)
+add_executable(deformctl deformctl.cpp shape_commands.cpp)
 target_link_libraries(deformctl PRIVATE deform_client CLI11::CLI11 deform_warnings)
 
 # Python stubs for client/python (deformclient), generated into build/python.

@@ -19,6 +19,7 @@
 #include "client/metrics_text.h"
 #include "client/replay.h"
 #include "client/scenario.h"
+#include "client/shape_commands.h"
 #include "io/asset.h"
 #include "io/mesh_io.h"
 #include "mesh/primitives.h"
@@ -339,6 +340,7 @@ struct Controls {
   std::string lattice;              // "L,M,N"
   std::string lattice_box;          // "X0,Y0,Z0,X1,Y1,Z1"
   double lattice_padding = -1;
+  std::string markers;  // --markers FILE (.cons)
 };
 
 Result<std::vector<double>> parse_numbers(const std::string& text, std::size_t count,
@@ -442,6 +444,8 @@ int run_create(const Common& common, const std::string& mesh_path, const std::st
   std::vector<AuxUpload> inputs;
   if (Status s = apply_controls(controls, header, inputs); !s.is_ok()) return fail(s);
   header.set_method(method);
+  if (Status s = add_markers(method, controls.markers, header.mutable_markers()); !s.is_ok())
+    return fail(s);
   header.set_label(label.empty() ? mesh_path : label);
   header.set_strict(strict);
   for (const auto& [k, v] : *opts) (*header.mutable_options())[k] = v;
@@ -611,7 +615,7 @@ int run_deform(const Common& common, const std::string& scenario_path, int frame
 // `deformctl shape`: one Deform call on a mesh file with auxiliary inputs and a drive, for the
 // shape-to-shape methods (interpolate, register, transfer).
 struct ShapeCall {
-  std::string mesh, method, out = "shaped.obj", pose;
+  std::string mesh, method, out = "shaped.obj", pose, markers;
   std::vector<std::string> inputs, opts;
   double parameter = std::numeric_limits<double>::quiet_NaN();
   int iterations = 0;
@@ -635,6 +639,8 @@ int run_shape(const Common& common, const ShapeCall& c) {
     a->set_format(in.upload.format);
     a->set_data(in.upload.bytes);
   }
+  if (Status s = add_markers(c.method, c.markers, req.mutable_markers()); !s.is_ok())
+    return fail(s);
   if (!std::isnan(c.parameter) && !c.pose.empty())
     return fail(invalid_argument("give --parameter or --pose, not both"));
   if (!std::isnan(c.parameter)) req.set_parameter(c.parameter);
@@ -859,6 +865,7 @@ int main(int argc, char** argv) {
                      "lattice box X0,Y0,Z0,X1,Y1,Z1 (default: the mesh's bounding box, padded)");
   create->add_option("--lattice-padding", controls.lattice_padding,
                      "padding of the default lattice box, a fraction of the diagonal (0.05)");
+  create->add_option("--markers", controls.markers, kMarkersHelp)->check(CLI::ExistingFile);
 
   auto* sessions = app.add_subcommand("sessions", "list the server's sessions");
   bool json_out = false;
@@ -909,6 +916,10 @@ int main(int argc, char** argv) {
   shape->add_option("--iterations", shape_call.iterations, "iterations (0 = the method's)");
   shape->add_option("--out", shape_call.out, "output mesh (.obj .off .ply .stl .drc)")
       ->capture_default_str();
+  shape->add_option("--markers", shape_call.markers, kMarkersHelp)->check(CLI::ExistingFile);
+
+  ShapeCommands shape_commands;  // transfer, interpolate (client/shape_commands.h)
+  add_shape_commands(app, shape_commands);
 
   auto* metrics = app.add_subcommand("metrics", "summarize the server's Prometheus metrics");
   bool metrics_raw = false;
@@ -961,6 +972,7 @@ int main(int argc, char** argv) {
   if (*deform)
     return run_deform(common, scenario, frame, scenario_method_name, opts, iterations, deform_out);
   if (*shape) return run_shape(common, shape_call);
+  if (int rc = 1; run_shape_commands(shape_commands, common.connect(), &rc)) return rc;
   if (*metrics) return run_metrics(common, metrics_raw);
   if (*load)
     return run_load_test(common, scenario, load_options, opts, codec, load_report_path, quiet);
