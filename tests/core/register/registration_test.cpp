@@ -345,6 +345,7 @@ TEST(Registration, MethodSpecAndModel) {
   EXPECT_EQ(spec.name, "register");
   EXPECT_EQ(spec.drives, std::vector<std::string>{"parameter"});
   EXPECT_EQ(spec.inputs, std::vector<std::string>{"target"});
+  EXPECT_EQ(spec.optional_inputs, std::vector<std::string>{"markers"});
   const TriangleMesh m = lumpy(1);
   TriangleMesh target = m;
   target.V = warp(m.V);

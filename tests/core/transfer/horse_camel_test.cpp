@@ -13,11 +13,11 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
-#include <sstream>
 #include <string>
 #include <vector>
 
 #include "common/timing.h"
+#include "io/marker_pairs.h"
 #include "io/mesh_io.h"
 #include "mesh/triangle_shape.h"
 #include "support/test_meshes.h"
@@ -49,19 +49,14 @@ TriangleMesh load(const std::string& name) {
   return m.is_ok() ? std::get<TriangleMesh>(m.value()) : TriangleMesh{};
 }
 
-// horse_camel.cons: a count, then "horse vertex, camel vertex" per line; returned as the
-// markers' (target = camel vertex, source = horse vertex) pairs (ffd/controls.h's order).
+// horse_camel.cons lists "horse vertex, camel vertex"; returned as the markers' (target =
+// camel vertex, source = horse vertex) pairs (ffd/controls.h's order).
 std::vector<std::pair<int, int>> load_markers() {
-  std::istringstream in(read_file(shared_path("meshes/transfer/horse_camel.cons")));
-  int count = 0;
-  in >> count;
+  auto file = read_marker_pairs_file(shared_path("meshes/transfer/horse_camel.cons"));
+  if (!file.is_ok()) ADD_FAILURE() << file.status().to_string();
   std::vector<std::pair<int, int>> markers;
-  for (int k = 0; k < count; ++k) {
-    int h = -1, c = -1;
-    char comma = 0;
-    in >> h >> comma >> c;
-    markers.emplace_back(c, h);
-  }
+  if (file.is_ok())
+    for (const auto& [horse, camel] : *file) markers.emplace_back(camel, horse);
   return markers;
 }
 
