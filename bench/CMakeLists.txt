@@ -26,6 +26,14 @@ target_compile_definitions(deform_bench_arap2d PRIVATE DEFORM_SHARED_DIR="${defo
 target_link_libraries(deform_bench_arap2d PRIVATE deform_core deform_scenario benchmark::benchmark
   deform_warnings)
 
+# The shape-to-shape methods: transfer, interpolate, register, each with a same-run baseline
+# (bench_shape.cpp).
+add_executable(deform_bench_shape bench_shape.cpp)
+target_include_directories(deform_bench_shape PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(deform_bench_shape PRIVATE DEFORM_SHARED_DIR="${deform_bench_shared}")
+target_link_libraries(deform_bench_shape PRIVATE deform_core deform_scenario benchmark::benchmark
+  deform_warnings)
+
 # Optional peer benchmark: CGAL's Surface_mesh_deformation against our ARAP in the same process
 # run (bench_cgal.cpp, bench/README.md). Built only when CGAL is installed (Debian:
 # `apt-get install libcgal-dev`; not in scripts/install-deps.sh). CGAL is header-only: the cost
