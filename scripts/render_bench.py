@@ -394,7 +394,45 @@ def method_replays():
                   "source"], rows, sources)
 
 
-TABLES = {"arap-iteration": arap_iteration, "frame-codec": frame_codec,
+def shape():
+    """The shape-to-shape methods (deform_bench_shape), each against a baseline of the same run."""
+    src = "shape"
+    r = Runs(src)
+    rows = []
+    ratio = lambda a, b: f"{a / b:.3f}" if a and b else "—"
+
+    def add(what, bench, parts, base_what, base, target):
+        if not r.has(bench):
+            return
+        base_med = (r.med(*base) if isinstance(base, tuple) else r.med(base)) if base else None
+        rows.append([what, r.min_med(bench), parts,
+                     f"{base_what} {fmt(base_med)} ms" if base else "",
+                     ratio(r.med(bench), base_med) if base else "", target, f"`{src}`"])
+
+    pose, fact = "BM_TransferPose/horse-camel", "BM_TransferFactorize/horse-camel"
+    add("transfer: one pose, horse -> camel (21,887 vertices), 1 thread", pose,
+        f"gradients, right-hand side, energy {fmt(r.med(pose, 'local_ms'))}; back-substitution "
+        f"{fmt(r.med(pose, 'global_ms'))}", "its factorization", fact, "< 20 ms")
+    corr = "BM_TransferCorrespondence/horse-camel"
+    add("transfer: the correspondence phase from the 107 markers (once per session)", corr,
+        f"deformation {fmt(r.med(corr, 'deformation_ms'))}, matching {fmt(r.med(corr, 'matching_ms'))}; "
+        f"{fmt(r.med(corr, 'pairs'))} pairs", "", None, "")
+    for t in "12":
+        b = f"BM_InterpolateFrame/bunny-tet/threads:{t}"
+        add(f"interpolate: one frame, bunny-tet (5,433 vertices, 34,055 tets), {t} thread(s)", b,
+            f"element pass {fmt(r.med(b, 'local_ms'))}; back-substitution {fmt(r.med(b, 'global_ms'))}",
+            "the precompute (with its factorization)", "BM_InterpolatePrecompute/bunny-tet", "< 5 ms")
+    for t in "12":
+        b = f"BM_RegisterIteration/armadillo/threads:{t}"
+        add(f"register: one outer iteration, armadillo 43k, ARAP, fixed weight, {t} thread(s)", b,
+            f"closest points, rotations, energy {fmt(r.med(b, 'local_ms'))}; solve "
+            f"{fmt(r.med(b, 'global_ms'))}", "an iteration that factorizes",
+            (b, "refactorize_step_ms"), "< 50 ms")
+    return table(["what", "ms (min / ~median)", "parts (medians, ms)", "same-run baseline (median)",
+                  "ratio to it", "target", "source"], rows, [src] if rows else [])
+
+
+TABLES = {"shape": shape, "arap-iteration": arap_iteration, "frame-codec": frame_codec,
           "rotation-fit": rotation_fit, "cholesky-fair": cholesky_fair, "peer": peer,
           "streaming": streaming, "frame-stages": frame_stages, "free-form": free_form,
           "harmonic-resolution": harmonic_resolution, "time-to-quality": time_to_quality,
