@@ -48,6 +48,39 @@ Result<Mesh> shared_mesh(const std::string& rel) {
   return read_mesh_file(path);
 }
 
+// A model factorized without constrained vertices (the shape-to-shape methods take none), with
+// a solve state.
+struct Ready {
+  std::unique_ptr<Model> model;
+  std::unique_ptr<Deformer> deformer;
+  std::unique_ptr<SolveState> state;
+};
+
+Result<Ready> ready(Result<std::unique_ptr<Model>> model) {
+  if (!model.is_ok()) return model.status();
+  Ready r;
+  r.model = std::move(model).value();
+  DEFORM_ASSIGN_OR_RETURN(r.deformer, r.model->factorize({}));
+  r.state = r.deformer->make_state();
+  return r;
+}
+
+// Runs solve(k) for k = 0, 1, ..., one per benchmark iteration; counters local_ms and
+// global_ms: the means of its reports'.
+template <class Solve>
+void run_solves(benchmark::State& state, Solve solve) {
+  int k = 0;
+  double local_ms = 0, global_ms = 0;
+  for (auto _ : state) {
+    auto rep = solve(k++);
+    if (!rep.is_ok()) return state.SkipWithError(rep.status().to_string().c_str());
+    local_ms += rep->local_ms;
+    global_ms += rep->global_ms;
+  }
+  state.counters["local_ms"] = local_ms / k;
+  state.counters["global_ms"] = global_ms / k;
+}
+
 // The horse, the camel, the gallop poses and the markers as (camel, horse) pairs (the .cons
 // file lists horse, camel), loaded once.
 struct HorseCamel {
@@ -87,32 +120,21 @@ Result<std::unique_ptr<Model>> transfer_model(const HorseCamel& d) {
 void BM_TransferPose(benchmark::State& state) {
   const HorseCamel* d = horse_camel();
   if (!d) return state.SkipWithError("shared transfer data not available");
-  auto model = transfer_model(*d);
-  if (!model.is_ok()) return state.SkipWithError(model.status().to_string().c_str());
-  auto deformer = (*model)->factorize({});
-  if (!deformer.is_ok()) return state.SkipWithError(deformer.status().to_string().c_str());
-  auto st = (*deformer)->make_state();
+  auto r = ready(transfer_model(*d));
+  if (!r.is_ok()) return state.SkipWithError(r.status().to_string().c_str());
+  Deformer& deformer = *r->deformer;
+  SolveState& st = *r->state;
   Eigen::MatrixX3d X = d->camel.V;
   const Eigen::MatrixX3d none(0, 3);
-  auto solve = [&](std::size_t k) {
+  auto solve = [&](int k) {
     SolveOptions o;
     o.threads = 1;
     o.drive.kind = Drive::Kind::Pose;
-    o.drive.pose = &d->poses[k % d->poses.size()];
-    return (*deformer)->solve(none, X, o, *st);
+    o.drive.pose = &d->poses[static_cast<std::size_t>(k) % d->poses.size()];
+    return deformer.solve(none, X, o, st);
   };
-  for (std::size_t k = 0; k < d->poses.size(); ++k) (void)solve(k);  // warm
-  std::size_t k = 0;
-  double local_ms = 0, global_ms = 0;
-  for (auto _ : state) {
-    auto r = solve(k++);
-    if (!r.is_ok()) return state.SkipWithError(r.status().to_string().c_str());
-    local_ms += r->local_ms;
-    global_ms += r->global_ms;
-  }
-  const double n = static_cast<double>(k);
-  state.counters["local_ms"] = local_ms / n;
-  state.counters["global_ms"] = global_ms / n;
+  for (int k = 0; k < 3; ++k) (void)solve(k);  // warm: each pose once
+  run_solves(state, solve);
   state.counters["vertices"] = d->camel.vertex_count();
 }
 
@@ -178,11 +200,10 @@ const BunnyPair* bunny_pair() {
 void BM_InterpolateFrame(benchmark::State& state, int threads) {
   const BunnyPair* d = bunny_pair();
   if (!d) return state.SkipWithError("shared bunny-tet not available");
-  auto model = make_interpolation_model(Mesh{d->mesh}, d->pose1);
-  if (!model.is_ok()) return state.SkipWithError(model.status().to_string().c_str());
-  auto deformer = (*model)->factorize({});
-  if (!deformer.is_ok()) return state.SkipWithError(deformer.status().to_string().c_str());
-  auto st = (*deformer)->make_state();
+  auto r = ready(make_interpolation_model(Mesh{d->mesh}, d->pose1));
+  if (!r.is_ok()) return state.SkipWithError(r.status().to_string().c_str());
+  Deformer& deformer = *r->deformer;
+  SolveState& st = *r->state;
   Eigen::MatrixX3d X = d->mesh.V;
   const Eigen::MatrixX3d none(0, 3);
   constexpr int kSteps = 30;
@@ -191,19 +212,10 @@ void BM_InterpolateFrame(benchmark::State& state, int threads) {
     o.threads = threads;
     o.drive.kind = Drive::Kind::Parameter;
     o.drive.parameter = static_cast<double>(k % (kSteps + 1)) / kSteps;
-    return (*deformer)->solve(none, X, o, *st);
+    return deformer.solve(none, X, o, st);
   };
   for (int k = 0; k < 5; ++k) (void)solve(k);  // warm
-  int k = 0;
-  double local_ms = 0, global_ms = 0;
-  for (auto _ : state) {
-    auto r = solve(k++);
-    if (!r.is_ok()) return state.SkipWithError(r.status().to_string().c_str());
-    local_ms += r->local_ms;
-    global_ms += r->global_ms;
-  }
-  state.counters["local_ms"] = local_ms / k;
-  state.counters["global_ms"] = global_ms / k;
+  run_solves(state, solve);
   state.counters["vertices"] = static_cast<double>(d->mesh.V.rows());
   state.counters["tets"] = static_cast<double>(d->mesh.T.rows());
 }
@@ -259,11 +271,10 @@ void BM_RegisterIteration(benchmark::State& state, int threads) {
   ModelInputs in;
   in.target = &d->target;
   // One weight for the whole run: every outer iteration after the first reuses the factor.
-  auto model = prepare_model("register", Mesh{d->mesh}, {{"stages", "1"}}, in);
-  if (!model.is_ok()) return state.SkipWithError(model.status().to_string().c_str());
-  auto deformer = (*model)->factorize({});
-  if (!deformer.is_ok()) return state.SkipWithError(deformer.status().to_string().c_str());
-  auto st = (*deformer)->make_state();
+  auto r = ready(prepare_model("register", Mesh{d->mesh}, {{"stages", "1"}}, in));
+  if (!r.is_ok()) return state.SkipWithError(r.status().to_string().c_str());
+  Deformer& deformer = *r->deformer;
+  SolveState& st = *r->state;
   Eigen::MatrixX3d X = d->mesh.V;
   const Eigen::MatrixX3d none(0, 3);
   SolveOptions o;
@@ -271,14 +282,14 @@ void BM_RegisterIteration(benchmark::State& state, int threads) {
   o.drive.kind = Drive::Kind::Parameter;
   o.drive.parameter = 1;
   for (int k = 0; k < 3; ++k) {  // warm: the first factorizes
-    auto r = (*deformer)->solve(none, X, o, *st);
-    if (!r.is_ok()) return state.SkipWithError(r.status().to_string().c_str());
+    auto rep = deformer.solve(none, X, o, st);
+    if (!rep.is_ok()) return state.SkipWithError(rep.status().to_string().c_str());
   }
   for (auto _ : state) {
-    auto r = (*deformer)->solve(none, X, o, *st);
-    if (!r.is_ok()) return state.SkipWithError(r.status().to_string().c_str());
+    auto rep = deformer.solve(none, X, o, st);
+    if (!rep.is_ok()) return state.SkipWithError(rep.status().to_string().c_str());
   }
-  const std::vector<RegistrationStep>& h = registration_history(*st);
+  const std::vector<RegistrationStep>& h = registration_history(st);
   double local_ms = 0, global_ms = 0;
   int counted = 0;
   for (const RegistrationStep& s : h) {

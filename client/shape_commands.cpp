@@ -175,6 +175,18 @@ Status run_interpolate(const ConnectOptions& connect, const InterpolateCommand& 
   return run_driven(connect, run);
 }
 
+// --out, --quantization and --keep of a command that streams one session into files.
+void add_session_flags(CLI::App& app, const char* out_help, std::string& prefix,
+                       double& quantization, bool& keep) {
+  app.add_option("--out", prefix, out_help)->capture_default_str();
+  app.add_option("--quantization", quantization,
+                 "frame grid step as a fraction of the mesh's bounding-box diagonal; the files "
+                 "written are on that grid (0 = the server's default, 2^-14; e.g. 1e-8 for "
+                 "near-exact output)")
+      ->check(CLI::Range(0.0, 1.0));
+  app.add_flag("--keep", keep, "keep the session open afterwards (prints its id)");
+}
+
 }  // namespace
 
 const char* const kMarkersHelp =
@@ -209,9 +221,6 @@ Status add_markers(const std::string& method, const std::string& path,
 }
 
 void add_shape_commands(CLI::App& app, ShapeCommands& out) {
-  const char* quantization_help =
-      "frame grid step as a fraction of the mesh's bounding-box diagonal; the files written are "
-      "on that grid (0 = the server's default, 2^-14; e.g. 1e-8 for near-exact output)";
   TransferCommand& t = out.transfer;
   t.app = app.add_subcommand(
       "transfer",
@@ -225,11 +234,8 @@ void add_shape_commands(CLI::App& app, ShapeCommands& out) {
       ->required()
       ->check(CLI::ExistingFile);
   t.app->add_option("--markers", t.markers, kMarkersHelp)->check(CLI::ExistingFile);
-  t.app->add_option("--out", t.prefix, "output prefix: PREFIX-k.obj for pose k (from 0)")
-      ->capture_default_str();
-  t.app->add_option("--quantization", t.quantization, quantization_help)
-      ->check(CLI::Range(0.0, 1.0));
-  t.app->add_flag("--keep", t.keep, "keep the session open afterwards (prints its id)");
+  add_session_flags(*t.app, "output prefix: PREFIX-k.obj for pose k (from 0)", t.prefix,
+                    t.quantization, t.keep);
   t.app
       ->add_option("poses", t.poses,
                    "source poses (mesh files with the source's vertices, in its order)")
@@ -251,16 +257,13 @@ void add_shape_commands(CLI::App& app, ShapeCommands& out) {
   i.app->add_option("--steps", i.steps, "N: frames written, both ends included (N >= 2)")
       ->required()
       ->check(CLI::Range(2, 100000));
-  i.app->add_option("--out", i.prefix, "output prefix: PREFIX-k.EXT for step k (from 0)")
-      ->capture_default_str();
+  add_session_flags(*i.app, "output prefix: PREFIX-k.EXT for step k (from 0)", i.prefix,
+                    i.quantization, i.keep);
   i.app
       ->add_option("--ext", i.extension,
                    "output format by extension (obj off ply stl mesh drc), written over MESH_A's "
                    "file")
       ->capture_default_str();
-  i.app->add_option("--quantization", i.quantization, quantization_help)
-      ->check(CLI::Range(0.0, 1.0));
-  i.app->add_flag("--keep", i.keep, "keep the session open afterwards (prints its id)");
 }
 
 bool run_shape_commands(const ShapeCommands& commands, const ConnectOptions& connect, int* rc) {
