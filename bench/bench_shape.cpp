@@ -20,12 +20,15 @@
 //                                          ARAP rotations, right-hand side, back-substitution)
 //                                          fitting the 43k armadillo to a warped copy, at a
 //                                          fixed weight (stages=1: factorized in the warm-up);
-//                                          counters local_ms, global_ms, refactorize_step_ms
-//                                          (the baseline: an iteration that also factorizes,
-//                                          as the first of each stage does)
+//                                          counters local_ms, global_ms, mean_distance
+//   BM_RegisterSystem/armadillo            baseline: factorizing a system of register's pattern
+//                                          (2 L + I, L the graph Laplacian), as the first
+//                                          iteration of each stage does, and one 3-column solve;
+//                                          counters factorize_ms, solve_ms
 #include <benchmark/benchmark.h>
 
 #include <Eigen/Geometry>
+#include <chrono>
 #include <cmath>
 #include <memory>
 #include <string>
@@ -36,6 +39,8 @@
 #include "interpolate/arap_interpolation.h"
 #include "io/marker_pairs.h"
 #include "io/mesh_io.h"
+#include "laplacian/uniform_laplacian.h"
+#include "linalg/sparse_cholesky.h"
 #include "register/registration.h"
 #include "transfer/correspondence.h"
 
@@ -300,9 +305,40 @@ void BM_RegisterIteration(benchmark::State& state, int threads) {
   }
   state.counters["local_ms"] = counted ? local_ms / counted : 0;
   state.counters["global_ms"] = counted ? global_ms / counted : 0;
-  state.counters["refactorize_step_ms"] = h.empty() || !h.front().refactorized ? 0 : h.front().ms;
   state.counters["mean_distance"] = h.empty() ? 0 : h.back().mean_distance;
   state.counters["vertices"] = d->mesh.vertex_count();
+}
+
+// Baseline: the factorization of a system of register's pattern and size, 2 L + I (L the
+// armadillo's graph Laplacian: register's ARAP matrix at weight 1 plus unit matching weights),
+// as the first outer iteration of each stage factorizes it, and one 3-column solve.
+void BM_RegisterSystem(benchmark::State& state) {
+  const ArmadilloPair* d = armadillo_pair();
+  if (!d) return state.SkipWithError("shared armadillo not available");
+  const int n = d->mesh.vertex_count();
+  Eigen::SparseMatrix<double> A = 2 * uniform_laplacian(vertex_adjacency(n, d->mesh.F));
+  for (int i = 0; i < n; ++i) A.coeffRef(i, i) += 1;
+  A.makeCompressed();
+  CholeskyOptions o;
+  o.threads = 1;
+  Eigen::MatrixX3d X(n, 3);
+  double factorize_ms = 0, solve_ms = 0;
+  int runs = 0;
+  for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
+    auto f = SparseCholesky::factorize(A, o);
+    if (!f.is_ok()) return state.SkipWithError(f.status().to_string().c_str());
+    const auto t1 = std::chrono::steady_clock::now();
+    CholeskyWorkspace ws = f->make_workspace();
+    if (Status s = f->solve(d->target.V, X, ws); !s.is_ok())
+      return state.SkipWithError(s.to_string().c_str());
+    const auto t2 = std::chrono::steady_clock::now();
+    factorize_ms += std::chrono::duration<double, std::milli>(t1 - t0).count();
+    solve_ms += std::chrono::duration<double, std::milli>(t2 - t1).count();
+    ++runs;
+  }
+  state.counters["factorize_ms"] = factorize_ms / runs;
+  state.counters["solve_ms"] = solve_ms / runs;
 }
 
 const bool registered = [] {
@@ -325,6 +361,8 @@ const bool registered = [] {
                                  BM_RegisterIteration, t)
         ->Unit(benchmark::kMillisecond);
   }
+  benchmark::RegisterBenchmark("BM_RegisterSystem/armadillo", BM_RegisterSystem)
+      ->Unit(benchmark::kMillisecond);
   return true;
 }();
 

@@ -404,7 +404,7 @@ def shape():
     def add(what, bench, parts, base_what, base, target):
         if not r.has(bench):
             return
-        base_med = (r.med(*base) if isinstance(base, tuple) else r.med(base)) if base else None
+        base_med = r.med(base) if base else None
         rows.append([what, r.min_med(bench), parts,
                      f"{base_what} {fmt(base_med)} ms" if base else "",
                      ratio(r.med(bench), base_med) if base else "", target, f"`{src}`"])
@@ -426,8 +426,8 @@ def shape():
         b = f"BM_RegisterIteration/armadillo/threads:{t}"
         add(f"register: one outer iteration, armadillo 43k, ARAP, fixed weight, {t} thread(s)", b,
             f"closest points, rotations, energy {fmt(r.med(b, 'local_ms'))}; solve "
-            f"{fmt(r.med(b, 'global_ms'))}", "an iteration that factorizes",
-            (b, "refactorize_step_ms"), "< 50 ms")
+            f"{fmt(r.med(b, 'global_ms'))}", "factorizing its system (2 L + I) and one solve",
+            "BM_RegisterSystem/armadillo", "< 50 ms")
     return table(["what", "ms (min / ~median)", "parts (medians, ms)", "same-run baseline (median)",
                   "ratio to it", "target", "source"], rows, [src] if rows else [])
 
