@@ -69,7 +69,7 @@ struct ModelInputs {
   const TriangleMesh* cage = nullptr;  ///< role "cage"
   /// Shape-to-shape methods' inputs (proto AuxInput roles): "target" (a shape to fit),
   /// "source_rest" (the reference pose of a source to transfer from), "pose" (a second pose),
-  /// "markers" (vertex pairs, one "i j" per line: session-mesh vertex, aux-mesh vertex).
+  /// "markers" (pairs: session-mesh vertex, aux-mesh vertex; transfer: target, source vertex).
   const TriangleMesh* target = nullptr;
   const TriangleMesh* source_rest = nullptr;
   const TriangleMesh* pose = nullptr;

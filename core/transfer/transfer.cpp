@@ -313,8 +313,7 @@ Result<std::unique_ptr<Model>> prepare_transfer(const MethodSpec&, const OptionR
   }
   if (!inputs.markers || inputs.markers->empty())
     return invalid_argument(
-        std::string("method 'transfer' needs markers (auxiliary input 'markers': target vertex, "
-                    "source vertex per line) ") +
+        std::string("method 'transfer' needs markers, pairs (target vertex, source vertex), ") +
         (identical ? "with correspondence=markers"
                    : "when the source and the target have different triangles"));
   DEFORM_ASSIGN_OR_RETURN(TriangleCorrespondence c,
@@ -425,8 +424,8 @@ MethodSpec transfer_spec() {
       "reference pose) through per-triangle deformation gradients; the target's normal "
       "equations factorized once, one back-substitution per pose. Triangles correspond one to "
       "one when both meshes have the same triangles; otherwise through the paper's "
-      "correspondence phase from the optional auxiliary input markers (target vertex, source "
-      "vertex pairs). Handles are optional; without them each component follows the source's "
+      "correspondence phase from the optional markers (target vertex, source vertex pairs). "
+      "Handles are optional; without them each component follows the source's "
       "mean displacement",
       false,
       true,

@@ -23,7 +23,7 @@
 //
 // Correspondence: with the same triangles in both meshes (equal F), triangle f follows triangle
 // f (option correspondence=auto; markers, if given, are then not used); otherwise, or with
-// correspondence=markers, the paper's correspondence phase from the marker pairs (auxiliary
+// correspondence=markers, the paper's correspondence phase from the marker pairs (optional
 // input "markers": target vertex, source vertex, the order of ModelInputs::markers), computed
 // once when the model is built. precompute_figures(): correspondence_ms (with its parts
 // correspondence_deformation_ms and correspondence_matching_ms; 0 for one to one), pairs,
