@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <condition_variable>
 #include <memory>
 #include <mutex>
@@ -276,6 +277,23 @@ TEST_F(ShapeMarkers, BadMarkersAreInvalidArgumentNamingThePair) {
   expect_invalid(c->create_session(camel, transfer_header({}), &r, 1u << 20,
                                    {horse_input()[0], client::AuxUpload{"markers", camel}}),
                  "markers field");
+}
+
+// ListMethods says who takes markers: transfer and register, as optional inputs.
+TEST(ShapeMarkersListed, ListMethodsTellsWhichMethodsTakeMarkers) {
+  server::ServerOptions o;
+  o.solver_threads = 1;
+  auto server = start_server(o);
+  ASSERT_TRUE(server);
+  auto c = connect_to(*server);
+  v1::ListMethodsResponse r;
+  ASSERT_TRUE(c->list_methods(&r).ok());
+  std::vector<std::string> taking;
+  for (const v1::Method& m : r.methods())
+    for (const std::string& i : m.optional_inputs())
+      if (i == "markers") taking.push_back(m.name());
+  std::sort(taking.begin(), taking.end());
+  EXPECT_EQ(taking, (std::vector<std::string>{"register", "transfer"}));
 }
 
 // Register over Edit: a drive of parameter 1 is one outer iteration per solve, and the session
