@@ -350,15 +350,17 @@ const bool registered = [] {
       ->Unit(benchmark::kMillisecond)
       ->Iterations(1);
   for (int t : {1, 2}) {
-    benchmark::RegisterBenchmark(("BM_InterpolateFrame/bunny-tet/threads:" + std::to_string(t)).c_str(),
-                                 BM_InterpolateFrame, t)
+    benchmark::RegisterBenchmark(
+        ("BM_InterpolateFrame/bunny-tet/threads:" + std::to_string(t)).c_str(), BM_InterpolateFrame,
+        t)
         ->Unit(benchmark::kMillisecond);
   }
   benchmark::RegisterBenchmark("BM_InterpolatePrecompute/bunny-tet", BM_InterpolatePrecompute)
       ->Unit(benchmark::kMillisecond);
   for (int t : {1, 2}) {
-    benchmark::RegisterBenchmark(("BM_RegisterIteration/armadillo/threads:" + std::to_string(t)).c_str(),
-                                 BM_RegisterIteration, t)
+    benchmark::RegisterBenchmark(
+        ("BM_RegisterIteration/armadillo/threads:" + std::to_string(t)).c_str(),
+        BM_RegisterIteration, t)
         ->Unit(benchmark::kMillisecond);
   }
   benchmark::RegisterBenchmark("BM_RegisterSystem/armadillo", BM_RegisterSystem)

@@ -529,7 +529,8 @@ int run_methods(const Common& common) {
                 m.surface() && m.volume() ? ", " : "", m.volume() ? "volume" : "");
     std::string inputs, drives;
     for (const auto& i : m.inputs()) inputs += (inputs.empty() ? "" : ", ") + i;
-    for (const auto& i : m.optional_inputs()) inputs += (inputs.empty() ? "" : ", ") + i + " (optional)";
+    for (const auto& i : m.optional_inputs())
+      inputs += (inputs.empty() ? "" : ", ") + i + " (optional)";
     for (const auto& d : m.drives()) drives += (drives.empty() ? "" : ", ") + d;
     std::printf("  groups select: %s%s; driven by: %s\n",
                 m.controls().empty() ? "vertices" : m.controls().c_str(),

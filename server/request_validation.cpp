@@ -77,12 +77,12 @@ Status check_marker_ranges(const std::vector<std::pair<int, int>>& markers,
     const auto [s, i] = markers[k];
     const bool session_ok = s >= 0 && s < session_vertices;
     if (session_ok && i >= 0 && i < input_vertices) continue;
-    const std::string pair = "marker " + std::to_string(k) + " (" + std::to_string(s) + ", " +
-                             std::to_string(i) + "): ";
+    const std::string pair =
+        "marker " + std::to_string(k) + " (" + std::to_string(s) + ", " + std::to_string(i) + "): ";
     if (!session_ok) {
       return invalid_argument(pair + "session vertex " + std::to_string(s) +
-                              " is out of range (the mesh has " +
-                              std::to_string(session_vertices) + " vertices)");
+                              " is out of range (the mesh has " + std::to_string(session_vertices) +
+                              " vertices)");
     }
     return invalid_argument(pair + "input vertex " + std::to_string(i) +
                             " is out of range (the auxiliary input '" + input_role + "' has " +
@@ -384,8 +384,7 @@ Result<PreparedSession> prepare_session(const SessionSpec& spec, const ServerOpt
                                      [&role](const auto& in) { return in.first == role; });
     if (marked == out.inputs.end())
       return internal_error("markers: no input '" + role + "' after parse_inputs");
-    DEFORM_RETURN_IF_ERROR(check_marker_ranges(spec.markers, role,
-                                               vertex_count(out.parsed.mesh),
+    DEFORM_RETURN_IF_ERROR(check_marker_ranges(spec.markers, role, vertex_count(out.parsed.mesh),
                                                vertex_count(marked->second)));
     inputs.markers = &spec.markers;
   }

@@ -113,7 +113,8 @@ TEST(DeformctlInterpolate, EndsAreTheInputsAndAMiddleOfARigidPairIsRigid) {
   std::string output;
   ASSERT_EQ(testing::run_command(cmd, &output), 0) << output;
   std::vector<TriangleMesh> steps;
-  for (int k = 0; k < 3; ++k) steps.push_back(read_triangles(prefix + "-" + std::to_string(k) + ".obj"));
+  for (int k = 0; k < 3; ++k)
+    steps.push_back(read_triangles(prefix + "-" + std::to_string(k) + ".obj"));
   ASSERT_EQ(steps[0].V.rows(), a.V.rows());
   ASSERT_EQ(steps[2].V.rows(), a.V.rows());
   ASSERT_EQ(steps[1].V.rows(), a.V.rows());

@@ -13,8 +13,8 @@
 #include <condition_variable>
 #include <memory>
 #include <mutex>
-#include <thread>
 #include <string>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -63,8 +63,7 @@ Markers camel_horse_markers() {
   return out;
 }
 
-void add_markers(const Markers& markers,
-                 google::protobuf::RepeatedPtrField<v1::MarkerPair>* out) {
+void add_markers(const Markers& markers, google::protobuf::RepeatedPtrField<v1::MarkerPair>* out) {
   for (const auto& [s, i] : markers) {
     v1::MarkerPair* m = out->Add();
     m->set_session_vertex(static_cast<std::uint32_t>(s));
@@ -208,9 +207,9 @@ TEST_F(ShapeMarkers, ASessionWithMarkersStreamsTheCoresTransferAndSurvivesAResta
     ASSERT_TRUE(server);
     auto c = connect_to(*server);
     v1::CreateSessionResponse r;
-    const grpc::Status s = c->create_session(upload(transfer_path("camel_ref.obj")),
-                                             transfer_header(*markers_), &r, 1u << 20,
-                                             horse_input());
+    const grpc::Status s =
+        c->create_session(upload(transfer_path("camel_ref.obj")), transfer_header(*markers_), &r,
+                          1u << 20, horse_input());
     ASSERT_TRUE(s.ok()) << s.error_message();
     id = r.session_id();
     EXPECT_EQ(r.controls().precompute_figures().count("closest_distance"), 1u)
@@ -313,9 +312,9 @@ TEST(ShapeRegister, StreamsOneOuterIterationPerFrameAndConvergesToTheCoresFit) {
     const Eigen::Vector3d q = Eigen::AngleAxisd(0.4 * p.x(), Eigen::Vector3d::UnitX()) * p;
     target.V.row(v) = (q + Eigen::Vector3d(0.05, 0.0, 0.15 * p.x() * p.x() + 0.02)).transpose();
   }
-  const MethodOptions options = {{"stages", "2"},         {"stage_iterations", "3"},
-                                 {"max_distance", "0"},   {"max_normal_angle", "180"},
-                                 {"tolerance", "1e-3"},   {"stiffness", "1"},
+  const MethodOptions options = {{"stages", "2"},           {"stage_iterations", "3"},
+                                 {"max_distance", "0"},     {"max_normal_angle", "180"},
+                                 {"tolerance", "1e-3"},     {"stiffness", "1"},
                                  {"stiffness_final", "0.1"}};
   const int kStageIterations = 3, kStages = 2, kBudget = 24;
   server::ServerOptions o;
@@ -331,8 +330,8 @@ TEST(ShapeRegister, StreamsOneOuterIterationPerFrameAndConvergesToTheCoresFit) {
   v1::CreateSessionResponse r;
   const grpc::Status created = c->create_session(
       file_upload(Mesh(mesh), MeshFormat::Obj, v1::MESH_FORMAT_OBJ), h, &r, 1u << 20,
-      {client::AuxUpload{"target", file_upload(Mesh(target), MeshFormat::Obj,
-                                               v1::MESH_FORMAT_OBJ)}});
+      {client::AuxUpload{"target",
+                         file_upload(Mesh(target), MeshFormat::Obj, v1::MESH_FORMAT_OBJ)}});
   ASSERT_TRUE(created.ok()) << created.error_message();
   std::unique_ptr<EditClient> edit;
   ASSERT_TRUE(open_edit(*c, r.session_id(), &edit).ok());
