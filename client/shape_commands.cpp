@@ -92,7 +92,8 @@ Status run_driven(const ConnectOptions& connect, const DrivenRun& run) {
     const double n = static_cast<double>(run.outputs.size());
     std::printf("%zu frames: mean %.2f ms per frame (server solve %.2f ms)\n", run.outputs.size(),
                 round_trip / n, solve / n);
-    edit->cancel();
+    // Neither method iterates after its frame: the stream ends once half-closed.
+    if (auto s = edit->finish(); !s.ok()) return rpc_error("Edit", s);
     return Status::ok();
   }();
   if (run.keep) {
