@@ -419,12 +419,14 @@ def shape():
         f"{fmt(r.med(corr, 'pairs'))} pairs", "", None, "")
     for t in "12":
         b = f"BM_InterpolateFrame/bunny-tet/threads:{t}"
-        add(f"interpolate: one frame, bunny-tet (5,433 vertices, 34,055 tets), {t} thread(s)", b,
+        threads = "1 thread" if t == "1" else f"{t} threads"
+        add(f"interpolate: one frame, bunny-tet (5,433 vertices, 34,055 tets), {threads}", b,
             f"element pass {fmt(r.med(b, 'local_ms'))}; back-substitution {fmt(r.med(b, 'global_ms'))}",
             "the precompute (with its factorization)", "BM_InterpolatePrecompute/bunny-tet", "< 5 ms")
     for t in "12":
         b = f"BM_RegisterIteration/armadillo/threads:{t}"
-        add(f"register: one outer iteration, armadillo 43k, ARAP, fixed weight, {t} thread(s)", b,
+        threads = "1 thread" if t == "1" else f"{t} threads"
+        add(f"register: one outer iteration, armadillo 43k, ARAP, fixed weight, {threads}", b,
             f"closest points, rotations, energy {fmt(r.med(b, 'local_ms'))}; solve "
             f"{fmt(r.med(b, 'global_ms'))}", "factorizing its system (2 L + I) and one solve",
             "BM_RegisterSystem/armadillo", "< 50 ms")
