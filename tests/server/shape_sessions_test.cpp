@@ -13,6 +13,7 @@
 #include <condition_variable>
 #include <memory>
 #include <mutex>
+#include <numeric>
 #include <string>
 #include <thread>
 #include <utility>
@@ -396,6 +397,79 @@ TEST(ShapeRegister, StreamsOneOuterIterationPerFrameAndConvergesToTheCoresFit) {
   EXPECT_NEAR(report->energy, frames.back().second, 1e-12 * std::abs(report->energy));
   ASSERT_EQ(last.rows(), X.rows());
   EXPECT_LE((last - X).cwiseAbs().maxCoeff(), 0.5 * r.grid().step() * (1 + 1e-9) + 1e-12);
+}
+
+// Register's markers over Deform, in the wire's order (session vertex, target vertex): the
+// target is the mesh turned and moved with its vertices listed in another order, so only the
+// right pairs pull each vertex toward its own image. The one-shot answer is the core's with the
+// same pairs (to 1e-9), and the marked vertices end near their images.
+TEST(ShapeRegister, DeformWithMarkersFitsThePairsInTheWiresOrder) {
+  TriangleMesh mesh = icosphere(2);
+  mesh.V = mesh.V * Eigen::Vector3d(1.0, 0.7, 0.5).asDiagonal();
+  const int n = mesh.vertex_count();
+  // perm[k]: the mesh vertex listed k-th in the target.
+  std::vector<int> perm(static_cast<std::size_t>(n));
+  for (int k = 0; k < n; ++k) perm[static_cast<std::size_t>(k)] = (7 * k + 3) % n;
+  ASSERT_EQ(std::gcd(7, n), 1);
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 1, 0).normalized()).matrix();
+  TriangleMesh target;
+  target.V.resize(n, 3);
+  std::vector<int> where(static_cast<std::size_t>(n));  // target index of mesh vertex i
+  for (int k = 0; k < n; ++k) {
+    const int i = perm[static_cast<std::size_t>(k)];
+    target.V.row(k) =
+        (R * mesh.V.row(i).transpose() + Eigen::Vector3d(0.1, -0.05, 0.2)).transpose();
+    where[static_cast<std::size_t>(i)] = k;
+  }
+  target.F = mesh.F;
+  for (Eigen::Index f = 0; f < target.F.rows(); ++f)
+    for (int c = 0; c < 3; ++c) target.F(f, c) = where[static_cast<std::size_t>(mesh.F(f, c))];
+  Markers markers;
+  for (int i = 0; i < n; i += 4) markers.emplace_back(i, where[static_cast<std::size_t>(i)]);
+  const MethodOptions options = {{"matching", "markers"}, {"stages", "1"}, {"stiffness", "0.1"}};
+
+  server::ServerOptions o;
+  o.solver_threads = 1;
+  auto server = start_server(o);
+  ASSERT_TRUE(server);
+  auto c = connect_to(*server);
+  v1::DeformRequest req;
+  req.set_format(v1::MESH_FORMAT_OBJ);
+  req.set_mesh(file_upload(Mesh(mesh), MeshFormat::Obj, v1::MESH_FORMAT_OBJ).bytes);
+  req.set_method("register");
+  for (const auto& [k, v] : options) (*req.mutable_options())[k] = v;
+  v1::AuxFile* t = req.add_inputs();
+  t->set_role("target");
+  t->set_format(v1::MESH_FORMAT_OBJ);
+  t->set_data(file_upload(Mesh(target), MeshFormat::Obj, v1::MESH_FORMAT_OBJ).bytes);
+  add_markers(markers, req.mutable_markers());
+  req.set_parameter(10);
+  v1::DeformResponse out;
+  const grpc::Status s = c->deform(req, &out);
+  ASSERT_TRUE(s.ok()) << s.error_message();
+  ASSERT_EQ(out.positions_size(), 3 * n);
+  Eigen::MatrixX3d X(n, 3);
+  for (int i = 0; i < n; ++i)
+    for (int k = 0; k < 3; ++k) X(i, k) = out.positions(3 * i + k);
+
+  ModelInputs in;
+  in.target = &target;
+  in.markers = &markers;
+  Rig core = rig_of(prepare_model("register", Mesh{mesh}, options, in));
+  ASSERT_TRUE(core.deformer);
+  SolveOptions so;
+  so.drive.kind = Drive::Kind::Parameter;
+  so.drive.parameter = 10;
+  Eigen::MatrixX3d Y = mesh.V;
+  ASSERT_TRUE(core.deformer->solve(Eigen::MatrixX3d(0, 3), Y, so, *core.state).is_ok());
+  EXPECT_LT((X - Y).cwiseAbs().maxCoeff(), 1e-9);
+
+  double before = 0, after = 0;
+  for (const auto& [i, k] : markers) {
+    before += (mesh.V.row(i) - target.V.row(k)).norm();
+    after += (X.row(i) - target.V.row(k)).norm();
+  }
+  EXPECT_LT(after, 0.1 * before) << "the marked vertices did not approach their images";
 }
 
 }  // namespace
