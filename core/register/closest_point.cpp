@@ -131,20 +131,12 @@ void TriangleBvh::search(const Eigen::Vector3d& p, SurfacePoint& best) const {
   auto box_distance2 = [&](const Node& n) {
     return (p - p.cwiseMax(n.lo).cwiseMin(n.hi)).squaredNorm();
   };
-  // Each entry keeps its box's distance, computed once when its parent was opened; a child
-  // already as far as the best is not pushed (the best only shrinks), so the boxes opened, their
-  // order and the answer are those of testing every box when it is popped.
-  struct Entry {
-    int node;
-    double distance2;
-  };
-  std::array<Entry, 128> stack;  // depth <= log2(#F) + 1 per level pushed: ample
+  std::array<int, 128> stack;  // depth <= log2(#F) + 1 per level pushed: ample
   int top = 0;
-  stack[to_size(top++)] = {0, box_distance2(nodes_[0])};
+  stack[to_size(top++)] = 0;
   while (top > 0) {
-    const Entry e = stack[to_size(--top)];
-    if (e.distance2 >= best.distance2) continue;
-    const Node& n = nodes_[to_size(e.node)];
+    const Node& n = nodes_[to_size(stack[to_size(--top)])];
+    if (box_distance2(n) >= best.distance2) continue;
     if (n.left < 0) {
       for (int k = n.first; k < n.first + n.count; ++k) test_face(p, k, best);
       continue;
@@ -152,10 +144,13 @@ void TriangleBvh::search(const Eigen::Vector3d& p, SurfacePoint& best) const {
     const double dl = box_distance2(nodes_[to_size(n.left)]);
     const double dr = box_distance2(nodes_[to_size(n.right)]);
     // The nearer child is searched first: pushed last.
-    const Entry near = dl < dr ? Entry{n.left, dl} : Entry{n.right, dr};
-    const Entry far = dl < dr ? Entry{n.right, dr} : Entry{n.left, dl};
-    if (far.distance2 < best.distance2) stack[to_size(top++)] = far;
-    if (near.distance2 < best.distance2) stack[to_size(top++)] = near;
+    if (dl < dr) {
+      stack[to_size(top++)] = n.right;
+      stack[to_size(top++)] = n.left;
+    } else {
+      stack[to_size(top++)] = n.left;
+      stack[to_size(top++)] = n.right;
+    }
   }
 }
 
