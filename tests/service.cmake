@@ -22,6 +22,7 @@ deform_add_test(deform_server_tests
     server/metrics_endpoint_test.cpp
     server/snapshot_messages_test.cpp
     server/controls_test.cpp
+    server/shape_sessions_test.cpp
   LIBS deform_server deform_client
   LABELS server)
 add_dependencies(deform_server_tests deformd-decode)
@@ -30,6 +31,7 @@ deform_add_test(deform_integration_tests
   SOURCES integration/replay_test.cpp integration/asset_round_trip_test.cpp
           integration/every_method_test.cpp integration/deformctl_create_test.cpp
           integration/deformctl_simulate_test.cpp
+          integration/shape_commands_test.cpp
   LIBS deform_client deform_process_support
   LABELS integration)
 # The end-to-end tests run the real binaries.
