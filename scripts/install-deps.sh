@@ -11,6 +11,7 @@ set -euo pipefail
 #   libcli11-dev        sub-command command lines with --help everywhere (deformd, deformctl)
 #   prometheus-cpp-dev  the /metrics endpoint
 #   libseccomp-dev      system-call filter of the sandboxed Draco decoder child (server/draco_sandbox.cpp)
+#   libtomlplusplus-dev deformd --config FILE (TOML; server/config.cpp)
 #   libssl-dev          SHA-256 and CRYPTO_memcmp: constant-time bearer token checks (server/auth.cpp)
 #   pybind11-dev        deformclient._codec, the frame decoder of the Python client (client/python/ext)
 #   python3-dev         Python headers for that extension
@@ -23,7 +24,7 @@ packages=(
   libeigen3-dev libsuitesparse-dev libopenblas-dev
   libgrpc++-dev libprotobuf-dev protobuf-compiler protobuf-compiler-grpc
   libdraco-dev libspdlog-dev libfmt-dev
-  nlohmann-json3-dev libcli11-dev prometheus-cpp-dev libssl-dev libseccomp-dev
+  nlohmann-json3-dev libcli11-dev libtomlplusplus-dev prometheus-cpp-dev libssl-dev libseccomp-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-grpcio python3-protobuf openssl
   pybind11-dev python3-dev python3-numpy python3-pip python3-setuptools python3-wheel

@@ -2,9 +2,11 @@
 add_library(deform_server STATIC
   auth.cpp
   call_boundary.cpp
+  config.cpp
   convert.cpp
   draco_sandbox.cpp
   edit_stream.cpp
+  logging.cpp
   server.cpp
   service.cpp
   session.cpp
@@ -25,12 +27,15 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(SECCOMP REQUIRED IMPORTED_TARGET libseccomp)
 # OpenSSL: SHA-256 and CRYPTO_memcmp for the constant-time bearer token check (auth.cpp).
 find_package(OpenSSL REQUIRED)
+# toml++: deformd's --config file (config.cpp); CLI11: the flags and environment it complements.
+find_package(tomlplusplus REQUIRED)
 target_link_libraries(deform_server
   PUBLIC deform_core deform_proto gRPC::grpc++ spdlog::spdlog
-  PRIVATE gRPC::grpc++_reflection prometheus-cpp::core deform_warnings Threads::Threads OpenSSL::Crypto PkgConfig::SECCOMP)
+  PRIVATE gRPC::grpc++_reflection prometheus-cpp::core deform_warnings Threads::Threads OpenSSL::Crypto PkgConfig::SECCOMP
+          CLI11::CLI11 tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)
 
 add_executable(deformd main.cpp)
-target_link_libraries(deformd PRIVATE deform_server CLI11::CLI11 deform_warnings)
+target_link_libraries(deformd PRIVATE deform_server deform_warnings)
 # The sandboxed Draco decoder deformd runs for uploaded .drc data (see draco_sandbox.h).
 add_executable(deformd-decode draco_decode_main.cpp)
 target_link_libraries(deformd-decode PRIVATE deform_server deform_warnings)

@@ -69,6 +69,13 @@ struct SecurityOptions {
   std::string tokens_file;    ///< "TOKEN IDENTITY" lines: require a bearer token on every call
 };
 
+struct LogOptions {
+  std::string level = "info";  ///< trace, debug, info, warn, error, critical or off
+  /// "text": one human line per record; "json": one JSON object per line (time, level, logger,
+  /// message) for log collectors.
+  std::string format = "text";
+};
+
 struct ServerOptions {
   /// host:port to listen on; port 0 picks a free port (see DeformServer::port()).
   std::string address = "127.0.0.1:50051";
@@ -85,6 +92,12 @@ struct ServerOptions {
   std::string data_dir;
   /// While a session is edited, its targets are snapshotted at most this often.
   int snapshot_interval_ms = 1000;
+  LogOptions log;
+  /// deformd's process settings (main.cpp), kept here so that flags, environment and config file
+  /// set them like the rest (server/config.h): seconds open calls get to finish on SIGINT/SIGTERM,
+  /// and a file to write the bound port to once listening (empty: none).
+  double shutdown_grace_s = 5.0;
+  std::string port_file;
 };
 
 }  // namespace deform::server
