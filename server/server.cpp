@@ -101,6 +101,7 @@ Result<std::unique_ptr<DeformServer>> DeformServer::start(const ServerOptions& o
   }
   const auto colon = options.address.rfind(':');
   s->host_ = colon == std::string::npos ? options.address : options.address.substr(0, colon);
+  s->service_->set_listen_address(s->address());
   auto* health = s->server_->GetHealthCheckService();
   if (options.data_dir.empty()) {
     health->SetServingStatus(true);

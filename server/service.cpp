@@ -1048,6 +1048,11 @@ grpc::ServerUnaryReactor* DeformationService::ListMethods(grpc::CallbackServerCo
   });
 }
 
+void DeformationService::set_listen_address(const std::string& address) {
+  std::lock_guard lock(listen_address_mu_);
+  listen_address_ = address;
+}
+
 grpc::ServerUnaryReactor* DeformationService::GetServerInfo(
     grpc::CallbackServerContext* context, const v1::GetServerInfoRequest* /*request*/,
     v1::ServerInfo* response) {
@@ -1066,6 +1071,24 @@ grpc::ServerUnaryReactor* DeformationService::GetServerInfo(
       std::lock_guard lock(snapshot_error_mu_);
       response->set_last_snapshot_error(last_snapshot_error_);
     }
+    {
+      std::lock_guard lock(listen_address_mu_);
+      response->set_listen_address(listen_address_);
+    }
+    if (metrics_.port() > 0) {
+      const std::string& m = options_.metrics_address;
+      const std::string host = m.substr(0, m.rfind(':'));
+      response->set_metrics_url("http://" + host + ":" + std::to_string(metrics_.port()) +
+                                "/metrics");
+    }
+    response->set_tls(!options_.security.tls_cert.empty());
+    response->set_mutual_tls(!options_.security.tls_cert.empty() &&
+                             !options_.security.tls_client_ca.empty());
+    response->set_auth_required(tokens_required_);
+    response->set_data_dir(options_.data_dir);
+    response->set_uptime_s(
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count());
+    response->set_max_memory_bytes(memory_budget_);
     return Status::ok();
   });
 }

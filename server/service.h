@@ -141,6 +141,9 @@ class DeformationService final : public v1::Deformation::CallbackService {
   SolverThreads& solver_threads() { return solver_threads_; }
   Timer& timer() { return timer_; }
   Metrics& metrics() { return metrics_; }
+  /// The host:port the server is bound to, for GetServerInfo (DeformServer::start sets it once
+  /// listening: with port 0 only then is the port known).
+  void set_listen_address(const std::string& address);
 
  private:
   // Declaration order matters: the pools are destroyed (running their queued tasks) before
@@ -168,6 +171,9 @@ class DeformationService final : public v1::Deformation::CallbackService {
   std::atomic<std::uint64_t> snapshot_failures_{0};
   std::mutex snapshot_error_mu_;
   std::string last_snapshot_error_;  ///< the newest failure: session and code
+  const std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
+  std::mutex listen_address_mu_;
+  std::string listen_address_;
 
   void schedule_snapshots();
   void restore_all();
