@@ -15,7 +15,7 @@ target_link_libraries(deform_client
   PUBLIC deform_core deform_scenario deform_proto gRPC::grpc++ nlohmann_json::nlohmann_json
   PRIVATE deform_warnings)
 
-add_executable(deformctl deformctl.cpp)
+add_executable(deformctl deformctl.cpp edit_command.cpp global_options.cpp)
 target_link_libraries(deformctl PRIVATE deform_client CLI11::CLI11 deform_warnings)
 
 # The Python package (client/python): generated parts, assembled in build/python, which

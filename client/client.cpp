@@ -56,13 +56,18 @@ v1::MeshFormat mesh_format_from_extension(const std::string& path_or_name) {
   return v1::MESH_FORMAT_UNSPECIFIED;
 }
 
-grpc::Status load_upload(const std::string& path, MeshUpload* out) {
-  out->format = mesh_format_from_extension(path);
-  if (out->format == v1::MESH_FORMAT_UNSPECIFIED) {
+grpc::Status mesh_format_of(const std::string& path, v1::MeshFormat* format) {
+  *format = mesh_format_from_extension(path);
+  if (*format == v1::MESH_FORMAT_UNSPECIFIED) {
     return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
                         "cannot tell the mesh format of '" + path +
                             "' (use .obj, .off, .ply, .stl, .mesh or .drc)");
   }
+  return grpc::Status::OK;
+}
+
+grpc::Status load_upload(const std::string& path, MeshUpload* out) {
+  if (grpc::Status s = mesh_format_of(path, &out->format); !s.ok()) return s;
   std::ifstream in(path, std::ios::binary);
   if (!in) return grpc::Status(grpc::StatusCode::NOT_FOUND, "cannot open '" + path + "'");
   std::ostringstream ss;

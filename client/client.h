@@ -64,6 +64,10 @@ void lattice_to_wire(const LatticeSpec& spec, v1::Lattice* out);
 
 /// The wire format of a file extension ("obj", ".ply", ...), or UNSPECIFIED.
 v1::MeshFormat mesh_format_from_extension(const std::string& path_or_name);
+/// The format of the mesh file `path` from its extension; INVALID_ARGUMENT naming the path and
+/// the known extensions when there is none. Commands check their output paths with it before
+/// any call, so that a name like out.txt is refused instead of written empty.
+grpc::Status mesh_format_of(const std::string& path, v1::MeshFormat* format);
 
 class DeformClient {
  public:

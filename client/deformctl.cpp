@@ -15,6 +15,8 @@
 #include <sstream>
 
 #include "client/client.h"
+#include "client/edit_command.h"
+#include "client/global_options.h"
 #include "client/load.h"
 #include "client/metrics_text.h"
 #include "client/replay.h"
@@ -157,6 +159,8 @@ struct Common {
 int run_demo(const Common& common, const std::string& method,
              const std::vector<std::string>& opt_pairs, int frames, int iterations,
              const std::string& out) {
+  v1::MeshFormat out_format;
+  if (auto s = mesh_format_of(out, &out_format); !s.ok()) return fail(s);
   auto opts = parse_options(opt_pairs);
   if (!opts.is_ok()) return fail(opts.status());
   // A bar standing on the xy-plane: the bottom rings are held, the top rings are dragged
@@ -276,10 +280,13 @@ void print_settle(const ReplayOptions& o, const ReplayResult& result) {
 }
 
 int run_replay(const Common& common, const std::string& scenario_path, const std::string& method,
-               const std::vector<std::string>& opt_pairs, int iterations, double fps,
+               const std::vector<std::string>& opt_pairs, int iterations, double rate,
                const std::string& codec, const std::string& out, const std::string& report_path,
                const std::string& controls_out, bool keep, bool quiet, double settle_s,
                double reference_energy) {
+  v1::MeshFormat out_format;
+  if (!out.empty())
+    if (auto s = mesh_format_of(out, &out_format); !s.ok()) return fail(s);
   auto scenario = load_scenario(scenario_path);
   if (!scenario.is_ok()) return fail(scenario.status());
   auto opts = parse_options(opt_pairs);
@@ -288,7 +295,7 @@ int run_replay(const Common& common, const std::string& scenario_path, const std
   o.method = method;
   o.options = *opts;
   o.iterations = iterations;
-  o.fps = fps;
+  o.rate = rate;
   o.codec = parse_codec(codec);
   o.keep_session = keep;
   o.settle_s = settle_s;
@@ -554,12 +561,21 @@ int run_info(const Common& common) {
   DeformClient client(common.connect());
   v1::ServerInfo r;
   if (auto s = client.server_info(&r); !s.ok()) return fail(s);
+  auto mib = [](std::uint64_t bytes) { return static_cast<unsigned long long>(bytes >> 20); };
+  std::printf("deformd %s (draco %s), up %.0f s\n", r.version().c_str(),
+              r.draco_version().c_str(), r.uptime_s());
+  std::printf("address:     %s\n", r.listen_address().empty() ? common.server.c_str()
+                                                              : r.listen_address().c_str());
+  std::printf("metrics:     %s\n", r.metrics_url().empty() ? "off" : r.metrics_url().c_str());
+  std::printf("tls:         %s\n", !r.tls() ? "off" : r.mutual_tls() ? "on, mutual" : "on");
+  std::printf("auth:        %s\n", r.auth_required() ? "bearer token required" : "none");
+  std::printf("data dir:    %s\n", r.data_dir().empty() ? "none (memory only)" : r.data_dir().c_str());
+  std::printf("threads:     %u solver threads\n", r.solver_threads());
   std::printf(
-      "deformd %s (draco %s): %u solver threads, max %u sessions, %llu vertices/mesh, upload %llu "
-      "MiB\n",
-      r.version().c_str(), r.draco_version().c_str(), r.solver_threads(), r.max_sessions(),
-      static_cast<unsigned long long>(r.max_vertices()),
-      static_cast<unsigned long long>(r.max_upload_bytes() >> 20));
+      "limits:      %u sessions, %llu vertices/mesh, upload %llu MiB, message %llu MiB, memory "
+      "%llu MiB\n",
+      r.max_sessions(), static_cast<unsigned long long>(r.max_vertices()),
+      mib(r.max_upload_bytes()), mib(r.max_message_bytes()), mib(r.max_memory_bytes()));
   if (r.snapshot_failures() > 0) {
     std::printf("snapshot failures: %llu (newest: %s)\n",
                 static_cast<unsigned long long>(r.snapshot_failures()),
@@ -571,6 +587,8 @@ int run_info(const Common& common) {
 int run_deform(const Common& common, const std::string& scenario_path, int frame,
                const std::string& method, const std::vector<std::string>& opt_pairs, int iterations,
                const std::string& out) {
+  v1::MeshFormat out_format;
+  if (auto s = mesh_format_of(out, &out_format); !s.ok()) return fail(s);
   auto scenario = load_scenario(scenario_path);
   if (!scenario.is_ok()) return fail(scenario.status());
   auto opts = parse_options(opt_pairs);
@@ -596,7 +614,7 @@ int run_deform(const Common& common, const std::string& scenario_path, int frame
   }
   for (auto& [name, t] : latest) *req.add_targets() = t;
   req.set_iterations(static_cast<std::uint32_t>(iterations));
-  req.set_output_format(mesh_format_from_extension(out));
+  req.set_output_format(out_format);
   DeformClient client(common.connect());
   v1::DeformResponse r;
   if (auto s = client.deform(req, &r); !s.ok()) return fail(s);
@@ -619,6 +637,8 @@ struct ShapeCall {
 };
 
 int run_shape(const Common& common, const ShapeCall& c) {
+  v1::MeshFormat out_format;
+  if (auto s = mesh_format_of(c.out, &out_format); !s.ok()) return fail(s);
   auto opts = parse_options(c.opts);
   if (!opts.is_ok()) return fail(opts.status());
   auto inputs = load_inputs(c.inputs);
@@ -647,7 +667,7 @@ int run_shape(const Common& common, const ShapeCall& c) {
       for (int k = 0; k < 3; ++k) req.mutable_pose()->add_xyz(P(i, k));
   }
   req.set_iterations(static_cast<std::uint32_t>(c.iterations));
-  req.set_output_format(mesh_format_from_extension(c.out));
+  req.set_output_format(out_format);
   DeformClient client(common.connect());
   v1::DeformResponse r;
   if (auto s = client.deform(req, &r); !s.ok()) return fail(s);
@@ -725,19 +745,22 @@ int run_load_test(const Common& common, const std::string& scenario_path, const 
         o.rate > 0 ? ("open loop at " + fmt_ms(o.rate) + " updates/s each").c_str() : "closed loop",
         o.duration_s, o.warmup_s, scenario_method(*scenario, o.method).c_str());
   }
+  // On a terminal one progress line is rewritten in place; into a pipe or a log file (either
+  // stream redirected) each report is a line of its own, with no carriage returns.
+  const bool tty = isatty(fileno(stdout)) && isatty(fileno(stderr));
   auto progress = [&](double t, std::uint64_t frames, std::uint64_t answered, double p50,
                       double p99, std::uint64_t errors) {
     if (quiet) return;
     std::fprintf(stderr,
-                 "\r[%5.1f s] %8llu frames  %8llu answered  last 1 s: p50 %6.2f ms  p99 %6.2f ms  "
-                 "errors %llu ",
-                 t, static_cast<unsigned long long>(frames),
+                 "%s[%5.1f s] %8llu frames  %8llu answered  last 1 s: p50 %6.2f ms  p99 %6.2f ms  "
+                 "errors %llu%s",
+                 tty ? "\r" : "", t, static_cast<unsigned long long>(frames),
                  static_cast<unsigned long long>(answered), p50, p99,
-                 static_cast<unsigned long long>(errors));
+                 static_cast<unsigned long long>(errors), tty ? " " : "\n");
   };
   LoadResult r;
   const grpc::Status s = run_load(client, *scenario, o, &r, progress);
-  if (!quiet) std::fprintf(stderr, "\n");
+  if (!quiet && tty) std::fprintf(stderr, "\n");
   if (!s.ok()) return fail(s);
   std::printf(
       "%d sessions x %d vertices, %.0f s: %.1f frames/s, %llu updates answered, %llu dropped, %llu "
@@ -783,20 +806,8 @@ int run_metrics(const Common& common, bool raw) {
     std::fwrite(body.data(), 1, body.size(), stdout);
     return 0;
   }
-  const MetricsSummary m = summarize_metrics(body);
-  std::printf("%-52s %10s %10s %10s %10s %10s\n", "HISTOGRAM (ms, or as named)", "COUNT", "MEAN",
-              "P50", "P90", "P99");
-  for (const auto& [name, h] : m.histograms) {
-    const bool seconds = name.find("_seconds") != std::string::npos;
-    const double k = seconds ? 1000.0 : 1.0;
-    std::printf("%-52s %10.0f %10.3f %10.3f %10.3f %10.3f\n", name.c_str(), h.count, k * h.mean(),
-                k * h.p50, k * h.p90, k * h.p99);
-  }
-  std::printf("\n%-52s %10s\n", "COUNTER / GAUGE", "VALUE");
-  for (const auto& [name, v] : m.values) {
-    if (name.rfind("deform_", 0) != 0) continue;
-    std::printf("%-52s %10.0f\n", name.c_str(), v);
-  }
+  const std::string table = format_metrics_summary(summarize_metrics(body));
+  std::fwrite(table.data(), 1, table.size(), stdout);
   return 0;
 }
 
@@ -812,11 +823,12 @@ int main(int argc, char** argv) {
   CLI::App app{"deformctl: client of the deformd mesh deformation server"};
   app.require_subcommand(1);
   Common common;
-  app.add_option("--server", common.server, "server address HOST:PORT")->capture_default_str();
+  app.add_option("--server", common.server, "server address HOST:PORT")
+      ->envname("DEFORM_SERVER")
+      ->capture_default_str();
   app.add_option("--timeout", common.timeout_s, "deadline of unary calls, seconds")
       ->capture_default_str();
-  if (const char* t = std::getenv("DEFORM_TOKEN")) common.token = t;
-  app.add_option("--token", common.token, "bearer token (default: $DEFORM_TOKEN)");
+  app.add_option("--token", common.token, "bearer token")->envname("DEFORM_TOKEN");
   app.add_option("--tls-ca", common.tls_ca, "PEM CA of the server's certificate: connect with TLS")
       ->check(CLI::ExistingFile);
   app.add_option("--tls-cert", common.tls_cert, "PEM client certificate (mutual TLS)")
@@ -845,7 +857,7 @@ int main(int argc, char** argv) {
   auto* rep = app.add_subcommand("replay",
                                  "replay a recorded scenario (see ../shared/scenarios/README.md)");
   std::string scenario, out, report, codec = "draco";
-  double fps = 0;
+  double rate = 0;
   bool keep = false, quiet = false;
   rep->add_option("scenario", scenario, "scenario JSON file")->required();
   // Scenario tools: the scenario's default method unless one is named.
@@ -856,8 +868,9 @@ int main(int argc, char** argv) {
   rep->add_option("--method", scenario_method_name, scenario_method_help);
   rep->add_option("--opt", opts, "method option key=value (repeatable)");
   rep->add_option("--iterations", iterations, "iterations per frame (0 = the method's option)");
-  rep->add_option("--fps", fps,
-                  "send updates at this rate (open loop); default: as fast as the server answers");
+  rep->add_option("--rate,--fps", rate,
+                  "updates per second (open loop; --fps is the old name); default: as fast as the "
+                  "server answers");
   rep->add_option("--codec", codec, "frame codec")
       ->check(CLI::IsMember({"draco", "raw"}))
       ->capture_default_str();
@@ -979,7 +992,8 @@ int main(int argc, char** argv) {
   sim->add_option("--integrator", integrator,
                   "explicit_euler, symplectic_euler, implicit_euler or rk4 (default: the "
                   "method's, symplectic_euler)");
-  sim->add_option("--fps", sim_options.drag_fps, "drag rate: scenario frames sent per second")
+  sim->add_option("--rate,--fps", sim_options.drag_fps,
+                  "drag rate: scenario frames sent per second (--fps is the old name)")
       ->capture_default_str()
       ->check(CLI::Range(0.1, 1000.0));
   sim->add_option("--time-scale", sim_options.time_scale,
@@ -1025,11 +1039,15 @@ int main(int argc, char** argv) {
   load->add_option("--report", load_report_path, "write a JSON report");
   load->add_flag("--quiet", quiet, "no progress line");
 
+  EditCall edit_call;
+  auto* edit = add_edit_command(app, edit_call);
+
+  share_global_options(app);  // after every subcommand
   CLI11_PARSE(app, argc, argv);
 
   if (*demo) return run_demo(common, method, opts, demo_frames, iterations, demo_out);
   if (*rep)
-    return run_replay(common, scenario, scenario_method_name, opts, iterations, fps, codec, out,
+    return run_replay(common, scenario, scenario_method_name, opts, iterations, rate, codec, out,
                       report, controls_out, keep, quiet, settle_s, reference_energy);
   if (*create)
     return run_create(common, mesh_path, method, opts, group_specs, groups_from, label, controls,
@@ -1052,5 +1070,9 @@ int main(int argc, char** argv) {
   if (*metrics) return run_metrics(common, metrics_raw);
   if (*load)
     return run_load_test(common, scenario, load_options, opts, codec, load_report_path, quiet);
+  if (*edit) {
+    const grpc::Status s = run_edit(common.connect(), edit_call);
+    return s.ok() ? 0 : fail(s);
+  }
   return 1;
 }

@@ -59,6 +59,11 @@ bool fetch_metrics(const std::string& host, int port, std::string* body, std::st
 
 namespace {
 
+// `s` ends with `suffix` and has something before it.
+bool ends_with(const std::string& s, const std::string& suffix) {
+  return s.size() > suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
 // Splits `name{a="x",le="0.5"} 12` into the name, the labels without `le`, le, and the value.
 bool parse_line(const std::string& line, std::string* name, std::string* labels, std::string* le,
                 double* value) {
@@ -120,11 +125,7 @@ MetricsSummary summarize_metrics(const std::string& text) {
     double value = 0;
     if (!parse_line(line, &name, &labels, &le, &value)) continue;
     const std::string key_suffix = labels.empty() ? "" : "{" + labels + "}";
-    auto ends = [&name](const char* s) {
-      const std::string suffix = s;
-      return name.size() > suffix.size() &&
-             name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0;
-    };
+    auto ends = [&name](const char* suffix) { return ends_with(name, suffix); };
     if (ends("_bucket")) {
       const std::string base = name.substr(0, name.size() - 7) + key_suffix;
       buckets[base].emplace_back(le == "+Inf" ? INFINITY : std::stod(le), value);
@@ -144,6 +145,44 @@ MetricsSummary summarize_metrics(const std::string& text) {
     h.p50 = quantile(b, h.count, 0.50);
     h.p90 = quantile(b, h.count, 0.90);
     h.p99 = quantile(b, h.count, 0.99);
+  }
+  return out;
+}
+
+namespace {
+
+// The histogram's base name (without labels).
+std::string base_name(const std::string& key) { return key.substr(0, key.find('{')); }
+
+}  // namespace
+
+std::string format_metrics_summary(const MetricsSummary& summary) {
+  std::size_t name_width = std::string("HISTOGRAM").size();
+  for (const auto& [name, h] : summary.histograms) name_width = std::max(name_width, name.size());
+  std::size_t value_width = std::string("COUNTER / GAUGE").size();
+  for (const auto& [name, v] : summary.values)
+    if (name.rfind("deform_", 0) == 0) value_width = std::max(value_width, name.size());
+  const int nw = static_cast<int>(name_width), vw = static_cast<int>(value_width);
+
+  std::string out;
+  char line[1024];
+  auto add = [&](int n) {
+    if (n > 0) out.append(line, std::min<std::size_t>(static_cast<std::size_t>(n), sizeof line - 1));
+  };
+  add(std::snprintf(line, sizeof line, "%-*s  %-5s %10s %12s %12s %12s %12s\n", nw, "HISTOGRAM",
+                    "UNIT", "COUNT", "MEAN", "P50", "P90", "P99"));
+  for (const auto& [name, h] : summary.histograms) {
+    const std::string base = base_name(name);
+    const bool seconds = ends_with(base, "_seconds");
+    const double k = seconds ? 1000.0 : 1.0;
+    const char* unit = seconds ? "ms" : ends_with(base, "_bytes") ? "bytes" : "-";
+    add(std::snprintf(line, sizeof line, "%-*s  %-5s %10.0f %12.3f %12.3f %12.3f %12.3f\n", nw,
+                      name.c_str(), unit, h.count, k * h.mean(), k * h.p50, k * h.p90, k * h.p99));
+  }
+  add(std::snprintf(line, sizeof line, "\n%-*s  %14s\n", vw, "COUNTER / GAUGE", "VALUE"));
+  for (const auto& [name, v] : summary.values) {
+    if (name.rfind("deform_", 0) != 0) continue;
+    add(std::snprintf(line, sizeof line, "%-*s  %14.0f\n", vw, name.c_str(), v));
   }
   return out;
 }

@@ -27,4 +27,10 @@ struct MetricsSummary {
 /// Parses the Prometheus text format (the subset prometheus-cpp writes).
 MetricsSummary summarize_metrics(const std::string& text);
 
+/// `deformctl metrics`' table: every histogram with its unit, count, mean and quantiles, then
+/// the deform_* counters and gauges. Histograms named *_seconds are shown in milliseconds (the
+/// UNIT column says so on each row), *_bytes in bytes, others as counts. Columns are as wide as
+/// their longest entry, so that long names with labels do not shift the numbers.
+std::string format_metrics_summary(const MetricsSummary& summary);
+
 }  // namespace deform::client

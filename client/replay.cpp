@@ -277,7 +277,7 @@ grpc::Status replay(DeformClient& client, const Scenario& scenario, const Replay
     result->bytes_received += payload_bytes(fr.frame);
   };
 
-  if (options.fps <= 0) {
+  if (options.rate <= 0) {
     // Closed loop: one update in flight.
     for (int k = 0; k < total; ++k) {
       sent[static_cast<std::size_t>(k)] = Clock::now();
@@ -296,7 +296,7 @@ grpc::Status replay(DeformClient& client, const Scenario& scenario, const Replay
     std::atomic<bool> stop{false};
     std::mutex sent_mu;
     std::thread sender([&] {
-      const auto period = std::chrono::duration<double>(1.0 / options.fps);
+      const auto period = std::chrono::duration<double>(1.0 / options.rate);
       const auto start = Clock::now();
       for (int k = 0; k < total && !stop; ++k) {
         std::this_thread::sleep_until(start +
@@ -374,17 +374,29 @@ nlohmann::json replay_report(const Scenario& scenario, const ReplayOptions& opti
                       {"energy", r.energy},
                       {"checksum_ok", r.checksum_ok}});
   }
+  // The options in effect: an Attach's iterations (--iterations) replace the session's option
+  // for every frame, so the report shows that value rather than the one the session was made with.
   json opts = json::object();
   for (const auto& [k, v] : result.created.options()) opts[k] = v;
+  int iterations = options.iterations;
+  if (iterations > 0) {
+    opts["iterations"] = std::to_string(iterations);
+  } else if (const auto it = result.created.options().find("iterations");
+             it != result.created.options().end()) {
+    iterations = std::atoi(it->second.c_str());
+  }
+  const double frames_per_s =
+      result.stream_s > 0 ? static_cast<double>(result.frames.size()) / result.stream_s : 0.0;
   const auto& t = result.created.timings();
   json report = {
       {"scenario", scenario.name},
       {"session_id", result.session_id},
       {"method", result.created.method()},
       {"options", opts},
-      {"iterations_per_frame", options.iterations},
-      {"mode", options.fps > 0 ? "open_loop" : "closed_loop"},
-      {"fps", options.fps},
+      {"iterations_per_frame", iterations},
+      {"mode", options.rate > 0 ? "open_loop" : "closed_loop"},
+      {"rate", options.rate},  // requested updates per second (0: closed loop)
+      {"fps", frames_per_s},   // measured: frames answering updates per second of streaming
       {"codec", v1::Codec_Name(options.codec)},
       {"vertices", result.vertex_count},
       {"frames", frames},
@@ -400,8 +412,7 @@ nlohmann::json replay_report(const Scenario& scenario, const ReplayOptions& opti
       {"bits_per_vertex", result.bits_per_vertex},
       {"wall_s", result.wall_s},
       {"stream_s", result.stream_s},
-      {"frames_per_s",
-       result.stream_s > 0 ? static_cast<double>(result.frames.size()) / result.stream_s : 0.0},
+      {"frames_per_s", frames_per_s},
       {"controls", controls_report(result.created.controls())},
       {"timings_ms",
        {{"upload", t.upload_ms()},

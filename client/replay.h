@@ -18,7 +18,7 @@ struct ReplayOptions {
   std::string method;  ///< empty: the scenario's default (Scenario::default_method)
   MethodOptions options;
   int iterations = 0;  ///< per frame, iterative methods; 0 = the method's option
-  double fps = 0;      ///< 0 = closed loop (as fast as the server answers)
+  double rate = 0;     ///< updates per second (open loop); 0 = closed loop (as fast as answered)
   v1::Codec codec = v1::CODEC_DRACO;
   std::string label;
   bool keep_session = false;  ///< leave the session open at the end
