@@ -29,7 +29,8 @@ add_dependencies(deform_server_tests deformd-decode)
 deform_add_test(deform_integration_tests
   SOURCES integration/replay_test.cpp integration/asset_round_trip_test.cpp
           integration/every_method_test.cpp integration/deformctl_create_test.cpp
-          integration/deformctl_simulate_test.cpp
+          integration/deformctl_simulate_test.cpp integration/deformd_config_test.cpp
+          integration/deformctl_cli_test.cpp
   LIBS deform_client deform_process_support
   LABELS integration)
 # The end-to-end tests run the real binaries.

@@ -1,0 +1,165 @@
+// deformctl's rough edges, as a user running it from a shell or a script meets them, against a
+// real deformd: global options after the subcommand and in its help, output names refused before
+// any call, load progress without carriage returns in a pipe, replay --rate and its report, and
+// `edit ID` moving a handle group of an existing session.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "io/mesh_io.h"
+#include "mesh/primitives.h"
+#include "support/process.h"
+#include "support/temp_dir.h"
+#include "support/test_meshes.h"
+
+namespace deform {
+namespace {
+
+std::string deformctl() { return testing::binary_path("deformctl"); }
+
+TEST(DeformctlCli, GlobalOptionsGoBeforeOrAfterTheSubcommandAndAreInItsHelp) {
+  testing::Deformd deformd;
+  std::string output;
+  EXPECT_EQ(testing::run_command({deformctl(), "health", "--server", deformd.address()}, &output),
+            0)
+      << output;
+  EXPECT_EQ(testing::run_command({deformctl(), "--server", deformd.address(), "health"}, &output),
+            0)
+      << output;
+  EXPECT_EQ(testing::run_command({deformctl(), "replay", "--help"}, &output), 0) << output;
+  EXPECT_NE(output.find("Global options"), std::string::npos) << output;
+  EXPECT_NE(output.find("--server"), std::string::npos) << output;
+  EXPECT_NE(output.find("DEFORM_SERVER"), std::string::npos) << output;
+}
+
+TEST(DeformctlCli, ServerAddressFromTheEnvironment) {
+  testing::Deformd deformd;
+  ::setenv("DEFORM_SERVER", deformd.address().c_str(), 1);
+  std::string output;
+  const int code = testing::run_command({deformctl(), "info"}, &output);
+  ::unsetenv("DEFORM_SERVER");
+  EXPECT_EQ(code, 0) << output;
+  EXPECT_NE(output.find("address:     " + deformd.address()), std::string::npos) << output;
+}
+
+TEST(DeformctlCli, DeformRefusesAnUnknownOutputExtensionBeforeAnyCall) {
+  DEFORM_REQUIRE_SHARED("scenarios/knight-dance.json");
+  testing::TempDir dir("deformctl-out");
+  const std::string out = dir.path() + "/k.txt";
+  std::string output;
+  // No server listens there: the refusal must come before any connection attempt.
+  const int code = testing::run_command(
+      {deformctl(), "--server", "127.0.0.1:1", "--timeout", "2", "deform",
+       testing::shared_path("scenarios/knight-dance.json"), "--out", out},
+      &output);
+  EXPECT_NE(code, 0) << output;
+  EXPECT_NE(output.find("cannot tell the mesh format of '" + out + "'"), std::string::npos)
+      << output;
+  EXPECT_FALSE(std::filesystem::exists(out));
+}
+
+TEST(DeformctlCli, LoadProgressIsPlainLinesInAPipe) {
+  DEFORM_REQUIRE_SHARED("scenarios/knight-dance.json");
+  testing::Deformd deformd;
+  std::string output;
+  const int code = testing::run_command(
+      {deformctl(), "load", testing::shared_path("scenarios/knight-dance.json"), "--server",
+       deformd.address(), "--sessions", "1", "--duration", "2.2", "--warmup", "0"},
+      &output);
+  EXPECT_EQ(code, 0) << output;
+  EXPECT_NE(output.find("] "), std::string::npos) << "no progress line:\n" << output;
+  EXPECT_EQ(output.find('\r'), std::string::npos) << output;
+}
+
+TEST(DeformctlCli, ReplayRateAndAReportOfMeasuredFpsAndEffectiveIterations) {
+  DEFORM_REQUIRE_SHARED("scenarios/knight-dance.json");
+  testing::Deformd deformd;
+  testing::TempDir dir("deformctl-replay");
+  for (const char* flag : {"--rate", "--fps"}) {
+    const std::string report = dir.path() + "/report.json";
+    std::string output;
+    const int code = testing::run_command(
+        {deformctl(), "replay", testing::shared_path("scenarios/knight-dance.json"), "--server",
+         deformd.address(), flag, "200", "--iterations", "3", "--report", report, "--quiet"},
+        &output);
+    ASSERT_EQ(code, 0) << flag << "\n" << output;
+    std::ifstream in(report);
+    const nlohmann::json j = nlohmann::json::parse(in);
+    EXPECT_EQ(j["mode"], "open_loop");
+    EXPECT_EQ(j["rate"].get<double>(), 200.0);
+    EXPECT_GT(j["fps"].get<double>(), 10.0) << "fps is measured";
+    EXPECT_EQ(j["fps"].get<double>(), j["frames_per_s"].get<double>());
+    EXPECT_EQ(j["options"]["iterations"], "3") << j["options"].dump();
+    EXPECT_EQ(j["iterations_per_frame"], 3);
+  }
+}
+
+// A bar: the bottom ring fixed, the top ring a handle group; `edit ID --group top --translate`
+// moves exactly the top to its target, and an unknown group is the server's NOT_FOUND.
+TEST(DeformctlCli, EditMovesAHandleGroupOfAnExistingSession) {
+  testing::Deformd deformd;
+  testing::TempDir dir("deformctl-edit");
+  const TriangleMesh bar = cylinder(12, 10, 0.2, 1.0);
+  const std::string mesh = dir.path() + "/bar.obj";
+  ASSERT_TRUE(write_mesh_file(Mesh(bar), mesh).is_ok());
+  std::string base, top;
+  std::vector<int> top_ids, base_ids;
+  for (int v = 0; v < bar.vertex_count(); ++v) {
+    if (bar.V(v, 2) < 0.01) base_ids.push_back(v);
+    if (bar.V(v, 2) > 0.99) top_ids.push_back(v);
+  }
+  auto join = [](const std::vector<int>& ids) {
+    std::ostringstream out;
+    for (std::size_t i = 0; i < ids.size(); ++i) out << (i ? "," : "") << ids[i];
+    return out.str();
+  };
+  base = join(base_ids);
+  top = join(top_ids);
+  std::string output;
+  ASSERT_EQ(testing::run_command({deformctl(), "--server", deformd.address(), "create", mesh,
+                                  "--group", "base:fixed:" + base, "--group", "top:handle:" + top},
+                                 &output),
+            0)
+      << output;
+  // The id is stdout's line (16 hex digits); the figures on stderr come in the same output.
+  std::string id;
+  std::istringstream lines(output);
+  for (std::string l; id.empty() && std::getline(lines, l);)
+    if (l.size() == 16 && l.find_first_not_of("0123456789abcdef") == std::string::npos) id = l;
+  ASSERT_FALSE(id.empty()) << output;
+
+  const std::string out = dir.path() + "/moved.obj";
+  ASSERT_EQ(testing::run_command({deformctl(), "edit", id, "--server", deformd.address(),
+                                  "--group", "top", "--translate", "0.3,0,0.1", "--out", out,
+                                  "--mesh", mesh},
+                                 &output),
+            0)
+      << output;
+  EXPECT_NE(output.find("checksum"), std::string::npos) << output;
+  auto moved = read_mesh_file(out);
+  ASSERT_TRUE(moved.is_ok()) << moved.status().to_string();
+  const Eigen::MatrixX3d& X = positions(*moved);
+  ASSERT_EQ(X.rows(), bar.V.rows());
+  const double tol = 1e-3;  // frames are quantized to 1/16384 of the diagonal
+  for (int v : top_ids) {
+    EXPECT_NEAR(X(v, 0), bar.V(v, 0) + 0.3, tol) << "vertex " << v;
+    EXPECT_NEAR(X(v, 1), bar.V(v, 1), tol) << "vertex " << v;
+    EXPECT_NEAR(X(v, 2), bar.V(v, 2) + 0.1, tol) << "vertex " << v;
+  }
+  for (int v : base_ids) EXPECT_LT((X.row(v) - bar.V.row(v)).norm(), tol) << "vertex " << v;
+
+  EXPECT_NE(testing::run_command({deformctl(), "edit", id, "--server", deformd.address(),
+                                  "--group", "nope", "--translate", "0,0,1"},
+                                 &output),
+            0);
+  EXPECT_NE(output.find("NOT_FOUND"), std::string::npos) << output;
+  EXPECT_NE(output.find("'nope'"), std::string::npos) << output;
+}
+
+}  // namespace
+}  // namespace deform
