@@ -79,6 +79,10 @@ TEST(Security, BearerTokensAndSessionOwnership) {
   b.token = "bob-0123456789abcdef";
   DeformClient alice = connect(*server, a), bob = connect(*server, b);
   ASSERT_TRUE(alice.list_methods(&methods).ok());
+  v1::ServerInfo server_info;
+  ASSERT_TRUE(alice.server_info(&server_info).ok());
+  EXPECT_TRUE(server_info.auth_required());
+  EXPECT_FALSE(server_info.tls());
   const std::string id = create_session(alice, &s);
   ASSERT_TRUE(s.ok()) << client::describe(s);
 
@@ -168,6 +172,12 @@ TEST_F(Tls, ServerTlsNeedsATrustingClient) {
   DeformClient good = connect(*server, tls);
   v1::ListMethodsResponse methods;
   EXPECT_TRUE(good.list_methods(&methods).ok());
+  v1::ServerInfo info;
+  ASSERT_TRUE(good.server_info(&info).ok());
+  EXPECT_TRUE(info.tls());
+  EXPECT_FALSE(info.mutual_tls());
+  EXPECT_FALSE(info.auth_required());
+  EXPECT_EQ(info.listen_address(), server->address());
   DeformClient plain = connect(*server);
   EXPECT_EQ(plain.list_methods(&methods).error_code(), grpc::StatusCode::UNAVAILABLE);
   server->shutdown(std::chrono::milliseconds(100));
@@ -188,6 +198,9 @@ TEST_F(Tls, MutualTlsNamesTheCallerByItsCertificate) {
   with_cert.tls_cert = dir_ + "/client.pem";
   with_cert.tls_key = dir_ + "/client.key";
   DeformClient client1 = connect(*server, with_cert);
+  v1::ServerInfo info;
+  ASSERT_TRUE(client1.server_info(&info).ok());
+  EXPECT_TRUE(info.tls() && info.mutual_tls());
   grpc::Status s;
   const std::string id = create_session(client1, &s);
   ASSERT_TRUE(s.ok()) << client::describe(s);
