@@ -562,14 +562,15 @@ int run_info(const Common& common) {
   v1::ServerInfo r;
   if (auto s = client.server_info(&r); !s.ok()) return fail(s);
   auto mib = [](std::uint64_t bytes) { return static_cast<unsigned long long>(bytes >> 20); };
-  std::printf("deformd %s (draco %s), up %.0f s\n", r.version().c_str(),
-              r.draco_version().c_str(), r.uptime_s());
-  std::printf("address:     %s\n", r.listen_address().empty() ? common.server.c_str()
-                                                              : r.listen_address().c_str());
+  std::printf("deformd %s (draco %s), up %.0f s\n", r.version().c_str(), r.draco_version().c_str(),
+              r.uptime_s());
+  std::printf("address:     %s\n",
+              r.listen_address().empty() ? common.server.c_str() : r.listen_address().c_str());
   std::printf("metrics:     %s\n", r.metrics_url().empty() ? "off" : r.metrics_url().c_str());
   std::printf("tls:         %s\n", !r.tls() ? "off" : r.mutual_tls() ? "on, mutual" : "on");
   std::printf("auth:        %s\n", r.auth_required() ? "bearer token required" : "none");
-  std::printf("data dir:    %s\n", r.data_dir().empty() ? "none (memory only)" : r.data_dir().c_str());
+  std::printf("data dir:    %s\n",
+              r.data_dir().empty() ? "none (memory only)" : r.data_dir().c_str());
   std::printf("threads:     %u solver threads\n", r.solver_threads());
   std::printf(
       "limits:      %u sessions, %llu vertices/mesh, upload %llu MiB, message %llu MiB, memory "

@@ -66,9 +66,7 @@ CLI::App* add_edit_command(CLI::App& app, EditCall& call) {
   edit->add_option("session", call.session_id, "session id (deformctl create, sessions)")
       ->required();
   edit->add_option("--group", call.group, "handle group to move");
-  edit->add_option("--translate", call.translate, "translation x,y,z")
-      ->delimiter(',')
-      ->expected(3);
+  edit->add_option("--translate", call.translate, "translation x,y,z")->delimiter(',')->expected(3);
   edit->add_option("--rotate", call.rotate_deg, "rotation in degrees about --axis through --pivot");
   edit->add_option("--axis", call.axis, "rotation axis x,y,z")
       ->delimiter(',')

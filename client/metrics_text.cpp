@@ -61,7 +61,8 @@ namespace {
 
 // `s` ends with `suffix` and has something before it.
 bool ends_with(const std::string& s, const std::string& suffix) {
-  return s.size() > suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+  return s.size() > suffix.size() &&
+         s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
 // Splits `name{a="x",le="0.5"} 12` into the name, the labels without `le`, le, and the value.
@@ -152,7 +153,9 @@ MetricsSummary summarize_metrics(const std::string& text) {
 namespace {
 
 // The histogram's base name (without labels).
-std::string base_name(const std::string& key) { return key.substr(0, key.find('{')); }
+std::string base_name(const std::string& key) {
+  return key.substr(0, key.find('{'));
+}
 
 }  // namespace
 
@@ -167,7 +170,8 @@ std::string format_metrics_summary(const MetricsSummary& summary) {
   std::string out;
   char line[1024];
   auto add = [&](int n) {
-    if (n > 0) out.append(line, std::min<std::size_t>(static_cast<std::size_t>(n), sizeof line - 1));
+    if (n > 0)
+      out.append(line, std::min<std::size_t>(static_cast<std::size_t>(n), sizeof line - 1));
   };
   add(std::snprintf(line, sizeof line, "%-*s  %-5s %10s %12s %12s %12s %12s\n", nw, "HISTOGRAM",
                     "UNIT", "COUNT", "MEAN", "P50", "P90", "P99"));

@@ -1,10 +1,11 @@
 #include "server/config.h"
 
+#include <toml++/toml.h>
+
 #include <CLI/CLI.hpp>
 #include <cctype>
 #include <cstdio>
 #include <sstream>
-#include <toml++/toml.h>
 
 #include "server/version.h"
 
@@ -54,7 +55,8 @@ void add_server_options(CLI::App& app, ServerOptions& options, std::string& conf
   app.add_option("--threads", options.solver_threads,
                  "solver threads (0 = one per hardware thread)")
       ->capture_default_str();
-  app.add_option("--log-level", options.log.level, "trace, debug, info, warn, error, critical or off")
+  app.add_option("--log-level", options.log.level,
+                 "trace, debug, info, warn, error, critical or off")
       ->capture_default_str()
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));
   app.add_option("--log-format", options.log.format,
@@ -138,7 +140,8 @@ void add_server_options(CLI::App& app, ServerOptions& options, std::string& conf
                  "most parts per frame (0 = one per hardware thread)")
       ->capture_default_str()
       ->check(CLI::Range(0, 64));
-  app.add_option("--shutdown-grace", options.shutdown_grace_s, "seconds open calls get to finish on SIGINT/SIGTERM")
+  app.add_option("--shutdown-grace", options.shutdown_grace_s,
+                 "seconds open calls get to finish on SIGINT/SIGTERM")
       ->capture_default_str();
   app.add_option("--metrics-address", options.metrics_address,
                  "host:port of the Prometheus /metrics endpoint (empty disables it)")
@@ -159,7 +162,8 @@ void add_server_options(CLI::App& app, ServerOptions& options, std::string& conf
   app.add_option("--tokens", options.security.tokens_file,
                  "file of 'TOKEN IDENTITY' lines: every call needs 'authorization: Bearer TOKEN'")
       ->check(CLI::ExistingFile);
-  app.add_option("--port-file", options.port_file, "write the bound port to this file once listening");
+  app.add_option("--port-file", options.port_file,
+                 "write the bound port to this file once listening");
   for (CLI::Option* o : app.get_options()) {
     if (is_setting(*o)) o->envname(env_name(o->get_single_name()));
   }
@@ -175,8 +179,8 @@ Status apply_config_file(CLI::App& app, const std::string& path) {
   try {
     table = toml::parse_file(path);
   } catch (const toml::parse_error& e) {
-    return invalid_argument("config " + path + ":" + std::to_string(e.source().begin.line) +
-                            ": " + std::string(e.description()));
+    return invalid_argument("config " + path + ":" + std::to_string(e.source().begin.line) + ": " +
+                            std::string(e.description()));
   }
   for (auto&& [key, node] : table) {
     const std::string name(key.str());
@@ -185,7 +189,8 @@ Status apply_config_file(CLI::App& app, const std::string& path) {
     if (option == nullptr || !is_setting(*option))
       return invalid_argument(where + ": unknown key '" + name + "' (see deformd --help)");
     auto text = value_text(node);
-    if (!text.is_ok()) return invalid_argument(where + ": '" + name + "': " + text.status().message());
+    if (!text.is_ok())
+      return invalid_argument(where + ": '" + name + "': " + text.status().message());
     if (option->count() > 0) continue;  // a flag or the environment set it
     try {
       option->add_result(*text);

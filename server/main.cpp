@@ -40,8 +40,8 @@ int main(int argc, char** argv) {
   int sig = 0;
   sigwait(&signals, &sig);
   spdlog::info("received {}, shutting down", sig == SIGINT ? "SIGINT" : "SIGTERM");
-  const bool saved =
-      (*server)->shutdown(std::chrono::milliseconds(static_cast<long>(options.shutdown_grace_s * 1000)));
+  const bool saved = (*server)->shutdown(
+      std::chrono::milliseconds(static_cast<long>(options.shutdown_grace_s * 1000)));
   (*server)->wait();
   return saved ? 0 : 1;  // a final snapshot that failed loses sessions: say so to the supervisor
 }

@@ -20,7 +20,9 @@
 namespace deform {
 namespace {
 
-std::string deformctl() { return testing::binary_path("deformctl"); }
+std::string deformctl() {
+  return testing::binary_path("deformctl");
+}
 
 TEST(DeformctlCli, GlobalOptionsGoBeforeOrAfterTheSubcommandAndAreInItsHelp) {
   testing::Deformd deformd;
@@ -53,10 +55,10 @@ TEST(DeformctlCli, DeformRefusesAnUnknownOutputExtensionBeforeAnyCall) {
   const std::string out = dir.path() + "/k.txt";
   std::string output;
   // No server listens there: the refusal must come before any connection attempt.
-  const int code = testing::run_command(
-      {deformctl(), "--server", "127.0.0.1:1", "--timeout", "2", "deform",
-       testing::shared_path("scenarios/knight-dance.json"), "--out", out},
-      &output);
+  const int code =
+      testing::run_command({deformctl(), "--server", "127.0.0.1:1", "--timeout", "2", "deform",
+                            testing::shared_path("scenarios/knight-dance.json"), "--out", out},
+                           &output);
   EXPECT_NE(code, 0) << output;
   EXPECT_NE(output.find("cannot tell the mesh format of '" + out + "'"), std::string::npos)
       << output;
@@ -134,9 +136,8 @@ TEST(DeformctlCli, EditMovesAHandleGroupOfAnExistingSession) {
   ASSERT_FALSE(id.empty()) << output;
 
   const std::string out = dir.path() + "/moved.obj";
-  ASSERT_EQ(testing::run_command({deformctl(), "edit", id, "--server", deformd.address(),
-                                  "--group", "top", "--translate", "0.3,0,0.1", "--out", out,
-                                  "--mesh", mesh},
+  ASSERT_EQ(testing::run_command({deformctl(), "edit", id, "--server", deformd.address(), "--group",
+                                  "top", "--translate", "0.3,0,0.1", "--out", out, "--mesh", mesh},
                                  &output),
             0)
       << output;
@@ -153,8 +154,8 @@ TEST(DeformctlCli, EditMovesAHandleGroupOfAnExistingSession) {
   }
   for (int v : base_ids) EXPECT_LT((X.row(v) - bar.V.row(v)).norm(), tol) << "vertex " << v;
 
-  EXPECT_NE(testing::run_command({deformctl(), "edit", id, "--server", deformd.address(),
-                                  "--group", "nope", "--translate", "0,0,1"},
+  EXPECT_NE(testing::run_command({deformctl(), "edit", id, "--server", deformd.address(), "--group",
+                                  "nope", "--translate", "0,0,1"},
                                  &output),
             0);
   EXPECT_NE(output.find("NOT_FOUND"), std::string::npos) << output;
