@@ -24,6 +24,15 @@ std::string deformctl() {
   return testing::binary_path("deformctl");
 }
 
+// The session id `deformctl create` prints: its stdout line of 16 hex digits (the figures it
+// prints on stderr come in the same combined output). Empty when there is none.
+std::string session_id_of(const std::string& output) {
+  std::istringstream lines(output);
+  for (std::string l; std::getline(lines, l);)
+    if (l.size() == 16 && l.find_first_not_of("0123456789abcdef") == std::string::npos) return l;
+  return "";
+}
+
 TEST(DeformctlCli, GlobalOptionsGoBeforeOrAfterTheSubcommandAndAreInItsHelp) {
   testing::Deformd deformd;
   std::string output;
@@ -128,11 +137,7 @@ TEST(DeformctlCli, EditMovesAHandleGroupOfAnExistingSession) {
                                  &output),
             0)
       << output;
-  // The id is stdout's line (16 hex digits); the figures on stderr come in the same output.
-  std::string id;
-  std::istringstream lines(output);
-  for (std::string l; id.empty() && std::getline(lines, l);)
-    if (l.size() == 16 && l.find_first_not_of("0123456789abcdef") == std::string::npos) id = l;
+  const std::string id = session_id_of(output);
   ASSERT_FALSE(id.empty()) << output;
 
   const std::string out = dir.path() + "/moved.obj";
@@ -160,6 +165,30 @@ TEST(DeformctlCli, EditMovesAHandleGroupOfAnExistingSession) {
             0);
   EXPECT_NE(output.find("NOT_FOUND"), std::string::npos) << output;
   EXPECT_NE(output.find("'nope'"), std::string::npos) << output;
+}
+
+// `edit ID --scenario`: a scenario's frames streamed to a session created with its groups; every
+// update is answered and every frame's checksum matches.
+TEST(DeformctlCli, EditPlaysAScenarioOnAnExistingSession) {
+  DEFORM_REQUIRE_SHARED("scenarios/knight-dance.json");
+  testing::Deformd deformd;
+  const std::string scenario = testing::shared_path("scenarios/knight-dance.json");
+  std::string output;
+  ASSERT_EQ(
+      testing::run_command({deformctl(), "--server", deformd.address(), "create",
+                            testing::shared_path("meshes/knight.off"), "--groups-from", scenario},
+                           &output),
+      0)
+      << output;
+  const std::string id = session_id_of(output);
+  ASSERT_FALSE(id.empty()) << output;
+  ASSERT_EQ(testing::run_command(
+                {deformctl(), "--server", deformd.address(), "edit", id, "--scenario", scenario},
+                &output),
+            0)
+      << output;
+  EXPECT_NE(output.find("90 updates answered"), std::string::npos) << output;
+  EXPECT_NE(output.find("0 checksum mismatches"), std::string::npos) << output;
 }
 
 }  // namespace

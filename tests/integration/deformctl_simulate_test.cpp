@@ -24,9 +24,19 @@ TEST(DeformctlSimulate, PlaysAScenarioDragOnASessionThatStepsByItself) {
   testing::Deformd deformd;
   testing::TempDir dir("deformctl-simulate");
   const std::string report = dir.path() + "/report.json", out = dir.path() + "/knight.obj";
-  const std::vector<std::string> cmd = {
-      testing::binary_path("deformctl"), "--server", deformd.address(), "simulate", scenario,
-      "--duration", "2", "--integrator", "rk4", "--report", report, "--out", out};
+  const std::vector<std::string> cmd = {testing::binary_path("deformctl"),
+                                        "--server",
+                                        deformd.address(),
+                                        "simulate",
+                                        scenario,
+                                        "--duration",
+                                        "2",
+                                        "--integrator",
+                                        "rk4",
+                                        "--report",
+                                        report,
+                                        "--out",
+                                        out};
   std::string output;
   ASSERT_EQ(testing::run_command(cmd, &output), 0) << output;
   EXPECT_NE(output.find("simulated in"), std::string::npos) << output;
@@ -68,9 +78,8 @@ TEST(DeformctlSimulate, RefusesAMethodThatIsNotSimulated) {
   if (!std::ifstream(scenario)) GTEST_SKIP() << "no shared scenarios";
   testing::Deformd deformd;
   std::string output;
-  EXPECT_NE(testing::run_command({testing::binary_path("deformctl"), "--server",
-                                  deformd.address(), "simulate", scenario, "--method", "arap",
-                                  "--duration", "0.5"},
+  EXPECT_NE(testing::run_command({testing::binary_path("deformctl"), "--server", deformd.address(),
+                                  "simulate", scenario, "--method", "arap", "--duration", "0.5"},
                                  &output),
             0);
   EXPECT_NE(output.find("INVALID_ARGUMENT"), std::string::npos) << output;
