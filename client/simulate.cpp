@@ -166,27 +166,27 @@ nlohmann::json simulate_report(const Scenario& scenario, const SimulateOptions& 
   json opts = json::object();
   for (const auto& [k, v] : r.created.options()) opts[k] = v;
   const double n = static_cast<double>(r.frames.size());
-  return {{"scenario", scenario.name},
-          {"method", r.created.method()},
-          {"options", opts},
-          {"vertices", r.vertex_count},
-          {"drag_fps", options.drag_fps},
-          {"time_scale", options.time_scale > 0 ? options.time_scale : 1.0},
-          {"wall_s", r.wall_s},
-          {"simulated_s", r.simulated_s},
-          {"real_time_factor", r.wall_s > 0 ? r.simulated_s / r.wall_s : 0.0},
-          {"simulated_frames", r.simulated_frames},
-          {"frames_received", r.frames.size()},
-          {"frames_per_s", r.wall_s > 0 ? n / r.wall_s : 0.0},
-          {"frames_late", r.frames_late},
-          {"frames_dropped", r.frames_dropped},
-          {"update_latency_ms", summary(r.update_latency)},
-          {"step_ms", summary(summarize(step_ms))},
-          {"late_ms", summary(summarize(late_ms))},
-          {"bits_per_vertex", n > 0 && r.vertex_count > 0
-                                  ? 8.0 * static_cast<double>(r.bytes) / n / r.vertex_count
-                                  : 0.0},
-          {"frames", frames}};
+  return {
+      {"scenario", scenario.name},
+      {"method", r.created.method()},
+      {"options", opts},
+      {"vertices", r.vertex_count},
+      {"drag_fps", options.drag_fps},
+      {"time_scale", options.time_scale > 0 ? options.time_scale : 1.0},
+      {"wall_s", r.wall_s},
+      {"simulated_s", r.simulated_s},
+      {"real_time_factor", r.wall_s > 0 ? r.simulated_s / r.wall_s : 0.0},
+      {"simulated_frames", r.simulated_frames},
+      {"frames_received", r.frames.size()},
+      {"frames_per_s", r.wall_s > 0 ? n / r.wall_s : 0.0},
+      {"frames_late", r.frames_late},
+      {"frames_dropped", r.frames_dropped},
+      {"update_latency_ms", summary(r.update_latency)},
+      {"step_ms", summary(summarize(step_ms))},
+      {"late_ms", summary(summarize(late_ms))},
+      {"bits_per_vertex",
+       n > 0 && r.vertex_count > 0 ? 8.0 * static_cast<double>(r.bytes) / n / r.vertex_count : 0.0},
+      {"frames", frames}};
 }
 
 }  // namespace deform::client

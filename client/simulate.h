@@ -27,10 +27,10 @@ struct SimulateOptions {
 
 /// One frame the server streamed.
 struct SimulatedFrame {
-  double t_ms = 0;          ///< attach -> frame decoded
-  double simulated_s = 0;   ///< simulated time after it
-  int simulated_frames = 0; ///< frames of simulated time its step integrated
-  double late_ms = 0;       ///< the step's start after its frame was due
+  double t_ms = 0;           ///< attach -> frame decoded
+  double simulated_s = 0;    ///< simulated time after it
+  int simulated_frames = 0;  ///< frames of simulated time its step integrated
+  double late_ms = 0;        ///< the step's start after its frame was due
   double solve_ms = 0, encode_ms = 0;
   std::size_t bytes = 0;
   std::uint64_t sequence = 0;  ///< newest update included
