@@ -205,8 +205,10 @@ class Client:
         return enum_name(health_pb.HealthCheckResponse.ServingStatus.DESCRIPTOR, r.status)
 
     def info(self) -> Record:
-        """The server's version and limits (ServerInfo: version, draco_version,
-        max_message_bytes, max_sessions, solver_threads, snapshot_failures, ...)."""
+        """The server's version, state and limits (ServerInfo: version, draco_version,
+        listen_address, metrics_url, tls, mutual_tls, auth_required, data_dir, uptime_s,
+        max_message_bytes, max_sessions, max_memory_bytes, solver_threads,
+        snapshot_failures, ...)."""
         return to_record(self._call(self.stub.GetServerInfo, pb.GetServerInfoRequest()))
 
     def methods(self) -> List[Record]:
