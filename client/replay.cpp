@@ -230,6 +230,30 @@ grpc::Status scenario_header(const Scenario& scenario, const std::string& method
   return grpc::Status::OK;
 }
 
+grpc::Status ScenarioSession::create(DeformClient& client, const Scenario& scenario,
+                                     const std::string& method, const MethodOptions& options,
+                                     const std::string& label, double quantization, bool keep,
+                                     ScenarioSession* out) {
+  MeshUpload upload;
+  if (grpc::Status s = load_upload(scenario.mesh_path, &upload); !s.ok()) return s;
+  v1::CreateSessionHeader header;
+  std::vector<AuxUpload> inputs;
+  if (grpc::Status s = scenario_header(scenario, method, options, &header, &inputs); !s.ok())
+    return s;
+  header.set_label(label);
+  header.set_quantization(quantization);
+  if (grpc::Status s = client.create_session(upload, header, &out->created_, 1u << 20, inputs);
+      !s.ok())
+    return s;
+  out->client_ = &client;
+  out->keep_ = keep;
+  return grpc::Status::OK;
+}
+
+ScenarioSession::~ScenarioSession() {
+  if (client_ && !keep_) (void)client_->close_session(created_.session_id());
+}
+
 std::string scenario_method(const Scenario& scenario, const std::string& method) {
   return method.empty() ? scenario.default_method() : method;
 }
@@ -237,29 +261,16 @@ std::string scenario_method(const Scenario& scenario, const std::string& method)
 grpc::Status replay(DeformClient& client, const Scenario& scenario, const ReplayOptions& options,
                     ReplayResult* result, const ReplayProgress& progress) {
   const auto wall_start = Clock::now();
-  MeshUpload upload;
-  if (grpc::Status s = load_upload(scenario.mesh_path, &upload); !s.ok()) return s;
-  v1::CreateSessionHeader header;
-  std::vector<AuxUpload> inputs;
-  if (grpc::Status s = scenario_header(scenario, options.method, options.options, &header, &inputs);
+  ScenarioSession session;
+  if (grpc::Status s =
+          ScenarioSession::create(client, scenario, options.method, options.options,
+                                  options.label.empty() ? "replay " + scenario.name : options.label,
+                                  options.quantization, options.keep_session, &session);
       !s.ok())
     return s;
-  header.set_label(options.label.empty() ? "replay " + scenario.name : options.label);
-  header.set_quantization(options.quantization);
-  if (grpc::Status s = client.create_session(upload, header, &result->created, 1u << 20, inputs);
-      !s.ok())
-    return s;
-  result->session_id = result->created.session_id();
+  result->created = session.created();
+  result->session_id = session.id();
   result->vertex_count = static_cast<int>(result->created.vertex_count());
-
-  struct CloseOnExit {
-    DeformClient& client;
-    const std::string& id;
-    bool keep;
-    ~CloseOnExit() {
-      if (!keep) (void)client.close_session(id);
-    }
-  } close_on_exit{client, result->session_id, options.keep_session};
 
   v1::Attach attach;
   attach.set_session_id(result->session_id);

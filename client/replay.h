@@ -125,6 +125,30 @@ grpc::Status scenario_controls(const Scenario& scenario, v1::DeformRequest* requ
 grpc::Status scenario_header(const Scenario& scenario, const std::string& method,
                              const MethodOptions& options, v1::CreateSessionHeader* header,
                              std::vector<AuxUpload>* inputs);
+/// A session made from a scenario (its mesh and scenario_header), closed when this goes away
+/// unless it is kept.
+class ScenarioSession {
+ public:
+  ScenarioSession() = default;
+  ScenarioSession(const ScenarioSession&) = delete;
+  ScenarioSession& operator=(const ScenarioSession&) = delete;
+  ~ScenarioSession();
+
+  /// Uploads the scenario's mesh (and control structure) and creates the session. Errors:
+  /// reading the files, and CreateSession's.
+  static grpc::Status create(DeformClient& client, const Scenario& scenario,
+                             const std::string& method, const MethodOptions& options,
+                             const std::string& label, double quantization, bool keep,
+                             ScenarioSession* out);
+  const v1::CreateSessionResponse& created() const { return created_; }
+  const std::string& id() const { return created_.session_id(); }
+
+ private:
+  DeformClient* client_ = nullptr;
+  v1::CreateSessionResponse created_;
+  bool keep_ = false;
+};
+
 /// `method`, or the scenario's default method when it is empty.
 std::string scenario_method(const Scenario& scenario, const std::string& method);
 

@@ -29,27 +29,16 @@ grpc::Status simulate(DeformClient& client, const Scenario& scenario,
   }
   if (options.drag_fps <= 0)
     return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "the drag rate must be positive");
-  MeshUpload upload;
-  if (grpc::Status s = load_upload(scenario.mesh_path, &upload); !s.ok()) return s;
-  v1::CreateSessionHeader header;
-  std::vector<AuxUpload> inputs;
-  if (grpc::Status s = scenario_header(scenario, options.method, options.options, &header, &inputs);
+  ScenarioSession session;
+  if (grpc::Status s = ScenarioSession::create(
+          client, scenario, options.method, options.options,
+          options.label.empty() ? "simulate " + scenario.name : options.label, 0,
+          options.keep_session, &session);
       !s.ok())
     return s;
-  header.set_label(options.label.empty() ? "simulate " + scenario.name : options.label);
-  if (grpc::Status s = client.create_session(upload, header, &result->created, 1u << 20, inputs);
-      !s.ok())
-    return s;
-  result->session_id = result->created.session_id();
+  result->created = session.created();
+  result->session_id = session.id();
   result->vertex_count = static_cast<int>(result->created.vertex_count());
-  struct CloseOnExit {
-    DeformClient& client;
-    const std::string& id;
-    bool keep;
-    ~CloseOnExit() {
-      if (!keep) (void)client.close_session(id);
-    }
-  } close_on_exit{client, result->session_id, options.keep_session};
 
   v1::SessionInfo info;
   if (grpc::Status s = client.get_session(result->session_id, &info); !s.ok()) return s;
