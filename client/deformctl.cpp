@@ -494,6 +494,14 @@ const char* state_name(v1::SessionInfo::State s) {
   }
 }
 
+const char* clock_name(v1::Simulation::ClockState c) {
+  switch (c) {
+    case v1::Simulation::CLOCK_STATE_RUNNING: return "running";
+    case v1::Simulation::CLOCK_STATE_PAUSED: return "paused";
+    default: return "detached";
+  }
+}
+
 int run_sessions(const Common& common, bool json_out) {
   DeformClient client(common.connect());
   v1::ListSessionsResponse r;
@@ -511,6 +519,14 @@ int run_sessions(const Common& common, bool json_out) {
                    {"updates_dropped", s.updates_dropped()},
                    {"memory_bytes", s.memory_bytes()},
                    {"idle_seconds", s.idle_seconds()}});
+      if (s.has_simulation()) {
+        const v1::Simulation& sim = s.simulation();
+        a.back()["simulation"] = {{"clock", clock_name(sim.clock())},
+                                  {"simulated_seconds", sim.simulated_seconds()},
+                                  {"frames", sim.frames()},
+                                  {"frames_late", sim.frames_late()},
+                                  {"frames_dropped", sim.frames_dropped()}};
+      }
     }
     std::printf("%s\n", a.dump(2).c_str());
     return 0;
@@ -522,6 +538,13 @@ int run_sessions(const Common& common, bool json_out) {
                 s.method().c_str(), state_name(s.state()), s.vertex_count(),
                 static_cast<unsigned long long>(s.frames_sent()),
                 static_cast<double>(s.memory_bytes()) / (1 << 20), s.label().c_str());
+    if (s.has_simulation()) {
+      const v1::Simulation& sim = s.simulation();
+      std::printf("%-17s simulated %.2f s (%llu frames, %llu late, %llu dropped), clock %s\n", "",
+                  sim.simulated_seconds(), static_cast<unsigned long long>(sim.frames()),
+                  static_cast<unsigned long long>(sim.frames_late()),
+                  static_cast<unsigned long long>(sim.frames_dropped()), clock_name(sim.clock()));
+    }
   }
   return 0;
 }
@@ -1021,6 +1044,8 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   sim->add_option("--report", sim_report, "write a JSON report (every frame's figures)");
   sim->add_option("--out", sim_out, "write the last frame's mesh (.obj .off .ply .stl .drc)");
+  sim->add_flag("--keep", sim_options.keep_session,
+                "leave the session open at the end (detached: its clock stands still)");
   sim->add_flag("--quiet", quiet, "print nothing but errors");
 
   auto* metrics = app.add_subcommand("metrics", "summarize the server's Prometheus metrics");
