@@ -75,6 +75,9 @@ add_dependencies(deform_server_process_tests deformd deformd-decode deformd-deco
 
 # docker/Dockerfile's runtime stage against the built binaries (no Docker engine here): every
 # copied file exists and every shared library they load comes from an installed package.
-add_test(NAME docker_image_libraries
-         COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/check_docker.py ${CMAKE_BINARY_DIR})
-set_tests_properties(docker_image_libraries PROPERTIES LABELS integration TIMEOUT 120)
+# Not in sanitizer builds: their binaries load the sanitizers' runtimes, which no image ships.
+if(NOT DEFORM_SANITIZE)
+  add_test(NAME docker_image_libraries
+           COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/check_docker.py ${CMAKE_BINARY_DIR})
+  set_tests_properties(docker_image_libraries PROPERTIES LABELS integration TIMEOUT 120)
+endif()

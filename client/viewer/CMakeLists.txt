@@ -34,6 +34,12 @@ add_library(deform_imgui_backends STATIC ${DEFORM_IMGUI_BACKENDS}/imgui_impl_glf
 target_include_directories(deform_imgui_backends PUBLIC ${DEFORM_IMGUI_BACKEND_HEADERS})
 target_link_libraries(deform_imgui_backends PUBLIC PkgConfig::IMGUI glfw ${CMAKE_DL_LIBS})
 target_compile_options(deform_imgui_backends PRIVATE -w)
+# Debian's imgui 1.86 OpenGL loader fills its function table past the union's declared length
+# (imgui_impl_opengl3_loader.h load_procs): harmless in practice, but UBSan's bounds check stops
+# on it. Third-party code: that one check is off for these two files in sanitizer builds.
+if(DEFORM_SANITIZE MATCHES "undefined")
+  target_compile_options(deform_imgui_backends PRIVATE -fno-sanitize=bounds)
+endif()
 
 add_executable(deform-view main.cpp)
 target_link_libraries(deform-view PRIVATE deform_viewer deform_imgui_backends OpenGL::OpenGL

@@ -131,6 +131,13 @@ class ViewerSession : public ::testing::Test {
     // Mesa's software rasterizer: the same pixels on every machine, GPU or not.
     setenv("LIBGL_ALWAYS_SOFTWARE", "1", 1);
     unsetenv("DEFORM_TOKEN");  // the token test decides who has one
+    // Under AddressSanitizer (scripts/sanitize.sh): Mesa's DRI driver, which libEGL/GLX load
+    // and unload, leaves a few allocations that LeakSanitizer can only attribute to an unloaded
+    // module, which no suppression can name. The viewer's own code is checked for leaks by
+    // deform_viewer_model_tests; the GL client runs here without leak checking (the last
+    // occurrence of a flag wins).
+    if (const char* asan = std::getenv("ASAN_OPTIONS"))
+      setenv("ASAN_OPTIONS", (std::string(asan) + ":detect_leaks=0").c_str(), 1);
     bar_ = standing_bar();
     mesh_path_ = dir_.file("bar.obj");
     ASSERT_TRUE(write_mesh_file(Mesh(bar_), mesh_path_).is_ok());
