@@ -43,6 +43,9 @@ ScriptRunner::State ScriptRunner::step() {
       const auto now = client::Clock::now();
       if (c.kind == ScriptCommand::Kind::WaitFrames) {
         if (viewer_.frames_since_update() >= wait_frames_) {
+          // Take the frame now: the commands that follow in this step (screenshot, save) must
+          // see it, not the one the window loop pulled before the wait ended.
+          viewer_.update();
           waiting_ = false;
           continue;
         }
