@@ -25,6 +25,9 @@ set -euo pipefail
 #   libegl-mesa0 libgl1-mesa-dri  Mesa's software OpenGL (llvmpipe) behind EGL and GLX, no GPU needed
 #   libpng-dev          deform-view's screenshots (PNG files written and read back by its tests)
 #   xvfb xauth          a virtual X display for deform-view's scripted-session test (xvfb-run)
+#   libhiredis-dev      deformd --redis: session snapshots and leases in Redis (server/redis_store.cpp)
+#   redis-server        the Redis that the replica tests start on loopback
+#   nginx-light         the gRPC load balancer in front of replicas (deploy/, tests/cluster)
 packages=(
   build-essential cmake ninja-build ccache pkg-config git
   libeigen3-dev libsuitesparse-dev libopenblas-dev
@@ -35,6 +38,7 @@ packages=(
   python3 python3-grpcio python3-protobuf openssl
   pybind11-dev python3-dev python3-numpy python3-pip python3-setuptools python3-wheel
   libglfw3-dev libimgui-dev libegl-dev libegl-mesa0 libgl1-mesa-dri libpng-dev xvfb xauth
+  libhiredis-dev redis-server nginx-light
 )
 if [[ -n "${DEFORM_EXTRA_PACKAGES:-}" ]]; then
   read -r -a extra <<<"${DEFORM_EXTRA_PACKAGES}"
