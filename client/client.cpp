@@ -7,6 +7,7 @@
 #include <cstring>
 #include <fstream>
 #include <sstream>
+#include <thread>
 
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "io/frame_codec.h"
@@ -153,10 +154,46 @@ DeformClient::DeformClient(const ConnectOptions& options)
 DeformClient::DeformClient(std::shared_ptr<grpc::Channel> channel, const ConnectOptions& options)
     : options_(options), channel_(std::move(channel)), stub_(v1::Deformation::NewStub(channel_)) {}
 
-void DeformClient::prepare(grpc::ClientContext& context, bool deadline) const {
+void DeformClient::prepare(grpc::ClientContext& context, bool deadline,
+                           const std::string& session_id) const {
   if (deadline) context.set_deadline(std::chrono::system_clock::now() + options_.timeout);
   // Metadata rather than CallCredentials: gRPC drops call credentials on insecure channels.
   if (!options_.token.empty()) context.AddMetadata("authorization", "Bearer " + options_.token);
+  if (!session_id.empty()) context.AddMetadata("x-deform-session", session_id);
+}
+
+bool retryable(const grpc::Status& status) {
+  return status.error_code() == grpc::StatusCode::UNAVAILABLE;
+}
+
+bool retryable_stream(const grpc::Status& status) {
+  switch (status.error_code()) {
+    case grpc::StatusCode::UNAVAILABLE: return true;
+    case grpc::StatusCode::INTERNAL:
+    case grpc::StatusCode::UNKNOWN: {
+      // A proxy whose upstream died resets the stream; the server's own INTERNAL errors say
+      // something else and are not retried.
+      const std::string& m = status.error_message();
+      return m.find("RST_STREAM") != std::string::npos ||
+             m.find("Stream removed") != std::string::npos ||
+             m.find("Received http2 header with status") != std::string::npos ||
+             m.find("Socket closed") != std::string::npos;
+    }
+    default: return false;
+  }
+}
+
+Backoff::Backoff(std::chrono::milliseconds budget) : deadline_(Clock::now() + budget) {}
+
+bool Backoff::wait() {
+  thread_local std::minstd_rand rng(std::random_device{}());
+  // Jitter keeps many clients that lost the same replica from retrying in lockstep.
+  std::uniform_real_distribution<double> jitter(0.8, 1.2);
+  const auto sleep = std::chrono::duration_cast<Clock::duration>(delay_ * jitter(rng));
+  if (Clock::now() + sleep > deadline_) return false;
+  std::this_thread::sleep_for(sleep);
+  delay_ = std::min(delay_ * 2, std::chrono::milliseconds(1000));
+  return true;
 }
 
 namespace {
@@ -220,6 +257,15 @@ grpc::Status DeformClient::create_session(const MeshUpload& mesh,
                                           const v1::CreateSessionHeader& header,
                                           v1::CreateSessionResponse* out, std::size_t chunk_bytes,
                                           const std::vector<AuxUpload>& inputs) {
+  // A retried upload starts over: a server that was unavailable kept nothing of it.
+  return retrying([&] { return create_session_once(mesh, header, out, chunk_bytes, inputs); });
+}
+
+grpc::Status DeformClient::create_session_once(const MeshUpload& mesh,
+                                               const v1::CreateSessionHeader& header,
+                                               v1::CreateSessionResponse* out,
+                                               std::size_t chunk_bytes,
+                                               const std::vector<AuxUpload>& inputs) {
   grpc::ClientContext context;
   set_deadline(context);
   auto writer = stub_->CreateSession(&context, out);
@@ -258,53 +304,67 @@ grpc::Status DeformClient::create_session(const MeshUpload& mesh,
 grpc::Status DeformClient::set_groups(const std::string& session_id,
                                       const std::vector<v1::VertexGroup>& groups,
                                       v1::SetGroupsResponse* out) {
-  grpc::ClientContext context;
-  set_deadline(context);
   v1::SetGroupsRequest request;
   request.set_session_id(session_id);
   for (const auto& g : groups) *request.add_groups() = g;
-  return stub_->SetGroups(&context, request, out);
+  return retrying([&] {
+    grpc::ClientContext context;
+    prepare(context, true, session_id);
+    return stub_->SetGroups(&context, request, out);
+  });
 }
 
 grpc::Status DeformClient::get_session(const std::string& session_id, v1::SessionInfo* out) {
-  grpc::ClientContext context;
-  set_deadline(context);
   v1::GetSessionRequest request;
   request.set_session_id(session_id);
-  return stub_->GetSession(&context, request, out);
+  return retrying([&] {
+    grpc::ClientContext context;
+    prepare(context, true, session_id);
+    return stub_->GetSession(&context, request, out);
+  });
 }
 
 grpc::Status DeformClient::list_sessions(v1::ListSessionsResponse* out) {
-  grpc::ClientContext context;
-  set_deadline(context);
-  return stub_->ListSessions(&context, v1::ListSessionsRequest(), out);
+  return retrying([&] {
+    grpc::ClientContext context;
+    set_deadline(context);
+    return stub_->ListSessions(&context, v1::ListSessionsRequest(), out);
+  });
 }
 
 grpc::Status DeformClient::close_session(const std::string& session_id) {
-  grpc::ClientContext context;
-  set_deadline(context);
   v1::CloseSessionRequest request;
   request.set_session_id(session_id);
   v1::CloseSessionResponse response;
-  return stub_->CloseSession(&context, request, &response);
+  return retrying([&] {
+    grpc::ClientContext context;
+    prepare(context, true, session_id);
+    return stub_->CloseSession(&context, request, &response);
+  });
 }
 
 grpc::Status DeformClient::list_methods(v1::ListMethodsResponse* out) {
-  grpc::ClientContext context;
-  set_deadline(context);
-  return stub_->ListMethods(&context, v1::ListMethodsRequest(), out);
+  return retrying([&] {
+    grpc::ClientContext context;
+    set_deadline(context);
+    return stub_->ListMethods(&context, v1::ListMethodsRequest(), out);
+  });
 }
 
 grpc::Status DeformClient::server_info(v1::ServerInfo* out) {
-  grpc::ClientContext context;
-  set_deadline(context);
-  return stub_->GetServerInfo(&context, v1::GetServerInfoRequest(), out);
+  return retrying([&] {
+    grpc::ClientContext context;
+    set_deadline(context);
+    return stub_->GetServerInfo(&context, v1::GetServerInfoRequest(), out);
+  });
 }
 
 grpc::Status DeformClient::deform(const v1::DeformRequest& request, v1::DeformResponse* out) {
-  grpc::ClientContext context;
-  set_deadline(context);
-  return stub_->Deform(&context, request, out);
+  return retrying([&] {
+    grpc::ClientContext context;
+    set_deadline(context);
+    return stub_->Deform(&context, request, out);
+  });
 }
 
 grpc::Status DeformClient::health(const std::string& service, bool* serving) {
@@ -324,41 +384,86 @@ grpc::Status DeformClient::health(const std::string& service, bool* serving) {
 grpc::Status EditClient::open(DeformClient& client, const v1::Attach& attach,
                               std::unique_ptr<EditClient>* out, const ResumePoint* resume) {
   std::unique_ptr<EditClient> e(new EditClient());
-  client.prepare(e->context_, /*deadline=*/false);  // streams live as long as the user edits
-  e->stream_ = client.stub().Edit(&e->context_);
-  v1::EditRequest request;
-  *request.mutable_attach() = attach;
-  request.mutable_attach()->set_accept_parts(true);  // apply() decodes payload_parts
-  if (resume && resume->frame_id > 0) {
-    request.mutable_attach()->set_resume_frame_id(resume->frame_id);
-    request.mutable_attach()->set_resume_checksum(state_checksum(resume->state));
-    e->history_[resume->frame_id] = resume->state;
-    e->state_ = resume->state;
-    e->last_frame_id_ = resume->frame_id;
-  }
-  if (!e->stream_->Write(request)) return e->stream_->Finish();
-  v1::EditResponse response;
-  if (!e->stream_->Read(&response)) return e->stream_->Finish();
-  if (!response.has_attached()) {
-    e->context_.TryCancel();
-    return grpc::Status(grpc::StatusCode::INTERNAL,
-                        "the server did not answer attach with 'attached'");
-  }
-  e->attached_ = response.attached();
-  e->grid_.origin =
-      Eigen::Vector3d(e->attached_.grid().origin().x(), e->attached_.grid().origin().y(),
-                      e->attached_.grid().origin().z());
-  e->grid_.step = e->attached_.grid().step();
-  if (!e->attached_.resumed()) {
-    e->history_.clear();
-    e->state_.assign(3 * static_cast<std::size_t>(e->attached_.vertex_count()), 0);
-  }
+  e->client_ = &client;
+  e->attach_ = attach;
+  e->attach_.set_accept_parts(true);  // apply() decodes payload_parts
+  if (grpc::Status s = e->attach(resume); !s.ok()) return s;
   *out = std::move(e);
   return grpc::Status::OK;
 }
 
+grpc::Status EditClient::attach(const ResumePoint* resume) {
+  stream_.reset();  // a stream refers to its context: drop it first
+  context_ = std::make_unique<grpc::ClientContext>();
+  // No deadline: streams live as long as the user edits.
+  client_->prepare(*context_, /*deadline=*/false, attach_.session_id());
+  stream_ = client_->stub().Edit(context_.get());
+  ended_.reset();
+  v1::EditRequest request;
+  *request.mutable_attach() = attach_;
+  if (resume && resume->frame_id > 0) {
+    request.mutable_attach()->set_resume_frame_id(resume->frame_id);
+    request.mutable_attach()->set_resume_checksum(state_checksum(resume->state));
+    history_[resume->frame_id] = resume->state;
+    state_ = resume->state;
+    last_frame_id_ = resume->frame_id;
+  }
+  if (!stream_->Write(request)) return stream_->Finish();
+  v1::EditResponse response;
+  if (!stream_->Read(&response)) return stream_->Finish();
+  if (!response.has_attached()) {
+    context_->TryCancel();
+    return grpc::Status(grpc::StatusCode::INTERNAL,
+                        "the server did not answer attach with 'attached'");
+  }
+  attached_ = response.attached();
+  grid_.origin = Eigen::Vector3d(attached_.grid().origin().x(), attached_.grid().origin().y(),
+                                 attached_.grid().origin().z());
+  grid_.step = attached_.grid().step();
+  if (!attached_.resumed()) {
+    history_.clear();
+    state_.assign(3 * static_cast<std::size_t>(attached_.vertex_count()), 0);
+  }
+  return grpc::Status::OK;
+}
+
+bool EditClient::reconnect() {
+  Reconnection r;
+  r.broke = Clock::now();
+  std::lock_guard lock(write_mu_);  // writers wait for the new stream
+  r.cause = stream_->Finish();
+  ended_ = r.cause;
+  if (cancelled_ || writes_done_ || client_->options().retry_for.count() <= 0 ||
+      !retryable_stream(r.cause))
+    return false;
+  Backoff backoff(client_->options().retry_for);
+  for (;;) {
+    if (!backoff.wait()) return false;
+    ++r.attempts;
+    const ResumePoint from = resume_point();
+    grpc::Status s = attach(&from);
+    if (s.ok()) break;
+    ended_ = s;
+    if (!retryable_stream(s)) return false;
+  }
+  // The new stream's session continues from its store's sequence, which may be older than
+  // what this stream had acknowledged: send it what it is missing, in order.
+  r.resumed_sequence = attached_.last_sequence();
+  for (const v1::HandleUpdate& u : kept_) {
+    if (u.sequence() <= r.resumed_sequence) continue;
+    v1::EditRequest request;
+    *request.mutable_update() = u;
+    if (!stream_->Write(request)) break;  // the next read() finds the stream broken again
+    ++r.updates_resent;
+  }
+  r.pause_ms = std::chrono::duration<double, std::milli>(Clock::now() - r.broke).count();
+  reconnections_.push_back(std::move(r));
+  pending_pause_ = true;
+  return true;
+}
+
 EditClient::~EditClient() {
-  if (stream_) context_.TryCancel();
+  if (stream_) context_->TryCancel();
 }
 
 bool EditClient::write(const v1::EditRequest& request) {
@@ -370,7 +475,16 @@ bool EditClient::write(const v1::EditRequest& request) {
 bool EditClient::send(const v1::HandleUpdate& update) {
   v1::EditRequest request;
   *request.mutable_update() = update;
-  return write(request);
+  std::lock_guard lock(write_mu_);
+  if (writes_done_) return false;
+  const bool retrying = client_->options().retry_for.count() > 0;
+  if (retrying) {
+    kept_.push_back(update);
+    // Without a store the server reports no durable sequence: keep a bounded window.
+    if (kept_.size() > kMaxKeptUpdates) kept_.pop_front();
+  }
+  // A failed write leaves the update kept: the reader's reconnect() resends it.
+  return stream_->Write(request) || retrying;
 }
 
 bool EditClient::request_keyframe() {
@@ -401,11 +515,21 @@ ResumePoint EditClient::resume_point() const {
 bool EditClient::read(ReceivedFrame* out) {
   v1::EditResponse response;
   for (;;) {
-    if (!stream_->Read(&response)) return false;
+    if (!stream_->Read(&response)) {
+      if (!reconnect()) return false;
+      continue;
+    }
     if (response.has_frame()) break;
   }
   out->received = Clock::now();
   out->frame = std::move(*response.mutable_frame());
+  if (pending_pause_) {
+    // The pause a user saw: from the break to the first frame of the new stream.
+    pending_pause_ = false;
+    Reconnection& r = reconnections_.back();
+    r.pause_ms = std::chrono::duration<double, std::milli>(out->received - r.broke).count();
+  }
+
   out->checksum_ok = apply(out->frame);
   out->decoded = Clock::now();
   if (auto_ack_) {
@@ -502,17 +626,27 @@ void EditClient::close_writes() {
 
 grpc::Status EditClient::finish() {
   close_writes();
+  if (!stream_) return ended_.value_or(grpc::Status::OK);
+  if (ended_) {  // read() already took the final status
+    stream_.reset();
+    return *ended_;
+  }
   v1::EditResponse response;
   while (stream_->Read(&response)) {
     if (response.has_frame()) apply(response.frame());
   }
   grpc::Status s = stream_->Finish();
   stream_.reset();
+  ended_ = s;
   return s;
 }
 
 void EditClient::cancel() {
-  context_.TryCancel();
+  {
+    std::lock_guard lock(write_mu_);
+    cancelled_ = true;
+  }
+  context_->TryCancel();
 }
 
 Eigen::MatrixX3d EditClient::positions() const {

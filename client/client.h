@@ -7,10 +7,14 @@
 
 #include <chrono>
 #include <cstdint>
+#include <deque>
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
+#include <random>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "common/status.h"
@@ -42,7 +46,21 @@ struct ConnectOptions {
   std::string tls_cert;  ///< PEM client certificate (mutual TLS), with tls_key
   std::string tls_key;
   std::string tls_server_name;  ///< override the name checked in the server's certificate
+  /// How long a call keeps retrying UNAVAILABLE (a replica restarting, a session moving to
+  /// another replica behind a balancer), with exponential backoff from 50 ms to 1 s; an Edit
+  /// stream that breaks reconnects, resumes from its newest frame and resends the updates the
+  /// server may not hold. 0 = never retry: the first UNAVAILABLE is returned.
+  std::chrono::milliseconds retry_for{20'000};
 };
+
+/// Whether a call's status is worth retrying: the server (or the balancer in front of it) could
+/// not take the call now, and the same call may succeed later.
+bool retryable(const grpc::Status& status);
+/// Whether a broken Edit stream should be reopened: as retryable(), plus the ways a stream
+/// ends when the process or connection behind it goes away (INTERNAL or UNKNOWN with a reset
+/// stream). Not CANCELLED: the server cancels a stream that another one replaced, and that
+/// client must not take the session back.
+bool retryable_stream(const grpc::Status& status);
 
 /// What to upload: a file's bytes (format from its extension) or arrays.
 struct MeshUpload {
@@ -96,13 +114,22 @@ class DeformClient {
   grpc::Status health(const std::string& service, bool* serving);
 
   v1::Deformation::Stub& stub() { return *stub_; }
-  /// Sets the deadline (unary calls) and the credentials metadata of a call.
-  void prepare(grpc::ClientContext& context, bool deadline = true) const;
+  /// Sets the deadline (unary calls) and the credentials metadata of a call, and the session it
+  /// concerns as `x-deform-session` metadata: a balancer in front of replicas routes on it.
+  void prepare(grpc::ClientContext& context, bool deadline = true,
+               const std::string& session_id = "") const;
+  /// Runs `attempt` (one call on a fresh context) until it succeeds, fails with a status that
+  /// is not retryable(), or retry_for has passed.
+  template <class Attempt>
+  grpc::Status retrying(Attempt&& attempt) const;
   const std::shared_ptr<grpc::Channel>& channel() const { return channel_; }
   const ConnectOptions& options() const { return options_; }
 
  private:
   void set_deadline(grpc::ClientContext& context) const { prepare(context); }
+  grpc::Status create_session_once(const MeshUpload& mesh, const v1::CreateSessionHeader& header,
+                                   v1::CreateSessionResponse* out, std::size_t chunk_bytes,
+                                   const std::vector<AuxUpload>& inputs);
 
   ConnectOptions options_;
   std::shared_ptr<grpc::Channel> channel_;
@@ -123,6 +150,29 @@ struct ResumePoint {
   GridState state;
 };
 
+/// Exponential backoff with jitter over a total time budget.
+class Backoff {
+ public:
+  explicit Backoff(std::chrono::milliseconds budget);
+  /// Sleeps before the next attempt; false (without sleeping) when the budget is spent.
+  bool wait();
+
+ private:
+  Clock::time_point deadline_;
+  std::chrono::milliseconds delay_{50};
+};
+
+/// One reconnection of an Edit stream: why the stream broke, how long editing paused (from the
+/// break to the first frame of the new stream) and what was resent.
+struct Reconnection {
+  grpc::Status cause;
+  Clock::time_point broke;             ///< when the old stream was found broken
+  std::uint64_t resumed_sequence = 0;  ///< Attached.last_sequence of the new stream
+  int updates_resent = 0;
+  int attempts = 0;  ///< attaches tried, the successful one included
+  double pause_ms = 0;
+};
+
 /// Bytes of a frame's payload (the single buffer or all parts).
 std::size_t payload_bytes(const v1::Frame& frame);
 
@@ -138,16 +188,20 @@ class EditClient {
                            std::unique_ptr<EditClient>* out, const ResumePoint* resume = nullptr);
   ~EditClient();
 
-  /// Sends an update. Returns false when the stream is broken (see finish()).
+  /// Sends an update. Returns false when the stream is broken for good (see finish()). With
+  /// retries on, the update is also kept until the server's store holds it
+  /// (Frame.durable_sequence), and a broken stream is reopened by the next read(), which
+  /// resends the updates the new stream's session does not have.
   bool send(const v1::HandleUpdate& update);
   /// Asks for a keyframe.
   bool request_keyframe();
   /// Simulated sessions: pause, resume, step or reset the clock (an error ends the stream).
   bool control_simulation(v1::SimulationControl::Action action);
   /// Blocks for the next frame, applies it to the state and acknowledges it. Returns false at
-  /// the end of the stream (then finish() tells why). A frame that cannot be decoded or whose
-  /// checksum does not match sets checksum_ok = false (the server answers the Ack with a
-  /// keyframe).
+  /// the end of the stream (then finish() tells why). A stream that breaks with a
+  /// retryable_stream() status is reopened here (see send()) while retry_for allows. A frame that
+  /// cannot be decoded or whose checksum does not match sets checksum_ok = false (the server
+  /// answers the Ack with a keyframe).
   bool read(ReceivedFrame* out);
   /// Acknowledge frames automatically (default true). Tests turn it off to play a client
   /// that stops reading.
@@ -166,6 +220,8 @@ class EditClient {
   /// Cancels the stream.
   void cancel();
 
+  /// Every reconnection so far, oldest first.
+  const std::vector<Reconnection>& reconnections() const { return reconnections_; }
   const v1::Attached& attached() const { return attached_; }
   const QuantizationGrid& grid() const { return grid_; }
   /// The integer state after the newest frame.
@@ -175,10 +231,24 @@ class EditClient {
 
  private:
   EditClient() = default;
+  /// Opens a stream on a fresh context and attaches (resuming from `resume` if given).
+  grpc::Status attach(const ResumePoint* resume);
+  /// After the stream ended: reopens it if the end is retryable and the budget allows, and
+  /// resends the kept updates past the new session's last sequence. False: the stream is over
+  /// (ended_ holds why).
+  bool reconnect();
   bool apply(const v1::Frame& frame);
   bool write(const v1::EditRequest& request);
 
-  grpc::ClientContext context_;
+  DeformClient* client_ = nullptr;
+  v1::Attach attach_;
+  std::unique_ptr<grpc::ClientContext> context_;
+  std::optional<grpc::Status> ended_;  // the stream's final status, once known
+  bool cancelled_ = false;
+  std::deque<v1::HandleUpdate> kept_;  // sent updates the server's store may not hold yet
+  static constexpr std::size_t kMaxKeptUpdates = 1u << 16;
+  bool pending_pause_ = false;  // the next frame ends a reconnection's pause
+  std::vector<Reconnection> reconnections_;
   std::mutex write_mu_;
   bool auto_ack_ = true;
   std::uint64_t last_frame_id_ = 0;
@@ -192,5 +262,14 @@ class EditClient {
       codec_pool_;  // decodes frame parts concurrently; made when needed
   bool writes_done_ = false;
 };
+
+template <class Attempt>
+grpc::Status DeformClient::retrying(Attempt&& attempt) const {
+  Backoff backoff(options_.retry_for);
+  for (;;) {
+    grpc::Status s = attempt();
+    if (s.ok() || !retryable(s) || !backoff.wait()) return s;
+  }
+}
 
 }  // namespace deform::client

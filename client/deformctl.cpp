@@ -143,11 +143,13 @@ Status write_controls(const Scenario& scenario, const v1::Controls& controls,
 struct Common {
   std::string server = "127.0.0.1:50051";
   double timeout_s = 120;
+  double retry_for_s = 20;
   std::string token, tls_ca, tls_cert, tls_key, tls_server_name;
   ConnectOptions connect() const {
     ConnectOptions o;
     o.address = server;
     o.timeout = std::chrono::milliseconds(static_cast<long>(timeout_s * 1000));
+    o.retry_for = std::chrono::milliseconds(static_cast<long>(retry_for_s * 1000));
     o.token = token;
     o.tls_ca = tls_ca;
     o.tls_cert = tls_cert;
@@ -321,6 +323,11 @@ int run_replay(const Common& common, const std::string& scenario_path, const std
                 result.bits_per_vertex, static_cast<unsigned long long>(result.updates_dropped),
                 result.wall_s);
     if (settle_s > 0) print_settle(o, result);
+    for (const Reconnection& r : result.reconnections) {
+      std::printf("reconnected after %s: paused %.0f ms, resumed at update %llu, %d resent\n",
+                  describe(r.cause).c_str(), r.pause_ms,
+                  static_cast<unsigned long long>(r.resumed_sequence), r.updates_resent);
+    }
   }
   if (!report_path.empty()) {
     std::ofstream r(report_path);
@@ -812,6 +819,12 @@ int run_load_test(const Common& common, const std::string& scenario_path, const 
                 static_cast<unsigned long long>(r.frames_late),
                 static_cast<unsigned long long>(r.frames_dropped));
   }
+  if (r.reconnections > 0) {
+    std::printf("%llu streams reconnected: pause ms p50 %s  p99 %s  max %s\n",
+                static_cast<unsigned long long>(r.reconnections),
+                fmt_ms(r.reconnection_pause.p50).c_str(), fmt_ms(r.reconnection_pause.p99).c_str(),
+                fmt_ms(r.reconnection_pause.max).c_str());
+  }
   for (const auto& m : r.error_messages) std::fprintf(stderr, "error: %s\n", m.c_str());
   if (!report_path.empty()) {
     std::ofstream out(report_path);
@@ -859,6 +872,13 @@ int main(int argc, char** argv) {
       ->envname("DEFORM_SERVER")
       ->capture_default_str();
   app.add_option("--timeout", common.timeout_s, "deadline of unary calls, seconds")
+      ->capture_default_str();
+  app.add_option(
+         "--retry-for", common.retry_for_s,
+         "seconds to keep retrying UNAVAILABLE (a replica restarting or failing over), with "
+         "backoff; a broken edit stream reconnects and resumes. 0: fail at once")
+      ->envname("DEFORM_RETRY_FOR")
+      ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   app.add_option("--token", common.token, "bearer token")->envname("DEFORM_TOKEN");
   app.add_option("--tls-ca", common.tls_ca, "PEM CA of the server's certificate: connect with TLS")

@@ -28,6 +28,7 @@ struct Shared {
   std::vector<double> recent_ms;   // since the last progress line
   std::uint64_t frames = 0, answered = 0, bytes = 0, sent = 0, checksum_failures = 0, errors = 0;
   std::vector<std::string> messages;
+  std::vector<double> pauses_ms;  // every reconnection's pause, all sessions
 
   void error(const std::string& m) {
     std::lock_guard lock(mu);
@@ -62,6 +63,10 @@ class Worker {
       open_loop();
     } else {
       closed_loop();
+    }
+    {
+      std::lock_guard lock(shared_.mu);
+      for (const Reconnection& r : edit_->reconnections()) shared_.pauses_ms.push_back(r.pause_ms);
     }
     const grpc::Status s = edit_->finish();
     if (!s.ok() && s.error_code() != grpc::StatusCode::CANCELLED)
@@ -257,6 +262,8 @@ grpc::Status run_load(DeformClient& client, const Scenario& scenario, const Load
   result->errors = shared.errors;
   result->error_messages = shared.messages;
   result->latency = summarize(shared.latency_ms);
+  result->reconnections = shared.pauses_ms.size();
+  result->reconnection_pause = summarize(shared.pauses_ms);
   result->frames_per_s = static_cast<double>(shared.frames) / measured;
   if (shared.frames > 0) {
     result->bytes_per_frame =
@@ -304,6 +311,12 @@ nlohmann::json load_report(const Scenario& scenario, const LoadOptions& options,
           {"error_messages", r.error_messages},
           {"client_cpu_percent", r.client_cpu_percent},
           {"setup_s", r.setup_s},
+          {"reconnections",
+           {{"count", r.reconnections},
+            {"pause_ms",
+             {{"p50", r.reconnection_pause.p50},
+              {"p99", r.reconnection_pause.p99},
+              {"max", r.reconnection_pause.max}}}}},
           {"simulation", r.simulated ? nlohmann::json{{"frames", r.simulated_frames},
                                                       {"frames_late", r.frames_late},
                                                       {"frames_dropped", r.frames_dropped},

@@ -40,6 +40,10 @@ struct LoadResult {
   std::uint64_t errors = 0;
   std::vector<std::string> error_messages;  ///< the first few
   LatencySummary latency;
+  /// Streams that broke and were reopened (a replica restarted or failed over), and the
+  /// pauses they cost: from the break to the first frame of the new stream.
+  std::uint64_t reconnections = 0;
+  LatencySummary reconnection_pause;
   double frames_per_s = 0;  ///< all sessions together
   double bytes_per_frame = 0;
   double bits_per_vertex = 0;

@@ -344,6 +344,7 @@ grpc::Status replay(DeformClient& client, const Scenario& scenario, const Replay
   if (options.settle_s > 0 && total > 0)
     settle(*edit, sent[static_cast<std::size_t>(total) - 1], options.settle_s, result);
   result->final_positions = edit->positions();
+  result->reconnections = edit->reconnections();
   grpc::Status end = edit->finish();
   if (!end.ok()) return end;
 
@@ -432,6 +433,15 @@ nlohmann::json replay_report(const Scenario& scenario, const ReplayOptions& opti
         {"precompute", t.precompute_ms()},
         {"factorize", t.factorize_ms()}}}};
   if (options.settle_s > 0) report.update(settle_report(options, result));
+  json reconnections = json::array();
+  for (const Reconnection& r : result.reconnections) {
+    reconnections.push_back({{"cause", describe(r.cause)},
+                             {"pause_ms", r.pause_ms},
+                             {"resumed_sequence", r.resumed_sequence},
+                             {"updates_resent", r.updates_resent},
+                             {"attempts", r.attempts}});
+  }
+  report["reconnections"] = reconnections;
   return report;
 }
 

@@ -90,6 +90,8 @@ struct ReplayResult {
   /// Frames after the last update's answer, within ReplayOptions::settle_s; final_positions
   /// then include them.
   std::vector<SettleRecord> settle;
+  /// Each time the stream broke and was reopened (a replica restarted or failed over).
+  std::vector<Reconnection> reconnections;
 };
 
 /// The settle figures of a replay (the last update's answer as the frame at its latency).
@@ -104,7 +106,8 @@ grpc::Status replay(DeformClient& client, const Scenario& scenario, const Replay
 /// The JSON report: {"scenario","method","frames":[...],"latency_ms":{p50,p90,p99,max,mean},
 /// "bits_per_vertex",...}; with settling, "settle":[{t_ms,energy,iterations,converged,
 /// refinement,solve_ms,local_ms,global_ms,encode_ms}...] and "settle_summary" (SettleSummary; with
-/// a reference energy, each energy's relative excess over it too).
+/// a reference energy, each energy's relative excess over it too); "reconnections":[{cause,
+/// pause_ms,resumed_sequence,updates_resent,attempts}...].
 nlohmann::json replay_report(const Scenario& scenario, const ReplayOptions& options,
                              const ReplayResult& result);
 

@@ -303,7 +303,10 @@ TEST(Hardening, ASnapshotThatCannotBeWrittenIsAnErrorNotASilentLoss) {
   auto server = start_server(o);
   ASSERT_TRUE(server);
   // Restoring an empty folder takes a moment; wait for it.
-  DeformClient c = connect(*server);
+  client::ConnectOptions once;  // the failure itself, not retries of it
+  once.address = server->address();
+  once.retry_for = std::chrono::milliseconds(0);
+  DeformClient c(once);
   ASSERT_TRUE(testing::wait_until_serving(c, 200, std::chrono::milliseconds(10)));
   {
     FileSizeLimit full(64);  // smaller than any snapshot: as on a full disk

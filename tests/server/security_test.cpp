@@ -178,7 +178,9 @@ TEST_F(Tls, ServerTlsNeedsATrustingClient) {
   EXPECT_FALSE(info.mutual_tls());
   EXPECT_FALSE(info.auth_required());
   EXPECT_EQ(info.listen_address(), server->address());
-  DeformClient plain = connect(*server);
+  client::ConnectOptions no_retry;  // the refusal itself, not 20 s of retrying it
+  no_retry.retry_for = std::chrono::milliseconds(0);
+  DeformClient plain = connect(*server, no_retry);
   EXPECT_EQ(plain.list_methods(&methods).error_code(), grpc::StatusCode::UNAVAILABLE);
   server->shutdown(std::chrono::milliseconds(100));
 }
@@ -190,6 +192,7 @@ TEST_F(Tls, MutualTlsNamesTheCallerByItsCertificate) {
   ASSERT_TRUE(server);
   client::ConnectOptions without_cert;
   without_cert.tls_ca = dir_ + "/ca.pem";
+  without_cert.retry_for = std::chrono::milliseconds(0);  // the refusal, not retries of it
   DeformClient stranger = connect(*server, without_cert);
   v1::ListMethodsResponse methods;
   EXPECT_EQ(stranger.list_methods(&methods).error_code(), grpc::StatusCode::UNAVAILABLE);
