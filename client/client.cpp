@@ -133,6 +133,12 @@ std::shared_ptr<grpc::Channel> make_channel(const ConnectOptions& options) {
   args.SetMaxReceiveMessageSize(
       static_cast<int>(std::min<std::size_t>(options.max_receive_bytes, INT32_MAX)));
   args.SetInt(GRPC_ARG_KEEPALIVE_TIME_MS, 60'000);
+  // The channel's own reconnection backoff (1 s, growing to 2 min by default) would keep
+  // failing our retries long after a restarted server is back: retry the connection as often
+  // as the calls (Backoff) do.
+  args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, 100);
+  args.SetInt(GRPC_ARG_MIN_RECONNECT_BACKOFF_MS, 100);
+  args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 1000);
   std::shared_ptr<grpc::ChannelCredentials> credentials = grpc::InsecureChannelCredentials();
   if (!options.tls_ca.empty() || !options.tls_cert.empty()) {
     grpc::SslCredentialsOptions ssl;
@@ -181,6 +187,10 @@ bool retryable_stream(const grpc::Status& status) {
     }
     default: return false;
   }
+}
+
+void DeformClient::await_channel() const {
+  channel_->WaitForConnected(std::chrono::system_clock::now() + std::chrono::seconds(1));
 }
 
 Backoff::Backoff(std::chrono::milliseconds budget) : deadline_(Clock::now() + budget) {}
@@ -440,6 +450,7 @@ bool EditClient::reconnect() {
   for (;;) {
     if (!backoff.wait()) return false;
     ++r.attempts;
+    client_->await_channel();
     const ResumePoint from = resume_point();
     grpc::Status s = attach(&from);
     if (s.ok()) break;

@@ -122,6 +122,10 @@ class DeformClient {
   /// is not retryable(), or retry_for has passed.
   template <class Attempt>
   grpc::Status retrying(Attempt&& attempt) const;
+  /// Before a retry: gives the channel up to a second to (re)connect. A call made while the
+  /// channel is in its reconnection backoff fails at once, and the backoff outlasts a quick
+  /// restart of the server.
+  void await_channel() const;
   const std::shared_ptr<grpc::Channel>& channel() const { return channel_; }
   const ConnectOptions& options() const { return options_; }
 
@@ -269,6 +273,7 @@ grpc::Status DeformClient::retrying(Attempt&& attempt) const {
   for (;;) {
     grpc::Status s = attempt();
     if (s.ok() || !retryable(s) || !backoff.wait()) return s;
+    await_channel();
   }
 }
 

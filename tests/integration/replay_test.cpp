@@ -6,6 +6,7 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -601,6 +602,81 @@ bool wait_serving(DeformClient& c, std::chrono::seconds timeout) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   return false;
+}
+
+// A replay whose server is killed (SIGKILL) and restarted from its --data-dir mid-stream: the
+// client reconnects on its own, resends the updates the restored session lacks, and ends with
+// the answer of an uninterrupted run. Laplacian editing: its answer is a function of the
+// targets alone, so "the same answer" is exact (ARAP's depends on the path that led to it).
+TEST(Deformd, AReplayRidesThroughAKilledAndRestartedServer) {
+  DEFORM_REQUIRE_SHARED("scenarios/knight-dance.json");
+  auto scenario = load_scenario(testing::shared_path("scenarios/knight-dance.json"));
+  ASSERT_TRUE(scenario.is_ok());
+  client::ReplayOptions options;
+  options.method = "laplacian";
+  options.rate = 20;  // 4.5 s of updates
+  options.settle_s = 1.0;
+
+  Eigen::MatrixX3d expected;
+  {
+    testing::Deformd plain;
+    DeformClient c = connect(plain);
+    client::ReplayResult r;
+    ASSERT_TRUE(client::replay(c, *scenario, options, &r).ok());
+    expected = r.final_positions;
+  }
+
+  int port = 0;
+  {
+    testing::Deformd probe;  // a free port, given back when it stops
+    port = probe.port();
+  }
+  const std::string dir = testing::temp_dir("deformd-restarted");
+  const std::vector<std::string> argv = {testing::binary_path("deformd"),
+                                         "--address",
+                                         "127.0.0.1:" + std::to_string(port),
+                                         "--metrics-address",
+                                         "",
+                                         "--data-dir",
+                                         dir,
+                                         "--snapshot-interval-ms",
+                                         "50"};
+  auto server = std::make_unique<testing::ChildProcess>(argv, dir + "/deformd.log");
+  client::ConnectOptions o;
+  o.address = "127.0.0.1:" + std::to_string(port);
+  DeformClient c(o);
+  ASSERT_TRUE(wait_serving(c, std::chrono::seconds(10)));
+
+  std::atomic<int> done{0};
+  client::ReplayResult result;
+  grpc::Status status;
+  std::thread replaying([&] {
+    status = client::replay(c, *scenario, options, &result, [&](int k, int) { done = k; });
+  });
+  while (done < 30) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  server->signal(SIGKILL);
+  EXPECT_EQ(server->wait(std::chrono::seconds(5)), 128 + SIGKILL);
+  const int at_kill = done;
+  server = std::make_unique<testing::ChildProcess>(argv, dir + "/deformd.log");
+  replaying.join();
+
+  ASSERT_TRUE(status.ok()) << client::describe(status);
+  ASSERT_EQ(result.reconnections.size(), 1u);
+  const client::Reconnection& r = result.reconnections[0];
+  EXPECT_EQ(r.cause.error_code(), grpc::StatusCode::UNAVAILABLE) << client::describe(r.cause);
+  // The restored session is at most a snapshot interval behind what the client had seen; the
+  // client sent it everything after that.
+  EXPECT_GE(r.resumed_sequence, 1u);
+  EXPECT_LE(r.resumed_sequence, static_cast<std::uint64_t>(at_kill) + 1);
+  EXPECT_GT(r.updates_resent, 0);
+  EXPECT_EQ(result.frames.back().frame + 1, static_cast<int>(scenario->frames.size()));
+  auto mesh = load_scenario_mesh(*scenario);
+  ASSERT_TRUE(mesh.is_ok());
+  const Eigen::MatrixX3d& rest = positions(*mesh);
+  const double step = (rest.colwise().maxCoeff() - rest.colwise().minCoeff()).norm() / 16384.0;
+  ASSERT_EQ(result.final_positions.rows(), expected.rows());
+  EXPECT_LE((result.final_positions - expected).rowwise().norm().maxCoeff(), step);
+  std::filesystem::remove_all(dir);
 }
 
 TEST(Deformd, SessionsSurviveKill9AndACorruptSnapshotIsDataLoss) {
