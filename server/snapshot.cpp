@@ -50,14 +50,75 @@ std::string describe(const std::string& name) {
   return "session '" + id + "' " + kind + " snapshot";
 }
 
-bool valid_id(const std::string& id) {
+}  // namespace
+
+bool valid_session_id(const std::string& id) {
   if (id.empty() || id.size() > 64) return false;
   for (char c : id)
     if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '_') return false;
   return true;
 }
 
-}  // namespace
+std::string frame_blob(const std::string& payload) {
+  std::string data;
+  data.reserve(kHeader + payload.size());
+  data.append(kMagic, sizeof kMagic);
+  put<std::uint32_t>(data, kVersion);
+  put<std::uint32_t>(data, 0);
+  put<std::uint64_t>(data, payload.size());
+  put<std::uint64_t>(data, fnv1a(payload));
+  data += payload;
+  return data;
+}
+
+Status unframe_blob(const std::string& data, const std::string& what, std::string* payload) {
+  if (data.size() < kHeader || std::memcmp(data.data(), kMagic, sizeof kMagic) != 0) {
+    return data_loss(what + ": not a deformd snapshot (bad magic or shorter than its header)");
+  }
+  const auto version = get<std::uint32_t>(data, 8);
+  if (version != kVersion)
+    return data_loss(what + ": snapshot format " + std::to_string(version) + " is not supported");
+  const auto length = get<std::uint64_t>(data, 16);
+  const auto checksum = get<std::uint64_t>(data, 24);
+  if (length != data.size() - kHeader) {
+    return data_loss(what + ": truncated (header says " + std::to_string(length) +
+                     " payload bytes, it has " + std::to_string(data.size() - kHeader) + ")");
+  }
+  *payload = data.substr(kHeader);
+  if (fnv1a(*payload) != checksum)
+    return data_loss(what + ": checksum mismatch (the snapshot is corrupt)");
+  return Status::ok();
+}
+
+LoadedSession decode_session(const std::string& id, const std::string& mesh,
+                             const std::string* state,
+                             const std::function<std::string(const char* kind)>& where) {
+  LoadedSession l;
+  l.session_id = id;
+  std::string payload;
+  l.file = where("mesh");
+  l.status = unframe_blob(mesh, describe(id + ".mesh"), &payload);
+  if (l.status.is_ok() && !l.mesh.ParseFromString(payload)) {
+    l.status = data_loss(describe(id + ".mesh") + ": the payload does not parse");
+  }
+  if (l.status.is_ok() && l.mesh.session_id() != id) {
+    // The id inside is untrusted data too: only a valid id is echoed.
+    l.status =
+        data_loss(describe(id + ".mesh") + ": holds " +
+                  (valid_session_id(l.mesh.session_id()) ? "session '" + l.mesh.session_id() + "'"
+                                                         : "another session"));
+  }
+  if (l.status.is_ok() && state) {
+    l.file = where("state");
+    l.status = unframe_blob(*state, describe(id + ".state"), &payload);
+    if (l.status.is_ok() && !l.state.ParseFromString(payload)) {
+      l.status = data_loss(describe(id + ".state") + ": the payload does not parse");
+    }
+    l.has_state = l.status.is_ok();
+  }
+  if (l.status.is_ok()) l.file.clear();
+  return l;
+}
 
 Result<std::unique_ptr<SnapshotStore>> SnapshotStore::open(const std::string& dir) {
   std::error_code ec;
@@ -70,14 +131,7 @@ Result<std::unique_ptr<SnapshotStore>> SnapshotStore::open(const std::string& di
 }
 
 Status SnapshotStore::write_file(const std::string& name, const std::string& payload) {
-  std::string data;
-  data.reserve(kHeader + payload.size());
-  data.append(kMagic, sizeof kMagic);
-  put<std::uint32_t>(data, kVersion);
-  put<std::uint32_t>(data, 0);
-  put<std::uint64_t>(data, payload.size());
-  put<std::uint64_t>(data, fnv1a(payload));
-  data += payload;
+  const std::string data = frame_blob(payload);
 
   const std::string path = dir_ + "/" + name;
   const std::string tmp = path + ".tmp";
@@ -116,30 +170,15 @@ Status SnapshotStore::write_file(const std::string& name, const std::string& pay
   return Status::ok();
 }
 
-Status SnapshotStore::read_file(const std::string& name, std::string* payload) const {
+Status SnapshotStore::read_file(const std::string& name, const std::string& what,
+                                std::string* data) const {
   // Messages name the session and which of its files, never the path: they reach clients (a
   // broken session answers DATA_LOSS); Loaded::file has the path for the server's log.
-  const std::string what = describe(name);
   std::ifstream in(dir_ + "/" + name, std::ios::binary);
   if (!in) return data_loss(what + ": cannot open");
   std::ostringstream ss;
   ss << in.rdbuf();
-  const std::string data = ss.str();
-  if (data.size() < kHeader || std::memcmp(data.data(), kMagic, sizeof kMagic) != 0) {
-    return data_loss(what + ": not a deformd snapshot (bad magic or shorter than its header)");
-  }
-  const auto version = get<std::uint32_t>(data, 8);
-  if (version != kVersion)
-    return data_loss(what + ": snapshot format " + std::to_string(version) + " is not supported");
-  const auto length = get<std::uint64_t>(data, 16);
-  const auto checksum = get<std::uint64_t>(data, 24);
-  if (length != data.size() - kHeader) {
-    return data_loss(what + ": truncated (header says " + std::to_string(length) +
-                     " payload bytes, file has " + std::to_string(data.size() - kHeader) + ")");
-  }
-  *payload = data.substr(kHeader);
-  if (fnv1a(*payload) != checksum)
-    return data_loss(what + ": checksum mismatch (the file is corrupt)");
+  *data = ss.str();
   return Status::ok();
 }
 
@@ -152,19 +191,19 @@ std::unique_lock<std::recursive_mutex> SnapshotStore::lock(const std::string& se
 }
 
 Status SnapshotStore::write_mesh(const snap::SessionMesh& mesh) {
-  if (!valid_id(mesh.session_id())) return internal_error("bad session id for a snapshot");
+  if (!valid_session_id(mesh.session_id())) return internal_error("bad session id for a snapshot");
   const auto held = lock(mesh.session_id());
   return write_file(mesh.session_id() + ".mesh", mesh.SerializeAsString());
 }
 
 Status SnapshotStore::write_state(const std::string& session_id, const snap::SessionState& state) {
-  if (!valid_id(session_id)) return internal_error("bad session id for a snapshot");
+  if (!valid_session_id(session_id)) return internal_error("bad session id for a snapshot");
   const auto held = lock(session_id);
   return write_file(session_id + ".state", state.SerializeAsString());
 }
 
 void SnapshotStore::remove(const std::string& session_id) {
-  if (!valid_id(session_id)) return;
+  if (!valid_session_id(session_id)) return;
   const auto held = lock(session_id);
   ::unlink((dir_ + "/" + session_id + ".mesh").c_str());
   ::unlink((dir_ + "/" + session_id + ".state").c_str());
@@ -174,33 +213,23 @@ std::vector<SnapshotStore::Loaded> SnapshotStore::load_all() const {
   std::vector<Loaded> out;
   std::error_code ec;
   for (const auto& entry : std::filesystem::directory_iterator(dir_, ec)) {
-    const std::string name = entry.path().filename().string();
     if (entry.path().extension() != ".mesh") continue;
-    Loaded l;
-    l.session_id = entry.path().stem().string();
-    if (!valid_id(l.session_id)) continue;
-    std::string payload;
-    l.file = dir_ + "/" + name;
-    l.status = read_file(name, &payload);
-    if (l.status.is_ok() && !l.mesh.ParseFromString(payload)) {
-      l.status = data_loss(describe(name) + ": the payload does not parse");
+    const std::string id = entry.path().stem().string();
+    if (!valid_session_id(id)) continue;
+    const auto where = [this, &id](const char* kind) { return dir_ + "/" + id + "." + kind; };
+    std::string mesh, state;
+    Status read = read_file(id + ".mesh", describe(id + ".mesh"), &mesh);
+    const bool has_state = std::filesystem::exists(where("state"));
+    if (read.is_ok() && has_state) read = read_file(id + ".state", describe(id + ".state"), &state);
+    if (!read.is_ok()) {
+      Loaded l;
+      l.session_id = id;
+      l.status = read;
+      l.file = where(mesh.empty() ? "mesh" : "state");
+      out.push_back(std::move(l));
+      continue;
     }
-    if (l.status.is_ok() && l.mesh.session_id() != l.session_id) {
-      // The id inside is untrusted data too: only a valid id is echoed.
-      l.status = data_loss(describe(name) + ": holds " +
-                           (valid_id(l.mesh.session_id()) ? "session '" + l.mesh.session_id() + "'"
-                                                          : "another session"));
-    }
-    if (l.status.is_ok() && std::filesystem::exists(dir_ + "/" + l.session_id + ".state")) {
-      l.file = dir_ + "/" + l.session_id + ".state";
-      l.status = read_file(l.session_id + ".state", &payload);
-      if (l.status.is_ok() && !l.state.ParseFromString(payload)) {
-        l.status = data_loss(describe(l.session_id + ".state") + ": the payload does not parse");
-      }
-      l.has_state = l.status.is_ok();
-    }
-    if (l.status.is_ok()) l.file.clear();
-    out.push_back(std::move(l));
+    out.push_back(decode_session(id, mesh, has_state ? &state : nullptr, where));
   }
   std::sort(out.begin(), out.end(),
             [](const Loaded& a, const Loaded& b) { return a.session_id < b.session_id; });

@@ -1,9 +1,12 @@
 // Durable session snapshots in --data-dir. Each file is written atomically (temporary file in
 // the same folder, fsync, rename, fsync of the folder), framed with a magic, a format version,
 // the payload length and a 64-bit checksum, so a torn or corrupted file is detected on load.
+// The framing and the decoding of a session's two blobs are shared with the Redis store
+// (redis_store.h): a corrupt value there is DataLoss exactly like a corrupt file.
 #pragma once
 
 #include <array>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -15,6 +18,35 @@
 namespace deform::server {
 
 namespace snap = ::deform::snapshot::v1;
+
+/// Session ids a store accepts: 1 to 64 of [A-Za-z0-9_-] (what SessionManager makes).
+bool valid_session_id(const std::string& id);
+
+/// `payload` framed for storage: magic, format version, reserved, length, 64-bit checksum.
+std::string frame_blob(const std::string& payload);
+/// The payload of a framed blob. Errors: DataLoss "<what>: ..." (bad magic or version,
+/// truncated, checksum mismatch); `what` names the blob for a client ("session 'ID' mesh
+/// snapshot"), never a path.
+Status unframe_blob(const std::string& data, const std::string& what, std::string* payload);
+
+/// One session as a store holds it.
+struct LoadedSession {
+  std::string session_id;
+  /// DataLoss naming the session, which of its blobs (mesh or state) and what is wrong, or
+  /// ok. Never the file's path: the message reaches clients.
+  Status status;
+  std::string file;  ///< where the blob that failed lives, for the server's log ("" when ok)
+  snap::SessionMesh mesh;
+  bool has_state = false;
+  snap::SessionState state;
+};
+
+/// Decodes session `id`'s framed blobs (`state` null: it has none) into a LoadedSession; its
+/// status says what is wrong with them. `where(kind)` names the blob of kind "mesh" or
+/// "state" for the server's log.
+LoadedSession decode_session(const std::string& id, const std::string& mesh,
+                             const std::string* state,
+                             const std::function<std::string(const char* kind)>& where);
 
 class SnapshotStore {
  public:
@@ -34,16 +66,7 @@ class SnapshotStore {
   /// (striped by id). The write_* calls take it too (it is recursive).
   std::unique_lock<std::recursive_mutex> lock(const std::string& session_id);
 
-  struct Loaded {
-    std::string session_id;
-    /// DataLoss naming the session, which of its files (mesh or state) and what is wrong, or
-    /// ok. Never the file's path: the message reaches clients.
-    Status status;
-    std::string file;  ///< the path of the file that failed, for the server's log ("" when ok)
-    snap::SessionMesh mesh;
-    bool has_state = false;
-    snap::SessionState state;
-  };
+  using Loaded = LoadedSession;
   /// Every session found in the folder, sorted by id.
   std::vector<Loaded> load_all() const;
 
@@ -53,7 +76,8 @@ class SnapshotStore {
   explicit SnapshotStore(std::string dir) : dir_(std::move(dir)) {}
   Status write_file(const std::string& name, const std::string& payload);
   std::recursive_mutex& stripe(const std::string& session_id);
-  Status read_file(const std::string& name, std::string* payload) const;
+  /// The file's bytes. Errors: DataLoss "<what>: cannot open".
+  Status read_file(const std::string& name, const std::string& what, std::string* data) const;
 
   std::string dir_;
   std::array<std::recursive_mutex, 32> stripes_;
