@@ -6,6 +6,7 @@
 #include <prometheus/collectable.h>
 #include <prometheus/counter.h>
 #include <prometheus/family.h>
+#include <prometheus/gauge.h>
 #include <prometheus/histogram.h>
 #include <prometheus/metric_family.h>
 #include <prometheus/registry.h>
@@ -321,6 +322,11 @@ struct Metrics::Impl {
   prometheus::Counter& sim_late = simulation_family.Add({{"outcome", "late"}});
   prometheus::Counter& sim_dropped = simulation_family.Add({{"outcome", "dropped"}});
 
+  // deform_redis_up and deform_redis_errors_total, registered by the first set_redis_up (a
+  // server without --redis has neither). Under mu.
+  prometheus::Gauge* redis_up = nullptr;
+  prometheus::Counter* redis_errors = nullptr;
+
   std::mutex mu;  // Family::Add is thread-safe; this only guards the maps of labelled children
   std::map<std::string, Histogram*> encode_by_kind;
   std::map<std::string, prometheus::Counter*> frames_by_kind, bytes_by_kind, rejected_by_code;
@@ -419,6 +425,28 @@ void Metrics::count_simulation(int integrated, std::uint64_t late, std::uint64_t
 }
 void Metrics::count_snapshot_failure() {
   impl_->snapshot_failures.Increment();
+}
+
+void Metrics::set_redis_up(bool up) {
+  std::lock_guard lock(impl_->mu);
+  if (!impl_->redis_up) {
+    impl_->redis_up = &prometheus::BuildGauge()
+                           .Name("deform_redis_up")
+                           .Help("1 while the session store (--redis) answers, else 0")
+                           .Register(*impl_->registry)
+                           .Add({});
+    impl_->redis_errors = &prometheus::BuildCounter()
+                               .Name("deform_redis_errors_total")
+                               .Help("Calls to the session store (--redis) that failed")
+                               .Register(*impl_->registry)
+                               .Add({});
+  }
+  impl_->redis_up->Set(up ? 1 : 0);
+}
+
+void Metrics::count_redis_error() {
+  std::lock_guard lock(impl_->mu);
+  if (impl_->redis_errors) impl_->redis_errors->Increment();
 }
 
 }  // namespace deform::server

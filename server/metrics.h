@@ -51,6 +51,10 @@ class Metrics {
   void count_stream_cutoff();
   void observe_factorize(double seconds);
   void count_snapshot_failure();
+  /// The session store (--redis): deform_redis_up and deform_redis_errors_total, both absent
+  /// until the first set_redis_up.
+  void set_redis_up(bool up);
+  void count_redis_error();
   /// Simulated sessions: frames of simulated time a step integrated, and the frames that came
   /// late and were dropped with it (sim_clock.h).
   void count_simulation(int integrated, std::uint64_t late, std::uint64_t dropped);

@@ -23,7 +23,8 @@ deform_add_test(deform_server_tests
     server/snapshot_messages_test.cpp
     server/controls_test.cpp
     server/shape_sessions_test.cpp
-  LIBS deform_server deform_client
+    server/redis_store_test.cpp
+  LIBS deform_server deform_client deform_process_support
   LABELS server)
 add_dependencies(deform_server_tests deformd-decode)
 
