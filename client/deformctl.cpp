@@ -600,6 +600,15 @@ int run_info(const Common& common) {
   std::printf("auth:        %s\n", r.auth_required() ? "bearer token required" : "none");
   std::printf("data dir:    %s\n",
               r.data_dir().empty() ? "none (memory only)" : r.data_dir().c_str());
+  if (r.redis_address().empty()) {
+    std::printf("redis:       off\n");
+  } else {
+    std::printf("redis:       %s, %s, replica '%s', %llu errors\n", r.redis_address().c_str(),
+                r.redis_connected() ? "connected" : "NOT connected", r.replica_id().c_str(),
+                static_cast<unsigned long long>(r.redis_errors()));
+    if (!r.redis_last_error().empty())
+      std::printf("redis error: %s\n", r.redis_last_error().c_str());
+  }
   std::printf("threads:     %u solver threads\n", r.solver_threads());
   std::printf(
       "limits:      %u sessions, %llu vertices/mesh, upload %llu MiB, message %llu MiB, memory "

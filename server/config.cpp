@@ -152,6 +152,18 @@ void add_server_options(CLI::App& app, ServerOptions& options, std::string& conf
                  "while a session is edited, snapshot its targets at most this often")
       ->capture_default_str()
       ->check(CLI::Range(10, 3'600'000));
+  app.add_option("--redis", options.replication.redis,
+                 "host:port of a Redis shared by replicas: sessions (mesh and state, written like "
+                 "--data-dir snapshots) and per-session leases live there, and a replica asked "
+                 "for a session it does not hold restores it from there (empty: off)");
+  app.add_option("--replica-id", options.replication.replica_id,
+                 "this replica's name in Redis leases, unique per replica (default: "
+                 "<hostname>:<port>)");
+  app.add_option("--lease-ms", options.replication.lease_ms,
+                 "with --redis: a replica that stops renewing a session's lease (renewed every "
+                 "third of it) loses the session to another after this long")
+      ->capture_default_str()
+      ->check(CLI::Range(30, 600'000));
   app.add_option("--tls-cert", options.security.tls_cert, "PEM certificate chain: serve TLS")
       ->check(CLI::ExistingFile);
   app.add_option("--tls-key", options.security.tls_key, "PEM private key of --tls-cert")

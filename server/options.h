@@ -76,6 +76,16 @@ struct LogOptions {
   std::string format = "text";
 };
 
+/// Replicas that share their sessions through Redis (server/replication.h): each session is
+/// held by one replica under a lease; the others restore it from Redis on demand.
+struct ReplicationOptions {
+  std::string redis;       ///< host:port of Redis; empty: sessions are this replica's own
+  std::string replica_id;  ///< this replica's name in leases, unique; empty: <hostname>:<port>
+  /// A replica that stops renewing a lease (it died) loses it after this long; leases are
+  /// renewed every third of it.
+  int lease_ms = 1000;
+};
+
 struct ServerOptions {
   /// host:port to listen on; port 0 picks a free port (see DeformServer::port()).
   std::string address = "127.0.0.1:50051";
@@ -92,6 +102,7 @@ struct ServerOptions {
   std::string data_dir;
   /// While a session is edited, its targets are snapshotted at most this often.
   int snapshot_interval_ms = 1000;
+  ReplicationOptions replication;
   LogOptions log;
   /// deformd's process settings (main.cpp), kept here so that flags, environment and config file
   /// set them like the rest (server/config.h): seconds open calls get to finish on SIGINT/SIGTERM,
