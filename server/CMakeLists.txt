@@ -20,6 +20,7 @@ add_library(deform_server STATIC
   request_validation.cpp
   snapshot.cpp
   redis_store.cpp
+  replication.cpp
 )
 target_include_directories(deform_server PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(deform_server PUBLIC DEFORM_VERSION="${PROJECT_VERSION}")

@@ -321,6 +321,7 @@ Status EditStream::encode(const SolvedState& state, const Bases& bases, v1::Edit
   frame->set_kind(*kind);
   frame->set_frame_id(session_->next_frame_id());
   frame->set_sequence(state.sequence);
+  frame->set_durable_sequence(session_->durable_sequence());
   frame->set_client_time_ns(state.client_time_ns);
   frame->set_checksum(state_checksum(state.q));
   frame->set_vertex_count(static_cast<std::uint32_t>(n));

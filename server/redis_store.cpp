@@ -280,6 +280,10 @@ Result<bool> RedisStore::remove(const std::string& id, std::uint64_t token) {
   return r->type == REDIS_REPLY_INTEGER && r->integer == 1;
 }
 
+Status RedisStore::ping() {
+  return command({"PING"}).status();
+}
+
 Result<bool> RedisStore::has_session(const std::string& id) {
   DEFORM_ASSIGN_OR_RETURN(Reply r, command({"EXISTS", redis_key("mesh", id)}));
   return r->type == REDIS_REPLY_INTEGER && r->integer == 1;

@@ -92,6 +92,8 @@ class RedisStore {
   /// session before cannot take it back.
   Result<bool> remove(const std::string& id, std::uint64_t token);
 
+  /// Reaches Redis (PING): the link state is known afterwards. Errors: Unavailable.
+  Status ping();
   /// Whether Redis has session `id`'s mesh.
   Result<bool> has_session(const std::string& id);
   /// Session `id`'s blobs, decoded (their status is DataLoss when they are corrupt). Errors:

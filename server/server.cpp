@@ -3,6 +3,7 @@
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/health_check_service_interface.h>
 #include <spdlog/spdlog.h>
+#include <unistd.h>
 
 #include <fstream>
 #include <sstream>
@@ -102,6 +103,16 @@ Result<std::unique_ptr<DeformServer>> DeformServer::start(const ServerOptions& o
   const auto colon = options.address.rfind(':');
   s->host_ = colon == std::string::npos ? options.address : options.address.substr(0, colon);
   s->service_->set_listen_address(s->address());
+  if (!options.replication.redis.empty()) {
+    // Before the --data-dir restore: its sessions are adopted into Redis.
+    std::string replica = options.replication.replica_id;
+    if (replica.empty()) {
+      char host[256] = {};
+      ::gethostname(host, sizeof host - 1);
+      replica = std::string(host) + ":" + std::to_string(s->port_);
+    }
+    DEFORM_RETURN_IF_ERROR(s->service_->start_replication(replica));
+  }
   auto* health = s->server_->GetHealthCheckService();
   if (options.data_dir.empty()) {
     health->SetServingStatus(true);
@@ -160,6 +171,8 @@ bool DeformServer::shutdown(std::chrono::milliseconds grace) {
   service_->solver_threads().stop_all();
   server_->Shutdown(std::chrono::system_clock::now() + std::chrono::milliseconds(50));
   const bool saved = service_->persist_all();
+  // Then another replica takes the sessions over at once, not after their leases lapse.
+  service_->release_leases();
   if (!saved)
     spdlog::error("deformd stopped, but a final snapshot could not be written");
   else

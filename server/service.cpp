@@ -21,6 +21,8 @@
 #include "server/convert.h"
 #include "server/draco_sandbox.h"
 #include "server/edit_stream.h"
+#include "server/redis_store.h"
+#include "server/replication.h"
 #include "server/snapshot.h"
 #include "server/status_map.h"
 #include "server/version.h"
@@ -563,6 +565,8 @@ void DeformationService::reap() {
 
 DeformationService::~DeformationService() {
   timer_.stop();
+  if (replication_) replication_->stop();
+  replication_.reset();
 }
 
 Status DeformationService::admit_new_work() const {
@@ -643,9 +647,8 @@ Status DeformationService::snapshot_failed(const std::string& session_id, const 
                      "''s snapshot to its data directory (see the server's log)");
 }
 
-Status DeformationService::persist_mesh(const Session& session,
-                                        const std::vector<std::pair<int, int>>& markers) {
-  if (!store_) return Status::ok();
+snap::SessionMesh session_mesh(const Session& session,
+                               const std::vector<std::pair<int, int>>& markers) {
   snap::SessionMesh m;
   m.set_session_id(session.id());
   m.set_label(session.label());
@@ -663,15 +666,35 @@ Status DeformationService::persist_mesh(const Session& session,
   }
   if (session.lattice()) lattice_to_proto(*session.lattice(), m.mutable_lattice());
   markers_to_proto(markers, m.mutable_markers());
-  const Status s = store_->write_mesh(m);
-  return s.is_ok() ? s : snapshot_failed(session.id(), s);
+  return m;
+}
+
+Status DeformationService::persist_mesh(const Session& session,
+                                        const std::vector<std::pair<int, int>>& markers) {
+  if (!store_ && !replication_) return Status::ok();
+  const snap::SessionMesh m = session_mesh(session, markers);
+  if (store_) {
+    const Status s = store_->write_mesh(m);
+    if (!s.is_ok()) return snapshot_failed(session.id(), s);
+  }
+  if (replication_) {
+    const Status s = replication_->add(m, markers);
+    if (!s.is_ok()) {
+      spdlog::error("session {}: cannot be written to Redis: {}", session.id(), s.message());
+      return unavailable("the server could not write session '" + session.id() +
+                         "' to its session store (see the server's log)");
+    }
+  }
+  return Status::ok();
 }
 
 Status DeformationService::persist_state(Session& session, bool only_if_changed) {
-  if (!store_) return Status::ok();
-  // Capture and write under the session's store lock: a concurrent writer neither shares the
-  // temporary file nor puts an older state over this one.
-  const auto held = store_->lock(session.id());
+  if (!store_ && !replication_) return Status::ok();
+  // Capture and write under the session's store locks (always in this order): a concurrent
+  // writer neither shares the temporary file nor puts an older state over this one.
+  std::unique_lock<std::recursive_mutex> held, replica_held;
+  if (store_) held = store_->lock(session.id());
+  if (replication_) replica_held = replication_->lock(session.id());
   std::optional<EditingState> state = session.editing_state(only_if_changed);
   if (!state) return Status::ok();
   snap::SessionState st;
@@ -705,16 +728,57 @@ Status DeformationService::persist_state(Session& session, bool only_if_changed)
   st.set_saved_unix_ms(std::chrono::duration_cast<std::chrono::milliseconds>(
                            std::chrono::system_clock::now().time_since_epoch())
                            .count());
-  const Status s = store_->write_state(session.id(), st);
-  return s.is_ok() ? s : snapshot_failed(session.id(), s);
+  Status result = Status::ok();
+  if (store_) {
+    const Status s = store_->write_state(session.id(), st);
+    if (!s.is_ok()) result = snapshot_failed(session.id(), s);
+    if (s.is_ok() && !replication_) session.set_durable_sequence(st.last_sequence());
+  }
+  if (replication_) {
+    // A failure is the store's to log (once per outage) and count; the session is rewritten
+    // once Redis answers.
+    const Status s = replication_->write_state(session.id(), st);
+    if (s.is_ok()) session.set_durable_sequence(st.last_sequence());
+    if (!s.is_ok() && result.is_ok()) {
+      result = s.code() == ErrorCode::Unavailable
+                   ? unavailable("the server could not write session '" + session.id() +
+                                 "' to its session store (see the server's log)")
+                   : s;
+    }
+  }
+  return result;
 }
 
 void DeformationService::forget(const std::string& session_id) {
   if (store_) store_->remove(session_id);
+  if (replication_) replication_->remove(session_id);
+}
+
+void DeformationService::forget_snapshot(const std::string& session_id) {
+  if (store_) store_->remove(session_id);
+}
+
+Status DeformationService::start_replication(const std::string& replica_id) {
+  RedisOptions o;
+  o.address = options_.replication.redis;
+  o.replica_id = replica_id;
+  o.lease_ms = options_.replication.lease_ms;
+  DEFORM_ASSIGN_OR_RETURN(std::unique_ptr<RedisStore> store, RedisStore::create(o, &metrics_));
+  replication_ = std::make_shared<Replication>(*this, std::move(store));
+  replication_->start();
+  spdlog::info("replica '{}': sessions in Redis at {}, leases of {} ms", replica_id, o.address,
+               o.lease_ms);
+  // With --data-dir the snapshots start once its sessions are restored (restore_async).
+  if (options_.data_dir.empty()) schedule_snapshots();
+  return Status::ok();
+}
+
+void DeformationService::release_leases() {
+  if (replication_) replication_->release_all();
 }
 
 bool DeformationService::persist_all() {
-  if (!store_) return true;
+  if (!store_ && !replication_) return true;
   bool ok = true;
   for (const auto& s : sessions_.list()) ok = persist_state(*s, false).is_ok() && ok;
   return ok;
@@ -743,56 +807,72 @@ Status DeformationService::restore_async(std::function<void()> done) {
   return Status::ok();
 }
 
+Result<std::shared_ptr<Session>> DeformationService::restore_session(const LoadedSession& l) {
+  DEFORM_RETURN_IF_ERROR(l.status);
+  std::shared_ptr<Session> restored;
+  Status s = guarded([&]() -> Status {
+    SessionSpec spec;
+    spec.format = v1::MESH_FORMAT_ARRAYS;
+    set_arrays(l.mesh.mesh(), spec);
+    spec.method = l.mesh.method();
+    spec.options = options_from_proto(l.mesh.options());
+    spec.label = l.mesh.label();
+    spec.quantization = l.mesh.quantization();
+    spec.strict = l.mesh.strict();
+    spec.owner = l.mesh.owner();
+    spec.id = l.session_id;
+    for (const snap::AuxMesh& a : l.mesh.inputs()) {
+      AuxSpec& in = spec.inputs.emplace_back();
+      in.role = a.role();
+      in.format = v1::MESH_FORMAT_ARRAYS;
+      set_arrays(a.mesh(), in);
+    }
+    DEFORM_ASSIGN_OR_RETURN(spec.lattice,
+                            lattice_from_proto(l.mesh.has_lattice(), l.mesh.lattice()));
+    DEFORM_ASSIGN_OR_RETURN(spec.markers, markers_from_proto(l.mesh.markers()));
+    if (l.has_state) {
+      DEFORM_ASSIGN_OR_RETURN(spec.groups, groups_from_proto(l.state.groups()));
+    }
+    DEFORM_ASSIGN_OR_RETURN(BuiltSession built, build_session(spec));
+    restored = built.session;
+    if (l.has_state && built.session->has_groups()) {
+      const auto& t = l.state.targets();
+      Eigen::MatrixX3d targets(t.size() / 3, 3);
+      for (int r = 0; r < targets.rows(); ++r)
+        for (int c = 0; c < 3; ++c) targets(r, c) = t[3 * r + c];
+      DEFORM_ASSIGN_OR_RETURN(SessionDrive drive, read_drive(l.state, spec.method));
+      DEFORM_RETURN_IF_ERROR(
+          built.session->restore(targets, l.state.last_sequence(), std::move(drive)));
+      if (l.state.has_simulation()) {
+        DEFORM_RETURN_IF_ERROR(restore_simulation(l.state.simulation(), *built.session));
+      }
+    }
+    return Status::ok();
+  });
+  if (!s.is_ok()) {
+    // A session built but not restored to its state is not kept.
+    if (restored) (void)sessions_.close(l.session_id);
+    return data_loss("session '" + l.session_id + "' could not be restored: " + s.message());
+  }
+  return restored;
+}
+
 void DeformationService::restore_all() {
   const auto start = Clock::now();
   int restored = 0, broken = 0;
   for (SnapshotStore::Loaded& l : store_->load_all()) {
-    Status s = l.status;
-    if (s.is_ok()) {
-      s = guarded([&]() -> Status {
-        SessionSpec spec;
-        spec.format = v1::MESH_FORMAT_ARRAYS;
-        set_arrays(l.mesh.mesh(), spec);
-        spec.method = l.mesh.method();
-        spec.options = options_from_proto(l.mesh.options());
-        spec.label = l.mesh.label();
-        spec.quantization = l.mesh.quantization();
-        spec.strict = l.mesh.strict();
-        spec.owner = l.mesh.owner();
-        spec.id = l.session_id;
-        for (const snap::AuxMesh& a : l.mesh.inputs()) {
-          AuxSpec& in = spec.inputs.emplace_back();
-          in.role = a.role();
-          in.format = v1::MESH_FORMAT_ARRAYS;
-          set_arrays(a.mesh(), in);
-        }
-        DEFORM_ASSIGN_OR_RETURN(spec.lattice,
-                                lattice_from_proto(l.mesh.has_lattice(), l.mesh.lattice()));
-        DEFORM_ASSIGN_OR_RETURN(spec.markers, markers_from_proto(l.mesh.markers()));
-        if (l.has_state) {
-          DEFORM_ASSIGN_OR_RETURN(spec.groups, groups_from_proto(l.state.groups()));
-        }
-        DEFORM_ASSIGN_OR_RETURN(BuiltSession built, build_session(spec));
-        if (l.has_state && built.session->has_groups()) {
-          const auto& t = l.state.targets();
-          Eigen::MatrixX3d targets(t.size() / 3, 3);
-          for (int r = 0; r < targets.rows(); ++r)
-            for (int c = 0; c < 3; ++c) targets(r, c) = t[3 * r + c];
-          DEFORM_ASSIGN_OR_RETURN(SessionDrive drive, read_drive(l.state, spec.method));
-          DEFORM_RETURN_IF_ERROR(
-              built.session->restore(targets, l.state.last_sequence(), std::move(drive)));
-          if (l.state.has_simulation()) {
-            DEFORM_RETURN_IF_ERROR(restore_simulation(l.state.simulation(), *built.session));
-          }
-        }
-        return Status::ok();
-      });
-      if (!s.is_ok())
-        s = data_loss("session '" + l.session_id + "' could not be restored: " + s.message());
-    }
-    if (s.is_ok()) {
+    Result<std::shared_ptr<Session>> session = l.status;
+    if (l.status.is_ok()) session = restore_session(l);
+    if (session.is_ok()) {
       ++restored;
+      if (l.has_state) (*session)->set_durable_sequence(l.state.last_sequence());
+      if (replication_) {
+        auto markers = markers_from_proto(l.mesh.markers());
+        replication_->adopt(*session, markers.is_ok() ? std::move(markers).value()
+                                                      : std::vector<std::pair<int, int>>{});
+      }
     } else {
+      const Status& s = session.status();
       ++broken;
       spdlog::error("{} ({})", s.message(), l.file);
       sessions_.add_broken(l.session_id,
@@ -815,7 +895,11 @@ Result<std::string> DeformationService::caller(const grpc::CallbackServerContext
 Result<std::shared_ptr<Session>> DeformationService::owned_session(
     const grpc::CallbackServerContext& context, const std::string& id) {
   DEFORM_ASSIGN_OR_RETURN(std::string who, caller(context));
-  DEFORM_ASSIGN_OR_RETURN(std::shared_ptr<Session> session, sessions_.get(id));
+  Result<std::shared_ptr<Session>> found = sessions_.get(id);
+  // A session this replica does not hold may be in Redis: restored here on demand.
+  if (!found.is_ok() && found.status().code() == ErrorCode::NotFound && replication_)
+    return replication_->miss(id);
+  DEFORM_ASSIGN_OR_RETURN(std::shared_ptr<Session> session, std::move(found));
   DEFORM_RETURN_IF_ERROR(check_owner(id, session->owner(), who));
   return session;
 }
@@ -1094,6 +1178,7 @@ grpc::ServerUnaryReactor* DeformationService::GetServerInfo(
     response->set_uptime_s(
         std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count());
     response->set_max_memory_bytes(memory_budget_);
+    if (replication_) replication_->info(response);
     return Status::ok();
   });
 }

@@ -9,6 +9,7 @@
 #include <span>
 #include <string_view>
 
+#include "deform/snapshot/v1/snapshot.pb.h"
 #include "deform/v1/deform.grpc.pb.h"
 #include "mesh/validate.h"
 #include "server/metrics.h"
@@ -21,6 +22,8 @@
 namespace deform::server {
 
 class SnapshotStore;
+class Replication;
+struct LoadedSession;
 
 /// A session just built, with what it took.
 struct BuiltSession {
@@ -123,13 +126,25 @@ class DeformationService final : public v1::Deformation::CallbackService {
   Result<BuiltSession> build_session(const SessionSpec& spec,
                                      const std::atomic<bool>* cancelled = nullptr);
 
-  /// Persistence (no-ops without --data-dir). A failure is logged, counted (metrics,
-  /// GetServerInfo) and returned as Unavailable naming the session, not the file.
+  /// Persistence (no-ops without --data-dir and --redis). A failure is logged, counted
+  /// (metrics, GetServerInfo) and returned as Unavailable naming the session, not the file.
   /// persist_mesh also records the marker pairs the session was built with (`markers`, from
-  /// its SessionSpec: the model consumed them and the session does not keep them).
+  /// its SessionSpec: the model consumed them and the session does not keep them); with
+  /// --redis it takes the session's lease first.
   Status persist_mesh(const Session& session, const std::vector<std::pair<int, int>>& markers);
   Status persist_state(Session& session, bool only_if_changed);
+  /// A session closed: its snapshot and its Redis keys go.
   void forget(const std::string& session_id);
+  /// A session dropped from this replica (another holds it now): only its local snapshot goes.
+  void forget_snapshot(const std::string& session_id);
+  /// Rebuilds a stored session (from --data-dir or Redis) under its id, at its state's
+  /// targets and sequence. Errors: DataLoss naming the session and what went wrong.
+  Result<std::shared_ptr<Session>> restore_session(const LoadedSession& stored);
+  /// --redis: connects this replica (named `replica_id`) to Redis and starts renewing leases.
+  /// Errors: InvalidArgument for a bad address.
+  Status start_replication(const std::string& replica_id);
+  /// Draining, after the final snapshot: lets every Redis lease go.
+  void release_leases();
   /// Closes a session nobody was told about and removes its snapshot.
   void discard_session(const std::string& id);
   /// Opens --data-dir and restores every session in it on the precompute pool, then calls
@@ -164,6 +179,7 @@ class DeformationService final : public v1::Deformation::CallbackService {
   Metrics metrics_;
   SolverThreads solver_threads_;  ///< the cores lent to running solves (outlives the pools)
   std::unique_ptr<SnapshotStore> store_;
+  std::shared_ptr<Replication> replication_;  ///< --redis (stopped and released first)
   SessionManager sessions_;
   ThreadPool solver_pool_;    ///< solves and frame encoding
   ThreadPool heavy_pool_;     ///< uploads' parsing and precomputation, factorizations, Deform
@@ -185,5 +201,9 @@ class DeformationService final : public v1::Deformation::CallbackService {
 
 /// Fills SessionInfo for a session.
 void session_info(const Session& session, v1::SessionInfo* out);
+/// What a store records of a session's mesh and how it is deformed (`markers`: the marker
+/// pairs it was built with).
+snapshot::v1::SessionMesh session_mesh(const Session& session,
+                                       const std::vector<std::pair<int, int>>& markers);
 
 }  // namespace deform::server

@@ -738,7 +738,7 @@ void SessionManager::set_restoring(bool restoring) {
   restoring_ = restoring;
 }
 
-Status SessionManager::close(const std::string& id) {
+Status SessionManager::close(const std::string& id, std::optional<Status> reason) {
   std::shared_ptr<Session> session;
   {
     std::lock_guard lock(mu_);
@@ -750,7 +750,7 @@ Status SessionManager::close(const std::string& id) {
     session = std::move(it->second);
     sessions_.erase(it);
   }
-  session->end_stream(not_found("session '" + id + "' was closed"));
+  session->end_stream(reason ? *reason : not_found("session '" + id + "' was closed"));
   return Status::ok();
 }
 

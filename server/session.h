@@ -240,6 +240,10 @@ class Session : public std::enable_shared_from_this<Session> {
   /// Seconds since the last request touched this session.
   double idle_seconds() const;
   void touch();
+  /// The newest update sequence the server's store (Redis or --data-dir) holds of this
+  /// session (Frame.durable_sequence); 0 before the first write.
+  std::uint64_t durable_sequence() const { return durable_sequence_.load(); }
+  void set_durable_sequence(std::uint64_t sequence) { durable_sequence_.store(sequence); }
 
  private:
   struct Binding {
@@ -362,6 +366,7 @@ class Session : public std::enable_shared_from_this<Session> {
   int iterations_ = 0;  ///< per-frame iterations override of the attached stream
   SessionStats stats_;
   std::atomic<std::int64_t> last_touch_ns_{0};
+  std::atomic<std::uint64_t> durable_sequence_{0};
 
   // Solver-only state: touched only by the (single) running solve task.
   Eigen::MatrixX3d X_;
@@ -391,8 +396,9 @@ class SessionManager {
   void set_restoring(bool restoring);
   /// Errors: NotFound naming the id.
   Result<std::shared_ptr<Session>> get(const std::string& id) const;
-  /// Errors: NotFound.
-  Status close(const std::string& id);
+  /// Errors: NotFound. Its stream (if any) ends with `reason`; by default NotFound "session
+  /// 'ID' was closed".
+  Status close(const std::string& id, std::optional<Status> reason = std::nullopt);
   std::vector<std::shared_ptr<Session>> list() const;
   std::size_t size() const;
   /// Sum of every session's memory_bytes().
