@@ -33,6 +33,7 @@ deform_add_test(deform_integration_tests
           integration/every_method_test.cpp integration/deformctl_create_test.cpp
           integration/deformctl_simulate_test.cpp integration/deformd_config_test.cpp
           integration/deformctl_cli_test.cpp integration/shape_commands_test.cpp
+          integration/redis_replicas_test.cpp
   LIBS deform_client deform_process_support
   LABELS integration)
 # The end-to-end tests run the real binaries.

@@ -4,6 +4,7 @@
 // and line; --log-format json writes lines that each parse as JSON, messages escaped.
 #include <gtest/gtest.h>
 #include <stdlib.h>
+#include <unistd.h>
 
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -12,6 +13,7 @@
 #include <vector>
 
 #include "support/process.h"
+#include "support/redis_server.h"
 #include "support/temp_dir.h"
 
 namespace deform {
@@ -60,6 +62,34 @@ TEST(DeformdConfig, FlagOverridesEnvironmentOverridesFileOverridesDefault) {
   EXPECT_NE(out.find("tls:         off"), std::string::npos) << out;
   EXPECT_NE(out.find("auth:        none"), std::string::npos) << out;
   EXPECT_NE(out.find("metrics:     off"), std::string::npos) << out;
+}
+
+TEST(DeformdConfig, ReplicaSettingsComeFromTheFileTheEnvironmentAndFlags) {
+  if (!testing::have_redis()) GTEST_SKIP() << "redis-server is not installed";
+  testing::RedisServer redis;
+  testing::TempDir dir("deformd-config");
+  const std::string config = dir.path() + "/deformd.toml";
+  std::ofstream(config) << "redis = \"" << redis.address() << "\"\nreplica-id = \"from-file\"\n"
+                        << "lease-ms = 700\n";
+  {
+    const ScopedEnv replica("DEFORMD_REPLICA_ID", "from-env");
+    testing::Deformd deformd({"--config", config});
+    const std::string out = info(deformd);
+    EXPECT_NE(out.find("redis:       " + redis.address() + ", connected, replica 'from-env'"),
+              std::string::npos)
+        << out;
+  }
+  // Without --replica-id anywhere: <hostname>:<port>.
+  testing::Deformd deformd({"--redis", redis.address()});
+  char host[256] = {};
+  ::gethostname(host, sizeof host - 1);
+  const std::string out = info(deformd);
+  EXPECT_NE(out.find("replica '" + std::string(host) + ":" + std::to_string(deformd.port()) + "'"),
+            std::string::npos)
+      << out;
+  // A server without --redis says so.
+  testing::Deformd alone;
+  EXPECT_NE(info(alone).find("redis:       off"), std::string::npos);
 }
 
 TEST(DeformdConfig, UnknownKeyIsRefusedWithItsNameAndLine) {
