@@ -308,10 +308,16 @@ void Replication::hand_over(const std::string& id, std::uint64_t token) {
 Status Replication::miss(const std::string& id) {
   const Status none = not_found("session '" + id + "' does not exist");
   if (!valid_session_id(id)) return none;
+  const Status draining = unavailable("the server is shutting down and takes no new work");
   {
     std::lock_guard l(mu_);
-    if (stopped_) return none;
+    if (stopped_) return draining;
     if (entries_.count(id)) return unavailable(restoring_message(id));
+    if (auto f = failed_.find(id); f != failed_.end()) {
+      const Status s = f->second;
+      failed_.erase(f);
+      return s;
+    }
   }
   const Result<bool> has = store_->has_session(id);
   if (!has.is_ok()) {
@@ -322,7 +328,7 @@ Status Replication::miss(const std::string& id) {
   if (!*has) return none;
   {
     std::lock_guard l(mu_);
-    if (stopped_) return none;
+    if (stopped_) return draining;
     if (!transition_locked(id, ReplicaEvent::Restore)) return unavailable(restoring_message(id));
     entries_[id].give_up =
         std::chrono::steady_clock::now() + 3 * lease_ + std::chrono::milliseconds(500);
@@ -389,9 +395,15 @@ void Replication::build(const std::string& id, std::uint64_t token, LoadedSessio
   const std::uint64_t sequence = loaded.has_state ? loaded.state.last_sequence() : 0;
   const Result<std::shared_ptr<Session>> session = service_.restore_session(loaded);
   if (!session.is_ok()) {
-    spdlog::error("{} ({})", session.status().message(), loaded.file);
-    service_.sessions().add_broken(id, session.status());
-    restore_failed(id, token, session.status());
+    const Status& why = session.status();
+    if (why.code() == ErrorCode::DataLoss) {
+      spdlog::error("{} ({})", why.message(), loaded.file);
+      service_.sessions().add_broken(id, why);
+    } else {
+      std::lock_guard l(mu_);
+      failed_[id] = why;
+    }
+    restore_failed(id, token, why);
     return;
   }
   (*session)->set_durable_sequence(sequence);

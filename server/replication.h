@@ -70,7 +70,9 @@ class Replication : public std::enable_shared_from_this<Replication> {
   void remove(const std::string& id);
   /// A lookup of session `id`, which this replica does not hold. Unavailable while it is
   /// being restored here (a restore started now if Redis has it), NotFound when Redis does not
-  /// have it either.
+  /// have it either; once, the error of a restore that failed for a passing reason
+  /// (ResourceExhausted at the session limit...). A corrupt session is DataLoss from then on
+  /// (SessionManager::add_broken).
   Status miss(const std::string& id);
   /// Draining: stops the renewals and lets every lease go (after the final snapshot), so
   /// another replica takes the sessions over at once.
@@ -116,6 +118,9 @@ class Replication : public std::enable_shared_from_this<Replication> {
   const std::chrono::milliseconds lease_;
   mutable std::mutex mu_;
   std::map<std::string, Entry> entries_;
+  /// Restores that failed for a reason that may pass (the session limit, memory): answered
+  /// once to the next request for the session, which then starts another.
+  std::map<std::string, Status> failed_;
   bool stopped_ = false;
   std::array<std::recursive_mutex, 32> stripes_;
   ThreadPool pool_{1, "replication"};  ///< renewals and restore steps (last: joined first)

@@ -852,6 +852,8 @@ Result<std::shared_ptr<Session>> DeformationService::restore_session(const Loade
   if (!s.is_ok()) {
     // A session built but not restored to its state is not kept.
     if (restored) (void)sessions_.close(l.session_id);
+    // The server's limits pass; anything else is wrong with what was stored.
+    if (s.code() == ErrorCode::ResourceExhausted) return s;
     return data_loss("session '" + l.session_id + "' could not be restored: " + s.message());
   }
   return restored;

@@ -138,7 +138,8 @@ class DeformationService final : public v1::Deformation::CallbackService {
   /// A session dropped from this replica (another holds it now): only its local snapshot goes.
   void forget_snapshot(const std::string& session_id);
   /// Rebuilds a stored session (from --data-dir or Redis) under its id, at its state's
-  /// targets and sequence. Errors: DataLoss naming the session and what went wrong.
+  /// targets and sequence. Errors: ResourceExhausted (the session limit), else DataLoss
+  /// naming the session and what went wrong.
   Result<std::shared_ptr<Session>> restore_session(const LoadedSession& stored);
   /// --redis: connects this replica (named `replica_id`) to Redis and starts renewing leases.
   /// Errors: InvalidArgument for a bad address.

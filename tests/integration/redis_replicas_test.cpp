@@ -44,9 +44,17 @@ DeformClient connect(const testing::Deformd& d, const std::string& token = kAlic
 
 // One replica of the pair: its own name, the shared Redis, short leases and snapshots.
 std::vector<std::string> replica_args(const std::string& name, const testing::RedisServer& redis,
-                                      const std::string& tokens) {
-  return {"--redis", redis.address(),          "--replica-id", name,       "--lease-ms",
-          "600",     "--snapshot-interval-ms", "50",           "--tokens", tokens};
+                                      const std::string& tokens, int lease_ms = 600) {
+  return {"--redis",
+          redis.address(),
+          "--replica-id",
+          name,
+          "--lease-ms",
+          std::to_string(lease_ms),
+          "--snapshot-interval-ms",
+          "50",
+          "--tokens",
+          tokens};
 }
 
 // Calls `call` until it answers something else than UNAVAILABLE or `timeout` passes; the
@@ -219,6 +227,36 @@ TEST_F(Replicas, SessionAskedForOnAnotherReplicaIsHandedOver) {
   v1::ListSessionsResponse listed;
   ASSERT_TRUE(ca.list_sessions(&listed).ok());
   EXPECT_EQ(listed.sessions_size(), 0) << "A holds it no more";
+}
+
+TEST_F(Replicas, DrainingReplicaLetsItsSessionsGoAtOnce) {
+  REQUIRE_REPLICA_SETUP();
+  testing::RedisServer redis;
+  // Leases far longer than the test: only their release lets B take the session quickly.
+  testing::Deformd a(replica_args("a", redis, tokens(), 60'000));
+  testing::Deformd b(replica_args("b", redis, tokens(), 60'000));
+  DeformClient ca = connect(a);
+  const std::string id = create(ca);
+  {
+    v1::Attach attach;
+    attach.set_session_id(id);
+    std::unique_ptr<client::EditClient> edit;
+    ASSERT_TRUE(client::EditClient::open(ca, attach, &edit).ok());
+    edit_frames(*edit, 0, 3);
+    EXPECT_TRUE(edit->finish().ok());
+  }
+  a.process().signal(SIGTERM);
+  EXPECT_EQ(a.process().wait(std::chrono::seconds(10)), 0) << a.log();
+  EXPECT_EQ(redis.cli({"EXISTS", "deform:lease:" + id}), "0\n");
+
+  DeformClient cb = connect(b);
+  v1::SessionInfo info;
+  const auto start = Clock::now();
+  const grpc::Status got =
+      until_available([&] { return cb.get_session(id, &info); }, std::chrono::seconds(10));
+  ASSERT_TRUE(got.ok()) << client::describe(got) << "\n" << b.log();
+  EXPECT_LT(Clock::now() - start, std::chrono::seconds(3));
+  EXPECT_EQ(info.last_sequence(), 3u) << "the final snapshot went to Redis";
 }
 
 TEST_F(Replicas, RedisRestartedEmptyGetsTheSessionsOfTheReplicaHoldingThem) {
