@@ -229,6 +229,8 @@ void Replication::renew_all() {
       items.push_back({id, e.token, e.state, e.dirty});
     }
   }
+  // With nothing to renew, a PING keeps the link state (GetServerInfo, metrics) current.
+  if (items.empty()) (void)store_->ping();
   for (const Item& item : items) {
     const bool answered =
         item.token == 0 ? take_lease(item.id) : renew(item.id, item.token, item.state, item.dirty);

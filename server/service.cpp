@@ -680,7 +680,8 @@ Status DeformationService::persist_mesh(const Session& session,
   if (replication_) {
     const Status s = replication_->add(m, markers);
     if (!s.is_ok()) {
-      spdlog::error("session {}: cannot be written to Redis: {}", session.id(), s.message());
+      // The outage itself is logged once, by the store.
+      spdlog::debug("session {}: cannot be written to Redis: {}", session.id(), s.message());
       return unavailable("the server could not write session '" + session.id() +
                          "' to its session store (see the server's log)");
     }

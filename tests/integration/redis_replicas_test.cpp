@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "client/client.h"
+#include "client/metrics_text.h"
 #include "client/replay.h"
 #include "client/scenario.h"
 #include "deform/groups.h"
@@ -262,7 +263,9 @@ TEST_F(Replicas, DrainingReplicaLetsItsSessionsGoAtOnce) {
 TEST_F(Replicas, RedisRestartedEmptyGetsTheSessionsOfTheReplicaHoldingThem) {
   REQUIRE_REPLICA_SETUP();
   testing::RedisServer redis;
-  testing::Deformd a(replica_args("a", redis, tokens()));
+  std::vector<std::string> args = replica_args("a", redis, tokens());
+  args.insert(args.end(), {"--metrics-address", "127.0.0.1:0"});
+  testing::Deformd a(args);
   DeformClient ca = connect(a);
   const std::string id = create(ca);
   v1::Attach attach;
@@ -270,6 +273,15 @@ TEST_F(Replicas, RedisRestartedEmptyGetsTheSessionsOfTheReplicaHoldingThem) {
   std::unique_ptr<client::EditClient> edit;
   ASSERT_TRUE(client::EditClient::open(ca, attach, &edit).ok());
   edit_frames(*edit, 0, 5);
+  auto metrics = [&ca] {
+    v1::ServerInfo info;
+    std::string body, error;
+    EXPECT_TRUE(ca.server_info(&info).ok());
+    EXPECT_TRUE(
+        client::fetch_metrics("127.0.0.1", static_cast<int>(info.metrics_port()), &body, &error))
+        << error;
+    return body;
+  };
 
   auto connected = [&ca](bool want) {
     const auto end = Clock::now() + std::chrono::seconds(5);
@@ -287,13 +299,35 @@ TEST_F(Replicas, RedisRestartedEmptyGetsTheSessionsOfTheReplicaHoldingThem) {
   v1::SessionInfo info;
   EXPECT_TRUE(ca.get_session(id, &info).ok());
   edit_frames(*edit, 5, 8);
+  // A new session is refused rather than held where no other replica could find it.
+  {
+    v1::CreateSessionHeader h;
+    h.set_method("arap");
+    v1::CreateSessionResponse r;
+    const grpc::Status created = ca.create_session(upload_, h, &r);
+    EXPECT_EQ(created.error_code(), grpc::StatusCode::UNAVAILABLE) << client::describe(created);
+  }
   v1::ServerInfo server;
   ASSERT_TRUE(ca.server_info(&server).ok());
   EXPECT_GT(server.redis_errors(), 0u);
   EXPECT_FALSE(server.redis_last_error().empty());
+  std::string body = metrics();
+  EXPECT_NE(body.find("\ndeform_redis_up 0\n"), std::string::npos) << body;
+  EXPECT_EQ(body.find("\ndeform_redis_errors_total 0\n"), std::string::npos) << body;
 
   redis.start();  // empty
   ASSERT_TRUE(connected(true)) << a.log();
+  body = metrics();
+  EXPECT_NE(body.find("\ndeform_redis_up 1\n"), std::string::npos) << body;
+  // One log line for the outage and one for the recovery, however many calls failed.
+  const std::string log = a.log();
+  auto count = [&log](const std::string& what) {
+    int n = 0;
+    for (auto at = log.find(what); at != std::string::npos; at = log.find(what, at + 1)) ++n;
+    return n;
+  };
+  EXPECT_EQ(count("stopped answering"), 1) << log;
+  EXPECT_EQ(count("answers again"), 1) << log;
   const auto end = Clock::now() + std::chrono::seconds(5);
   while (redis.cli({"EXISTS", "deform:state:" + id}) != "1\n" && Clock::now() < end)
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
