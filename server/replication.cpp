@@ -395,7 +395,7 @@ void Replication::build(const std::string& id, std::uint64_t token, LoadedSessio
   }
   Result<std::vector<std::pair<int, int>>> markers = markers_from_proto(loaded.mesh.markers());
   const std::uint64_t sequence = loaded.has_state ? loaded.state.last_sequence() : 0;
-  const Result<std::shared_ptr<Session>> session = service_.restore_session(loaded);
+  const Result<std::shared_ptr<Session>> session = service_.restore_session(loaded, /*admit=*/true);
   if (!session.is_ok()) {
     const Status& why = session.status();
     if (why.code() == ErrorCode::DataLoss) {

@@ -576,15 +576,17 @@ Status DeformationService::admit_new_work() const {
 }
 
 Result<BuiltSession> DeformationService::build_session(const SessionSpec& spec,
-                                                       const std::atomic<bool>* cancelled) {
+                                                       const std::atomic<bool>* cancelled,
+                                                       bool admit_restored) {
   auto is_cancelled = [cancelled] { return cancelled && cancelled->load(); };
   if (is_cancelled()) return deform::cancelled("CreateSession was cancelled by the client");
   BuiltSession out;
   // The parse and the precomputation hold their estimated memory until the session exists
-  // (its own figure counts from then on). Restored sessions were admitted when created.
+  // (its own figure counts from then on). Sessions restored from --data-dir were admitted when
+  // created; one restored from Redis was admitted by another replica, not by this one.
   Reservation held(*this);
   ReserveMemory reserve = nullptr;
-  if (spec.id.empty()) {
+  if (spec.id.empty() || admit_restored) {
     reserve = [&held](std::size_t bytes, const char* what) { return held.add(bytes, what); };
   }
   DEFORM_ASSIGN_OR_RETURN(PreparedSession prepared, prepare_session(spec, options_, reserve));
@@ -808,7 +810,8 @@ Status DeformationService::restore_async(std::function<void()> done) {
   return Status::ok();
 }
 
-Result<std::shared_ptr<Session>> DeformationService::restore_session(const LoadedSession& l) {
+Result<std::shared_ptr<Session>> DeformationService::restore_session(const LoadedSession& l,
+                                                                     bool admit) {
   DEFORM_RETURN_IF_ERROR(l.status);
   std::shared_ptr<Session> restored;
   Status s = guarded([&]() -> Status {
@@ -834,7 +837,7 @@ Result<std::shared_ptr<Session>> DeformationService::restore_session(const Loade
     if (l.has_state) {
       DEFORM_ASSIGN_OR_RETURN(spec.groups, groups_from_proto(l.state.groups()));
     }
-    DEFORM_ASSIGN_OR_RETURN(BuiltSession built, build_session(spec));
+    DEFORM_ASSIGN_OR_RETURN(BuiltSession built, build_session(spec, nullptr, admit));
     restored = built.session;
     if (l.has_state && built.session->has_groups()) {
       const auto& t = l.state.targets();

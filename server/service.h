@@ -123,8 +123,12 @@ class DeformationService final : public v1::Deformation::CallbackService {
 
   /// Parses, validates, precomputes and registers a session (and factorizes its groups).
   /// `cancelled` is polled between the phases. Runs on the caller's thread.
+  /// A session restored under its id (spec.id) is not counted against the memory budget
+  /// (it was admitted when created) unless `admit_restored` (a restore from Redis: created on
+  /// another replica).
   Result<BuiltSession> build_session(const SessionSpec& spec,
-                                     const std::atomic<bool>* cancelled = nullptr);
+                                     const std::atomic<bool>* cancelled = nullptr,
+                                     bool admit_restored = false);
 
   /// Persistence (no-ops without --data-dir and --redis). A failure is logged, counted
   /// (metrics, GetServerInfo) and returned as Unavailable naming the session, not the file.
@@ -140,7 +144,8 @@ class DeformationService final : public v1::Deformation::CallbackService {
   /// Rebuilds a stored session (from --data-dir or Redis) under its id, at its state's
   /// targets and sequence. Errors: ResourceExhausted (the session limit), else DataLoss
   /// naming the session and what went wrong.
-  Result<std::shared_ptr<Session>> restore_session(const LoadedSession& stored);
+  /// `admit`: count it against the memory budget (build_session's admit_restored).
+  Result<std::shared_ptr<Session>> restore_session(const LoadedSession& stored, bool admit = false);
   /// --redis: connects this replica (named `replica_id`) to Redis and starts renewing leases.
   /// Errors: InvalidArgument for a bad address.
   Status start_replication(const std::string& replica_id);

@@ -195,6 +195,35 @@ TEST_F(Replicas, SessionEditedOnAKilledReplicaResumesOnAnother) {
   EXPECT_TRUE(edit->finish().ok());
 }
 
+TEST_F(Replicas, CorruptSessionInRedisIsDataLossAndAnUnknownOneNotFound) {
+  REQUIRE_REPLICA_SETUP();
+  testing::RedisServer redis;
+  std::string id;
+  {
+    testing::Deformd a(replica_args("a", redis, tokens()));
+    DeformClient ca = connect(a);
+    id = create(ca);
+    a.process().signal(SIGKILL);
+    a.process().wait(std::chrono::seconds(5));
+  }
+  // A byte flipped in the middle of the mesh blob.
+  const std::string length = redis.cli({"STRLEN", "deform:mesh:" + id});
+  ASSERT_GT(std::stol(length), 1000) << length;
+  redis.cli({"SETRANGE", "deform:mesh:" + id, std::to_string(std::stol(length) / 2), "Z"});
+
+  testing::Deformd b(replica_args("b", redis, tokens()));
+  DeformClient cb = connect(b);
+  v1::SessionInfo info;
+  const grpc::Status broken =
+      until_available([&] { return cb.get_session(id, &info); }, std::chrono::seconds(10));
+  EXPECT_EQ(broken.error_code(), grpc::StatusCode::DATA_LOSS) << client::describe(broken);
+  EXPECT_NE(broken.error_message().find("checksum"), std::string::npos) << broken.error_message();
+  EXPECT_EQ(broken.error_message().find(redis.address()), std::string::npos)
+      << "no server address reaches the client";
+  const grpc::Status unknown = cb.get_session("0123456789abcdef", &info);
+  EXPECT_EQ(unknown.error_code(), grpc::StatusCode::NOT_FOUND) << client::describe(unknown);
+}
+
 TEST_F(Replicas, SessionAskedForOnAnotherReplicaIsHandedOver) {
   REQUIRE_REPLICA_SETUP();
   testing::RedisServer redis;
