@@ -23,7 +23,8 @@ deform_add_test(deform_server_tests
     server/snapshot_messages_test.cpp
     server/controls_test.cpp
     server/shape_sessions_test.cpp
-  LIBS deform_server deform_client
+    server/redis_store_test.cpp
+  LIBS deform_server deform_client deform_process_support
   LABELS server)
 add_dependencies(deform_server_tests deformd-decode)
 
@@ -32,6 +33,7 @@ deform_add_test(deform_integration_tests
           integration/every_method_test.cpp integration/deformctl_create_test.cpp
           integration/deformctl_simulate_test.cpp integration/deformd_config_test.cpp
           integration/deformctl_cli_test.cpp integration/shape_commands_test.cpp
+          integration/redis_replicas_test.cpp
   LIBS deform_client deform_process_support
   LABELS integration)
 # The end-to-end tests run the real binaries.
