@@ -14,6 +14,7 @@
 #include "common/timing.h"
 #include "deform/constraint_split.h"
 #include "deform/method_options.h"
+#include "deform/rotation_fit.h"
 #include "deform/solve_common.h"
 #include "laplacian/mesh_checks.h"
 #include "mesh/components.h"
@@ -24,6 +25,48 @@ namespace deform {
 namespace {
 
 const std::string kMethodName = "transfer";
+
+// The anti-inversion (TransferDeformer::solve): at most this many corrective solves per pose,
+// each over the folded triangles and the triangles within kCorrectionRings rings of them (rings
+// of triangles sharing a vertex). Two rings give the local step enough unfolded neighbours to
+// take its rotation from; with one, a fold can move to a neighbour and need more rounds.
+constexpr int kMaxCorrections = 4;
+constexpr int kCorrectionRings = 2;
+
+// Per vertex v of n, the triangles of `tris` at v: list[first[v] .. first[v + 1]).
+void vertex_triangles(const std::vector<std::array<int, 3>>& tris, int n, std::vector<int>& first,
+                      std::vector<int>& list) {
+  first.assign(to_size(n) + 1, 0);
+  for (const auto& f : tris)
+    for (int v : f) ++first[to_size(v) + 1];
+  for (int v = 0; v < n; ++v) first[to_size(v) + 1] += first[to_size(v)];
+  list.resize(3 * tris.size());
+  std::vector<int> fill(first.begin(), first.end() - 1);
+  for (std::size_t i = 0; i < tris.size(); ++i)
+    for (int v : tris[i]) list[to_size(fill[to_size(v)]++)] = static_cast<int>(i);
+}
+
+// The unit normal of triangle f of X (zero when it has no area).
+Eigen::Vector3d unit_normal(const Eigen::MatrixX3d& X, const std::array<int, 3>& f) {
+  const Eigen::Vector3d a = X.row(f[0]).transpose();
+  const Eigen::Vector3d n = (Eigen::Vector3d(X.row(f[1]).transpose()) - a)
+                                .cross(Eigen::Vector3d(X.row(f[2]).transpose()) - a);
+  const double len = n.norm();
+  return len > 0 ? Eigen::Vector3d(n / len) : Eigen::Vector3d::Zero();
+}
+
+// The sum of the unit normals around triangle i of `tris` (those sharing a vertex with it; an
+// edge neighbour counts twice), `normal(j)` giving triangle j's, with the lists of
+// vertex_triangles.
+template <class Normal>
+Eigen::Vector3d normals_around(const std::array<int, 3>& f, int i, const std::vector<int>& first,
+                               const std::vector<int>& list, const Normal& normal) {
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (int v : f)
+    for (int a = first[to_size(v)]; a < first[to_size(v) + 1]; ++a)
+      if (list[to_size(a)] != i) sum += normal(list[to_size(a)]);
+  return sum;
+}
 
 // A source triangle that some pair uses: its corners and the inverse of its rest frame.
 struct SourceTriangle {
@@ -42,7 +85,8 @@ struct TargetTriangle {
   Eigen::Matrix3d E;
   Eigen::Vector3d c;
   Eigen::RowVector3d g4s;
-  int first = 0, end = 0;  // its source triangles: pair_source[first .. end)
+  int first = 0, end = 0;   // its source triangles: pair_source[first .. end)
+  bool rest_smooth = true;  // at rest, its normal agrees with the triangles' around it (folds)
 };
 
 struct TransferData {
@@ -54,6 +98,11 @@ struct TransferData {
   std::vector<SourceTriangle> sources;  // the source triangles in some pair
   std::vector<TargetTriangle> targets;  // the covered target triangles
   std::vector<int> pair_source;         // per pair, by target triangle: an index into sources
+  std::vector<int> as_first, as;        // per source vertex v: the source triangles of the data
+                                        // (indices into sources) at v, as[as_first[v] ..
+                                        // as_first[v + 1])
+  std::vector<int> at_first, at;        // per target vertex: the same for the covered target
+                                        // triangles (indices into targets)
   Eigen::SparseMatrix<double> K;        // #V x #V, full storage
   Components components;                // of the covered target triangles
   std::map<std::string, double> figures;
@@ -62,6 +111,8 @@ struct TransferData {
     return sizeof(*this) + to_size(rest.size()) * sizeof(double) +
            sources.capacity() * sizeof(SourceTriangle) +
            targets.capacity() * sizeof(TargetTriangle) + pair_source.capacity() * sizeof(int) +
+           (as_first.capacity() + as.capacity() + at_first.capacity() + at.capacity()) *
+               sizeof(int) +
            to_size(K.nonZeros()) * (sizeof(double) + sizeof(int)) +
            to_size(K.outerSize() + 1) * sizeof(int) + components.label.capacity() * sizeof(int);
   }
@@ -75,6 +126,15 @@ class TransferState final : public SolveState {
   Eigen::MatrixX3d T;              // targets of every constrained vertex (handles and pins)
   Eigen::MatrixX3d B;              // unconstrained rows, then the solution
   CholeskyWorkspace ws;
+  // The anti-inversion, per target triangle: its unit normal at the solution, the gradient b
+  // holds for it while it is in the corrected region, whether it is, and its ring distance
+  // from a folded triangle (-1 outside the current search).
+  std::vector<Eigen::Vector3d> normal;
+  std::vector<Eigen::Matrix3d> held;
+  std::vector<char> in_region;
+  std::vector<int> depth;
+  std::vector<int> folded, region, queue;  // lists of target triangles (indices into targets)
+  std::vector<Eigen::Matrix3d> next;       // per region triangle: its new gradient
 };
 
 class TransferDeformer final : public Deformer {
@@ -107,6 +167,10 @@ class TransferDeformer final : public Deformer {
     auto s = std::make_unique<TransferState>();
     s->owner = this;
     s->S.assign(data_->sources.size(), Eigen::Matrix3d::Zero());
+    s->normal.assign(data_->targets.size(), Eigen::Vector3d::Zero());
+    s->held.assign(data_->targets.size(), Eigen::Matrix3d::Zero());
+    s->in_region.assign(data_->targets.size(), 0);
+    s->depth.assign(data_->targets.size(), -1);
     s->b.setZero(data_->n, 3);
     s->T.setZero(to_index(split_.constrained.size()), 3);
     s->B.setZero(to_index(split_.unconstrained.size()), 3);
@@ -155,41 +219,40 @@ class TransferDeformer final : public Deformer {
     }
     double local_ms = ms_since(t0);
 
-    // The back-substitution, with the handles' targets and the pins' rest positions.
-    t0 = Clock::now();
-    for (std::size_t k = 0; k < split_.constrained.size(); ++k) {
-      const int h = handle_row_[k];
-      st->T.row(to_index(k)) = h >= 0 ? targets.row(h) : d.rest.row(split_.constrained[k]);
-    }
-    for (std::size_t r = 0; r < split_.unconstrained.size(); ++r)
-      st->B.row(to_index(r)) = st->b.row(split_.unconstrained[r]);
-    if (solver_) {
-      coupling_.subtract_from(st->T, st->B);
-      DEFORM_RETURN_IF_ERROR(solver_->solve(st->B, st->B, st->ws, options.pool));
-    }
-    for (std::size_t r = 0; r < split_.unconstrained.size(); ++r)
-      X.row(split_.unconstrained[r]) = st->B.row(to_index(r));
-    for (std::size_t k = 0; k < split_.constrained.size(); ++k)
-      X.row(split_.constrained[k]) = st->T.row(to_index(k));
-    const double global_ms = ms_since(t0);
+    double global_ms = 0;
+    DEFORM_RETURN_IF_ERROR(back_substitute(targets, P, X, *st, options, global_ms, local_ms));
 
-    // Components without handles: their centroid moves by the source's mean displacement.
+    // Anti-inversion. The least-squares fit can turn a target triangle over where its sources'
+    // gradients disagree with its neighbours' (a squashed source triangle whose gradient many
+    // target triangles copy; a region the correspondence maps across a crease of the source).
+    // While some target triangle is folded (find_folded), the triangles within
+    // kCorrectionRings rings of the folded ones join a corrected region, each region triangle's
+    // Sigma_t is replaced in b by k_t R_t, R_t the rotation closest to the sum of the current
+    // gradients of the triangles around it (an ARAP-like local step: the region takes the
+    // orientation of its surroundings and its rest shape), and the same factorization solves
+    // again: only b changes, by a pass over the region. When nothing folds, nothing changes;
+    // this covers every pose that some target pose reproduces exactly (the rest pose, rigid
+    // motions and similarities, self-transfer: transfer.h), since an exact fit folds a target
+    // triangle only where its sources fold, and such folds are the source's own (kept).
     t0 = Clock::now();
-    if (std::find(follows_.begin(), follows_.end(), 1) != follows_.end()) {
-      const Eigen::RowVector3d shift = P.colwise().mean() - d.source_mean;
-      Eigen::MatrixX3d centroid = Eigen::MatrixX3d::Zero(d.components.count, 3);
-      for (int v = 0; v < d.n; ++v) centroid.row(d.components.label[to_size(v)]) += X.row(v);
-      for (int c = 0; c < d.components.count; ++c)
-        centroid.row(c) = rest_centroid_.row(c) + shift - centroid.row(c) / size_[to_size(c)];
-      for (int v = 0; v < d.n; ++v) {
-        const int c = d.components.label[to_size(v)];
-        if (follows_[to_size(c)]) X.row(v) += centroid.row(c);
-      }
+    int solves = 1;
+    find_folded(X, P, *st);
+    for (int round = 0; round < kMaxCorrections && !st->folded.empty(); ++round) {
+      correct_region(X, *st);
+      local_ms += ms_since(t0);
+      DEFORM_RETURN_IF_ERROR(back_substitute(targets, P, X, *st, options, global_ms, local_ms));
+      ++solves;
+      t0 = Clock::now();
+      find_folded(X, P, *st);
     }
-    if (!X.allFinite()) return numerical_failure("the transferred pose is not finite");
+    for (int i : st->region) st->in_region[to_size(i)] = 0;
+    st->region.clear();
+    local_ms += ms_since(t0);
 
-    // E at the solution: per target triangle, the optimal normal vertex and Q_t, then
+    // E at the solution, against the source's gradients (after corrections too): per target
+    // triangle, the optimal normal vertex and Q_t, then
     // sum_s ||Q_t - S_s||^2 = k ||Q_t||^2 - 2 <Q_t, Sigma> + sum_s ||S_s||^2.
+    t0 = Clock::now();
     double energy = 0;
     for (const TargetTriangle& t : d.targets) {
       Eigen::Matrix3d sigma = Eigen::Matrix3d::Zero();
@@ -213,10 +276,137 @@ class TransferDeformer final : public Deformer {
     SolveReport report = detail::direct_report(global_ms, std::max(0.0, energy),
                                                static_cast<double>(d.pair_source.size()), start);
     report.local_ms = local_ms;
+    report.iterations = solves;
     return report;
   }
 
  private:
+  // b into the unconstrained rows, one back-substitution with the handles' targets and the pins'
+  // rest positions, then the translation of the components without handles.
+  Status back_substitute(const Eigen::MatrixX3d& targets, const Eigen::MatrixX3d& P,
+                         Eigen::MatrixX3d& X, TransferState& st, const SolveOptions& options,
+                         double& global_ms, double& local_ms) const {
+    const TransferData& d = *data_;
+    auto t0 = Clock::now();
+    for (std::size_t k = 0; k < split_.constrained.size(); ++k) {
+      const int h = handle_row_[k];
+      st.T.row(to_index(k)) = h >= 0 ? targets.row(h) : d.rest.row(split_.constrained[k]);
+    }
+    for (std::size_t r = 0; r < split_.unconstrained.size(); ++r)
+      st.B.row(to_index(r)) = st.b.row(split_.unconstrained[r]);
+    if (solver_) {
+      coupling_.subtract_from(st.T, st.B);
+      DEFORM_RETURN_IF_ERROR(solver_->solve(st.B, st.B, st.ws, options.pool));
+    }
+    for (std::size_t r = 0; r < split_.unconstrained.size(); ++r)
+      X.row(split_.unconstrained[r]) = st.B.row(to_index(r));
+    for (std::size_t k = 0; k < split_.constrained.size(); ++k)
+      X.row(split_.constrained[k]) = st.T.row(to_index(k));
+    global_ms += ms_since(t0);
+
+    // Components without handles: their centroid moves by the source's mean displacement.
+    t0 = Clock::now();
+    if (std::find(follows_.begin(), follows_.end(), 1) != follows_.end()) {
+      const Eigen::RowVector3d shift = P.colwise().mean() - d.source_mean;
+      Eigen::MatrixX3d centroid = Eigen::MatrixX3d::Zero(d.components.count, 3);
+      for (int v = 0; v < d.n; ++v) centroid.row(d.components.label[to_size(v)]) += X.row(v);
+      for (int c = 0; c < d.components.count; ++c)
+        centroid.row(c) = rest_centroid_.row(c) + shift - centroid.row(c) / size_[to_size(c)];
+      for (int v = 0; v < d.n; ++v) {
+        const int c = d.components.label[to_size(v)];
+        if (follows_[to_size(c)]) X.row(v) += centroid.row(c);
+      }
+    }
+    local_ms += ms_since(t0);
+    if (!X.allFinite()) return numerical_failure("the transferred pose is not finite");
+    return Status::ok();
+  }
+
+  // st.folded: the folded target triangles at X. A triangle is folded when its unit normal
+  // points against the sum of those around it (normals_around) while at rest it did not
+  // (rest_smooth), unless each of its source triangles is folded in pose P by the same test: a
+  // fold that copies the source's own is kept (so that self-transfer stays exact).
+  void find_folded(const Eigen::MatrixX3d& X, const Eigen::MatrixX3d& P, TransferState& st) const {
+    const TransferData& d = *data_;
+    for (std::size_t i = 0; i < d.targets.size(); ++i)
+      st.normal[i] = unit_normal(X, d.targets[i].f);
+    auto target_normal = [&](int j) -> const Eigen::Vector3d& { return st.normal[to_size(j)]; };
+    auto source_normal = [&](int j) { return unit_normal(P, d.sources[to_size(j)].f); };
+    st.folded.clear();
+    for (std::size_t i = 0; i < d.targets.size(); ++i) {
+      const TargetTriangle& t = d.targets[i];
+      if (!t.rest_smooth) continue;
+      const int ti = static_cast<int>(i);
+      if (st.normal[i].dot(normals_around(t.f, ti, d.at_first, d.at, target_normal)) >= 0) continue;
+      bool copied = true;
+      for (int p = t.first; p < t.end && copied; ++p) {
+        const int s = d.pair_source[to_size(p)];
+        const auto& f = d.sources[to_size(s)].f;
+        copied = source_normal(s).dot(normals_around(f, s, d.as_first, d.as, source_normal)) < 0;
+      }
+      if (!copied) st.folded.push_back(ti);
+    }
+  }
+
+  // One corrective round: the triangles within kCorrectionRings rings of the folded ones join
+  // the region; every region triangle's rotation R_t is fitted to the sum of the current
+  // gradients Q_j at X of the triangles around it (all fits from the same X), and b takes
+  // k_t R_t in place of what it held for the triangle (its sources' sum Sigma_t on joining,
+  // else the previous round's k_t R_t).
+  void correct_region(const Eigen::MatrixX3d& X, TransferState& st) const {
+    const TransferData& d = *data_;
+    st.queue.assign(st.folded.begin(), st.folded.end());
+    for (int i : st.queue) st.depth[to_size(i)] = 0;
+    for (std::size_t q = 0; q < st.queue.size(); ++q) {
+      const int i = st.queue[to_size(q)];
+      const int next = st.depth[to_size(i)] + 1;
+      if (next > kCorrectionRings) continue;
+      for (int v : d.targets[to_size(i)].f)
+        for (int a = d.at_first[to_size(v)]; a < d.at_first[to_size(v) + 1]; ++a) {
+          const int j = d.at[to_size(a)];
+          if (st.depth[to_size(j)] >= 0) continue;
+          st.depth[to_size(j)] = next;
+          st.queue.push_back(j);
+        }
+    }
+    for (int i : st.queue) {
+      st.depth[to_size(i)] = -1;
+      if (st.in_region[to_size(i)]) continue;
+      st.in_region[to_size(i)] = 1;
+      st.region.push_back(i);
+      // What b holds for it so far: its sources' sum.
+      const TargetTriangle& t = d.targets[to_size(i)];
+      Eigen::Matrix3d sigma = Eigen::Matrix3d::Zero();
+      for (int p = t.first; p < t.end; ++p) sigma += st.S[to_size(d.pair_source[to_size(p)])];
+      st.held[to_size(i)] = sigma;
+    }
+    // Q_j = V~_j V_j^-1; the last three rows of G are the rest frame's inverse.
+    auto gradient = [&](int j) {
+      const TargetTriangle& t = d.targets[to_size(j)];
+      return Eigen::Matrix3d(triangle_frame(X.row(t.f[0]), X.row(t.f[1]), X.row(t.f[2])) *
+                             t.G.bottomRows<3>());
+    };
+    st.next.resize(st.region.size());
+    for (std::size_t r = 0; r < st.region.size(); ++r) {
+      const int i = st.region[r];
+      const TargetTriangle& t = d.targets[to_size(i)];
+      Eigen::Matrix3d around = Eigen::Matrix3d::Zero();
+      for (int v : t.f)
+        for (int a = d.at_first[to_size(v)]; a < d.at_first[to_size(v) + 1]; ++a) {
+          const int j = d.at[to_size(a)];
+          if (j != i) around += gradient(j);
+        }
+      st.next[r] = (t.end - t.first) * fit_rotation(around);
+    }
+    for (std::size_t r = 0; r < st.region.size(); ++r) {
+      const int i = st.region[r];
+      const TargetTriangle& t = d.targets[to_size(i)];
+      const Eigen::Matrix3d delta = t.E * (st.next[r] - st.held[to_size(i)]).transpose();
+      for (int k = 0; k < 3; ++k) st.b.row(t.f[to_size(k)]) += delta.row(k);
+      st.held[to_size(i)] = st.next[r];
+    }
+  }
+
   std::shared_ptr<const TransferData> data_;
   std::vector<int> constrained_;  // the caller's handles
   ConstraintSplit split_;         // handles and internal pins
@@ -382,6 +572,24 @@ Result<std::unique_ptr<Model>> make_transfer_model(const TriangleMesh& target,
     }
     d->targets.back().end = static_cast<int>(p) + 1;
     d->pair_source.push_back(source_index[to_size(s)]);
+  }
+
+  // The anti-inversion's neighbourhoods: the source and target triangles at each vertex, and
+  // which target triangles agree with those around them at rest (one on a sharp crease may
+  // not; it is never taken for folded).
+  {
+    std::vector<std::array<int, 3>> tris(d->sources.size());
+    for (std::size_t s = 0; s < d->sources.size(); ++s) tris[s] = d->sources[s].f;
+    vertex_triangles(tris, d->source_n, d->as_first, d->as);
+    tris.resize(d->targets.size());
+    for (std::size_t i = 0; i < d->targets.size(); ++i) tris[i] = d->targets[i].f;
+    vertex_triangles(tris, d->n, d->at_first, d->at);
+    std::vector<Eigen::Vector3d> n0(d->targets.size());
+    for (std::size_t i = 0; i < d->targets.size(); ++i) n0[i] = unit_normal(target.V, tris[i]);
+    auto rest_normal = [&](int j) -> const Eigen::Vector3d& { return n0[to_size(j)]; };
+    for (std::size_t i = 0; i < d->targets.size(); ++i)
+      d->targets[i].rest_smooth = n0[i].dot(normals_around(tris[i], static_cast<int>(i),
+                                                           d->at_first, d->at, rest_normal)) > 0;
   }
 
   // K = sum_t k_t E_t E_t^T over the covered target triangles.

@@ -39,6 +39,15 @@
 // a rigid motion of the source gives that rotation of the target (translated by the centroid
 // rule); transferring a mesh onto itself reproduces the pose exactly.
 //
+// Anti-inversion: the least-squares fit can fold a target triangle over (its normal against
+// those of the triangles around it) where the sources' gradients disagree with its
+// neighbours'. After the solve, while some target triangle is folded, the folded triangles and
+// those within two rings of them have their gradients in the right-hand side replaced by the
+// rotation closest to their surroundings' current gradients, and the same factorization solves
+// again (at most 4 times; K never changes). A fold that copies the source's own (every source
+// triangle of it folded in the pose) is kept, and when nothing folds nothing changes, so the
+// exactness below holds as stated and the result is then the minimizer of E.
+//
 // Exactness (up to the solver's rounding): gradients that some target pose reproduces exactly
 // (energy 0) give that pose: the identity, rigid motions and uniform scalings of the source,
 // any pose when the target is the source itself (same geometry and triangles), and then also
@@ -54,9 +63,10 @@
 // or with a non-finite vertex (named), wrong target or X shapes (check_solve_inputs);
 // NumericalFailure when the result is not finite.
 //
-// SolveReport: iterations = 1, StopReason::Direct; energy = E / #pairs at the solution (the mean
+// SolveReport: iterations = the back-substitutions (1, plus one per corrective solve),
+// StopReason::Direct; energy = E / #pairs at the solution (the mean
 // squared Frobenius residual per pair, dimensionless); local_ms = source gradients, right-hand
-// side and energy; global_ms = the back-substitution.
+// side, energy and the anti-inversion's passes; global_ms = the back-substitutions.
 #pragma once
 
 #include <map>

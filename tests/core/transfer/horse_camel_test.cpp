@@ -4,7 +4,9 @@
 // the transferred poses are finite and no triangle collapses, triangles stay oriented as their
 // corresponding horse triangles turn them, the markers move the way the horse's do, and the
 // camel's deformation gradients follow the horse's much more closely than the rest pose does.
-// Prints the figures (correspondence time, ms per pose, flips, gradient residuals).
+// Prints the figures (correspondence time, ms per pose, flips, gradient residuals). And the
+// requirement of issue 17: no camel triangle folds over in any pose, while the camel still
+// follows the horse's gradients closely wherever the horse's triangles keep their shape.
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -36,11 +38,14 @@ const char* kPoses[] = {"horse-01.obj", "horse-04.obj", "horse-07.obj"};
 // with the normal vertex at sqrt(area) (triangle_frames.h), so its area shrank below 40%. Where
 // the horse itself nearly collapses, the camel's least-squares fit can turn a triangle over.
 constexpr double kCompressed = 0.25;
-// The share of camel triangles that may turn over against their horse triangles' turn. Measured
-// 33, 130 and 58 of 43814 (0.3% at most) for poses 01, 04 and 07, mostly in one small region
-// around the head where the horse's triangles are squashed (det 0.04 to 0.7); unchanged by
-// twice the closest-point steps or ten times the final closest-point weight, so a property of
-// the poses and the least-squares fit rather than of the correspondence.
+// The share of camel triangles that may turn against their horse triangles' turn (the cofactor
+// of the mean gradient applied to the rest normal). Not zero: where the horse squashes a
+// triangle that many camel triangles copy (around the head), or where the correspondence maps
+// camel triangles onto horse triangles whose rest normals are far off theirs, that turn is an
+// unreliable reference, and the camel follows its own surroundings instead (the
+// anti-inversion, transfer.h, gives such regions rotations taken from their surroundings,
+// which can turn them further from these references). What must be zero is a fold of the
+// camel's own surface: HorseCamel.NoCamelTriangleFoldsOver.
 constexpr double kFlipAllowance = 0.005;
 
 TriangleMesh load(const std::string& name) {
@@ -181,6 +186,121 @@ std::vector<Eigen::Matrix3d> mapped_gradients(const Shared& s, const Eigen::Matr
 
 Eigen::Vector3d face_normal(const Eigen::MatrixX3d& X, const Eigen::Vector3i& f) {
   return (X.row(f[1]) - X.row(f[0])).cross(X.row(f[2]) - X.row(f[0])).transpose();
+}
+
+// Per triangle of F, the sum of the unit normals at X of the triangles sharing a vertex with it
+// (one sharing an edge counts twice), from the lists of triangles at each vertex.
+Eigen::Vector3d normals_around(const Eigen::MatrixX3d& X, const Eigen::MatrixX3i& F,
+                               const std::vector<std::vector<int>>& at, int f) {
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (int k = 0; k < 3; ++k)
+    for (int g : at[static_cast<std::size_t>(F(f, k))])
+      if (g != f) sum += face_normal(X, F.row(g)).normalized();
+  return sum;
+}
+
+std::vector<std::vector<int>> triangles_at(const TriangleMesh& m) {
+  std::vector<std::vector<int>> at(static_cast<std::size_t>(m.vertex_count()));
+  for (int f = 0; f < m.face_count(); ++f)
+    for (int k = 0; k < 3; ++k) at[static_cast<std::size_t>(m.F(f, k))].push_back(f);
+  return at;
+}
+
+// Issue 17's requirement: transferring the horse's gallop poses gives the camel no flipped
+// triangle. Flipped = folded over: a triangle whose normal points against the sum of the
+// normals of the triangles around it (sharing a vertex), where at rest it agreed with them
+// (the camel's rest orientation against its surroundings; all but a few dozen agree). This is
+// the camel's own surface, whatever the correspondence and whatever the horse does (the horse
+// itself folds a few triangles in poses 01 and 07; none of the camel's may). Without the
+// anti-inversion (transfer.h) the least-squares fit folds some in every pose.
+// So that an answer that barely moves cannot pass, it also asserts the transfer's quality:
+// where every horse triangle of a camel triangle keeps its shape (gradient det >= 0.25 and not
+// folded itself), the camel's gradient stays within 20% of the distance between the horse's
+// and the identity (the rest pose), on average, and the camel's mean vertex displacement
+// (without translation) is at least half the horse's, scaled by the meshes' diagonals.
+TEST_F(HorseCamel, NoCamelTriangleFoldsOver) {
+  const Shared& s = *s_;
+  auto state = s.deformer->make_state();
+  const std::vector<std::vector<int>> camel_at = triangles_at(s.camel),
+                                      horse_at = triangles_at(s.horse);
+  std::vector<char> smooth(static_cast<std::size_t>(s.camel.face_count()), 0);
+  int smooth_count = 0;
+  for (int f = 0; f < s.camel.face_count(); ++f) {
+    const Eigen::Vector3d n0 = face_normal(s.camel.V, s.camel.F.row(f));
+    smooth[static_cast<std::size_t>(f)] =
+        n0.squaredNorm() > 0 && n0.dot(normals_around(s.camel.V, s.camel.F, camel_at, f)) > 0;
+    smooth_count += smooth[static_cast<std::size_t>(f)];
+  }
+  EXPECT_GE(smooth_count, 0.999 * s.camel.face_count());
+  const double camel_diag = bounding_box(s.camel.V).diagonal();
+  const double horse_diag = bounding_box(s.horse.V).diagonal();
+  for (const char* name : kPoses) {
+    const TriangleMesh pose = load(name);
+    ASSERT_EQ(pose.F, s.horse.F) << name;
+    SolveOptions o;
+    o.drive.kind = Drive::Kind::Pose;
+    o.drive.pose = &pose.V;
+    Eigen::MatrixX3d X = Eigen::MatrixX3d::Zero(s.camel.vertex_count(), 3);
+    auto r = s.deformer->solve(Eigen::MatrixX3d(0, 3), X, o, *state);
+    ASSERT_TRUE(r.is_ok()) << name << ": " << r.status().to_string();
+
+    int folded = 0;
+    for (int f = 0; f < s.camel.face_count(); ++f)
+      if (smooth[static_cast<std::size_t>(f)] &&
+          face_normal(X, s.camel.F.row(f)).dot(normals_around(X, s.camel.F, camel_at, f)) < 0)
+        ++folded;
+
+    // The horse's well-shaped triangles in this pose, and the camel triangles all of whose
+    // horse triangles are.
+    const Eigen::MatrixXd Q = deformation_gradients(s.horse.V, pose.V, s.horse.F);
+    std::vector<char> shaped(static_cast<std::size_t>(s.horse.face_count()), 0);
+    int horse_folded = 0;
+    for (int f = 0; f < s.horse.face_count(); ++f) {
+      const Eigen::RowVectorXd q = Q.row(f);
+      const bool fold = face_normal(pose.V, s.horse.F.row(f))
+                                .dot(normals_around(pose.V, s.horse.F, horse_at, f)) < 0 &&
+                        face_normal(s.horse.V, s.horse.F.row(f))
+                                .dot(normals_around(s.horse.V, s.horse.F, horse_at, f)) > 0;
+      horse_folded += fold;
+      shaped[static_cast<std::size_t>(f)] =
+          !fold && Eigen::Map<const Eigen::Matrix3d>(q.data()).determinant() >= kCompressed;
+    }
+    std::vector<char> all_shaped(static_cast<std::size_t>(s.camel.face_count()), 1);
+    for (const auto& [src, tgt] : s.correspondence.pairs)
+      if (!shaped[static_cast<std::size_t>(src)]) all_shaped[static_cast<std::size_t>(tgt)] = 0;
+    const std::vector<Eigen::Matrix3d> S = mapped_gradients(s, pose.V);
+    double residual = 0, baseline = 0;
+    int counted = 0;
+    for (int f = 0; f < s.camel.face_count(); ++f) {
+      const Eigen::Vector3i t = s.camel.F.row(f);
+      if (!all_shaped[static_cast<std::size_t>(f)] ||
+          weightless_triangle(s.camel.V.row(t[0]), s.camel.V.row(t[1]), s.camel.V.row(t[2])))
+        continue;
+      const Eigen::Matrix3d T =
+          triangle_frame(X.row(t[0]), X.row(t[1]), X.row(t[2])) *
+          triangle_frame(s.camel.V.row(t[0]), s.camel.V.row(t[1]), s.camel.V.row(t[2])).inverse();
+      const Eigen::Matrix3d& M = S[static_cast<std::size_t>(f)];
+      residual += (T - M).norm();
+      baseline += (Eigen::Matrix3d::Identity() - M).norm();
+      ++counted;
+    }
+    auto spread = [](const Eigen::MatrixX3d& D) {
+      return (D.rowwise() - D.colwise().mean()).rowwise().norm().mean();
+    };
+    const double camel_moved = spread(X - s.camel.V) / camel_diag;
+    const double horse_moved = spread(pose.V - s.horse.V) / horse_diag;
+    std::printf(
+        "%s: folded %d of %d (the horse folds %d of its own); %d back-substitutions, %.2f ms; "
+        "over the %d camel triangles with well-shaped horse triangles mean |T - S| %.4f "
+        "(rest pose %.4f); mean displacement without translation %.4f of the diagonal "
+        "(horse %.4f)\n",
+        name, folded, smooth_count, horse_folded, r->iterations, r->total_ms, counted,
+        residual / counted, baseline / counted, camel_moved, horse_moved);
+    EXPECT_EQ(folded, 0) << name;
+    EXPECT_GT(counted, 0.9 * s.camel.face_count()) << name;
+    EXPECT_LT(residual, 0.2 * baseline) << name;
+    EXPECT_GT(camel_moved, 0.5 * horse_moved) << name;
+  }
 }
 
 TEST_F(HorseCamel, GallopPosesTransferToTheCamel) {
