@@ -32,6 +32,9 @@ const std::string kMethodName = "transfer";
 // take its rotation from; with one, a fold can move to a neighbour and need more rounds.
 constexpr int kMaxCorrections = 4;
 constexpr int kCorrectionRings = 2;
+// A folded target triangle whose gradient differs from its sources' mean by less than this
+// (relative to 1 + the mean's norm; exact fits are within rounding of it) copies their fold.
+constexpr double kExactFit = 1e-6;
 
 // Per vertex v of n, the triangles of `tris` at v: list[first[v] .. first[v + 1]).
 void vertex_triangles(const std::vector<std::array<int, 3>>& tris, int n, std::vector<int>& first,
@@ -55,17 +58,28 @@ Eigen::Vector3d unit_normal(const Eigen::MatrixX3d& X, const std::array<int, 3>&
   return len > 0 ? Eigen::Vector3d(n / len) : Eigen::Vector3d::Zero();
 }
 
-// The sum of the unit normals around triangle i of `tris` (those sharing a vertex with it; an
-// edge neighbour counts twice), `normal(j)` giving triangle j's, with the lists of
-// vertex_triangles.
-template <class Normal>
-Eigen::Vector3d normals_around(const std::array<int, 3>& f, int i, const std::vector<int>& first,
-                               const std::vector<int>& list, const Normal& normal) {
-  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-  for (int v : f)
-    for (int a = first[to_size(v)]; a < first[to_size(v) + 1]; ++a)
-      if (list[to_size(a)] != i) sum += normal(list[to_size(a)]);
-  return sum;
+// The unit normals at X of triangles `f` (zero for one without area), and per vertex the sum of
+// those of the triangles at it (both contiguous: this runs after every solve).
+void normals_at_vertices(const Eigen::MatrixX3d& X, const std::vector<std::array<int, 3>>& f,
+                         std::vector<Eigen::Vector3d>& normal,
+                         std::vector<Eigen::Vector3d>& vertex_sum) {
+  normal.resize(f.size());
+  vertex_sum.assign(to_size(X.rows()), Eigen::Vector3d::Zero());
+  for (std::size_t i = 0; i < f.size(); ++i) {
+    const Eigen::Vector3d n = unit_normal(X, f[i]);
+    normal[i] = n;
+    for (int v : f[i]) vertex_sum[to_size(v)] += n;
+  }
+}
+
+// How triangle i agrees with the triangles around it (sharing a vertex; one sharing an edge
+// counts twice): its unit normal dotted with the sum of theirs, from normals_at_vertices.
+inline double agreement(const std::array<int, 3>& f, std::size_t i,
+                        const std::vector<Eigen::Vector3d>& normal,
+                        const std::vector<Eigen::Vector3d>& vertex_sum) {
+  const Eigen::Vector3d around = vertex_sum[to_size(f[0])] + vertex_sum[to_size(f[1])] +
+                                 vertex_sum[to_size(f[2])] - 3 * normal[i];
+  return normal[i].dot(around);
 }
 
 // A source triangle that some pair uses: its corners and the inverse of its rest frame.
@@ -85,8 +99,7 @@ struct TargetTriangle {
   Eigen::Matrix3d E;
   Eigen::Vector3d c;
   Eigen::RowVector3d g4s;
-  int first = 0, end = 0;   // its source triangles: pair_source[first .. end)
-  bool rest_smooth = true;  // at rest, its normal agrees with the triangles' around it (folds)
+  int first = 0, end = 0;  // its source triangles: pair_source[first .. end)
 };
 
 struct TransferData {
@@ -98,22 +111,22 @@ struct TransferData {
   std::vector<SourceTriangle> sources;  // the source triangles in some pair
   std::vector<TargetTriangle> targets;  // the covered target triangles
   std::vector<int> pair_source;         // per pair, by target triangle: an index into sources
-  std::vector<int> as_first, as;        // per source vertex v: the source triangles of the data
-                                        // (indices into sources) at v, as[as_first[v] ..
-                                        // as_first[v + 1])
-  std::vector<int> at_first, at;        // per target vertex: the same for the covered target
-                                        // triangles (indices into targets)
-  Eigen::SparseMatrix<double> K;        // #V x #V, full storage
-  Components components;                // of the covered target triangles
+  // Per covered target triangle, compact for the passes after every solve: its corners, and
+  // whether at rest its normal agrees with those around it (agreement() > 0; find_folded).
+  std::vector<std::array<int, 3>> corners;
+  std::vector<char> rest_smooth;
+  std::vector<int> at_first, at;  // per target vertex v: the covered triangles (indices
+                                  // into targets) at v, at[at_first[v] .. at_first[v + 1])
+  Eigen::SparseMatrix<double> K;  // #V x #V, full storage
+  Components components;          // of the covered target triangles
   std::map<std::string, double> figures;
 
   std::size_t memory_bytes() const {
     return sizeof(*this) + to_size(rest.size()) * sizeof(double) +
            sources.capacity() * sizeof(SourceTriangle) +
            targets.capacity() * sizeof(TargetTriangle) + pair_source.capacity() * sizeof(int) +
-           (as_first.capacity() + as.capacity() + at_first.capacity() + at.capacity()) *
-               sizeof(int) +
-           to_size(K.nonZeros()) * (sizeof(double) + sizeof(int)) +
+           (at_first.capacity() + at.capacity() + 3 * corners.capacity()) * sizeof(int) +
+           rest_smooth.capacity() + to_size(K.nonZeros()) * (sizeof(double) + sizeof(int)) +
            to_size(K.outerSize() + 1) * sizeof(int) + components.label.capacity() * sizeof(int);
   }
 };
@@ -130,6 +143,7 @@ class TransferState final : public SolveState {
   // holds for it while it is in the corrected region, whether it is, and its ring distance
   // from a folded triangle (-1 outside the current search).
   std::vector<Eigen::Vector3d> normal;
+  std::vector<Eigen::Vector3d> vertex_normal;  // per target vertex: its triangles' normals' sum
   std::vector<Eigen::Matrix3d> held;
   std::vector<char> in_region;
   std::vector<int> depth;
@@ -232,18 +246,21 @@ class TransferDeformer final : public Deformer {
     // orientation of its surroundings and its rest shape), and the same factorization solves
     // again: only b changes, by a pass over the region. When nothing folds, nothing changes;
     // this covers every pose that some target pose reproduces exactly (the rest pose, rigid
-    // motions and similarities, self-transfer: transfer.h), since an exact fit folds a target
-    // triangle only where its sources fold, and such folds are the source's own (kept).
+    // motions and similarities, self-transfer: transfer.h): an exact fit folds a target
+    // triangle only where it copies a fold of its sources, and find_folded keeps those.
+    // Rotations rather than the sources' stretch: a squashed source gradient is what folds the
+    // fit, and a rotation is invariant to how the region is parametrized, so the step commutes
+    // with a rigid motion of the whole.
     t0 = Clock::now();
     int solves = 1;
-    find_folded(X, P, *st);
+    find_folded(X, *st);
     for (int round = 0; round < kMaxCorrections && !st->folded.empty(); ++round) {
       correct_region(X, *st);
       local_ms += ms_since(t0);
       DEFORM_RETURN_IF_ERROR(back_substitute(targets, P, X, *st, options, global_ms, local_ms));
       ++solves;
       t0 = Clock::now();
-      find_folded(X, P, *st);
+      find_folded(X, *st);
     }
     for (int i : st->region) st->in_region[to_size(i)] = 0;
     st->region.clear();
@@ -322,29 +339,25 @@ class TransferDeformer final : public Deformer {
     return Status::ok();
   }
 
-  // st.folded: the folded target triangles at X. A triangle is folded when its unit normal
-  // points against the sum of those around it (normals_around) while at rest it did not
-  // (rest_smooth), unless each of its source triangles is folded in pose P by the same test: a
-  // fold that copies the source's own is kept (so that self-transfer stays exact).
-  void find_folded(const Eigen::MatrixX3d& X, const Eigen::MatrixX3d& P, TransferState& st) const {
+  // st.folded: the folded target triangles at X. A triangle is folded when its normal points
+  // against those around it (agreement() < 0) while at rest it did not (rest_smooth), unless it
+  // reproduces its sources' mean gradient to rounding: such a fold is the source's own, copied
+  // (self-transfer of a pose with folds stays exact).
+  void find_folded(const Eigen::MatrixX3d& X, TransferState& st) const {
     const TransferData& d = *data_;
-    for (std::size_t i = 0; i < d.targets.size(); ++i)
-      st.normal[i] = unit_normal(X, d.targets[i].f);
-    auto target_normal = [&](int j) -> const Eigen::Vector3d& { return st.normal[to_size(j)]; };
-    auto source_normal = [&](int j) { return unit_normal(P, d.sources[to_size(j)].f); };
+    normals_at_vertices(X, d.corners, st.normal, st.vertex_normal);
     st.folded.clear();
-    for (std::size_t i = 0; i < d.targets.size(); ++i) {
+    for (std::size_t i = 0; i < d.corners.size(); ++i) {
+      if (!d.rest_smooth[i] || agreement(d.corners[i], i, st.normal, st.vertex_normal) >= 0)
+        continue;
       const TargetTriangle& t = d.targets[i];
-      if (!t.rest_smooth) continue;
-      const int ti = static_cast<int>(i);
-      if (st.normal[i].dot(normals_around(t.f, ti, d.at_first, d.at, target_normal)) >= 0) continue;
-      bool copied = true;
-      for (int p = t.first; p < t.end && copied; ++p) {
-        const int s = d.pair_source[to_size(p)];
-        const auto& f = d.sources[to_size(s)].f;
-        copied = source_normal(s).dot(normals_around(f, s, d.as_first, d.as, source_normal)) < 0;
-      }
-      if (!copied) st.folded.push_back(ti);
+      Eigen::Matrix3d mean = Eigen::Matrix3d::Zero();
+      for (int p = t.first; p < t.end; ++p) mean += st.S[to_size(d.pair_source[to_size(p)])];
+      mean /= t.end - t.first;
+      const Eigen::Matrix3d Q =
+          triangle_frame(X.row(t.f[0]), X.row(t.f[1]), X.row(t.f[2])) * t.G.bottomRows<3>();
+      if ((Q - mean).norm() > kExactFit * (1 + mean.norm()))
+        st.folded.push_back(static_cast<int>(i));
     }
   }
 
@@ -574,22 +587,19 @@ Result<std::unique_ptr<Model>> make_transfer_model(const TriangleMesh& target,
     d->pair_source.push_back(source_index[to_size(s)]);
   }
 
-  // The anti-inversion's neighbourhoods: the source and target triangles at each vertex, and
-  // which target triangles agree with those around them at rest (one on a sharp crease may
+  // The anti-inversion's neighbourhoods: the covered target triangles at each target vertex,
+  // and which of them agree with the triangles around them at rest (one on a sharp crease may
   // not; it is never taken for folded).
   {
-    std::vector<std::array<int, 3>> tris(d->sources.size());
-    for (std::size_t s = 0; s < d->sources.size(); ++s) tris[s] = d->sources[s].f;
-    vertex_triangles(tris, d->source_n, d->as_first, d->as);
-    tris.resize(d->targets.size());
-    for (std::size_t i = 0; i < d->targets.size(); ++i) tris[i] = d->targets[i].f;
-    vertex_triangles(tris, d->n, d->at_first, d->at);
-    std::vector<Eigen::Vector3d> n0(d->targets.size());
-    for (std::size_t i = 0; i < d->targets.size(); ++i) n0[i] = unit_normal(target.V, tris[i]);
-    auto rest_normal = [&](int j) -> const Eigen::Vector3d& { return n0[to_size(j)]; };
+    d->corners.resize(d->targets.size());
+    for (std::size_t i = 0; i < d->targets.size(); ++i) d->corners[i] = d->targets[i].f;
+    vertex_triangles(d->corners, d->n, d->at_first, d->at);
+    std::vector<Eigen::Vector3d> n0;
+    std::vector<Eigen::Vector3d> sum;
+    normals_at_vertices(target.V, d->corners, n0, sum);
+    d->rest_smooth.resize(d->targets.size());
     for (std::size_t i = 0; i < d->targets.size(); ++i)
-      d->targets[i].rest_smooth = n0[i].dot(normals_around(tris[i], static_cast<int>(i),
-                                                           d->at_first, d->at, rest_normal)) > 0;
+      d->rest_smooth[i] = agreement(d->corners[i], i, n0, sum) > 0 ? 1 : 0;
   }
 
   // K = sum_t k_t E_t E_t^T over the covered target triangles.

@@ -44,9 +44,11 @@
 // neighbours'. After the solve, while some target triangle is folded, the folded triangles and
 // those within two rings of them have their gradients in the right-hand side replaced by the
 // rotation closest to their surroundings' current gradients, and the same factorization solves
-// again (at most 4 times; K never changes). A fold that copies the source's own (every source
-// triangle of it folded in the pose) is kept, and when nothing folds nothing changes, so the
-// exactness below holds as stated and the result is then the minimizer of E.
+// again (at most 4 times; K never changes). A fold that copies the source's own (the triangle
+// reproduces its sources' mean gradient to rounding) is kept, and when nothing folds nothing
+// changes, so the exactness below holds as stated and the result is then the minimizer of E.
+// Folded: the triangle's unit normal has a negative dot product with the sum of the unit
+// normals of the triangles sharing a vertex with it, where at rest it had a positive one.
 //
 // Exactness (up to the solver's rounding): gradients that some target pose reproduces exactly
 // (energy 0) give that pose: the identity, rigid motions and uniform scalings of the source,
