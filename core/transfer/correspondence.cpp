@@ -301,24 +301,44 @@ Result<TriangleCorrespondence> marker_correspondence(
   out.deformed_source = x.topRows(n);
   out.deformation_ms = ms_since(start);
 
-  // Matching: nearest compatible centroids, both ways.
+  // Matching: nearest compatible centroids, both ways; the mean edge length of the deformed
+  // source sets how much farther a better-oriented triangle may be.
   start = Clock::now();
   Eigen::MatrixX3d sc, sn, tc, tn;
   centroids_normals(out.deformed_source, KF, sc, sn);
   centroids_normals(target.V, TF, tc, tn);
   const PointGrid source_grid(sc), target_grid(tc);
+  double edge = 0;
+  for (Eigen::Index i = 0; i < m; ++i)
+    for (int k = 0; k < 3; ++k)
+      edge +=
+          (out.deformed_source.row(KF(i, k)) - out.deformed_source.row(KF(i, (k + 1) % 3))).norm();
+  edge /= static_cast<double>(std::max<Eigen::Index>(1, 3 * m));
+  // The nearest compatible centroid of `grid` (normals within 90 degrees of nq), or the nearest
+  // within 45 degrees when that one is off by more and the other is at most `slack` farther
+  // (correspondence.h).
+  const double cos_strict = std::sqrt(0.5);
+  const double slack = 2 * edge;
+  auto pick = [&](const PointGrid& grid, const Eigen::MatrixX3d& normals, const Eigen::Vector3d& q,
+                  const Eigen::Vector3d& nq) {
+    double d2 = 0;
+    const int any = grid.nearest(
+        q, [&](int t) { return normals.row(t).dot(nq) > 0; }, &d2);
+    if (any < 0 || normals.row(any).dot(nq) >= cos_strict) return any;
+    double s2 = 0;
+    const int strict = grid.nearest(
+        q, [&](int t) { return normals.row(t).dot(nq) >= cos_strict; }, &s2);
+    if (strict >= 0 && std::sqrt(s2) <= std::sqrt(d2) + slack) return strict;
+    return any;
+  };
   std::vector<std::pair<int, int>> pairs;
   pairs.reserve(to_size(m + TF.rows()));
   for (Eigen::Index i = 0; i < m; ++i) {
-    const Eigen::Vector3d ni = sn.row(i).transpose();
-    const int j =
-        target_grid.nearest(sc.row(i).transpose(), [&](int t) { return tn.row(t).dot(ni) > 0; });
+    const int j = pick(target_grid, tn, sc.row(i).transpose(), sn.row(i).transpose());
     if (j >= 0) pairs.emplace_back(kept[to_size(i)], target_kept[to_size(j)]);
   }
   for (Eigen::Index j = 0; j < TF.rows(); ++j) {
-    const Eigen::Vector3d nj = tn.row(j).transpose();
-    int i =
-        source_grid.nearest(tc.row(j).transpose(), [&](int s) { return sn.row(s).dot(nj) > 0; });
+    int i = pick(source_grid, sn, tc.row(j).transpose(), tn.row(j).transpose());
     if (i < 0) {
       i = source_grid.nearest(tc.row(j).transpose());
       ++out.normal_fallbacks;

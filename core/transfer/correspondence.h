@@ -26,9 +26,14 @@
 // triangle whose centroid is nearest among those whose normal makes less than 90 degrees with
 // its own, and each target triangle with the nearest such source triangle (both directions, as
 // the paper does, so that every target triangle gets at least one source; no distance
-// threshold). A target triangle with no compatible source triangle at all takes the nearest
-// source triangle regardless of normals (counted in normal_fallbacks). Nearest points come
-// from uniform grids (point_grid.h).
+// threshold). When that nearest one's normal is more than 45 degrees off, the nearest one
+// within 45 degrees is taken instead if its centroid is at most two mean edge lengths (of the
+// deformed source) farther: a gradient carries over faithfully only between triangles of
+// similar orientation (a squashed source gradient applied to a triangle at 80 degrees to it
+// turns that triangle in ways its neighbours do not), and the deformed source does not fit
+// the target everywhere (a horse's mouth and a camel's differ). A target triangle with no
+// compatible source triangle at all takes the nearest source triangle regardless of normals
+// (counted in normal_fallbacks). Nearest points come from uniform grids (point_grid.h).
 //
 // Weightless triangles (mesh/triangle_shape.h) of either mesh, in its rest pose, take part in
 // no term and no pair; a source vertex in no other triangle keeps its rest position.
