@@ -2,8 +2,12 @@
 //
 //   BM_TransferPose/horse-camel            one pose carried onto the camel (transfer.h: the
 //                                          source gradients, right-hand side, one 3-column
-//                                          back-substitution), cycling through horse-01/04/07;
-//                                          counters local_ms, global_ms (back-substitution)
+//                                          back-substitution, and the anti-inversion's
+//                                          corrective back-substitutions), cycling through
+//                                          horse-01/04/07; counters local_ms, global_ms
+//                                          (back-substitutions), solves (back-substitutions per
+//                                          pose, mean), folded (the most folded camel triangles
+//                                          of a pose, counted as the tests do, outside the timing)
 //   BM_TransferFactorize/horse-camel       baseline: factorize() of the same model (the
 //                                          camel's n x n system), once per constraint set
 //   BM_TransferCorrespondence/horse-camel  the correspondence phase from the 107 markers
@@ -28,6 +32,7 @@
 #include <benchmark/benchmark.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <memory>
@@ -141,6 +146,35 @@ void BM_TransferPose(benchmark::State& state) {
   for (int k = 0; k < 3; ++k) (void)solve(k);  // warm: each pose once
   run_solves(state, solve);
   state.counters["vertices"] = d->camel.vertex_count();
+  // Outside the timing: per pose, the back-substitutions and the folded triangles (a normal
+  // against the sum of those of the triangles sharing a vertex with it, where at rest it agreed).
+  const TriangleMesh& c = d->camel;
+  std::vector<std::vector<int>> at(static_cast<std::size_t>(c.vertex_count()));
+  for (int f = 0; f < c.face_count(); ++f)
+    for (int k = 0; k < 3; ++k) at[static_cast<std::size_t>(c.F(f, k))].push_back(f);
+  auto normal = [&](const Eigen::MatrixX3d& P, int f) {
+    const Eigen::Vector3d a = P.row(c.F(f, 0)), b = P.row(c.F(f, 1)), e = P.row(c.F(f, 2));
+    return Eigen::Vector3d((b - a).cross(e - a).normalized());
+  };
+  auto agreement = [&](const Eigen::MatrixX3d& P, int f) {
+    Eigen::Vector3d around = Eigen::Vector3d::Zero();
+    for (int k = 0; k < 3; ++k)
+      for (int g : at[static_cast<std::size_t>(c.F(f, k))])
+        if (g != f) around += normal(P, g);
+    return normal(P, f).dot(around);
+  };
+  double solves = 0, folded = 0;
+  for (int k = 0; k < 3; ++k) {
+    auto rep = solve(k);
+    if (!rep.is_ok()) return state.SkipWithError(rep.status().to_string().c_str());
+    solves += rep->iterations / 3.0;
+    int n = 0;
+    for (int f = 0; f < c.face_count(); ++f)
+      if (agreement(c.V, f) > 0 && agreement(X, f) < 0) ++n;
+    folded = std::max(folded, static_cast<double>(n));
+  }
+  state.counters["solves"] = solves;
+  state.counters["folded"] = folded;
 }
 
 void BM_TransferFactorize(benchmark::State& state) {

@@ -460,8 +460,12 @@ def shape():
 
     pose, fact = "BM_TransferPose/horse-camel", "BM_TransferFactorize/horse-camel"
     add("transfer: one pose, horse -> camel (21,887 vertices), 1 thread", pose,
-        f"gradients, right-hand side, energy {fmt(r.med(pose, 'local_ms'))}; back-substitution "
-        f"{fmt(r.med(pose, 'global_ms'))}", "its factorization", fact, "< 20 ms")
+        f"gradients, right-hand side, energy, anti-inversion {fmt(r.med(pose, 'local_ms'))}; "
+        + (f"back-substitutions ({fmt(r.med(pose, 'solves'))} per pose) "
+           f"{fmt(r.med(pose, 'global_ms'))}; folded triangles {fmt(r.med(pose, 'folded'))}"
+           if r.med(pose, 'solves') is not None else
+           f"back-substitution {fmt(r.med(pose, 'global_ms'))}"),
+        "its factorization", fact, "< 20 ms")
     corr = "BM_TransferCorrespondence/horse-camel"
     add("transfer: the correspondence phase from the 107 markers (once per session)", corr,
         f"deformation {fmt(r.med(corr, 'deformation_ms'))}, matching {fmt(r.med(corr, 'matching_ms'))}; "
