@@ -249,8 +249,8 @@ class TransferDeformer final : public Deformer {
     // motions and similarities, self-transfer: transfer.h): an exact fit folds a target
     // triangle only where it copies a fold of its sources, and find_folded keeps those.
     // Rotations rather than the sources' stretch: a squashed source gradient is what folds the
-    // fit, and a rotation is invariant to how the region is parametrized, so the step commutes
-    // with a rigid motion of the whole.
+    // fit. The step is rotation-equivariant (fit_rotation(R M) = R fit_rotation(M)), so it
+    // commutes with a rigid motion of the source.
     t0 = Clock::now();
     int solves = 1;
     find_folded(X, *st);
