@@ -419,6 +419,16 @@ TEST(Transfer, IdenticalConnectivityHorse) {
   EXPECT_LT((X - pose.V).cwiseAbs().maxCoeff(), 1e-9 * diagonal(pose.V));
   std::printf("horse self-transfer: %.2f ms per pose (%.2f back-substitution)\n", rep->total_ms,
               rep->global_ms);
+  EXPECT_EQ(rep->iterations, 1);
+  // Poses 01 and 07 fold a few of the horse's own triangles over: copied exactly, those folds
+  // are the source's, so the anti-inversion leaves them (one back-substitution, exact).
+  for (const char* name : {"meshes/transfer/horse-01.obj", "meshes/transfer/horse-07.obj"}) {
+    const TriangleMesh p = shared_obj(name);
+    auto r2 = transfer(self, p.V, X);
+    ASSERT_TRUE(r2.is_ok()) << name;
+    EXPECT_LT((X - p.V).cwiseAbs().maxCoeff(), 1e-9 * diagonal(p.V)) << name;
+    EXPECT_EQ(r2->iterations, 1) << name;
+  }
 }
 
 TEST(Transfer, Refusals) {
