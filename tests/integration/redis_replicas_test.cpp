@@ -8,6 +8,7 @@
 #include <signal.h>
 
 #include <chrono>
+#include <filesystem>
 #include <fstream>
 #include <thread>
 
@@ -287,6 +288,51 @@ TEST_F(Replicas, DrainingReplicaLetsItsSessionsGoAtOnce) {
   ASSERT_TRUE(got.ok()) << client::describe(got) << "\n" << b.log();
   EXPECT_LT(Clock::now() - start, std::chrono::seconds(3));
   EXPECT_EQ(info.last_sequence(), 3u) << "the final snapshot went to Redis";
+}
+
+TEST_F(Replicas, WithADataDirRedisHasTheLastWord) {
+  REQUIRE_REPLICA_SETUP();
+  testing::RedisServer redis;
+  testing::TempDir data("deform-replica-data");
+  std::vector<std::string> with_dir = replica_args("a", redis, tokens());
+  with_dir.insert(with_dir.end(), {"--data-dir", data.path()});
+  std::string id;
+  {
+    testing::Deformd a(with_dir);
+    DeformClient ca = connect(a);
+    id = create(ca);
+    v1::Attach attach;
+    attach.set_session_id(id);
+    std::unique_ptr<client::EditClient> edit;
+    ASSERT_TRUE(client::EditClient::open(ca, attach, &edit).ok());
+    edit_frames(*edit, 0, 3);
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));  // snapshots of sequence 3
+    a.process().signal(SIGKILL);
+    a.process().wait(std::chrono::seconds(5));
+  }
+  ASSERT_TRUE(std::filesystem::exists(data.file(id + ".mesh")));
+  {
+    // B takes the session over and edits it further, then stops (releasing it).
+    testing::Deformd b(replica_args("b", redis, tokens()));
+    DeformClient cb = connect(b);
+    v1::SessionInfo info;
+    ASSERT_TRUE(
+        until_available([&] { return cb.get_session(id, &info); }, std::chrono::seconds(10)).ok());
+    v1::Attach attach;
+    attach.set_session_id(id);
+    std::unique_ptr<client::EditClient> edit;
+    ASSERT_TRUE(client::EditClient::open(cb, attach, &edit).ok());
+    edit_frames(*edit, 3, 6);
+    EXPECT_TRUE(edit->finish().ok());
+  }
+  // A restarts on its folder's older copy: Redis's newer one wins.
+  testing::Deformd a(with_dir);
+  DeformClient ca = connect(a);
+  v1::SessionInfo info;
+  const grpc::Status got =
+      until_available([&] { return ca.get_session(id, &info); }, std::chrono::seconds(10));
+  ASSERT_TRUE(got.ok()) << client::describe(got) << "\n" << a.log();
+  EXPECT_EQ(info.last_sequence(), 6u);
 }
 
 TEST_F(Replicas, RedisRestartedEmptyGetsTheSessionsOfTheReplicaHoldingThem) {
