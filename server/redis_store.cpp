@@ -40,11 +40,16 @@ redis.call('SET', KEYS[1], ARGV[1], 'PX', ARGV[2])
 return 2
 )lua";
 
-// KEYS: lease, blob. ARGV: lease value, data. Writes only under the writer's own lease.
+// KEYS: lease, blob. ARGV: lease value, data. Writes only under the writer's own lease (1);
+// another's: 0; none (lapsed, or Redis lost it): -1.
 constexpr const char* kWrite = R"lua(
-if redis.call('GET', KEYS[1]) ~= ARGV[1] then return 0 end
-redis.call('SET', KEYS[2], ARGV[2])
-return 1
+local v = redis.call('GET', KEYS[1])
+if v == ARGV[1] then
+  redis.call('SET', KEYS[2], ARGV[2])
+  return 1
+end
+if v then return 0 end
+return -1
 )lua";
 
 // KEYS: lease. ARGV: lease value.
@@ -255,20 +260,28 @@ Status RedisStore::request_handoff(const std::string& id, std::chrono::milliseco
       .status();
 }
 
-Result<bool> RedisStore::write_mesh(const snap::SessionMesh& mesh, std::uint64_t token) {
+namespace {
+RedisStore::Write write_outcome(const redisReply& r) {
+  if (r.type != REDIS_REPLY_INTEGER || r.integer < 0) return RedisStore::Write::NoLease;
+  return r.integer == 1 ? RedisStore::Write::Done : RedisStore::Write::NotHolder;
+}
+}  // namespace
+
+Result<RedisStore::Write> RedisStore::write_mesh(const snap::SessionMesh& mesh,
+                                                 std::uint64_t token) {
   DEFORM_ASSIGN_OR_RETURN(
       Reply r,
       eval(kWrite, {redis_key("lease", mesh.session_id()), redis_key("mesh", mesh.session_id())},
            {lease_value(token), frame_blob(mesh.SerializeAsString())}));
-  return r->type == REDIS_REPLY_INTEGER && r->integer == 1;
+  return write_outcome(*r);
 }
 
-Result<bool> RedisStore::write_state(const std::string& id, std::uint64_t token,
-                                     const snap::SessionState& state) {
+Result<RedisStore::Write> RedisStore::write_state(const std::string& id, std::uint64_t token,
+                                                  const snap::SessionState& state) {
   DEFORM_ASSIGN_OR_RETURN(Reply r,
                           eval(kWrite, {redis_key("lease", id), redis_key("state", id)},
                                {lease_value(token), frame_blob(state.SerializeAsString())}));
-  return r->type == REDIS_REPLY_INTEGER && r->integer == 1;
+  return write_outcome(*r);
 }
 
 Result<bool> RedisStore::remove(const std::string& id, std::uint64_t token) {

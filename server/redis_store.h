@@ -83,10 +83,16 @@ class RedisStore {
   /// Asks the holder of session `id` to let it go (the key lives `ttl`).
   Status request_handoff(const std::string& id, std::chrono::milliseconds ttl);
 
-  /// Writes while the lease is `token`; false when it is not (nothing written).
-  Result<bool> write_mesh(const snap::SessionMesh& mesh, std::uint64_t token);
-  Result<bool> write_state(const std::string& id, std::uint64_t token,
-                           const snap::SessionState& state);
+  enum class Write {
+    Done,       ///< written
+    NotHolder,  ///< another replica holds the lease: nothing written
+    NoLease,    ///< nobody does (it lapsed, or Redis lost it): nothing written; renew() says
+                ///< whether it is still ours
+  };
+  /// Writes while the lease is `token`.
+  Result<Write> write_mesh(const snap::SessionMesh& mesh, std::uint64_t token);
+  Result<Write> write_state(const std::string& id, std::uint64_t token,
+                            const snap::SessionState& state);
   /// Deletes the session's blobs, lease and handoff request while the lease is `token`; false
   /// when it is not. The fence stays (expiring after a day), so a replica that held the
   /// session before cannot take it back.

@@ -11,13 +11,9 @@
 #include "server/snapshot.h"
 
 namespace deform::server {
-namespace {
-
-std::string restoring_message(const std::string& id) {
-  return "session '" + id + "' is being restored on this replica; retry";
+Status Replication::restoring_status(const std::string& id) {
+  return unavailable("session '" + id + "' is being restored on this replica; retry");
 }
-
-}  // namespace
 
 Replication::Replication(DeformationService& service, std::unique_ptr<RedisStore> store)
     : service_(service), store_(std::move(store)), lease_(store_->lease()) {}
@@ -76,8 +72,9 @@ Status Replication::add(const snap::SessionMesh& mesh, std::vector<std::pair<int
   const std::string& id = mesh.session_id();
   DEFORM_ASSIGN_OR_RETURN(RedisStore::Acquired lease, store_->acquire(id));
   if (!lease.held) return unavailable("session '" + id + "' is held by another replica");
-  DEFORM_ASSIGN_OR_RETURN(bool written, store_->write_mesh(mesh, lease.token));
-  if (!written) return unavailable("session '" + id + "''s lease was taken before its mesh");
+  DEFORM_ASSIGN_OR_RETURN(RedisStore::Write written, store_->write_mesh(mesh, lease.token));
+  if (written != RedisStore::Write::Done)
+    return unavailable("session '" + id + "''s lease was lost before its mesh was written");
   std::lock_guard l(mu_);
   transition_locked(id, ReplicaEvent::Acquired);
   Entry& e = entries_[id];
@@ -133,14 +130,20 @@ Status Replication::write_state(const std::string& id, const snap::SessionState&
       return unavailable("session '" + id + "' has no lease yet");
     }
   }
-  Result<bool> written = store_->write_state(id, token, state);
+  const Result<RedisStore::Write> written = store_->write_state(id, token, state);
   if (!written.is_ok()) {
     mark_dirty(id);
     return written.status();
   }
-  if (!*written) {
-    drop(id, "its lease was taken");
-    return failed_precondition("session '" + id + "' moved to another replica");
+  switch (*written) {
+    case RedisStore::Write::Done: return Status::ok();
+    case RedisStore::Write::NotHolder:
+      drop(id, "its lease was taken");
+      return failed_precondition("session '" + id + "' moved to another replica");
+    case RedisStore::Write::NoLease:
+      // The next renewal retakes it (and rewrites it, dirty) or finds it lost.
+      mark_dirty(id);
+      return unavailable("session '" + id + "''s lease lapsed; it is being renewed");
   }
   return Status::ok();
 }
@@ -273,12 +276,13 @@ bool Replication::rewrite(const std::string& id, std::uint64_t token) {
     it->second.dirty = false;  // a write failing below marks it again
   }
   // Not under lock(id): persist_state below takes the stores' locks in their order.
-  const Result<bool> mesh = store_->write_mesh(session_mesh(**session, markers), token);
-  if (!mesh.is_ok()) {
+  const Result<RedisStore::Write> mesh =
+      store_->write_mesh(session_mesh(**session, markers), token);
+  if (!mesh.is_ok() || *mesh == RedisStore::Write::NoLease) {
     mark_dirty(id);
-    return false;
+    return mesh.is_ok();
   }
-  if (!*mesh) {
+  if (*mesh == RedisStore::Write::NotHolder) {
     drop(id, "its lease was taken");
     return true;
   }
@@ -307,6 +311,17 @@ void Replication::hand_over(const std::string& id, std::uint64_t token) {
 // ---------------------------------------------------------------------------------------------
 // Restores on demand.
 
+bool Replication::in_redis(const std::string& id) {
+  const Result<bool> has = store_->has_session(id);
+  return has.is_ok() && *has;
+}
+
+bool Replication::restoring(const std::string& id) const {
+  std::lock_guard l(mu_);
+  auto it = entries_.find(id);
+  return it != entries_.end() && it->second.state == ReplicaState::Restoring;
+}
+
 Status Replication::miss(const std::string& id) {
   const Status none = not_found("session '" + id + "' does not exist");
   if (!valid_session_id(id)) return none;
@@ -314,7 +329,7 @@ Status Replication::miss(const std::string& id) {
   {
     std::lock_guard l(mu_);
     if (stopped_) return draining;
-    if (entries_.count(id)) return unavailable(restoring_message(id));
+    if (entries_.count(id)) return restoring_status(id);
     if (auto f = failed_.find(id); f != failed_.end()) {
       const Status s = f->second;
       failed_.erase(f);
@@ -331,7 +346,7 @@ Status Replication::miss(const std::string& id) {
   {
     std::lock_guard l(mu_);
     if (stopped_) return draining;
-    if (!transition_locked(id, ReplicaEvent::Restore)) return unavailable(restoring_message(id));
+    if (!transition_locked(id, ReplicaEvent::Restore)) return restoring_status(id);
     entries_[id].give_up =
         std::chrono::steady_clock::now() + 3 * lease_ + std::chrono::milliseconds(500);
   }
@@ -339,7 +354,7 @@ Status Replication::miss(const std::string& id) {
   pool_.submit([weak = weak_from_this(), id] {
     if (auto self = weak.lock()) self->restore_step(id);
   });
-  return unavailable(restoring_message(id));
+  return restoring_status(id);
 }
 
 void Replication::restore_step(const std::string& id) {

@@ -68,6 +68,14 @@ class Replication : public std::enable_shared_from_this<Replication> {
   Status write_state(const std::string& id, const snap::SessionState& state);
   /// A session closed here: its keys are deleted (fenced by its lease).
   void remove(const std::string& id);
+  /// Whether Redis has session `id` (false when it cannot be reached): a --data-dir snapshot
+  /// of it is then not restored at start (Redis has the last word).
+  bool in_redis(const std::string& id);
+  /// Whether session `id` is being restored here: registered already, but not yet at its
+  /// state (lookups answer UNAVAILABLE until it is).
+  bool restoring(const std::string& id) const;
+  /// The answer to a lookup of a session being restored here.
+  static Status restoring_status(const std::string& id);
   /// A lookup of session `id`, which this replica does not hold. Unavailable while it is
   /// being restored here (a restore started now if Redis has it), NotFound when Redis does not
   /// have it either; once, the error of a restore that failed for a passing reason

@@ -866,7 +866,15 @@ Result<std::shared_ptr<Session>> DeformationService::restore_session(const Loade
 void DeformationService::restore_all() {
   const auto start = Clock::now();
   int restored = 0, broken = 0;
+  int in_redis = 0;
   for (SnapshotStore::Loaded& l : store_->load_all()) {
+    if (replication_ && replication_->in_redis(l.session_id)) {
+      // Redis has the last word: its copy is as new as this one or newer (another replica
+      // held the session since), and is restored from there when asked for.
+      forget_snapshot(l.session_id);
+      ++in_redis;
+      continue;
+    }
     Result<std::shared_ptr<Session>> session = l.status;
     if (l.status.is_ok()) session = restore_session(l);
     if (session.is_ok()) {
@@ -885,8 +893,8 @@ void DeformationService::restore_all() {
                            s.code() == ErrorCode::DataLoss ? s : data_loss(s.message()));
     }
   }
-  spdlog::info("restored {} sessions from {} in {:.0f} ms ({} unreadable)", restored, store_->dir(),
-               ms_since(start), broken);
+  spdlog::info("restored {} sessions from {} in {:.0f} ms ({} unreadable, {} left to Redis)",
+               restored, store_->dir(), ms_since(start), broken, in_redis);
 }
 
 grpc::ServerReadReactor<v1::CreateSessionRequest>* DeformationService::CreateSession(
@@ -906,6 +914,8 @@ Result<std::shared_ptr<Session>> DeformationService::owned_session(
   if (!found.is_ok() && found.status().code() == ErrorCode::NotFound && replication_)
     return replication_->miss(id);
   DEFORM_ASSIGN_OR_RETURN(std::shared_ptr<Session> session, std::move(found));
+  // Registered by a restore from Redis but not yet at its state.
+  if (replication_ && replication_->restoring(id)) return Replication::restoring_status(id);
   DEFORM_RETURN_IF_ERROR(check_owner(id, session->owner(), who));
   return session;
 }

@@ -332,7 +332,7 @@ TEST_F(Replicas, WithADataDirRedisHasTheLastWord) {
   const grpc::Status got =
       until_available([&] { return ca.get_session(id, &info); }, std::chrono::seconds(10));
   ASSERT_TRUE(got.ok()) << client::describe(got) << "\n" << a.log();
-  EXPECT_EQ(info.last_sequence(), 6u);
+  EXPECT_EQ(info.last_sequence(), 6u) << a.log();
 }
 
 TEST_F(Replicas, RedisRestartedEmptyGetsTheSessionsOfTheReplicaHoldingThem) {
@@ -406,9 +406,9 @@ TEST_F(Replicas, RedisRestartedEmptyGetsTheSessionsOfTheReplicaHoldingThem) {
   const auto end = Clock::now() + std::chrono::seconds(5);
   while (redis.cli({"EXISTS", "deform:state:" + id}) != "1\n" && Clock::now() < end)
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  EXPECT_EQ(redis.cli({"EXISTS", "deform:mesh:" + id}), "1\n");
+  EXPECT_EQ(redis.cli({"EXISTS", "deform:mesh:" + id}), "1\n") << a.log();
   std::this_thread::sleep_for(std::chrono::milliseconds(200));  // a snapshot interval or two
-  EXPECT_TRUE(edit->finish().ok());
+  EXPECT_TRUE(edit->finish().ok()) << "A still holds the session";
 
   // What Redis got back is enough for another replica to take over.
   a.process().signal(SIGKILL);

@@ -17,6 +17,7 @@ namespace {
 
 using testing::RedisServer;
 using Renewal = RedisStore::Renewal;
+using Write = RedisStore::Write;
 
 #define REQUIRE_REDIS()                                                          \
   do {                                                                           \
@@ -108,19 +109,19 @@ TEST(RedisStore, FormerHoldersWritesAreFenced) {
   auto a = store(redis.address(), "a", 200);
   auto b = store(redis.address(), "b", 200);
   const std::uint64_t ta = a->acquire("s1")->token;
-  ASSERT_TRUE(*a->write_mesh(mesh_of("s1", "alice"), ta));
-  ASSERT_TRUE(*a->write_state("s1", ta, state_with_sequence(7)));
+  ASSERT_EQ(*a->write_mesh(mesh_of("s1", "alice"), ta), Write::Done);
+  ASSERT_EQ(*a->write_state("s1", ta, state_with_sequence(7)), Write::Done);
 
   std::this_thread::sleep_for(std::chrono::milliseconds(300));  // a's lease lapses
   auto got = b->acquire("s1");
   ASSERT_TRUE(got->held);
-  ASSERT_TRUE(*b->write_state("s1", got->token, state_with_sequence(9)));
+  ASSERT_EQ(*b->write_state("s1", got->token, state_with_sequence(9)), Write::Done);
 
   // a's late writes change nothing: not the state, not the mesh, and it cannot delete them.
-  EXPECT_FALSE(*a->write_state("s1", ta, state_with_sequence(8)));
-  EXPECT_FALSE(*a->write_mesh(mesh_of("s1", "mallory"), ta));
+  EXPECT_EQ(*a->write_state("s1", ta, state_with_sequence(8)), Write::NotHolder);
+  EXPECT_EQ(*a->write_mesh(mesh_of("s1", "mallory"), ta), Write::NotHolder);
   EXPECT_FALSE(*a->remove("s1", ta));
-  EXPECT_FALSE(*a->write_state("s1", got->token, state_with_sequence(8)))
+  EXPECT_EQ(*a->write_state("s1", got->token, state_with_sequence(8)), Write::NotHolder)
       << "b's token under a's name is not b's lease";
   auto loaded = b->load("s1");
   ASSERT_TRUE(loaded.is_ok());
@@ -158,8 +159,8 @@ TEST(RedisStore, CorruptedValueIsDataLoss) {
   RedisServer redis;
   auto a = store(redis.address(), "a");
   const std::uint64_t t = a->acquire("s1")->token;
-  ASSERT_TRUE(*a->write_mesh(mesh_of("s1", ""), t));
-  ASSERT_TRUE(*a->write_state("s1", t, state_with_sequence(3)));
+  ASSERT_EQ(*a->write_mesh(mesh_of("s1", ""), t), Write::Done);
+  ASSERT_EQ(*a->write_state("s1", t, state_with_sequence(3)), Write::Done);
   ASSERT_TRUE(a->load("s1")->status.is_ok());
 
   redis.cli({"SETRANGE", "deform:mesh:s1", "200", "Z"});
@@ -173,7 +174,7 @@ TEST(RedisStore, CorruptedValueIsDataLoss) {
       << "the message reaches clients: no address";
   EXPECT_NE(loaded->file.find("deform:mesh:s1"), std::string::npos) << loaded->file;
 
-  ASSERT_TRUE(*a->write_mesh(mesh_of("s1", ""), t));
+  ASSERT_EQ(*a->write_mesh(mesh_of("s1", ""), t), Write::Done);
   redis.cli({"SET", "deform:state:s1", "torn"});
   loaded = a->load("s1");
   EXPECT_EQ(loaded->status.code(), ErrorCode::DataLoss);
@@ -213,23 +214,26 @@ TEST(RedisStore, ReconnectsAfterARestartAndRetakesItsLease) {
   RedisServer redis;
   auto a = store(redis.address(), "a", 1000);
   const std::uint64_t t = a->acquire("s1")->token;
-  ASSERT_TRUE(*a->write_mesh(mesh_of("s1", ""), t));
+  ASSERT_EQ(*a->write_mesh(mesh_of("s1", ""), t), Write::Done);
   EXPECT_EQ(a->link(), RedisLink::Up);
   redis.stop();
   EXPECT_FALSE(a->renew("s1", t).is_ok());
   EXPECT_EQ(a->link(), RedisLink::Down);
   EXPECT_EQ(a->outages(), 1u);
   redis.start();  // empty
-  Result<Renewal> r = unavailable("not yet");
-  for (int i = 0; i < 50 && !r.is_ok(); ++i) {
-    r = a->renew("s1", t);
-    if (!r.is_ok()) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  Result<Write> w = unavailable("not yet");
+  for (int i = 0; i < 50 && !w.is_ok(); ++i) {
+    w = a->write_state("s1", t, state_with_sequence(4));
+    if (!w.is_ok()) std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
+  ASSERT_TRUE(w.is_ok()) << w.status().to_string();
+  EXPECT_EQ(*w, Write::NoLease) << "no lease is not another's: the renewal decides";
+  const Result<Renewal> r = a->renew("s1", t);
   ASSERT_TRUE(r.is_ok()) << r.status().to_string();
   EXPECT_EQ(*r, Renewal::Retaken) << "Redis lost the lease: it is retaken, the blobs rewritten";
   EXPECT_EQ(a->link(), RedisLink::Up);
   EXPECT_FALSE(*a->has_session("s1"));
-  EXPECT_TRUE(*a->write_mesh(mesh_of("s1", ""), t));
+  EXPECT_EQ(*a->write_mesh(mesh_of("s1", ""), t), Write::Done);
   EXPECT_TRUE(*a->has_session("s1"));
   EXPECT_EQ(a->outages(), 1u);
 }
