@@ -97,15 +97,13 @@ void Replication::adopt(const std::shared_ptr<Session>& session,
 }
 
 bool Replication::take_lease(const std::string& id) {
-  Result<bool> has = store_->has_session(id);
-  if (!has.is_ok()) return false;
-  Result<RedisStore::Acquired> lease =
-      *has ? Result<RedisStore::Acquired>(RedisStore::Acquired{}) : store_->acquire(id);
+  // Redis could not be reached when the session was restored from --data-dir: this replica
+  // has served it since, so its copy is the one clients edited, unless another replica holds
+  // the lease now.
+  const Result<RedisStore::Acquired> lease = store_->acquire(id);
   if (!lease.is_ok()) return false;
   if (!lease->held) {
-    // Redis has a version of its own (newer, or another replica's): it wins, and a later
-    // request restores it from there.
-    drop(id, *has ? "Redis holds a newer copy" : "replica '" + lease->holder + "' holds it");
+    drop(id, "replica '" + lease->holder + "' holds it");
     return true;
   }
   {

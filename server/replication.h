@@ -59,8 +59,9 @@ class Replication : public std::enable_shared_from_this<Replication> {
   /// A session created here: takes its lease and writes its mesh. Errors: Unavailable (the
   /// creation fails: nothing unreplicated is acknowledged).
   Status add(const snap::SessionMesh& mesh, std::vector<std::pair<int, int>> markers);
-  /// A session restored from --data-dir at start. Redis has the last word: when it holds the
-  /// session too (or another replica holds its lease) the local copy is dropped.
+  /// A session restored from --data-dir at start (one Redis did not have, or Redis could not
+  /// be reached): takes its lease and writes it, or, when another replica holds the lease,
+  /// drops the local copy.
   void adopt(const std::shared_ptr<Session>& session, std::vector<std::pair<int, int>> markers);
   /// Writes a state of a session held here. Errors: Unavailable when Redis did not take it
   /// (the session is dirty: rewritten once Redis answers), FailedPrecondition when another
