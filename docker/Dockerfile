@@ -16,7 +16,7 @@ RUN DEFORM_CMAKE_ARGS="-DDEFORM_BUILD_TESTS=OFF -DDEFORM_BUILD_BENCH=OFF" \
 FROM debian:12
 RUN apt-get update -qq && apt-get install -y -qq --no-install-recommends \
       libgrpc++1.51 libprotobuf32 libdraco7 libspdlog1.10 libfmt9 libcholmod3 libopenblas0 \
-      libprometheus-cpp-core1.0 libseccomp2 libssl3 libtomlplusplus3 >/dev/null \
+      libprometheus-cpp-core1.0 libseccomp2 libssl3 libtomlplusplus3 libhiredis0.14 >/dev/null \
  && rm -rf /var/lib/apt/lists/* \
  && useradd --system --uid 10001 --home-dir /data --shell /usr/sbin/nologin deformd \
  && mkdir -p /data && chown deformd:deformd /data
