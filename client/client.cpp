@@ -168,13 +168,27 @@ void DeformClient::prepare(grpc::ClientContext& context, bool deadline,
   if (!session_id.empty()) context.AddMetadata("x-deform-session", session_id);
 }
 
+std::string random_session_id() {
+  thread_local std::mt19937_64 rng(
+      std::random_device{}() ^ static_cast<std::uint64_t>(Clock::now().time_since_epoch().count()));
+  char text[17];
+  std::snprintf(text, sizeof text, "%016llx", static_cast<unsigned long long>(rng()));
+  return text;
+}
+
 bool retryable(const grpc::Status& status) {
-  return status.error_code() == grpc::StatusCode::UNAVAILABLE;
+  if (status.error_code() != grpc::StatusCode::UNAVAILABLE) return false;
+  // A TLS handshake that failed (an untrusted or misnamed certificate, a plain client of a TLS
+  // server) fails the same way every time: say so at once.
+  std::string m = status.error_message();
+  std::transform(m.begin(), m.end(), m.begin(), [](unsigned char c) { return std::tolower(c); });
+  return m.find("handshake") == std::string::npos && m.find("ssl") == std::string::npos &&
+         m.find("certificate") == std::string::npos;
 }
 
 bool retryable_stream(const grpc::Status& status) {
   switch (status.error_code()) {
-    case grpc::StatusCode::UNAVAILABLE: return true;
+    case grpc::StatusCode::UNAVAILABLE: return retryable(status);
     case grpc::StatusCode::INTERNAL:
     case grpc::StatusCode::UNKNOWN: {
       // A proxy whose upstream died resets the stream; the server's own INTERNAL errors say
@@ -202,7 +216,7 @@ bool Backoff::wait() {
   const auto sleep = std::chrono::duration_cast<Clock::duration>(delay_ * jitter(rng));
   if (Clock::now() + sleep > deadline_) return false;
   std::this_thread::sleep_for(sleep);
-  delay_ = std::min(delay_ * 2, std::chrono::milliseconds(1000));
+  delay_ = std::min(delay_ * 2, std::chrono::milliseconds(500));
   return true;
 }
 
@@ -267,8 +281,19 @@ grpc::Status DeformClient::create_session(const MeshUpload& mesh,
                                           const v1::CreateSessionHeader& header,
                                           v1::CreateSessionResponse* out, std::size_t chunk_bytes,
                                           const std::vector<AuxUpload>& inputs) {
-  // A retried upload starts over: a server that was unavailable kept nothing of it.
-  return retrying([&] { return create_session_once(mesh, header, out, chunk_bytes, inputs); });
+  // The session's id is proposed here, so that a balancer routes this call where every later
+  // call about the session goes (CreateSessionHeader.session_id). A retried upload starts over:
+  // a server that was unavailable kept nothing of it.
+  if (!header.session_id().empty())
+    return retrying([&] { return create_session_once(mesh, header, out, chunk_bytes, inputs); });
+  v1::CreateSessionHeader proposed = header;
+  for (int attempt = 0;; ++attempt) {
+    proposed.set_session_id(random_session_id());
+    grpc::Status s =
+        retrying([&] { return create_session_once(mesh, proposed, out, chunk_bytes, inputs); });
+    // Taken (one chance in 2^64 per session held): propose another.
+    if (s.error_code() != grpc::StatusCode::ALREADY_EXISTS || attempt == 3) return s;
+  }
 }
 
 grpc::Status DeformClient::create_session_once(const MeshUpload& mesh,
@@ -277,7 +302,7 @@ grpc::Status DeformClient::create_session_once(const MeshUpload& mesh,
                                                std::size_t chunk_bytes,
                                                const std::vector<AuxUpload>& inputs) {
   grpc::ClientContext context;
-  set_deadline(context);
+  prepare(context, true, header.session_id());
   auto writer = stub_->CreateSession(&context, out);
   v1::CreateSessionRequest request;
   v1::CreateSessionHeader* h = request.mutable_header();
@@ -397,7 +422,14 @@ grpc::Status EditClient::open(DeformClient& client, const v1::Attach& attach,
   e->client_ = &client;
   e->attach_ = attach;
   e->attach_.set_accept_parts(true);  // apply() decodes payload_parts
-  if (grpc::Status s = e->attach(resume); !s.ok()) return s;
+  // A session moving between replicas (or a replica restarting) answers UNAVAILABLE a while.
+  Backoff backoff(client.options().retry_for);
+  for (;;) {
+    grpc::Status s = e->attach(resume);
+    if (s.ok()) break;
+    if (!retryable(s) || !backoff.wait()) return s;
+    client.await_channel();
+  }
   *out = std::move(e);
   return grpc::Status::OK;
 }
@@ -539,6 +571,11 @@ bool EditClient::read(ReceivedFrame* out) {
     pending_pause_ = false;
     Reconnection& r = reconnections_.back();
     r.pause_ms = std::chrono::duration<double, std::milli>(out->received - r.broke).count();
+  }
+  if (const std::uint64_t durable = out->frame.durable_sequence(); durable > 0) {
+    // The server's store holds every update up to `durable`: they need no resending.
+    std::lock_guard lock(write_mu_);
+    while (!kept_.empty() && kept_.front().sequence() <= durable) kept_.pop_front();
   }
 
   out->checksum_ok = apply(out->frame);

@@ -47,14 +47,17 @@ struct ConnectOptions {
   std::string tls_key;
   std::string tls_server_name;  ///< override the name checked in the server's certificate
   /// How long a call keeps retrying UNAVAILABLE (a replica restarting, a session moving to
-  /// another replica behind a balancer), with exponential backoff from 50 ms to 1 s; an Edit
+  /// another replica behind a balancer), with exponential backoff from 50 ms to 0.5 s; an Edit
   /// stream that breaks reconnects, resumes from its newest frame and resends the updates the
   /// server may not hold. 0 = never retry: the first UNAVAILABLE is returned.
   std::chrono::milliseconds retry_for{20'000};
 };
 
+/// 16 random lowercase hexadecimal digits: the session id create_session proposes.
+std::string random_session_id();
 /// Whether a call's status is worth retrying: the server (or the balancer in front of it) could
-/// not take the call now, and the same call may succeed later.
+/// not take the call now, and the same call may succeed later (UNAVAILABLE, but not a failed
+/// TLS handshake).
 bool retryable(const grpc::Status& status);
 /// Whether a broken Edit stream should be reopened: as retryable(), plus the ways a stream
 /// ends when the process or connection behind it goes away (INTERNAL or UNKNOWN with a reset
@@ -98,7 +101,8 @@ class DeformClient {
   DeformClient(std::shared_ptr<grpc::Channel> channel, const ConnectOptions& options = {});
 
   /// Uploads the mesh and then each auxiliary input in chunks of `chunk_bytes` (1 MiB
-  /// default) and creates a session; the header's format, total_bytes and inputs are filled in.
+  /// default) and creates a session; the header's format, total_bytes and inputs are filled in,
+  /// and its session_id, when empty, with a random proposal (see random_session_id).
   grpc::Status create_session(const MeshUpload& mesh, const v1::CreateSessionHeader& header,
                               v1::CreateSessionResponse* out, std::size_t chunk_bytes = 1u << 20,
                               const std::vector<AuxUpload>& inputs = {});

@@ -361,4 +361,15 @@ void mesh_to_arrays(const Mesh& mesh, v1::MeshArrays* out) {
   }
 }
 
+Result<std::string> proposed_session_id(const std::string& id) {
+  const bool ok = id.size() == 16 && std::all_of(id.begin(), id.end(), [](char c) {
+                    return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f');
+                  });
+  if (!id.empty() && !ok) {
+    return invalid_argument("a proposed session id is 16 lowercase hexadecimal digits, not '" +
+                            id.substr(0, 40) + "'");
+  }
+  return id;
+}
+
 }  // namespace deform::server

@@ -29,6 +29,9 @@ v1::MeshFormat mesh_format_to_proto(MeshFormat format);
 
 /// Groups from the wire. Errors: InvalidArgument for an unspecified role (naming the group).
 /// Vertex ranges and overlaps are checked by GroupSet::create.
+/// CreateSessionHeader.session_id: empty, or 16 lowercase hexadecimal digits (the form of the
+/// ids the server picks). Errors: InvalidArgument saying so.
+Result<std::string> proposed_session_id(const std::string& id);
 Result<std::vector<VertexGroup>> groups_from_proto(
     const google::protobuf::RepeatedPtrField<v1::VertexGroup>& groups);
 void group_to_proto(const VertexGroup& group, bool with_vertices, v1::VertexGroup* out);

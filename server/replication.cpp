@@ -68,6 +68,10 @@ bool Replication::transition_locked(const std::string& id, ReplicaEvent event) {
 // ---------------------------------------------------------------------------------------------
 // Sessions of this replica.
 
+Result<bool> Replication::exists(const std::string& id) {
+  return store_->has_session(id);
+}
+
 Status Replication::add(const snap::SessionMesh& mesh, std::vector<std::pair<int, int>> markers) {
   const std::string& id = mesh.session_id();
   DEFORM_ASSIGN_OR_RETURN(RedisStore::Acquired lease, store_->acquire(id));

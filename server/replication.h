@@ -56,6 +56,8 @@ class Replication : public std::enable_shared_from_this<Replication> {
   /// Ends renewals and restores: work already queued does nothing.
   void stop();
 
+  /// Whether Redis has session `id` (held here, elsewhere or by nobody). Errors: Unavailable.
+  Result<bool> exists(const std::string& id);
   /// A session created here: takes its lease and writes its mesh. Errors: Unavailable (the
   /// creation fails: nothing unreplicated is acknowledged).
   Status add(const snap::SessionMesh& mesh, std::vector<std::pair<int, int>> markers);

@@ -53,6 +53,7 @@ struct SessionSpec {
   bool strict = false;
   std::string owner;
   std::string id;                   ///< restoring: the session's id; else empty
+  std::string proposed_id;          ///< CreateSessionHeader.session_id (checked), or empty
   std::vector<VertexGroup> groups;  ///< empty: none yet
   std::vector<AuxSpec> inputs;      ///< auxiliary inputs, by role
   std::optional<LatticeSpec> lattice;

@@ -351,6 +351,7 @@ class CreateSessionReactor final : public grpc::ServerReadReactor<v1::CreateSess
     spec.quantization = header_.quantization();
     spec.strict = header_.strict();
     spec.owner = owner_;
+    DEFORM_ASSIGN_OR_RETURN(spec.proposed_id, proposed_session_id(header_.session_id()));
     DEFORM_ASSIGN_OR_RETURN(spec.groups, groups_from_proto(header_.groups()));
     DEFORM_ASSIGN_OR_RETURN(BuiltSession built, service_.build_session(spec, &cancelled_));
     free_upload_locked();
@@ -609,7 +610,13 @@ Result<BuiltSession> DeformationService::build_session(const SessionSpec& spec,
   init.owner = spec.owner;
   init.inputs = std::move(prepared.inputs);
   init.lattice = spec.lattice;
-  DEFORM_ASSIGN_OR_RETURN(out.session, sessions_.create(std::move(init), spec.id));
+  if (!spec.proposed_id.empty() && replication_) {
+    // Taken by a session another replica holds or held: its id stays its own.
+    DEFORM_ASSIGN_OR_RETURN(const bool taken, replication_->exists(spec.proposed_id));
+    if (taken) return already_exists("session id '" + spec.proposed_id + "' is taken");
+  }
+  DEFORM_ASSIGN_OR_RETURN(
+      out.session, sessions_.create(std::move(init), spec.id.empty() ? spec.proposed_id : spec.id));
   held.release();  // the session's own memory counts now; its factorization is admitted below
   // A method not driven by group targets (interpolate, register, transfer) is bound to its
   // groups at once, even to none: its streams need no SetGroups first.

@@ -711,8 +711,8 @@ Result<std::shared_ptr<Session>> SessionManager::create(SessionInit init,
     do {
       id = new_id();
     } while (sessions_.count(id) || broken_.count(id));
-  } else if (sessions_.count(id)) {
-    return internal_error("session '" + id + "' exists already");
+  } else if (sessions_.count(id) || broken_.count(id)) {
+    return already_exists("session id '" + id + "' is taken");
   }
   auto session = std::make_shared<Session>(id, std::move(init), context_);
   sessions_.emplace(id, session);

@@ -17,6 +17,7 @@ grpc::Status to_grpc_status(const Status& status) {
     case ErrorCode::Unavailable: code = grpc::StatusCode::UNAVAILABLE; break;
     case ErrorCode::Unauthenticated: code = grpc::StatusCode::UNAUTHENTICATED; break;
     case ErrorCode::PermissionDenied: code = grpc::StatusCode::PERMISSION_DENIED; break;
+    case ErrorCode::AlreadyExists: code = grpc::StatusCode::ALREADY_EXISTS; break;
     case ErrorCode::Internal: code = grpc::StatusCode::INTERNAL; break;
   }
   std::string message = status.message();

@@ -47,6 +47,18 @@ deform_add_test(deform_integration_slow_tests
 target_compile_definitions(deform_integration_slow_tests PRIVATE DEFORM_EVERY_METHOD_LARGE)
 add_dependencies(deform_integration_slow_tests deformd)
 
+# Replicas behind nginx with sessions in Redis (scripts/cluster.sh): failover, rolling restart,
+# Redis restart. Not in sanitizer builds: 33 sessions on three instrumented replicas outlast any
+# sensible test deadline, and the client and server code they run is covered there already.
+if(NOT DEFORM_SANITIZE)
+  deform_add_test(deform_cluster_tests
+    SOURCES integration/cluster_test.cpp
+    LIBS deform_client deform_process_support
+    LABELS cluster)
+  target_compile_definitions(deform_cluster_tests PRIVATE DEFORM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  add_dependencies(deform_cluster_tests deformd deformctl)
+endif()
+
 # The Python client as a user gets it: client/python installed offline (pip, the README's
 # step) into build/python-install, then its tests (real deformd processes) run with only that
 # folder on the path; test_client.py checks that the package and its extension come from it.

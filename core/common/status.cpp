@@ -15,6 +15,7 @@ const char* error_code_name(ErrorCode code) {
     case ErrorCode::Unimplemented: return "UNIMPLEMENTED";
     case ErrorCode::Unavailable: return "UNAVAILABLE";
     case ErrorCode::Unauthenticated: return "UNAUTHENTICATED";
+    case ErrorCode::AlreadyExists: return "ALREADY_EXISTS";
     case ErrorCode::PermissionDenied: return "PERMISSION_DENIED";
     case ErrorCode::Internal: return "INTERNAL";
   }

@@ -26,6 +26,7 @@ enum class ErrorCode {
   Unavailable,         ///< the service cannot take requests now (shutting down, restoring)
   Unauthenticated,     ///< the caller did not prove who it is
   PermissionDenied,    ///< the caller may not touch this (another client's session)
+  AlreadyExists,       ///< the name asked for is taken (a proposed session id)
   Internal,            ///< a bug: an invariant did not hold
 };
 
@@ -84,6 +85,9 @@ inline Status unauthenticated(std::string m) {
 }
 inline Status permission_denied(std::string m) {
   return {ErrorCode::PermissionDenied, std::move(m)};
+}
+inline Status already_exists(std::string m) {
+  return Status(ErrorCode::AlreadyExists, std::move(m));
 }
 inline Status internal_error(std::string m) {
   return {ErrorCode::Internal, std::move(m)};

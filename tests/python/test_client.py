@@ -410,11 +410,12 @@ class Security(unittest.TestCase):
                 os.environ["DEFORM_TOKEN"] = saved
 
     def test_tls_needs_a_trusting_client_of_the_right_name(self):
-        with Client(self.tls.address, timeout=5, token=self.TOKEN) as plain:
+        # retry_for=0: the refusal itself, not retries of it.
+        with Client(self.tls.address, timeout=5, token=self.TOKEN, retry_for=0) as plain:
             with self.assertRaises(DeformError) as ctx:
                 plain.info()
             self.assertEqual(ctx.exception.code, "UNAVAILABLE")
-        with self.tls_client(self.tls, token=self.TOKEN, tls_server_name=None) as wrong_name:
+        with self.tls_client(self.tls, token=self.TOKEN, tls_server_name=None, retry_for=0) as wrong_name:
             with self.assertRaises(DeformError) as ctx:
                 wrong_name.info()  # the certificate names deformd.test, not 127.0.0.1
             self.assertEqual(ctx.exception.code, "UNAVAILABLE")
@@ -435,7 +436,7 @@ class Security(unittest.TestCase):
         self.assertIn("UNAUTHENTICATED", run.stderr)
 
     def test_mutual_tls_needs_a_client_certificate(self):
-        with self.tls_client(self.mtls) as anonymous:
+        with self.tls_client(self.mtls, retry_for=0) as anonymous:
             with self.assertRaises(DeformError) as ctx:
                 anonymous.info()
             self.assertEqual(ctx.exception.code, "UNAVAILABLE")

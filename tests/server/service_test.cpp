@@ -404,6 +404,37 @@ TEST_F(ServiceTest, OversizeUploadIsResourceExhausted) {
   EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << client::describe(s);
 }
 
+// A client may propose its session's id (so a balancer routes the CreateSession where the
+// session's later calls go); a taken or malformed one is refused, and the client library
+// proposes a fresh random one when the header has none.
+TEST_F(ServiceTest, AProposedSessionIdIsTakenOnceAndMustBeWellFormed) {
+  DeformClient c = client();
+  const TriangleMesh m = bar();
+  v1::CreateSessionHeader h;
+  h.set_method("laplacian");
+  const std::string id = client::random_session_id();
+  h.set_session_id(id);
+  v1::CreateSessionResponse r;
+  ASSERT_TRUE(c.create_session(client::upload_from_mesh(m), h, &r).ok());
+  EXPECT_EQ(r.session_id(), id);
+  v1::SessionInfo info;
+  EXPECT_TRUE(c.get_session(id, &info).ok());
+
+  const grpc::Status again = c.create_session(client::upload_from_mesh(m), h, &r);
+  EXPECT_EQ(again.error_code(), grpc::StatusCode::ALREADY_EXISTS) << client::describe(again);
+  for (const char* bad : {"ABCDEF0123456789", "0123", "0123456789abcdefg", "../../etc/passwd"}) {
+    h.set_session_id(bad);
+    const grpc::Status s = c.create_session(client::upload_from_mesh(m), h, &r);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << bad;
+  }
+  h.clear_session_id();
+  ASSERT_TRUE(c.create_session(client::upload_from_mesh(m), h, &r).ok());
+  EXPECT_EQ(r.session_id().size(), 16u);
+  EXPECT_NE(r.session_id(), id);
+  EXPECT_TRUE(c.close_session(id).ok());
+  EXPECT_TRUE(c.close_session(r.session_id()).ok());
+}
+
 TEST_F(ServiceTest, ClosingASessionEndsItsStream) {
   DeformClient c = client();
   const std::string id = create_bar(c);

@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import os
 import queue
+import random
+import secrets
 import threading
 import time
 from typing import Dict, Iterable, List, Optional, Sequence, Tuple, Union
@@ -73,6 +75,14 @@ class DeformError(Exception):
 
 
 Target = Union[Affine, np.ndarray, Sequence[float], Sequence[Sequence[float]]]
+
+
+def _retryable(error: grpc.RpcError) -> bool:
+    """UNAVAILABLE, except a failed TLS handshake, which fails the same way every time."""
+    if error.code() != grpc.StatusCode.UNAVAILABLE:
+        return False
+    message = (error.details() or "").lower()
+    return not any(w in message for w in ("handshake", "ssl", "certificate"))
 
 
 def _groups(groups: Iterable[Group]) -> List["pb.VertexGroup"]:
@@ -144,7 +154,8 @@ class Client:
     def __init__(self, address: str = "127.0.0.1:50051", *, timeout: float = 30.0,
                  token: Optional[str] = None, tls_ca: Optional[str] = None,
                  tls_cert: Optional[str] = None, tls_key: Optional[str] = None,
-                 tls_server_name: Optional[str] = None, max_receive_bytes: int = 256 << 20):
+                 tls_server_name: Optional[str] = None, max_receive_bytes: int = 256 << 20,
+                 retry_for: float = 20.0):
         """Connects as deformctl does (client/client.h, ConnectOptions).
 
         timeout: deadline of unary calls, seconds. token: sent as 'authorization: Bearer TOKEN'
@@ -153,14 +164,25 @@ class Client:
         tls_cert, tls_key: PEM client certificate and key (mutual TLS). tls_server_name: the
         name to check in the server's certificate instead of the address's host.
         max_receive_bytes: the largest message accepted (keyframes of huge meshes are large).
+        retry_for: seconds a call keeps retrying UNAVAILABLE (a replica restarting, a session
+        moving to another replica behind a balancer), with backoff from 50 ms to 0.5 s; 0 never
+        retries. Calls about a session carry its id as `x-deform-session` metadata, which a
+        balancer routes on. (Edit streams do not reconnect by themselves here; the C++ client
+        library's do.)
         """
         self.timeout = timeout
+        self.retry_for = retry_for
         if token is None:
             token = os.environ.get("DEFORM_TOKEN", "")
         # Metadata rather than call credentials: gRPC drops those on insecure channels.
         self._metadata = (("authorization", f"Bearer {token}"),) if token else ()
+        # The channel's own reconnection backoff would outlast a quick restart: retry the
+        # connection as often as the calls do.
         options = [("grpc.max_receive_message_length", max_receive_bytes),
-                   ("grpc.keepalive_time_ms", 60_000)]
+                   ("grpc.keepalive_time_ms", 60_000),
+                   ("grpc.initial_reconnect_backoff_ms", 100),
+                   ("grpc.min_reconnect_backoff_ms", 100),
+                   ("grpc.max_reconnect_backoff_ms", 1000)]
         if tls_ca or tls_cert:
             if bool(tls_cert) != bool(tls_key):
                 raise ValueError("tls_cert and tls_key go together")
@@ -192,16 +214,31 @@ class Client:
     def __exit__(self, *exc):
         self.close()
 
-    def _call(self, method, request):
-        try:
-            return method(request, timeout=self.timeout, metadata=self._metadata)
-        except grpc.RpcError as e:
-            raise DeformError.from_rpc(e) from None
+    def _call(self, method, request, session_id: str = "", retry: bool = True):
+        """One call; `request` is a message, or a function making the request iterator of a
+        client-streaming call anew for each attempt."""
+        metadata = self._metadata + ((("x-deform-session", session_id),) if session_id else ())
+        deadline = time.monotonic() + (self.retry_for if retry else 0)
+        delay = 0.05
+        while True:
+            try:
+                return method(request() if callable(request) else request, timeout=self.timeout,
+                              metadata=metadata)
+            except grpc.RpcError as e:
+                pause = delay * random.uniform(0.8, 1.2)
+                if not _retryable(e) or time.monotonic() + pause > deadline:
+                    raise DeformError.from_rpc(e) from None
+            time.sleep(pause)
+            delay = min(2 * delay, 0.5)
+            try:  # give a reconnecting channel a moment
+                grpc.channel_ready_future(self.channel).result(timeout=1)
+            except grpc.FutureTimeoutError:
+                pass
 
     def health(self, service: str = "") -> str:
         """The grpc.health.v1 status of `service` ("" = the whole server): "serving",
         "not_serving" (e.g. while snapshots are restored), "service_unknown" or "unknown"."""
-        r = self._call(self._health_check, health_pb.HealthCheckRequest(service=service))
+        r = self._call(self._health_check, health_pb.HealthCheckRequest(service=service), retry=False)
         return enum_name(health_pb.HealthCheckResponse.ServingStatus.DESCRIPTOR, r.status)
 
     def info(self) -> Record:
@@ -227,23 +264,27 @@ class Client:
         header = pb.CreateSessionHeader(format=fmt, total_bytes=len(data), method=method,
                                         options=options or {}, label=label or path,
                                         quantization=quantization, strict=strict,
-                                        groups=_groups(groups))
+                                        groups=_groups(groups),
+                                        # Proposed here, so that a balancer routes this call
+                                        # where the session's later calls go.
+                                        session_id=secrets.token_hex(8))
 
         def requests():
             yield pb.CreateSessionRequest(header=header)
             for off in range(0, len(data), chunk_bytes):
                 yield pb.CreateSessionRequest(data=data[off:off + chunk_bytes])
 
-        return to_record(self._call(self.stub.CreateSession, requests()))
+        return to_record(self._call(self.stub.CreateSession, requests, session_id=header.session_id))
 
     def set_groups(self, session_id: str, groups: Iterable[Group]) -> Record:
         """Replaces the session's groups and factorizes (SetGroupsResponse)."""
         request = pb.SetGroupsRequest(session_id=session_id, groups=_groups(groups))
-        return to_record(self._call(self.stub.SetGroups, request))
+        return to_record(self._call(self.stub.SetGroups, request, session_id=session_id))
 
     def session(self, session_id: str) -> Record:
         """One session (SessionInfo; state "ready", "factorized" or "editing")."""
-        return to_record(self._call(self.stub.GetSession, pb.GetSessionRequest(session_id=session_id)))
+        return to_record(self._call(self.stub.GetSession, pb.GetSessionRequest(session_id=session_id),
+                                    session_id=session_id))
 
     def sessions(self) -> List[Record]:
         """The caller's sessions (SessionInfo each)."""
@@ -251,7 +292,8 @@ class Client:
 
     def close_session(self, session_id: str):
         """Closes a session."""
-        self._call(self.stub.CloseSession, pb.CloseSessionRequest(session_id=session_id))
+        self._call(self.stub.CloseSession, pb.CloseSessionRequest(session_id=session_id),
+                   session_id=session_id)
 
     def deform(self, path: str, groups: Iterable[Group], targets: Dict[str, Target],
                method: str = "arap", options: Optional[Dict[str, str]] = None,
@@ -322,7 +364,9 @@ class EditSession:
             attach.resume_checksum = GridState.checksum_of(resume[1])
         self._outbox.put(pb.EditRequest(attach=attach))
         # Streams carry no deadline: they live as long as the user edits.
-        self._responses = client.stub.Edit(iter(self._outbox.get, None), metadata=client._metadata)
+        self._responses = client.stub.Edit(iter(self._outbox.get, None),
+                                           metadata=client._metadata +
+                                           (("x-deform-session", session_id),))
         self._inbox: "queue.Queue" = queue.Queue()
         self._ended = False  # the end of the stream (or its error) was taken from the inbox
         threading.Thread(target=self._pump, name="deformclient-edit", daemon=True).start()
