@@ -26,10 +26,29 @@ struct SurfacePoint {
   double distance2 = std::numeric_limits<double>::infinity();  ///< squared distance to the query
 };
 
-/// A bounding-box hierarchy over the triangles of a mesh (median splits along the longest axis
-/// of the centroids, at most 4 triangles a leaf). Immutable after build; queries are const and
-/// thread-safe. Memory: ~200 bytes per triangle. Each triangle's bounding sphere skips the exact
-/// test of triangles that cannot be nearer than the best found so far.
+/// What a query point that moves between queries (a vertex between outer iterations of a
+/// registration) carries from one query to the next: its last answer, and two certificates
+/// made at `origin` that let the next queries test one or a few triangles instead of searching
+/// the hierarchy: no triangle other than `face` is nearer to origin than face_clearance, and no
+/// triangle without a corner of triangle `ring` is nearer than ring_clearance. A point p at
+/// distance d from origin with a triangle of such a set at most clearance - d away has its
+/// answer in the set (every other triangle is at least clearance - d from p), so such a query is
+/// exact.
+struct ClosestTrack {
+  Eigen::Vector3d origin = Eigen::Vector3d::Zero();
+  double face_clearance = 0;
+  double ring_clearance = 0;
+  int face = -1;  ///< the answer at origin
+  int ring = -1;  ///< -1: no certificates (the next query searches the hierarchy)
+  int last = -1;  ///< the last answer (-1 before the first query): the next search's first guess
+};
+
+/// A bounding-box hierarchy over the triangles of a mesh (binned surface-area-heuristic splits
+/// of the centroids, at most 4 triangles a leaf), its nodes in depth-first order (a node's first
+/// child follows it) with float boxes rounded outward, so that they contain their triangles
+/// exactly. Immutable after build; queries are const and thread-safe. Memory: ~200 bytes per
+/// triangle. Each triangle's bounding sphere skips the exact test of triangles that cannot be
+/// nearer than the best found so far.
 class TriangleBvh {
  public:
   /// Errors: InvalidArgument for a mesh without triangles, bad face ids or non-finite
@@ -38,36 +57,79 @@ class TriangleBvh {
 
   /// The point of the surface closest to p (ties: the triangle met first).
   SurfacePoint closest(const Eigen::Vector3d& p) const;
-  /// The same, searching first near triangle `hint` (e.g. the previous answer for a point that
-  /// moved a little, which prunes most boxes); any hint (even -1) gives the same distance.
+  /// The same, testing first triangle `hint` and the triangles that share a corner with it
+  /// (e.g. the previous answer for a point that moved a little: the bound they give prunes most
+  /// boxes); any hint (even -1) gives the same distance.
   SurfacePoint closest(const Eigen::Vector3d& p, int hint) const;
+  /// The same for a point that moves between queries: with certificates in `track`
+  /// (ClosestTrack) that still hold at p, only track.face, or the triangles sharing a corner
+  /// with track.ring, are tested; otherwise the hierarchy is searched from track.last as a hint,
+  /// and new certificates are made at p. Updates `track`. The same distance as closest(p).
+  SurfacePoint closest(const Eigen::Vector3d& p, ClosestTrack& track) const;
 
   /// Unit normal of triangle f (right-handed with its corner order; zero for a degenerate one).
   Eigen::Vector3d face_normal(int f) const { return normals_[static_cast<std::size_t>(f)]; }
   int face_count() const { return static_cast<int>(faces_); }
+  /// The position of triangle f in the hierarchy's memory (its leaf order): queries made in
+  /// the order of their answers' ranks read the triangles nearly in sequence, from cache.
+  int memory_rank(int f) const { return slot_[static_cast<std::size_t>(f)]; }
   std::size_t memory_bytes() const;
 
  private:
+  // 32 bytes, two to a cache line. Inner node: count == 0, its first child at the next index,
+  // its second at `offset`. Leaf: triangles (slots) offset .. offset + count.
   struct Node {
-    Eigen::Vector3d lo, hi;
-    int first = 0, count = 0;   // leaf: triangles order_[first .. first + count)
-    int left = -1, right = -1;  // inner node: children
+    float lo[3];
+    int offset;
+    float hi[3];
+    int count;
   };
-  // A triangle's corners and bounding sphere (centroid, largest corner distance), stored in
-  // leaf order so that a leaf's triangles are contiguous.
-  struct Corners {
-    Eigen::Vector3d a, b, c, centre;
+  // A triangle by slot (leaf order, so that a leaf's triangles are contiguous): corner a, the
+  // edges ab and ac, and the radius of its bounding sphere about a + (ab + ac) / 3 (the
+  // largest corner distance, rounded up). Compact (80 bytes): the queries are bound by memory
+  // traffic more than by arithmetic, so the edges' products are recomputed.
+  struct Tri {
+    Eigen::Vector3d a, ab, ac;
     double radius;
   };
+  // The best triangle so far: squared distance, slot and the closest point's coordinates
+  // a + v ab + w ac.
+  struct Best {
+    double d2 = std::numeric_limits<double>::infinity();
+    double dist = std::numeric_limits<double>::infinity();  // sqrt(d2)
+    int slot = -1;
+    double v = 0, w = 0;
+  };
+  // For the certificates: the nearest triangle without a corner of triangle (slot) `ring`
+  // found so far (its squared distance in d2), and the nearest other than the best (second).
+  struct Clear {
+    int ring = -1;
+    double d2 = std::numeric_limits<double>::infinity();
+    double dist = std::numeric_limits<double>::infinity();  // sqrt(d2)
+    double second = std::numeric_limits<double>::infinity();
+  };
   TriangleBvh() = default;
-  void search(const Eigen::Vector3d& p, SurfacePoint& best) const;
-  void test_face(const Eigen::Vector3d& p, int slot, SurfacePoint& best) const;
+  // Squared distance from p to triangle `slot` and the coordinates of its closest point.
+  double face_distance2(const Eigen::Vector3d& p, int slot, double& v, double& w) const;
+  void test_face(const Eigen::Vector3d& p, int slot, Best& best) const;
+  void test_face(const Eigen::Vector3d& p, int slot, Best& best, Clear& clear) const;
+  // Tests the triangles sharing a corner with `slot` (itself first) once each.
+  void test_ring(const Eigen::Vector3d& p, int slot, Best& best) const;
+  bool shares_corner(int slot, int other) const;
+  // Every triangle that could be nearer than the best so far (and, with clear.ring >= 0, every
+  // triangle outside the ring that could be nearer than clear.d2).
+  template <bool kClear>
+  void search(const Eigen::Vector3d& p, Best& best, Clear& clear) const;
+  SurfacePoint answer(const Best& best) const;
 
   Eigen::Index faces_ = 0;
-  std::vector<Eigen::Vector3d> normals_;  // by face id
-  std::vector<int> order_;                // face id of each slot
-  std::vector<int> slot_;                 // slot of each face id
-  std::vector<Corners> corners_;          // by slot
+  std::vector<Eigen::Vector3d> normals_;     // by face id
+  std::vector<int> order_;                   // face id of each slot
+  std::vector<int> slot_;                    // slot of each face id
+  std::vector<Tri> tris_;                    // by slot
+  std::vector<Eigen::Vector3i> corner_ids_;  // by slot: the mesh's vertex ids of its corners
+  std::vector<int> ring_offsets_;            // the triangles sharing a corner with slot s
+  std::vector<int> ring_slots_;              // (s first): ring_slots_[ring_offsets_[s] ..]
   std::vector<Node> nodes_;
 };
 
