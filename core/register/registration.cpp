@@ -4,6 +4,7 @@
 #include <Eigen/SparseCore>
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <string>
 #include <utility>
@@ -48,6 +49,10 @@ struct Registration::Data {
   Eigen::SparseMatrix<double> U;  // laplacian: the umbrella operator
   Eigen::MatrixX3d delta;         // laplacian: U x0
   Eigen::MatrixX3d Ktr;           // laplacian: U^T U x0 (the right-hand side / lambda)
+  // matching=closest: the vertices along a Morton curve through the rest pose, the first order
+  // of each state's closest-point queries (RegistrationState::query_order): consecutive queries
+  // then meet the same boxes and triangles, which stay in cache.
+  std::vector<int> query_order;
   // arap, point to point: the fill-reducing order of the mesh graph (the system's pattern),
   // computed once instead of at every factorization; empty otherwise.
   std::vector<int> order;
@@ -61,7 +66,9 @@ struct Registration::Data {
            to_size(X0.size() + T.size() + delta.size() + Ktr.size()) * sizeof(double) +
            to_size(F.size()) * sizeof(int) + (bvh ? bvh->memory_bytes() : 0) +
            markers.size() * sizeof(std::pair<int, int>) +
-           (adjacency.offsets.size() + adjacency.neighbors.size() + order.size()) * sizeof(int) +
+           (adjacency.offsets.size() + adjacency.neighbors.size() + order.size() +
+            query_order.size()) *
+               sizeof(int) +
            sparse(K) + sparse(U);
   }
 };
@@ -116,6 +123,28 @@ struct Pair {
 // Vertices per block of the parallel loops (parallel_blocks, worker_pool.h).
 constexpr int kBlock = 1024;
 
+// The rows of V ordered along a Morton (Z-order) curve through their bounding box, 21 bits a
+// coordinate.
+std::vector<int> morton_order(const Eigen::MatrixX3d& V) {
+  const BoundingBox box = bounding_box(V);
+  const double extent = (box.max - box.min).maxCoeff();
+  const double scale = extent > 0 ? 2097151.0 / extent : 0.0;
+  std::vector<std::pair<std::uint64_t, int>> keyed(to_size(V.rows()));
+  for (Eigen::Index i = 0; i < V.rows(); ++i) {
+    std::uint64_t key = 0;
+    for (int a = 0; a < 3; ++a) {
+      const auto q =
+          static_cast<std::uint64_t>(std::clamp((V(i, a) - box.min[a]) * scale, 0.0, 2097151.0));
+      for (int b = 0; b < 21; ++b) key |= ((q >> b) & 1u) << (3 * b + a);
+    }
+    keyed[to_size(i)] = {key, static_cast<int>(i)};
+  }
+  std::sort(keyed.begin(), keyed.end());
+  std::vector<int> order(keyed.size());
+  for (std::size_t k = 0; k < keyed.size(); ++k) order[k] = keyed[k].second;
+  return order;
+}
+
 }  // namespace
 
 Registration::Registration(std::unique_ptr<const Data> data) : data_(std::move(data)) {}
@@ -166,6 +195,7 @@ Result<Registration> Registration::precompute(const TriangleMesh& mesh, const Tr
     auto bvh = TriangleBvh::build(target);
     if (!bvh.is_ok()) return bvh.status().with_context("matching=closest: the target");
     d->bvh.emplace(std::move(bvh).value());
+    d->query_order = morton_order(d->X0);
   }
   d->adjacency = vertex_adjacency(d->n, mesh.F);
   switch (o.regularizer) {
@@ -199,7 +229,10 @@ Result<Registration> Registration::precompute(const TriangleMesh& mesh, const Tr
 RegistrationState Registration::make_state() const {
   RegistrationState s;
   s.owner = data_.get();
-  s.hints.assign(to_size(data_->n), -1);
+  if (data_->bvh) {
+    s.query_order = data_->query_order;
+    s.tracks.assign(to_size(data_->n), ClosestTrack{});
+  }
   return s;
 }
 
@@ -259,9 +292,9 @@ Result<RegistrationStep> Registration::step(Eigen::MatrixX3d& X, RegistrationSta
     std::vector<SurfacePoint> found(to_size(n));
     std::vector<char> reject(to_size(n), 0);
     parallel_blocks(pool, n, kBlock, [&](int, int begin, int end) {
-      for (int i = begin; i < end; ++i) {
-        const SurfacePoint sp = d.bvh->closest(X.row(i).transpose(), st.hints[to_size(i)]);
-        st.hints[to_size(i)] = sp.face;
+      for (int k = begin; k < end; ++k) {
+        const int i = st.query_order[to_size(k)];
+        const SurfacePoint sp = d.bvh->closest(X.row(i).transpose(), st.tracks[to_size(k)]);
         bool r = sp.distance2 > max2;
         if (by_angle && !r) {
           const Eigen::Vector3d nv = N.row(i), nt = d.bvh->face_normal(sp.face);
@@ -271,6 +304,24 @@ Result<RegistrationStep> Registration::step(Eigen::MatrixX3d& X, RegistrationSta
         reject[to_size(i)] = r;
       }
     });
+    if (st.iterations == 0) {
+      // From now on in the memory order of the triangles found (each answer moves little
+      // between iterations), the tracks with their vertices.
+      std::vector<int> by(to_size(n));
+      for (int k = 0; k < n; ++k) by[to_size(k)] = k;
+      std::stable_sort(by.begin(), by.end(), [&](int x, int y) {
+        return d.bvh->memory_rank(st.tracks[to_size(x)].last) <
+               d.bvh->memory_rank(st.tracks[to_size(y)].last);
+      });
+      std::vector<int> order(to_size(n));
+      std::vector<ClosestTrack> tracks(to_size(n));
+      for (int k = 0; k < n; ++k) {
+        order[to_size(k)] = st.query_order[to_size(by[to_size(k)])];
+        tracks[to_size(k)] = st.tracks[to_size(by[to_size(k)])];
+      }
+      st.query_order = std::move(order);
+      st.tracks = std::move(tracks);
+    }
     for (int i = 0; i < n; ++i) {
       if (reject[to_size(i)]) {
         // Held where it is, with the weight of a match (header).

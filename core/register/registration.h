@@ -68,6 +68,7 @@
 #include "deform/methods.h"
 #include "linalg/sparse_cholesky.h"
 #include "mesh/mesh.h"
+#include "register/closest_point.h"
 
 namespace deform {
 
@@ -105,7 +106,8 @@ struct RegistrationStep {
 };
 
 /// Per-caller state: the outer iteration count (the position in the schedule), the last
-/// factorization and its key, the closest-point hints, the history. Made by make_state().
+/// factorization and its key, each vertex's closest-point track, the history. Made by
+/// make_state().
 struct RegistrationState {
   const void* owner = nullptr;
   int iterations = 0;
@@ -113,7 +115,13 @@ struct RegistrationState {
   double factor_stiffness = -1;
   std::vector<double> factor_weights;  ///< point to point: mu per vertex of the factor
   CholeskyWorkspace workspace;
-  std::vector<int> hints;  ///< closest triangle of each vertex, last iteration
+  /// Closest points: the vertices in the order they are queried (a Morton curve through the
+  /// rest pose, then, from the second outer iteration on, the memory order of the triangles
+  /// found in the first: consecutive queries then read the same triangles, from cache), and
+  /// each one's last answer and certificates (closest_point.h) in that order, so that a vertex
+  /// that moved little since is matched without a search of the hierarchy.
+  std::vector<int> query_order;
+  std::vector<ClosestTrack> tracks;
   std::vector<RegistrationStep> history;
 };
 
