@@ -245,7 +245,9 @@ Result<TriangleBvh> TriangleBvh::build(const TriangleMesh& mesh) {
   return t;
 }
 
-double TriangleBvh::face_distance2(const Eigen::Vector3d& p, int slot, double& v, double& w) const {
+// Inlined (as test_face): the queries call them for every triangle they meet.
+[[gnu::always_inline]] inline double TriangleBvh::face_distance2(const Eigen::Vector3d& p, int slot,
+                                                                double& v, double& w) const {
   // closest_on_triangle's Voronoi regions from two products with the query: p - b = ap - ab
   // and p - c = ap - ac, so ab.(p - b) = d1 - ab.ab and so on.
   const Tri& t = tris_[to_size(slot)];
@@ -275,7 +277,8 @@ double TriangleBvh::face_distance2(const Eigen::Vector3d& p, int slot, double& v
   return distance2();
 }
 
-void TriangleBvh::test_face(const Eigen::Vector3d& p, int slot, Best& best) const {
+[[gnu::always_inline]] inline void TriangleBvh::test_face(const Eigen::Vector3d& p, int slot,
+                                                         Best& best) const {
   if (slot == best.slot) return;
   const Tri& t = tris_[to_size(slot)];
   // The bounding sphere: |p - centre| - radius is a lower bound of the distance.
@@ -286,7 +289,8 @@ void TriangleBvh::test_face(const Eigen::Vector3d& p, int slot, Best& best) cons
   if (d2 < best.d2) best = {d2, std::sqrt(d2), slot, v, w};
 }
 
-void TriangleBvh::test_face(const Eigen::Vector3d& p, int slot, Best& best, Clear& clear) const {
+[[gnu::always_inline]] inline void TriangleBvh::test_face(const Eigen::Vector3d& p, int slot,
+                                                         Best& best, Clear& clear) const {
   if (slot == best.slot) return;  // tested already (a ring before the search)
   const Tri& t = tris_[to_size(slot)];
   const double reach = t.radius + std::max(best.dist, clear.dist);
@@ -302,7 +306,7 @@ void TriangleBvh::test_face(const Eigen::Vector3d& p, int slot, Best& best, Clea
   if (d2 < clear.d2 && !shares_corner(clear.ring, slot)) clear.d2 = d2, clear.dist = std::sqrt(d2);
 }
 
-bool TriangleBvh::shares_corner(int slot, int other) const {
+[[gnu::always_inline]] inline bool TriangleBvh::shares_corner(int slot, int other) const {
   const Eigen::Vector3i& a = corner_ids_[to_size(slot)];
   const Eigen::Vector3i& b = corner_ids_[to_size(other)];
   for (int i = 0; i < 3; ++i)
