@@ -247,7 +247,7 @@ Result<TriangleBvh> TriangleBvh::build(const TriangleMesh& mesh) {
 
 // Inlined (as test_face): the queries call them for every triangle they meet.
 [[gnu::always_inline]] inline double TriangleBvh::face_distance2(const Eigen::Vector3d& p, int slot,
-                                                                double& v, double& w) const {
+                                                                 double& v, double& w) const {
   // closest_on_triangle's Voronoi regions from two products with the query: p - b = ap - ab
   // and p - c = ap - ac, so ab.(p - b) = d1 - ab.ab and so on.
   const Tri& t = tris_[to_size(slot)];
@@ -278,7 +278,7 @@ Result<TriangleBvh> TriangleBvh::build(const TriangleMesh& mesh) {
 }
 
 [[gnu::always_inline]] inline void TriangleBvh::test_face(const Eigen::Vector3d& p, int slot,
-                                                         Best& best) const {
+                                                          Best& best) const {
   if (slot == best.slot) return;
   const Tri& t = tris_[to_size(slot)];
   // The bounding sphere: |p - centre| - radius is a lower bound of the distance.
@@ -290,7 +290,7 @@ Result<TriangleBvh> TriangleBvh::build(const TriangleMesh& mesh) {
 }
 
 [[gnu::always_inline]] inline void TriangleBvh::test_face(const Eigen::Vector3d& p, int slot,
-                                                         Best& best, Clear& clear) const {
+                                                          Best& best, Clear& clear) const {
   if (slot == best.slot) return;  // tested already (a ring before the search)
   const Tri& t = tris_[to_size(slot)];
   const double reach = t.radius + std::max(best.dist, clear.dist);
