@@ -290,18 +290,18 @@ Result<RegistrationStep> Registration::step(Eigen::MatrixX3d& X, RegistrationSta
     const double max2 = o.max_distance > 0 ? std::pow(o.max_distance * d.diag, 2)
                                            : std::numeric_limits<double>::infinity();
     std::vector<SurfacePoint> found(to_size(n));
-    std::vector<char> reject(to_size(n), 0);
+    // The queries alone, in the state's order (their triangles then come from cache); what
+    // each answer is checked against (the vertex normals) is read afterwards in vertex order.
     parallel_blocks(pool, n, kBlock, [&](int, int begin, int end) {
       for (int k = begin; k < end; ++k) {
-        const int i = st.query_order[to_size(k)];
-        const SurfacePoint sp = d.bvh->closest(X.row(i).transpose(), st.tracks[to_size(k)]);
-        bool r = sp.distance2 > max2;
-        if (by_angle && !r) {
-          const Eigen::Vector3d nv = N.row(i), nt = d.bvh->face_normal(sp.face);
-          r = nv.squaredNorm() > 0 && nt.squaredNorm() > 0 && nv.dot(nt) < min_cos;
+        // The positions a few queries ahead, scattered in X by vertex id, are fetched early.
+        constexpr int kAhead = 8;
+        if (k + kAhead < end) {
+          const int ahead = st.query_order[to_size(k + kAhead)];
+          for (int c = 0; c < 3; ++c) __builtin_prefetch(&X(ahead, c));
         }
-        found[to_size(i)] = sp;
-        reject[to_size(i)] = r;
+        const int i = st.query_order[to_size(k)];
+        found[to_size(i)] = d.bvh->closest(X.row(i).transpose(), st.tracks[to_size(k)]);
       }
     });
     if (st.iterations == 0) {
@@ -323,15 +323,20 @@ Result<RegistrationStep> Registration::step(Eigen::MatrixX3d& X, RegistrationSta
       st.tracks = std::move(tracks);
     }
     for (int i = 0; i < n; ++i) {
-      if (reject[to_size(i)]) {
+      const SurfacePoint& sp = found[to_size(i)];
+      const Eigen::Vector3d nt = d.bvh->face_normal(sp.face);
+      bool reject = sp.distance2 > max2;
+      if (by_angle && !reject) {
+        const Eigen::Vector3d nv = N.row(i);
+        reject = nv.squaredNorm() > 0 && nt.squaredNorm() > 0 && nv.dot(nt) < min_cos;
+      }
+      if (reject) {
         // Held where it is, with the weight of a match (header).
         ++out.rejected;
         pairs.push_back({i, X.row(i), Eigen::Vector3d::Zero(), 1.0, false, true});
         continue;
       }
-      const Eigen::Vector3d nt = d.bvh->face_normal(found[to_size(i)].face);
-      pairs.push_back(
-          {i, found[to_size(i)].point, nt, 1.0, o.point_to_plane && nt.squaredNorm() > 0, false});
+      pairs.push_back({i, sp.point, nt, 1.0, o.point_to_plane && nt.squaredNorm() > 0, false});
     }
   }
   for (const auto& [i, j] : d.markers)
