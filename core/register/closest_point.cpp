@@ -50,8 +50,8 @@ constexpr int kBins = 16;
 // by the median, which halves the triangles per level: the depth stays below the traversal's
 // stack (128 entries) for any triangle count an int holds.
 constexpr int kMedianDepth = 64;
-// A point whose certificates no longer hold gets new ones reaching this many times its move
-// since they were made beyond its answer (a longer reach costs a wider search).
+// A point whose certificate no longer holds gets a new one reaching this many times its move
+// since the last beyond its answer (a longer reach costs a wider search).
 constexpr double kReach = 4;
 
 // The float nearest to x on the side of -infinity (round_down) or +infinity (round_up): boxes
@@ -291,19 +291,15 @@ Result<TriangleBvh> TriangleBvh::build(const TriangleMesh& mesh) {
 
 [[gnu::always_inline]] inline void TriangleBvh::test_face(const Eigen::Vector3d& p, int slot,
                                                           Best& best, Clear& clear) const {
-  if (slot == best.slot) return;  // tested already (a ring before the search)
+  // The ring's triangles were tested before the search: only the others matter.
+  if (shares_corner(clear.ring, slot)) return;
   const Tri& t = tris_[to_size(slot)];
   const double reach = t.radius + std::max(best.dist, clear.dist);
   if ((p - t.a - (t.ab + t.ac) / 3).squaredNorm() >= reach * reach) return;
   double v, w;
   const double d2 = face_distance2(p, slot, v, w);
-  if (d2 < best.d2) {
-    clear.second = std::min(clear.second, best.d2);
-    best = {d2, std::sqrt(d2), slot, v, w};
-  } else {
-    clear.second = std::min(clear.second, d2);
-  }
-  if (d2 < clear.d2 && !shares_corner(clear.ring, slot)) clear.d2 = d2, clear.dist = std::sqrt(d2);
+  if (d2 < best.d2) best = {d2, std::sqrt(d2), slot, v, w};
+  if (d2 < clear.d2) clear.d2 = d2, clear.dist = std::sqrt(d2);
 }
 
 [[gnu::always_inline]] inline bool TriangleBvh::shares_corner(int slot, int other) const {
@@ -397,49 +393,51 @@ SurfacePoint TriangleBvh::closest(const Eigen::Vector3d& p, int hint) const {
 
 SurfacePoint TriangleBvh::closest(const Eigen::Vector3d& p, ClosestTrack& track) const {
   Best best;
-  // The margin of the certificates' comparisons covers the rounding of the distances.
+  // The margin of the certificate's comparison covers the rounding of the distances.
   constexpr double kMargin = 1 - 1e-12;
-  // How far the new certificates need to reach beyond the answer: unbounded, unless the point
-  // is known to move (then a few times its last move, what the next query can use).
+  // How far the new certificate needs to reach beyond the answer: unbounded, unless the point
+  // is known to move (then a few times its move, what the next queries can use).
   double reach = std::numeric_limits<double>::infinity();
-  if (track.ring >= 0 && track.ring < faces_ && track.face >= 0 && track.face < faces_) {
+  int guess = -1;  // the slot whose ring is tested before the search: the new certificate's
+  const bool known = track.last >= 0 && track.last < faces_;
+  if (known && track.ring >= 0 && track.ring < faces_) {
     const double moved = (p - track.origin).norm();
-    test_face(p, slot_[to_size(track.face)], best);
-    if (best.dist + moved <= track.face_clearance * kMargin) {
-      track.last = track.face;
-      return answer(best);
-    }
-    test_ring(p, slot_[to_size(track.ring)], best);
-    if (best.dist + moved <= track.ring_clearance * kMargin) {
+    const int ring = slot_[to_size(track.ring)];
+    test_face(p, slot_[to_size(track.last)], best);  // the last answer first: a tight bound
+    test_ring(p, ring, best);
+    if (best.dist + moved <= track.clearance * kMargin) {
       track.last = order_[to_size(best.slot)];
       return answer(best);
     }
-    // The ring's nearest triangle: a guess near the answer; its own ring, for the bound.
-    test_ring(p, best.slot, best);
+    // The ring's nearest triangle: a guess near the answer, and its ring.
+    guess = best.slot;
+    if (guess != ring) test_ring(p, guess, best);
     reach = kReach * moved;
-  } else if (track.last >= 0 && track.last < faces_) {
-    test_ring(p, slot_[to_size(track.last)], best);
+  } else if (known) {
+    const int last = slot_[to_size(track.last)];
+    test_ring(p, last, best);
+    guess = best.slot;
+    if (guess != last) test_ring(p, guess, best);
   } else {
     Clear none;
-    search<false>(p, best, none);  // no guess: the answer first, then the certificates
+    search<false>(p, best, none);  // no guess: the answer first, then the certificate
+    guess = best.slot;
   }
-  // One search finds the answer, the nearest triangle outside the best guess's ring (usually
-  // the answer's) and the nearest other than the answer, or that none is nearer than `reach`
-  // beyond the best guess (which bounds the search): new certificates.
+  // One search finds the answer (the guess's ring is tested: the other triangles only) and the
+  // nearest triangle outside that ring, or that none is nearer than `reach` beyond the best
+  // so far (which bounds the search): a new certificate when the answer is in the ring.
   Clear clear;
-  clear.ring = best.slot;
+  clear.ring = guess;
   if (reach < std::numeric_limits<double>::infinity()) {
     clear.dist = best.dist + reach;
     clear.d2 = clear.dist * clear.dist;
   }
   search<true>(p, best, clear);
   track.last = order_[to_size(best.slot)];
-  if (shares_corner(clear.ring, best.slot)) {
+  if (shares_corner(guess, best.slot)) {
     track.origin = p;
-    track.face = track.last;
-    track.face_clearance = std::sqrt(std::min(clear.second, clear.d2));
-    track.ring = order_[to_size(clear.ring)];
-    track.ring_clearance = clear.dist;
+    track.clearance = clear.dist;
+    track.ring = order_[to_size(guess)];
   } else {
     track.ring = -1;
   }

@@ -27,20 +27,17 @@ struct SurfacePoint {
 };
 
 /// What a query point that moves between queries (a vertex between outer iterations of a
-/// registration) carries from one query to the next: its last answer, and two certificates
-/// made at `origin` that let the next queries test one or a few triangles instead of searching
-/// the hierarchy: no triangle other than `face` is nearer to origin than face_clearance, and no
-/// triangle without a corner of triangle `ring` is nearer than ring_clearance. A point p at
-/// distance d from origin with a triangle of such a set at most clearance - d away has its
-/// answer in the set (every other triangle is at least clearance - d from p), so such a query is
-/// exact.
+/// registration) carries from one query to the next: its last answer, and a certificate made
+/// at `origin` that lets the next queries test a few triangles instead of searching the
+/// hierarchy: no triangle without a corner of triangle `ring` is nearer to origin than
+/// `clearance`. A point p at distance d from origin with a triangle sharing a corner with ring
+/// at most clearance - d away has its answer among those triangles (every other one is at least
+/// clearance - d from p), so such a query is exact.
 struct ClosestTrack {
   Eigen::Vector3d origin = Eigen::Vector3d::Zero();
-  double face_clearance = 0;
-  double ring_clearance = 0;
-  int face = -1;  ///< the answer at origin
-  int ring = -1;  ///< -1: no certificates (the next query searches the hierarchy)
-  int last = -1;  ///< the last answer (-1 before the first query): the next search's first guess
+  double clearance = 0;
+  int ring = -1;  ///< -1: no certificate (the next query searches the hierarchy)
+  int last = -1;  ///< the last answer (-1 before the first query): the next query's first guess
 };
 
 /// A bounding-box hierarchy over the triangles of a mesh (binned surface-area-heuristic splits
@@ -61,10 +58,10 @@ class TriangleBvh {
   /// (e.g. the previous answer for a point that moved a little: the bound they give prunes most
   /// boxes); any hint (even -1) gives the same distance.
   SurfacePoint closest(const Eigen::Vector3d& p, int hint) const;
-  /// The same for a point that moves between queries: with certificates in `track`
-  /// (ClosestTrack) that still hold at p, only track.face, or the triangles sharing a corner
-  /// with track.ring, are tested; otherwise the hierarchy is searched from track.last as a hint,
-  /// and new certificates are made at p. Updates `track`. The same distance as closest(p).
+  /// The same for a point that moves between queries: with a certificate in `track`
+  /// (ClosestTrack) that still holds at p, only the triangles sharing a corner with track.ring
+  /// are tested; otherwise the hierarchy is searched from track.last as a hint, and a new
+  /// certificate is made at p. Updates `track`. The same distance as closest(p).
   SurfacePoint closest(const Eigen::Vector3d& p, ClosestTrack& track) const;
 
   /// Unit normal of triangle f (right-handed with its corner order; zero for a degenerate one).
@@ -100,13 +97,12 @@ class TriangleBvh {
     int slot = -1;
     double v = 0, w = 0;
   };
-  // For the certificates: the nearest triangle without a corner of triangle (slot) `ring`
-  // found so far (its squared distance in d2), and the nearest other than the best (second).
+  // For a certificate: the nearest triangle without a corner of triangle (slot) `ring` found
+  // so far (its squared distance in d2).
   struct Clear {
     int ring = -1;
     double d2 = std::numeric_limits<double>::infinity();
     double dist = std::numeric_limits<double>::infinity();  // sqrt(d2)
-    double second = std::numeric_limits<double>::infinity();
   };
   TriangleBvh() = default;
   // Squared distance from p to triangle `slot` and the coordinates of its closest point.
@@ -116,8 +112,9 @@ class TriangleBvh {
   // Tests the triangles sharing a corner with `slot` (itself first) once each.
   void test_ring(const Eigen::Vector3d& p, int slot, Best& best) const;
   bool shares_corner(int slot, int other) const;
-  // Every triangle that could be nearer than the best so far (and, with clear.ring >= 0, every
-  // triangle outside the ring that could be nearer than clear.d2).
+  // Every triangle that could be nearer than the best so far; with kClear, every triangle
+  // outside clear.ring's ring (whose triangles were tested before) that could be nearer than
+  // the best or than clear.d2.
   template <bool kClear>
   void search(const Eigen::Vector3d& p, Best& best, Clear& clear) const;
   SurfacePoint answer(const Best& best) const;

@@ -133,7 +133,7 @@ TEST(ClosestPoint, TrackedQueriesMatchBruteForce) {
         const double brute = brute_force_distance2(mesh, p);
         const std::string what = "walk " + std::to_string(walk) + " step " + std::to_string(step);
         expect_exact(mesh, p, bvh->closest(p, track), brute, what + ", tracked");
-        EXPECT_GE(track.face, 0) << what;
+        EXPECT_GE(track.last, 0) << what;
         expect_exact(mesh, p, bvh->closest(p, face(rng)), brute, what + ", hinted");
         const double size = std::pow(10.0, -6 + 5.5 * (0.5 * (u(rng) + 1)));
         p += size * Eigen::Vector3d(u(rng), u(rng), u(rng));
