@@ -290,14 +290,17 @@ void BM_RegisterIteration(benchmark::State& state, int threads) {
     auto rep = deformer.solve(none, X, o, st);
     if (!rep.is_ok()) return state.SkipWithError(rep.status().to_string().c_str());
   }
+  const std::size_t warm = registration_history(st).size();
   for (auto _ : state) {
     auto rep = deformer.solve(none, X, o, st);
     if (!rep.is_ok()) return state.SkipWithError(rep.status().to_string().c_str());
   }
+  // The counters average the timed iterations, as the time does (not the warm-up's).
   const std::vector<RegistrationStep>& h = registration_history(st);
   double local_ms = 0, global_ms = 0;
   int counted = 0;
-  for (const RegistrationStep& s : h) {
+  for (std::size_t k = warm; k < h.size(); ++k) {
+    const RegistrationStep& s = h[k];
     if (s.refactorized) continue;
     local_ms += s.local_ms;
     global_ms += s.global_ms;
