@@ -277,6 +277,14 @@ Result<TriangleBvh> TriangleBvh::build(const TriangleMesh& mesh) {
   return distance2();
 }
 
+[[gnu::always_inline]] inline bool TriangleBvh::shares_corner(int slot, int other) const {
+  const Eigen::Vector3i& a = corner_ids_[to_size(slot)];
+  const Eigen::Vector3i& b = corner_ids_[to_size(other)];
+  for (int i = 0; i < 3; ++i)
+    if (a[i] == b[0] || a[i] == b[1] || a[i] == b[2]) return true;
+  return false;
+}
+
 [[gnu::always_inline]] inline void TriangleBvh::test_face(const Eigen::Vector3d& p, int slot,
                                                           Best& best) const {
   if (slot == best.slot) return;
@@ -300,14 +308,6 @@ Result<TriangleBvh> TriangleBvh::build(const TriangleMesh& mesh) {
   const double d2 = face_distance2(p, slot, v, w);
   if (d2 < best.d2) best = {d2, std::sqrt(d2), slot, v, w};
   if (d2 < clear.d2) clear.d2 = d2, clear.dist = std::sqrt(d2);
-}
-
-[[gnu::always_inline]] inline bool TriangleBvh::shares_corner(int slot, int other) const {
-  const Eigen::Vector3i& a = corner_ids_[to_size(slot)];
-  const Eigen::Vector3i& b = corner_ids_[to_size(other)];
-  for (int i = 0; i < 3; ++i)
-    if (a[i] == b[0] || a[i] == b[1] || a[i] == b[2]) return true;
-  return false;
 }
 
 void TriangleBvh::test_ring(const Eigen::Vector3d& p, int slot, Best& best) const {
