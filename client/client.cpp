@@ -216,7 +216,7 @@ bool Backoff::wait() {
   const auto sleep = std::chrono::duration_cast<Clock::duration>(delay_ * jitter(rng));
   if (Clock::now() + sleep > deadline_) return false;
   std::this_thread::sleep_for(sleep);
-  delay_ = std::min(delay_ * 2, std::chrono::milliseconds(500));
+  delay_ = std::min(delay_ * 2, std::chrono::milliseconds(250));
   return true;
 }
 

@@ -47,7 +47,7 @@ struct ConnectOptions {
   std::string tls_key;
   std::string tls_server_name;  ///< override the name checked in the server's certificate
   /// How long a call keeps retrying UNAVAILABLE (a replica restarting, a session moving to
-  /// another replica behind a balancer), with exponential backoff from 50 ms to 0.5 s; an Edit
+  /// another replica behind a balancer), with exponential backoff from 50 ms to 0.25 s; an Edit
   /// stream that breaks reconnects, resumes from its newest frame and resends the updates the
   /// server may not hold. 0 = never retry: the first UNAVAILABLE is returned.
   std::chrono::milliseconds retry_for{20'000};

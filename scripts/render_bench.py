@@ -20,7 +20,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "bench" / "results"
-DOCS = [ROOT / "README.md", ROOT / "bench" / "README.md"]
+DOCS = [ROOT / "README.md", ROOT / "bench" / "README.md", ROOT / "deploy" / "README.md"]
 # Run settings Google Benchmark appends to a name (Iterations(), Repetitions(), MinTime()).
 SUFFIX = re.compile(r"/(iterations|repeats|min_time):[\d.]+")
 BLOCK = re.compile(r"(<!-- bench:([\w-]+) -->\n)(.*?)(<!-- /bench -->)", re.S)
@@ -487,11 +487,41 @@ def shape():
                   "ratio to it", "target", "source"], rows, [src] if rows else [])
 
 
+def replicas():
+    """Replicas behind nginx: what a replica's death costs (scripts/failover.sh) and what the
+    balancer costs (deformctl load to one replica, directly and through nginx, same run)."""
+    rows, sources = [], []
+    d = load("failover-armadillo-wave")
+    if d is not None:
+        sources.append("failover-armadillo-wave")
+        rep, f = d["report"], d["report"]["failover"]
+        p = rep["reconnections"]["pause_ms"]
+        rows.append([f"{rep['sessions']} armadillo-wave sessions (43k vertices, {fmt(rep['rate_per_session'])} "
+                     "updates/s each) through nginx to 3 replicas; the one holding the most "
+                     "killed with SIGKILL mid-run",
+                     f"{f['sessions_moved']} sessions moved, {rep['reconnections']['count']} "
+                     f"streams reconnected, pause (stream broken -> first frame of the restored "
+                     f"session) p50 {fmt(p['p50'])} ms, max {fmt(p['max'])} ms; "
+                     f"{rep['errors']} errors", "p99 < 2 s", "`failover-armadillo-wave`"])
+    direct, via = load("load-knight-8-direct"), load("load-knight-8-balancer")
+    if direct is not None and via is not None:
+        sources += ["load-knight-8-direct", "load-knight-8-balancer"]
+        a, b = direct["report"], via["report"]
+        rows.append([f"{a['sessions']} knight-dance sessions, closed loop, to one replica: "
+                     "directly / through nginx",
+                     f"latency p50 {fmt(a['latency_ms']['p50'])} / {fmt(b['latency_ms']['p50'])} ms, "
+                     f"p99 {fmt(a['latency_ms']['p99'])} / {fmt(b['latency_ms']['p99'])} ms; "
+                     f"{fmt(a['frames_per_s'])} / {fmt(b['frames_per_s'])} frames/s (nginx on "
+                     "the same 2 cores)", "", "`load-knight-8-direct`, `load-knight-8-balancer`"])
+    return table(["what", "result", "target", "source"], rows, sources)
+
+
 TABLES = {"shape": shape, "arap-iteration": arap_iteration, "frame-codec": frame_codec,
           "rotation-fit": rotation_fit, "cholesky-fair": cholesky_fair, "peer": peer,
           "streaming": streaming, "frame-stages": frame_stages, "free-form": free_form,
           "harmonic-resolution": harmonic_resolution, "time-to-quality": time_to_quality,
-          "arap2d": arap2d, "method-replays": method_replays, "simulation": simulation}
+          "arap2d": arap2d, "method-replays": method_replays, "simulation": simulation,
+          "replicas": replicas}
 
 
 def render(text):

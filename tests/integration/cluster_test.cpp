@@ -67,6 +67,8 @@ class Cluster {
   ~Cluster() {
     std::string out;
     testing::run_command({kClusterScript, "down", "--dir", dir_}, &out, std::chrono::minutes(1));
+    // The logs stay for a failed test; a passing one leaves nothing behind.
+    if (!::testing::Test::HasFailure()) std::filesystem::remove_all(dir_);
   }
   bool up() const { return up_; }
   std::string balancer() const { return env_.at("BALANCER"); }
@@ -307,7 +309,6 @@ TEST_F(ClusterTest, KillingTheBusiestReplicaMidReplayCostsAPauseNotAnEdit) {
                            {"pause_ms_max", percentile(c.pauses_ms, 1.0)},
                            {"armadillo_pause_ms", big_pauses}};
   std::printf("failover: %s\n", report.dump().c_str());
-  std::ofstream(cluster.dir() + "/failover.json") << report.dump(2) << "\n";
 }
 
 TEST_F(ClusterTest, ARollingRestartOfEveryReplicaFailsNoCall) {

@@ -165,7 +165,7 @@ class Client:
         name to check in the server's certificate instead of the address's host.
         max_receive_bytes: the largest message accepted (keyframes of huge meshes are large).
         retry_for: seconds a call keeps retrying UNAVAILABLE (a replica restarting, a session
-        moving to another replica behind a balancer), with backoff from 50 ms to 0.5 s; 0 never
+        moving to another replica behind a balancer), with backoff from 50 ms to 0.25 s; 0 never
         retries. Calls about a session carry its id as `x-deform-session` metadata, which a
         balancer routes on. (Edit streams do not reconnect by themselves here; the C++ client
         library's do.)
@@ -229,7 +229,7 @@ class Client:
                 if not _retryable(e) or time.monotonic() + pause > deadline:
                     raise DeformError.from_rpc(e) from None
             time.sleep(pause)
-            delay = min(2 * delay, 0.5)
+            delay = min(2 * delay, 0.25)
             try:  # give a reconnecting channel a moment
                 grpc.channel_ready_future(self.channel).result(timeout=1)
             except grpc.FutureTimeoutError:
