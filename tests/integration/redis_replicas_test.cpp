@@ -41,6 +41,9 @@ DeformClient connect(const testing::Deformd& d, const std::string& token = kAlic
   client::ConnectOptions o;
   o.address = d.address();
   o.token = token;
+  // These tests read the replicas' own answers (UNAVAILABLE while a session is restored) and
+  // retry them themselves.
+  o.retry_for = std::chrono::milliseconds(0);
   return DeformClient(o);
 }
 

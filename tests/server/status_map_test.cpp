@@ -26,6 +26,7 @@ const std::map<ErrorCode, grpc::StatusCode>& documented_codes() {
       {Unavailable, G::UNAVAILABLE},
       {Unauthenticated, G::UNAUTHENTICATED},
       {PermissionDenied, G::PERMISSION_DENIED},
+      {AlreadyExists, G::ALREADY_EXISTS},
       {Internal, G::INTERNAL}};
   return table;
 }
