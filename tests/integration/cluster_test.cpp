@@ -92,12 +92,21 @@ class Cluster {
   /// Sessions each replica holds (asked directly, not through the balancer).
   std::vector<int> sessions_per_replica() const {
     std::vector<int> n;
+    for (const auto& [sessions, vertices] : held()) n.push_back(sessions);
+    return n;
+  }
+  /// Sessions and their vertices, per replica.
+  std::vector<std::pair<int, long>> held() const {
+    std::vector<std::pair<int, long>> n;
     for (int k = 1; k <= replicas(); ++k) {
       client::ConnectOptions o = to(replica(k));
       o.retry_for = std::chrono::milliseconds(0);
       DeformClient c(o);
       v1::ListSessionsResponse r;
-      n.push_back(c.list_sessions(&r).ok() ? r.sessions_size() : -1);
+      long vertices = 0;
+      if (c.list_sessions(&r).ok())
+        for (const auto& info : r.sessions()) vertices += info.vertex_count();
+      n.emplace_back(r.sessions_size(), vertices);
     }
     return n;
   }
@@ -285,8 +294,11 @@ TEST_F(ClusterTest, KillingTheBusiestReplicaMidReplayCostsAPauseNotAnEdit) {
   int killed = 0;
   run_jobs(cluster.balancer(), jobs, [&] {
     ASSERT_TRUE(wait_streaming(jobs, 10, std::chrono::seconds(90)));
-    before = cluster.sessions_per_replica();
-    killed = static_cast<int>(std::max_element(before.begin(), before.end()) - before.begin()) + 1;
+    // The replica holding the most sessions; of equals, the one with the most vertices (so
+    // that 43k-vertex sessions are among those moved when it can be).
+    const auto held = cluster.held();
+    for (const auto& h : held) before.push_back(h.first);
+    killed = static_cast<int>(std::max_element(held.begin(), held.end()) - held.begin()) + 1;
     ASSERT_EQ(::kill(cluster.pid(killed), SIGKILL), 0);
   });
   const Checked c = check_jobs(jobs, expected, step_, 2.0);
