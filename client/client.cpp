@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <random>
 #include <sstream>
 #include <thread>
 
@@ -423,13 +424,7 @@ grpc::Status EditClient::open(DeformClient& client, const v1::Attach& attach,
   e->attach_ = attach;
   e->attach_.set_accept_parts(true);  // apply() decodes payload_parts
   // A session moving between replicas (or a replica restarting) answers UNAVAILABLE a while.
-  Backoff backoff(client.options().retry_for);
-  for (;;) {
-    grpc::Status s = e->attach(resume);
-    if (s.ok()) break;
-    if (!retryable(s) || !backoff.wait()) return s;
-    client.await_channel();
-  }
+  if (grpc::Status s = client.retrying([&] { return e->attach(resume); }); !s.ok()) return s;
   *out = std::move(e);
   return grpc::Status::OK;
 }

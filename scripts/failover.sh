@@ -42,25 +42,25 @@ load_args=(load "$scenario" --sessions "$sessions" --duration "$duration" --rate
 "$DEFORMCTL" --server "$BALANCER" --retry-for 60 "${load_args[@]}" >&2 &
 load_pid=$!
 
+# Sessions replica K holds (0 when it does not answer).
+held() {
+  local var=REPLICA_$1
+  "$DEFORMCTL" --server "${!var}" --retry-for 0 sessions --json 2>/dev/null |
+    python3 -c 'import json, sys; print(len(json.load(sys.stdin)))' 2>/dev/null || echo 0
+}
+
 # Kill after the sessions are created and streaming: wait until they are all listed, then for
 # --kill-after seconds.
 for _ in $(seq 600); do
   total=0
-  for k in $(seq "$REPLICAS"); do
-    var=REPLICA_$k
-    n=$("$DEFORMCTL" --server "${!var}" --retry-for 0 sessions --json 2>/dev/null |
-      python3 -c 'import json, sys; print(len(json.load(sys.stdin)))' 2>/dev/null || echo 0)
-    total=$((total + n))
-  done
+  for k in $(seq "$REPLICAS"); do total=$((total + $(held "$k"))); done
   ((total >= sessions)) && break
   sleep 0.1
 done
 sleep "$kill_after"
 counts=() busiest=1 most=-1
 for k in $(seq "$REPLICAS"); do
-  var=REPLICA_$k
-  n=$("$DEFORMCTL" --server "${!var}" --retry-for 0 sessions --json |
-    python3 -c 'import json, sys; print(len(json.load(sys.stdin)))')
+  n=$(held "$k")
   counts+=("$n")
   if ((n > most)); then most=$n busiest=$k; fi
 done

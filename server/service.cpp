@@ -882,8 +882,7 @@ void DeformationService::restore_all() {
       ++in_redis;
       continue;
     }
-    Result<std::shared_ptr<Session>> session =
-        l.status.is_ok() ? restore_session(l) : Result<std::shared_ptr<Session>>(l.status);
+    Result<std::shared_ptr<Session>> session = restore_session(l);  // l.status when unreadable
     if (session.is_ok()) {
       ++restored;
       if (l.has_state) (*session)->set_durable_sequence(l.state.last_sequence());

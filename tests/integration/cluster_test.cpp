@@ -160,7 +160,17 @@ bool wait_streaming(const std::vector<std::unique_ptr<Job>>& jobs, int frames,
   return false;
 }
 
-double last_energy(const client::ReplayResult& r);
+double last_energy(const client::ReplayResult& r) {
+  if (!r.settle.empty()) return r.settle.back().energy;
+  return r.frames.empty() ? 0.0 : r.frames.back().energy;
+}
+
+// The longest of a replay's reconnection pauses (0 when its stream never broke).
+double longest_pause(const client::ReplayResult& r) {
+  double pause = 0;
+  for (const client::Reconnection& c : r.reconnections) pause = std::max(pause, c.pause_ms);
+  return pause;
+}
 
 struct Expected {
   Eigen::MatrixX3d positions;
@@ -182,11 +192,6 @@ double grid_step(const Scenario& scenario) {
   EXPECT_TRUE(mesh.is_ok());
   const Eigen::MatrixX3d& X = positions(*mesh);
   return (X.colwise().maxCoeff() - X.colwise().minCoeff()).norm() / 16384.0;
-}
-
-double last_energy(const client::ReplayResult& r) {
-  if (!r.settle.empty()) return r.settle.back().energy;
-  return r.frames.empty() ? 0.0 : r.frames.back().energy;
 }
 
 struct Checked {
@@ -228,18 +233,9 @@ Checked check_jobs(const std::vector<std::unique_ptr<Job>>& jobs,
           << " against the single server's " << e.energy << " (mesh off by " << worst
           << " grid steps)";
     }
-    double pause = 0;
-    for (const auto& r : j->result.reconnections) pause = std::max(pause, r.pause_ms);
-    if (!j->result.reconnections.empty()) out.pauses_ms.push_back(pause);
+    if (!j->result.reconnections.empty()) out.pauses_ms.push_back(longest_pause(j->result));
   }
   return out;
-}
-
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const auto k = static_cast<std::size_t>(std::ceil(p * static_cast<double>(v.size())) - 1);
-  return v[std::min(k, v.size() - 1)];
 }
 
 class ClusterTest : public ::testing::Test {
@@ -304,11 +300,10 @@ TEST_F(ClusterTest, KillingTheBusiestReplicaMidReplayCostsAPauseNotAnEdit) {
   const Checked c = check_jobs(jobs, expected, step_, 2.0);
 
   std::vector<double> big_pauses;
-  for (const auto& j : jobs) {
-    double pause = 0;
-    for (const auto& r : j->result.reconnections) pause = std::max(pause, r.pause_ms);
-    if (j->scenario == &armadillo_ && !j->result.reconnections.empty()) big_pauses.push_back(pause);
-  }
+  for (const auto& j : jobs)
+    if (j->scenario == &armadillo_ && !j->result.reconnections.empty())
+      big_pauses.push_back(longest_pause(j->result));
+  const client::LatencySummary pauses = client::summarize(c.pauses_ms);
   const int moved = before[static_cast<std::size_t>(killed - 1)];
   EXPECT_GT(moved, 0);
   EXPECT_EQ(static_cast<int>(c.pauses_ms.size()), moved)
@@ -316,9 +311,9 @@ TEST_F(ClusterTest, KillingTheBusiestReplicaMidReplayCostsAPauseNotAnEdit) {
   nlohmann::json report = {{"sessions_per_replica_before", before},
                            {"killed_replica", killed},
                            {"sessions_moved", moved},
-                           {"pause_ms_p50", percentile(c.pauses_ms, 0.5)},
-                           {"pause_ms_p99", percentile(c.pauses_ms, 0.99)},
-                           {"pause_ms_max", percentile(c.pauses_ms, 1.0)},
+                           {"pause_ms_p50", pauses.p50},
+                           {"pause_ms_p99", pauses.p99},
+                           {"pause_ms_max", pauses.max},
                            {"armadillo_pause_ms", big_pauses}};
   std::printf("failover: %s\n", report.dump().c_str());
 }
@@ -342,8 +337,9 @@ TEST_F(ClusterTest, ARollingRestartOfEveryReplicaFailsNoCall) {
   });
   const Checked c = check_jobs(jobs, expected, step_, 2.0);
   EXPECT_FALSE(c.pauses_ms.empty()) << "no session was on a restarted replica?";
+  const client::LatencySummary pauses = client::summarize(c.pauses_ms);
   std::printf("rolling restart: %zu sessions reconnected, pause p50 %.0f ms, max %.0f ms\n",
-              c.pauses_ms.size(), percentile(c.pauses_ms, 0.5), percentile(c.pauses_ms, 1.0));
+              c.pauses_ms.size(), pauses.p50, pauses.max);
 }
 
 TEST_F(ClusterTest, ARedisRestartMidRunLosesNothing) {

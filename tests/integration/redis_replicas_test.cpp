@@ -101,6 +101,14 @@ class Replicas : public ::testing::Test {
     return r.session_id();
   }
 
+  // Opens an Edit stream on session `id`.
+  static grpc::Status open_edit(DeformClient& c, const std::string& id,
+                                std::unique_ptr<client::EditClient>* edit) {
+    v1::Attach attach;
+    attach.set_session_id(id);
+    return client::EditClient::open(c, attach, edit);
+  }
+
   // Sends frames [from, to) of the scenario on `edit`, each read back; the last frame read.
   client::ReceivedFrame edit_frames(client::EditClient& edit, int from, int to) {
     client::ReceivedFrame f;
@@ -147,10 +155,8 @@ TEST_F(Replicas, SessionEditedOnAKilledReplicaResumesOnAnother) {
   ASSERT_FALSE(id.empty());
   const int edited = 20;
   {
-    v1::Attach attach;
-    attach.set_session_id(id);
     std::unique_ptr<client::EditClient> edit;
-    ASSERT_TRUE(client::EditClient::open(ca, attach, &edit).ok());
+    ASSERT_TRUE(open_edit(ca, id, &edit).ok());
     client::ReceivedFrame f = edit_frames(*edit, 0, edited);
     EXPECT_LE(f.frame.durable_sequence(), f.frame.sequence());
     std::this_thread::sleep_for(std::chrono::milliseconds(300));  // past the snapshot interval
@@ -184,10 +190,8 @@ TEST_F(Replicas, SessionEditedOnAKilledReplicaResumesOnAnother) {
   EXPECT_EQ(stranger.get_session(id, &info).error_code(), grpc::StatusCode::PERMISSION_DENIED);
 
   // The edit resumes where it was: the first frame puts the handles at frame 20's targets.
-  v1::Attach attach;
-  attach.set_session_id(id);
   std::unique_ptr<client::EditClient> edit;
-  ASSERT_TRUE(client::EditClient::open(cb, attach, &edit).ok());
+  ASSERT_TRUE(open_edit(cb, id, &edit).ok());
   EXPECT_EQ(edit->attached().last_sequence(), static_cast<std::uint64_t>(edited));
   client::ReceivedFrame f;
   ASSERT_TRUE(edit->read(&f));
@@ -235,10 +239,8 @@ TEST_F(Replicas, SessionAskedForOnAnotherReplicaIsHandedOver) {
   testing::Deformd b(replica_args("b", redis, tokens()));
   DeformClient ca = connect(a);
   const std::string id = create(ca);
-  v1::Attach attach;
-  attach.set_session_id(id);
   std::unique_ptr<client::EditClient> edit;
-  ASSERT_TRUE(client::EditClient::open(ca, attach, &edit).ok());
+  ASSERT_TRUE(open_edit(ca, id, &edit).ok());
   edit_frames(*edit, 0, 5);
 
   DeformClient cb = connect(b);
@@ -272,10 +274,8 @@ TEST_F(Replicas, DrainingReplicaLetsItsSessionsGoAtOnce) {
   DeformClient ca = connect(a);
   const std::string id = create(ca);
   {
-    v1::Attach attach;
-    attach.set_session_id(id);
     std::unique_ptr<client::EditClient> edit;
-    ASSERT_TRUE(client::EditClient::open(ca, attach, &edit).ok());
+    ASSERT_TRUE(open_edit(ca, id, &edit).ok());
     edit_frames(*edit, 0, 3);
     EXPECT_TRUE(edit->finish().ok());
   }
@@ -304,10 +304,8 @@ TEST_F(Replicas, WithADataDirRedisHasTheLastWord) {
     testing::Deformd a(with_dir);
     DeformClient ca = connect(a);
     id = create(ca);
-    v1::Attach attach;
-    attach.set_session_id(id);
     std::unique_ptr<client::EditClient> edit;
-    ASSERT_TRUE(client::EditClient::open(ca, attach, &edit).ok());
+    ASSERT_TRUE(open_edit(ca, id, &edit).ok());
     edit_frames(*edit, 0, 3);
     std::this_thread::sleep_for(std::chrono::milliseconds(200));  // snapshots of sequence 3
     a.process().signal(SIGKILL);
@@ -321,10 +319,8 @@ TEST_F(Replicas, WithADataDirRedisHasTheLastWord) {
     v1::SessionInfo info;
     ASSERT_TRUE(
         until_available([&] { return cb.get_session(id, &info); }, std::chrono::seconds(10)).ok());
-    v1::Attach attach;
-    attach.set_session_id(id);
     std::unique_ptr<client::EditClient> edit;
-    ASSERT_TRUE(client::EditClient::open(cb, attach, &edit).ok());
+    ASSERT_TRUE(open_edit(cb, id, &edit).ok());
     edit_frames(*edit, 3, 6);
     EXPECT_TRUE(edit->finish().ok());
   }
@@ -346,10 +342,8 @@ TEST_F(Replicas, RedisRestartedEmptyGetsTheSessionsOfTheReplicaHoldingThem) {
   testing::Deformd a(args);
   DeformClient ca = connect(a);
   const std::string id = create(ca);
-  v1::Attach attach;
-  attach.set_session_id(id);
   std::unique_ptr<client::EditClient> edit;
-  ASSERT_TRUE(client::EditClient::open(ca, attach, &edit).ok());
+  ASSERT_TRUE(open_edit(ca, id, &edit).ok());
   edit_frames(*edit, 0, 5);
   auto metrics = [&ca] {
     v1::ServerInfo info;

@@ -34,6 +34,14 @@ using namespace deform::testing;
 
 const char* kPoses[] = {"horse-01.obj", "horse-04.obj", "horse-07.obj"};
 
+// Solve options that transfer the horse posed as `pose` (kept alive by the caller).
+SolveOptions posed(const Eigen::MatrixX3d& pose) {
+  SolveOptions o;
+  o.drive.kind = Drive::Kind::Pose;
+  o.drive.pose = &pose;
+  return o;
+}
+
 // A horse triangle whose gradient has det below this is squashed: det = (area ratio)^(3/2)
 // with the normal vertex at sqrt(area) (triangle_frames.h), so its area shrank below 40%. Where
 // the horse itself nearly collapses, the camel's least-squares fit can turn a triangle over.
@@ -237,9 +245,7 @@ TEST_F(HorseCamel, NoCamelTriangleFoldsOver) {
   for (const char* name : kPoses) {
     const TriangleMesh pose = load(name);
     ASSERT_EQ(pose.F, s.horse.F) << name;
-    SolveOptions o;
-    o.drive.kind = Drive::Kind::Pose;
-    o.drive.pose = &pose.V;
+    const SolveOptions o = posed(pose.V);
     Eigen::MatrixX3d X = Eigen::MatrixX3d::Zero(s.camel.vertex_count(), 3);
     auto r = s.deformer->solve(Eigen::MatrixX3d(0, 3), X, o, *state);
     ASSERT_TRUE(r.is_ok()) << name << ": " << r.status().to_string();
@@ -309,9 +315,7 @@ TEST_F(HorseCamel, GallopPosesTransferToTheCamel) {
   const double diag = bounding_box(s.camel.V).diagonal();
   {
     // Whatever the correspondence, the horse's reference pose gives the camel's.
-    SolveOptions o;
-    o.drive.kind = Drive::Kind::Pose;
-    o.drive.pose = &s.horse.V;
+    const SolveOptions o = posed(s.horse.V);
     Eigen::MatrixX3d X = Eigen::MatrixX3d::Zero(s.camel.vertex_count(), 3);
     ASSERT_TRUE(s.deformer->solve(Eigen::MatrixX3d(0, 3), X, o, *state).is_ok());
     EXPECT_LT((X - s.camel.V).cwiseAbs().maxCoeff(), 1e-9 * diag);
@@ -319,9 +323,7 @@ TEST_F(HorseCamel, GallopPosesTransferToTheCamel) {
   for (const char* name : kPoses) {
     const TriangleMesh pose = load(name);
     ASSERT_EQ(pose.F, s.horse.F) << name;
-    SolveOptions o;
-    o.drive.kind = Drive::Kind::Pose;
-    o.drive.pose = &pose.V;
+    const SolveOptions o = posed(pose.V);
     Eigen::MatrixX3d X = Eigen::MatrixX3d::Zero(s.camel.vertex_count(), 3);
     std::vector<double> ms;
     SolveReport last;
