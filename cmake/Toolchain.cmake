@@ -31,7 +31,9 @@ if(DEFORM_WERROR)
 endif()
 
 if(DEFORM_SANITIZE)
-  add_compile_options(-fsanitize=${DEFORM_SANITIZE} -fno-omit-frame-pointer -g)
+  # Debug information comes from the build type (the presets' -g1: line tables, enough for a
+  # sanitizer's stack traces); a full -g here made every sanitized compile about 40% slower.
+  add_compile_options(-fsanitize=${DEFORM_SANITIZE} -fno-omit-frame-pointer)
   add_link_options(-fsanitize=${DEFORM_SANITIZE})
   # Lets code and tests adapt: the Draco sandbox cannot cap the address space of a sanitized
   # child (shadow memory), and memory-figure tests skip themselves.
