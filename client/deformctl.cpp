@@ -949,7 +949,8 @@ int main(int argc, char** argv) {
   double settle_s = 0, reference_energy = 0;
   rep->add_option("--settle", settle_s,
                   "after the last update's answer, keep the stream open SECONDS after the last "
-                  "update and record the refinement frames (report: settle, settle_summary)")
+                  "update (or until a converged refinement frame) and record the refinement "
+                  "frames (report: settle, settle_summary)")
       ->check(CLI::Range(0.0, 3600.0));
   rep->add_option("--reference-energy", reference_energy,
                   "the converged energy of the last frame, if known: --settle then reports each "

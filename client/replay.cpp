@@ -54,8 +54,9 @@ nlohmann::json controls_report(const v1::Controls& c) {
 }
 
 // Reads the frames that follow the last update's answer for `seconds` after the last update
-// was sent (`last_sent`): a second thread half-closes the stream at the deadline, so the server
-// ends it and the blocked read returns. Frames decoded after the deadline are not recorded.
+// was sent (`last_sent`), or until a converged refinement frame (the server's last for these
+// targets): a second thread half-closes the stream then, so the server ends it and the blocked
+// read returns. Frames decoded after the deadline are not recorded.
 void settle(EditClient& edit, Clock::time_point last_sent, double seconds, ReplayResult* result) {
   const auto deadline = last_sent + std::chrono::duration_cast<Clock::duration>(
                                         std::chrono::duration<double>(seconds));
@@ -77,6 +78,11 @@ void settle(EditClient& edit, Clock::time_point last_sent, double seconds, Repla
                               static_cast<int>(st.iterations()), st.converged(),
                               f.frame.refinement(), st.solve_ms(), st.local_ms(), st.global_ms(),
                               st.encode_ms()});
+    if (f.frame.refinement() && st.converged()) {
+      std::lock_guard lock(mu);
+      done = true;
+      cv.notify_one();
+    }
   }
   {
     std::lock_guard lock(mu);

@@ -116,6 +116,11 @@ void add_server_options(CLI::App& app, ServerOptions& options, std::string& conf
                  "that comes during a refinement ends it after the current iteration)")
       ->capture_default_str()
       ->check(CLI::Range(0, 60'000));
+  app.add_option("--refine-settle-delay-ms", options.stream.refine_settle_delay_ms,
+                 "the same, after a solve that met the method's own tolerance (refined then to "
+                 "the tighter --refine-grid-steps rule)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 60'000));
   app.add_option("--refine-chunk-iterations", options.stream.refine_chunk_iterations,
                  "iterations per refinement frame")
       ->capture_default_str()
@@ -131,6 +136,12 @@ void add_server_options(CLI::App& app, ServerOptions& options, std::string& conf
                  "per iteration)")
       ->capture_default_str()
       ->check(CLI::Range(-1.0, 1.0));
+  app.add_option("--refine-grid-steps", options.stream.refine_grid_steps,
+                 "ARAP refinement stops when no vertex has more than this many quantization "
+                 "steps still to travel at the observed rate of convergence (0: the "
+                 "--refine-tolerance energy rule)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1000.0));
   app.add_option(
          "--frame-part-vertices", options.stream.frame_part_vertices,
          "split Draco frames into parts of this many vertices, coded in parallel (0 = never)")

@@ -45,6 +45,9 @@ struct StreamOptions {
   /// between a 60 Hz drag's updates; a refinement that starts in a slower drag's pause ends at
   /// the next update after at most one iteration (Session::superseded).
   int refine_delay_ms = 30;
+  /// The same delay after a solve that met the method's own (looser) stopping rule, to be
+  /// refined to the refinement's rule below: once the handles have rested this long.
+  int refine_settle_delay_ms = 250;
   /// Iterations per refinement frame.
   int refine_chunk_iterations = 8;
   /// Refinement iterations per target set, at most (then the solve is left as it is).
@@ -55,6 +58,10 @@ struct StreamOptions {
   /// Refinement solves: stop when the estimated energy still to lose is below this fraction
   /// of the energy (StopRule::EstimatedExcess); negative = the method's own tolerance and rule.
   double refine_tolerance = 1e-5;
+  /// Refinement solves of ARAP: stop instead when no vertex has more than this many
+  /// quantization steps still to travel (SolveOptions::move_tolerance): later iterations would
+  /// not change the frame a client sees. 0 = the energy rule above.
+  double refine_grid_steps = 0.1;
   /// Draco frames for clients that accept parts (Attach.accept_parts) are split into one part
   /// per this many vertices (or changed entries), at most frame_max_parts (0 = one per hardware
   /// thread), coded concurrently; 0 never splits.

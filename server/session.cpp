@@ -349,7 +349,7 @@ SolveStage Session::solve_stage() const {
 void Session::refine(std::uint64_t epoch) {
   if (pool_.queued() > 0) {
     // Other sessions' fresh updates wait for a solver: they go first; try again later.
-    defer_refinement(epoch);
+    defer_refinement(epoch, stream_options_.refine_delay_ms);
     return;
   }
   std::lock_guard lock(mu_);
@@ -369,12 +369,11 @@ bool Session::superseded(std::uint64_t epoch) const {
   return epoch != epoch_;
 }
 
-void Session::defer_refinement(std::uint64_t epoch) {
+void Session::defer_refinement(std::uint64_t epoch, int delay_ms) {
   std::weak_ptr<Session> weak = weak_from_this();
-  timer_.after(std::chrono::milliseconds(std::max(1, stream_options_.refine_delay_ms)),
-               [weak, epoch] {
-                 if (auto self = weak.lock()) self->refine(epoch);
-               });
+  timer_.after(std::chrono::milliseconds(std::max(1, delay_ms)), [weak, epoch] {
+    if (auto self = weak.lock()) self->refine(epoch);
+  });
 }
 
 std::optional<Session::SolveJob> Session::take_job_locked() {
@@ -449,7 +448,13 @@ void Session::forget_failed_targets(const SolveJob& job) {
 
 bool Session::plan_refinement(const SolveJob& job, const SolveReport& report) {
   const Deformer& deformer = *job.binding->deformer;
-  const bool more = deformer.iterative() && !report.converged &&
+  // A drag solve that met its own stopping rule (a relative change per iteration, which stops
+  // early on slow convergence) is refined too when refinements have a tighter rule of their
+  // own: a held handle settles to the converged answer, whichever path led to its targets.
+  const bool tighter_rule =
+      (stream_options_.refine_tolerance >= 0 || stream_options_.refine_grid_steps > 0) &&
+      !job.state->refinement && !X_settled_;
+  const bool more = deformer.iterative() && (!report.converged || tighter_rule) &&
                     report.stop_reason != StopReason::Cancelled && job.stream != nullptr;
   bool refine_now = false;
   {
@@ -459,9 +464,13 @@ bool Session::plan_refinement(const SolveJob& job, const SolveReport& report) {
         more && job.epoch == epoch_ && refined_iterations_ < stream_options_.refine_max_iterations;
   }
   if (refine_now && (!job.state->refinement || pool_.queued() > 0)) {
-    // The handles may have stopped: refine once no update came for a while. A refinement in
-    // progress also yields to other sessions' queued updates.
-    defer_refinement(job.epoch);
+    // The handles may have stopped: refine once no update came for a while (longer after a
+    // drag solve that met its own rule: it is close already, and a slow drag's pauses should
+    // not spend a core on it). A refinement in progress also yields to other sessions' queued
+    // updates.
+    const bool close = !job.state->refinement && report.converged;
+    defer_refinement(job.epoch, close ? stream_options_.refine_settle_delay_ms
+                                      : stream_options_.refine_delay_ms);
     return false;
   }
   return refine_now;
@@ -471,12 +480,13 @@ namespace {
 
 // A refinement solve (handles at rest) may accelerate and iterate to a tighter stopping rule:
 // its cost is not on a drag's update-to-frame path.
-void set_refinement_options(const StreamOptions& stream, SolveOptions& options) {
+void set_refinement_options(const StreamOptions& stream, double grid_step, SolveOptions& options) {
   options.accelerate = stream.refine_anderson;
   if (stream.refine_tolerance >= 0) {
     options.tolerance = stream.refine_tolerance;
     options.stop_rule = StopRule::EstimatedExcess;
   }
+  options.move_tolerance = stream.refine_grid_steps * grid_step;
 }
 
 }  // namespace
@@ -506,6 +516,7 @@ bool Session::solve_and_publish(SolveJob& job) {
     X_drive_ = SessionDrive{};
     X_report_ = SolveReport{};
     X_report_.converged = true;
+    X_settled_ = true;
     if (job.restore && solve_state_->load_simulation(*job.restore).is_ok()) X_ = job.restore->X;
   }
   // A simulation's frame that integrates no time is answered as a solve of the same drive.
@@ -524,7 +535,7 @@ bool Session::solve_and_publish(SolveJob& job) {
   // (below), while it travels and the client decodes it: off the update-to-frame path, same
   // positions (deformer.h).
   options.defer_last_local_step = deformer.iterative();
-  if (state.refinement) set_refinement_options(stream_options_, options);
+  if (state.refinement) set_refinement_options(stream_options_, grid_.step, options);
   // A solve for a stream that ended, or while the server stops, ends after its iteration; so
   // does a refinement once newer targets came in (a drag resumed): they go first, from the
   // positions it reached, instead of waiting for the rest of its chunk.
@@ -549,6 +560,7 @@ bool Session::solve_and_publish(SolveJob& job) {
   X_targets_ = job.targets;
   X_drive_ = job.drive;
   X_report_ = state.report;
+  X_settled_ = state.refinement && state.report.converged;
   if (clock_ && keep_simulation_) keep_simulation(state);
   metrics_.observe_solve(state.report.total_ms / 1000.0, state.report.iterations);
   if (state.refinement && state.report.stop_reason == StopReason::Cancelled &&

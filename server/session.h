@@ -286,13 +286,13 @@ class Session : public std::enable_shared_from_this<Session> {
   bool plan_refinement(const SolveJob& job, const SolveReport& report);
   // Called by the timer: starts a refinement solve if nothing changed since `epoch`.
   void refine(std::uint64_t epoch);
-  // Re-arms the refinement timer for `epoch` (refine_delay_ms, at least 1 ms).
+  // Arms the refinement timer for `epoch` (`delay_ms`, at least 1 ms).
   /// Newer targets arrived since `epoch` was taken.
   /// Quantizes X_ into the job's state and publishes it (after a solve, or for targets X_
   /// already solves); `deferred`: finish the solve's deferred local step afterwards.
   bool publish_solved(SolveJob& job, bool refine_now, bool deferred);
   bool superseded(std::uint64_t epoch) const;
-  void defer_refinement(std::uint64_t epoch);
+  void defer_refinement(std::uint64_t epoch, int delay_ms);
   // Simulated sessions: arms the timer for the clock's next frame when nothing is queued or
   // running (a finishing solve arms it otherwise). Holds mu_.
   void arm_tick_locked();
@@ -373,6 +373,7 @@ class Session : public std::enable_shared_from_this<Session> {
   Eigen::MatrixX3d X_targets_;  ///< the targets X_ solves
   SessionDrive X_drive_;        ///< and the drive
   SolveReport X_report_;        ///< the solve that gave X_
+  bool X_settled_ = false;      ///< X_ met the refinement's stopping rule (or is the rest pose)
   std::unique_ptr<SolveState> solve_state_;
   std::uint64_t solved_generation_ = 0;
   // A solve state made by set_groups on its caller's thread for the new binding's deformer

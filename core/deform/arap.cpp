@@ -618,9 +618,13 @@ Result<SolveReport> ArapDeformer::solve(const Eigen::MatrixX3d& targets, Eigen::
   st->timings.local_ms += ms_since(t0);
 
   AndersonAcceleration* aa = prepare_anderson(*st, options.accelerate);
+  // SolveOptions::move_tolerance reads each iteration's moves against x_before.
+  const bool by_moves = options.move_tolerance > 0;
+  const std::size_t size = 3 * to_size(d.n);
+  if (by_moves && st->x_before.size() != size) st->x_before.resize(size);
   report.stop_reason = StopReason::MaxIterations;
   for (int k = 1; k <= iterations; ++k) {
-    if (aa) std::copy(st->x.data(), st->x.data() + aa->size(), st->x_before.data());
+    if (aa || by_moves) std::copy(st->x.data(), st->x.data() + size, st->x_before.data());
     DEFORM_RETURN_IF_ERROR(global_step(*st, pool));
     if (k == iterations && options.defer_last_local_step) {
       st->deferred = true;
@@ -638,7 +642,9 @@ Result<SolveReport> ArapDeformer::solve(const Eigen::MatrixX3d& targets, Eigen::
       st->anderson_valid = false;
       return detail::non_finite_energy(k);
     }
-    if (detail::stop_after_iteration(k, iterations, energy, options, test, report)) break;
+    const double move =
+        by_moves ? detail::largest_move(st->x.data(), st->x_before.data(), d.n) : -1;
+    if (detail::stop_after_iteration(k, iterations, energy, options, test, report, move)) break;
   }
   for (Eigen::Index i = 0; i < d.n; ++i) {
     const Eigen::Index v = d.order[i];

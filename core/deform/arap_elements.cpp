@@ -169,7 +169,8 @@ class ElementState final : public detail::ArapTimedState {
   const void* owner = nullptr;
   LargeVector<double> R;  // 9 per element
   bool has_rotations = false;
-  LargeVector<double> x;  // 3 per internal vertex
+  LargeVector<double> x;         // 3 per internal vertex
+  LargeVector<double> x_before;  // x before the iteration (SolveOptions::move_tolerance)
   Eigen::MatrixX3d B, T;
   CholeskyWorkspace workspace;
   StatePool pool;
@@ -246,7 +247,11 @@ class ElementDeformer final : public Deformer {
     }
     st->timings.local_ms += ms_since(t0);
     report.stop_reason = StopReason::MaxIterations;
+    const bool by_moves = options.move_tolerance > 0;
+    const std::size_t size = 3 * to_size(d.n);
+    if (by_moves && st->x_before.size() != size) st->x_before.resize(size);
     for (int k = 1; k <= iterations; ++k) {
+      if (by_moves) std::copy(st->x.data(), st->x.data() + size, st->x_before.data());
       DEFORM_RETURN_IF_ERROR(global_step(*st, pool));
       t0 = Clock::now();
       const double energy = local_step(*st, pool);
@@ -255,7 +260,9 @@ class ElementDeformer final : public Deformer {
         st->has_rotations = false;
         return detail::non_finite_energy(k);
       }
-      if (detail::stop_after_iteration(k, iterations, energy, options, test, report)) break;
+      const double move =
+          by_moves ? detail::largest_move(st->x.data(), st->x_before.data(), d.n) : -1;
+      if (detail::stop_after_iteration(k, iterations, energy, options, test, report, move)) break;
     }
     for (Eigen::Index i = 0; i < d.n; ++i)
       for (int k = 0; k < 3; ++k) X(d.order[i], k) = st->x[3 * i + k];

@@ -177,12 +177,40 @@ inline bool small_estimated_excess(double d, double energy, IterationTest& test)
   return rate < 1 && d * rate / (1 - rate) <= test.tolerance * energy;
 }
 
+/// SolveOptions::move_tolerance: records the largest vertex move `m` of the newest iteration
+/// and says whether the distance still to travel at the observed linear rate is within
+/// `tolerance` (a length), or nothing moved.
+inline bool small_estimated_move(double m, double tolerance, IterationTest& test) {
+  if (m == 0) return true;
+  for (int i = 3; i > 0; --i) test.decrease[i] = test.decrease[i - 1];
+  test.decrease[0] = m;
+  if (++test.decreases < 4) return false;
+  double rate = 0;
+  for (int i = 0; i < 3; ++i) {
+    if (!(test.decrease[i + 1] > 0)) return false;
+    rate = std::max(rate, test.decrease[i] / test.decrease[i + 1]);
+  }
+  return rate < 1 && m * rate / (1 - rate) <= tolerance;
+}
+
+/// The largest distance between corresponding points of two arrays of `n` 3-vectors.
+inline double largest_move(const double* a, const double* b, std::ptrdiff_t n) {
+  double m = 0;
+  for (std::ptrdiff_t i = 0; i < n; ++i) {
+    const double dx = a[3 * i] - b[3 * i], dy = a[3 * i + 1] - b[3 * i + 1],
+                 dz = a[3 * i + 2] - b[3 * i + 2];
+    m = std::max(m, dx * dx + dy * dy + dz * dz);
+  }
+  return std::sqrt(m);
+}
+
 /// After iteration k's local step (of `iterations`), with its finite energy: records it in the
 /// report and says whether to stop, because it converged (relative test, or a change at the
-/// energy's rounding level: no further progress can be measured) or because the caller asked
-/// to (not after the last iteration).
+/// energy's rounding level: no further progress can be measured; with
+/// SolveOptions::move_tolerance, `move` is the iteration's largest vertex move and the test is
+/// small_estimated_move alone) or because the caller asked to (not after the last iteration).
 inline bool stop_after_iteration(int k, int iterations, double energy, const SolveOptions& options,
-                                 IterationTest& test, SolveReport& report) {
+                                 IterationTest& test, SolveReport& report, double move = -1) {
   report.iterations = k;
   if (report.energies.size() < kEnergyHistory) {
     report.energies.push_back(energy / test.norm);
@@ -190,11 +218,16 @@ inline bool stop_after_iteration(int k, int iterations, double energy, const Sol
     report.energies.back() = energy / test.norm;  // bounded: the newest replaces the last
   }
   const double change = std::abs(test.previous - energy);
+  const bool by_moves = options.move_tolerance > 0 && move >= 0;
   const bool small =
-      test.rule == StopRule::EstimatedExcess
+      by_moves ? small_estimated_move(move, options.move_tolerance, test)
+      : test.rule == StopRule::EstimatedExcess
           ? test.have_previous && small_estimated_excess(test.previous - energy, energy, test)
           : change <= test.tolerance * test.previous;
-  if (test.have_previous && test.tolerance > 0 && (small || change <= kEnergyFloor * test.norm)) {
+  const bool converged = by_moves ? small
+                                  : test.have_previous && test.tolerance > 0 &&
+                                        (small || change <= kEnergyFloor * test.norm);
+  if (converged) {
     report.converged = true;
     report.stop_reason = StopReason::Converged;
     return true;

@@ -2,9 +2,10 @@
 // three deformd replicas (--redis) and nginx (deploy/nginx.conf.in) on loopback; sessions replay
 // shared scenarios through nginx while a replica is killed, every replica is restarted in turn,
 // or Redis restarts. Every session must complete, its last update applied, with a single
-// server's final mesh: to the quantization grid for Laplacian editing (its answer depends on the
-// targets alone), within an energy tolerance for ARAP, whose converged answer depends on the
-// path that led to it (a session restored at its last snapshot's targets takes another path).
+// server's final mesh to the quantization grid: Laplacian editing's answer depends on the
+// targets alone; ARAP's, settled (the server refines until no vertex has a tenth of a grid step
+// left to travel), on the targets too, although a session restored at its last snapshot's
+// targets reaches them by another path.
 #include <gtest/gtest.h>
 #include <signal.h>
 
@@ -121,7 +122,6 @@ class Cluster {
 // One session replayed through the balancer on its own connection.
 struct Job {
   const Scenario* scenario = nullptr;
-  bool exact = true;  // the final mesh must be the single server's to the grid
   client::ReplayOptions options;
   std::atomic<int> done{0};
   std::atomic<bool> finished{false};
@@ -140,8 +140,14 @@ void run_jobs(const std::string& address, std::vector<std::unique_ptr<Job>>& job
       j->finished = true;
     });
     // Sessions arrive one after another, as users do: a burst of 33 uploads at once would meet
-    // the replicas' bounded precomputation queues (RESOURCE_EXHAUSTED) instead.
+    // the replicas' bounded precomputation queues (RESOURCE_EXHAUSTED) instead. A large mesh's
+    // creation (about a second, with the other sessions' solves) streams before the next job
+    // starts, for the same reason.
     std::this_thread::sleep_for(std::chrono::milliseconds(40));
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+    while (job->scenario->vertices > 10'000 && job->done < 1 && !job->finished &&
+           std::chrono::steady_clock::now() < until)
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
   during();
   for (auto& t : threads) t.join();
@@ -196,14 +202,14 @@ double grid_step(const Scenario& scenario) {
 
 struct Checked {
   std::vector<double> pauses_ms;  // the longest pause of each session that reconnected
+  double worst_steps = 0;         // the largest distance to the single server's mesh, grid steps
 };
 
 // Every job ended OK, its last update answered, its final mesh the single server's: within
-// `grid_steps` grid steps (exact jobs), or with a final energy within `energy_tolerance` of it.
+// `grid_steps` grid steps, its final energy within 1e-6 of the single server's.
 Checked check_jobs(const std::vector<std::unique_ptr<Job>>& jobs,
                    const std::map<const Scenario*, Expected>& expected,
-                   const std::map<const Scenario*, double>& step, double grid_steps,
-                   double energy_tolerance = 0.03) {
+                   const std::map<const Scenario*, double>& step, double grid_steps) {
   Checked out;
   for (const auto& j : jobs) {
     const Scenario& s = *j->scenario;
@@ -222,17 +228,16 @@ Checked check_jobs(const std::vector<std::unique_ptr<Job>>& jobs,
       continue;
     }
     const double worst = (X - e.positions).rowwise().norm().maxCoeff() / step.at(&s);
-    const double excess = last_energy(j->result) / e.energy - 1;
-    if (j->exact) {
-      EXPECT_LE(worst, grid_steps)
-          << s.name << " " << j->result.session_id << ": final mesh off the single server's by "
-          << worst << " grid steps (" << j->result.reconnections.size() << " reconnections)";
-    } else {
-      EXPECT_LE(std::abs(excess), energy_tolerance)
+    EXPECT_LE(worst, grid_steps) << s.name << " " << j->result.session_id
+                                 << ": final mesh off the single server's by " << worst
+                                 << " grid steps (" << j->result.reconnections.size()
+                                 << " reconnections)";
+    if (e.energy > 0) {  // an iterative method's
+      EXPECT_NEAR(last_energy(j->result) / e.energy, 1.0, 1e-6)
           << s.name << " " << j->result.session_id << ": final energy " << last_energy(j->result)
-          << " against the single server's " << e.energy << " (mesh off by " << worst
-          << " grid steps)";
+          << " against the single server's " << e.energy;
     }
+    out.worst_steps = std::max(out.worst_steps, worst);
     if (!j->result.reconnections.empty()) out.pauses_ms.push_back(longest_pause(j->result));
   }
   return out;
@@ -255,13 +260,13 @@ class ClusterTest : public ::testing::Test {
     step_[&armadillo_] = grid_step(armadillo_);
   }
 
-  // Open loop at `rate` updates per second, then settling: 4 s for ARAP, which converges
-  // within that on a machine shared with the other sessions.
+  // Open loop at `rate` updates per second, then settling: until the refinement converges for
+  // ARAP (at most 15 s, on a machine shared with the other sessions).
   client::ReplayOptions options(double rate, const std::string& method = "laplacian") const {
     client::ReplayOptions o;
     o.method = method;
     o.rate = rate;
-    o.settle_s = method == "arap" ? 4.0 : 1.0;
+    o.settle_s = method == "arap" ? 15.0 : 1.0;
     return o;
   }
 
@@ -281,7 +286,6 @@ TEST_F(ClusterTest, KillingTheBusiestReplicaMidReplayCostsAPauseNotAnEdit) {
     auto j = std::make_unique<Job>();
     const bool big = i % 11 == 0;  // 3 of armadillo-wave (43k vertices), 30 of knight-dance
     j->scenario = big ? &armadillo_ : &knight_;
-    j->exact = !big;
     j->options = big ? options(10, "arap") : options(15);
     j->options.label = "cluster " + std::to_string(i);
     jobs.push_back(std::move(j));
@@ -314,8 +318,44 @@ TEST_F(ClusterTest, KillingTheBusiestReplicaMidReplayCostsAPauseNotAnEdit) {
                            {"pause_ms_p50", pauses.p50},
                            {"pause_ms_p99", pauses.p99},
                            {"pause_ms_max", pauses.max},
-                           {"armadillo_pause_ms", big_pauses}};
+                           {"armadillo_pause_ms", big_pauses},
+                           {"worst_grid_steps", c.worst_steps}};
   std::printf("failover: %s\n", report.dump().c_str());
+}
+
+// The same for ARAP sessions, whose answer is iterated: a session restored on another replica
+// from a snapshot (at most 100 ms old, from the rest pose, then the updates its client resends)
+// settles on the single server's mesh to the grid.
+TEST_F(ClusterTest, AnArapSessionMovedByAFailoverSettlesOnTheSingleServersMesh) {
+  std::map<const Scenario*, Expected> expected;
+  expected[&armadillo_] = single_server(armadillo_, options(10, "arap"));
+  Cluster cluster(3);
+  ASSERT_TRUE(cluster.up());
+  std::vector<std::unique_ptr<Job>> jobs;
+  for (int i = 0; i < 2; ++i) {
+    auto j = std::make_unique<Job>();
+    j->scenario = &armadillo_;
+    j->options = options(10, "arap");
+    jobs.push_back(std::move(j));
+  }
+  run_jobs(cluster.balancer(), jobs, [&] {
+    ASSERT_TRUE(wait_streaming(jobs, 20, std::chrono::seconds(60)));
+    const auto held = cluster.held();  // the replica with the most vertices holds one at least
+    const auto most = std::max_element(
+        held.begin(), held.end(), [](const auto& a, const auto& b) { return a.second < b.second; });
+    ASSERT_EQ(::kill(cluster.pid(static_cast<int>(most - held.begin()) + 1), SIGKILL), 0);
+  });
+  const Checked c = check_jobs(jobs, expected, step_, 2.0);
+  EXPECT_FALSE(c.pauses_ms.empty()) << "no session was on the killed replica?";
+  for (const auto& j : jobs) {
+    ASSERT_FALSE(j->result.settle.empty()) << j->result.session_id << ": no refinement frame";
+    EXPECT_TRUE(j->result.settle.back().converged) << j->result.session_id;
+  }
+  const client::LatencySummary pauses = client::summarize(c.pauses_ms);
+  std::printf(
+      "arap failover: %zu of 2 sessions moved, pause max %.0f ms, final meshes within "
+      "%.2f grid steps of the single server's\n",
+      c.pauses_ms.size(), pauses.max, c.worst_steps);
 }
 
 TEST_F(ClusterTest, ARollingRestartOfEveryReplicaFailsNoCall) {

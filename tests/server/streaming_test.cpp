@@ -303,6 +303,46 @@ TEST_F(StreamingTest, HeldHandlesRefineToTheConvergedSolution) {
                                << " diagonals from the converged one";
 }
 
+// A drag solve that met the method's own (loose) tolerance is refined too, once the handles
+// rested: to within a fraction of a grid step of the fixed point, where an offline solve of
+// 20000 plain iterations lands.
+TEST_F(StreamingTest, ASolveThatMetItsOwnToleranceSettlesOnTheGrid) {
+  const std::string id = create("arap", {{"tolerance", "1e-2"}});
+  auto edit = attach(id, 100);
+  const Affine A = drag(5, 20);
+  ASSERT_TRUE(edit->send(update(1, A)));
+  ReceivedFrame f = wait_for(*edit, 1);
+  EXPECT_FALSE(f.frame.refinement());
+  EXPECT_TRUE(f.frame.stats().converged()) << "the drag's solve should meet its loose tolerance";
+  int refinements = 0;
+  while (!(f.frame.refinement() && f.frame.stats().converged())) {
+    ASSERT_LT(refinements, 250) << "the refinement budget ran out before converging";
+    ASSERT_TRUE(edit->read(&f)) << "the stream ended before converging";
+    EXPECT_TRUE(f.frame.refinement());
+    ++refinements;
+  }
+  const Eigen::MatrixX3d served = edit->positions();
+  EXPECT_TRUE(edit->finish().ok());
+
+  auto model = prepare_model("arap", Mesh(mesh_), {});
+  ASSERT_TRUE(model.is_ok());
+  auto set = GroupSet::create(groups(), mesh_.vertex_count());
+  auto deformer = (*model)->factorize(set->constrained());
+  Eigen::MatrixX3d X = mesh_.V, targets = set->rest_targets(mesh_.V);
+  ASSERT_TRUE(set->set_affine(1, A, mesh_.V, targets).is_ok());
+  auto state = (*deformer)->make_state();
+  SolveOptions so;
+  so.max_iterations = 20000;
+  so.tolerance = 0;
+  ASSERT_TRUE((*deformer)->solve(targets, X, so, *state).is_ok());
+  auto grid = QuantizationGrid::for_bounds(bounding_box(mesh_.V), kDefaultQuantization);
+  ASSERT_TRUE(grid.is_ok());
+  const double steps = (X - served).rowwise().norm().maxCoeff() / grid->step;
+  std::printf("settled in %d refinement frames, %.2f grid steps from the fixed point\n",
+              refinements, steps);
+  EXPECT_LE(steps, 1.0);  // the quantization's own error is up to 0.87 of a step
+}
+
 // A refinement that would run for many seconds in one chunk (plain iterations, no tolerance).
 class LongRefinementTest : public StreamingTest {
  protected:
@@ -311,6 +351,7 @@ class LongRefinementTest : public StreamingTest {
     o.stream.refine_chunk_iterations = 100000;
     o.stream.refine_anderson = 0;
     o.stream.refine_tolerance = 0;
+    o.stream.refine_grid_steps = 0;
   }
 };
 

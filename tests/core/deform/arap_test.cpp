@@ -606,6 +606,44 @@ TEST(Arap, EstimatedExcessStopsCloserToTheMinimumThanRelativeChange) {
   }
 }
 
+// SolveOptions::move_tolerance promises that no vertex has more than the tolerance still to
+// travel: checked by travelling, 4000 further plain iterations from where the rule stopped
+// (accelerated chunks of 8 with deferred local steps, as deformd refines). The energy rule at
+// a tolerance that looks tight stops where vertices still have far to go.
+TEST(Arap, TheMoveRuleStopsWhereNoVertexHasFarToGo) {
+  for (const Edit& e : hard_edits()) {
+    const double diagonal = bounding_box(e.mesh.V).diagonal();
+    const double tolerance = 1e-5 * diagonal;
+    Rig r = make_rig("arap", e.mesh, {}, e.constrained);
+    Eigen::MatrixX3d X = e.mesh.V;
+    SolveOptions o;
+    o.max_iterations = 8;
+    o.threads = 1;
+    o.accelerate = 5;
+    o.defer_last_local_step = true;
+    o.move_tolerance = tolerance;
+    int iterations = 0;
+    bool converged = false;
+    while (!converged && iterations < 40000) {
+      auto rep = r.deformer->solve(e.targets, X, o, *r.state);
+      ASSERT_TRUE(rep.is_ok()) << rep.status().to_string();
+      iterations += rep->iterations;
+      converged = rep->converged;
+    }
+    ASSERT_TRUE(converged) << e.name;
+    Eigen::MatrixX3d Y = X;
+    SolveOptions further;
+    further.max_iterations = 4000;
+    further.tolerance = 0;
+    further.threads = 1;
+    ASSERT_TRUE(r.deformer->solve(e.targets, Y, further, *r.state).is_ok());
+    const double left = (Y - X).rowwise().norm().maxCoeff();
+    std::cout << "[ moves    ] " << e.name << ": stopped after " << iterations
+              << " iterations, 4000 more moved a vertex " << left / diagonal << " diagonals\n";
+    EXPECT_LE(left, 3 * tolerance) << e.name;
+  }
+}
+
 TEST(Arap, ReportsMemory) {
   const TriangleMesh m = icosphere(3);
   Rig r = make_rig("arap", m, {}, spread_constraints(m, 10, 0));
