@@ -46,7 +46,8 @@ struct StreamOptions {
   /// the next update after at most one iteration (Session::superseded).
   int refine_delay_ms = 30;
   /// The same delay after a solve that met the method's own (looser) stopping rule, to be
-  /// refined to the refinement's rule below: once the handles have rested this long.
+  /// refined to the refinement's rule below: once the handles have rested this long (or
+  /// refine_delay_ms, if longer).
   int refine_settle_delay_ms = 250;
   /// Iterations per refinement frame.
   int refine_chunk_iterations = 8;

@@ -469,8 +469,9 @@ bool Session::plan_refinement(const SolveJob& job, const SolveReport& report) {
     // not spend a core on it). A refinement in progress also yields to other sessions' queued
     // updates.
     const bool close = !job.state->refinement && report.converged;
-    defer_refinement(job.epoch, close ? stream_options_.refine_settle_delay_ms
-                                      : stream_options_.refine_delay_ms);
+    const int delay = stream_options_.refine_delay_ms;
+    defer_refinement(job.epoch,
+                     close ? std::max(delay, stream_options_.refine_settle_delay_ms) : delay);
     return false;
   }
   return refine_now;
