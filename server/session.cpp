@@ -352,10 +352,19 @@ void Session::refine(std::uint64_t epoch) {
     defer_refinement(epoch, stream_options_.refine_delay_ms);
     return;
   }
-  std::lock_guard lock(mu_);
-  if (epoch != epoch_ || stage_ != SolveStage::Idle || !binding_ || !stream_) return;
-  pending_.since = Clock::now();
-  transition_locked(SolveEvent::RefineDue);
+  {
+    std::lock_guard lock(mu_);
+    if (epoch != epoch_ || !binding_ || !stream_) return;
+    if (stage_ == SolveStage::Idle) {
+      pending_.since = Clock::now();
+      transition_locked(SolveEvent::RefineDue);
+      return;
+    }
+  }
+  // The solve of these targets is still finishing (its deferred rotation fit outlasts the
+  // delay on a large mesh: ~35 ms at 692k vertices), or a keyframe is being answered: the
+  // refinement is still due, once that task is done.
+  defer_refinement(epoch, stream_options_.refine_delay_ms);
 }
 
 namespace {

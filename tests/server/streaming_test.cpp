@@ -4,7 +4,9 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <condition_variable>
 #include <map>
+#include <mutex>
 #include <numbers>
 #include <thread>
 
@@ -341,6 +343,44 @@ TEST_F(StreamingTest, ASolveThatMetItsOwnToleranceSettlesOnTheGrid) {
   std::printf("settled in %d refinement frames, %.2f grid steps from the fixed point\n",
               refinements, steps);
   EXPECT_LE(steps, 1.0);  // the quantization's own error is up to 0.87 of a step
+}
+
+// A refinement delay shorter than what a solve still does after its frame is published (the
+// encoding, the deferred rotation fit: ~35 ms at 692k vertices, more than a millisecond here):
+// the refinement timer fires while that solve's task runs, and the refinement must still come.
+class ImmediateRefinementTest : public StreamingTest {
+ protected:
+  ImmediateRefinementTest() { mesh_ = cylinder(128, 200, 0.2, 2.0); }
+  void configure(server::ServerOptions& o) override { o.stream.refine_delay_ms = 0; }
+};
+
+TEST_F(ImmediateRefinementTest, ARefinementDueWhileTheSolveFinishesStillComes) {
+  const std::string id = create("arap", {});
+  auto edit = attach(id, 1);
+  ASSERT_TRUE(edit->send(update(1, drag(5, 20))));
+  ReceivedFrame f = wait_for(*edit, 1);
+  EXPECT_FALSE(f.frame.refinement());
+  // Without refinement frames the stream would stay open: end it after 30 s, failing the test.
+  std::mutex mu;
+  std::condition_variable cv;
+  bool done = false;
+  std::thread watchdog([&] {
+    std::unique_lock lock(mu);
+    if (!cv.wait_for(lock, std::chrono::seconds(30), [&] { return done; })) edit->close_writes();
+  });
+  while (!f.frame.refinement() && edit->read(&f)) {
+  }
+  {
+    std::lock_guard lock(mu);
+    done = true;
+  }
+  cv.notify_one();
+  watchdog.join();
+  EXPECT_TRUE(f.frame.refinement()) << "no refinement frame came";
+  edit->close_writes();
+  while (edit->read(&f)) {
+  }
+  EXPECT_TRUE(edit->finish().ok());
 }
 
 // A refinement that would run for many seconds in one chunk (plain iterations, no tolerance).
