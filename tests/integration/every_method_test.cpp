@@ -260,12 +260,23 @@ Eigen::MatrixX3d answer(EditClient& edit, const v1::HandleUpdate& u) {
 //   to convergence (tolerance 0, 1000 iterations per frame), inverts 93 of 34055 tets (0.27%),
 //   all of rest quality 6V / (longest edge)^3 below 0.06 (a regular tet: 0.71); the simple edit
 //   on bunny-tet: 8.
+// - arap on the finest triangle mesh, armadillo-692k (armadillo.obj subdivided twice at edge
+//   midpoints: every coarse triangle is four coplanar ones): the surface ARAP energy has no
+//   bending term, and a one-ring that is flat at rest resists bending only through its own
+//   non-planarity, so a finely subdivided surface behaves like a membrane and wrinkles where
+//   the edit compresses it. The folds are the energy's minimum, not the iteration's: on
+//   armadillo-692k-wave's last frame 1500 plain iterations from rest turn 5427 of 1.38M
+//   triangles over, 2000 accelerated refinement iterations (lower energy) 12195 (0.9%); this
+//   test, at 10 iterations per frame, 12. armadillo.obj (43k) turns none, converged (its
+//   triangles are not flat in fours); armadillo-173k (subdivided once) none in this test.
 struct FlipAllowance {
   const char* method;
   bool volume;      ///< tetrahedral meshes (else triangle meshes)
   double fraction;  ///< of the mesh's elements
+  Eigen::Index min_elements = 0;  ///< meshes with at least this many elements
 };
 constexpr FlipAllowance kFlipAllowances[] = {
+    {"arap", false, 0.01, 1'000'000},
     {"lse", false, 0.02},
     {"barycentric", false, 0.15},
     {"barycentric", true, 0.005},
@@ -284,7 +295,7 @@ int flip_allowance(const std::string& method, const Mesh& mesh) {
   const Eigen::Index elements =
       is_volume(mesh) ? std::get<TetMesh>(mesh).T.rows() : std::get<TriangleMesh>(mesh).F.rows();
   for (const FlipAllowance& a : kFlipAllowances)
-    if (method == a.method && is_volume(mesh) == a.volume)
+    if (method == a.method && is_volume(mesh) == a.volume && elements >= a.min_elements)
       return static_cast<int>(a.fraction * static_cast<double>(elements));
   return 0;
 }
