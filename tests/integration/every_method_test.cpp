@@ -271,8 +271,8 @@ Eigen::MatrixX3d answer(EditClient& edit, const v1::HandleUpdate& u) {
 //   triangles are not flat in fours); armadillo-173k (subdivided once) none in this test.
 struct FlipAllowance {
   const char* method;
-  bool volume;      ///< tetrahedral meshes (else triangle meshes)
-  double fraction;  ///< of the mesh's elements
+  bool volume;                    ///< tetrahedral meshes (else triangle meshes)
+  double fraction;                ///< of the mesh's elements
   Eigen::Index min_elements = 0;  ///< meshes with at least this many elements
 };
 constexpr FlipAllowance kFlipAllowances[] = {
