@@ -159,22 +159,30 @@ struct IterationTest {
   double previous = 0;
   bool have_previous = false;
   StopRule rule = StopRule::RelativeChange;
-  double decrease[4] = {0, 0, 0, 0};  // the last energy decreases, newest first (EstimatedExcess)
+  double decrease[4] = {0, 0, 0, 0};  // the last decreases or moves, newest first
   int decreases = 0;                  // how many of them were measured in this solve
 };
+
+/// Records the newest iteration's decrease (or move) `d` in test.decrease and returns the
+/// observed linear rate: the largest of the last three ratios d_i / d_{i-1}, or -1 until four
+/// positive values were measured in this solve.
+inline double observed_rate(double d, IterationTest& test) {
+  for (int i = 3; i > 0; --i) test.decrease[i] = test.decrease[i - 1];
+  test.decrease[0] = d;
+  if (++test.decreases < 4) return -1;
+  double rate = 0;
+  for (int i = 0; i < 3; ++i) {
+    if (!(test.decrease[i + 1] > 0)) return -1;
+    rate = std::max(rate, test.decrease[i] / test.decrease[i + 1]);
+  }
+  return rate;
+}
 
 /// StopRule::EstimatedExcess: records the decrease d of the newest iteration and says whether
 /// the energy left to lose at the observed linear rate is within tolerance * energy.
 inline bool small_estimated_excess(double d, double energy, IterationTest& test) {
-  for (int i = 3; i > 0; --i) test.decrease[i] = test.decrease[i - 1];
-  test.decrease[0] = d;
-  if (++test.decreases < 4) return false;
-  double rate = 0;
-  for (int i = 0; i < 3; ++i) {
-    if (!(test.decrease[i + 1] > 0)) return false;
-    rate = std::max(rate, test.decrease[i] / test.decrease[i + 1]);
-  }
-  return rate < 1 && d * rate / (1 - rate) <= test.tolerance * energy;
+  const double rate = observed_rate(d, test);
+  return rate >= 0 && rate < 1 && d * rate / (1 - rate) <= test.tolerance * energy;
 }
 
 /// SolveOptions::move_tolerance: records the largest vertex move `m` of the newest iteration
@@ -182,15 +190,8 @@ inline bool small_estimated_excess(double d, double energy, IterationTest& test)
 /// `tolerance` (a length), or nothing moved.
 inline bool small_estimated_move(double m, double tolerance, IterationTest& test) {
   if (m == 0) return true;
-  for (int i = 3; i > 0; --i) test.decrease[i] = test.decrease[i - 1];
-  test.decrease[0] = m;
-  if (++test.decreases < 4) return false;
-  double rate = 0;
-  for (int i = 0; i < 3; ++i) {
-    if (!(test.decrease[i + 1] > 0)) return false;
-    rate = std::max(rate, test.decrease[i] / test.decrease[i + 1]);
-  }
-  return rate < 1 && m * rate / (1 - rate) <= tolerance;
+  const double rate = observed_rate(m, test);
+  return rate >= 0 && rate < 1 && m * rate / (1 - rate) <= tolerance;
 }
 
 /// The largest distance between corresponding points of two arrays of `n` 3-vectors.
