@@ -44,6 +44,23 @@ class StreamingTest : public ::testing::Test {
   // A bar of 16 x 20 rings: base fixed, top a handle.
   TriangleMesh mesh_ = cylinder(16, 20, 0.2, 2.0);
 
+  // ARAP of group 1 moved by `A`, solved here from rest: 20000 iterations at most, stopping at
+  // `tolerance` (relative change; 0 runs them all).
+  Eigen::MatrixX3d offline_arap(const Affine& A, double tolerance) const {
+    auto model = prepare_model("arap", Mesh(mesh_), {});
+    EXPECT_TRUE(model.is_ok());
+    auto set = GroupSet::create(groups(), mesh_.vertex_count());
+    auto deformer = (*model)->factorize(set->constrained());
+    EXPECT_TRUE(deformer.is_ok());
+    Eigen::MatrixX3d X = mesh_.V, targets = set->rest_targets(mesh_.V);
+    EXPECT_TRUE(set->set_affine(1, A, mesh_.V, targets).is_ok());
+    auto state = (*deformer)->make_state();
+    SolveOptions so;
+    so.max_iterations = 20000;
+    so.tolerance = tolerance;
+    EXPECT_TRUE((*deformer)->solve(targets, X, so, *state).is_ok());
+    return X;
+  }
   std::vector<VertexGroup> groups() const {
     VertexGroup base{"base", GroupRole::Fixed, {}}, top{"top", GroupRole::Handle, {}};
     for (int v = 0; v < mesh_.vertex_count(); ++v) {
@@ -288,17 +305,7 @@ TEST_F(StreamingTest, HeldHandlesRefineToTheConvergedSolution) {
   EXPECT_TRUE(edit->finish().ok());
 
   // A long offline solve of the same targets from rest.
-  auto model = prepare_model("arap", Mesh(mesh_), {{"tolerance", "1e-12"}});
-  ASSERT_TRUE(model.is_ok());
-  auto set = GroupSet::create(groups(), mesh_.vertex_count());
-  auto deformer = (*model)->factorize(set->constrained());
-  Eigen::MatrixX3d X = mesh_.V, targets = set->rest_targets(mesh_.V);
-  ASSERT_TRUE(set->set_affine(1, A, mesh_.V, targets).is_ok());
-  auto state = (*deformer)->make_state();
-  SolveOptions so;
-  so.max_iterations = 20000;
-  auto report = (*deformer)->solve(targets, X, so, *state);
-  ASSERT_TRUE(report.is_ok());
+  const Eigen::MatrixX3d X = offline_arap(A, 1e-12);
   const double diag = bounding_box(mesh_.V).diagonal();
   const double diff = (X - served).rowwise().norm().maxCoeff();
   EXPECT_LE(diff, 2e-3 * diag) << "refined result is " << diff / diag
@@ -326,17 +333,7 @@ TEST_F(StreamingTest, ASolveThatMetItsOwnToleranceSettlesOnTheGrid) {
   const Eigen::MatrixX3d served = edit->positions();
   EXPECT_TRUE(edit->finish().ok());
 
-  auto model = prepare_model("arap", Mesh(mesh_), {});
-  ASSERT_TRUE(model.is_ok());
-  auto set = GroupSet::create(groups(), mesh_.vertex_count());
-  auto deformer = (*model)->factorize(set->constrained());
-  Eigen::MatrixX3d X = mesh_.V, targets = set->rest_targets(mesh_.V);
-  ASSERT_TRUE(set->set_affine(1, A, mesh_.V, targets).is_ok());
-  auto state = (*deformer)->make_state();
-  SolveOptions so;
-  so.max_iterations = 20000;
-  so.tolerance = 0;
-  ASSERT_TRUE((*deformer)->solve(targets, X, so, *state).is_ok());
+  const Eigen::MatrixX3d X = offline_arap(A, 0);
   auto grid = QuantizationGrid::for_bounds(bounding_box(mesh_.V), kDefaultQuantization);
   ASSERT_TRUE(grid.is_ok());
   const double steps = (X - served).rowwise().norm().maxCoeff() / grid->step;
