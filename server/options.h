@@ -61,8 +61,9 @@ struct StreamOptions {
   double refine_tolerance = 1e-5;
   /// Refinement solves of ARAP: stop instead when no vertex has more than this many
   /// quantization steps still to travel (SolveOptions::move_tolerance): later iterations would
-  /// not change the frame a client sees. 0 = the energy rule above.
-  double refine_grid_steps = 0.1;
+  /// not change the frame a client sees (the estimate assumes a steady rate, which accelerated
+  /// iterations do not keep: hence a fiftieth of a step). 0 = the energy rule above.
+  double refine_grid_steps = 0.02;
   /// Draco frames for clients that accept parts (Attach.accept_parts) are split into one part
   /// per this many vertices (or changed entries), at most frame_max_parts (0 = one per hardware
   /// thread), coded concurrently; 0 never splits.

@@ -3,7 +3,7 @@
 // shared scenarios through nginx while a replica is killed, every replica is restarted in turn,
 // or Redis restarts. Every session must complete, its last update applied, with a single
 // server's final mesh to the quantization grid: Laplacian editing's answer depends on the
-// targets alone; ARAP's, settled (the server refines until no vertex has a tenth of a grid step
+// targets alone; ARAP's, settled (the server refines until no vertex has a fiftieth of a grid step
 // left to travel), on the targets too, although a session restored at its last snapshot's
 // targets reaches them by another path.
 #include <gtest/gtest.h>
@@ -69,7 +69,12 @@ class Cluster {
     std::string out;
     testing::run_command({kClusterScript, "down", "--dir", dir_}, &out, std::chrono::minutes(1));
     // The logs stay for a failed test; a passing one leaves nothing behind.
-    if (!::testing::Test::HasFailure()) std::filesystem::remove_all(dir_);
+    // (A process that `down` stopped may still be closing a log: the folder is removed as far
+    // as it can be, never by throwing from a destructor.)
+    if (!::testing::Test::HasFailure()) {
+      std::error_code ec;
+      std::filesystem::remove_all(dir_, ec);
+    }
   }
   bool up() const { return up_; }
   std::string balancer() const { return env_.at("BALANCER"); }

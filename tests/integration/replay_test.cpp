@@ -614,7 +614,9 @@ TEST(Deformd, AReplayRidesThroughAKilledAndRestartedServer) {
   ASSERT_TRUE(scenario.is_ok());
   client::ReplayOptions options;
   options.method = "laplacian";
-  options.rate = 20;  // 4.5 s of updates
+  // 1.5 s of updates, about 12 per snapshot interval (200 ms, below): at the kill the restored
+  // session lacks some of them whenever it comes.
+  options.rate = 60;
   options.settle_s = 1.0;
 
   Eigen::MatrixX3d expected;
@@ -640,7 +642,7 @@ TEST(Deformd, AReplayRidesThroughAKilledAndRestartedServer) {
                                          "--data-dir",
                                          dir,
                                          "--snapshot-interval-ms",
-                                         "50"};
+                                         "200"};
   auto server = std::make_unique<testing::ChildProcess>(argv, dir + "/deformd.log");
   client::ConnectOptions o;
   o.address = "127.0.0.1:" + std::to_string(port);
