@@ -133,7 +133,7 @@ void add_server_options(CLI::App& app, ServerOptions& options, std::string& conf
   app.add_option("--refine-tolerance", options.stream.refine_tolerance,
                  "refinement stops when the estimated energy still to lose is below this "
                  "fraction of the energy (negative: the method's tolerance, as a relative change "
-                 "per iteration)")
+                 "per iteration); ARAP only with --refine-grid-steps 0")
       ->capture_default_str()
       ->check(CLI::Range(-1.0, 1.0));
   app.add_option("--refine-grid-steps", options.stream.refine_grid_steps,

@@ -80,9 +80,9 @@ struct SolveOptions {
   /// the energy. With m_k the largest distance a vertex moved in iteration k, the solve stops
   /// when m_k r / (1 - r) <= move_tolerance (a length), r being the largest of the last three
   /// ratios m_i / m_{i-1} within this solve (at least four moves measured; r >= 1 never stops),
-  /// or when nothing moved. An energy minimum can be flat (two runs whose energies agree to 1e-8
-  /// differ by many quantization steps): this rule bounds how far every vertex still has to
-  /// go. Other methods ignore it.
+  /// or when nothing moved. An energy minimum can be flat (on armadillo-wave two runs whose
+  /// energies agreed to 5e-6 differed by 18 quantization steps): this rule bounds how far every
+  /// vertex still has to go. Other methods ignore it.
   double move_tolerance = 0;
   /// Surface ARAP (spokes and rims, spokes): Anderson acceleration of the local-global
   /// iteration on the positions (anderson.h) with a window of this many iterates, each
