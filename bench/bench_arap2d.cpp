@@ -7,11 +7,13 @@
 //                                   items_per_second = frames per second; counters local_ms
 //                                   (per-triangle passes), global_ms (right-hand sides and
 //                                   back-substitutions), and the last frame's normalized step 1
-//                                   and step 2 energies
+//                                   and step 2 energies (energy_final: after the refits)
+//   BM_Arap2dFrame/<scenario>/refits:<n>  the same with n rotation refits (Arap2dOptions)
 //   BM_Arap2dPrecompute/<scenario>  prepare_model + factorize(groups): model_ms, factorize_ms
 #include <benchmark/benchmark.h>
 
 #include <chrono>
+#include <string>
 #include <vector>
 
 #include "bench/bench_support.h"
@@ -33,10 +35,12 @@ std::vector<Eigen::MatrixX3d> frame_targets(const LoadedScenario& s) {
   return out;
 }
 
-void BM_Arap2dFrame(benchmark::State& state, const char* name) {
+void BM_Arap2dFrame(benchmark::State& state, const char* name, int refits) {
   const LoadedScenario* s = scenario(name);
   if (!s) return state.SkipWithError("shared scenario not available");
-  auto model = prepare_model("arap2d", Mesh{s->mesh}, {});
+  MethodOptions options;
+  if (refits > 0) options["refits"] = std::to_string(refits);
+  auto model = prepare_model("arap2d", Mesh{s->mesh}, options);
   if (!model.is_ok()) return state.SkipWithError(model.status().to_string().c_str());
   auto d = (*model)->factorize(s->groups->constrained());
   if (!d.is_ok()) return state.SkipWithError(d.status().to_string().c_str());
@@ -59,9 +63,10 @@ void BM_Arap2dFrame(benchmark::State& state, const char* name) {
   state.counters["local_ms"] = local_ms / static_cast<double>(frames);
   state.counters["global_ms"] = global_ms / static_cast<double>(frames);
   auto last = (*d)->solve(targets.back(), X, {}, *st);
-  if (last.is_ok() && last->energies.size() == 2) {
+  if (last.is_ok()) {
     state.counters["energy_step1"] = last->energies[0];
     state.counters["energy_step2"] = last->energies[1];
+    state.counters["energy_final"] = last->energy;
   }
   state.counters["vertices"] = s->mesh.vertex_count();
 }
@@ -90,7 +95,10 @@ void BM_Arap2dPrecompute(benchmark::State& state, const char* name) {
 const bool registered = [] {
   for (const char* name : kScenarios) {
     const std::string n = name;
-    benchmark::RegisterBenchmark(("BM_Arap2dFrame/" + n).c_str(), BM_Arap2dFrame, name)
+    benchmark::RegisterBenchmark(("BM_Arap2dFrame/" + n).c_str(), BM_Arap2dFrame, name, 0)
+        ->Unit(benchmark::kMicrosecond);
+    benchmark::RegisterBenchmark(("BM_Arap2dFrame/" + n + "/refits:10").c_str(), BM_Arap2dFrame,
+                                 name, 10)
         ->Unit(benchmark::kMicrosecond);
     benchmark::RegisterBenchmark(("BM_Arap2dPrecompute/" + n).c_str(), BM_Arap2dPrecompute, name)
         ->Unit(benchmark::kMillisecond);

@@ -362,6 +362,12 @@ def arap2d():
                      f"per-triangle passes {fmt(1e3 * r.med(frame, 'local_ms'))} us, "
                      f"back-substitutions {fmt(1e3 * r.med(frame, 'global_ms'))} us)",
                      ">= 500 frames/s", r.source(frame)])
+    refit = "BM_Arap2dFrame/woody-2d-drag/refits:10"
+    if r.has(refit):
+        rows.append(["the same with `refits=10` (E2 of the last frame "
+                     f"{r.med(frame, 'energy_final'):.4g} -> {r.med(refit, 'energy_final'):.4g})",
+                     f"{r.min_med(refit)} us ({fmt(1e6 / r.med(refit))} frames/s at the median)",
+                     "", r.source(refit)])
     pre = "BM_Arap2dPrecompute/woody-2d-drag"
     if r.has(pre):
         sources.append("arap2d")

@@ -86,6 +86,53 @@ double similarity_energy(const Arap2dData& d, const double* xy) {
   return e;
 }
 
+// Step 2a on positions given as (x, y) per vertex: each kept face's rotation (cos, sin) at
+// rot[2 i], rot[2 i + 1] that best maps its rest corners onto xy's (about the centroids), and
+// step 2's right-hand side b (columns x, y) from the rotated rest edges.
+void fit_rotations(const Arap2dData& d, const double* xy, double* rot, Eigen::MatrixX3d& b) {
+  b.setZero();
+  for (std::size_t i = 0; i < d.faces.size(); ++i) {
+    const Face& t = d.faces[i];
+    double cx = 0, cy = 0;
+    for (int k = 0; k < 3; ++k) cx += xy[2 * t.f[k]], cy += xy[2 * t.f[k] + 1];
+    cx /= 3, cy /= 3;
+    double a = 0, s = 0;  // sum q . w and sum q x w over the corners
+    for (int k = 0; k < 3; ++k) {
+      const double wx = xy[2 * t.f[k]] - cx, wy = xy[2 * t.f[k] + 1] - cy;
+      a += t.q[2 * k] * wx + t.q[2 * k + 1] * wy;
+      s += t.q[2 * k] * wy - t.q[2 * k + 1] * wx;
+    }
+    const double h = std::hypot(a, s);
+    const double c = h > 0 && std::isfinite(h) ? a / h : 1.0;
+    const double sn = h > 0 && std::isfinite(h) ? s / h : 0.0;
+    rot[2 * i] = c, rot[2 * i + 1] = sn;
+    for (int k = 0; k < 3; ++k) {
+      const double ex = t.e[2 * k], ey = t.e[2 * k + 1];
+      const double rx = c * ex - sn * ey, ry = sn * ex + c * ey;
+      const int from = t.f[k], to = t.f[(k + 1) % 3];
+      b(to, 0) += rx, b(to, 1) += ry;
+      b(from, 0) -= rx, b(from, 1) -= ry;
+    }
+  }
+}
+
+// E2 of X with the faces' rotations rot.
+double fitted_energy(const Arap2dData& d, const double* rot, const Eigen::MatrixX3d& X) {
+  double e2 = 0;
+  for (std::size_t i = 0; i < d.faces.size(); ++i) {
+    const Face& t = d.faces[i];
+    const double c = rot[2 * i], sn = rot[2 * i + 1];
+    for (int k = 0; k < 3; ++k) {
+      const double ex = t.e[2 * k], ey = t.e[2 * k + 1];
+      const int from = t.f[k], to = t.f[(k + 1) % 3];
+      const double rx = X(to, 0) - X(from, 0) - (c * ex - sn * ey);
+      const double ry = X(to, 1) - X(from, 1) - (sn * ex + c * ey);
+      e2 += rx * rx + ry * ry;
+    }
+  }
+  return e2;
+}
+
 class Arap2dDeformer final : public Deformer {
  public:
   Arap2dDeformer(std::shared_ptr<const Arap2dData> data, ConstraintSplit split,
@@ -158,74 +205,47 @@ class Arap2dDeformer final : public Deformer {
     global_ms += ms_since(t0);
 
     // Step 1's energy; step 2a: each triangle's best rotation onto the step 1 result, and the
-    // right-hand side of step 2 from its rotated rest edges.
+    // right-hand side of step 2 from its rotated rest edges; step 2b: the edge Laplacian, x and
+    // y as two columns. Each refit repeats 2a on the step 2 result and solves 2b again.
     t0 = Clock::now();
     const double e1 = similarity_energy(d, v1);
-    st->b.setZero();
-    double* rot = st->rot.data();
-    for (std::size_t i = 0; i < d.faces.size(); ++i) {
-      const Face& t = d.faces[i];
-      double cx = 0, cy = 0;
-      for (int k = 0; k < 3; ++k) cx += v1[2 * t.f[k]], cy += v1[2 * t.f[k] + 1];
-      cx /= 3, cy /= 3;
-      double a = 0, s = 0;  // sum q . w and sum q x w over the corners
-      for (int k = 0; k < 3; ++k) {
-        const double wx = v1[2 * t.f[k]] - cx, wy = v1[2 * t.f[k] + 1] - cy;
-        a += t.q[2 * k] * wx + t.q[2 * k + 1] * wy;
-        s += t.q[2 * k] * wy - t.q[2 * k + 1] * wx;
-      }
-      const double h = std::hypot(a, s);
-      const double c = h > 0 && std::isfinite(h) ? a / h : 1.0;
-      const double sn = h > 0 && std::isfinite(h) ? s / h : 0.0;
-      rot[2 * i] = c, rot[2 * i + 1] = sn;
-      for (int k = 0; k < 3; ++k) {
-        const double ex = t.e[2 * k], ey = t.e[2 * k + 1];
-        const double rx = c * ex - sn * ey, ry = sn * ex + c * ey;
-        const int from = t.f[k], to = t.f[(k + 1) % 3];
-        st->b(to, 0) += rx, st->b(to, 1) += ry;
-        st->b(from, 0) -= rx, st->b(from, 1) -= ry;
-      }
-    }
     local_ms += ms_since(t0);
-
-    // Step 2b: the edge Laplacian, x and y as two columns.
-    t0 = Clock::now();
-    for (std::size_t r = 0; r < split_.unconstrained.size(); ++r)
-      st->B2.row(to_index(r)) = st->b.row(split_.unconstrained[r]);
-    coupling2_.subtract_from(targets, st->B2);
-    DEFORM_RETURN_IF_ERROR(solver2_.solve(st->B2, st->B2, st->ws2));
-    for (std::size_t r = 0; r < split_.unconstrained.size(); ++r) {
-      const Eigen::Index v = split_.unconstrained[r];
-      X(v, 0) = st->B2(to_index(r), 0);
-      X(v, 1) = st->B2(to_index(r), 1);
-      X(v, 2) = d.z;
-    }
-    for (Eigen::Index k = 0; k < nc; ++k) X.row(split_.constrained[to_size(k)]) = targets.row(k);
-    global_ms += ms_since(t0);
-    if (!X.allFinite()) return numerical_failure("the arap2d solution is not finite");
-
-    t0 = Clock::now();
-    double e2 = 0;
-    for (std::size_t i = 0; i < d.faces.size(); ++i) {
-      const Face& t = d.faces[i];
-      const double c = rot[2 * i], sn = rot[2 * i + 1];
-      for (int k = 0; k < 3; ++k) {
-        const double ex = t.e[2 * k], ey = t.e[2 * k + 1];
-        const int from = t.f[k], to = t.f[(k + 1) % 3];
-        const double rx = X(to, 0) - X(from, 0) - (c * ex - sn * ey);
-        const double ry = X(to, 1) - X(from, 1) - (sn * ex + c * ey);
-        e2 += rx * rx + ry * ry;
+    SolveReport report;
+    report.energies.reserve(2 + to_size(d.options.refits));
+    report.energies.push_back(e1 / d.norm);
+    for (int pass = 0; pass <= d.options.refits; ++pass) {
+      t0 = Clock::now();
+      if (pass > 0) {
+        for (Eigen::Index v = 0; v < d.n; ++v) v1[2 * v] = X(v, 0), v1[2 * v + 1] = X(v, 1);
       }
+      fit_rotations(d, v1, st->rot.data(), st->b);
+      local_ms += ms_since(t0);
+
+      t0 = Clock::now();
+      for (std::size_t r = 0; r < split_.unconstrained.size(); ++r)
+        st->B2.row(to_index(r)) = st->b.row(split_.unconstrained[r]);
+      coupling2_.subtract_from(targets, st->B2);
+      DEFORM_RETURN_IF_ERROR(solver2_.solve(st->B2, st->B2, st->ws2));
+      for (std::size_t r = 0; r < split_.unconstrained.size(); ++r) {
+        const Eigen::Index v = split_.unconstrained[r];
+        X(v, 0) = st->B2(to_index(r), 0);
+        X(v, 1) = st->B2(to_index(r), 1);
+        X(v, 2) = d.z;
+      }
+      for (Eigen::Index k = 0; k < nc; ++k) X.row(split_.constrained[to_size(k)]) = targets.row(k);
+      global_ms += ms_since(t0);
+      if (!X.allFinite()) return numerical_failure("the arap2d solution is not finite");
+
+      t0 = Clock::now();
+      report.energies.push_back(fitted_energy(d, st->rot.data(), X) / d.norm);
+      local_ms += ms_since(t0);
     }
-    local_ms += ms_since(t0);
-    if (!std::isfinite(e1) || !std::isfinite(e2))
+    if (!std::isfinite(e1) || !std::isfinite(report.energies.back()))
       return numerical_failure("the arap2d energies are not finite");
 
-    // direct_report's fields, with both steps' energies (one allocation).
-    SolveReport report;
-    report.iterations = 1;
-    report.energies = {e1 / d.norm, e2 / d.norm};
-    report.energy = report.energies[1];
+    // direct_report's fields, with every step's energy (one allocation).
+    report.iterations = 1 + d.options.refits;
+    report.energy = report.energies.back();
     report.converged = true;
     report.stop_reason = StopReason::Direct;
     report.local_ms = local_ms;
@@ -315,6 +335,7 @@ Result<std::unique_ptr<Model>> prepare_arap2d(const MethodSpec&, const OptionRea
                                               const ModelInputs&) {
   Arap2dOptions o;
   DEFORM_ASSIGN_OR_RETURN(o.solver, read_solver(r));
+  DEFORM_ASSIGN_OR_RETURN(o.refits, r.get_int("refits", 0, 1000));
   return make_arap2d_model(std::get<TriangleMesh>(mesh), o);
 }
 
@@ -428,7 +449,17 @@ MethodSpec arap2d_spec() {
       false,
       true,
       false,
-      {solver_option(), ordering_option(), threads_option()}};
+      {solver_option(),
+       ordering_option(),
+       threads_option(),
+       {"refits",
+        "int",
+        "0",
+        {},
+        "rotation refits after the two steps, 0 to 1000 (0 = the paper's method): each fits "
+        "every triangle's rotation to the result again and solves the second system again (one "
+        "more back-substitution), the local/global ARAP iteration, lowering the second step's "
+        "energy toward its minimum"}}};
   m.prepare = prepare_arap2d;
   m.free_components = true;
   m.mesh_requirements = {"planar"};

@@ -29,11 +29,12 @@
 // the triangles at their rest sizes (E2 > 0). Both steps are direct: the result does not
 // depend on the warm start.
 //
-// SolveReport: iterations = 1, StopReason::Direct; energies = {E1 of v', E2 of v}, each divided
-// by the sum over triangles of their squared rest edge lengths (so 0 for the rest pose, and
-// independent of the mesh's scale); energy = the step 2 value; local_ms = the two per-triangle
-// passes (step 1's energy and the rotation fits, step 2's energy), global_ms = the two
-// back-substitutions with their right-hand sides.
+// SolveReport: iterations = 1 + refits (Arap2dOptions), StopReason::Direct; energies = {E1 of
+// v', E2 of v after step 2, E2 after each refit (non-increasing)}, each divided by the sum over
+// triangles of their squared rest edge lengths (so 0 for the rest pose, and independent of the
+// mesh's scale); energy = the last E2; local_ms = the per-triangle passes (step 1's energy, the
+// rotation fits, the E2 values), global_ms = the back-substitutions with their right-hand
+// sides.
 //
 // Weightless triangles (mesh/triangle_shape.h: zero area, needles, caps) have no frame to keep
 // and contribute no term to either step; a vertex in such triangles only is then a component of
@@ -52,6 +53,12 @@ namespace deform {
 
 struct Arap2dOptions {
   CholeskyOptions solver;  ///< for both systems
+  /// Rotation refits after step 2 (0 = the paper's two steps): each fits the triangles'
+  /// rotations to the step 2 result again (2a) and solves step 2 again (2b), one
+  /// back-substitution more. That is the local/global iteration of ARAP on E2, which lowers E2
+  /// at every refit toward its minimum (Liu et al. 2008's ARAP parameterization energy with
+  /// the positions' handles); the result still does not depend on the warm start.
+  int refits = 0;
 };
 
 /// Precomputes the rest frames and both (unconstrained) systems.

@@ -86,8 +86,8 @@ TEST(Arap2d, HandlesAtRestGiveTheRestMesh) {
 
 // Handles (every constrained vertex) moved by one in-plane rigid motion move the shape by it.
 void expect_rigid_motion_reproduced(const std::string& name, const TriangleMesh& m,
-                                    const std::vector<int>& c) {
-  Rig r = make_rig("arap2d", m, {}, c);
+                                    const std::vector<int>& c, const MethodOptions& options = {}) {
+  Rig r = make_rig("arap2d", m, options, c);
   ASSERT_TRUE(r.deformer) << name;
   const double diagonal = bounding_box(m.V).diagonal();
   std::mt19937 rng{1};
@@ -101,7 +101,8 @@ void expect_rigid_motion_reproduced(const std::string& name, const TriangleMesh&
     ASSERT_TRUE(rep.is_ok()) << rep.status().to_string();
     EXPECT_LT(max_row_distance(X, moved), 1e-10 * diagonal) << name << " trial " << trial;
     EXPECT_LT(rep->energies[0], 1e-20) << name;
-    EXPECT_LT(rep->energies[1], 1e-20) << name;
+    for (std::size_t k = 1; k < rep->energies.size(); ++k)
+      EXPECT_LT(rep->energies[k], 1e-20) << name << " energy " << k;
   }
 }
 
@@ -109,6 +110,7 @@ TEST(Arap2d, RigidMotionOfTheHandlesMovesTheShapeRigidly) {
   const TriangleMesh g = jittered_planar_grid();
   expect_rigid_motion_reproduced("grid", g, {0, g.vertex_count() - 1});
   expect_rigid_motion_reproduced("grid, spread", g, spread(g.vertex_count()));
+  expect_rigid_motion_reproduced("grid, 5 refits", g, {0, g.vertex_count() - 1}, {{"refits", "5"}});
   for (const char* rel : {"meshes/woody-2d.obj", "meshes/alligator-2d.obj"}) {
     const std::string path = shared_path(rel);
     if (path.empty()) continue;
@@ -137,6 +139,40 @@ TEST(Arap2d, SimilarityIsExactInStepOneOnly) {
   EXPECT_LT(rep->energies[0], 1e-20);
   EXPECT_GT(rep->energies[1], 1e-3);
   EXPECT_EQ(rep->energy, rep->energies[1]);
+}
+
+// Refits are ARAP's local/global iteration on step 2's energy: the fit minimizes E2 over the
+// rotations for fixed positions, the solve over the positions for fixed rotations, so every
+// refit's E2 is at most the one before; the first pass is the paper's result exactly.
+TEST(Arap2d, RefitsLowerTheSecondStepsEnergyAtEveryPass) {
+  const TriangleMesh m = jittered_planar_grid();
+  const std::vector<int> c = {0, 12, m.vertex_count() - 13, m.vertex_count() - 1};  // corners
+  Eigen::MatrixX3d targets = rows(m.V, c);
+  // Bend: the right corners turned by 80 degrees about the grid's right edge's midpoint.
+  const Eigen::Matrix3d R = rotation(80, Eigen::Vector3d::UnitZ());
+  const Eigen::Vector3d pivot(3.0, 1.0, 0.75);
+  for (int k : {1, 3})
+    targets.row(k) = (R * (targets.row(k).transpose() - pivot) + pivot).transpose();
+  Rig paper = make_rig("arap2d", m, {}, c);
+  Rig refit = make_rig("arap2d", m, {{"refits", "20"}}, c);
+  ASSERT_TRUE(paper.deformer && refit.deformer);
+  Eigen::MatrixX3d X = m.V, Y = m.V;
+  auto a = solve(paper, targets, X);
+  auto b = solve(refit, targets, Y);
+  ASSERT_TRUE(a.is_ok() && b.is_ok());
+  ASSERT_EQ(b->energies.size(), 22u);
+  EXPECT_EQ(b->iterations, 21);
+  EXPECT_EQ(b->energies[0], a->energies[0]);
+  EXPECT_EQ(b->energies[1], a->energies[1]);
+  for (std::size_t k = 2; k < b->energies.size(); ++k)
+    EXPECT_LE(b->energies[k], b->energies[k - 1] * (1 + 1e-12)) << "refit " << k - 1;
+  std::cout << "80-degree bend: E2 " << a->energy << " after the two steps, " << b->energy
+            << " after 20 refits\n";
+  EXPECT_LT(b->energy, 0.9 * a->energy);
+  EXPECT_EQ(b->energy, b->energies.back());
+  // The handles still meet their targets exactly.
+  for (std::size_t k = 0; k < c.size(); ++k)
+    EXPECT_EQ(Y.row(c[k]), targets.row(static_cast<Eigen::Index>(k)));
 }
 
 TEST(Arap2d, NonPlanarMeshIsRefused) {
@@ -198,15 +234,18 @@ TEST(Arap2d, OneConstrainedVertexPerComponentIsRefused) {
   EXPECT_NE(d.status().message().find("at least 2"), std::string::npos) << d.status().message();
 }
 
-// The scenario woody-2d-drag replayed with arap2d and with the plain (cotangent, hard)
-// Laplacian: arap2d flips no triangle in any frame, and at the last frame its triangles are
-// closer to rotated copies of their rest shapes: on average, at the worst triangle, and for most
-// triangles. Not for every one: the hand is only translated and the feet are fixed, so both
-// keep their rest orientation, which the Laplacian (details never rotate) matches exactly next to
-// them, while arap2d rotates the arm and legs and the triangles between those and the
-// hard-constrained, unrotated vertices shear (measured: 957 of 1267 closer; the worst of the
-// others, next to hand vertex 42, 0.49 against 0.004).
-TEST(Arap2d, WoodyDragStaysRigidAndUnflipped) {
+// Triangle-by-triangle comparison of arap2d (with `options`) and the plain (cotangent, hard)
+// Laplacian over the scenario woody-2d-drag: flips over every frame, and at the last frame each
+// triangle's distance to a rotated copy of its rest shape (rigidity_error).
+struct WoodyFigures {
+  int triangles = 0;
+  int closer = 0;  // arap2d strictly closer than the Laplacian
+  int ties = 0;    // equal (triangles whose three vertices are constrained: both exact)
+  double mean = 0, lap_mean = 0, worst = 0, lap_worst = 0;
+  int flips = 0, lap_flips = 0;  // triangle-frames turned over
+};
+
+void replay_woody(const MethodOptions& options, WoodyFigures& w) {
   DEFORM_REQUIRE_SHARED("scenarios/woody-2d-drag.json");
   auto sc = load_scenario(shared_path("scenarios/woody-2d-drag.json"));
   ASSERT_TRUE(sc.is_ok()) << sc.status().to_string();
@@ -215,12 +254,11 @@ TEST(Arap2d, WoodyDragStaysRigidAndUnflipped) {
   const TriangleMesh& m = std::get<TriangleMesh>(*mesh);
   auto groups = GroupSet::create(sc->groups, m.vertex_count());
   ASSERT_TRUE(groups.is_ok()) << groups.status().to_string();
-  Rig arap = make_rig("arap2d", m, {}, groups->constrained());
+  Rig arap = make_rig("arap2d", m, options, groups->constrained());
   Rig lap = make_rig("laplacian", m, {}, groups->constrained());
   ASSERT_TRUE(arap.deformer && lap.deformer);
   Eigen::MatrixX3d targets = groups->rest_targets(m.V);
   Eigen::MatrixX3d X = m.V, Y = m.V;
-  int flips = 0, lap_flips = 0;
   for (int k = 0; k < static_cast<int>(sc->frames.size()); ++k) {
     ASSERT_TRUE(apply_frame(*sc, k, *groups, m.V, targets).is_ok());
     auto rep = solve(arap, targets, X);
@@ -228,28 +266,50 @@ TEST(Arap2d, WoodyDragStaysRigidAndUnflipped) {
     ASSERT_TRUE(solve(lap, targets, Y).is_ok());
     for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
       const double rest = signed_area2(m.V, m.F.row(f));
-      flips += signed_area2(X, m.F.row(f)) * rest <= 0;
-      lap_flips += signed_area2(Y, m.F.row(f)) * rest <= 0;
+      w.flips += signed_area2(X, m.F.row(f)) * rest <= 0;
+      w.lap_flips += signed_area2(Y, m.F.row(f)) * rest <= 0;
     }
   }
-  EXPECT_EQ(flips, 0);
-  // Final frame: per-triangle distance to a rotation of the rest shape.
-  int closer = 0;
-  double sum = 0, lap_sum = 0, worst = 0, lap_worst = 0;
+  w.triangles = static_cast<int>(m.F.rows());
   for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
     const double e = rigidity_error(m.V, X, m.F.row(f));
     const double el = rigidity_error(m.V, Y, m.F.row(f));
-    closer += e < el;
-    sum += e, lap_sum += el;
-    worst = std::max(worst, e), lap_worst = std::max(lap_worst, el);
+    w.closer += e < el;
+    w.ties += e == el;
+    w.mean += e / w.triangles, w.lap_mean += el / w.triangles;
+    w.worst = std::max(w.worst, e), w.lap_worst = std::max(w.lap_worst, el);
   }
-  std::cout << "woody-2d-drag, last frame: arap2d closer to a rotation than laplacian on " << closer
-            << " of " << m.F.rows() << " triangles; mean error " << sum / m.F.rows() << " vs "
-            << lap_sum / m.F.rows() << ", max " << worst << " vs " << lap_worst
-            << "; flipped triangle-frames " << flips << " vs " << lap_flips << "\n";
-  EXPECT_LT(sum, lap_sum);
-  EXPECT_LT(worst, lap_worst);
-  EXPECT_GT(2 * closer, m.F.rows());
+  std::cout << "woody-2d-drag, last frame, refits "
+            << (options.empty() ? "0" : options.at("refits"))
+            << ": arap2d closer to a rotation than laplacian on " << w.closer << " of "
+            << w.triangles << " triangles (" << w.ties << " equal); mean error " << w.mean << " vs "
+            << w.lap_mean << ", max " << w.worst << " vs " << w.lap_worst
+            << "; flipped triangle-frames " << w.flips << " vs " << w.lap_flips << "\n";
+}
+
+// arap2d flips no triangle in any frame, and at the last frame its triangles are closer to
+// rotated copies of their rest shapes: on average, at the worst triangle, and for most
+// triangles. Not for every one: the hand is only translated and the feet are fixed, so both
+// keep their rest orientation, which the Laplacian (details never rotate) matches almost exactly
+// next to them, while arap2d rotates the arm and legs and the triangles between those and the
+// hard-constrained, unrotated vertices shear (measured: 957 of 1267 closer, 40 equal; the worst
+// of the others, next to hand vertex 42, 0.49 against 0.004). The minimum of the rigidity energy
+// itself (100 refits: ARAP's local/global iteration converged) does not change that: it is
+// closer on more triangles and on average, and concentrates the shear at the wrist and the
+// shoulder.
+TEST(Arap2d, WoodyDragStaysRigidAndUnflipped) {
+  WoodyFigures paper, converged;
+  replay_woody({}, paper);
+  if (::testing::Test::IsSkipped() || HasFatalFailure()) return;
+  replay_woody({{"refits", "100"}}, converged);
+  if (HasFatalFailure()) return;
+  EXPECT_EQ(paper.flips, 0);
+  EXPECT_LT(paper.mean, paper.lap_mean);
+  EXPECT_LT(paper.worst, paper.lap_worst);
+  EXPECT_GT(2 * paper.closer, paper.triangles);
+  EXPECT_EQ(converged.flips, 0);
+  EXPECT_LT(converged.mean, paper.mean);
+  EXPECT_GT(converged.closer, paper.closer);
 }
 
 }  // namespace

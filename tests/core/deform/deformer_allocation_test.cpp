@@ -59,10 +59,12 @@ TEST(Allocation, Arap2dFramesAllocateOnlyTheirReport) {
   const std::vector<int> c = spread_constraints(m, 9, 3);
   Eigen::MatrixX3d targets = rows(m.V, c);
   targets.col(0) *= 1.3;
-  Rig r = make_rig("arap2d", m, {}, c);
-  Eigen::MatrixX3d X = m.V;
-  allocations_of(r, targets, X, 1, 1);
-  EXPECT_LE(allocations_of(r, targets, X, 1, 1), 1) << "the report's two energies";
+  for (const char* refits : {"0", "3"}) {
+    Rig r = make_rig("arap2d", m, {{"refits", refits}}, c);
+    Eigen::MatrixX3d X = m.V;
+    allocations_of(r, targets, X, 1, 1);
+    EXPECT_LE(allocations_of(r, targets, X, 1, 1), 1) << "the report's energies, refits " << refits;
+  }
 }
 
 TEST(Allocation, FreeFormFramesAllocateOnlyTheirReport) {
