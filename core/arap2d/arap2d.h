@@ -55,9 +55,11 @@ struct Arap2dOptions {
   CholeskyOptions solver;  ///< for both systems
   /// Rotation refits after step 2 (0 = the paper's two steps): each fits the triangles'
   /// rotations to the step 2 result again (2a) and solves step 2 again (2b), one
-  /// back-substitution more. That is the local/global iteration of ARAP on E2, which lowers E2
-  /// at every refit toward its minimum (Liu et al. 2008's ARAP parameterization energy with
-  /// the positions' handles); the result still does not depend on the warm start.
+  /// back-substitution more. That is ARAP's local/global iteration (Sorkine & Alexa 2007; per
+  /// triangle as in Liu et al. 2008, here with E2's unit edge weights). A triangle's term of E2,
+  /// summed over its edges, is three times the same sum over its corners about the centroid, so
+  /// the corner fit minimizes it and E2 never increases; the result still does not depend on the
+  /// warm start.
   int refits = 0;
 };
 
