@@ -200,9 +200,16 @@ Result<std::unique_ptr<Model>> make_multiscale_model(const TriangleMesh& mesh,
                             "' is not a vertex-handle method for triangle meshes");
   }
   // The base's options, read as the base reads them, on a tetrahedron: their errors now rather
-  // than at the first factorize, at none of the real mesh's cost.
+  // than at the first factorize, at none of the real mesh's cost. A base that needs a planar
+  // mesh (arap2d) reads them on the mesh itself, whose base is planar too (the smoothing keeps
+  // a constant z), so that a mesh off a plane is refused now as well; its model is linear in
+  // the mesh and cheap.
+  const auto& needs = base->mesh_requirements;
+  const bool planar = std::find(needs.begin(), needs.end(), "planar") != needs.end();
   DEFORM_RETURN_IF_ERROR(
-      prepare_model(options.base, Mesh{tetrahedron_surface()}, options.base_options).status());
+      prepare_model(options.base, Mesh{planar ? mesh : tetrahedron_surface()}, options.base_options)
+          .status()
+          .with_context("base=" + options.base));
 
   auto d = std::make_shared<MultiscaleData>();
   d->options = options;

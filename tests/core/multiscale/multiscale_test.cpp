@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <random>
 #include <utility>
 
 #include "core/deform/deform_test_util.h"
@@ -180,6 +181,39 @@ TEST(Multiscale, OptionsAreCheckedAgainstTheBase) {
   auto model = prepare_model("multiscale", m, {});
   ASSERT_TRUE(model.is_ok());
   EXPECT_EQ((*model)->factorize({}).status().code(), ErrorCode::InvalidArgument);
+}
+
+// arap2d, a base for planar meshes only: its options are checked on the mesh itself (a
+// tetrahedron, the probe of the other bases, is not planar), a mesh off a plane is refused at
+// creation, and on a planar mesh the rest pose and in-plane rigid motions come back exactly.
+TEST(Multiscale, APlanarBaseEditsAPlanarMesh) {
+  TriangleMesh m = grid(12, 9, 3.0, 2.0);
+  std::mt19937 rng{0};
+  std::uniform_real_distribution<double> u(-0.06, 0.06);
+  for (Eigen::Index v = 0; v < m.V.rows(); ++v) m.V(v, 0) += u(rng), m.V(v, 1) += u(rng);
+  m.V.col(2).setConstant(0.75);
+  const double diagonal = bounding_box(m.V).diagonal();
+  const std::vector<int> c = spread_constraints(m, 6, 0);
+  for (const char* refits : {"0", "4"}) {
+    Rig r = make_rig("multiscale", m, {{"base", "arap2d"}, {"refits", refits}}, c);
+    ASSERT_TRUE(r.deformer) << "refits " << refits;
+    Eigen::MatrixX3d X = Eigen::MatrixX3d::Zero(m.vertex_count(), 3);
+    ASSERT_TRUE(run(r, rows(m.V, c), X).is_ok());
+    EXPECT_LT(max_row_distance(X, m.V), 1e-12 * diagonal) << "refits " << refits;
+    const Eigen::MatrixX3d rigid =
+        transform(m.V, rotation(50, Eigen::Vector3d::UnitZ()), Eigen::Vector3d(0.4, -1.1, 0.0));
+    auto rep = run(r, rows(rigid, c), X);
+    ASSERT_TRUE(rep.is_ok()) << rep.status().to_string();
+    EXPECT_LT(max_row_distance(X, rigid), 1e-9 * diagonal) << "refits " << refits;
+  }
+  auto bad = prepare_model("multiscale", m, {{"base", "arap2d"}, {"refits", "-1"}});
+  ASSERT_EQ(bad.status().code(), ErrorCode::InvalidArgument);
+  EXPECT_NE(bad.status().message().find("refits"), std::string::npos) << bad.status().message();
+  auto curved = prepare_model("multiscale", icosphere(1), {{"base", "arap2d"}});
+  ASSERT_EQ(curved.status().code(), ErrorCode::InvalidArgument);
+  EXPECT_NE(curved.status().message().find("base=arap2d: arap2d deforms planar meshes"),
+            std::string::npos)
+      << curved.status().message();
 }
 
 TEST(Multiscale, DeformsMeshesWithDegenerateFaces) {
