@@ -2,9 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <random>
+#include <string>
 #include <utility>
 
 #include "core/deform/deform_test_util.h"
@@ -65,6 +67,34 @@ TEST(Multiscale, HandlesAtRestGiveTheRestMesh) {
           << a->name << " base=" << base;
       EXPECT_EQ(r.deformer->iterative(), std::string(base) == "arap");
     }
+  }
+}
+
+// Every base the registry lists, each on a mesh it takes (arap2d: a planar grid; the others a
+// closed sphere, which vgl needs): creation, factorization, the rest pose and a translation of
+// every handle come back, so that a base added to the list cannot be unusable as one.
+TEST(Multiscale, EveryListedBaseEditsAMeshItTakes) {
+  auto spec = find_method("multiscale");
+  ASSERT_TRUE(spec.is_ok());
+  const Eigen::Vector3d t(0.4, -1.5, 0.0);  // in the plane z = const, for arap2d
+  for (const std::string& base : (*spec)->options.front().choices) {
+    auto base_spec = find_method(base);
+    ASSERT_TRUE(base_spec.is_ok()) << base;
+    const auto& needs = (*base_spec)->mesh_requirements;
+    const bool planar = std::find(needs.begin(), needs.end(), "planar") != needs.end();
+    const TriangleMesh m = planar ? grid(8, 6, 3.0, 2.0) : icosphere(2);
+    const double diagonal = bounding_box(m.V).diagonal();
+    const std::vector<int> c = spread_constraints(m, 5, 0);
+    Rig r = make_rig("multiscale", m, {{"base", base}}, c);
+    ASSERT_TRUE(r.deformer) << "base=" << base;
+    Eigen::MatrixX3d X = Eigen::MatrixX3d::Zero(m.vertex_count(), 3);
+    auto rest = run(r, rows(m.V, c), X, 50);
+    ASSERT_TRUE(rest.is_ok()) << "base=" << base << ": " << rest.status().to_string();
+    EXPECT_LT(max_row_distance(X, m.V), 1e-10 * diagonal) << "base=" << base;
+    const Eigen::MatrixX3d moved = transform(m.V, Eigen::Matrix3d::Identity(), t);
+    auto shifted = run(r, rows(moved, c), X, 50);
+    ASSERT_TRUE(shifted.is_ok()) << "base=" << base << ": " << shifted.status().to_string();
+    EXPECT_LT(max_row_distance(X, moved), 1e-9 * diagonal) << "base=" << base;
   }
 }
 
