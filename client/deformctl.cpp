@@ -648,6 +648,7 @@ int run_deform(const Common& common, const std::string& scenario_path, int frame
   v1::DeformRequest req;
   req.set_format(upload.format);
   req.set_mesh(upload.bytes);
+  if (auto s = check_scenario_method(*scenario, method); !s.ok()) return fail(s);
   req.set_method(scenario_method(*scenario, method));
   if (auto s = scenario_controls(*scenario, &req); !s.ok()) return fail(s);
   for (const auto& [k, v] : *opts) (*req.mutable_options())[k] = v;

@@ -10,6 +10,8 @@
 #include <numeric>
 #include <thread>
 
+#include "deform/methods.h"
+
 namespace deform::client {
 namespace {
 
@@ -226,9 +228,65 @@ grpc::Status scenario_controls(const Scenario& scenario, v1::DeformRequest* requ
   return grpc::Status::OK;
 }
 
+namespace {
+
+// What a scenario's groups index, for messages.
+std::string points_of(ControlKind kind) {
+  switch (kind) {
+    case ControlKind::Vertices: return "mesh vertices";
+    case ControlKind::Cage: return "the points of a cage";
+    case ControlKind::Lattice: return "the points of a lattice";
+  }
+  return "points";
+}
+
+// The registry's methods that can replay a scenario driven by `kind`, for messages: "one of
+// mvc, harmonic, ..." (or the one).
+std::string methods_driven_by(ControlKind kind) {
+  std::string out;
+  int count = 0;
+  for (const MethodSpec& m : method_specs()) {
+    // A cage method's one input is the scenario's cage; any other input no scenario carries.
+    const bool scenario_inputs = std::all_of(m.inputs.begin(), m.inputs.end(),
+                                             [](const std::string& r) { return r == "cage"; });
+    if (m.controls != kind || !scenario_inputs) continue;
+    out += (out.empty() ? "" : ", ") + m.name;
+    ++count;
+  }
+  return count > 1 ? "one of " + out : out;
+}
+
+}  // namespace
+
+grpc::Status check_scenario_method(const Scenario& scenario, const std::string& method) {
+  const std::string name = scenario_method(scenario, method);
+  auto spec = find_method(name);
+  if (!spec.is_ok()) return grpc::Status::OK;  // the server's registry may know it
+  const MethodSpec& m = **spec;
+  auto refuse = [](const std::string& message) {
+    return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, message);
+  };
+  if (m.controls != scenario.controls.kind) {
+    return refuse("scenario '" + scenario.name + "' moves " + points_of(scenario.controls.kind) +
+                  " (its groups index them), and method '" + name + "' is driven by " +
+                  points_of(m.controls) + ": choose " + methods_driven_by(scenario.controls.kind) +
+                  ", or a scenario that moves " + points_of(m.controls));
+  }
+  for (const std::string& role : m.inputs) {
+    if (role == "cage" && scenario.controls.kind == ControlKind::Cage) continue;
+    return refuse(
+        "method '" + name + "' needs the input '" + role +
+        "', which a scenario does not carry: run it with `deformctl shape MESH --method " + name +
+        " --input " + role + ":FILE` (or `create --input`), or replay with " +
+        methods_driven_by(scenario.controls.kind));
+  }
+  return grpc::Status::OK;
+}
+
 grpc::Status scenario_header(const Scenario& scenario, const std::string& method,
                              const MethodOptions& options, v1::CreateSessionHeader* header,
                              std::vector<AuxUpload>* inputs) {
+  if (grpc::Status s = check_scenario_method(scenario, method); !s.ok()) return s;
   if (grpc::Status s = scenario_controls(scenario, header, inputs); !s.ok()) return s;
   header->set_method(scenario_method(scenario, method));
   for (const auto& [k, v] : options) (*header->mutable_options())[k] = v;

@@ -123,8 +123,14 @@ grpc::Status scenario_controls(const Scenario& scenario, v1::CreateSessionHeader
                                std::vector<AuxUpload>* inputs);
 /// The same for a one-shot Deform request.
 grpc::Status scenario_controls(const Scenario& scenario, v1::DeformRequest* request);
+/// Whether `method` (this build's registry; a method it does not know is left to the server)
+/// can replay `scenario`: INVALID_ARGUMENT, saying what to use instead, when the scenario's
+/// groups index other points than the method's (mesh vertices, a cage's or a lattice's points),
+/// or when the method needs an auxiliary input a scenario does not carry (a target, a pose).
+grpc::Status check_scenario_method(const Scenario& scenario, const std::string& method);
 /// The CreateSession header of a scenario's session: its method (`method`, or the scenario's
-/// default), options, groups and control structure (into *inputs).
+/// default; check_scenario_method first), options, groups and control structure (into
+/// *inputs).
 grpc::Status scenario_header(const Scenario& scenario, const std::string& method,
                              const MethodOptions& options, v1::CreateSessionHeader* header,
                              std::vector<AuxUpload>* inputs);
