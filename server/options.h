@@ -61,9 +61,12 @@ struct StreamOptions {
   double refine_tolerance = 1e-5;
   /// Refinement solves of ARAP: stop instead when no vertex has more than this many
   /// quantization steps still to travel (SolveOptions::move_tolerance): later iterations would
-  /// not change the frame a client sees (the estimate assumes a steady rate, which accelerated
-  /// iterations do not keep: hence a fiftieth of a step). 0 = the energy rule above.
-  double refine_grid_steps = 0.02;
+  /// not change the frame a client sees. The estimate assumes a steady rate, which accelerated
+  /// iterations do not keep, hence a two-hundredth of a step: replaying armadillo-wave's drag
+  /// with different updates merged (as load merges them) and refining as deformd does, 12
+  /// histories stopped up to 3.2 steps short of the converged mesh at 0.02 and up to 0.2 at
+  /// 0.005, for ~20% more iterations. 0 = the energy rule above.
+  double refine_grid_steps = 0.005;
   /// Draco frames for clients that accept parts (Attach.accept_parts) are split into one part
   /// per this many vertices (or changed entries), at most frame_max_parts (0 = one per hardware
   /// thread), coded concurrently; 0 never splits.

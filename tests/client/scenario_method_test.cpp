@@ -13,11 +13,10 @@ namespace {
 const char* const kFrames = R"("frames":[{"h":[1,0,0,0.1,0,1,0,0,0,0,1,0]}])";
 
 Scenario parse(const std::string& controls) {
-  const std::string json =
-      R"({"name":"s","mesh":"m.obj","vertices":8,)" + controls +
-      R"("groups":[{"name":"f","motion":"fixed","vertices":[0]},)"
-      R"({"name":"h","motion":"moving","vertices":[1]}],)" +
-      kFrames + "}";
+  const std::string json = R"({"name":"s","mesh":"m.obj","vertices":8,)" + controls +
+                           R"("groups":[{"name":"f","motion":"fixed","vertices":[0]},)"
+                           R"({"name":"h","motion":"moving","vertices":[1]}],)" +
+                           kFrames + "}";
   auto s = parse_scenario(json, "/nowhere");
   EXPECT_TRUE(s.is_ok()) << s.status().to_string();
   return s.is_ok() ? *s : Scenario{};

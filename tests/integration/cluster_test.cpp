@@ -3,9 +3,9 @@
 // shared scenarios through nginx while a replica is killed, every replica is restarted in turn,
 // or Redis restarts. Every session must complete, its last update applied, with a single
 // server's final mesh to the quantization grid: Laplacian editing's answer depends on the
-// targets alone; ARAP's, settled (the server refines until no vertex has a fiftieth of a grid step
-// left to travel), on the targets too, although a session restored at its last snapshot's
-// targets reaches them by another path.
+// targets alone; ARAP's, settled (the server refines until no vertex has a two-hundredth of a
+// grid step left to travel), on the targets too, although a session restored at its last
+// snapshot's targets reaches them by another path.
 #include <gtest/gtest.h>
 #include <signal.h>
 
