@@ -64,7 +64,7 @@ struct StreamOptions {
   /// not change the frame a client sees. The estimate assumes a steady rate, which accelerated
   /// iterations do not keep, hence a two-hundredth of a step: replaying armadillo-wave's drag
   /// with different updates merged (as load merges them) and refining as deformd does, 12
-  /// histories stopped up to 3.2 steps short of the converged mesh at 0.02 and up to 0.2 at
+  /// histories stopped up to 3.2 steps short of the converged mesh at 0.02, 24 at most 0.2 at
   /// 0.005, for ~20% more iterations. 0 = the energy rule above.
   double refine_grid_steps = 0.005;
   /// Draco frames for clients that accept parts (Attach.accept_parts) are split into one part

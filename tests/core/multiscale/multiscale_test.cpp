@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <random>
 #include <string>
 #include <utility>
 
@@ -217,11 +216,8 @@ TEST(Multiscale, OptionsAreCheckedAgainstTheBase) {
 // tetrahedron, the probe of the other bases, is not planar), a mesh off a plane is refused at
 // creation, and on a planar mesh the rest pose and in-plane rigid motions come back exactly.
 TEST(Multiscale, APlanarBaseEditsAPlanarMesh) {
-  TriangleMesh m = grid(12, 9, 3.0, 2.0);
-  std::mt19937 rng{0};
-  std::uniform_real_distribution<double> u(-0.06, 0.06);
-  for (Eigen::Index v = 0; v < m.V.rows(); ++v) m.V(v, 0) += u(rng), m.V(v, 1) += u(rng);
-  m.V.col(2).setConstant(0.75);
+  TriangleMesh m = jittered_grid(12, 0.3, 0);
+  m.V.col(2).setConstant(0.75);  // any plane z = const
   const double diagonal = bounding_box(m.V).diagonal();
   const std::vector<int> c = spread_constraints(m, 6, 0);
   for (const char* refits : {"0", "4"}) {
