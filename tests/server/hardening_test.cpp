@@ -5,9 +5,12 @@
 #include <gtest/gtest.h>
 #include <sys/resource.h>
 
+#include <algorithm>
 #include <chrono>
 #include <csignal>
 #include <filesystem>
+#include <map>
+#include <set>
 #include <thread>
 
 #include "client/client.h"
@@ -250,26 +253,74 @@ TEST(Hardening, ACreateSessionWhoseClientGaveUpLeavesNoSession) {
   v1::CreateSessionHeader h;
   h.set_method("arap");
   for (const auto& g : base_and_top(m, 2.0)) *h.add_groups() = g;
-  int refused = 0, created = 0;
-  // Deadlines around the time the upload, precompute and factorization take, so that some
-  // expire while the session is being built and some just as it is published.
-  for (int deadline_ms = 20; deadline_ms <= 400; deadline_ms += 40) {
-    DeformClient c = connect(*server, std::chrono::milliseconds(deadline_ms));
+  struct Call {
+    double deadline_ms;  // 0 = none
+    grpc::StatusCode code;
+    double elapsed_ms;
+  };
+  std::map<std::string, Call> calls;  // by the session label each call asks for
+  auto call = [&](const std::string& label, double deadline_ms) {
+    DeformClient c = deadline_ms > 0 ? connect(*server, std::chrono::milliseconds(std::max(
+                                                            1, static_cast<int>(deadline_ms))))
+                                     : connect(*server);
+    h.set_label(label);
     v1::CreateSessionResponse r;
-    if (c.create_session(upload, h, &r).ok()) {
-      ++created;
-    } else {
-      ++refused;
-    }
+    const auto t = Clock::now();
+    const grpc::StatusCode code = c.create_session(upload, h, &r).error_code();
+    calls[label] = {deadline_ms, code, 1e3 * seconds_since(t)};
+    return calls[label];
+  };
+  // The time a creation takes here (upload, precompute, factorization), without a deadline.
+  std::vector<double> unlimited;
+  for (int i = 0; i < 3; ++i) {
+    const Call c = call("unlimited-" + std::to_string(i), 0);
+    ASSERT_EQ(c.code, grpc::StatusCode::OK);
+    unlimited.push_back(c.elapsed_ms);
   }
-  // Let every abandoned build finish, then count: only sessions whose creator got an id exist.
+  std::sort(unlimited.begin(), unlimited.end());
+  const double typical_ms = unlimited[1];
+  // Deadlines that expire early in the build, around the moment it is published, and after.
+  for (double f : {0.1, 0.2, 0.3, 0.4, 0.6, 0.8, 0.9, 1.0, 1.1, 1.2, 1.5, 2.0, 10.0}) {
+    call("deadline-x" + std::to_string(f), f * typical_ms);
+  }
+  // Let every abandoned build finish, then look at what exists.
   const auto start = Clock::now();
   while (server->service().inflight() > 0 && seconds_since(start) < 30) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
-  EXPECT_EQ(static_cast<int>(server->service().sessions().size()), created)
-      << created << " created, " << refused << " refused";
+  std::set<std::string> exist;
+  for (const auto& s : server->service().sessions().list()) exist.insert(s->label());
+
+  // The fastest creation seen, with or without a deadline.
+  double fastest_ms = unlimited[0];
+  int created_with_deadline = 0;
+  for (const auto& [label, c] : calls) {
+    if (c.code != grpc::StatusCode::OK) continue;
+    EXPECT_TRUE(exist.count(label)) << label << ": its creator got an id, and it is gone";
+    fastest_ms = std::min(fastest_ms, c.elapsed_ms);
+    if (c.deadline_ms > 0) ++created_with_deadline;
+  }
+  // A call whose deadline passes while the server's answer is on its way is the one case the two
+  // ends can see differently: the server wrote OK before the deadline, and the client's deadline
+  // fired before it read the answer; no server can tell that from a delivered answer. That needs
+  // a build at least as fast as the deadline, so a call that gave up in less than half the
+  // fastest creation seen gave up during its build, and must have left nothing.
+  int gave_up_early = 0;
+  for (const auto& [label, c] : calls) {
+    if (c.code == grpc::StatusCode::OK) continue;
+    const bool early = c.deadline_ms < 0.5 * fastest_ms;
+    if (early) ++gave_up_early;
+    if (!exist.count(label)) continue;
+    EXPECT_FALSE(early) << label << " gave up after " << c.deadline_ms
+                        << " ms (the fastest creation took " << fastest_ms
+                        << " ms) and its session exists";
+    EXPECT_EQ(c.code, grpc::StatusCode::DEADLINE_EXCEEDED)
+        << label << " was refused and its session exists";
+  }
+  EXPECT_GE(gave_up_early, 2) << "too few calls gave up during their build; typical creation "
+                              << typical_ms << " ms, fastest " << fastest_ms << " ms";
+  EXPECT_GE(created_with_deadline, 1) << "no deadline was long enough to create a session";
 }
 
 // Writes of files larger than `bytes` fail (EFBIG) while this lives; SIGXFSZ is ignored so that
