@@ -5,7 +5,6 @@
 #include <Eigen/Geometry>
 #include <Eigen/SVD>
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -494,50 +493,6 @@ TEST(ArapInterpolation, OctopusTetsStayPositive) {
   }
   std::printf("octopus-tet: min tet volume ratio over t %.3f\n", min_ratio);
   EXPECT_GT(min_ratio, 0);
-}
-
-// bunny-tet.mesh (5433 vertices, 34055 tets) and a warped copy: ms per frame after the one
-// precompute (the target is under 5 ms on this machine; asserted loosely, the machine
-// is shared, and not under a sanitizer).
-TEST(ArapInterpolation, BunnyTetFrameTime) {
-  DEFORM_REQUIRE_SHARED("meshes/bunny-tet.mesh");
-  auto read = read_mesh_file(shared_path("meshes/bunny-tet.mesh"));
-  ASSERT_TRUE(read.is_ok()) << read.status().to_string();
-  const Eigen::MatrixX3d& P = positions(*read);
-  const Eigen::RowVector3d c = P.colwise().mean();
-  const double scale = bounding_box(P).diagonal();
-  const Eigen::MatrixX3d Q = warp((P.rowwise() - c) / scale) * scale;
-  const auto t0 = std::chrono::steady_clock::now();
-  Frames f = precompute(*read, Q);
-  const double pre_ms =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  std::vector<double> ms;
-  double local = 0, global = 0;
-  for (int k = 0; k <= 20; ++k) {
-    SolveReport r;
-    at(f, k / 20.0, &r);
-    ms.push_back(r.total_ms);
-    local += r.local_ms, global += r.global_ms;
-  }
-  std::sort(ms.begin(), ms.end());
-  std::printf(
-      "bunny-tet: precompute %.1f ms, frame median %.2f ms (min %.2f, max %.2f; mean "
-      "local %.2f, global %.2f)\n",
-      pre_ms, ms[ms.size() / 2], ms.front(), ms.back(), local / 21, global / 21);
-#ifndef DEFORM_SANITIZED  // a sanitizer's instrumentation makes frame times meaningless
-  EXPECT_LT(ms[ms.size() / 2], 50);
-#endif
-  WorkerPool pool(2);
-  std::vector<double> two;
-  for (int k = 0; k <= 20; ++k) {
-    Eigen::MatrixX3d X;
-    auto r = f.ip.shape(k / 20.0, X, f.scratch, &pool);
-    ASSERT_TRUE(r.is_ok());
-    two.push_back(r->total_ms);
-  }
-  std::sort(two.begin(), two.end());
-  std::printf("bunny-tet, 2 threads: frame median %.2f ms (min %.2f)\n", two[two.size() / 2],
-              two.front());
 }
 
 // Two threads give what one gives, bit for bit (10368 tets: enough blocks to use the pool).

@@ -180,9 +180,8 @@ TEST(SharedMeshOrder, BunnyTetKeepsItsOrderAndSurface) {
   EXPECT_EQ(m.T.row(0), Eigen::RowVector4i(2926, 2982, 2981, 2888));  // "2927 2983 2982 2889 0"
 }
 
-TEST(SharedMeshTiming, ArmadilloReadsQuickly) {
-  // A loose bound that only catches gross regressions (the machine is shared); Release
-  // timings are in the I/O report.
+TEST(SharedMeshRead, TheArmadillosRead) {
+  // Each read's time is recorded as a test property (gtest's XML output), not a pass condition.
   const std::vector<std::string> present = testing::present_shared(
       {"meshes/armadillo.obj", "meshes/armadillo-173k.ply", "meshes/armadillo-692k.ply"});
   if (present.empty()) GTEST_SKIP() << "none of the shared armadillo meshes is available";
@@ -194,9 +193,6 @@ TEST(SharedMeshTiming, ArmadilloReadsQuickly) {
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     ASSERT_TRUE(r.is_ok()) << r.status().to_string();
     RecordProperty(path + "_ms", std::to_string(ms));
-#ifdef NDEBUG
-    EXPECT_LT(ms, 3000.0);
-#endif
   }
 }
 

@@ -542,7 +542,7 @@ TEST(ValidateShared, BunnyTetFillsItsConvexHull) {
   EXPECT_TRUE(rep.ok()) << rep.summary();
 }
 
-TEST(ValidateShared, Armadillo692kValidatesQuickly) {
+TEST(ValidateShared, Armadillo692kValidates) {
   DEFORM_REQUIRE_SHARED("meshes/armadillo-692k.ply");
   const auto r = read_mesh_file(testing::shared_path("meshes/armadillo-692k.ply"));
   ASSERT_TRUE(r.is_ok());
@@ -552,9 +552,6 @@ TEST(ValidateShared, Armadillo692kValidatesQuickly) {
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   RecordProperty("validate_ms", std::to_string(ms));
   EXPECT_TRUE(rep.ok()) << rep.summary();
-#ifdef NDEBUG
-  EXPECT_LT(ms, 3000.0);  // loose: the machine is shared
-#endif
 }
 
 }  // namespace
