@@ -277,11 +277,10 @@ TEST(Hardening, ACreateSessionWhoseClientGaveUpLeavesNoSession) {
     ASSERT_EQ(c.code, grpc::StatusCode::OK);
     unlimited.push_back(c.elapsed_ms);
   }
-  std::sort(unlimited.begin(), unlimited.end());
-  const double typical_ms = unlimited[1];
+  const double base_ms = *std::min_element(unlimited.begin(), unlimited.end());
   // Deadlines that expire early in the build, around the moment it is published, and after.
-  for (double f : {0.1, 0.2, 0.3, 0.4, 0.6, 0.8, 0.9, 1.0, 1.1, 1.2, 1.5, 2.0, 10.0}) {
-    call("deadline-x" + std::to_string(f), f * typical_ms);
+  for (double f : {0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.6, 0.8, 0.9, 1.0, 1.1, 1.2, 1.5, 2.0, 10.0}) {
+    call("deadline-x" + std::to_string(f), f * base_ms);
   }
   // Let every abandoned build finish, then look at what exists.
   const auto start = Clock::now();
@@ -293,7 +292,7 @@ TEST(Hardening, ACreateSessionWhoseClientGaveUpLeavesNoSession) {
   for (const auto& s : server->service().sessions().list()) exist.insert(s->label());
 
   // The fastest creation seen, with or without a deadline.
-  double fastest_ms = unlimited[0];
+  double fastest_ms = base_ms;
   int created_with_deadline = 0;
   for (const auto& [label, c] : calls) {
     if (c.code != grpc::StatusCode::OK) continue;
@@ -318,8 +317,9 @@ TEST(Hardening, ACreateSessionWhoseClientGaveUpLeavesNoSession) {
     EXPECT_EQ(c.code, grpc::StatusCode::DEADLINE_EXCEEDED)
         << label << " was refused and its session exists";
   }
-  EXPECT_GE(gave_up_early, 2) << "too few calls gave up during their build; typical creation "
-                              << typical_ms << " ms, fastest " << fastest_ms << " ms";
+  EXPECT_GE(gave_up_early, 2) << "too few calls gave up during their build; creations took "
+                              << base_ms << " ms without a deadline, " << fastest_ms
+                              << " ms at the fastest";
   EXPECT_GE(created_with_deadline, 1) << "no deadline was long enough to create a session";
 }
 
