@@ -236,16 +236,43 @@ TEST(Arap2d, OneConstrainedVertexPerComponentIsRefused) {
 
 // Triangle-by-triangle comparison of arap2d (with `options`) and the plain (cotangent, hard)
 // Laplacian over the scenario woody-2d-drag: flips over every frame, and at the last frame each
-// triangle's distance to a rotated copy of its rest shape (rigidity_error).
+// triangle's distance to a rotated copy of its rest shape (rigidity_error), and where the
+// triangles that arap2d leaves less rigid than the Laplacian lie.
 struct WoodyFigures {
   int triangles = 0;
   int closer = 0;  // arap2d strictly closer than the Laplacian
   int ties = 0;    // equal (triangles whose three vertices are constrained: both exact)
   double mean = 0, lap_mean = 0, worst = 0, lap_worst = 0;
   int flips = 0, lap_flips = 0;  // triangle-frames turned over
+  // The less rigid triangles (neither closer nor equal): with a vertex within 8 rings of the
+  // hand, else within 8 rings of the feet, else elsewhere.
+  int near_hand = 0, near_feet = 0, elsewhere = 0;
 };
 
-void replay_woody(const MethodOptions& options, WoodyFigures& w) {
+// Rings (edge hops) from the nearest vertex of `seeds` to every vertex.
+std::vector<int> rings_from(const TriangleMesh& m, const std::vector<int>& seeds) {
+  std::vector<std::vector<int>> adj(static_cast<std::size_t>(m.vertex_count()));
+  for (Eigen::Index f = 0; f < m.F.rows(); ++f)
+    for (int a = 0; a < 3; ++a) {
+      adj[m.F(f, a)].push_back(m.F(f, (a + 1) % 3));
+      adj[m.F(f, (a + 1) % 3)].push_back(m.F(f, a));
+    }
+  std::vector<int> d(adj.size(), -1), queue = seeds;
+  for (int v : seeds) d[v] = 0;
+  for (std::size_t i = 0; i < queue.size(); ++i) {
+    for (int u : adj[queue[i]]) {
+      if (d[u] >= 0) continue;
+      d[u] = d[queue[i]] + 1;
+      queue.push_back(u);
+    }
+  }
+  return d;
+}
+
+// `hand_turn_deg`: 0 replays the scenario as recorded (the hand only translated); otherwise the
+// hand also turns about its rest centroid, by that angle at the last frame (linearly in the
+// frame index), on top of the scenario's translation.
+void replay_woody(const MethodOptions& options, WoodyFigures& w, double hand_turn_deg = 0) {
   DEFORM_REQUIRE_SHARED("scenarios/woody-2d-drag.json");
   auto sc = load_scenario(shared_path("scenarios/woody-2d-drag.json"));
   ASSERT_TRUE(sc.is_ok()) << sc.status().to_string();
@@ -254,13 +281,35 @@ void replay_woody(const MethodOptions& options, WoodyFigures& w) {
   const TriangleMesh& m = std::get<TriangleMesh>(*mesh);
   auto groups = GroupSet::create(sc->groups, m.vertex_count());
   ASSERT_TRUE(groups.is_ok()) << groups.status().to_string();
+  const int hand = groups->find("hand"), feet = groups->find("feet");
+  ASSERT_TRUE(hand >= 0 && feet >= 0);
+  const std::vector<int>& hand_vertices = groups->groups()[hand].vertices;
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  for (int v : hand_vertices) c += m.V.row(v).transpose();
+  c /= static_cast<double>(hand_vertices.size());
   Rig arap = make_rig("arap2d", m, options, groups->constrained());
   Rig lap = make_rig("laplacian", m, {}, groups->constrained());
   ASSERT_TRUE(arap.deformer && lap.deformer);
   Eigen::MatrixX3d targets = groups->rest_targets(m.V);
   Eigen::MatrixX3d X = m.V, Y = m.V;
-  for (int k = 0; k < static_cast<int>(sc->frames.size()); ++k) {
+  const int frames = static_cast<int>(sc->frames.size());
+  for (int k = 0; k < frames; ++k) {
     ASSERT_TRUE(apply_frame(*sc, k, *groups, m.V, targets).is_ok());
+    if (hand_turn_deg != 0) {
+      // The scenario's hand map is a translation t (checked): x -> R (x - c) + c + t.
+      const Eigen::Vector3d t =
+          targets.row(groups->rows(hand)[0]).transpose() - m.V.row(hand_vertices[0]).transpose();
+      for (std::size_t i = 0; i < hand_vertices.size(); ++i) {
+        const Eigen::Vector3d moved =
+            targets.row(groups->rows(hand)[i]).transpose() - m.V.row(hand_vertices[i]).transpose();
+        ASSERT_LT((moved - t).norm(), 1e-9) << "frame " << k << ": the hand is not translated";
+      }
+      const double a = hand_turn_deg * M_PI / 180 * k / std::max(1, frames - 1);
+      Affine A = Affine::Zero();
+      A.leftCols<3>() = Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+      A.col(3) = c + t - A.leftCols<3>() * c;
+      ASSERT_TRUE(groups->set_affine(hand, A, m.V, targets).is_ok());
+    }
     auto rep = solve(arap, targets, X);
     ASSERT_TRUE(rep.is_ok()) << rep.status().to_string();
     ASSERT_TRUE(solve(lap, targets, Y).is_ok());
@@ -270,21 +319,39 @@ void replay_woody(const MethodOptions& options, WoodyFigures& w) {
       w.lap_flips += signed_area2(Y, m.F.row(f)) * rest <= 0;
     }
   }
+  const std::vector<int> from_hand = rings_from(m, hand_vertices);
+  const std::vector<int> from_feet = rings_from(m, groups->groups()[feet].vertices);
+  auto within = [&m](const std::vector<int>& d, Eigen::Index f) {
+    for (int a = 0; a < 3; ++a)
+      if (d[m.F(f, a)] >= 0 && d[m.F(f, a)] <= 8) return true;
+    return false;
+  };
   w.triangles = static_cast<int>(m.F.rows());
   for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
     const double e = rigidity_error(m.V, X, m.F.row(f));
     const double el = rigidity_error(m.V, Y, m.F.row(f));
     w.closer += e < el;
     w.ties += e == el;
+    if (e > el) {
+      if (within(from_hand, f)) {
+        ++w.near_hand;
+      } else if (within(from_feet, f)) {
+        ++w.near_feet;
+      } else {
+        ++w.elsewhere;
+      }
+    }
     w.mean += e / w.triangles, w.lap_mean += el / w.triangles;
     w.worst = std::max(w.worst, e), w.lap_worst = std::max(w.lap_worst, el);
   }
   std::cout << "woody-2d-drag, last frame, refits "
-            << (options.empty() ? "0" : options.at("refits"))
-            << ": arap2d closer to a rotation than laplacian on " << w.closer << " of "
-            << w.triangles << " triangles (" << w.ties << " equal); mean error " << w.mean << " vs "
-            << w.lap_mean << ", max " << w.worst << " vs " << w.lap_worst
-            << "; flipped triangle-frames " << w.flips << " vs " << w.lap_flips << "\n";
+            << (options.empty() ? "0" : options.at("refits")) << ", hand turned " << hand_turn_deg
+            << " deg: arap2d closer to a rotation than laplacian on " << w.closer << " of "
+            << w.triangles << " triangles (" << w.ties << " equal; of the less rigid, "
+            << w.near_hand << " within 8 rings of the hand, " << w.near_feet << " of the feet, "
+            << w.elsewhere << " elsewhere); mean error " << w.mean << " vs " << w.lap_mean
+            << ", max " << w.worst << " vs " << w.lap_worst << "; flipped triangle-frames "
+            << w.flips << " vs " << w.lap_flips << "\n";
 }
 
 // arap2d flips no triangle in any frame, and at the last frame its triangles are closer to
@@ -296,7 +363,7 @@ void replay_woody(const MethodOptions& options, WoodyFigures& w) {
 // of the others, next to hand vertex 42, 0.49 against 0.004). The minimum of the rigidity energy
 // itself (100 refits: ARAP's local/global iteration converged) does not change that: it is
 // closer on more triangles and on average, and concentrates the shear at the wrist and the
-// shoulder.
+// shoulder. Of the 270 less rigid triangles, 114 lie within 8 rings of the hand, 132 of the feet.
 TEST(Arap2d, WoodyDragStaysRigidAndUnflipped) {
   WoodyFigures paper, converged;
   replay_woody({}, paper);
@@ -310,6 +377,29 @@ TEST(Arap2d, WoodyDragStaysRigidAndUnflipped) {
   EXPECT_EQ(converged.flips, 0);
   EXPECT_LT(converged.mean, paper.mean);
   EXPECT_GT(converged.closer, paper.closer);
+}
+
+// The same drag with the hand turning as it rises (45 degrees at the last frame, about its own
+// centroid), as a hand held by a raised arm would: arap2d is closer to rigid than the Laplacian
+// on more triangles than with the hand only translated, and most of those it still leaves less
+// rigid are next to the fixed feet, which arap2d's leaning legs shear and the Laplacian keeps
+// almost exactly at rest (measured: 994 of 1267 closer, 40 equal; of the 233 others 51 within 8
+// rings of the hand, 179 of the feet, 3 elsewhere). So no turn of the hand gives "every triangle
+// closer" on this scenario: the fixed feet would have to turn too.
+TEST(Arap2d, WoodyDragWithATurningHandLeavesOnlyTheConstrainedNeighbourhoodsLessRigid) {
+  WoodyFigures still, turned;
+  replay_woody({}, still);
+  if (::testing::Test::IsSkipped() || HasFatalFailure()) return;
+  replay_woody({}, turned, 45);
+  if (HasFatalFailure()) return;
+  EXPECT_EQ(turned.flips, 0);
+  EXPECT_LT(turned.mean, turned.lap_mean);
+  EXPECT_LT(turned.worst, turned.lap_worst);
+  EXPECT_GT(turned.closer, still.closer);
+  EXPECT_LT(turned.near_hand, still.near_hand);
+  const int less_rigid = turned.triangles - turned.closer - turned.ties;
+  EXPECT_LT(20 * turned.elsewhere, less_rigid)
+      << "more than 5% of the less rigid triangles lie away from the hand and the feet";
 }
 
 }  // namespace
