@@ -4,6 +4,7 @@
 
 #include <CLI/CLI.hpp>
 #include <cctype>
+#include <cstdint>
 #include <cstdio>
 #include <sstream>
 
@@ -54,7 +55,8 @@ void add_server_options(CLI::App& app, ServerOptions& options, std::string& conf
       ->capture_default_str();
   app.add_option("--threads", options.solver_threads,
                  "solver threads (0 = one per hardware thread)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(CLI::Range(0, 1024));
   app.add_option("--log-level", options.log.level,
                  "trace, debug, info, warn, error, critical or off")
       ->capture_default_str()
@@ -68,37 +70,50 @@ void add_server_options(CLI::App& app, ServerOptions& options, std::string& conf
                  "default frame quantization step, as a fraction of the bounding-box diagonal")
       ->capture_default_str()
       ->check(CLI::Range(1e-9, 1.0));
+  // Sizes and counts are unsigned in ServerOptions, where a negative value would wrap around to
+  // a huge limit: each has its range.
+  constexpr std::int64_t kTiB = std::int64_t{1} << 40;
   app.add_option("--max-sessions", options.limits.max_sessions, "most sessions held at once")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1'000'000));
   app.add_option("--max-vertices", options.limits.max_vertices, "most vertices per mesh")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(CLI::Range(4, 2'147'483'647));
   app.add_option("--max-upload-bytes", options.limits.max_upload_bytes, "largest mesh upload")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(CLI::Range(std::int64_t{1}, kTiB));
   app.add_option("--max-message-bytes", options.limits.max_message_bytes,
                  "largest gRPC message received")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(CLI::Range(1024, 2'147'483'647));
   app.add_option("--draco-memory-bytes", options.limits.draco_memory_bytes,
                  "address-space limit of the sandboxed decoder of uploaded Draco meshes")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(CLI::Range(std::int64_t{16} << 20, 64 * kTiB));
   app.add_option("--max-memory-bytes", options.limits.max_memory_bytes,
                  "memory all sessions may hold together (0 = 60% of RAM)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(CLI::Range(std::int64_t{0}, 1024 * kTiB));
   app.add_flag("--strict-meshes", options.limits.strict_meshes,
                "refuse meshes with defects (degenerate, duplicate or non-manifold faces, "
                "unreferenced vertices) in every CreateSession and Deform, as their strict does");
   app.add_option("--max-uploads", options.limits.max_concurrent_uploads,
                  "CreateSession uploads open at once (more are RESOURCE_EXHAUSTED)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(CLI::Range(1, 4096));
   app.add_option("--upload-idle-s", options.limits.upload_idle_s,
                  "an upload that sends nothing for this long is cancelled")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(CLI::Range(0.001, 86'400.0));
   app.add_option(
          "--factorization-ttl-s", options.limits.factorization_ttl_s,
          "an idle session frees its factorization after this long (rebuilt on the next edit)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(CLI::Range(0.001, 1e9));
   app.add_option("--session-ttl-s", options.limits.session_ttl_s,
                  "an idle session is closed after this long")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(CLI::Range(0.001, 1e9));
   app.add_option("--max-factorizations", options.limits.max_concurrent_factorizations,
                  "mesh precomputations and factorizations run at once")
       ->capture_default_str()
@@ -153,7 +168,8 @@ void add_server_options(CLI::App& app, ServerOptions& options, std::string& conf
       ->check(CLI::Range(0, 64));
   app.add_option("--shutdown-grace", options.shutdown_grace_s,
                  "seconds open calls get to finish on SIGINT/SIGTERM")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 3600.0));
   app.add_option("--metrics-address", options.metrics_address,
                  "host:port of the Prometheus /metrics endpoint (empty disables it)")
       ->capture_default_str();

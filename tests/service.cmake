@@ -24,7 +24,8 @@ deform_add_test(deform_server_tests
     server/controls_test.cpp
     server/shape_sessions_test.cpp
     server/redis_store_test.cpp
-  LIBS deform_server deform_client deform_process_support
+    server/config_test.cpp
+  LIBS deform_server deform_client deform_process_support CLI11::CLI11
   LABELS server)
 add_dependencies(deform_server_tests deformd-decode)
 
