@@ -914,7 +914,8 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::Range(1, 100000));
   demo->add_option("--iterations", iterations, "iterations per frame (0 = the method's option)");
-  demo->add_option("--out", demo_out, "output mesh (.obj or .ply)")->capture_default_str();
+  demo->add_option("--out", demo_out, "output mesh (.obj .off .ply .stl .mesh .drc)")
+      ->capture_default_str();
 
   auto* rep = app.add_subcommand("replay",
                                  "replay a recorded scenario (see ../shared/scenarios/README.md)");
