@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -49,6 +50,9 @@ struct ConnectOptions {
   /// stream that breaks reconnects, resumes from its newest frame and resends the updates the
   /// server may not hold. 0 = never retry: the first UNAVAILABLE is returned.
   std::chrono::milliseconds retry_for{20'000};
+  /// Called when a call meets its first retryable failure and starts retrying (not with
+  /// retry_for 0), with that status: a tool tells its user why it waits. Unset: silent.
+  std::function<void(const grpc::Status&)> on_retry;
 };
 
 /// 16 random lowercase hexadecimal digits: the session id create_session proposes.
@@ -272,9 +276,11 @@ class EditClient {
 template <class Attempt>
 grpc::Status DeformClient::retrying(Attempt&& attempt) const {
   Backoff backoff(options_.retry_for);
-  for (;;) {
+  for (bool told = false;; told = true) {
     grpc::Status s = attempt();
-    if (s.ok() || !retryable(s) || !backoff.wait()) return s;
+    if (s.ok() || !retryable(s)) return s;
+    if (!told && options_.on_retry && options_.retry_for.count() > 0) options_.on_retry(s);
+    if (!backoff.wait()) return s;
     await_channel();
   }
 }

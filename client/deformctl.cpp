@@ -4,6 +4,7 @@
 
 #include <CLI/CLI.hpp>
 #include <Eigen/Geometry>
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -140,6 +141,10 @@ Status write_controls(const Scenario& scenario, const v1::Controls& controls,
 
 // ---------------------------------------------------------------------------------------------
 
+// Iterations per frame or call (0 = the method's own), and update rates (0 = closed loop).
+const CLI::Range kIterationRange(0, 100'000);
+const CLI::Range kRateRange(0.0, 10'000.0);
+
 struct Common {
   std::string server = "127.0.0.1:50051";
   double timeout_s = 120;
@@ -155,6 +160,14 @@ struct Common {
     o.tls_cert = tls_cert;
     o.tls_key = tls_key;
     o.tls_server_name = tls_server_name;
+    // Say once per run why a command waits (load opens many clients; one line is enough).
+    o.on_retry = [address = server, retry_for = retry_for_s](const grpc::Status& s) {
+      static std::atomic<bool> told{false};
+      if (told.exchange(true)) return;
+      std::fprintf(stderr,
+                   "deformctl: %s: %s; retrying for up to %g s (--retry-for 0: fail at once)\n",
+                   address.c_str(), describe(s).c_str(), retry_for);
+    };
     return o;
   }
 };
@@ -913,7 +926,8 @@ int main(int argc, char** argv) {
   demo->add_option("--frames", demo_frames, "frames to stream")
       ->capture_default_str()
       ->check(CLI::Range(1, 100000));
-  demo->add_option("--iterations", iterations, "iterations per frame (0 = the method's option)");
+  demo->add_option("--iterations", iterations, "iterations per frame (0 = the method's option)")
+      ->check(kIterationRange);
   demo->add_option("--out", demo_out, "output mesh (.obj .off .ply .stl .mesh .drc)")
       ->capture_default_str();
 
@@ -930,10 +944,12 @@ int main(int argc, char** argv) {
       "driven by a lattice)";
   rep->add_option("--method", scenario_method_name, scenario_method_help);
   rep->add_option("--opt", opts, "method option key=value (repeatable)");
-  rep->add_option("--iterations", iterations, "iterations per frame (0 = the method's option)");
+  rep->add_option("--iterations", iterations, "iterations per frame (0 = the method's option)")
+      ->check(kIterationRange);
   rep->add_option("--rate,--fps", rate,
                   "updates per second (open loop; --fps is the old name); default: as fast as the "
-                  "server answers");
+                  "server answers")
+      ->check(kRateRange);
   rep->add_option("--codec", codec, "frame codec")
       ->check(CLI::IsMember({"draco", "raw"}))
       ->capture_default_str();
@@ -1015,7 +1031,8 @@ int main(int argc, char** argv) {
   deform->add_option("--frame", frame, "frame whose targets to use (default: the last)");
   deform->add_option("--method", scenario_method_name, scenario_method_help);
   deform->add_option("--opt", opts, "method option key=value (repeatable)");
-  deform->add_option("--iterations", iterations, "iterations (0 = the method's option)");
+  deform->add_option("--iterations", iterations, "iterations (0 = the method's option)")
+      ->check(kIterationRange);
   deform
       ->add_option("--out", deform_out,
                    "output mesh (.obj .off .ply .stl .mesh .drc), written by the server as "
@@ -1038,7 +1055,8 @@ int main(int argc, char** argv) {
   shape->add_option("--pose", shape_call.pose, "drive: a whole pose, from a mesh file's positions")
       ->check(CLI::ExistingFile);
   shape->add_option("--opt", shape_call.opts, "method option key=value (repeatable)");
-  shape->add_option("--iterations", shape_call.iterations, "iterations (0 = the method's)");
+  shape->add_option("--iterations", shape_call.iterations, "iterations (0 = the method's)")
+      ->check(kIterationRange);
   shape->add_option("--out", shape_call.out, "output mesh (.obj .off .ply .stl .drc)")
       ->capture_default_str();
   shape->add_option("--markers", shape_call.markers, kMarkersHelp)->check(CLI::ExistingFile);
@@ -1099,11 +1117,13 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   load->add_option("--rate", load_options.rate,
                    "updates per second per session (open loop); 0 = closed loop")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(kRateRange);
   load->add_option("--method", load_options.method, scenario_method_help);
   load->add_option("--opt", opts, "method option key=value (repeatable)");
   load->add_option("--iterations", load_options.iterations,
-                   "iterations per frame (0 = the method's option)");
+                   "iterations per frame (0 = the method's option)")
+      ->check(kIterationRange);
   load->add_option("--codec", codec, "frame codec")
       ->check(CLI::IsMember({"draco", "raw"}))
       ->capture_default_str();

@@ -80,7 +80,8 @@ CLI::App* add_edit_command(CLI::App& app, EditCall& call) {
                    "stream this scenario's frames instead (its groups must be the session's, "
                    "e.g. created with --groups-from)")
       ->check(CLI::ExistingFile);
-  edit->add_option("--iterations", call.iterations, "iterations per frame (0 = the session's)");
+  edit->add_option("--iterations", call.iterations, "iterations per frame (0 = the session's)")
+      ->check(CLI::Range(0, 100'000));
   edit->add_option("--codec", call.codec, "frame codec")
       ->check(CLI::IsMember({"draco", "raw"}))
       ->capture_default_str();

@@ -1,6 +1,7 @@
 // deformctl's rough edges, as a user running it from a shell or a script meets them, against a
 // real deformd: global options after the subcommand and in its help, output names refused before
-// any call, load progress without carriage returns in a pipe, replay --rate and its report, and
+// any call, negative rates and iterations refused likewise, an unreachable server named while it
+// is retried, load progress without carriage returns in a pipe, replay --rate and its report, and
 // `edit ID` moving a handle group of an existing session.
 #include <gtest/gtest.h>
 
@@ -72,6 +73,43 @@ TEST(DeformctlCli, DeformRefusesAnUnknownOutputExtensionBeforeAnyCall) {
   EXPECT_NE(output.find("cannot tell the mesh format of '" + out + "'"), std::string::npos)
       << output;
   EXPECT_FALSE(std::filesystem::exists(out));
+}
+
+TEST(DeformctlCli, NegativeRatesAndIterationsAreRefusedBeforeAnyCall) {
+  DEFORM_REQUIRE_SHARED("scenarios/knight-dance.json");
+  const std::string scenario = testing::shared_path("scenarios/knight-dance.json");
+  for (const std::vector<std::string>& args :
+       {std::vector<std::string>{"replay", scenario, "--rate", "-3"},
+        std::vector<std::string>{"replay", scenario, "--iterations", "-2"},
+        std::vector<std::string>{"load", scenario, "--rate", "-1", "--duration", "1"},
+        std::vector<std::string>{"deform", scenario, "--iterations", "100001"}}) {
+    std::vector<std::string> argv{deformctl(), "--server", "127.0.0.1:1", "--retry-for", "0"};
+    argv.insert(argv.end(), args.begin(), args.end());
+    std::string output;
+    EXPECT_NE(testing::run_command(argv, &output), 0) << output;
+    EXPECT_NE(output.find("not in range"), std::string::npos) << args[2] << ": " << output;
+    EXPECT_EQ(output.find("UNAVAILABLE"), std::string::npos) << "it called the server: " << output;
+  }
+}
+
+// Nothing listens at port 1: a command says why it waits before retrying, once, and not when
+// told not to retry.
+TEST(DeformctlCli, AnUnreachableServerIsNamedWhileItIsRetried) {
+  std::string output;
+  EXPECT_NE(testing::run_command(
+                {deformctl(), "--server", "127.0.0.1:1", "--retry-for", "1", "info"}, &output),
+            0);
+  EXPECT_NE(output.find("deformctl: 127.0.0.1:1: UNAVAILABLE"), std::string::npos) << output;
+  EXPECT_NE(output.find("retrying for up to 1 s"), std::string::npos) << output;
+  const std::size_t first = output.find("retrying for up to");
+  EXPECT_EQ(output.find("retrying for up to", first + 1), std::string::npos) << output;
+  EXPECT_NE(output.find("error: UNAVAILABLE"), std::string::npos) << output;
+
+  EXPECT_NE(testing::run_command(
+                {deformctl(), "--server", "127.0.0.1:1", "--retry-for", "0", "info"}, &output),
+            0);
+  EXPECT_EQ(output.find("retrying"), std::string::npos) << output;
+  EXPECT_NE(output.find("error: UNAVAILABLE"), std::string::npos) << output;
 }
 
 TEST(DeformctlCli, LoadProgressIsPlainLinesInAPipe) {
