@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <sstream>
 
+#include "common/number_text.h"
 #include "server/version.h"
 
 namespace deform::server {
@@ -203,8 +204,14 @@ void add_server_options(CLI::App& app, ServerOptions& options, std::string& conf
       ->check(CLI::ExistingFile);
   app.add_option("--port-file", options.port_file,
                  "write the bound port to this file once listening");
+  // A range check lets NaN through (every comparison with it is false): floating-point
+  // settings refuse NaN and infinities first.
+  const CLI::Validator finite([](std::string& text) { return non_finite_number_error(text); }, "",
+                              "finite");
   for (CLI::Option* o : app.get_options()) {
-    if (is_setting(*o)) o->envname(env_name(o->get_single_name()));
+    if (!is_setting(*o)) continue;
+    o->envname(env_name(o->get_single_name()));
+    if (o->get_type_name().find("FLOAT") != std::string::npos) o->check(finite);
   }
   app.footer(
       "Every setting comes, in this order of precedence, from its flag, its environment variable "

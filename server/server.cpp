@@ -54,9 +54,25 @@ bool loopback(const std::string& address) {
          address.rfind("[::1]:", 0) == 0;
 }
 
+// HOST:PORT with a port gRPC would not misread: digits, at most 65535 (gRPC takes 99999 as
+// 34463, and a missing port as 443). unix: addresses are gRPC's to check.
+Status check_listen_address(const std::string& address) {
+  if (address.rfind("unix:", 0) == 0) return Status::ok();
+  const auto colon = address.rfind(':');
+  const std::string port = colon == std::string::npos ? "" : address.substr(colon + 1);
+  const bool digits = !port.empty() && port.size() <= 5 &&
+                      port.find_first_not_of("0123456789") == std::string::npos;
+  if (!digits || std::stoi(port) > 65535) {
+    return invalid_argument("cannot listen on '" + address +
+                            "': expected HOST:PORT with a port from 0 to 65535 (0 picks one)");
+  }
+  return Status::ok();
+}
+
 }  // namespace
 
 Result<std::unique_ptr<DeformServer>> DeformServer::start(const ServerOptions& options) {
+  DEFORM_RETURN_IF_ERROR(check_listen_address(options.address));
   std::unique_ptr<DeformServer> s(new DeformServer());
   std::shared_ptr<const TokenTable> tokens;
   if (!options.security.tokens_file.empty()) {
@@ -71,6 +87,9 @@ Result<std::unique_ptr<DeformServer>> DeformServer::start(const ServerOptions& o
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
   builder.AddListeningPort(options.address, credentials, &s->port_);
+  // gRPC sets SO_REUSEPORT by default: a second deformd on a busy port would start and the
+  // kernel would split connections between the two. Without it, that start fails.
+  builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
   if (tokens) {
     std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>>
         interceptors;

@@ -1,6 +1,7 @@
 // deformd's settings table (server/config.cpp) as the command line and the config file meet it:
 // every numeric setting has a range that holds its default and refuses what would wrap around
-// (a negative size) or overflow, and the file goes through the same checks.
+// (a negative size), overflow or is no finite number, and the file goes through the same checks;
+// the listening address is checked before gRPC reads it.
 #include "server/config.h"
 
 #include <gtest/gtest.h>
@@ -10,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "server/server.h"
 #include "support/temp_dir.h"
 
 namespace deform::server {
@@ -64,6 +66,8 @@ TEST(ServerConfig, EveryNumericSettingTakesItsDefaultAndRefusesWhatWouldWrap) {
     // means nothing. (Settings that take negatives, like --refine-tolerance, stop at -1.)
     EXPECT_NE(parse({"--" + name, "-1000000000000"}), "");
     EXPECT_NE(parse({"--" + name, "99999999999999999999"}), "");
+    // A range check alone lets NaN through: every comparison with it is false.
+    for (const char* v : {"nan", "inf", "-inf"}) EXPECT_NE(parse({"--" + name, v}), "") << v;
   }
 }
 
@@ -89,6 +93,29 @@ TEST(ServerConfig, ANegativeSessionLimitIsRefusedByFlagAndByFile) {
   EXPECT_EQ(parse({"--max-sessions", "64", "--session-ttl-s", "0.5"}, &parsed), "");
   EXPECT_EQ(parsed.limits.max_sessions, 64u);
   EXPECT_EQ(parsed.limits.session_ttl_s, 0.5);
+}
+
+// The listening address: a port in use is refused (gRPC's default SO_REUSEPORT let a second
+// server start on it and share its connections), and so is a port gRPC would misread.
+TEST(ServerListen, ABusyPortOrAPortOutOfRangeIsRefusedAtStart) {
+  ServerOptions o;
+  o.address = "127.0.0.1:0";
+  auto first = DeformServer::start(o);
+  ASSERT_TRUE(first.is_ok()) << first.status().to_string();
+  o.address = (*first)->address();
+  auto second = DeformServer::start(o);
+  ASSERT_FALSE(second.is_ok()) << "a second server started on " << o.address;
+  EXPECT_NE(second.status().message().find("address in use"), std::string::npos)
+      << second.status().message();
+  for (const char* bad :
+       {"127.0.0.1:99999", "127.0.0.1", "127.0.0.1:", "localhost:-1", "127.0.0.1:5x"}) {
+    o.address = bad;
+    auto s = DeformServer::start(o);
+    ASSERT_FALSE(s.is_ok()) << bad;
+    EXPECT_EQ(s.status().code(), ErrorCode::InvalidArgument) << bad;
+    EXPECT_NE(s.status().message().find("port from 0 to 65535"), std::string::npos)
+        << s.status().message();
+  }
 }
 
 }  // namespace
