@@ -895,13 +895,14 @@ int main(int argc, char** argv) {
       ->envname("DEFORM_SERVER")
       ->capture_default_str();
   app.add_option("--timeout", common.timeout_s, "deadline of unary calls, seconds")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(CLI::Range(0.001, 1e6));
   app.add_option(
          "--retry-for", common.retry_for_s,
          "seconds to keep retrying UNAVAILABLE (a replica restarting or failing over), with "
          "backoff; a broken edit stream reconnects and resumes. 0: fail at once")
       ->envname("DEFORM_RETRY_FOR")
-      ->check(CLI::NonNegativeNumber)
+      ->check(CLI::Range(0.0, 86400.0))
       ->capture_default_str();
   app.add_option("--token", common.token, "bearer token")->envname("DEFORM_TOKEN");
   app.add_option("--tls-ca", common.tls_ca, "PEM CA of the server's certificate: connect with TLS")
@@ -973,7 +974,7 @@ int main(int argc, char** argv) {
   rep->add_option("--reference-energy", reference_energy,
                   "the converged energy of the last frame, if known: --settle then reports each "
                   "energy's relative excess over it")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(0.0, 1e300));
   rep->add_flag("--keep", keep, "keep the session open afterwards");
   rep->add_flag("--quiet", quiet, "print nothing but errors");
 
@@ -1028,7 +1029,8 @@ int main(int argc, char** argv) {
   std::string deform_out = "deformed.obj";
   deform->add_option("scenario", scenario, "scenario JSON file (mesh, groups and targets)")
       ->required();
-  deform->add_option("--frame", frame, "frame whose targets to use (default: the last)");
+  deform->add_option("--frame", frame, "frame whose targets to use (default: the last)")
+      ->check(CLI::Range(0, 100000000));
   deform->add_option("--method", scenario_method_name, scenario_method_help);
   deform->add_option("--opt", opts, "method option key=value (repeatable)");
   deform->add_option("--iterations", iterations, "iterations (0 = the method's option)")
@@ -1114,7 +1116,8 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::Range(0.1, 86400.0));
   load->add_option("--warmup", load_options.warmup_s, "seconds before measuring")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 3600.0));
   load->add_option("--rate", load_options.rate,
                    "updates per second per session (open loop); 0 = closed loop")
       ->capture_default_str()
@@ -1134,6 +1137,7 @@ int main(int argc, char** argv) {
   auto* edit = add_edit_command(app, edit_call);
 
   share_global_options(app);  // after every subcommand
+  refuse_non_finite_numbers(app);
   CLI11_PARSE(app, argc, argv);
 
   if (*demo) return run_demo(common, method, opts, demo_frames, iterations, demo_out);

@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <string>
 
+#include "common/number_text.h"
+
 namespace deform::client {
 
 void share_global_options(CLI::App& app) {
@@ -21,6 +23,15 @@ void share_global_options(CLI::App& app) {
     sub->fallthrough();
     sub->footer(text);
   }
+}
+
+void refuse_non_finite_numbers(CLI::App& app) {
+  const CLI::Validator finite([](std::string& text) { return non_finite_number_error(text); }, "",
+                              "finite");
+  for (CLI::Option* o : app.get_options()) {
+    if (o->get_type_name().find("FLOAT") != std::string::npos) o->check(finite);
+  }
+  for (CLI::App* sub : app.get_subcommands({})) refuse_non_finite_numbers(*sub);
 }
 
 }  // namespace deform::client

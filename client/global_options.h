@@ -14,4 +14,8 @@ namespace deform::client {
 /// list of `app`'s options, made from their own names, help texts and environment variables.
 void share_global_options(CLI::App& app);
 
+/// Adds to every floating-point option of `app` and of its subcommands (and theirs) a check that
+/// refuses NaN and infinities: a range check lets NaN through (every comparison with it is false).
+void refuse_non_finite_numbers(CLI::App& app);
+
 }  // namespace deform::client

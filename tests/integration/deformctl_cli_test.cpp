@@ -75,19 +75,24 @@ TEST(DeformctlCli, DeformRefusesAnUnknownOutputExtensionBeforeAnyCall) {
   EXPECT_FALSE(std::filesystem::exists(out));
 }
 
-TEST(DeformctlCli, NegativeRatesAndIterationsAreRefusedBeforeAnyCall) {
+TEST(DeformctlCli, NegativeOrNonFiniteRatesFramesAndIterationsAreRefusedBeforeAnyCall) {
   DEFORM_REQUIRE_SHARED("scenarios/knight-dance.json");
   const std::string scenario = testing::shared_path("scenarios/knight-dance.json");
   for (const std::vector<std::string>& args :
        {std::vector<std::string>{"replay", scenario, "--rate", "-3"},
         std::vector<std::string>{"replay", scenario, "--iterations", "-2"},
         std::vector<std::string>{"load", scenario, "--rate", "-1", "--duration", "1"},
-        std::vector<std::string>{"deform", scenario, "--iterations", "100001"}}) {
+        std::vector<std::string>{"deform", scenario, "--iterations", "100001"},
+        std::vector<std::string>{"deform", scenario, "--frame", "-2"},
+        std::vector<std::string>{"replay", scenario, "--rate", "nan"},
+        std::vector<std::string>{"load", scenario, "--warmup", "-5"}}) {
     std::vector<std::string> argv{deformctl(), "--server", "127.0.0.1:1", "--retry-for", "0"};
     argv.insert(argv.end(), args.begin(), args.end());
     std::string output;
     EXPECT_NE(testing::run_command(argv, &output), 0) << output;
-    EXPECT_NE(output.find("not in range"), std::string::npos) << args[2] << ": " << output;
+    const bool refused = output.find("not in range") != std::string::npos ||
+                         output.find("a finite number is needed") != std::string::npos;
+    EXPECT_TRUE(refused) << args[2] << " " << args[3] << ": " << output;
     EXPECT_EQ(output.find("UNAVAILABLE"), std::string::npos) << "it called the server: " << output;
   }
 }
