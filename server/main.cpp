@@ -2,8 +2,10 @@
 #include <pthread.h>
 #include <spdlog/spdlog.h>
 
+#include <cerrno>
 #include <csignal>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 
 #include "server/config.h"
@@ -29,12 +31,24 @@ int main(int argc, char** argv) {
     return 1;
   }
   if (!options.port_file.empty()) {
+    // Written whole, then renamed: a script polling for the file never reads half a number. A
+    // file that cannot be written stops the server: whoever waits for it would wait forever.
     const std::string tmp = options.port_file + ".tmp";
+    bool written = false;
     {
       std::ofstream out(tmp);
       out << (*server)->port() << "\n";
+      written = static_cast<bool>(out.flush());
     }
-    std::rename(tmp.c_str(), options.port_file.c_str());
+    if (!written || std::rename(tmp.c_str(), options.port_file.c_str()) != 0) {
+      const int err = errno;
+      std::remove(tmp.c_str());
+      spdlog::critical("cannot write --port-file '{}': {}", options.port_file,
+                       std::strerror(err != 0 ? err : EIO));
+      (*server)->shutdown(std::chrono::milliseconds(0));
+      (*server)->wait();
+      return 1;
+    }
   }
 
   int sig = 0;

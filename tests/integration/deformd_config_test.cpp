@@ -1,11 +1,13 @@
 // deformd's configuration as an operator meets it, over real processes: a --config file value
 // is overridden by its DEFORMD_* environment variable, which a flag overrides in turn (seen
 // through `deformctl info`, i.e. GetServerInfo); an unknown config key is refused with its name
-// and line; --log-format json writes lines that each parse as JSON, messages escaped.
+// and line; a --port-file that cannot be written stops it; --log-format json writes lines that
+// each parse as JSON, messages escaped.
 #include <gtest/gtest.h>
 #include <stdlib.h>
 #include <unistd.h>
 
+#include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -109,6 +111,20 @@ TEST(DeformdConfig, UnknownKeyIsRefusedWithItsNameAndLine) {
                                  std::chrono::seconds(30)),
             0);
   EXPECT_NE(output.find("deformd.toml:3: 'credit-window'"), std::string::npos) << output;
+}
+
+TEST(DeformdConfig, APortFileThatCannotBeWrittenStopsTheServerWithTheReason) {
+  testing::TempDir dir("deformd-port-file");
+  for (const std::string& path : {dir.path() + "/no-such-dir/port", dir.path()}) {
+    std::string output;
+    const int code =
+        testing::run_command({testing::binary_path("deformd"), "--address", "127.0.0.1:0",
+                              "--metrics-address", "", "--port-file", path},
+                             &output, std::chrono::seconds(30));
+    EXPECT_NE(code, 0) << output;
+    EXPECT_NE(output.find("cannot write --port-file '" + path + "'"), std::string::npos) << output;
+    EXPECT_FALSE(std::filesystem::exists(path + ".tmp")) << "left " << path << ".tmp behind";
+  }
 }
 
 TEST(DeformdConfig, JsonLogLinesParseAsJson) {
