@@ -482,14 +482,24 @@ int run_create(const Common& common, const std::string& mesh_path, const std::st
     if (!g.is_ok()) return fail(g.status());
     *header.add_groups() = *g;
   }
+  Scenario groups_scenario;
   if (!groups_from.empty()) {
     auto sc = load_scenario(groups_from);
     if (!sc.is_ok()) return fail(sc.status());
-    for (auto& g : scenario_groups(*sc)) *header.add_groups() = std::move(g);
+    groups_scenario = std::move(sc).value();
+    for (auto& g : scenario_groups(groups_scenario)) *header.add_groups() = std::move(g);
   }
   DeformClient client(common.connect());
   v1::CreateSessionResponse r;
   if (auto s = client.create_session(upload, header, &r, 1u << 20, inputs); !s.ok()) return fail(s);
+  if (!groups_from.empty()) {
+    // Groups of another mesh may well be in range here, and select nonsense.
+    groups_scenario.mesh_path = mesh_path;
+    if (grpc::Status s = check_scenario_vertices(groups_scenario, r); !s.ok()) {
+      (void)client.close_session(r.session_id());
+      return fail(grpc::Status(s.error_code(), "--groups-from: " + s.error_message()));
+    }
+  }
   std::printf("%s\n", r.session_id().c_str());
   std::fprintf(stderr,
                "%u vertices, %u triangles, %u tets; method %s; parse %s ms, validate %s ms, "
@@ -652,6 +662,7 @@ int run_deform(const Common& common, const std::string& scenario_path, int frame
   if (!scenario.is_ok()) return fail(scenario.status());
   auto opts = parse_options(opt_pairs);
   if (!opts.is_ok()) return fail(opts.status());
+  if (grpc::Status s = check_scenario_frames(*scenario); !s.ok()) return fail(s);
   if (frame < 0) frame = static_cast<int>(scenario->frames.size()) - 1;
   if (frame < 0 || frame >= static_cast<int>(scenario->frames.size())) {
     return fail(invalid_argument("--frame " + std::to_string(frame) + " is out of range"));

@@ -111,6 +111,7 @@ grpc::Status run_edit(const ConnectOptions& connect, const EditCall& c) {
   if (!c.scenario.empty()) {
     auto scenario = load_scenario(c.scenario);
     if (!scenario.is_ok()) return invalid(scenario.status().to_string());
+    if (grpc::Status s = check_scenario_frames(*scenario); !s.ok()) return s;
     for (int k = 0; k < static_cast<int>(scenario->frames.size()); ++k)
       updates.push_back(scenario_update(*scenario, k));
     what = "scenario " + scenario->name;

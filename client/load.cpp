@@ -168,8 +168,7 @@ class Worker {
 
 grpc::Status run_load(DeformClient& client, const Scenario& scenario, const LoadOptions& options,
                       LoadResult* result, const LoadProgress& progress) {
-  if (scenario.frames.empty())
-    return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "the scenario has no frames");
+  if (grpc::Status s = check_scenario_frames(scenario); !s.ok()) return s;
   const auto setup_start = Clock::now();
   MeshUpload upload;
   if (grpc::Status s = load_upload(scenario.mesh_path, &upload); !s.ok()) return s;
@@ -191,6 +190,10 @@ grpc::Status run_load(DeformClient& client, const Scenario& scenario, const Load
     }
     ids.push_back(r.session_id());
     result->vertices = static_cast<int>(r.vertex_count());
+    if (grpc::Status s = check_scenario_vertices(scenario, r); !s.ok()) {
+      close_all();
+      return s;
+    }
   }
   result->sessions = options.sessions;
   result->setup_s = seconds(Clock::now() - setup_start);

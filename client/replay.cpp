@@ -294,6 +294,22 @@ grpc::Status scenario_header(const Scenario& scenario, const std::string& method
   return grpc::Status::OK;
 }
 
+grpc::Status check_scenario_vertices(const Scenario& scenario,
+                                     const v1::CreateSessionResponse& created) {
+  if (scenario.vertices <= 0 || static_cast<int>(created.vertex_count()) == scenario.vertices)
+    return grpc::Status::OK;
+  return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
+                      "scenario '" + scenario.name + "' declares " +
+                          std::to_string(scenario.vertices) + " vertices but its mesh " +
+                          scenario.mesh_path + " has " + std::to_string(created.vertex_count()));
+}
+
+grpc::Status check_scenario_frames(const Scenario& scenario) {
+  if (!scenario.frames.empty()) return grpc::Status::OK;
+  return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
+                      "scenario '" + scenario.name + "' has no frames");
+}
+
 grpc::Status ScenarioSession::create(DeformClient& client, const Scenario& scenario,
                                      const std::string& method, const MethodOptions& options,
                                      const std::string& label, double quantization, bool keep,
@@ -311,6 +327,10 @@ grpc::Status ScenarioSession::create(DeformClient& client, const Scenario& scena
     return s;
   out->client_ = &client;
   out->keep_ = keep;
+  if (grpc::Status s = check_scenario_vertices(scenario, out->created_); !s.ok()) {
+    out->keep_ = false;  // the destructor closes it
+    return s;
+  }
   return grpc::Status::OK;
 }
 
@@ -325,6 +345,7 @@ std::string scenario_method(const Scenario& scenario, const std::string& method)
 grpc::Status replay(DeformClient& client, const Scenario& scenario, const ReplayOptions& options,
                     ReplayResult* result, const ReplayProgress& progress) {
   const auto wall_start = Clock::now();
+  if (grpc::Status s = check_scenario_frames(scenario); !s.ok()) return s;
   ScenarioSession session;
   if (grpc::Status s =
           ScenarioSession::create(client, scenario, options.method, options.options,

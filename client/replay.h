@@ -128,6 +128,14 @@ grpc::Status scenario_controls(const Scenario& scenario, v1::DeformRequest* requ
 /// groups index other points than the method's (mesh vertices, a cage's or a lattice's points),
 /// or when the method needs an auxiliary input a scenario does not carry (a target, a pose).
 grpc::Status check_scenario_method(const Scenario& scenario, const std::string& method);
+
+/// INVALID_ARGUMENT when the session `created` from the scenario's mesh has another vertex count
+/// than the scenario's `vertices` check (0: none), naming both; else OK.
+grpc::Status check_scenario_vertices(const Scenario& scenario,
+                                     const v1::CreateSessionResponse& created);
+/// INVALID_ARGUMENT "scenario 'NAME' has no frames" for a scenario without frames (nothing to
+/// replay, stream or deform to); else OK.
+grpc::Status check_scenario_frames(const Scenario& scenario);
 /// The CreateSession header of a scenario's session: its method (`method`, or the scenario's
 /// default; check_scenario_method first), options, groups and control structure (into
 /// *inputs).

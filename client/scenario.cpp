@@ -171,8 +171,15 @@ Result<Scenario> parse_scenario(const std::string& json_text, const std::string&
     s.description = it->get<std::string>();
   DEFORM_ASSIGN_OR_RETURN(const json* mesh, field(doc, "mesh", json::value_t::string, "scenario"));
   s.mesh_path = resolve(mesh->get<std::string>(), base_dir);
-  if (auto it = doc.find("vertices"); it != doc.end() && it->is_number_integer())
+  if (auto it = doc.find("vertices"); it != doc.end()) {
+    // The mesh's vertex count, as a check: one that cannot be checked is an error, not skipped.
+    if (!it->is_number_unsigned() || it->get<std::uint64_t>() > 2'147'483'647u)
+      return invalid_argument(
+          "scenario: 'vertices' must be the mesh's vertex count, an integer "
+          ">= 0, not " +
+          it->dump());
     s.vertices = it->get<int>();
+  }
   if (auto it = doc.find("controls"); it != doc.end()) {
     DEFORM_ASSIGN_OR_RETURN(s.controls, parse_controls(*it, base_dir));
   }

@@ -7,6 +7,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
@@ -232,6 +233,60 @@ TEST(DeformctlCli, EditPlaysAScenarioOnAnExistingSession) {
       << output;
   EXPECT_NE(output.find("90 updates answered"), std::string::npos) << output;
   EXPECT_NE(output.find("0 checksum mismatches"), std::string::npos) << output;
+}
+
+// knight-dance.json with its mesh made absolute and `edit` applied, written to `path`.
+void write_knight_scenario(const std::string& path,
+                           const std::function<void(nlohmann::json&)>& edit) {
+  std::ifstream in(testing::shared_path("scenarios/knight-dance.json"));
+  nlohmann::json doc = nlohmann::json::parse(in, nullptr, true, /*ignore_comments=*/true);
+  doc["mesh"] = testing::shared_path("meshes/knight.off");
+  edit(doc);
+  std::ofstream(path) << doc.dump();
+}
+
+// A scenario's `vertices` check is checked (it was skipped: a 502-vertex mesh replayed under a
+// scenario declaring 100, and --groups-from put a scenario's groups on another mesh), and a
+// scenario without frames is refused by everything that plays frames (replay and edit exited 0
+// with nothing sent; deform blamed a --frame -1 nobody passed). No session is left behind.
+TEST(DeformctlCli, AScenarioIsCheckedAgainstItsMeshAndItsFrames) {
+  DEFORM_REQUIRE_SHARED("scenarios/knight-dance.json");
+  testing::Deformd deformd;
+  testing::TempDir dir("deformctl-scenario");
+  const std::string wrong_count = dir.path() + "/wrong-count.json";
+  const std::string text_count = dir.path() + "/text-count.json";
+  const std::string no_frames = dir.path() + "/no-frames.json";
+  write_knight_scenario(wrong_count, [](nlohmann::json& d) { d["vertices"] = 100; });
+  write_knight_scenario(text_count, [](nlohmann::json& d) { d["vertices"] = "502"; });
+  write_knight_scenario(no_frames,
+                        [](nlohmann::json& d) { d["frames"] = nlohmann::json::array(); });
+  auto run = [&](std::vector<std::string> args) {
+    std::vector<std::string> argv{deformctl(), "--server", deformd.address()};
+    argv.insert(argv.end(), args.begin(), args.end());
+    std::string output;
+    EXPECT_NE(testing::run_command(argv, &output), 0) << output;
+    return output;
+  };
+  const std::string declares = "declares 100 vertices but its mesh ";
+  std::string out = run({"replay", wrong_count});
+  EXPECT_NE(out.find(declares), std::string::npos) << out;
+  EXPECT_NE(out.find("has 502"), std::string::npos) << out;
+  out = run({"load", wrong_count, "--sessions", "2", "--duration", "1"});
+  EXPECT_NE(out.find(declares), std::string::npos) << out;
+  out = run({"create", testing::shared_path("meshes/knight.off"), "--groups-from", wrong_count});
+  EXPECT_NE(out.find("--groups-from: scenario 'knight-dance' " + declares), std::string::npos)
+      << out;
+  out = run({"replay", text_count});
+  EXPECT_NE(out.find("'vertices' must be the mesh's vertex count"), std::string::npos) << out;
+  for (const char* command : {"replay", "deform"}) {
+    out = run({command, no_frames});
+    EXPECT_NE(out.find("scenario 'knight-dance' has no frames"), std::string::npos)
+        << command << ": " << out;
+  }
+  std::string output;
+  ASSERT_EQ(testing::run_command({deformctl(), "--server", deformd.address(), "sessions"}, &output),
+            0);
+  EXPECT_EQ(output.find("knight"), std::string::npos) << "a session was left behind:\n" << output;
 }
 
 }  // namespace
