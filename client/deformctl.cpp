@@ -25,6 +25,7 @@
 #include "client/shape_commands.h"
 #include "client/simulate.h"
 #include "io/asset.h"
+#include "io/io_detail.h"
 #include "io/mesh_io.h"
 #include "mesh/primitives.h"
 
@@ -689,9 +690,7 @@ int run_deform(const Common& common, const std::string& scenario_path, int frame
   DeformClient client(common.connect());
   v1::DeformResponse r;
   if (auto s = client.deform(req, &r); !s.ok()) return fail(s);
-  std::ofstream f(out, std::ios::binary);
-  f << r.mesh();
-  if (!f) return fail(internal_error("cannot write '" + out + "'"));
+  if (Status s = detail::write_file_atomically(r.mesh(), out); !s.is_ok()) return fail(s);
   std::printf("deformed %d vertices: %u iterations, energy %.6g, solve %s ms; wrote %s\n",
               r.positions_size() / 3, r.stats().iterations(), r.stats().energy(),
               fmt_ms(r.stats().solve_ms()).c_str(), out.c_str());
@@ -744,9 +743,7 @@ int run_shape(const Common& common, const ShapeCall& c) {
   DeformClient client(common.connect());
   v1::DeformResponse r;
   if (auto s = client.deform(req, &r); !s.ok()) return fail(s);
-  std::ofstream f(c.out, std::ios::binary);
-  f << r.mesh();
-  if (!f) return fail(internal_error("cannot write '" + c.out + "'"));
+  if (Status s = detail::write_file_atomically(r.mesh(), c.out); !s.is_ok()) return fail(s);
   std::printf("%s: %d vertices, %u iterations, energy %.6g, solve %s ms; wrote %s\n",
               c.method.c_str(), r.positions_size() / 3, r.stats().iterations(), r.stats().energy(),
               fmt_ms(r.stats().solve_ms()).c_str(), c.out.c_str());
@@ -1148,7 +1145,7 @@ int main(int argc, char** argv) {
   auto* edit = add_edit_command(app, edit_call);
 
   share_global_options(app);  // after every subcommand
-  refuse_non_finite_numbers(app);
+  add_value_checks(app);
   CLI11_PARSE(app, argc, argv);
 
   if (*demo) return run_demo(common, method, opts, demo_frames, iterations, demo_out);

@@ -14,8 +14,11 @@ namespace deform::client {
 /// list of `app`'s options, made from their own names, help texts and environment variables.
 void share_global_options(CLI::App& app);
 
-/// Adds to every floating-point option of `app` and of its subcommands (and theirs) a check that
-/// refuses NaN and infinities: a range check lets NaN through (every comparison with it is false).
-void refuse_non_finite_numbers(CLI::App& app);
+/// Adds checks to the options of `app` and of its subcommands (and theirs), so that a command
+/// refuses at once what it would otherwise find out after its work: every floating-point option
+/// refuses NaN and infinities (a range check lets NaN through: every comparison with it is
+/// false), and every output file (--out, --report, --controls-out) must be a file that can be
+/// written: not a directory, in a directory that exists and is writable.
+void add_value_checks(CLI::App& app);
 
 }  // namespace deform::client

@@ -184,15 +184,16 @@ Status write_file_atomically(const std::string& bytes, const std::string& path) 
   const std::string tmp =
       path + ".tmp." + std::to_string(::getpid()) + "." + std::to_string(counter.fetch_add(1)) +
       "." + std::to_string(std::chrono::steady_clock::now().time_since_epoch().count());
+  // Messages name the caller's path (the temporary name is an implementation detail).
   auto fail = [&](const std::string& what, int e) -> Status {
-    const std::string msg = what + " '" + tmp + "': " + errno_text(e);
+    const std::string msg = what + " '" + path + "': " + errno_text(e);
     if (e == ENOENT || e == ENOTDIR) return not_found(msg);
     if (e == ENOSPC || e == EDQUOT || e == EFBIG) return resource_exhausted(msg);
     if (e == EACCES || e == EPERM || e == EROFS) return failed_precondition(msg);
     return internal_error(msg);
   };
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
-  if (fd < 0) return fail("cannot create", errno);
+  if (fd < 0) return fail("cannot write", errno);
   std::size_t done = 0;
   while (done < bytes.size()) {
     const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
@@ -219,7 +220,7 @@ Status write_file_atomically(const std::string& bytes, const std::string& path) 
   if (::rename(tmp.c_str(), path.c_str()) != 0) {
     const int e = errno;
     ::unlink(tmp.c_str());
-    return fail("cannot rename to '" + path + "' from", e);
+    return fail("cannot write", e);
   }
   // Make the rename itself durable.
   const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);

@@ -98,6 +98,34 @@ TEST(DeformctlCli, NegativeOrNonFiniteRatesFramesAndIterationsAreRefusedBeforeAn
   }
 }
 
+// Output files are checked when the command line is read: a missing directory, or a directory
+// given as the file, was found only after the replay, the simulation or the session's build.
+TEST(DeformctlCli, OutputsThatCannotBeWrittenAreRefusedBeforeAnyCall) {
+  DEFORM_REQUIRE_SHARED("scenarios/knight-dance.json");
+  const std::string scenario = testing::shared_path("scenarios/knight-dance.json");
+  testing::TempDir dir("deformctl-outputs");
+  const std::string missing = dir.path() + "/no-such-dir/x.obj";
+  for (const std::vector<std::string>& args :
+       {std::vector<std::string>{"replay", scenario, "--out", missing},
+        std::vector<std::string>{"replay", scenario, "--report", dir.path()},
+        std::vector<std::string>{"simulate", scenario, "--out", missing},
+        std::vector<std::string>{"load", scenario, "--report", missing},
+        std::vector<std::string>{"demo", "--out", missing},
+        std::vector<std::string>{"transfer", testing::shared_path("meshes/knight.off"),
+                                 testing::shared_path("meshes/knight.off"),
+                                 testing::shared_path("meshes/knight.off"), "--out",
+                                 dir.path() + "/no-such-dir/pose"}}) {
+    std::vector<std::string> argv{deformctl(), "--server", "127.0.0.1:1", "--retry-for", "0"};
+    argv.insert(argv.end(), args.begin(), args.end());
+    std::string output;
+    EXPECT_NE(testing::run_command(argv, &output), 0) << output;
+    const bool named = output.find("does not exist") != std::string::npos ||
+                       output.find("it is a directory") != std::string::npos;
+    EXPECT_TRUE(named) << args[0] << ": " << output;
+    EXPECT_EQ(output.find("UNAVAILABLE"), std::string::npos) << "it called the server: " << output;
+  }
+}
+
 // Nothing listens at port 1: a command says why it waits before retrying, once, and not when
 // told not to retry.
 TEST(DeformctlCli, AnUnreachableServerIsNamedWhileItIsRetried) {
