@@ -76,6 +76,17 @@ TEST(DeformctlCli, DeformRefusesAnUnknownOutputExtensionBeforeAnyCall) {
   EXPECT_FALSE(std::filesystem::exists(out));
 }
 
+// deformctl `args` against a port where nothing listens, without retrying: its output, after
+// checking that it failed and never called the server.
+std::string refused_offline(const std::vector<std::string>& args) {
+  std::vector<std::string> argv{deformctl(), "--server", "127.0.0.1:1", "--retry-for", "0"};
+  argv.insert(argv.end(), args.begin(), args.end());
+  std::string output;
+  EXPECT_NE(testing::run_command(argv, &output), 0) << output;
+  EXPECT_EQ(output.find("UNAVAILABLE"), std::string::npos) << "it called the server: " << output;
+  return output;
+}
+
 TEST(DeformctlCli, NegativeOrNonFiniteRatesFramesAndIterationsAreRefusedBeforeAnyCall) {
   DEFORM_REQUIRE_SHARED("scenarios/knight-dance.json");
   const std::string scenario = testing::shared_path("scenarios/knight-dance.json");
@@ -87,14 +98,10 @@ TEST(DeformctlCli, NegativeOrNonFiniteRatesFramesAndIterationsAreRefusedBeforeAn
         std::vector<std::string>{"deform", scenario, "--frame", "-2"},
         std::vector<std::string>{"replay", scenario, "--rate", "nan"},
         std::vector<std::string>{"load", scenario, "--warmup", "-5"}}) {
-    std::vector<std::string> argv{deformctl(), "--server", "127.0.0.1:1", "--retry-for", "0"};
-    argv.insert(argv.end(), args.begin(), args.end());
-    std::string output;
-    EXPECT_NE(testing::run_command(argv, &output), 0) << output;
+    const std::string output = refused_offline(args);
     const bool refused = output.find("not in range") != std::string::npos ||
                          output.find("a finite number is needed") != std::string::npos;
     EXPECT_TRUE(refused) << args[2] << " " << args[3] << ": " << output;
-    EXPECT_EQ(output.find("UNAVAILABLE"), std::string::npos) << "it called the server: " << output;
   }
 }
 
@@ -115,14 +122,10 @@ TEST(DeformctlCli, OutputsThatCannotBeWrittenAreRefusedBeforeAnyCall) {
                                  testing::shared_path("meshes/knight.off"),
                                  testing::shared_path("meshes/knight.off"), "--out",
                                  dir.path() + "/no-such-dir/pose"}}) {
-    std::vector<std::string> argv{deformctl(), "--server", "127.0.0.1:1", "--retry-for", "0"};
-    argv.insert(argv.end(), args.begin(), args.end());
-    std::string output;
-    EXPECT_NE(testing::run_command(argv, &output), 0) << output;
+    const std::string output = refused_offline(args);
     const bool named = output.find("does not exist") != std::string::npos ||
                        output.find("it is a directory") != std::string::npos;
     EXPECT_TRUE(named) << args[0] << ": " << output;
-    EXPECT_EQ(output.find("UNAVAILABLE"), std::string::npos) << "it called the server: " << output;
   }
 }
 
