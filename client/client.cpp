@@ -285,14 +285,26 @@ grpc::Status DeformClient::create_session(const MeshUpload& mesh,
   // The session's id is proposed here, so that a balancer routes this call where every later
   // call about the session goes (CreateSessionHeader.session_id). A retried upload starts over:
   // a server that was unavailable kept nothing of it.
-  if (!header.session_id().empty())
-    return retrying([&] { return create_session_once(mesh, header, out, chunk_bytes, inputs); });
+  // An id another session holds (ALREADY_EXISTS) was never this client's.
+  auto taken = [this](const grpc::Status& s, const std::string& id) {
+    if (s.error_code() == grpc::StatusCode::ALREADY_EXISTS && options_.on_session)
+      options_.on_session(id, false);
+  };
+  if (!header.session_id().empty()) {
+    if (options_.on_session) options_.on_session(header.session_id(), true);
+    grpc::Status s =
+        retrying([&] { return create_session_once(mesh, header, out, chunk_bytes, inputs); });
+    taken(s, header.session_id());
+    return s;
+  }
   v1::CreateSessionHeader proposed = header;
   for (int attempt = 0;; ++attempt) {
     proposed.set_session_id(random_session_id());
+    if (options_.on_session) options_.on_session(proposed.session_id(), true);
     grpc::Status s =
         retrying([&] { return create_session_once(mesh, proposed, out, chunk_bytes, inputs); });
     // Taken (one chance in 2^64 per session held): propose another.
+    taken(s, proposed.session_id());
     if (s.error_code() != grpc::StatusCode::ALREADY_EXISTS || attempt == 3) return s;
   }
 }
@@ -372,11 +384,14 @@ grpc::Status DeformClient::close_session(const std::string& session_id) {
   v1::CloseSessionRequest request;
   request.set_session_id(session_id);
   v1::CloseSessionResponse response;
-  return retrying([&] {
+  const grpc::Status s = retrying([&] {
     grpc::ClientContext context;
     prepare(context, true, session_id);
     return stub_->CloseSession(&context, request, &response);
   });
+  if (options_.on_session && (s.ok() || s.error_code() == grpc::StatusCode::NOT_FOUND))
+    options_.on_session(session_id, false);
+  return s;
 }
 
 grpc::Status DeformClient::list_methods(v1::ListMethodsResponse* out) {

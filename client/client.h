@@ -53,6 +53,10 @@ struct ConnectOptions {
   /// Called when a call meets its first retryable failure and starts retrying (not with
   /// retry_for 0), with that status: a tool tells its user why it waits. Unset: silent.
   std::function<void(const grpc::Status&)> on_retry;
+  /// Told of the sessions this client's calls create and close: open = true just before a
+  /// CreateSession, with the id it proposes (so a session still being built is known), and
+  /// false once a CloseSession ended it. A tool that is interrupted closes what is still open.
+  std::function<void(const std::string& session_id, bool open)> on_session;
 };
 
 /// 16 random lowercase hexadecimal digits: the session id create_session proposes.

@@ -1,19 +1,26 @@
 // deformctl: the command-line client of deformd.
+#include <fcntl.h>
 #include <malloc.h>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
 #include <Eigen/Geometry>
 #include <atomic>
+#include <cerrno>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <iostream>
 #include <limits>
 #include <map>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <numbers>
+#include <set>
 #include <sstream>
+#include <thread>
 
 #include "client/client.h"
 #include "client/edit_command.h"
@@ -146,6 +153,37 @@ Status write_controls(const Scenario& scenario, const v1::Controls& controls,
 const CLI::Range kIterationRange(0, 100'000);
 const CLI::Range kRateRange(0.0, 10'000.0);
 
+// The sessions this run has open. Ctrl-C or SIGTERM would otherwise leave them on the server,
+// holding memory until its idle timeout (24 h by default): the signal thread closes them first.
+class OpenSessions {
+ public:
+  void set(const std::string& id, bool open) {
+    std::lock_guard lock(mu_);
+    if (open) {
+      ids_.insert(id);
+    } else {
+      ids_.erase(id);
+    }
+  }
+  std::vector<std::string> take() {
+    std::lock_guard lock(mu_);
+    std::vector<std::string> out(ids_.begin(), ids_.end());
+    ids_.clear();
+    return out;
+  }
+  /// Set by commands whose sessions are meant to outlive the run (create, --keep).
+  std::atomic<bool> keep{false};
+
+ private:
+  std::mutex mu_;
+  std::set<std::string> ids_;
+};
+
+OpenSessions& open_sessions() {
+  static OpenSessions sessions;
+  return sessions;
+}
+
 struct Common {
   std::string server = "127.0.0.1:50051";
   double timeout_s = 120;
@@ -161,6 +199,7 @@ struct Common {
     o.tls_cert = tls_cert;
     o.tls_key = tls_key;
     o.tls_server_name = tls_server_name;
+    o.on_session = [](const std::string& id, bool open) { open_sessions().set(id, open); };
     // Say once per run why a command waits (load opens many clients; one line is enough).
     o.on_retry = [address = server, retry_for = retry_for_s](const grpc::Status& s) {
       static std::atomic<bool> told{false};
@@ -172,6 +211,57 @@ struct Common {
     return o;
   }
 };
+
+// Closes the sessions the run still has open, unless they are meant to stay: a command that
+// failed half way, or was interrupted, leaves nothing behind. `why` (may be null) is said first.
+void close_open_sessions(const Common& common, const char* why) {
+  const std::vector<std::string> ids = open_sessions().take();
+  if (ids.empty() || open_sessions().keep) return;
+  if (why) {
+    std::fprintf(stderr, "\ndeformctl: %s; closing %zu session%s\n", why, ids.size(),
+                 ids.size() == 1 ? "" : "s");
+  }
+  ConnectOptions o = common.connect();
+  o.retry_for = std::chrono::milliseconds(0);
+  o.timeout = std::chrono::milliseconds(2000);
+  o.on_retry = nullptr;
+  o.on_session = nullptr;
+  DeformClient client(o);
+  for (const std::string& id : ids) (void)client.close_session(id);
+}
+
+// SIGINT and SIGTERM: the handler hands the signal to a thread through a pipe (all a handler may
+// do), and that thread closes the open sessions and ends the process as the signal would (exit
+// code 128 + signal). A second signal acts as if none were handled (SA_RESETHAND). A handler, not
+// sigwait: threads that libraries start before main (OpenBLAS's) do not block signals, and the
+// kernel may hand a signal to any of them.
+int g_signal_pipe[2] = {-1, -1};
+
+extern "C" void on_stop_signal(int sig) {
+  const unsigned char byte = static_cast<unsigned char>(sig);
+  [[maybe_unused]] const ssize_t n = ::write(g_signal_pipe[1], &byte, 1);
+}
+
+void close_sessions_on_signal(const Common& common) {
+  unsigned char sig = 0;
+  ssize_t n = 0;
+  while ((n = ::read(g_signal_pipe[0], &sig, 1)) < 0 && errno == EINTR) {
+  }
+  if (n != 1) return;
+  close_open_sessions(common, sig == SIGINT ? "interrupted" : "terminated");
+  std::_Exit(128 + sig);
+}
+
+void handle_stop_signals(const Common& common) {
+  if (::pipe2(g_signal_pipe, O_CLOEXEC) != 0) return;  // no cleanup, the default action stays
+  std::thread(close_sessions_on_signal, std::cref(common)).detach();
+  struct sigaction action = {};
+  action.sa_handler = on_stop_signal;
+  action.sa_flags = SA_RESETHAND;
+  sigemptyset(&action.sa_mask);
+  sigaction(SIGINT, &action, nullptr);
+  sigaction(SIGTERM, &action, nullptr);
+}
 
 int run_demo(const Common& common, const std::string& method,
              const std::vector<std::string>& opt_pairs, int frames, int iterations,
@@ -1147,36 +1237,44 @@ int main(int argc, char** argv) {
   share_global_options(app);  // after every subcommand
   add_value_checks(app);
   CLI11_PARSE(app, argc, argv);
+  open_sessions().keep = *create || (*rep && keep) || (*sim && sim_options.keep_session);
+  handle_stop_signals(common);
 
-  if (*demo) return run_demo(common, method, opts, demo_frames, iterations, demo_out);
-  if (*rep)
-    return run_replay(common, scenario, scenario_method_name, opts, iterations, rate, codec, out,
-                      report, controls_out, keep, quiet, settle_s, reference_energy);
-  if (*create)
-    return run_create(common, mesh_path, method, opts, group_specs, groups_from, label, controls,
-                      strict);
-  if (*sessions) return run_sessions(common, json_out);
-  if (*close) {
-    DeformClient client(common.connect());
-    if (auto s = client.close_session(session_id); !s.ok()) return fail(s);
-    return 0;
-  }
-  if (*methods) return run_methods(common);
-  if (*health) return run_health(common, health_service);
-  if (*info) return run_info(common);
-  if (*deform)
-    return run_deform(common, scenario, frame, scenario_method_name, opts, iterations, deform_out);
-  if (*shape) return run_shape(common, shape_call);
-  if (*sim)
-    return run_simulate(common, scenario, sim_options, opts, integrator, codec, sim_report, sim_out,
-                        quiet);
-  if (int rc = 1; run_shape_commands(shape_commands, common.connect(), &rc)) return rc;
-  if (*metrics) return run_metrics(common, metrics_raw);
-  if (*load)
-    return run_load_test(common, scenario, load_options, opts, codec, load_report_path, quiet);
-  if (*edit) {
-    const grpc::Status s = run_edit(common.connect(), edit_call);
-    return s.ok() ? 0 : fail(s);
-  }
-  return 1;
+  const auto run = [&]() -> int {
+    if (*demo) return run_demo(common, method, opts, demo_frames, iterations, demo_out);
+    if (*rep)
+      return run_replay(common, scenario, scenario_method_name, opts, iterations, rate, codec, out,
+                        report, controls_out, keep, quiet, settle_s, reference_energy);
+    if (*create)
+      return run_create(common, mesh_path, method, opts, group_specs, groups_from, label, controls,
+                        strict);
+    if (*sessions) return run_sessions(common, json_out);
+    if (*close) {
+      DeformClient client(common.connect());
+      if (auto s = client.close_session(session_id); !s.ok()) return fail(s);
+      return 0;
+    }
+    if (*methods) return run_methods(common);
+    if (*health) return run_health(common, health_service);
+    if (*info) return run_info(common);
+    if (*deform)
+      return run_deform(common, scenario, frame, scenario_method_name, opts, iterations,
+                        deform_out);
+    if (*shape) return run_shape(common, shape_call);
+    if (*sim)
+      return run_simulate(common, scenario, sim_options, opts, integrator, codec, sim_report,
+                          sim_out, quiet);
+    if (int rc = 1; run_shape_commands(shape_commands, common.connect(), &rc)) return rc;
+    if (*metrics) return run_metrics(common, metrics_raw);
+    if (*load)
+      return run_load_test(common, scenario, load_options, opts, codec, load_report_path, quiet);
+    if (*edit) {
+      const grpc::Status s = run_edit(common.connect(), edit_call);
+      return s.ok() ? 0 : fail(s);
+    }
+    return 1;
+  };
+  const int rc = run();
+  close_open_sessions(common, nullptr);  // what a failed command left open
+  return rc;
 }

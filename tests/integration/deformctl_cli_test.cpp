@@ -5,12 +5,16 @@
 // `edit ID` moving a handle group of an existing session.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <csignal>
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <iterator>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "io/mesh_io.h"
@@ -318,6 +322,56 @@ TEST(DeformctlCli, AScenarioIsCheckedAgainstItsMeshAndItsFrames) {
   ASSERT_EQ(testing::run_command({deformctl(), "--server", deformd.address(), "sessions"}, &output),
             0);
   EXPECT_EQ(output.find("knight"), std::string::npos) << "a session was left behind:\n" << output;
+}
+
+// The sessions deformctl lists on `deformd`: its output lines after the header.
+int listed_sessions(const testing::Deformd& deformd) {
+  std::string output;
+  EXPECT_EQ(testing::run_command({deformctl(), "--server", deformd.address(), "sessions"}, &output),
+            0)
+      << output;
+  return static_cast<int>(std::count(output.begin(), output.end(), '\n')) - 1;
+}
+
+// Ctrl-C and SIGTERM close the sessions a run opened (they used to stay on the server until its
+// idle timeout, 24 h by default), and end it with 128 + the signal; a session a run was asked
+// to keep stays.
+TEST(DeformctlCli, AnInterruptedRunClosesItsSessionsUnlessAskedToKeepThem) {
+  DEFORM_REQUIRE_SHARED("scenarios/knight-dance.json");
+  testing::Deformd deformd;
+  testing::TempDir dir("deformctl-interrupt");
+  const std::string scenario = testing::shared_path("scenarios/knight-dance.json");
+  struct Case {
+    std::vector<std::string> args;
+    int sig;
+    int left;  // sessions left on the server
+  };
+  for (const Case& c :
+       {Case{{"replay", scenario, "--rate", "2"}, SIGINT, 0},
+        Case{{"load", scenario, "--sessions", "3", "--rate", "2", "--duration", "60"}, SIGTERM, 0},
+        Case{{"replay", scenario, "--rate", "2", "--keep"}, SIGINT, 1}}) {
+    const int before = listed_sessions(deformd);
+    std::vector<std::string> argv{deformctl(), "--server", deformd.address()};
+    argv.insert(argv.end(), c.args.begin(), c.args.end());
+    const std::string log = dir.path() + "/" + c.args[0] + std::to_string(c.sig) + ".log";
+    testing::ChildProcess run(argv, log);
+    const int want = c.args[0] == "load" ? 3 : 1;
+    const auto start = std::chrono::steady_clock::now();
+    while (listed_sessions(deformd) < before + want &&
+           std::chrono::steady_clock::now() - start < std::chrono::seconds(30)) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    ASSERT_EQ(listed_sessions(deformd), before + want) << c.args[0] << ": never started";
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));  // streaming now
+    run.signal(c.sig);
+    EXPECT_EQ(run.wait(std::chrono::seconds(20)), 128 + c.sig) << c.args[0];
+    EXPECT_EQ(listed_sessions(deformd), before + c.left) << c.args[0];
+    std::ifstream in(log);
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    if (c.left == 0) {
+      EXPECT_NE(text.find("closing " + std::to_string(want)), std::string::npos) << text;
+    }
+  }
 }
 
 }  // namespace
