@@ -10,6 +10,7 @@
 
 #include "common/number_text.h"
 #include "server/version.h"
+#include "stream/quantization.h"
 
 namespace deform::server {
 
@@ -70,7 +71,16 @@ void add_server_options(CLI::App& app, ServerOptions& options, std::string& conf
   app.add_option("--quantization", options.quantization,
                  "default frame quantization step, as a fraction of the bounding-box diagonal")
       ->capture_default_str()
-      ->check(CLI::Range(1e-9, 1.0));
+      ->check(CLI::Validator(
+          [](std::string& text) -> std::string {
+            // The grid's own rule and message (text that is no number: the conversion's).
+            char* end = nullptr;
+            const double v = std::strtod(text.c_str(), &end);
+            if (end == text.c_str() || *end != '\0') return "";
+            const auto grid = QuantizationGrid::for_bounds({}, v);
+            return grid.is_ok() ? "" : grid.status().message();
+          },
+          "in [2^-24, 1]", "quantization"));
   // Sizes and counts are unsigned in ServerOptions, where a negative value would wrap around to
   // a huge limit: each has its range.
   constexpr std::int64_t kTiB = std::int64_t{1} << 40;

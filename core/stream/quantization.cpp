@@ -3,17 +3,20 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <sstream>
 
 #include "common/index.h"
 
 namespace deform {
 
 Result<QuantizationGrid> QuantizationGrid::for_bounds(const BoundingBox& rest, double fraction) {
-  if (!(fraction > 0.0 && fraction <= 1.0)) {
+  if (!(fraction >= kMinFraction && fraction <= 1.0)) {
+    std::ostringstream got;
+    got << fraction;
     return invalid_argument(
-        "quantization must be in (0, 1] (a fraction of the bounding-box "
-        "diagonal), got " +
-        std::to_string(fraction));
+        "quantization must be from 2^-24 (5.96e-08) to 1, a fraction of the bounding-box "
+        "diagonal (default 2^-14), got " +
+        got.str());
   }
   QuantizationGrid g;
   g.origin = rest.min;

@@ -22,15 +22,18 @@ struct QuantizationGrid {
   Eigen::Vector3d origin = Eigen::Vector3d::Zero();
   double step = 1.0;
 
-  /// The grid of a session: origin at the rest box's minimum corner, step = fraction x
-  /// diagonal (a degenerate box gets step = fraction). Errors: InvalidArgument when fraction
-  /// is not in (0, 1].
-  static Result<QuantizationGrid> for_bounds(const BoundingBox& rest, double fraction);
-
   /// Largest |integer| a coordinate may take; positions beyond it are clamped and reported.
   /// (2^28 cells: 16384 diagonals at the default step; small enough that extrapolating two
   /// states, 2a - b, never overflows int32.)
   static constexpr std::int32_t kLimit = (1 << 28);
+  /// The finest step, as a fraction of the diagonal: 2^-24, so that the grid still spans 16
+  /// diagonals each way (a finer one would clamp every vertex of a moderate edit).
+  static constexpr double kMinFraction = 1.0 / (1 << 24);
+
+  /// The grid of a session: origin at the rest box's minimum corner, step = fraction x
+  /// diagonal (a degenerate box gets step = fraction). Errors: InvalidArgument when fraction
+  /// is not in [kMinFraction, 1].
+  static Result<QuantizationGrid> for_bounds(const BoundingBox& rest, double fraction);
 
   /// Quantizes #V x 3 positions into `out` (resized to 3 #V). Returns the number of
   /// coordinates that had to be clamped (0 normally; a vertex flew off the grid).
