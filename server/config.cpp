@@ -80,7 +80,7 @@ void add_server_options(CLI::App& app, ServerOptions& options, std::string& conf
             const auto grid = QuantizationGrid::for_bounds({}, v);
             return grid.is_ok() ? "" : grid.status().message();
           },
-          "in [2^-24, 1]", "quantization"));
+          "in [2^-27, 1]", "quantization"));
   // Sizes and counts are unsigned in ServerOptions, where a negative value would wrap around to
   // a huge limit: each has its range.
   constexpr std::int64_t kTiB = std::int64_t{1} << 40;

@@ -14,7 +14,7 @@ Result<QuantizationGrid> QuantizationGrid::for_bounds(const BoundingBox& rest, d
     std::ostringstream got;
     got << fraction;
     return invalid_argument(
-        "quantization must be from 2^-24 (5.96e-08) to 1, a fraction of the bounding-box "
+        "quantization must be from 2^-27 (7.45e-09) to 1, a fraction of the bounding-box "
         "diagonal (default 2^-14), got " +
         got.str());
   }

@@ -26,9 +26,9 @@ struct QuantizationGrid {
   /// (2^28 cells: 16384 diagonals at the default step; small enough that extrapolating two
   /// states, 2a - b, never overflows int32.)
   static constexpr std::int32_t kLimit = (1 << 28);
-  /// The finest step, as a fraction of the diagonal: 2^-24, so that the grid still spans 16
-  /// diagonals each way (a finer one would clamp every vertex of a moderate edit).
-  static constexpr double kMinFraction = 1.0 / (1 << 24);
+  /// The finest step, as a fraction of the diagonal: 2^-27, so that the grid still spans 2
+  /// diagonals each way from the rest box's corner (a much finer one clamps every vertex).
+  static constexpr double kMinFraction = 1.0 / (1 << 27);
 
   /// The grid of a session: origin at the rest box's minimum corner, step = fraction x
   /// diagonal (a degenerate box gets step = fraction). Errors: InvalidArgument when fraction

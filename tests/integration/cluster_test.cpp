@@ -233,10 +233,11 @@ Checked check_jobs(const std::vector<std::unique_ptr<Job>>& jobs,
       continue;
     }
     const double worst = (X - e.positions).rowwise().norm().maxCoeff() / step.at(&s);
-    EXPECT_LE(worst, grid_steps) << s.name << " " << j->result.session_id
-                                 << ": final mesh off the single server's by " << worst
-                                 << " grid steps (" << j->result.reconnections.size()
-                                 << " reconnections)";
+    // Both are grid points: a difference of exactly `grid_steps` cells (2.0000000000004 once,
+    // from the dequantization's rounding) is within the limit.
+    EXPECT_LE(worst, grid_steps * (1 + 1e-9))
+        << s.name << " " << j->result.session_id << ": final mesh off the single server's by "
+        << worst << " grid steps (" << j->result.reconnections.size() << " reconnections)";
     if (e.energy > 0) {  // an iterative method's
       EXPECT_NEAR(last_energy(j->result) / e.energy, 1.0, 1e-6)
           << s.name << " " << j->result.session_id << ": final energy " << last_energy(j->result)

@@ -34,25 +34,24 @@ TEST(QuantizationGrid, RejectsBadFractionsAndClampsNonFinite) {
   EXPECT_EQ(grid->quantize(X, q), 2);
 }
 
-// The finest grid still spans 16 diagonals each way: a vertex moved a few diagonals from the
-// rest box is not clamped. Finer steps are refused with the range (1e-300 used to be taken, and
-// every frame's vertices clamped, reported as a diverged solve).
-TEST(QuantizationGrid, TheFinestGridSpansSixteenDiagonalsAndFinerIsRefused) {
+// The finest grid still spans 2 diagonals each way from the rest box's corner: a mesh moved 0.9
+// of a diagonal is not clamped, one moved 3 is. Finer steps are refused with the range (1e-300
+// used to be taken, every frame's vertices clamped, and that reported as a diverged solve).
+TEST(QuantizationGrid, TheFinestGridSpansTwoDiagonalsAndFinerIsRefused) {
   const TriangleMesh m = icosphere(2);
   const BoundingBox box = bounding_box(m.V);
-  for (double bad : {1e-300, 1e-9, QuantizationGrid::kMinFraction / 2, -1.0, std::nan("")}) {
+  for (double bad : {1e-300, 1e-10, QuantizationGrid::kMinFraction / 2, -1.0, std::nan("")}) {
     auto grid = QuantizationGrid::for_bounds(box, bad);
     ASSERT_FALSE(grid.is_ok()) << bad;
-    EXPECT_NE(grid.status().message().find("from 2^-24"), std::string::npos)
+    EXPECT_NE(grid.status().message().find("from 2^-27"), std::string::npos)
         << grid.status().message();
   }
   auto finest = QuantizationGrid::for_bounds(box, QuantizationGrid::kMinFraction);
   ASSERT_TRUE(finest.is_ok());
-  const Eigen::MatrixX3d far = m.V.rowwise() + Eigen::RowVector3d(15.0 * box.diagonal(), 0, 0);
+  const Eigen::MatrixX3d far = m.V.rowwise() + Eigen::RowVector3d(0.9 * box.diagonal(), 0, 0);
   GridState q;
   EXPECT_EQ(finest->quantize(far, q), 0);
-  EXPECT_GT(finest->quantize(m.V.rowwise() + Eigen::RowVector3d(17.0 * box.diagonal(), 0, 0), q),
-            0);
+  EXPECT_GT(finest->quantize(m.V.rowwise() + Eigen::RowVector3d(3.0 * box.diagonal(), 0, 0), q), 0);
 }
 
 TEST(StateChecksum, ChangesWithAnySingleValue) {
