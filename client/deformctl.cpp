@@ -242,7 +242,7 @@ extern "C" void on_stop_signal(int sig) {
   [[maybe_unused]] const ssize_t n = ::write(g_signal_pipe[1], &byte, 1);
 }
 
-void close_sessions_on_signal(const Common& common) {
+void close_sessions_on_signal(Common common) {
   unsigned char sig = 0;
   ssize_t n = 0;
   while ((n = ::read(g_signal_pipe[0], &sig, 1)) < 0 && errno == EINTR) {
@@ -254,7 +254,8 @@ void close_sessions_on_signal(const Common& common) {
 
 void handle_stop_signals(const Common& common) {
   if (::pipe2(g_signal_pipe, O_CLOEXEC) != 0) return;  // no cleanup, the default action stays
-  std::thread(close_sessions_on_signal, std::cref(common)).detach();
+  // The thread keeps a copy of the settings: it may outlive main's.
+  std::thread(close_sessions_on_signal, common).detach();
   struct sigaction action = {};
   action.sa_handler = on_stop_signal;
   action.sa_flags = SA_RESETHAND;
@@ -1237,7 +1238,9 @@ int main(int argc, char** argv) {
   share_global_options(app);  // after every subcommand
   add_value_checks(app);
   CLI11_PARSE(app, argc, argv);
-  open_sessions().keep = *create || (*rep && keep) || (*sim && sim_options.keep_session);
+  // Every flag that keeps a command's session (each is false unless its command parsed it).
+  open_sessions().keep = *create || keep || sim_options.keep_session ||
+                         shape_commands.transfer.keep || shape_commands.interpolate.keep;
   handle_stop_signals(common);
 
   const auto run = [&]() -> int {

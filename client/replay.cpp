@@ -296,12 +296,9 @@ grpc::Status scenario_header(const Scenario& scenario, const std::string& method
 
 grpc::Status check_scenario_vertices(const Scenario& scenario,
                                      const v1::CreateSessionResponse& created) {
-  if (scenario.vertices <= 0 || static_cast<int>(created.vertex_count()) == scenario.vertices)
-    return grpc::Status::OK;
-  return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
-                      "scenario '" + scenario.name + "' declares " +
-                          std::to_string(scenario.vertices) + " vertices but its mesh " +
-                          scenario.mesh_path + " has " + std::to_string(created.vertex_count()));
+  const Status s = check_vertex_count(scenario, static_cast<int>(created.vertex_count()));
+  return s.is_ok() ? grpc::Status::OK
+                   : grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, s.message());
 }
 
 grpc::Status check_scenario_frames(const Scenario& scenario) {

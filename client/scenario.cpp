@@ -217,13 +217,16 @@ Result<TriangleMesh> load_scenario_cage(const Scenario& scenario) {
   return cage;
 }
 
+Status check_vertex_count(const Scenario& scenario, int vertex_count) {
+  if (scenario.vertices <= 0 || vertex_count == scenario.vertices) return Status::ok();
+  return invalid_argument("scenario '" + scenario.name + "' declares " +
+                          std::to_string(scenario.vertices) + " vertices but its mesh " +
+                          scenario.mesh_path + " has " + std::to_string(vertex_count));
+}
+
 Result<Mesh> load_scenario_mesh(const Scenario& scenario) {
   DEFORM_ASSIGN_OR_RETURN(Mesh mesh, read_mesh_file(scenario.mesh_path));
-  if (scenario.vertices > 0 && vertex_count(mesh) != scenario.vertices) {
-    return invalid_argument("scenario '" + scenario.name + "' declares " +
-                            std::to_string(scenario.vertices) + " vertices but " +
-                            scenario.mesh_path + " has " + std::to_string(vertex_count(mesh)));
-  }
+  DEFORM_RETURN_IF_ERROR(check_vertex_count(scenario, vertex_count(mesh)));
   return mesh;
 }
 

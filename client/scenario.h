@@ -54,8 +54,12 @@ Result<Scenario> parse_scenario(const std::string& json_text, const std::string&
 /// mesh, or its count differs from `points`.
 Result<TriangleMesh> load_scenario_cage(const Scenario& scenario);
 
+/// InvalidArgument naming both counts when the scenario declares `vertices` and its mesh has
+/// `vertex_count` others (read here, or counted by the server that parsed it); else OK.
+Status check_vertex_count(const Scenario& scenario, int vertex_count);
+
 /// Reads the scenario's mesh and checks its vertex count. Errors from read_mesh_file, or
-/// InvalidArgument when the count differs from `vertices`.
+/// check_vertex_count's.
 Result<Mesh> load_scenario_mesh(const Scenario& scenario);
 
 /// Targets of every constrained vertex (GroupSet order) after applying frame `k` on top of the

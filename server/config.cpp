@@ -4,6 +4,7 @@
 
 #include <CLI/CLI.hpp>
 #include <cctype>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <sstream>
@@ -74,13 +75,13 @@ void add_server_options(CLI::App& app, ServerOptions& options, std::string& conf
       ->check(CLI::Validator(
           [](std::string& text) -> std::string {
             // The grid's own rule and message (text that is no number: the conversion's).
-            char* end = nullptr;
-            const double v = std::strtod(text.c_str(), &end);
-            if (end == text.c_str() || *end != '\0') return "";
+            double v = 0;
+            if (!read_number(text, &v)) return "";
             const auto grid = QuantizationGrid::for_bounds({}, v);
             return grid.is_ok() ? "" : grid.status().message();
           },
-          "in [2^-27, 1]", "quantization"));
+          "in [2^" + std::to_string(std::ilogb(QuantizationGrid::kMinFraction)) + ", 1]",
+          "quantization"));
   // Sizes and counts are unsigned in ServerOptions, where a negative value would wrap around to
   // a huge limit: each has its range.
   constexpr std::int64_t kTiB = std::int64_t{1} << 40;

@@ -11,12 +11,11 @@ namespace deform {
 
 Result<QuantizationGrid> QuantizationGrid::for_bounds(const BoundingBox& rest, double fraction) {
   if (!(fraction >= kMinFraction && fraction <= 1.0)) {
-    std::ostringstream got;
-    got << fraction;
-    return invalid_argument(
-        "quantization must be from 2^-27 (7.45e-09) to 1, a fraction of the bounding-box "
-        "diagonal (default 2^-14), got " +
-        got.str());
+    std::ostringstream m;
+    m << "quantization must be from 2^" << std::ilogb(kMinFraction) << " (" << kMinFraction
+      << ") to 1, a fraction of the bounding-box diagonal (default 2^"
+      << std::ilogb(kDefaultQuantization) << "), got " << fraction;
+    return invalid_argument(m.str());
   }
   QuantizationGrid g;
   g.origin = rest.min;

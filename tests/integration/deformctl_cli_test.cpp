@@ -116,16 +116,15 @@ TEST(DeformctlCli, OutputsThatCannotBeWrittenAreRefusedBeforeAnyCall) {
   const std::string scenario = testing::shared_path("scenarios/knight-dance.json");
   testing::TempDir dir("deformctl-outputs");
   const std::string missing = dir.path() + "/no-such-dir/x.obj";
+  const std::string knight = testing::shared_path("meshes/knight.off");
   for (const std::vector<std::string>& args :
        {std::vector<std::string>{"replay", scenario, "--out", missing},
         std::vector<std::string>{"replay", scenario, "--report", dir.path()},
         std::vector<std::string>{"simulate", scenario, "--out", missing},
         std::vector<std::string>{"load", scenario, "--report", missing},
         std::vector<std::string>{"demo", "--out", missing},
-        std::vector<std::string>{"transfer", testing::shared_path("meshes/knight.off"),
-                                 testing::shared_path("meshes/knight.off"),
-                                 testing::shared_path("meshes/knight.off"), "--out",
-                                 dir.path() + "/no-such-dir/pose"}}) {
+        std::vector<std::string>{"transfer", "--source-ref", knight, "--target-ref", knight, knight,
+                                 "--out", dir.path() + "/no-such-dir/pose"}}) {
     const std::string output = refused_offline(args);
     const bool named = output.find("does not exist") != std::string::npos ||
                        output.find("it is a directory") != std::string::npos;
@@ -371,6 +370,30 @@ TEST(DeformctlCli, AnInterruptedRunClosesItsSessionsUnlessAskedToKeepThem) {
     if (c.left == 0) {
       EXPECT_NE(text.find("closing " + std::to_string(want)), std::string::npos) << text;
     }
+  }
+}
+
+// A run that ends normally keeps a session it was asked to keep, whichever command made it (the
+// end-of-run cleanup closed interpolate --keep's).
+TEST(DeformctlCli, ACompletedRunKeepsTheSessionItWasAskedToKeep) {
+  DEFORM_REQUIRE_SHARED("meshes/transfer/horse_ref.obj");
+  testing::Deformd deformd;
+  testing::TempDir dir("deformctl-keep");
+  const std::string a = testing::shared_path("meshes/transfer/horse_ref.obj");
+  const std::string b = testing::shared_path("meshes/transfer/horse-04.obj");
+  for (const std::vector<std::string>& args :
+       {std::vector<std::string>{"interpolate", a, b, "--steps", "2", "--keep", "--out",
+                                 dir.path() + "/i"},
+        std::vector<std::string>{"transfer", "--source-ref", a, "--target-ref", a, b, "--keep",
+                                 "--out", dir.path() + "/t"},
+        std::vector<std::string>{"replay", testing::shared_path("scenarios/knight-dance.json"),
+                                 "--keep"}}) {
+    const int before = listed_sessions(deformd);
+    std::vector<std::string> argv{deformctl(), "--server", deformd.address()};
+    argv.insert(argv.end(), args.begin(), args.end());
+    std::string output;
+    ASSERT_EQ(testing::run_command(argv, &output), 0) << output;
+    EXPECT_EQ(listed_sessions(deformd), before + 1) << args[0] << " closed its kept session";
   }
 }
 
